@@ -1,0 +1,104 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Stage 0 of the pipeline: load a PCD, PLY (cloud or mesh) or OBJ file into a
+ * pcl::PointCloud<pcl::PointNormal>, check that it is something the pipeline can work
+ * with, estimate normals when the file has none, and measure its scale.
+ */
+#pragma once
+
+#include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/pipeline/parameters.h>
+
+#include <pcl/Vertices.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace pcl_subsym
+{
+
+/** \brief Options of loadCloud. */
+struct LoadOptions
+{
+  /** \brief Neighbours for normal estimation (pcl::NormalEstimationOMP). */
+  int normal_k = 16;
+  /** \brief Estimate normals even when the file has valid ones. */
+  bool recompute_normals = false;
+  /** \brief Fewest finite points accepted. 20 is the floor below which no stage can
+    * work (normals need k = 16 neighbours, the curvature fit 6, matching several
+    * instances of many points each); the effective floor is max(min_points, normal_k + 1). */
+  std::size_t min_points = 20;
+  /** \brief Threads for normal estimation; 0 = all cores. */
+  int threads = 0;
+};
+
+/** \brief What loadCloud returns: the analysis cloud and how it maps to the file. */
+struct LoadedCloud
+{
+  /** \brief Finite points with unit normals, in file order (non-finite points dropped). */
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud;
+  /** \brief Faces of a mesh file, indexing `cloud` (faces on dropped points removed). */
+  std::vector<pcl::Vertices> polygons;
+  /** \brief For each point of `cloud`, its index in the file. Results are mapped back to
+    * the file's order through it (SPEC: one output point per input point). */
+  std::vector<std::size_t> input_index;
+  /** \brief Points in the file, including the dropped ones. */
+  std::size_t num_input_points = 0;
+  /** \brief Points dropped for NaN/Inf coordinates. */
+  std::size_t num_dropped = 0;
+  /** \brief True when the normals came from the file, false when estimated. */
+  bool normals_from_file = false;
+  /** \brief Scale figures of `cloud`. */
+  ScaleInfo scale;
+};
+
+/** \brief Load and check a point cloud or mesh file.
+  *
+  * Formats by extension (case-insensitive): `.pcd`, `.ply` (vertices and, if present,
+  * faces), `.obj`. Normals are taken from the file when every kept point has a finite,
+  * non-zero normal (they are normalised); otherwise (or with recompute_normals) they are
+  * estimated and oriented consistently (see estimateNormals).
+  *
+  * \throws InputError("FILE: problem") when the file is missing, unreadable, truncated,
+  * of an unknown format, has no x/y/z, has too few finite points, or all its points
+  * coincide or lie on one line.
+  */
+LoadedCloud
+loadCloud (const std::string& path, const LoadOptions& options = LoadOptions ());
+
+/** \brief Estimate unit normals with pcl::NormalEstimationOMP (k nearest neighbours) and
+  * orient them consistently.
+  *
+  * Orientation: when sensor_origin is finite (loadCloud passes it for organized clouds,
+  * i.e. range images) every normal is turned toward it (pcl::flipNormalTowardsViewpoint).
+  * Otherwise the sign is propagated over the k-nearest
+  * neighbour graph along a minimum spanning tree with weights 1 − |n_i·n_j| (Hoppe et al.
+  * 1992), so it flips only across smooth regions; each connected part then gets the sign
+  * under which most of its points have their normal pointing away from the cloud's
+  * centroid (outward on closed shapes; toward the open side on scans of one side).
+  * Points whose normal cannot be estimated get the normal of their nearest valid
+  * neighbour.
+  */
+void
+estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads = 0,
+                 const Eigen::Vector4f& sensor_origin = Eigen::Vector4f::Constant (
+                     std::numeric_limits<float>::quiet_NaN ()));
+
+/** \brief Bounding-box diagonal, longest side and mean nearest-neighbour spacing.
+  * The spacing is averaged over at most 20000 points spread evenly over the cloud
+  * (deterministic), ignoring exact duplicates. */
+ScaleInfo
+computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud);
+
+/** \brief Throw InputError(path, …) when the points are too few, all coincide, or all
+  * lie on one line (no surface to analyse). */
+void
+checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path,
+                 std::size_t min_points);
+
+} // namespace pcl_subsym

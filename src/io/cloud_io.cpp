@@ -1,0 +1,564 @@
+#include <pcl_subsym/io/cloud_io.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/PolygonMesh.h>
+#include <pcl/common/common.h>
+#include <pcl/common/pca.h>
+#include <pcl/conversions.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/io/obj_io.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <queue>
+#include <sstream>
+
+#include <omp.h>
+
+namespace fs = std::filesystem;
+
+namespace pcl_subsym
+{
+
+namespace
+{
+std::string
+lowerExtension (const std::string& path)
+{
+  std::string ext = fs::path (path).extension ().string ();
+  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+  return ext;
+}
+
+bool
+hasField (const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  return std::any_of (blob.fields.begin (), blob.fields.end (),
+                      [&] (const pcl::PCLPointField& f) { return f.name == name; });
+}
+
+/** PCL's readers trust their headers: a garbage or truncated file can crash them
+  * (pcl::PCDReader::read segfaults on a file whose "header" is prose). So we check the
+  * header and the body size ourselves before handing the file to PCL. */
+void
+checkPcdFile (const std::string& path)
+{
+  std::ifstream in (path, std::ios::binary);
+  std::string line;
+  std::size_t nfields = 0, nsize = 0, ntype = 0, ncount = 0, points = 0, width = 0, height = 1;
+  std::size_t point_bytes = 0;
+  std::vector<std::size_t> sizes, counts;
+  std::string data;
+  bool have_points = false, have_width = false;
+  for (int lineno = 1; std::getline (in, line); ++lineno) {
+    if (lineno > 200)
+      throw InputError (path, "not a valid PCD file (no DATA line in the header)");
+    if (!line.empty () && line.back () == '\r')
+      line.pop_back ();
+    if (line.empty () || line[0] == '#')
+      continue;
+    std::istringstream ls (line);
+    std::string key;
+    ls >> key;
+    std::vector<std::string> vals;
+    for (std::string v; ls >> v;)
+      vals.push_back (v);
+    auto number = [&] (const std::string& v) -> std::size_t {
+      if (v.empty () || v.find_first_not_of ("0123456789") != std::string::npos)
+        throw InputError (path, "not a valid PCD file (bad number '" + v + "' on header line " +
+                                    std::to_string (lineno) + ")");
+      return static_cast<std::size_t> (std::stoull (v));
+    };
+    if (key == "VERSION" || key == "VIEWPOINT")
+      continue;
+    if (key == "FIELDS")
+      nfields = vals.size ();
+    else if (key == "SIZE") {
+      nsize = vals.size ();
+      for (const auto& v : vals) {
+        sizes.push_back (number (v));
+        if (sizes.back () != 1 && sizes.back () != 2 && sizes.back () != 4 && sizes.back () != 8)
+          throw InputError (path, "not a valid PCD file (field size " + v + ")");
+      }
+    }
+    else if (key == "TYPE") {
+      ntype = vals.size ();
+      for (const auto& v : vals)
+        if (v != "I" && v != "U" && v != "F")
+          throw InputError (path, "not a valid PCD file (field type '" + v + "')");
+    }
+    else if (key == "COUNT") {
+      ncount = vals.size ();
+      for (const auto& v : vals)
+        counts.push_back (number (v));
+    }
+    else if (key == "WIDTH" && vals.size () == 1) {
+      width = number (vals[0]);
+      have_width = true;
+    }
+    else if (key == "HEIGHT" && vals.size () == 1)
+      height = number (vals[0]);
+    else if (key == "POINTS" && vals.size () == 1) {
+      points = number (vals[0]);
+      have_points = true;
+    }
+    else if (key == "DATA" && vals.size () == 1) {
+      data = vals[0];
+      break;
+    }
+    else
+      throw InputError (path, "not a valid PCD file (unexpected header line " + std::to_string (lineno) + ")");
+  }
+  if (data.empty ())
+    throw InputError (path, "not a valid PCD file (no DATA line in the header)");
+  if (nfields == 0 || nsize != nfields || ntype != nfields || (ncount && ncount != nfields))
+    throw InputError (path, "not a valid PCD file (FIELDS, SIZE, TYPE and COUNT disagree)");
+  if (!have_points && !have_width)
+    throw InputError (path, "not a valid PCD file (no POINTS or WIDTH)");
+  if (!have_points)
+    points = width * height;
+  if (have_width && width * height != points)
+    throw InputError (path, "not a valid PCD file (WIDTH x HEIGHT differs from POINTS)");
+  for (std::size_t f = 0; f < nfields; ++f)
+    point_bytes += sizes[f] * (ncount ? counts[f] : 1);
+
+  const std::streamoff body = in.tellg ();
+  in.seekg (0, std::ios::end);
+  const std::streamoff remaining = in.tellg () - body;
+  const std::string truncated = "truncated PCD data (the header announces " + std::to_string (points) + " points)";
+  if (data == "binary") {
+    if (static_cast<std::size_t> (remaining) < points * point_bytes)
+      throw InputError (path, truncated);
+  }
+  else if (data == "binary_compressed") {
+    if (points == 0)
+      return;
+    in.seekg (body);
+    std::uint32_t sizes2[2] = {0, 0};
+    in.read (reinterpret_cast<char*> (sizes2), sizeof sizes2);
+    if (!in || static_cast<std::size_t> (remaining) < 8 + sizes2[0])
+      throw InputError (path, truncated);
+    if (sizes2[1] != points * point_bytes)
+      throw InputError (path, "corrupt compressed PCD data (size disagrees with the header)");
+  }
+  else if (data == "ascii") {
+    in.seekg (body);
+    std::size_t rows = 0;
+    while (std::getline (in, line))
+      rows += line.find_first_not_of (" \t\r") != std::string::npos;
+    if (rows < points)
+      throw InputError (path, truncated + ", found " + std::to_string (rows));
+  }
+  else
+    throw InputError (path, "not a valid PCD file (DATA " + data + ")");
+}
+
+/** The same for PLY: a well-formed header, and a body at least as long as the vertices
+  * (and, for ASCII, as many rows as vertices and faces) it announces. */
+void
+checkPlyFile (const std::string& path)
+{
+  std::ifstream in (path, std::ios::binary);
+  std::string line;
+  if (!std::getline (in, line) || (line != "ply" && line != "ply\r"))
+    throw InputError (path, "not a valid PLY file (no 'ply' magic line)");
+  std::string format;
+  std::size_t rows = 0, vertex_bytes = 0, vertices = 0;
+  bool in_vertex = false, vertex_fixed = true, ended = false;
+  const auto type_size = [] (const std::string& t) -> std::size_t {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
+      return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16")
+      return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32")
+      return 4;
+    if (t == "double" || t == "float64")
+      return 8;
+    return 0;
+  };
+  for (int lineno = 2; std::getline (in, line); ++lineno) {
+    if (lineno > 1000)
+      break;
+    if (!line.empty () && line.back () == '\r')
+      line.pop_back ();
+    std::istringstream ls (line);
+    std::string key;
+    ls >> key;
+    if (key == "format")
+      ls >> format;
+    else if (key == "comment" || key == "obj_info" || key.empty ())
+      continue;
+    else if (key == "element") {
+      std::string name;
+      long long count = -1;
+      ls >> name >> count;
+      if (!ls || count < 0)
+        throw InputError (path, "not a valid PLY file (bad element line " + std::to_string (lineno) + ")");
+      in_vertex = name == "vertex";
+      if (in_vertex)
+        vertices = static_cast<std::size_t> (count);
+      rows += static_cast<std::size_t> (count);
+    }
+    else if (key == "property") {
+      std::string type;
+      ls >> type;
+      if (type == "list") {
+        if (in_vertex)
+          vertex_fixed = false;
+      }
+      else if (type_size (type) == 0)
+        throw InputError (path, "not a valid PLY file (unknown property type '" + type + "')");
+      else if (in_vertex)
+        vertex_bytes += type_size (type);
+    }
+    else if (key == "end_header") {
+      ended = true;
+      break;
+    }
+    else
+      throw InputError (path, "not a valid PLY file (unexpected header line " + std::to_string (lineno) + ")");
+  }
+  if (!ended)
+    throw InputError (path, "not a valid PLY file (no end_header)");
+  if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+    throw InputError (path, "not a valid PLY file (format '" + format + "')");
+  const std::streamoff body = in.tellg ();
+  in.seekg (0, std::ios::end);
+  const std::streamoff remaining = in.tellg () - body;
+  const std::string truncated = "truncated PLY data (the header announces " + std::to_string (vertices) + " vertices)";
+  if (format == "ascii") {
+    in.seekg (body);
+    std::size_t found = 0;
+    while (std::getline (in, line))
+      found += line.find_first_not_of (" \t\r") != std::string::npos;
+    if (found < rows)
+      throw InputError (path, truncated);
+  }
+  else if (vertex_fixed && static_cast<std::size_t> (remaining) < vertices * vertex_bytes)
+    throw InputError (path, truncated);
+}
+
+/** Reads the file into a blob (+ faces). PCL's readers report problems on the console
+  * and by return code only; we turn the return code into an InputError. */
+void
+readBlob (const std::string& path, const std::string& ext, pcl::PCLPointCloud2& blob,
+          std::vector<pcl::Vertices>& polygons, Eigen::Vector4f& origin)
+{
+  origin = Eigen::Vector4f::Zero ();
+  if (ext == ".pcd") {
+    checkPcdFile (path);
+    pcl::PCDReader reader;
+    Eigen::Quaternionf orientation;
+    int version = 0;
+    // Reading the header alone first tells a truncated or malformed file apart.
+    if (reader.readHeader (path, blob) < 0)
+      throw InputError (path, "not a valid PCD file (unreadable header)");
+    if (reader.read (path, blob, origin, orientation, version) < 0)
+      throw InputError (path, "unreadable or truncated PCD data");
+    // PCL accepts an ASCII body with fewer rows than the header announces.
+    if (static_cast<std::size_t> (blob.width) * blob.height * blob.point_step != blob.data.size ())
+      throw InputError (path, "truncated PCD data (fewer points than the header announces)");
+    return;
+  }
+  if (ext == ".ply" || ext == ".obj") {
+    pcl::PolygonMesh mesh;
+    int rc = -1;
+    if (ext == ".ply") {
+      checkPlyFile (path);
+      pcl::PLYReader reader;
+      rc = reader.read (path, mesh);
+    }
+    else {
+      pcl::OBJReader reader;
+      rc = reader.read (path, mesh);
+    }
+    if (rc < 0)
+      throw InputError (path, std::string ("unreadable or truncated ") + (ext == ".ply" ? "PLY" : "OBJ") + " file");
+    blob = mesh.cloud;
+    polygons = mesh.polygons;
+    return;
+  }
+  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply or .obj)");
+}
+} // namespace
+
+void
+checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path, std::size_t min_points)
+{
+  if (cloud.empty ())
+    throw InputError (path, "the cloud is empty (no finite points)");
+  if (cloud.size () < min_points)
+    throw InputError (path, "only " + std::to_string (cloud.size ()) + " finite points; at least " +
+                                std::to_string (min_points) + " are needed");
+  // Spread by principal components, in double precision about the centroid.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+  for (const auto& p : cloud)
+    mean += p.getVector3fMap ().cast<double> ();
+  mean /= static_cast<double> (cloud.size ());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+  double max_abs = 0.0;
+  for (const auto& p : cloud) {
+    const Eigen::Vector3d d = p.getVector3fMap ().cast<double> () - mean;
+    cov += d * d.transpose ();
+    max_abs = std::max (max_abs, p.getVector3fMap ().cast<double> ().cwiseAbs ().maxCoeff ());
+  }
+  cov /= static_cast<double> (cloud.size ());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
+  const Eigen::Vector3d ev = es.eigenvalues ().cwiseMax (0.0); // ascending
+  // Float coordinates carry ~6e-8 relative rounding; anything within a few hundred ulps
+  // of a single point (or of a line) is that point (or that line).
+  const double eps = 1e-5 * std::max (max_abs, 1e-30);
+  if (std::sqrt (ev[2]) <= eps)
+    throw InputError (path, "all " + std::to_string (cloud.size ()) + " points coincide");
+  if (std::sqrt (ev[1]) <= std::max (eps, 1e-5 * std::sqrt (ev[2])))
+    throw InputError (path, "all points lie on one line (no surface to analyse)");
+}
+
+ScaleInfo
+computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  ScaleInfo s;
+  if (cloud.empty ())
+    return s;
+  pcl::PointNormal lo, hi;
+  pcl::getMinMax3D (cloud, lo, hi);
+  const Eigen::Vector3d ext = (hi.getVector3fMap () - lo.getVector3fMap ()).cast<double> ();
+  s.diagonal = ext.norm ();
+  s.longest_side = ext.maxCoeff ();
+  if (cloud.size () < 2)
+    return s;
+
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (cloud.makeShared ());
+  const std::size_t samples = std::min<std::size_t> (cloud.size (), 20000);
+  const double stride = static_cast<double> (cloud.size ()) / static_cast<double> (samples);
+  const int k = static_cast<int> (std::min<std::size_t> (cloud.size (), 8));
+  std::vector<int> idx (k);
+  std::vector<float> d2 (k);
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < samples; ++i) {
+    const std::size_t p = static_cast<std::size_t> (i * stride);
+    const int found = tree.nearestKSearch (cloud[p], k, idx, d2);
+    for (int j = 0; j < found; ++j)
+      if (d2[j] > 0.0f) {
+        sum += std::sqrt (static_cast<double> (d2[j]));
+        ++count;
+        break;
+      }
+  }
+  s.spacing = count ? sum / static_cast<double> (count) : 0.0;
+  return s;
+}
+
+void
+estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, const Eigen::Vector4f& sensor_origin)
+{
+  const auto input = cloud.makeShared ();
+  pcl::search::KdTree<pcl::PointNormal>::Ptr tree (new pcl::search::KdTree<pcl::PointNormal>);
+  tree->setInputCloud (input);
+  pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> ne (static_cast<unsigned> (std::max (threads, 0)));
+  ne.setInputCloud (input);
+  ne.setSearchMethod (tree);
+  ne.setKSearch (k);
+  pcl::PointCloud<pcl::PointNormal> normals;
+  ne.compute (normals);
+
+  const std::size_t n = cloud.size ();
+  std::vector<char> valid (n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f nn = normals[i].getNormalVector3fMap ();
+    valid[i] = nn.allFinite () && nn.squaredNorm () > 0.5f;
+    cloud[i].getNormalVector3fMap () = valid[i] ? nn : Eigen::Vector3f::Zero ();
+    cloud[i].curvature = valid[i] ? normals[i].curvature : 0.0f;
+  }
+
+  if (sensor_origin.head<3> ().allFinite ()) {
+    for (std::size_t i = 0; i < n; ++i)
+      if (valid[i])
+        pcl::flipNormalTowardsViewpoint (cloud[i], sensor_origin[0], sensor_origin[1], sensor_origin[2],
+                                         cloud[i].normal_x, cloud[i].normal_y, cloud[i].normal_z);
+  }
+  else {
+    // Sign propagation along a minimum spanning tree of the kNN graph (Hoppe et al.
+    // 1992). Our own Prim over the kd-tree's neighbour lists: PCL has no consistent
+    // orientation for unorganized clouds, and this avoids copying the graph into Boost.
+    std::vector<std::vector<int>> nbrs (n);
+    {
+      std::vector<float> d2;
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads > 0 ? threads : omp_get_num_procs ()) private(d2)
+      for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t> (n); ++i)
+        tree->nearestKSearch (static_cast<int> (i), k, nbrs[i], d2);
+    }
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero ();
+    for (const auto& p : cloud)
+      centroid += p.getVector3fMap ().cast<double> ();
+    centroid /= static_cast<double> (n);
+
+    std::vector<char> done (n, 0);
+    using Item = std::pair<float, std::pair<int, int>>; // (weight, (node, parent))
+    std::vector<int> component;
+    for (std::size_t seed = 0; seed < n; ++seed) {
+      if (done[seed] || !valid[seed])
+        continue;
+      component.clear ();
+      std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+      queue.push ({0.0f, {static_cast<int> (seed), -1}});
+      while (!queue.empty ()) {
+        const auto [w, np] = queue.top ();
+        queue.pop ();
+        const int node = np.first, parent = np.second;
+        if (done[node])
+          continue;
+        done[node] = 1;
+        component.push_back (node);
+        if (parent >= 0 && cloud[node].getNormalVector3fMap ().dot (cloud[parent].getNormalVector3fMap ()) < 0.0f)
+          cloud[node].getNormalVector3fMap () *= -1.0f;
+        const Eigen::Vector3f nn = cloud[node].getNormalVector3fMap ();
+        for (const int j : nbrs[node])
+          if (!done[j] && valid[j])
+            queue.push ({1.0f - std::abs (nn.dot (cloud[j].getNormalVector3fMap ())), {j, node}});
+        (void) w;
+      }
+      long vote = 0;
+      for (const int i : component) {
+        const Eigen::Vector3d d = cloud[i].getVector3fMap ().cast<double> () - centroid;
+        const double s = d.dot (cloud[i].getNormalVector3fMap ().cast<double> ());
+        vote += s > 0 ? 1 : (s < 0 ? -1 : 0);
+      }
+      if (vote < 0)
+        for (const int i : component)
+          cloud[i].getNormalVector3fMap () *= -1.0f;
+    }
+  }
+
+  // Points without an estimate (degenerate neighbourhoods) borrow the nearest valid one.
+  std::vector<int> idx;
+  std::vector<float> d2;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (valid[i])
+      continue;
+    for (std::size_t kk = std::min<std::size_t> (n, 2 * k);; kk = std::min (n, 2 * kk)) {
+      tree->nearestKSearch (static_cast<int> (i), static_cast<int> (kk), idx, d2);
+      const auto it = std::find_if (idx.begin (), idx.end (), [&] (int j) { return valid[j] != 0; });
+      if (it != idx.end ()) {
+        cloud[i].getNormalVector3fMap () = cloud[*it].getNormalVector3fMap ();
+        break;
+      }
+      if (kk == n)
+        break;
+    }
+    if (!cloud[i].getNormalVector3fMap ().allFinite () || cloud[i].getNormalVector3fMap ().squaredNorm () < 0.5f)
+      cloud[i].getNormalVector3fMap () = Eigen::Vector3f::UnitZ ();
+  }
+}
+
+LoadedCloud
+loadCloud (const std::string& path, const LoadOptions& options)
+{
+  std::error_code ec;
+  if (!fs::exists (path, ec))
+    throw InputError (path, "no such file");
+  if (fs::is_directory (path, ec))
+    throw InputError (path, "is a directory, not a point cloud file");
+  {
+    std::ifstream probe (path, std::ios::binary);
+    if (!probe)
+      throw InputError (path, "cannot open the file for reading");
+    if (probe.peek () == std::ifstream::traits_type::eof ())
+      throw InputError (path, "the file is empty (0 bytes)");
+  }
+  const std::string ext = lowerExtension (path);
+
+  pcl::PCLPointCloud2 blob;
+  LoadedCloud out;
+  Eigen::Vector4f origin;
+  readBlob (path, ext, blob, out.polygons, origin);
+  if (!hasField (blob, "x") || !hasField (blob, "y") || !hasField (blob, "z"))
+    throw InputError (path, "the file has no x, y, z point fields");
+
+  pcl::PointCloud<pcl::PointNormal> raw;
+  pcl::fromPCLPointCloud2 (blob, raw);
+  const bool file_normals = hasField (blob, "normal_x") && hasField (blob, "normal_y") && hasField (blob, "normal_z");
+  out.num_input_points = raw.size ();
+
+  // Keep finite points, remembering where each came from.
+  out.cloud.reset (new pcl::PointCloud<pcl::PointNormal>);
+  out.cloud->reserve (raw.size ());
+  out.input_index.reserve (raw.size ());
+  std::vector<int> new_index (raw.size (), -1);
+  bool normals_ok = file_normals;
+  for (std::size_t i = 0; i < raw.size (); ++i) {
+    const auto& p = raw[i];
+    if (!p.getVector3fMap ().allFinite ())
+      continue;
+    new_index[i] = static_cast<int> (out.cloud->size ());
+    out.input_index.push_back (i);
+    pcl::PointNormal q = p;
+    if (file_normals) {
+      const Eigen::Vector3f nn = q.getNormalVector3fMap ();
+      const float len = nn.norm ();
+      if (!std::isfinite (len) || len < 1e-6f)
+        normals_ok = false;
+      else
+        q.getNormalVector3fMap () = nn / len;
+    }
+    if (!file_normals)
+      q.normal_x = q.normal_y = q.normal_z = q.curvature = 0.0f;
+    out.cloud->push_back (q);
+  }
+  out.num_dropped = raw.size () - out.cloud->size ();
+  // An organized cloud stays organized only without drops; the analysis needs no grid.
+  if (out.num_dropped == 0 && raw.isOrganized ()) {
+    out.cloud->width = raw.width;
+    out.cloud->height = raw.height;
+  }
+  out.cloud->is_dense = true;
+
+  // Faces on dropped points are removed; the rest are renumbered.
+  if (out.num_dropped && !out.polygons.empty ()) {
+    std::vector<pcl::Vertices> kept;
+    kept.reserve (out.polygons.size ());
+    for (const auto& f : out.polygons) {
+      pcl::Vertices g;
+      bool ok = true;
+      for (const auto v : f.vertices) {
+        if (v < 0 || static_cast<std::size_t> (v) >= new_index.size () || new_index[v] < 0) {
+          ok = false;
+          break;
+        }
+        g.vertices.push_back (new_index[v]);
+      }
+      if (ok)
+        kept.push_back (g);
+    }
+    out.polygons.swap (kept);
+  }
+  for (const auto& f : out.polygons)
+    for (const auto v : f.vertices)
+      if (v < 0 || static_cast<std::size_t> (v) >= out.cloud->size ())
+        throw InputError (path, "a face refers to vertex " + std::to_string (v) + " beyond the " +
+                                    std::to_string (out.cloud->size ()) + " vertices");
+
+  checkDegenerate (*out.cloud, path, std::max<std::size_t> (options.min_points, options.normal_k + 1));
+
+  out.normals_from_file = normals_ok && !options.recompute_normals;
+  if (!out.normals_from_file)
+  {
+    // A range image (organized cloud) is oriented toward its sensor origin.
+    const float nan = std::numeric_limits<float>::quiet_NaN ();
+    estimateNormals (*out.cloud, options.normal_k, options.threads,
+                     raw.isOrganized () ? origin : Eigen::Vector4f (nan, nan, nan, 0.0f));
+  }
+  out.scale = computeScale (*out.cloud);
+  return out;
+}
+
+} // namespace pcl_subsym

@@ -1,0 +1,185 @@
+#include <pcl_subsym/pipeline/parameters.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace pcl_subsym
+{
+
+namespace
+{
+/** One table describes every parameter: its name, where it lives, its range and what it
+  * means. Reading, writing, validating and documenting all walk this table, so a new
+  * parameter is one line here. */
+struct Descriptor
+{
+  std::string group, key, doc;
+  enum class Kind { Int, Double, Bool } kind;
+  double min, max;
+  std::function<void* (Parameters&)> ref;
+  std::string
+  name () const
+  {
+    return group + "." + key;
+  }
+};
+
+template <typename Member>
+Descriptor
+make (const char* group, const char* key, Descriptor::Kind kind, double min, double max, const char* doc,
+      Member member)
+{
+  Descriptor d;
+  d.group = group;
+  d.key = key;
+  d.doc = doc;
+  d.kind = kind;
+  d.min = min;
+  d.max = max;
+  d.ref = [member] (Parameters& p) -> void* { return static_cast<void*> (&member (p)); };
+  return d;
+}
+
+const std::vector<Descriptor>&
+table ()
+{
+  using K = Descriptor::Kind;
+  constexpr double inf = std::numeric_limits<double>::infinity ();
+  static const std::vector<Descriptor> t = {
+      make ("general", "seed", K::Int, 0, 2147483647, "seed of every random choice (same seed, same result)",
+            [] (Parameters& p) -> int& { return p.general.seed; }),
+      make ("general", "threads", K::Int, 0, 1024, "worker threads, 0 = all cores",
+            [] (Parameters& p) -> int& { return p.general.threads; }),
+      make ("normals", "k", K::Int, 3, 1000, "neighbours for normal estimation when the file has no normals",
+            [] (Parameters& p) -> int& { return p.normals.k; }),
+      make ("normals", "recompute", K::Bool, 0, 1, "re-estimate normals even when the file has them",
+            [] (Parameters& p) -> bool& { return p.normals.recompute; }),
+      make ("curvature", "radius_spacing", K::Double, 1.5, 100,
+            "MLS quadric fit radius, in mean point spacings",
+            [] (Parameters& p) -> double& { return p.curvature.radius_spacing; }),
+      make ("creases", "threshold", K::Double, 0, inf,
+            "|kmax| threshold in units of 1/diagonal, 0 = automatic from the curvature distribution",
+            [] (Parameters& p) -> double& { return p.creases.threshold; }),
+      make ("creases", "neighbour_radius_spacing", K::Double, 1.0, 20,
+            "neighbourhood-graph radius for crease region growing and erosion, in spacings",
+            [] (Parameters& p) -> double& { return p.creases.neighbour_radius_spacing; }),
+      make ("graph", "min_edge_length_spacing", K::Double, 0, 1000,
+            "feature-graph edges shorter than this many spacings are pruned as spurs",
+            [] (Parameters& p) -> double& { return p.graph.min_edge_length_spacing; }),
+  };
+  return t;
+}
+
+json::Value
+valueOf (const Descriptor& d, const Parameters& p)
+{
+  void* ref = d.ref (const_cast<Parameters&> (p));
+  switch (d.kind) {
+  case Descriptor::Kind::Int: return json::Value (*static_cast<int*> (ref));
+  case Descriptor::Kind::Double: return json::Value (*static_cast<double*> (ref));
+  case Descriptor::Kind::Bool: return json::Value (*static_cast<bool*> (ref));
+  }
+  return json::Value ();
+}
+
+std::string
+rangeText (const Descriptor& d)
+{
+  return "[" + json::formatNumber (d.min) + ", " + (std::isinf (d.max) ? std::string ("inf") : json::formatNumber (d.max)) +
+         "]";
+}
+
+void
+checkRange (const Descriptor& d, double v)
+{
+  if (!(v >= d.min && v <= d.max))
+    throw ParameterError (d.name () + ": value " + json::formatNumber (v) + " is out of range " + rangeText (d));
+}
+} // namespace
+
+void
+Parameters::apply (const json::Value& config)
+{
+  if (!config.isObject ())
+    throw ParameterError ("the configuration must be a JSON object of groups");
+  const auto& t = table ();
+  for (const auto& group : config.members ()) {
+    bool group_known = false;
+    for (const auto& d : t)
+      group_known = group_known || d.group == group.first;
+    if (!group_known)
+      throw ParameterError ("unknown parameter group '" + group.first + "'");
+    if (!group.second.isObject ())
+      throw ParameterError (group.first + ": expected an object of parameters");
+    for (const auto& item : group.second.members ()) {
+      const Descriptor* found = nullptr;
+      for (const auto& d : t)
+        if (d.group == group.first && d.key == item.first)
+          found = &d;
+      if (!found)
+        throw ParameterError ("unknown parameter '" + group.first + "." + item.first + "'");
+      const Descriptor& d = *found;
+      const json::Value& v = item.second;
+      void* ref = d.ref (*this);
+      switch (d.kind) {
+      case Descriptor::Kind::Bool:
+        if (!v.isBool ())
+          throw ParameterError (d.name () + ": expected true or false");
+        *static_cast<bool*> (ref) = v.asBool ();
+        break;
+      case Descriptor::Kind::Int:
+        if (!v.isNumber () || std::floor (v.asNumber ()) != v.asNumber ())
+          throw ParameterError (d.name () + ": expected an integer");
+        checkRange (d, v.asNumber ());
+        *static_cast<int*> (ref) = static_cast<int> (v.asNumber ());
+        break;
+      case Descriptor::Kind::Double:
+        if (!v.isNumber ())
+          throw ParameterError (d.name () + ": expected a number");
+        checkRange (d, v.asNumber ());
+        *static_cast<double*> (ref) = v.asNumber ();
+        break;
+      }
+    }
+  }
+}
+
+void
+Parameters::loadFile (const std::string& path)
+{
+  const json::Value v = json::parseFile (path);
+  try {
+    apply (v);
+  }
+  catch (const ParameterError& e) {
+    throw ParameterError (path + ": " + e.what ());
+  }
+}
+
+json::Value
+Parameters::toJson () const
+{
+  json::Value out = json::Value::object ();
+  for (const auto& d : table ())
+    out[d.group][d.key] = valueOf (d, *this);
+  return out;
+}
+
+void
+Parameters::validate () const
+{
+  for (const auto& d : table ())
+    if (d.kind != Descriptor::Kind::Bool)
+      checkRange (d, valueOf (d, *this).asNumber ());
+}
+
+void
+Parameters::describe (
+    const std::function<void (const std::string&, const std::string&, const json::Value&)>& visit) const
+{
+  for (const auto& d : table ())
+    visit (d.name (), d.doc + (d.kind == Descriptor::Kind::Bool ? "" : ", range " + rangeText (d)), valueOf (d, *this));
+}
+
+} // namespace pcl_subsym
