@@ -82,6 +82,9 @@ if(PCL_SUBSYM_BUILD_TESTS)
   endif()
   gtest_discover_tests(pcl_subsym_tests DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  # find_package(pcl_subsym) from a downstream project against an install prefix.
+  add_test(NAME Downstream.FindPackageAndLink
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/downstream/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
 
 # ---------------------------------------------------------------- install + export

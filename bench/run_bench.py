@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""pcl_subsym benchmark harness.
+
+Makes synthetic scenes with pcl_subsym_synth at several sizes, runs the tools on them,
+and writes one JSON with, per scene and size, the per-stage wall times the tools report
+(`report.json` -> `timings_s`), the wall time of the whole process and its peak resident
+memory (from wait4's rusage, per child process, so nothing else on the machine counts).
+
+Also runs `pcl_subsym_bench_features` (bench/bench_features.cpp) when it is built: our
+features stage against PCL's NormalEstimationOMP and PrincipalCurvaturesEstimation on
+the same cloud and neighbourhood.
+
+usage: bench/run_bench.py [--build build] [--sizes 25000,100000,400000]
+                          [--scenes facade] [--out bench/results.json]
+"""
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def run(cmd):
+    """Run cmd for its side effects (making a scene); raises on failure."""
+    proc = subprocess.run(cmd, capture_output=True)
+    if proc.returncode != 0:
+        raise RuntimeError("%s failed (%d): %s" % (" ".join(cmd), proc.returncode, proc.stderr.decode()))
+
+
+def run_measured(cmd):
+    """Like run, but fork/exec ourselves so wait4 gives this child's own peak RSS."""
+    start = time.monotonic()
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        pid = os.fork()
+        if pid == 0:
+            os.dup2(out.fileno(), 1)
+            os.dup2(err.fileno(), 2)
+            try:
+                os.execv(cmd[0], cmd)
+            finally:
+                os._exit(127)
+        _, status, usage = os.wait4(pid, 0)
+        wall = time.monotonic() - start
+        out.seek(0)
+        err.seek(0)
+        code = os.waitstatus_to_exitcode(status)
+        if code != 0:
+            raise RuntimeError("%s failed (%d): %s" % (" ".join(cmd), code, err.read().decode()))
+        return wall, usage.ru_maxrss / 1024.0, out.read().decode()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--sizes", default="25000,100000,400000")
+    ap.add_argument("--scenes", default="facade")
+    ap.add_argument("--out", default="bench/results.json")
+    ap.add_argument("--seed", default="1")
+    args = ap.parse_args()
+
+    bindir = os.path.join(args.build, "bin")
+    synth = os.path.join(bindir, "pcl_subsym_synth")
+    tools = [t for t in ("pcl_subsym_features", "pcl_subsym_detect") if os.path.exists(os.path.join(bindir, t))]
+    result = {
+        "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "runs": [],
+    }
+    with tempfile.TemporaryDirectory(prefix="pcl_subsym_bench_") as tmp:
+        for scene in args.scenes.split(","):
+            for n in [int(s) for s in args.sizes.split(",")]:
+                cloud = os.path.join(tmp, "%s_%d.pcd" % (scene, n))
+                run([synth, "--scene", scene, "-o", cloud, "--truth", cloud[:-4] + "_truth",
+                     "--points", str(n), "--seed", args.seed])
+                for tool in tools:
+                    outdir = os.path.join(tmp, "%s_%s_%d" % (tool, scene, n))
+                    wall, rss, _ = run_measured([os.path.join(bindir, tool), cloud, "-o", outdir])
+                    entry = {"tool": tool, "scene": scene, "points": n, "wall_s": round(wall, 4),
+                             "peak_rss_mib": round(rss, 1)}
+                    report = os.path.join(outdir, "report.json")
+                    if os.path.exists(report):
+                        with open(report) as f:
+                            entry["timings_s"] = json.load(f).get("timings_s", {})
+                    result["runs"].append(entry)
+                    print("%-22s %-9s %7d pts  %7.2f s  %7.1f MiB  %s" % (
+                        tool, scene, n, wall, rss, json.dumps(entry.get("timings_s", {}))), flush=True)
+                feat = os.path.join(bindir, "pcl_subsym_bench_features")
+                if os.path.exists(feat):
+                    wall, rss, out = run_measured([feat, cloud])
+                    entry = {"tool": "pcl_subsym_bench_features", "scene": scene, "points": n,
+                             "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
+                    entry.update(json.loads(out))
+                    result["runs"].append(entry)
+                    print("%-22s %-9s %7d pts  %s" % ("bench_features", scene, n, out.strip()), flush=True)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=2)
+        f.write("\n")
+    print("wrote", args.out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
