@@ -1,0 +1,289 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Analytic test shapes, sampled near-uniformly with exact normals, for the tests of every
+ * stage: sphere (Fibonacci sampling), cylinder, saddle patch, wavy height field, cube;
+ * plus deterministic Gaussian noise, rigid transforms, and the exact principal curvatures
+ * of a height field (signed like pcl_subsym::SignedCurvature).
+ *
+ * Everything is deterministic across platforms: the random numbers come from
+ * std::mt19937_64 (specified bit for bit by the standard) through our own uniform and
+ * Box–Muller transforms, never through std::*_distribution.
+ */
+#pragma once
+
+#include <pcl/common/transforms.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace pcl_subsym
+{
+namespace test
+{
+
+using ShapeCloud = pcl::PointCloud<pcl::PointNormal>;
+
+constexpr double kPi = 3.14159265358979323846;
+
+/** \brief Deterministic random numbers (same seed, same sequence, on every platform). */
+class Rng
+{
+public:
+  explicit Rng (std::uint64_t seed) : engine_ (seed) {}
+
+  /** \return a uniform double in [0, 1). */
+  double
+  uniform ()
+  {
+    return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53);
+  }
+
+  /** \return a standard normal double (Box–Muller, both values used). */
+  double
+  gaussian ()
+  {
+    if (has_spare_)
+    {
+      has_spare_ = false;
+      return (spare_);
+    }
+    double u1 = uniform ();
+    while (u1 <= 0.0)
+      u1 = uniform ();
+    const double u2 = uniform ();
+    const double mag = std::sqrt (-2.0 * std::log (u1));
+    spare_ = mag * std::sin (2.0 * kPi * u2);
+    has_spare_ = true;
+    return (mag * std::cos (2.0 * kPi * u2));
+  }
+
+private:
+  std::mt19937_64 engine_;
+  double spare_ = 0.0;
+  bool has_spare_ = false;
+};
+
+/** \brief Appends a point with its normal (the normal is normalised). */
+inline void
+addPoint (ShapeCloud &cloud, const Eigen::Vector3d &p, const Eigen::Vector3d &n)
+{
+  pcl::PointNormal pt;
+  pt.getVector3fMap () = p.cast<float> ();
+  pt.getNormalVector3fMap () = n.normalized ().cast<float> ();
+  pt.curvature = 0.0f;
+  cloud.push_back (pt);
+}
+
+/** \brief Sphere of the given radius and centre, n points by Fibonacci (golden-angle)
+  * sampling, exact normals, outward or inward. */
+inline ShapeCloud::Ptr
+makeSphere (std::size_t n, double radius, bool outward = true,
+            const Eigen::Vector3d &center = Eigen::Vector3d::Zero ())
+{
+  ShapeCloud::Ptr cloud (new ShapeCloud);
+  cloud->reserve (n);
+  const double golden_angle = kPi * (3.0 - std::sqrt (5.0));
+  for (std::size_t i = 0; i < n; ++i)
+  {
+    const double z = 1.0 - (2.0 * static_cast<double> (i) + 1.0) / static_cast<double> (n);
+    const double rho = std::sqrt (std::max (0.0, 1.0 - z * z));
+    const double phi = golden_angle * static_cast<double> (i);
+    const Eigen::Vector3d dir (rho * std::cos (phi), rho * std::sin (phi), z);
+    addPoint (*cloud, center + radius * dir, outward ? dir : Eigen::Vector3d (-dir));
+  }
+  return (cloud);
+}
+
+/** \brief Open cylinder around the z axis, z in [-height/2, height/2], rings `spacing`
+  * apart with points about `spacing` apart along each ring (alternate rings shifted by half
+  * a step), exact outward (or inward) normals. */
+inline ShapeCloud::Ptr
+makeCylinder (double radius, double height, double spacing, bool outward = true)
+{
+  ShapeCloud::Ptr cloud (new ShapeCloud);
+  const int rings = std::max (1, static_cast<int> (std::lround (height / spacing))) + 1;
+  const int per_ring = std::max (3, static_cast<int> (std::lround (2.0 * kPi * radius / spacing)));
+  for (int i = 0; i < rings; ++i)
+  {
+    const double z = -0.5 * height + height * i / (rings - 1);
+    const double shift = (i % 2) ? 0.5 : 0.0;
+    for (int j = 0; j < per_ring; ++j)
+    {
+      const double phi = 2.0 * kPi * (j + shift) / per_ring;
+      const Eigen::Vector3d radial (std::cos (phi), std::sin (phi), 0.0);
+      addPoint (*cloud, radius * radial + Eigen::Vector3d (0, 0, z),
+                outward ? radial : Eigen::Vector3d (-radial));
+    }
+  }
+  return (cloud);
+}
+
+/** \brief A height field z = f(x, y) with its first and second derivatives. */
+struct HeightField
+{
+  double f, fx, fy, fxx, fxy, fyy;
+};
+
+/** \brief Samples z = eval(x, y).f on a regular grid over [-half_extent, half_extent]² with
+  * the given spacing (grid point (0, 0) included), upward normals (-fx, -fy, 1). */
+template <typename Eval> inline ShapeCloud::Ptr
+makeHeightField (double half_extent, double spacing, const Eval &eval)
+{
+  ShapeCloud::Ptr cloud (new ShapeCloud);
+  const int m = static_cast<int> (std::floor (half_extent / spacing + 1e-9));
+  for (int i = -m; i <= m; ++i)
+    for (int j = -m; j <= m; ++j)
+    {
+      const double x = i * spacing, y = j * spacing;
+      const HeightField h = eval (x, y);
+      addPoint (*cloud, Eigen::Vector3d (x, y, h.f), Eigen::Vector3d (-h.fx, -h.fy, 1.0));
+    }
+  return (cloud);
+}
+
+/** \brief The saddle z = (x² - y²) / 2; at the origin, with normal (0, 0, 1), the signed
+  * principal curvatures are -1 along x (bends towards the normal) and +1 along y. */
+inline HeightField
+saddle (double x, double y)
+{
+  return {0.5 * (x * x - y * y), x, -y, 1.0, 0.0, -1.0};
+}
+
+/** \brief Grid sample of the saddle z = (x² - y²) / 2, upward normals. */
+inline ShapeCloud::Ptr
+makeSaddle (double half_extent, double spacing)
+{
+  return (makeHeightField (half_extent, spacing, saddle));
+}
+
+/** \brief A wavy height field z = A sin(2πx/λ) cos(2πy/λ) (ridges, valleys and saddles). */
+struct WavyField
+{
+  double amplitude, wavelength;
+  HeightField
+  operator() (double x, double y) const
+  {
+    const double k = 2.0 * kPi / wavelength;
+    const double sx = std::sin (k * x), cx = std::cos (k * x);
+    const double sy = std::sin (k * y), cy = std::cos (k * y);
+    const double a = amplitude;
+    return {a * sx * cy, a * k * cx * cy, -a * k * sx * sy, -a * k * k * sx * cy,
+            -a * k * k * cx * sy, -a * k * k * sx * cy};
+  }
+};
+
+/** \brief Exact signed principal curvatures of a height field at a point, with the upward
+  * normal (-fx, -fy, 1) and the sign of pcl_subsym::SignedCurvature (bending away from the
+  * normal is positive): kmax of largest magnitude, kmin the other, dir the unit 3D
+  * direction of kmax. */
+inline void
+exactHeightFieldCurvature (const HeightField &h, double &kmax, double &kmin, Eigen::Vector3d &dir)
+{
+  const double w = std::sqrt (1.0 + h.fx * h.fx + h.fy * h.fy);
+  Eigen::Matrix2d I, II;
+  I << 1.0 + h.fx * h.fx, h.fx * h.fy, h.fx * h.fy, 1.0 + h.fy * h.fy;
+  II << h.fxx / w, h.fxy / w, h.fxy / w, h.fyy / w;
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix2d> es (II, I);
+  const double k0 = -es.eigenvalues ()[0], k1 = -es.eigenvalues ()[1];
+  const int imax = (std::abs (k0) >= std::abs (k1)) ? 0 : 1;
+  kmax = imax == 0 ? k0 : k1;
+  kmin = imax == 0 ? k1 : k0;
+  const Eigen::Vector2d y = es.eigenvectors ().col (imax);
+  dir = Eigen::Vector3d (y[0], y[1], y[0] * h.fx + y[1] * h.fy).normalized ();
+}
+
+/** \brief Surface of the axis-aligned cube [-side/2, side/2]³, each face a regular grid of
+  * cells `spacing` wide sampled at the cell centres (no point on an edge, none twice), exact
+  * outward face normals. */
+inline ShapeCloud::Ptr
+makeCube (double side, double spacing)
+{
+  ShapeCloud::Ptr cloud (new ShapeCloud);
+  const int m = std::max (1, static_cast<int> (std::lround (side / spacing)));
+  const double step = side / m;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int sign = -1; sign <= 1; sign += 2)
+    {
+      Eigen::Vector3d n = Eigen::Vector3d::Zero ();
+      n[axis] = sign;
+      const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+      for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j)
+        {
+          Eigen::Vector3d p;
+          p[axis] = 0.5 * side * sign;
+          p[a1] = -0.5 * side + (i + 0.5) * step;
+          p[a2] = -0.5 * side + (j + 0.5) * step;
+          addPoint (*cloud, p, n);
+        }
+    }
+  return (cloud);
+}
+
+/** \brief Longest side of the axis-aligned bounding box of the finite points. */
+inline double
+bboxLongestSide (const ShapeCloud &cloud)
+{
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::max ());
+  Eigen::Vector3d hi = -lo;
+  for (const auto &p : cloud)
+  {
+    if (!std::isfinite (p.x) || !std::isfinite (p.y) || !std::isfinite (p.z))
+      continue;
+    lo = lo.cwiseMin (p.getVector3fMap ().cast<double> ());
+    hi = hi.cwiseMax (p.getVector3fMap ().cast<double> ());
+  }
+  return ((hi - lo).maxCoeff ());
+}
+
+/** \brief Moves every position by isotropic Gaussian noise of standard deviation sigma
+  * (normals untouched, i.e. they stay the exact normals of the clean surface). */
+inline void
+addGaussianNoise (ShapeCloud &cloud, double sigma, std::uint64_t seed)
+{
+  Rng rng (seed);
+  for (auto &p : cloud)
+  {
+    p.x += static_cast<float> (sigma * rng.gaussian ());
+    p.y += static_cast<float> (sigma * rng.gaussian ());
+    p.z += static_cast<float> (sigma * rng.gaussian ());
+  }
+}
+
+/** \brief Applies a rigid (or similarity) transform to positions and normals. */
+inline ShapeCloud::Ptr
+transformed (const ShapeCloud &cloud, const Eigen::Affine3d &t)
+{
+  ShapeCloud::Ptr out (new ShapeCloud);
+  pcl::transformPointCloudWithNormals (cloud, *out, t.cast<float> ());
+  // transformPointCloudWithNormals rotates normals with the linear part: renormalise so a
+  // similarity transform keeps unit normals.
+  for (auto &p : *out)
+    p.getNormalVector3fMap ().normalize ();
+  return (out);
+}
+
+/** \brief The q-quantile (0..1) of the values (copied, nth_element). */
+inline double
+quantile (std::vector<double> values, double q)
+{
+  if (values.empty ())
+    return (std::numeric_limits<double>::quiet_NaN ());
+  const std::size_t k = std::min (values.size () - 1,
+                                  static_cast<std::size_t> (q * static_cast<double> (values.size () - 1) + 0.5));
+  std::nth_element (values.begin (), values.begin () + static_cast<std::ptrdiff_t> (k), values.end ());
+  return (values[k]);
+}
+
+} // namespace test
+} // namespace pcl_subsym
