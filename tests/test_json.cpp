@@ -34,6 +34,14 @@ TEST (Json, RoundTripKeepsOrderTypesAndExactDoubles)
   }
 }
 
+TEST (Json, IntegersPrintAsIntegers)
+{
+  EXPECT_EQ (Value (100000).dump (), "100000");
+  EXPECT_EQ (Value (-3.0).dump (), "-3");
+  EXPECT_EQ (Value (2.5).dump (), "2.5");
+  EXPECT_EQ (Value (1e20).dump (), "1e+20");
+}
+
 TEST (Json, NonFiniteNumbersBecomeNull)
 {
   Value v = Value::array ();

@@ -476,6 +476,12 @@ formatNumber (double d)
   if (d == 0.0)
     return "0"; // also for -0
   char buf[64];
+  // Integral values print as integers (to_chars would write 100000 as 1e+05, which
+  // readers such as Python's json take for a float).
+  if (std::abs (d) < 1e15 && std::floor (d) == d) {
+    const auto res = std::to_chars (buf, buf + sizeof buf, static_cast<long long> (d));
+    return std::string (buf, res.ptr);
+  }
   const auto res = std::to_chars (buf, buf + sizeof buf, d);
   return std::string (buf, res.ptr);
 }
