@@ -1,0 +1,387 @@
+/*
+ * pcl_subsym_render INPUT -o OUT.png [--color-by FIELD] [--graph graph.json] [--view V]
+ *                   [--size WxH] [--point-size PX]
+ *
+ * Headless pictures of clouds and feature graphs: a small software splat renderer
+ * (z-buffered, orthographic) written to PNG with VTK's vtkPNGWriter. No display, no X
+ * server, no OpenGL: pcl::visualization needs a window, CI machines have none.
+ */
+#include "tool_common.h"
+
+#include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/io/json.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/PolygonMesh.h>
+#include <pcl/common/io.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkPNGWriter.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <map>
+
+using namespace pcl_subsym;
+
+namespace
+{
+
+using Rgb = std::array<unsigned char, 3>;
+
+/** A categorical palette that keeps neighbouring ids apart (golden-angle hues). */
+Rgb
+categorical (long id)
+{
+  if (id <= 0)
+    return {170, 170, 170};
+  const double h = std::fmod (static_cast<double> (id) * 0.618033988749895, 1.0) * 6.0;
+  const double s = 0.75, v = 0.95;
+  const int i = static_cast<int> (h);
+  const double f = h - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  double r = v, g = t, b = p;
+  switch (i % 6) {
+  case 0: r = v; g = t; b = p; break;
+  case 1: r = q; g = v; b = p; break;
+  case 2: r = p; g = v; b = t; break;
+  case 3: r = p; g = q; b = v; break;
+  case 4: r = t; g = p; b = v; break;
+  default: r = v; g = p; b = q; break;
+  }
+  return {static_cast<unsigned char> (255 * r), static_cast<unsigned char> (255 * g),
+          static_cast<unsigned char> (255 * b)};
+}
+
+/** Diverging map for signed values in [-1, 1]: blue (negative), white, yellow (positive),
+  * the paper's Figure 1b colours. */
+Rgb
+diverging (double t)
+{
+  t = std::max (-1.0, std::min (1.0, t));
+  const Rgb white {235, 235, 235}, neg {40, 80, 220}, pos {240, 200, 20};
+  const Rgb& end = t < 0 ? neg : pos;
+  const double a = std::abs (t);
+  Rgb c;
+  for (int k = 0; k < 3; ++k)
+    c[k] = static_cast<unsigned char> ((1 - a) * white[k] + a * end[k]);
+  return c;
+}
+
+struct Scene
+{
+  std::vector<Eigen::Vector3f> points;
+  std::vector<Eigen::Vector3f> normals; // empty when the file has none
+  std::vector<Rgb> colours;
+};
+
+float
+fieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i)
+{
+  const std::uint8_t* p = blob.data.data () + i * blob.point_step + f.offset;
+  switch (f.datatype) {
+  case pcl::PCLPointField::INT8: return static_cast<float> (*reinterpret_cast<const std::int8_t*> (p));
+  case pcl::PCLPointField::UINT8: return static_cast<float> (*p);
+  case pcl::PCLPointField::INT16: return static_cast<float> (*reinterpret_cast<const std::int16_t*> (p));
+  case pcl::PCLPointField::UINT16: return static_cast<float> (*reinterpret_cast<const std::uint16_t*> (p));
+  case pcl::PCLPointField::INT32: return static_cast<float> (*reinterpret_cast<const std::int32_t*> (p));
+  case pcl::PCLPointField::UINT32: return static_cast<float> (*reinterpret_cast<const std::uint32_t*> (p));
+  case pcl::PCLPointField::FLOAT32: return *reinterpret_cast<const float*> (p);
+  case pcl::PCLPointField::FLOAT64: return static_cast<float> (*reinterpret_cast<const double*> (p));
+  default: return std::numeric_limits<float>::quiet_NaN ();
+  }
+}
+
+const pcl::PCLPointField*
+findField (const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  for (const auto& f : blob.fields)
+    if (f.name == name)
+      return &f;
+  return nullptr;
+}
+
+Scene
+loadScene (const std::string& path, const std::string& colour_by)
+{
+  std::error_code ec;
+  if (!std::filesystem::exists (path, ec))
+    throw InputError (path, "no such file");
+  pcl::PCLPointCloud2 blob;
+  const std::string ext = std::filesystem::path (path).extension ().string ();
+  int rc = -1;
+  if (ext == ".pcd")
+    rc = pcl::io::loadPCDFile (path, blob);
+  else if (ext == ".ply") {
+    pcl::PolygonMesh mesh;
+    rc = pcl::io::loadPLYFile (path, mesh);
+    blob = mesh.cloud;
+  }
+  else
+    throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd or .ply)");
+  if (rc < 0)
+    throw InputError (path, "unreadable point cloud file");
+  const auto *fx = findField (blob, "x"), *fy = findField (blob, "y"), *fz = findField (blob, "z");
+  if (!fx || !fy || !fz)
+    throw InputError (path, "the file has no x, y, z point fields");
+  const auto *nx = findField (blob, "normal_x"), *ny = findField (blob, "normal_y"),
+             *nz = findField (blob, "normal_z");
+
+  const pcl::PCLPointField* cf = nullptr;
+  std::string mode = colour_by;
+  if (mode == "auto") {
+    for (const char* name : {"label", "instance", "kind", "kmax", "rgb", "rgba"})
+      if (findField (blob, name)) {
+        mode = name;
+        break;
+      }
+    if (mode == "auto")
+      mode = "shade";
+  }
+  if (mode != "shade" && mode != "height") {
+    cf = findField (blob, mode);
+    if (!cf)
+      throw tools::UsageError ("--color-by " + mode + ": " + path + " has no field '" + mode + "'");
+  }
+
+  const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
+  Scene s;
+  std::vector<float> values;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f p (fieldValue (blob, *fx, i), fieldValue (blob, *fy, i), fieldValue (blob, *fz, i));
+    if (!p.allFinite ())
+      continue;
+    s.points.push_back (p);
+    if (nx && ny && nz)
+      s.normals.emplace_back (fieldValue (blob, *nx, i), fieldValue (blob, *ny, i), fieldValue (blob, *nz, i));
+    values.push_back (cf ? fieldValue (blob, *cf, i) : 0.0f);
+    if (cf && (mode == "rgb" || mode == "rgba")) {
+      std::uint32_t packed;
+      std::memcpy (&packed, blob.data.data () + i * blob.point_step + cf->offset, 4);
+      s.colours.push_back ({static_cast<unsigned char> ((packed >> 16) & 255),
+                            static_cast<unsigned char> ((packed >> 8) & 255),
+                            static_cast<unsigned char> (packed & 255)});
+    }
+  }
+  if (s.points.empty ())
+    throw InputError (path, "no finite points to render");
+  if (!s.colours.empty ())
+    return s;
+
+  if (mode == "shade" || mode == "height") {
+    s.colours.assign (s.points.size (), {200, 200, 200});
+    return s;
+  }
+  if (mode == "label" || mode == "instance" || mode == "edge" || mode == "group") {
+    for (const float v : values)
+      s.colours.push_back (categorical (std::isfinite (v) ? static_cast<long> (v) + (mode == "group" || mode == "edge" ? 1 : 0) : 0));
+    return s;
+  }
+  // Signed scalar: scale by the 95th percentile of |value|.
+  std::vector<float> mags;
+  for (const float v : values)
+    if (std::isfinite (v))
+      mags.push_back (std::abs (v));
+  float scale = 1.0f;
+  if (!mags.empty ()) {
+    std::nth_element (mags.begin (), mags.begin () + mags.size () * 95 / 100, mags.end ());
+    scale = std::max (mags[mags.size () * 95 / 100], 1e-30f);
+  }
+  for (const float v : values)
+    s.colours.push_back (std::isfinite (v) ? diverging (v / scale) : Rgb {255, 0, 255});
+  return s;
+}
+
+/** Orthographic view: rows of the rotation map world to (right, up, toward viewer). */
+Eigen::Matrix3f
+viewRotation (const std::string& view)
+{
+  Eigen::Matrix3f r;
+  if (view == "x" || view == "+x") // look along -x: right = y... viewer on +x side
+    r << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+  else if (view == "-x")
+    r << 0, -1, 0, 0, 0, 1, -1, 0, 0;
+  else if (view == "y" || view == "+y")
+    r << -1, 0, 0, 0, 0, 1, 0, 1, 0;
+  else if (view == "-y")
+    r << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  else if (view == "z" || view == "+z")
+    r << 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  else if (view == "-z")
+    r << -1, 0, 0, 0, 1, 0, 0, 0, -1;
+  else if (view == "iso") {
+    const Eigen::Vector3f toward = Eigen::Vector3f (1, -1.2f, 1.4f).normalized ();
+    const Eigen::Vector3f right = Eigen::Vector3f::UnitZ ().cross (toward).normalized ();
+    const Eigen::Vector3f up = toward.cross (right);
+    r.row (0) = right;
+    r.row (1) = up;
+    r.row (2) = toward;
+  }
+  else
+    throw tools::UsageError ("--view " + view + ": expected x, -x, y, -y, z, -z or iso");
+  return r;
+}
+
+struct Canvas
+{
+  int w, h;
+  std::vector<unsigned char> rgb;
+  std::vector<float> depth;
+  Canvas (int w_, int h_) : w (w_), h (h_), rgb (static_cast<std::size_t> (w_) * h_ * 3, 255),
+                            depth (static_cast<std::size_t> (w_) * h_, -std::numeric_limits<float>::infinity ()) {}
+  void
+  put (int x, int y, float z, const Rgb& c, bool on_top = false)
+  {
+    if (x < 0 || y < 0 || x >= w || y >= h)
+      return;
+    const std::size_t i = static_cast<std::size_t> (y) * w + x;
+    if (!on_top && z < depth[i])
+      return;
+    depth[i] = on_top ? std::numeric_limits<float>::infinity () : z;
+    std::copy (c.begin (), c.end (), rgb.begin () + 3 * i);
+  }
+};
+
+void
+writePng (const Canvas& c, const std::string& path)
+{
+  vtkNew<vtkImageData> image;
+  image->SetDimensions (c.w, c.h, 1);
+  image->AllocateScalars (VTK_UNSIGNED_CHAR, 3);
+  auto* dst = static_cast<unsigned char*> (image->GetScalarPointer ());
+  // VTK images start at the bottom row.
+  for (int y = 0; y < c.h; ++y)
+    std::copy (c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - 1 - y) * c.w,
+               c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - y) * c.w, dst + 3 * static_cast<std::size_t> (y) * c.w);
+  vtkNew<vtkPNGWriter> writer;
+  writer->SetFileName (path.c_str ());
+  writer->SetInputData (image);
+  writer->Write ();
+  if (writer->GetErrorCode () != 0)
+    throw std::runtime_error ("cannot write " + path);
+}
+
+} // namespace
+
+int
+main (int argc, char** argv)
+{
+  return tools::runTool ([&] {
+    tools::ArgParser args ("pcl_subsym_render", "INPUT -o OUT.png [options]",
+                           "Render a point cloud (PCD or PLY) to a PNG, headless: orthographic, z-buffered splats,\n"
+                           "coloured by a field, optionally with a feature graph (graph.json) drawn on top.\n"
+                           "Colour modes: label/instance/group/edge (categorical), kind/kmax/any scalar (blue\n"
+                           "negative, yellow positive), rgb, shade (grey with normal shading).");
+    args.addOption ("-o,--output", "OUT.png", "the picture to write");
+    args.addOption ("--color-by", "FIELD", "field that colours the points", "auto: label, instance, kind, kmax, rgb, else shade");
+    args.addOption ("--graph", "graph.json", "feature graph to draw on top (edges as lines, nodes as dots)");
+    args.addOption ("--view", "V", "view direction: x, -x, y, -y, z, -z, iso", "z");
+    args.addOption ("--size", "WxH", "image size in pixels", "1200x900");
+    args.addOption ("--point-size", "PX", "splat radius in pixels", "auto");
+    args.setPositionals ("INPUT", 1, 1);
+    if (!args.parse (argc, argv))
+      return 0;
+    if (!args.has ("output"))
+      throw tools::UsageError ("missing -o OUT.png");
+    const std::string input = args.positionals ()[0], output = args.get ("output");
+    if (std::filesystem::path (output).extension () != ".png")
+      throw tools::UsageError (output + ": the output must end in .png");
+    int w = 1200, h = 900;
+    if (args.has ("size") && std::sscanf (args.get ("size").c_str (), "%dx%d", &w, &h) != 2)
+      throw tools::UsageError ("--size " + args.get ("size") + ": expected WxH");
+    if (w < 16 || h < 16 || w > 8192 || h > 8192)
+      throw tools::UsageError ("--size: width and height must be in [16, 8192]");
+
+    const Scene scene = loadScene (input, args.get ("color-by", "auto"));
+    const Eigen::Matrix3f rot = viewRotation (args.get ("view", "z"));
+    json::Value graph;
+    if (args.has ("graph"))
+      graph = json::parseFile (args.get ("graph"));
+
+    // Fit the projected bounding box into the canvas with a margin.
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant (std::numeric_limits<float>::infinity ()), hi = -lo;
+    for (const auto& p : scene.points) {
+      const Eigen::Vector3f q = rot * p;
+      lo = lo.cwiseMin (q);
+      hi = hi.cwiseMax (q);
+    }
+    const float margin = 0.04f;
+    const float scale = std::min ((1 - 2 * margin) * w / std::max (hi.x () - lo.x (), 1e-30f),
+                                  (1 - 2 * margin) * h / std::max (hi.y () - lo.y (), 1e-30f));
+    const Eigen::Vector2f offset (0.5f * w - scale * 0.5f * (lo.x () + hi.x ()), 0.5f * h - scale * 0.5f * (lo.y () + hi.y ()));
+    auto project = [&] (const Eigen::Vector3f& p) {
+      const Eigen::Vector3f q = rot * p;
+      return Eigen::Vector3f (offset.x () + scale * q.x (), h - 1 - (offset.y () + scale * q.y ()), q.z ());
+    };
+    // Splat radius from the density: about the mean spacing in pixels.
+    const double area_px = static_cast<double> (scale) * scale * std::max (hi.x () - lo.x (), 1e-30f) * std::max (hi.y () - lo.y (), 1e-30f);
+    int radius = static_cast<int> (std::ceil (0.8 * std::sqrt (area_px / scene.points.size ())));
+    radius = std::max (1, std::min (radius, 6));
+    if (args.has ("point-size"))
+      radius = static_cast<int> (args.getInt ("point-size", radius));
+
+    Canvas canvas (w, h);
+    const Eigen::Vector3f light = Eigen::Vector3f (0.3f, 0.5f, 1.0f).normalized ();
+    for (std::size_t i = 0; i < scene.points.size (); ++i) {
+      const Eigen::Vector3f q = project (scene.points[i]);
+      Rgb c = scene.colours[i];
+      if (!scene.normals.empty ()) {
+        const Eigen::Vector3f n = rot * scene.normals[i];
+        const float shade = 0.45f + 0.55f * std::abs (n.normalized ().dot (light));
+        if (std::isfinite (shade))
+          for (auto& ch : c)
+            ch = static_cast<unsigned char> (ch * shade);
+      }
+      const int cx = static_cast<int> (std::lround (q.x ())), cy = static_cast<int> (std::lround (q.y ()));
+      for (int dy = -radius + 1; dy < radius; ++dy)
+        for (int dx = -radius + 1; dx < radius; ++dx)
+          if (dx * dx + dy * dy < radius * radius)
+            canvas.put (cx + dx, cy + dy, q.z (), c);
+    }
+    if (!graph.isNull ()) {
+      // Edges: ridges dark red, valleys dark blue (by the sign of the mean curvature);
+      // nodes: black dots.
+      const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
+        const int steps = static_cast<int> (std::ceil ((b - a).head<2> ().norm ())) + 1;
+        for (int s = 0; s <= steps; ++s) {
+          const Eigen::Vector3f p = a + (b - a) * (static_cast<float> (s) / steps);
+          for (int d = -1; d <= 1; ++d) {
+            canvas.put (static_cast<int> (std::lround (p.x ())) + d, static_cast<int> (std::lround (p.y ())), 0, c, true);
+            canvas.put (static_cast<int> (std::lround (p.x ())), static_cast<int> (std::lround (p.y ())) + d, 0, c, true);
+          }
+        }
+      };
+      for (const auto& e : graph.at ("edges").elements ()) {
+        const Rgb c = e.at ("curvature").isNumber () && e.at ("curvature").asNumber () < 0 ? Rgb {20, 40, 160} : Rgb {170, 20, 20};
+        const auto& poly = e.at ("polyline").elements ();
+        for (std::size_t k = 1; k < poly.size (); ++k) {
+          const Eigen::Vector3f a (poly[k - 1][0].asNumber (), poly[k - 1][1].asNumber (), poly[k - 1][2].asNumber ());
+          const Eigen::Vector3f b (poly[k][0].asNumber (), poly[k][1].asNumber (), poly[k][2].asNumber ());
+          line (project (a), project (b), c);
+        }
+      }
+      for (const auto& nd : graph.at ("nodes").elements ()) {
+        const auto& pos = nd.at ("position");
+        const Eigen::Vector3f q = project (Eigen::Vector3f (pos[0].asNumber (), pos[1].asNumber (), pos[2].asNumber ()));
+        for (int dy = -3; dy <= 3; ++dy)
+          for (int dx = -3; dx <= 3; ++dx)
+            if (dx * dx + dy * dy <= 9)
+              canvas.put (static_cast<int> (std::lround (q.x ())) + dx, static_cast<int> (std::lround (q.y ())) + dy, 0,
+                          {0, 0, 0}, true);
+      }
+    }
+
+    tools::OutputFiles out;
+    writePng (canvas, out.path (output));
+    out.commit ();
+    std::cout << "pcl_subsym_render: wrote " << output << " (" << w << "x" << h << ", " << scene.points.size ()
+              << " points" << (graph.isNull () ? "" : ", graph") << ")" << std::endl;
+    return 0;
+  });
+}
