@@ -321,7 +321,7 @@ main (int argc, char** argv)
     };
     // Splat radius from the density: about the mean spacing in pixels.
     const double area_px = static_cast<double> (scale) * scale * std::max (hi.x () - lo.x (), 1e-30f) * std::max (hi.y () - lo.y (), 1e-30f);
-    int radius = static_cast<int> (std::ceil (0.8 * std::sqrt (area_px / scene.points.size ())));
+    int radius = static_cast<int> (std::lround (0.8 * std::sqrt (area_px / scene.points.size ())));
     radius = std::max (1, std::min (radius, 6));
     if (args.has ("point-size"))
       radius = static_cast<int> (args.getInt ("point-size", radius));
@@ -339,9 +339,9 @@ main (int argc, char** argv)
             ch = static_cast<unsigned char> (ch * shade);
       }
       const int cx = static_cast<int> (std::lround (q.x ())), cy = static_cast<int> (std::lround (q.y ()));
-      for (int dy = -radius + 1; dy < radius; ++dy)
-        for (int dx = -radius + 1; dx < radius; ++dx)
-          if (dx * dx + dy * dy < radius * radius)
+      for (int dy = -radius; dy <= radius; ++dy)
+        for (int dx = -radius; dx <= radius; ++dx)
+          if (dx * dx + dy * dy <= radius * radius)
             canvas.put (cx + dx, cy + dy, q.z (), c);
     }
     if (!graph.isNull ()) {
