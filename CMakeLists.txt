@@ -60,6 +60,18 @@ if(PCL_SUBSYM_BUILD_TOOLS)
   endforeach()
 endif()
 
+# ---------------------------------------------------------------- benchmarks
+option(PCL_SUBSYM_BUILD_BENCH "Build the benchmark programs under bench/" ON)
+if(PCL_SUBSYM_BUILD_BENCH)
+  file(GLOB PCL_SUBSYM_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.cpp)
+  foreach(src ${PCL_SUBSYM_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(pcl_subsym_${name} ${src})
+    target_link_libraries(pcl_subsym_${name} PRIVATE pcl_subsym)
+    set_target_properties(pcl_subsym_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  endforeach()
+endif()
+
 # ---------------------------------------------------------------- tests
 if(PCL_SUBSYM_BUILD_TESTS)
   enable_testing()
