@@ -64,9 +64,9 @@ table ()
       make ("creases", "neighbour_radius_spacing", K::Double, 1.0, 20,
             "neighbourhood-graph radius for crease region growing and erosion, in spacings",
             [] (Parameters& p) -> double& { return p.creases.neighbour_radius_spacing; }),
-      make ("graph", "min_edge_length_spacing", K::Double, 0, 1000,
-            "feature-graph edges shorter than this many spacings are pruned as spurs",
-            [] (Parameters& p) -> double& { return p.graph.min_edge_length_spacing; }),
+      make ("graph", "min_edge_length_radii", K::Double, 0.5, 100,
+            "spur edges shorter than this many crease-graph radii are pruned, short edges between crossings contracted",
+            [] (Parameters& p) -> double& { return p.graph.min_edge_length_radii; }),
   };
   return t;
 }

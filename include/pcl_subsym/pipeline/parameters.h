@@ -78,15 +78,19 @@ struct Parameters
     /** \brief |kmax| threshold in units of 1/diagonal; 0 = automatic from the
       * curvature distribution. */
     double threshold = 0.0;
-    /** \brief Neighbourhood-graph radius for region growing and erosion, in spacings. */
-    double neighbour_radius_spacing = 2.0;
+    /** \brief Neighbourhood-graph radius for region growing and erosion, in mean
+      * nearest-neighbour spacings. 2.7 is about two grid spacings of an evenly sampled
+      * surface (~12 neighbours); thinning breaks lines below ~2. */
+    double neighbour_radius_spacing = 2.7;
   } creases;
 
   /** \brief Stage 4: feature graph. */
   struct Graph
   {
-    /** \brief Edges shorter than this (in spacings) are pruned as spurs. */
-    double min_edge_length_spacing = 3.0;
+    /** \brief Spur edges shorter than this many crease-graph radii
+      * (creases.neighbour_radius_spacing x spacing) are pruned, short edges between
+      * crossings contracted. */
+    double min_edge_length_radii = 2.0;
   } graph;
 
   /** \brief Read a configuration file and apply it on top of the current values.

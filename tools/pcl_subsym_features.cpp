@@ -1,0 +1,116 @@
+/*
+ * pcl_subsym_features INPUT -o OUTDIR [--config F] [-v]
+ *
+ * Stages 2–4 alone (signed curvature, crease lines, feature graph), for inspection and
+ * for PCL users who want only the crease graph. Writes curvature.pcd, creases.pcd,
+ * graph.json and graph.ply (SPEC.md).
+ */
+#include "tool_common.h"
+
+#include <pcl_subsym/pipeline/pipeline.h>
+
+#include <pcl/console/time.h>
+#include <pcl/io/pcd_io.h>
+
+#include <iostream>
+#include <limits>
+
+using namespace pcl_subsym;
+
+namespace
+{
+
+/** One row per input point, in input order; rows of dropped points are NaN. */
+pcl::PointCloud<PointSignedCurvature>
+curvatureRows (const LoadedCloud& in, const pcl::PointCloud<SignedCurvature>& curvature)
+{
+  const float nan = std::numeric_limits<float>::quiet_NaN ();
+  pcl::PointCloud<PointSignedCurvature> rows;
+  rows.resize (in.num_input_points);
+  for (auto& p : rows)
+    p.x = p.y = p.z = p.kmax = p.kmin = p.dx = p.dy = p.dz = nan;
+  bool dense = in.num_dropped == 0;
+  for (std::size_t i = 0; i < in.cloud->size (); ++i) {
+    auto& p = rows[in.input_index[i]];
+    p.getVector3fMap () = (*in.cloud)[i].getVector3fMap ();
+    const auto& c = curvature[i];
+    p.kmax = c.kmax;
+    p.kmin = c.kmin;
+    p.dx = c.dx;
+    p.dy = c.dy;
+    p.dz = c.dz;
+    dense = dense && std::isfinite (c.kmax);
+  }
+  rows.width = static_cast<std::uint32_t> (rows.size ());
+  rows.height = 1;
+  rows.is_dense = dense;
+  return rows;
+}
+
+} // namespace
+
+int
+main (int argc, char** argv)
+{
+  return tools::runTool ([&] {
+    tools::ArgParser args ("pcl_subsym_features", "INPUT -o OUTDIR [--config F] [-v]",
+                           "Signed principal curvature, crease lines and the feature graph of a point cloud or mesh\n"
+                           "(PCD, PLY or OBJ), paper section 4.1. Writes OUTDIR/curvature.pcd (x y z kmax kmin dx dy dz,\n"
+                           "one row per input point), creases.pcd (x y z kind edge), graph.json and graph.ply.");
+    args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
+    tools::addConfigOptions (args);
+    args.addFlag ("-v,--verbose", "progress per stage with counts and times");
+    args.setPositionals ("INPUT", 0, 1);
+    if (!args.parse (argc, argv))
+      return 0;
+    bool print_only = false;
+    const Parameters params = tools::readParameters (args, print_only);
+    if (print_only)
+      return 0;
+    if (args.positionals ().empty ())
+      throw tools::UsageError ("missing INPUT (usage: pcl_subsym_features INPUT -o OUTDIR)");
+    if (!args.has ("output"))
+      throw tools::UsageError ("missing -o OUTDIR");
+    const std::string input = args.positionals ()[0], outdir = args.get ("output");
+    const bool verbose = args.has ("verbose");
+
+    pcl::console::TicToc total;
+    total.tic ();
+    const LoadedCloud in = tools::loadInput (input, params, verbose);
+    Pipeline pipeline (params);
+    if (verbose)
+      pipeline.setProgress ([] (const std::string& stage, const std::string& msg) {
+        std::cerr << stage << ": " << msg << std::endl;
+      });
+    const FeatureResult features = pipeline.computeFeatures (in);
+
+    pcl::PointCloud<CreasePoint> creases;
+    graphToCreaseCloud (features.graph, creases);
+
+    tools::OutputFiles out;
+    out.makeDirectory (outdir);
+    if (pcl::io::savePCDFileBinary (out.path (outdir + "/curvature.pcd"), curvatureRows (in, *features.curvature)) < 0)
+      throw std::runtime_error ("cannot write curvature.pcd");
+    if (creases.empty ()) {
+      // PCL refuses to write an empty binary PCD; an empty ASCII one is valid.
+      if (pcl::io::savePCDFileASCII (out.path (outdir + "/creases.pcd"), creases) < 0)
+        throw std::runtime_error ("cannot write creases.pcd");
+    }
+    else if (pcl::io::savePCDFileBinary (out.path (outdir + "/creases.pcd"), creases) < 0)
+      throw std::runtime_error ("cannot write creases.pcd");
+    tools::writeTextFile (out.path (outdir + "/graph.json"), graphToJson (features.graph).dump () + "\n");
+    tools::writeTextFile (out.path (outdir + "/graph.ply"), graphToPly (features.graph));
+    out.commit ();
+
+    std::size_t ridges = 0;
+    for (const auto& e : features.graph.edges)
+      ridges += e.kind > 0;
+    std::cout << "pcl_subsym_features: " << input << ": " << in.cloud->size () << " points, "
+              << features.lines.size () << " crease lines (|kmax| >= " << features.crease_threshold << "), graph "
+              << features.graph.nodes.size () << " nodes, " << features.graph.edges.size () << " edges (" << ridges
+              << " ridges, " << features.graph.edges.size () - ridges << " valleys)\n"
+              << "wrote " << outdir << "/curvature.pcd, creases.pcd, graph.json, graph.ply in " << total.toc () / 1000.0
+              << " s" << std::endl;
+    return 0;
+  });
+}
