@@ -746,16 +746,10 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
   EXPECT_FALSE (pcl_subsym::buildCreaseSkeleton (*cube, *curvature, lines, seg.getLineKinds (), 0.0f, *rebuilt));
 }
 
-// DISABLED until the facade's small creases are resolvable at a test-sized density: since
-// the scene gained glazing bars (standing 0.1 proud of the glass) and sills, a window has
-// creases about 0.1 long — 1.7 point spacings at the default 100k points, 3 at 300k,
-// 5 at 1M — while the feature graph resolves edges of at least 2 graph radii (~4
-// spacings; shorter ones are pruned or contracted). Near that limit the windows' graphs
-// differ in their short edges (300k: 12 to 35 edges per window; 1M: 40 to 53). The
-// outline, back-corner loop and reveal-corner creases of the earlier bar-less windows
-// gave the same 6-edge graph for all 15 windows at 300k. Run with
-// --gtest_also_run_disabled_tests.
-TEST (FeatureGraph, DISABLED_FacadeWindowsAllHaveTheSameGraph)
+// Every window of a noise-free facade gives the same graph (issue 3). At 300k points the
+// windows' creases (outline, back-corner loop, reveal corners) are several graph radii
+// long; the graph resolves edges of at least 2 graph radii (~4 spacings).
+TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraph)
 {
   pcl_subsym::synth::SceneOptions options;
   options.scene = "facade";
