@@ -496,7 +496,7 @@ TEST (SynthScenesKeyboard, KeysHaveFiveWidthsTwoHeightsAndAConstantTaper)
   for (const auto& k : s.instances) {
     ++widths[k.width_units];
     ++heights[k.latent[1]];
-    EXPECT_DOUBLE_EQ (k.latent[0], k.width_units - 0.12);
+    EXPECT_DOUBLE_EQ (k.latent[0], k.width_units - 0.18);
     EXPECT_DOUBLE_EQ (k.key.taper, 0.06);
     // The top face is inset by the taper, not scaled: the top of a wide key is relatively wider.
     const Eigen::Vector3d corner = k.templateToWorld (Eigen::Vector3d (0.5, 0.5, 1.0)) - k.origin;

@@ -484,7 +484,7 @@ buildFacade (std::uint64_t seed)
 }
 
 // Keyboard layout (units: key pitch u = 1).
-constexpr double kKeyGap = 0.12, kKeyTaper = 0.06, kPlateMargin = 0.4, kPlateThickness = 0.6;
+constexpr double kKeyGap = 0.18, kKeyTaper = 0.06, kPlateMargin = 0.4, kPlateThickness = 0.6;
 constexpr int kRows = 5;
 constexpr double kRowLength = 15.0;
 

@@ -20,7 +20,7 @@
  *  - "keyboard": a 15.8 × 5.8 plate (top z = 0, 0.6 thick, sides sampled) with 62 keys in
  *    5 rows of 15 units (u = 1): widths 1u, 1.25u, 1.5u, 2u and a 6u space bar. Each key is
  *    a tapered cap (top face + 4 planar trapezoid sides) on the plate, footprint
- *    (k·u − 0.12) × 0.88, top inset by the constant taper t = 0.06 on every side, so keys
+ *    (k·u − 0.18) × 0.82 (the 0.18 gap is ≈ 4 point spacings at 60000 points, so the plate between keys is sampled), top inset by the constant taper t = 0.06 on every side, so keys
  *    of different widths are NOT scaled copies. Two cap heights drawn from the seed,
  *    H_low ∈ [0.40, 0.50] on rows 0, 2, 4 and H_high ∈ [0.55, 0.70] on rows 1, 3 (row 0 is
  *    the front, space-bar row). Latent per key: [W, H] (footprint width, cap height).
