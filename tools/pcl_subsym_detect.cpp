@@ -2,61 +2,67 @@
  * pcl_subsym_detect INPUT -o OUTDIR [--config F] [-v]
  *
  * The main job: find the subspace symmetries of a scan and write report.json,
- * labels.pcd and labels.ply (SPEC.md). The detection stages (graph matching, subspace
- * models, dense correspondences) are not built yet: this version runs the stages that
- * exist (loading, checking, normals, scale), says so, and writes the contract's files
- * with no groups, so that every consumer of the files can already be written against it.
+ * labels.pcd and labels.ply (SPEC.md). It runs loading and checking, the feature stages
+ * (signed curvature, creases, feature graph), the randomized graph matching, the discrete
+ * subspace model of every group (Procrustes + PCA of the complete matches' arc-length
+ * samples) and the discrete refinement of the partial matches (Eq. 2 against the crease
+ * points, Mahalanobis test), and reports every group with its instances' transforms,
+ * coefficients and Mahalanobis distances.
+ *
+ * Still missing: the dense correspondences (§4.2, thin-plate deformable ICP) and hence
+ * dense labels. Until they exist labels.pcd labels only the points near each instance's
+ * matched crease lines (within 2 crease-graph radii; the nearer instance wins), with
+ * u v w read through the arc-length samples of the crease lines.
  */
 #include "tool_common.h"
 
 #include <pcl_subsym/io/json.h>
+#include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/console/time.h>
-#include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
+#include <cmath>
+#include <cstdint>
 #include <iostream>
-#include <limits>
 
 using namespace pcl_subsym;
 
 namespace
 {
 
-/** One row per input point, in input order: nothing is labelled yet. */
-pcl::PointCloud<PointInstanceLabel>
-makeLabels (const LoadedCloud& in, const std::string& path)
+/** A distinct, deterministic colour per label (golden-ratio hues); grey for none. */
+void
+labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t& b)
 {
-  // Rows of dropped (non-finite) points keep their NaN coordinates: re-read positions
-  // through input_index so the order is the file's.
-  const float nan = std::numeric_limits<float>::quiet_NaN ();
-  pcl::PointCloud<PointInstanceLabel> labels;
-  labels.resize (in.num_input_points);
-  for (auto& p : labels) {
-    p.x = p.y = p.z = nan;
-    p.label = 0;
-    p.group = -1;
-    p.u = p.v = p.w = nan;
+  if (label == 0) {
+    r = g = b = 160;
+    return;
   }
-  for (std::size_t i = 0; i < in.cloud->size (); ++i) {
-    auto& p = labels[in.input_index[i]];
-    p.x = (*in.cloud)[i].x;
-    p.y = (*in.cloud)[i].y;
-    p.z = (*in.cloud)[i].z;
+  const double h = std::fmod (0.61803398874989485 * label, 1.0) * 6.0;
+  const double s = 0.85, v = 0.95;
+  const int sector = static_cast<int> (h) % 6;
+  const double f = h - std::floor (h);
+  const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  double rgb[3];
+  switch (sector) {
+  case 0: rgb[0] = v, rgb[1] = t, rgb[2] = p; break;
+  case 1: rgb[0] = q, rgb[1] = v, rgb[2] = p; break;
+  case 2: rgb[0] = p, rgb[1] = v, rgb[2] = t; break;
+  case 3: rgb[0] = p, rgb[1] = q, rgb[2] = v; break;
+  case 4: rgb[0] = t, rgb[1] = p, rgb[2] = v; break;
+  default: rgb[0] = v, rgb[1] = p, rgb[2] = q; break;
   }
-  labels.width = static_cast<std::uint32_t> (labels.size ());
-  labels.height = 1;
-  labels.is_dense = in.num_dropped == 0;
-  (void) path;
-  return labels;
+  r = static_cast<std::uint8_t> (std::lround (255 * rgb[0]));
+  g = static_cast<std::uint8_t> (std::lround (255 * rgb[1]));
+  b = static_cast<std::uint8_t> (std::lround (255 * rgb[2]));
 }
 
 void
 saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& path)
 {
-  // Colour by instance; points in no instance are grey.
   pcl::PointCloud<pcl::PointXYZRGB> coloured;
   coloured.resize (labels.size ());
   for (std::size_t i = 0; i < labels.size (); ++i) {
@@ -64,7 +70,7 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
     q.x = labels[i].x;
     q.y = labels[i].y;
     q.z = labels[i].z;
-    q.r = q.g = q.b = 160;
+    labelColour (labels[i].label, q.r, q.g, q.b);
   }
   coloured.width = static_cast<std::uint32_t> (coloured.size ());
   coloured.height = 1;
@@ -73,20 +79,70 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
     throw std::runtime_error ("cannot write " + path);
 }
 
+json::Value
+matrixJson (const Eigen::Matrix4d& m)
+{
+  json::Value rows = json::Value::array ();
+  for (int r = 0; r < 4; ++r) {
+    json::Value row = json::Value::array ();
+    for (int c = 0; c < 4; ++c)
+      row.push_back (m (r, c));
+    rows.push_back (row);
+  }
+  return rows;
+}
+
+/** The "groups" array of report.json (SPEC.md). */
+json::Value
+groupsJson (const DetectionResult& detection)
+{
+  json::Value groups = json::Value::array ();
+  for (const auto& g : detection.groups) {
+    json::Value jg = json::Value::object ();
+    jg["id"] = g.id;
+    jg["dimension"] = g.dimension;
+    jg["eigenvalues"] = json::Value::numbers (std::vector<double> (g.eigenvalues.data (), g.eigenvalues.data () + g.eigenvalues.size ()));
+    jg["reference_instance"] = g.reference_instance;
+    json::Value instances = json::Value::array ();
+    for (const auto& inst : g.instances) {
+      json::Value ji = json::Value::object ();
+      ji["id"] = inst.id;
+      ji["label"] = inst.label;
+      ji["num_points"] = inst.num_points;
+      ji["transform"] = matrixJson (inst.transform);
+      ji["coefficients"] =
+          json::Value::numbers (std::vector<double> (inst.coefficients.data (), inst.coefficients.data () + inst.coefficients.size ()));
+      ji["mahalanobis"] = inst.mahalanobis;
+      ji["complete"] = inst.complete;
+      instances.push_back (ji);
+    }
+    jg["instances"] = instances;
+    groups.push_back (jg);
+  }
+  return groups;
+}
+
 } // namespace
 
 int
 main (int argc, char** argv)
 {
   return tools::runTool ([&] {
-    tools::ArgParser args ("pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [-v]",
-                           "Find subspace symmetries (repeated, non-rigidly varying parts) in a point cloud or mesh\n"
-                           "(PCD, PLY or OBJ) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
-                           "Status: loading, checking, normals and scale run; the detection stages are not built\n"
-                           "yet, so every run reports no groups.");
+    tools::ArgParser args (
+        "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [-v]",
+        "Find subspace symmetries (repeated, non-rigidly varying parts) in a point cloud or mesh\n"
+        "(PCD, PLY or OBJ) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
+        "Stages: load and check, signed curvature, crease lines, feature graph, randomized graph\n"
+        "matching, a discrete subspace model (Procrustes + PCA) per group of complete matches,\n"
+        "refinement of the partial matches against the crease points (Mahalanobis <= 3).\n"
+        "Not built yet: dense correspondences. Until then labels.pcd labels only the points\n"
+        "within 2 crease-graph radii of an instance's matched crease lines, and u v w come from\n"
+        "the crease lines' arc-length samples. No group found is a success (exit 0).\n"
+        "Parameters (--print-config lists them with their values): general, normals,\n"
+        "curvature, creases, graph, matching, subspace; see the README's parameter table.");
     args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
     tools::addConfigOptions (args);
-    args.addFlag ("-v,--verbose", "progress per stage with counts and times");
+    args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
     args.setPositionals ("INPUT", 0, 1);
     if (!args.parse (argc, argv))
       return 0;
@@ -109,8 +165,20 @@ main (int argc, char** argv)
     stage.tic ();
     const LoadedCloud in = tools::loadInput (input, params, verbose);
     timings["load"] = stage.toc () / 1000.0;
+    if (verbose)
+      std::cerr << "load: " << timings["load"].asNumber () << " s" << std::endl;
 
-    const auto labels = makeLabels (in, input);
+    Pipeline pipeline (params);
+    if (verbose)
+      pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
+        std::cerr << name << ": " << msg << std::endl;
+      });
+    const FeatureResult features = pipeline.computeFeatures (in);
+    DetectionResult detection = pipeline.detectSymmetries (in, features);
+    pcl::PointCloud<PointInstanceLabel> labels;
+    pipeline.labelPoints (in, detection, labels);
+    for (const auto& t : pipeline.timings ())
+      timings[t.first] = t.second;
 
     tools::OutputFiles out;
     out.makeDirectory (outdir);
@@ -118,24 +186,37 @@ main (int argc, char** argv)
     report["input"] = input;
     report["num_points"] = in.num_input_points;
     report["parameters"] = params.toJson ();
-    report["groups"] = json::Value::array ();
-    report["status"] = "detection stages not built yet: loading, checking, normals and scale only";
-    timings["total"] = total.toc () / 1000.0;
-    report["timings_s"] = timings;
+    report["groups"] = groupsJson (detection);
 
     stage.tic ();
-    tools::writeTextFile (out.path (outdir + "/report.json"), report.dump () + "\n");
     if (pcl::io::savePCDFileBinary (out.path (outdir + "/labels.pcd"), labels) < 0)
       throw std::runtime_error ("cannot write labels.pcd");
     saveLabelsPly (labels, out.path (outdir + "/labels.ply"));
+    timings["write"] = stage.toc () / 1000.0;
+    timings["total"] = total.toc () / 1000.0;
+    report["timings_s"] = timings;
+    tools::writeTextFile (out.path (outdir + "/report.json"), report.dump () + "\n");
     out.commit ();
 
     std::cout << "pcl_subsym_detect: " << input << ": " << in.num_input_points << " points";
     if (in.num_dropped)
       std::cout << " (" << in.num_dropped << " non-finite dropped)";
-    std::cout << ", diagonal " << in.scale.diagonal << ", spacing " << in.scale.spacing << "\n"
-              << "no symmetry groups found (the detection stages are not built yet)\n"
-              << "wrote " << outdir << "/report.json, labels.pcd, labels.ply in " << timings["total"].asNumber ()
+    std::cout << ", feature graph " << features.graph.nodes.size () << " nodes, " << features.graph.edges.size ()
+              << " edges\n";
+    if (detection.groups.empty ())
+      std::cout << "no symmetry groups found\n";
+    for (const auto& g : detection.groups) {
+      int complete = 0;
+      std::size_t points = 0;
+      for (const auto& inst : g.instances) {
+        complete += inst.complete;
+        points += inst.num_points;
+      }
+      std::cout << "group " << g.id << ": " << g.instances.size () << " instances (" << complete << " complete, "
+                << g.instances.size () - complete << " refined partial), dimension " << g.dimension << ", "
+                << points << " points labelled\n";
+    }
+    std::cout << "wrote " << outdir << "/report.json, labels.pcd, labels.ply in " << timings["total"].asNumber ()
               << " s" << std::endl;
     return 0;
   });

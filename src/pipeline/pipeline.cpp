@@ -1,11 +1,25 @@
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/subspace/subspace_registration.h>
 
 #include <pcl/console/time.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/search/kdtree.h>
 
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <memory>
 #include <sstream>
+#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace pcl_subsym
 {
@@ -92,6 +106,633 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     report ("graph", msg.str ());
   }
   return r;
+}
+
+namespace
+{
+
+constexpr double kPiDeg = 3.14159265358979323846 / 180.0;
+/** Provisional labelling radius, in crease-graph radii (see Pipeline::labelPoints). */
+constexpr double kLabelRadiusRadii = 2.0;
+
+GraphMatchingParameters
+matchingParameters (const Parameters& p)
+{
+  GraphMatchingParameters m;
+  m.max_length_ratio = static_cast<float> (p.matching.max_length_ratio);
+  m.max_curvature_factor = static_cast<float> (p.matching.max_curvature_factor);
+  m.max_degree_difference = p.matching.max_degree_difference;
+  m.max_angle_difference = static_cast<float> (p.matching.max_angle_difference_deg * kPiDeg);
+  m.over_segmentation = p.matching.over_segmentation;
+  m.min_elements = p.matching.min_elements;
+  m.rounds = p.matching.rounds;
+  m.outer_iterations = p.matching.outer_iterations;
+  m.min_overlap = static_cast<float> (p.matching.min_overlap);
+  m.min_complete_instances = p.matching.min_complete_instances;
+  m.max_groups = p.matching.max_groups;
+  m.max_work = p.matching.max_work;
+  m.max_total_work = p.matching.max_total_work;
+  m.seed = static_cast<std::uint64_t> (p.general.seed);
+  m.threads = p.general.threads;
+  return m;
+}
+
+/** The matched crease points of an instance: every polyline point of its edges. */
+void
+collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, DetectedInstance& inst)
+{
+  inst.crease_indices.clear ();
+  inst.crease_positions.clear ();
+  for (const int e : edges) {
+    const auto& edge = g.edges[e];
+    for (std::size_t k = 0; k < edge.polyline.size (); ++k) {
+      inst.crease_positions.push_back (edge.polyline[k]);
+      if (k < edge.indices.size () && edge.indices[k] >= 0)
+        inst.crease_indices.push_back (edge.indices[k]);
+    }
+  }
+  std::sort (inst.crease_indices.begin (), inst.crease_indices.end ());
+  inst.crease_indices.erase (std::unique (inst.crease_indices.begin (), inst.crease_indices.end ()),
+                             inst.crease_indices.end ());
+}
+
+/** Initial pose and coefficients of a partial shape: alternate the rigid fit of the
+  * model's covered columns onto the observed ones and the (MAP-damped) least-squares
+  * coefficients of those columns. */
+void
+initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
+            double sigma, Eigen::Matrix4d& transform, Eigen::VectorXd& beta)
+{
+  const int d = model.getDimension ();
+  const int m = static_cast<int> (valid.size ());
+  Eigen::Matrix3Xd observed (3, m), mean (3, m);
+  Eigen::MatrixXd basis (3 * m, d);
+  for (int j = 0; j < m; ++j) {
+    observed.col (j) = shape.col (valid[j]);
+    mean.col (j) = model.getMean ().col (valid[j]);
+    basis.middleRows (3 * j, 3) = model.getBasis ().middleRows (3 * valid[j], 3);
+  }
+  beta = Eigen::VectorXd::Zero (d);
+  transform = estimateRigidTransform (mean, observed);
+  if (d == 0)
+    return;
+  Eigen::MatrixXd normal = basis.transpose () * basis;
+  for (int k = 0; k < d; ++k)
+    normal (k, k) += sigma * sigma / std::max (model.getEigenvalues ()[k], 1e-300);
+  const Eigen::LDLT<Eigen::MatrixXd> solver (normal);
+  for (int it = 0; it < 10; ++it) {
+    // Observed columns pulled back into the model frame.
+    const Eigen::Matrix3d r = transform.topLeftCorner<3, 3> ();
+    const Eigen::Vector3d t = transform.topRightCorner<3, 1> ();
+    const Eigen::Matrix3Xd local = r.transpose () * (observed.colwise () - t);
+    const Eigen::Matrix3Xd diff = local - mean;
+    const Eigen::VectorXd rhs = basis.transpose () * Eigen::Map<const Eigen::VectorXd> (diff.data (), 3 * m);
+    beta = solver.solve (rhs);
+    Eigen::VectorXd fitted_v = Eigen::Map<const Eigen::VectorXd> (mean.data (), 3 * m) + basis * beta;
+    const Eigen::Map<const Eigen::Matrix3Xd> fitted (fitted_v.data (), 3, m);
+    transform = estimateRigidTransform (fitted, observed);
+  }
+}
+
+/** Symmetries of a group's reference subgraph, as permutations of its arc-length sample
+  * columns: every bijection of the source edges onto themselves (with a consistent,
+  * injective node map) that keeps each edge's kind and its length within the matching's
+  * ratio. perm[c] is the column that takes the place of column c. The identity comes
+  * first. At most max_count permutations, max_steps backtracking steps. */
+std::vector<std::vector<int>>
+referenceSymmetries (const FeatureGraph& g, const GraphMatchGroup& group, const ArcLengthSamples& samples,
+                     double max_length_ratio, std::size_t max_count = 64, long max_steps = 200000)
+{
+  const int cols = static_cast<int> (samples.column_edge.size ());
+  std::vector<int> identity (cols);
+  for (int c = 0; c < cols; ++c)
+    identity[c] = c;
+  std::vector<std::vector<int>> perms{identity};
+  const std::vector<int>& edges = group.source_edges;
+  const int k = static_cast<int> (edges.size ());
+  if (k == 0)
+    return perms;
+  // Columns of every source node and of every source edge (in parameter order).
+  std::vector<int> node_column (g.nodes.size (), -1);
+  std::vector<std::vector<int>> edge_columns (k);
+  std::vector<int> local (g.edges.size (), -1);
+  for (int i = 0; i < k; ++i)
+    local[edges[i]] = i;
+  for (int c = 0; c < cols; ++c) {
+    if (samples.column_node[c] >= 0)
+      node_column[samples.column_node[c]] = c;
+    else if (samples.column_edge[c] >= 0 && local[samples.column_edge[c]] >= 0)
+      edge_columns[local[samples.column_edge[c]]].push_back (c);
+  }
+  // Edge order: breadth first over shared nodes, so the node map constrains early.
+  std::vector<int> order;
+  std::vector<char> seen (k, 0);
+  for (int start = 0; start < k; ++start) {
+    if (seen[start])
+      continue;
+    seen[start] = 1;
+    order.push_back (start);
+    for (std::size_t q = order.size () - 1; q < order.size (); ++q) {
+      const auto& e = g.edges[edges[order[q]]];
+      for (int j = 0; j < k; ++j) {
+        const auto& f = g.edges[edges[j]];
+        if (!seen[j] && (f.source == e.source || f.source == e.target || f.target == e.source || f.target == e.target)) {
+          seen[j] = 1;
+          order.push_back (j);
+        }
+      }
+    }
+  }
+  std::vector<int> node_map (g.nodes.size (), -1), node_inv (g.nodes.size (), -1);
+  std::vector<int> edge_map (k, -1);
+  std::vector<char> edge_rev (k, 0), used (k, 0);
+  long steps = 0;
+  const double bound = max_length_ratio * (1.0 + 1e-9);
+  std::function<void (int)> assign = [&] (int idx) {
+    if (perms.size () >= max_count || ++steps > max_steps)
+      return;
+    if (idx == k) {
+      std::vector<int> perm (identity);
+      bool is_identity = true;
+      for (int i = 0; i < k; ++i) {
+        const auto& from = edge_columns[i];
+        const auto& to = edge_columns[edge_map[i]];
+        if (from.size () != to.size ())
+          return;
+        for (std::size_t j = 0; j < from.size (); ++j)
+          perm[from[j]] = to[edge_rev[i] ? to.size () - 1 - j : j];
+        is_identity = is_identity && edge_map[i] == i && !edge_rev[i];
+      }
+      for (const int v : group.source_nodes)
+        if (node_column[v] >= 0 && node_map[v] >= 0 && node_column[node_map[v]] >= 0)
+          perm[node_column[v]] = node_column[node_map[v]];
+      if (!is_identity)
+        perms.push_back (std::move (perm));
+      return;
+    }
+    const int i = order[idx];
+    const auto& e = g.edges[edges[i]];
+    for (int j = 0; j < k; ++j) {
+      if (used[j])
+        continue;
+      const auto& f = g.edges[edges[j]];
+      if (f.kind != e.kind || (e.source == e.target) != (f.source == f.target) ||
+          !(std::max (e.length, f.length) <= bound * std::min (e.length, f.length)))
+        continue;
+      for (int rev = 0; rev < 2; ++rev) {
+        const int a = e.source, b = e.target;
+        const int a2 = rev ? f.target : f.source, b2 = rev ? f.source : f.target;
+        if ((node_map[a] >= 0 && node_map[a] != a2) || (node_inv[a2] >= 0 && node_inv[a2] != a) ||
+            (node_map[b] >= 0 && node_map[b] != b2) || (node_inv[b2] >= 0 && node_inv[b2] != b))
+          continue;
+        const bool new_a = node_map[a] < 0, new_b = node_map[b] < 0 && b != a;
+        node_map[a] = a2;
+        node_inv[a2] = a;
+        node_map[b] = b2;
+        node_inv[b2] = b;
+        used[j] = 1;
+        edge_map[i] = j;
+        edge_rev[i] = static_cast<char> (rev);
+        assign (idx + 1);
+        used[j] = 0;
+        if (new_a) {
+          node_map[a] = -1;
+          node_inv[a2] = -1;
+        }
+        if (new_b) {
+          node_map[b] = -1;
+          node_inv[b2] = -1;
+        }
+      }
+    }
+  };
+  assign (0);
+  return perms;
+}
+
+/** RMS residual of the rigid fit of `reference` onto `shape` over the columns finite in
+  * both (+inf with fewer than 3). */
+double
+rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape)
+{
+  std::vector<int> valid;
+  for (Eigen::Index c = 0; c < shape.cols (); ++c)
+    if (shape.col (c).allFinite () && reference.col (c).allFinite ())
+      valid.push_back (static_cast<int> (c));
+  if (valid.size () < 3)
+    return std::numeric_limits<double>::infinity ();
+  Eigen::Matrix3Xd a (3, valid.size ()), b (3, valid.size ());
+  for (std::size_t j = 0; j < valid.size (); ++j) {
+    a.col (j) = reference.col (valid[j]);
+    b.col (j) = shape.col (valid[j]);
+  }
+  const Eigen::Matrix4d t = estimateRigidTransform (a, b);
+  const Eigen::Matrix3Xd moved = (t.topLeftCorner<3, 3> () * a).colwise () + t.topRightCorner<3, 1> ();
+  return std::sqrt ((moved - b).squaredNorm () / static_cast<double> (valid.size ()));
+}
+
+std::string
+seconds (double s)
+{
+  std::ostringstream o;
+  o << s << " s";
+  return o.str ();
+}
+
+} // namespace
+
+DetectionResult
+Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& features)
+{
+  DetectionResult result;
+  pcl::console::TicToc clock;
+  const FeatureGraph& graph = features.graph;
+  result.truncation_distance = params_.subspace.truncation_radii * features.neighbour_radius;
+  result.label_radius = kLabelRadiusRadii * features.neighbour_radius;
+
+  // ------------------------------------------------------------ stage 5: matching
+  clock.tic ();
+  GraphMatchingResult matches;
+  if (!graph.edges.empty ()) {
+    GraphMatching matching;
+    // Non-owning: the graph outlives this call.
+    matching.setInputGraph (FeatureGraph::ConstPtr (&graph, [] (const FeatureGraph*) {}));
+    matching.setParameters (matchingParameters (params_));
+    if (!matching.compute (matches))
+      throw std::runtime_error ("graph matching failed on the feature graph");
+  }
+  result.matching = matches.statistics;
+  timings_.emplace_back ("matching", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << matches.groups.size () << " groups";
+    for (std::size_t i = 0; i < matches.groups.size (); ++i) {
+      const auto& g = matches.groups[i];
+      msg << (i ? ", " : " (") << g.source_edges.size () << " edges x " << g.num_complete << " complete + "
+          << g.instances.size () + 1 - g.num_complete << " partial";
+    }
+    msg << (matches.groups.empty () ? "" : ")") << ", " << matches.statistics.seeds_evaluated << " seeds, "
+        << matches.statistics.work << " work" << (matches.statistics.budget_exhausted ? " (budget exhausted)" : "")
+        << ", " << seconds (timings_.back ().second);
+    report ("matching", msg.str ());
+  }
+
+  // ------------------------------------------------------------ stage 6: discrete model
+  clock.tic ();
+  ArcLengthParameters arc;
+  arc.samples_per_edge = params_.subspace.samples_per_edge;
+  arc.include_nodes = true;
+  arc.include_partial = true;
+  struct Pending
+  {
+    DetectedGroup group;
+    ArcLengthSamples samples;
+  };
+  std::vector<Pending> pending;
+  for (const auto& match : matches.groups) {
+    Pending p;
+    if (!computeArcLengthSamples (graph, match, arc, p.samples))
+      throw std::runtime_error ("arc-length sampling failed on a graph-matching group");
+    // A graph match is unique only up to the symmetries of the reference subgraph (a
+    // window's left-right mirror maps its crease graph onto itself): compose every
+    // instance's match with the symmetry whose samples fit the reference best rigidly.
+    const auto symmetries = referenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
+    for (std::size_t s = 1; s < p.samples.shapes.size (); ++s) {
+      Eigen::Matrix3Xd& shape = p.samples.shapes[s];
+      double best = rigidResidual (p.samples.shapes[0], shape);
+      std::size_t best_k = 0;
+      for (std::size_t k = 1; k < symmetries.size (); ++k) {
+        Eigen::Matrix3Xd permuted (3, shape.cols ());
+        for (Eigen::Index c = 0; c < shape.cols (); ++c)
+          permuted.col (c) = shape.col (symmetries[k][c]);
+        const double r = rigidResidual (p.samples.shapes[0], permuted);
+        if (r < best) {
+          best = r;
+          best_k = k;
+        }
+      }
+      if (best_k > 0) {
+        Eigen::Matrix3Xd permuted (3, shape.cols ());
+        for (Eigen::Index c = 0; c < shape.cols (); ++c)
+          permuted.col (c) = shape.col (symmetries[best_k][c]);
+        shape = permuted;
+        ++p.group.rematched;
+      }
+    }
+    p.group.symmetries = static_cast<int> (symmetries.size ());
+    SubspaceModel::ShapeList complete;
+    std::vector<std::size_t> complete_shapes;
+    for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
+      const int gi = p.samples.instances[s];
+      const bool is_complete = gi < 0 || match.instances[gi].complete;
+      if (is_complete && p.samples.shapes[s].allFinite ()) {
+        complete.push_back (p.samples.shapes[s]);
+        complete_shapes.push_back (s);
+      }
+    }
+    if (complete.size () < 2 || complete_shapes.front () != 0) {
+      ++result.groups_dropped;
+      continue;
+    }
+    auto model = std::make_shared<SubspaceModel> ();
+    model->setRelativeEigenvalueThreshold (params_.subspace.eigenvalue_threshold);
+    model->setMaxDimension (params_.subspace.max_dimension);
+    if (!model->build (complete))
+      throw std::runtime_error ("building the subspace model of a group failed");
+    // σ: the noise level of the examples (their RMS residual outside the kept modes, which
+    // the discarded eigenvalues measure: Σ_discarded λ = Σ_i |r_i|² / (k − 1)), at least
+    // subspace.sigma × |b0| (few examples leave no residual to measure).
+    {
+      const Eigen::VectorXd& all = model->getAllEigenvalues ();
+      double discarded = 0.0;
+      for (Eigen::Index j = model->getDimension (); j < all.size (); ++j)
+        discarded += std::max (all[j], 0.0);
+      const double k = static_cast<double> (complete.size ());
+      p.group.sigma_floor = params_.subspace.sigma * model->getMean ().norm ();
+      p.group.sigma_estimate = std::sqrt (discarded * (k - 1.0) / k);
+      p.group.sigma = std::max (p.group.sigma_floor, p.group.sigma_estimate);
+    }
+    model->setSigma (p.group.sigma);
+    p.group.model = model;
+    p.group.dimension = model->getDimension ();
+    p.group.eigenvalues = model->getEigenvalues ();
+    p.group.all_eigenvalues = model->getAllEigenvalues ();
+    p.group.match = match;
+    for (std::size_t c = 0; c < complete_shapes.size (); ++c) {
+      const std::size_t s = complete_shapes[c];
+      DetectedInstance inst;
+      inst.id = static_cast<int> (p.group.instances.size ());
+      inst.graph_instance = p.samples.instances[s];
+      inst.transform = model->getExampleTransforms ()[c];
+      inst.coefficients = model->getExampleCoefficients ().col (static_cast<Eigen::Index> (c));
+      inst.mahalanobis = model->mahalanobisDistanceAligned (model->getAlignedExamples ()[c]);
+      inst.complete = true;
+      inst.samples = p.samples.shapes[s];
+      collectCreasePoints (graph, inst.graph_instance < 0 ? match.source_edges : match.instances[inst.graph_instance].edges,
+                           inst);
+      p.group.instances.push_back (std::move (inst));
+    }
+    pending.push_back (std::move (p));
+  }
+  timings_.emplace_back ("discrete_model", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << pending.size () << " models";
+    for (std::size_t i = 0; i < pending.size (); ++i) {
+      const auto& g = pending[i].group;
+      msg << (i ? "; " : " (") << "dimension " << g.dimension << " from " << g.instances.size () << " complete, "
+          << pending[i].samples.column_edge.size () << " samples, " << g.symmetries << " reference symmetries, "
+          << g.rematched << " matches composed with one, sigma " << g.sigma << " (floor " << g.sigma_floor
+          << ", estimate " << g.sigma_estimate << "), eigenvalues";
+      for (Eigen::Index k = 0; k < g.all_eigenvalues.size () && k < 4; ++k)
+        msg << " " << g.all_eigenvalues[k];
+    }
+    msg << (pending.empty () ? "" : ")");
+    if (result.groups_dropped)
+      msg << ", " << result.groups_dropped << " groups dropped (< 2 complete instances)";
+    msg << ", " << seconds (timings_.back ().second);
+    report ("discrete_model", msg.str ());
+  }
+
+  // ------------------------------------------------------------ stage 7: refinement
+  clock.tic ();
+  // Target: the thinned crease points (at their crease centres when known) with the
+  // cloud's normals; "we only use the previously extracted points of high curvature".
+  pcl::PointCloud<pcl::PointNormal>::Ptr creases (new pcl::PointCloud<pcl::PointNormal>);
+  const CreaseSkeleton* skeleton = features.skeleton.get ();
+  if (skeleton)
+    for (std::size_t i = 0; i < skeleton->size (); ++i) {
+      pcl::PointNormal q = (*input.cloud)[skeleton->indices[i]];
+      const Eigen::Vector3f& pos = skeleton->centres.size () == skeleton->size () ? skeleton->centres[i]
+                                                                                  : skeleton->positions[i];
+      q.x = pos.x ();
+      q.y = pos.y ();
+      q.z = pos.z ();
+      creases->push_back (q);
+    }
+  pcl::KdTreeFLANN<pcl::PointNormal> crease_tree;
+  if (!creases->empty ())
+    crease_tree.setInputCloud (creases);
+  const double trunc = result.truncation_distance;
+  int tested = 0, accepted = 0;
+  for (auto& p : pending) {
+    DetectedGroup& group = p.group;
+    const SubspaceModel& model = *group.model;
+    for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
+      const int gi = p.samples.instances[s];
+      if (gi < 0 || group.match.instances[gi].complete)
+        continue;
+      const Eigen::Matrix3Xd& shape = p.samples.shapes[s];
+      std::vector<int> valid;
+      for (Eigen::Index c = 0; c < shape.cols (); ++c)
+        if (shape.col (c).allFinite ())
+          valid.push_back (static_cast<int> (c));
+      ++group.partial_tested;
+      ++tested;
+      if (valid.size () < 3 || creases->empty ()) {
+        ++group.partial_rejected;
+        continue;
+      }
+      Eigen::Matrix4d guess;
+      Eigen::VectorXd beta0;
+      initialFit (model, shape, valid, group.sigma, guess, beta0);
+
+      // The crease points near the placed initial shape.
+      const Eigen::Matrix3Xd placed = model.reconstruct (beta0, guess);
+      std::vector<char> take (creases->size (), 0);
+      pcl::Indices nn;
+      std::vector<float> d2;
+      for (Eigen::Index c = 0; c < placed.cols (); ++c) {
+        pcl::PointNormal q;
+        q.x = static_cast<float> (placed (0, c));
+        q.y = static_cast<float> (placed (1, c));
+        q.z = static_cast<float> (placed (2, c));
+        if (crease_tree.radiusSearch (q, 2.0 * trunc, nn, d2) > 0)
+          for (const auto i : nn)
+            take[i] = 1;
+      }
+      pcl::PointCloud<pcl::PointNormal>::Ptr target (new pcl::PointCloud<pcl::PointNormal>);
+      for (std::size_t i = 0; i < take.size (); ++i)
+        if (take[i])
+          target->push_back ((*creases)[i]);
+      if (target->size () < 3) {
+        ++group.partial_rejected;
+        continue;
+      }
+
+      SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal> reg;
+      reg.setModel (group.model);
+      reg.setInputTarget (target);
+      reg.setMaxCorrespondenceDistance (trunc);
+      reg.setMaximumIterations (params_.subspace.max_iterations);
+      reg.setInitialCoefficients (beta0.cast<float> ());
+      pcl::PointCloud<pcl::PointXYZ> fitted;
+      reg.align (fitted, guess.cast<float> ());
+      const SubspaceFitResult& fit = reg.getResult ();
+      // The matched samples themselves in a pose, completed by the model there.
+      auto sampleMahalanobis = [&] (const Eigen::Matrix4d& t, const Eigen::VectorXd& beta) {
+        Eigen::Matrix3Xd observed = model.reconstruct (beta);
+        const Eigen::Matrix3d rt = t.topLeftCorner<3, 3> ().transpose ();
+        for (const int c : valid)
+          observed.col (c) = rt * (shape.col (c) - t.topRightCorner<3, 1> ());
+        return model.mahalanobisDistanceAligned (observed);
+      };
+      const double sample_mahalanobis =
+          sampleMahalanobis (fit.transformation.cast<double> (), fit.coefficients.cast<double> ());
+      const double mahalanobis = std::max (fit.observed_mahalanobis, sample_mahalanobis);
+      const bool keep = std::isfinite (mahalanobis) && mahalanobis <= params_.subspace.max_mahalanobis &&
+                        fit.fitness >= params_.subspace.min_fitness;
+      {
+        std::ostringstream msg;
+        msg << "group " << result.groups.size () << " partial match " << gi << ": " << valid.size () << " of "
+            << shape.cols () << " samples matched, " << target->size () << " crease points, "
+            << fit.iterations << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness "
+            << fit.fitness << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
+            << ", of the matched samples " << sample_mahalanobis << ") -> " << (keep ? "kept" : "rejected");
+        report ("refinement", msg.str ());
+      }
+      if (!keep) {
+        ++group.partial_rejected;
+        continue;
+      }
+      ++accepted;
+      DetectedInstance inst;
+      inst.id = static_cast<int> (group.instances.size ());
+      inst.graph_instance = gi;
+      inst.transform = fit.transformation.cast<double> ();
+      inst.coefficients = fit.coefficients.cast<double> ();
+      inst.mahalanobis = mahalanobis;
+      inst.complete = false;
+      inst.fitness = fit.fitness;
+      inst.iterations = fit.iterations;
+      inst.converged = fit.converged;
+      inst.samples = shape;
+      collectCreasePoints (graph, group.match.instances[gi].edges, inst);
+      group.instances.push_back (std::move (inst));
+    }
+    group.id = static_cast<int> (result.groups.size ());
+    result.groups.push_back (std::move (group));
+  }
+  int label = 0;
+  for (auto& g : result.groups)
+    for (auto& inst : g.instances)
+      inst.label = ++label;
+  timings_.emplace_back ("refinement", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << tested << " partial matches fitted to " << creases->size () << " crease points (truncation " << trunc
+        << "), " << accepted << " kept (Mahalanobis <= " << params_.subspace.max_mahalanobis << "), "
+        << seconds (timings_.back ().second);
+    report ("refinement", msg.str ());
+  }
+  return result;
+}
+
+void
+Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels)
+{
+  pcl::console::TicToc clock;
+  clock.tic ();
+  const float nan = std::numeric_limits<float>::quiet_NaN ();
+  const auto& cloud = *input.cloud;
+  labels.clear ();
+  labels.resize (input.num_input_points);
+  for (auto& p : labels) {
+    p.x = p.y = p.z = nan;
+    p.label = 0;
+    p.group = -1;
+    p.u = p.v = p.w = nan;
+  }
+  labels.width = static_cast<std::uint32_t> (labels.size ());
+  labels.height = 1;
+  labels.is_dense = input.num_dropped == 0;
+  for (std::size_t i = 0; i < cloud.size (); ++i) {
+    auto& p = labels[input.input_index[i]];
+    p.x = cloud[i].x;
+    p.y = cloud[i].y;
+    p.z = cloud[i].z;
+  }
+
+  // Every instance's matched crease points, tagged with (group, instance).
+  pcl::PointCloud<pcl::PointXYZ>::Ptr crease (new pcl::PointCloud<pcl::PointXYZ>);
+  std::vector<std::pair<int, int>> owner;
+  for (auto& g : detection.groups)
+    for (auto& inst : g.instances) {
+      inst.num_points = 0;
+      for (const auto& x : inst.crease_positions) {
+        crease->push_back (pcl::PointXYZ (x.x (), x.y (), x.z ()));
+        owner.emplace_back (g.id, inst.id);
+      }
+    }
+  std::size_t labelled = 0;
+  if (!crease->empty ()) {
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud (crease);
+    // Per instance: its covered sample columns, for u v w.
+    std::vector<std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>>> sample_trees (detection.groups.size ());
+    std::vector<std::vector<std::vector<int>>> sample_columns (detection.groups.size ());
+    for (const auto& g : detection.groups) {
+      sample_trees[g.id].resize (g.instances.size ());
+      sample_columns[g.id].resize (g.instances.size ());
+      for (const auto& inst : g.instances) {
+        pcl::PointCloud<pcl::PointXYZ>::Ptr cols (new pcl::PointCloud<pcl::PointXYZ>);
+        for (Eigen::Index c = 0; c < inst.samples.cols (); ++c)
+          if (inst.samples.col (c).allFinite ()) {
+            const Eigen::Vector3f x = inst.samples.col (c).cast<float> ();
+            cols->push_back (pcl::PointXYZ (x.x (), x.y (), x.z ()));
+            sample_columns[g.id][inst.id].push_back (static_cast<int> (c));
+          }
+        if (!cols->empty ())
+          sample_trees[g.id][inst.id].setInputCloud (cols);
+      }
+    }
+    const float r2 = static_cast<float> (detection.label_radius * detection.label_radius);
+    const int n = static_cast<int> (cloud.size ());
+    std::vector<int> owner_of (cloud.size (), -1);
+    std::vector<Eigen::Vector3f> uvw (cloud.size (), Eigen::Vector3f::Constant (nan));
+    const auto& groups = detection.groups;
+#ifdef _OPENMP
+    const int threads = params_.general.threads > 0 ? params_.general.threads : omp_get_max_threads ();
+#else
+    const int threads = 1;
+#endif
+#pragma omp parallel for default(none) shared(cloud, tree, owner, groups, sample_trees, sample_columns, owner_of, uvw, r2, n) \
+    schedule(static, 4096) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+      pcl::Indices nn (1);
+      std::vector<float> d2 (1);
+      pcl::PointXYZ q (cloud[i].x, cloud[i].y, cloud[i].z);
+      if (tree.nearestKSearch (q, 1, nn, d2) < 1 || d2[0] > r2)
+        continue;
+      owner_of[i] = nn[0];
+      const int gid = owner[nn[0]].first, iid = owner[nn[0]].second;
+      if (sample_columns[gid][iid].empty ())
+        continue;
+      if (sample_trees[gid][iid].nearestKSearch (q, 1, nn, d2) < 1)
+        continue;
+      const int col = sample_columns[gid][iid][nn[0]];
+      uvw[i] = groups[gid].instances[groups[gid].reference_instance].samples.col (col).cast<float> ();
+    }
+    for (int i = 0; i < n; ++i) {
+      if (owner_of[i] < 0)
+        continue;
+      const auto& o = owner[owner_of[i]];
+      auto& inst = detection.groups[o.first].instances[o.second];
+      auto& p = labels[input.input_index[i]];
+      p.label = static_cast<std::uint32_t> (inst.label);
+      p.group = o.first;
+      p.u = uvw[i].x ();
+      p.v = uvw[i].y ();
+      p.w = uvw[i].z ();
+      ++inst.num_points;
+      ++labelled;
+    }
+  }
+  timings_.emplace_back ("labels", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  msg << labelled << " of " << cloud.size () << " points labelled (within " << detection.label_radius
+      << " of an instance's matched creases), " << seconds (timings_.back ().second);
+  report ("labels", msg.str ());
 }
 
 } // namespace pcl_subsym

@@ -93,6 +93,72 @@ struct Parameters
     double min_edge_length_radii = 2.0;
   } graph;
 
+  /** \brief Stage 5: randomized greedy graph matching (§4.1), mapped onto
+    * GraphMatchingParameters (general.seed and general.threads are passed through).
+    * Only the ratios and counts are exposed; they do not depend on the units. */
+  struct Matching
+  {
+    /** \brief Edges match only if max(l, l') / min(l, l') ≤ this (paper: 3). */
+    double max_length_ratio = 3.0;
+    /** \brief ... and their mean crease curvatures agree in sign up to this factor
+      * (paper: 3). */
+    double max_curvature_factor = 3.0;
+    /** \brief ... and the degrees of corresponding end nodes differ by at most this
+      * (paper: ±1). */
+    int max_degree_difference = 1;
+    /** \brief ... and the angles to the already matched edges agree up to this, in
+      * degrees (paper: ±10°). */
+    double max_angle_difference_deg = 10.0;
+    /** \brief Skip degree-2 nodes of over-segmented edges (paper: yes). */
+    bool over_segmentation = true;
+    /** \brief A pairwise match needs at least this many graph elements (paper: 5). */
+    int min_elements = 5;
+    /** \brief Random seed edges per outer iteration (paper: 200). */
+    int rounds = 200;
+    /** \brief Outer iterations (paper: 100). */
+    int outer_iterations = 100;
+    /** \brief Matches must cover this fraction of the largest match (paper: 60 %). */
+    double min_overlap = 0.6;
+    /** \brief Complete instances (the reference counted) a group needs. */
+    int min_complete_instances = 2;
+    /** \brief At most this many groups (0 = no cap). */
+    int max_groups = 16;
+    /** \brief Work budget of one search and of all searches, in elementary match tests
+      * (~0.1 µs each; 0 = unlimited). */
+    double max_work = 4.0e6;
+    double max_total_work = 8.0e6;
+  } matching;
+
+  /** \brief Stages 6–7: the discrete subspace model of each group (Eq. 1) and the
+    * refinement of its partial matches (Eq. 2), §4.1. */
+  struct Subspace
+  {
+    /** \brief Keep PCA modes with eigenvalue ≥ this fraction of the largest (paper:
+      * 10 %). */
+    double eigenvalue_threshold = 0.1;
+    /** \brief Largest subspace dimension; -1 = no cap. */
+    int max_dimension = -1;
+    /** \brief Floor of σ, the isotropic covariance σ²I added in the Mahalanobis
+      * distance, as a per-sample RMS deviation relative to the model's RMS radius (the
+      * absolute floor is this × |b0|, b0 the centred mean long vector). σ itself is the
+      * larger of the floor and the noise level of the complete instances (their RMS
+      * residual outside the kept modes). */
+    double sigma = 0.01;
+    /** \brief Arc-length samples per reference edge. */
+    int samples_per_edge = 16;
+    /** \brief Truncation distance of the refinement ICP, in crease-graph radii
+      * (creases.neighbour_radius_spacing × spacing). */
+    double truncation_radii = 3.0;
+    /** \brief Iterations of the refinement ICP. */
+    int max_iterations = 50;
+    /** \brief Partial matches are kept only with a Mahalanobis distance ≤ this (paper:
+      * 3), for both the fitted crease points and the matched samples. */
+    double max_mahalanobis = 3.0;
+    /** \brief ... and with at least this fraction of the model's samples within the
+      * truncation distance of a crease point after the fit. */
+    double min_fitness = 0.5;
+  } subspace;
+
   /** \brief Read a configuration file and apply it on top of the current values.
     * \throws ParameterError naming the file and the key; json::Error on bad syntax. */
   void

@@ -5,15 +5,23 @@
  * Parameters set resolved against the input's scale, timing each stage. Every stage is
  * also usable alone through its own class; this is the one place where the tools'
  * scale-relative parameters become those classes' absolute settings.
+ *
+ * Stages so far: features (2–4), detection (5–7: graph matching, discrete subspace
+ * model, discrete refinement) and a provisional labelling of the points near each
+ * instance's matched crease lines. Dense correspondences (8–9) are not built yet.
  */
 #pragma once
 
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/matching/graph_matching.h>
 #include <pcl_subsym/pipeline/parameters.h>
 #include <pcl_subsym/point_types.h>
+#include <pcl_subsym/subspace/subspace_model.h>
 
 #include <pcl/PointIndices.h>
+
+#include <Eigen/Core>
 
 #include <functional>
 #include <string>
@@ -46,6 +54,93 @@ struct FeatureResult
   double min_edge_length = 0.0;
 };
 
+/** \brief One detected instance of a group (stages 5–7). */
+struct DetectedInstance
+{
+  /** \brief Position in its group's instance list (the reference is 0). */
+  int id = 0;
+  /** \brief Label, unique over the whole detection, starting at 1 (labels.pcd). */
+  int label = 0;
+  /** \brief -1 for the reference, else the index in GraphMatchGroup::instances. */
+  int graph_instance = -1;
+  /** \brief Rigid T (model frame → input frame): the instance ≈ T (b0 + B β). */
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity ();
+  /** \brief Subspace coefficients β (size = the group's dimension). */
+  Eigen::VectorXd coefficients;
+  /** \brief Mahalanobis distance to the group's model (σ²I added): of the example for
+    * complete instances, of the observed fitted shape for refined partial ones. */
+  double mahalanobis = 0.0;
+  /** \brief True when the graph match covered the whole reference subgraph; false for
+    * partial matches kept by the refinement. */
+  bool complete = true;
+  /** \brief Refinement only (partial instances): fraction of the model's samples with a
+    * crease point within the truncation distance, ICP iterations, convergence. */
+  double fitness = 1.0;
+  int iterations = 0;
+  bool converged = true;
+  /** \brief Analysis-cloud indices of the crease points of the matched edges (their
+    * polylines, nodes included; sorted, unique). */
+  std::vector<int> crease_indices;
+  /** \brief The matched crease polylines' positions (all points of the matched edges;
+    * what the provisional labelling measures distances to). */
+  std::vector<Eigen::Vector3f> crease_positions;
+  /** \brief Arc-length samples of this instance, 3×n, column j corresponding to column
+    * j of every other instance of the group (NaN columns where a partial match does not
+    * cover the reference). */
+  Eigen::Matrix3Xd samples;
+  /** \brief Points labelled with this instance (set by Pipeline::labelPoints). */
+  std::size_t num_points = 0;
+};
+
+/** \brief One symmetry group: a discrete subspace model and its instances. */
+struct DetectedGroup
+{
+  /** \brief Position in DetectionResult::groups. */
+  int id = 0;
+  /** \brief Dimension d of the model (kept PCA modes). */
+  int dimension = 0;
+  /** \brief The kept eigenvalues λ_1 ≥ … ≥ λ_d (variances in R^{3n}). */
+  Eigen::VectorXd eigenvalues;
+  /** \brief All PCA eigenvalues before the 10 % threshold (for inspection). */
+  Eigen::VectorXd all_eigenvalues;
+  /** \brief Id of the reference instance (always 0: instances[0]). */
+  int reference_instance = 0;
+  /** \brief The reference first, then the complete instances, then the partial ones kept
+    * by the refinement. */
+  std::vector<DetectedInstance> instances;
+  /** \brief The model of the complete instances' arc-length samples. */
+  SubspaceModel::Ptr model;
+  /** \brief σ in use (absolute, R^{3n} norm) = max(floor, estimate): the floor
+    * subspace.sigma × |b0|, the estimate the complete examples' RMS residual outside the
+    * kept modes. */
+  double sigma = 0.0;
+  double sigma_floor = 0.0;
+  double sigma_estimate = 0.0;
+  /** \brief Symmetries of the reference subgraph found (the identity counted), and
+    * instances whose match was composed with one of them (see detectSymmetries). */
+  int symmetries = 1;
+  int rematched = 0;
+  /** \brief Partial matches tested by the refinement, and rejected by it. */
+  int partial_tested = 0;
+  int partial_rejected = 0;
+  /** \brief The graph match the group came from. */
+  GraphMatchGroup match;
+};
+
+/** \brief What the detection stages (5–7) produce. */
+struct DetectionResult
+{
+  std::vector<DetectedGroup> groups;
+  /** \brief Counters of the graph matching. */
+  GraphMatchingStatistics matching;
+  /** \brief Graph-matching groups dropped for fewer than 2 complete instances with
+    * finite samples. */
+  int groups_dropped = 0;
+  /** \brief Absolute values in force: refinement truncation distance, labelling radius. */
+  double truncation_distance = 0.0;
+  double label_radius = 0.0;
+};
+
 /** \brief Runs the pipeline's stages on a loaded cloud.
   *
   * Holds a copy of the parameters; not thread-safe (one run at a time per object).
@@ -71,6 +166,54 @@ public:
     * \note Berner et al. 2011, §4.1 */
   FeatureResult
   computeFeatures (const LoadedCloud& input);
+
+  /** \brief Stages 5–7 on the features of the same input:
+    *  - "matching": GraphMatching on the feature graph (the matching group of the
+    *    parameters, general.seed and general.threads);
+    *  - "discrete_model": per graph-matching group, arc-length samples
+    *    (subspace.samples_per_edge per reference edge, nodes included) and a SubspaceModel
+    *    (Procrustes + PCA, subspace.eigenvalue_threshold, subspace.max_dimension) of the
+    *    COMPLETE instances (the reference counted; fewer than 2 drops the group), with
+    *    σ = max(subspace.sigma × |b0|, the examples' RMS residual outside the kept modes:
+    *    "σ corresponds to the noise level in the data (including small effects not modeled
+    *    by our subspace model)"); T, β and the Mahalanobis distance per complete instance;
+    *  - "refinement": every partial match is fitted to the model (SubspaceRegistration,
+    *    Eq. 2: truncated point-to-plane ICP alternating with the coefficient projection,
+    *    truncation subspace.truncation_radii crease-graph radii, at most
+    *    subspace.max_iterations iterations) with the thinned crease points near it as the
+    *    target (their crease-centre positions, the cloud's normals), from the rigid fit
+    *    of its covered sample columns to the mean and the coefficients those columns
+    *    imply; kept (complete = false) when the fitness is at least
+    *    subspace.min_fitness and both Mahalanobis distances are at most
+    *    subspace.max_mahalanobis: of the observed shape (the fitted samples moved by their
+    *    point-to-plane residuals to the crease points) and of the partial's matched
+    *    samples in the fitted pose (completed by the fitted model). The first alone is
+    *    blind to crease points beyond the truncation distance (a door's corners under a
+    *    window's arch); the second checks the graph match's own geometry.
+    * A graph match is unique only up to the symmetries of the reference subgraph (e.g.
+    * the left-right mirror of a window's crease graph, which the matching's attribute
+    * tests cannot tell apart when node angles are off by a few degrees): before the model
+    * is built, every instance's samples are composed with the symmetry (column
+    * permutation) whose rigid fit to the reference's samples has the smallest residual.
+    * Labels are assigned in order (groups, then instances), starting at 1.
+    * \throws std::runtime_error when a stage fails internally (inconsistent inputs).
+    * \note Berner et al. 2011, §4.1 ("Multiple instances", "Building a discrete subspace
+    * model", "Discrete refinement"). */
+  DetectionResult
+  detectSymmetries (const LoadedCloud& input, const FeatureResult& features);
+
+  /** \brief Provisional labels (until the dense correspondences of §4.2 exist): every
+    * point within 2 crease-graph radii of an instance's matched crease polylines gets
+    * that instance (the nearest crease point decides between instances); u v w is the
+    * reference-instance sample corresponding to the instance's arc-length sample nearest
+    * to the point (for reference points, their own nearest reference sample). One row per
+    * point of the file, in file order (points the loader dropped keep NaN coordinates and
+    * no label). Sets DetectedInstance::num_points; timed as stage "labels".
+    * \param[in] input the loaded cloud
+    * \param[in,out] detection its detection (num_points filled)
+    * \param[out] labels the rows of labels.pcd */
+  void
+  labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
 
   /** \brief Stage times of the runs so far, in order. */
   const StageTimings&

@@ -1,0 +1,544 @@
+/*
+ * Detection (stages 5–7: graph matching, discrete subspace model, discrete refinement)
+ * through Pipeline::detectSymmetries and Pipeline::labelPoints, checked against the
+ * synthetic scenes' ground truth, and pcl_subsym_detect as a user runs it.
+ *
+ * Densities: the facade's windows all give the same feature graph at 300k points (6
+ * edges: rim and back-corner loops, each split at the two bottom corners, and the two
+ * bottom reveal corners; FeatureGraph.FacadeWindowsAllHaveTheSameGraph); below ~250k
+ * the windows' graphs differ and the windows split over several groups, and at 400k one
+ * window's front corner node is misplaced by ~0.13 and that window is lost. The keyboard's
+ * keys are separate 12-edge graphs at 400k; at the sample density (60k) neighbouring
+ * keys' valley loops are joined by the feature graph's gap closing.
+ */
+#include <gtest/gtest.h>
+
+#include "tool_runner.h"
+
+#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/point_types.h>
+#include <pcl_subsym/synth/scenes.h>
+
+#include <pcl/io/pcd_io.h>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <numeric>
+#include <set>
+
+using namespace pcl_subsym;
+using namespace pcl_subsym::test;
+
+namespace
+{
+
+/** A scene run through features, detection and labels in process. */
+struct SceneRun
+{
+  synth::Scene scene;
+  LoadedCloud in;
+  FeatureResult features;
+  DetectionResult detection;
+  pcl::PointCloud<PointInstanceLabel> labels;
+};
+
+LoadedCloud
+fromScene (const synth::Scene& scene)
+{
+  LoadedCloud in;
+  in.cloud.reset (new pcl::PointCloud<pcl::PointNormal> (scene.cloud));
+  in.input_index.resize (scene.cloud.size ());
+  std::iota (in.input_index.begin (), in.input_index.end (), std::size_t (0));
+  in.num_input_points = scene.cloud.size ();
+  in.normals_from_file = true;
+  in.scale = computeScale (*in.cloud);
+  return in;
+}
+
+std::shared_ptr<SceneRun>
+runScene (const std::string& name, long long points, double noise, std::uint64_t seed = 1)
+{
+  auto r = std::make_shared<SceneRun> ();
+  synth::SceneOptions o;
+  o.scene = name;
+  o.num_points = points;
+  o.noise = noise;
+  o.seed = seed;
+  r->scene = synth::generateScene (o);
+  r->in = fromScene (r->scene);
+  Pipeline pipeline;
+  r->features = pipeline.computeFeatures (r->in);
+  r->detection = pipeline.detectSymmetries (r->in, r->features);
+  pipeline.labelPoints (r->in, r->detection, r->labels);
+  return r;
+}
+
+/** The noise-free 300k facade, shared by the tests that read it. */
+const SceneRun&
+cleanFacade ()
+{
+  static const std::shared_ptr<SceneRun> run = runScene ("facade", 300000, 0.0);
+  return *run;
+}
+
+/** Per detected instance: its labelled points' truth instances. */
+struct InstanceTruth
+{
+  int group = -1, instance = -1;
+  std::size_t total = 0, background = 0;
+  std::map<int, std::size_t> counts; // truth instance (> 0) → points
+  int dominant = 0;                  // the truth instance with most points (0: none)
+  double dominant_share = 0.0;       // its share of the non-background points
+};
+
+std::map<std::uint32_t, InstanceTruth>
+instanceTruth (const SceneRun& r)
+{
+  std::map<std::uint32_t, InstanceTruth> out;
+  for (const auto& g : r.detection.groups)
+    for (const auto& inst : g.instances) {
+      out[inst.label].group = g.id;
+      out[inst.label].instance = inst.id;
+    }
+  for (std::size_t i = 0; i < r.labels.size (); ++i) {
+    const auto& p = r.labels[i];
+    if (p.label == 0)
+      continue;
+    auto& t = out[p.label];
+    ++t.total;
+    const int truth = r.scene.truth[i].instance;
+    if (truth == 0)
+      ++t.background;
+    else
+      ++t.counts[truth];
+  }
+  for (auto& kv : out) {
+    auto& t = kv.second;
+    std::size_t best = 0, non_bg = t.total - t.background;
+    for (const auto& c : t.counts)
+      if (c.second > best) {
+        best = c.second;
+        t.dominant = c.first;
+      }
+    t.dominant_share = non_bg ? static_cast<double> (best) / static_cast<double> (non_bg) : 0.0;
+  }
+  return out;
+}
+
+/** The groups with an instance whose labelled points are mostly (> 50 %) on one truth
+  * instance. */
+std::set<int>
+groupsOnInstances (const std::map<std::uint32_t, InstanceTruth>& truth)
+{
+  std::set<int> groups;
+  for (const auto& kv : truth)
+    if (kv.second.dominant > 0 && 2 * kv.second.counts.at (kv.second.dominant) > kv.second.total)
+      groups.insert (kv.second.group);
+  return groups;
+}
+
+} // namespace
+
+// ====================================================================== facade, clean
+
+TEST (Detection, CleanFacadeOneGroupOfAllWindowsDimensionTwo)
+{
+  const SceneRun& r = cleanFacade ();
+  const auto truth = instanceTruth (r);
+  const std::set<int> on_windows = groupsOnInstances (truth);
+  ASSERT_EQ (on_windows.size (), 1u) << "the windows must form exactly one group";
+  const DetectedGroup& g = r.detection.groups[*on_windows.begin ()];
+  std::cout << "[ detection ] facade 300k: " << r.detection.groups.size () << " groups; window group " << g.id << ": "
+            << g.instances.size () << " instances, dimension " << g.dimension << ", eigenvalues";
+  for (Eigen::Index k = 0; k < g.all_eigenvalues.size () && k < 4; ++k)
+    std::cout << " " << g.all_eigenvalues[k];
+  std::cout << ", sigma " << g.sigma << std::endl;
+
+  // Every instance of the group sits on one window (its non-background points all on
+  // that window: measured 100 %; the rest is the wall band around the rim, ~27 %), and
+  // every window is hit exactly once.
+  std::map<int, int> hits;
+  for (const auto& inst : g.instances) {
+    const InstanceTruth& t = truth.at (inst.label);
+    SCOPED_TRACE ("instance " + std::to_string (inst.id));
+    ASSERT_GT (t.total, 0u);
+    ASSERT_GT (t.dominant, 0) << "an instance on background";
+    EXPECT_GE (t.dominant_share, 0.99);
+    EXPECT_LT (static_cast<double> (t.background) / t.total, 0.5) << "instance mostly on the wall";
+    EXPECT_EQ (r.scene.instances[t.dominant - 1].class_name, "window");
+    ++hits[t.dominant];
+  }
+  for (const auto& in : r.scene.instances)
+    EXPECT_EQ (hits[in.id], 1) << "window " << in.id;
+  // The other groups (the cornice's two end caps, a genuine rigid symmetry of the wall)
+  // never label a window point.
+  for (const auto& other : r.detection.groups)
+    if (other.id != g.id)
+      for (const auto& inst : other.instances)
+        EXPECT_TRUE (truth.at (inst.label).counts.empty ()) << "group " << other.id << " touches a window";
+
+  // The windows vary in (w, h): a 2-dimensional space (the third eigenvalue is < 1 % of
+  // the first: measured 0.16 %).
+  EXPECT_EQ (g.dimension, 2);
+  ASSERT_GE (g.all_eigenvalues.size (), 3);
+  EXPECT_LT (g.all_eigenvalues[2], 0.01 * g.all_eigenvalues[0]);
+
+  // The coefficients are an affine image of the latent (w, h): least-squares
+  // latent ≈ A β + c leaves a small residual (measured below 1 % of the latent ranges).
+  const int k = static_cast<int> (g.instances.size ());
+  Eigen::MatrixXd x (k, g.dimension + 1);
+  Eigen::MatrixXd y (k, 2);
+  for (int i = 0; i < k; ++i) {
+    const auto& inst = g.instances[i];
+    x.row (i).head (g.dimension) = inst.coefficients.transpose ();
+    x (i, g.dimension) = 1.0;
+    const auto& latent = r.scene.instances[truth.at (inst.label).dominant - 1].latent;
+    y.row (i) << latent[0], latent[1];
+  }
+  const Eigen::MatrixXd a = x.colPivHouseholderQr ().solve (y);
+  const Eigen::MatrixXd residual = x * a - y;
+  const double rms_w = std::sqrt (residual.col (0).squaredNorm () / k);
+  const double rms_h = std::sqrt (residual.col (1).squaredNorm () / k);
+  std::cout << "[ detection ] latent from coefficients: RMS error w " << rms_w << ", h " << rms_h << std::endl;
+  EXPECT_LT (rms_w, 0.02 * 0.6); // w ∈ [1.2, 1.8]
+  EXPECT_LT (rms_h, 0.02 * 1.0); // h ∈ [2, 3]
+
+  // Complete instances are the model's examples; refined partial ones passed the test.
+  int complete = 0;
+  for (const auto& inst : g.instances) {
+    complete += inst.complete;
+    EXPECT_EQ (inst.coefficients.size (), g.dimension);
+    EXPECT_TRUE (inst.transform.allFinite ());
+    if (!inst.complete)
+      EXPECT_LE (inst.mahalanobis, 3.0);
+  }
+  EXPECT_GE (complete, 2);
+  EXPECT_EQ (g.instances[g.reference_instance].complete, true);
+}
+
+TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
+{
+  // u v w of a labelled window point is a position on the reference window; it must be
+  // near the reference point with the same template coordinates (a mirrored
+  // correspondence would be off by up to the window's width). Resolution: u v w is the
+  // nearest arc-length sample (16 per edge, ~0.3 apart on the rim, i.e. up to 0.15 away),
+  // and points are labelled up to 2 crease-graph radii (0.14) from the crease.
+  const SceneRun& r = cleanFacade ();
+  const auto truth = instanceTruth (r);
+  const int gid = *groupsOnInstances (truth).begin ();
+  const DetectedGroup& g = r.detection.groups[gid];
+  const int ref_window = truth.at (g.instances[g.reference_instance].label).dominant;
+  const auto& ref = r.scene.instances[ref_window - 1];
+  std::vector<double> errors;
+  std::map<std::uint32_t, std::vector<double>> per_instance, per_instance_mirrored;
+  for (std::size_t i = 0; i < r.labels.size (); ++i) {
+    const auto& p = r.labels[i];
+    if (p.label == 0 || p.group != gid)
+      continue;
+    ASSERT_TRUE (std::isfinite (p.u) && std::isfinite (p.v) && std::isfinite (p.w));
+    const auto& t = r.scene.truth[i];
+    if (t.instance != truth.at (p.label).dominant)
+      continue; // wall points have no template coordinates
+    // The point's own corresponding position on the reference window (ground truth).
+    const Eigen::Vector3d expected = ref.templateToWorld (Eigen::Vector3d (t.tu, t.tv, t.tw));
+    const double e = (expected - Eigen::Vector3d (p.u, p.v, p.w)).norm ();
+    errors.push_back (e);
+    per_instance[p.label].push_back (e);
+    const Eigen::Vector3d mirrored = ref.templateToWorld (Eigen::Vector3d (-t.tu, t.tv, t.tw));
+    per_instance_mirrored[p.label].push_back ((mirrored - Eigen::Vector3d (p.u, p.v, p.w)).norm ());
+  }
+  ASSERT_FALSE (errors.empty ());
+  auto median = [] (std::vector<double> v) {
+    std::nth_element (v.begin (), v.begin () + v.size () / 2, v.end ());
+    return v[v.size () / 2];
+  };
+  const double overall = median (errors);
+  double worst = 0.0, worst_ratio = 0.0;
+  for (const auto& kv : per_instance) {
+    const double m = median (kv.second), mm = median (per_instance_mirrored[kv.first]);
+    worst = std::max (worst, m);
+    worst_ratio = std::max (worst_ratio, m / mm);
+    EXPECT_LT (m, 0.5 * mm) << "label " << kv.first << ": closer to the mirrored correspondence";
+  }
+  std::cout << "[ detection ] u v w error against the template correspondence: median " << overall
+            << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's "
+            << worst_ratio << std::endl;
+  // Measured 0.13 and 0.21: the normalised arc length of the rim loop runs over the
+  // straight sides and the arch in proportions that change with (w, h), while the
+  // template maps them separately; dense correspondences (§4.2) are to remove that.
+  EXPECT_LT (overall, 0.2);
+  EXPECT_LT (worst, 0.3);
+}
+
+TEST (Detection, SameSeedSameDetection)
+{
+  const SceneRun& a = cleanFacade ();
+  Pipeline pipeline;
+  DetectionResult b = pipeline.detectSymmetries (a.in, a.features);
+  pcl::PointCloud<PointInstanceLabel> labels;
+  pipeline.labelPoints (a.in, b, labels);
+  ASSERT_EQ (b.groups.size (), a.detection.groups.size ());
+  for (std::size_t gi = 0; gi < b.groups.size (); ++gi) {
+    const auto& x = a.detection.groups[gi];
+    const auto& y = b.groups[gi];
+    ASSERT_EQ (x.instances.size (), y.instances.size ());
+    EXPECT_EQ (x.eigenvalues, y.eigenvalues);
+    for (std::size_t i = 0; i < x.instances.size (); ++i) {
+      EXPECT_EQ (x.instances[i].label, y.instances[i].label);
+      EXPECT_EQ (x.instances[i].transform, y.instances[i].transform);
+      EXPECT_EQ (x.instances[i].coefficients, y.instances[i].coefficients);
+      EXPECT_EQ (x.instances[i].mahalanobis, y.instances[i].mahalanobis);
+      EXPECT_EQ (x.instances[i].crease_indices, y.instances[i].crease_indices);
+    }
+  }
+  ASSERT_EQ (labels.size (), a.labels.size ());
+  for (std::size_t i = 0; i < labels.size (); ++i)
+    ASSERT_EQ (labels[i].label, a.labels[i].label) << i;
+}
+
+// ====================================================================== facade, noisy
+
+TEST (Detection, NoisyFacadeKeepsTheContract)
+{
+  // 0.2 % noise (of the longest side: σ = 0.044, 1.65 mean spacings at 300k; the windows
+  // are 0.3 deep). A window counts as found when one detected instance's labelled points
+  // are mostly on it and cover at least half of the points the clean run labels for it
+  // (same sample positions: noise does not change the sampling).
+  // Measured with the default parameters: 0 of 15 (seeds 1, 2, 3). The feature graph of
+  // the noisy facade has ~2300 edges of fragmented creases (clean: 108); the matching
+  // finds 2-edge fragments in many copies (each covering ≤ 8 % of a window's creases).
+  // Larger curvature radii (8–16 spacings) and graph radii (4 spacings) did not give
+  // whole windows either (at most 2 of 15). So this test asserts no detection floor (a
+  // floor of 0 could not fail); it prints the measured fraction and checks that the
+  // outputs keep the contract. Add the floor when the feature stages cope with noise.
+  const SceneRun& clean = cleanFacade ();
+  const auto noisy = runScene ("facade", 300000, 0.002);
+  ASSERT_EQ (noisy->labels.size (), clean.labels.size ());
+  const auto clean_truth = instanceTruth (clean);
+  std::map<int, std::set<std::size_t>> band; // window → points the clean run labels for it
+  for (std::size_t i = 0; i < clean.labels.size (); ++i)
+    if (clean.labels[i].label && clean_truth.at (clean.labels[i].label).dominant > 0)
+      band[clean_truth.at (clean.labels[i].label).dominant].insert (i);
+  const auto truth = instanceTruth (*noisy);
+  std::map<std::uint32_t, std::size_t> overlap;
+  for (std::size_t i = 0; i < noisy->labels.size (); ++i) {
+    const auto l = noisy->labels[i].label;
+    if (l && truth.at (l).dominant > 0 && band[truth.at (l).dominant].count (i))
+      ++overlap[l];
+  }
+  std::set<int> found;
+  for (const auto& kv : truth) {
+    const InstanceTruth& t = kv.second;
+    if (t.dominant == 0 || 2 * t.counts.at (t.dominant) <= t.total - t.background)
+      continue;
+    if (2 * overlap[kv.first] >= band[t.dominant].size ())
+      found.insert (t.dominant);
+  }
+  std::cout << "[ detection ] noisy facade 300k (0.2 %): " << noisy->features.graph.edges.size () << " graph edges, "
+            << noisy->detection.groups.size () << " groups, windows found " << found.size () << " of "
+            << noisy->scene.instances.size () << std::endl;
+  // Whatever it finds, the outputs keep the contract.
+  for (const auto& g : noisy->detection.groups)
+    for (const auto& inst : g.instances)
+      EXPECT_EQ (inst.coefficients.size (), g.dimension);
+}
+
+// ====================================================================== keyboard
+
+TEST (Detection, KeyboardGroupOfKeys)
+{
+  // 400k points: every key is a separate 12-edge graph (top loop, 4 slanted side edges,
+  // bottom valley loop). Keys differ in width (0.82 … 1.82, and the 5.82 space bar) and in
+  // height by row.
+  const auto r = runScene ("keyboard", 400000, 0.0);
+  const auto truth = instanceTruth (*r);
+  // The largest group.
+  const DetectedGroup* keys = nullptr;
+  for (const auto& g : r->detection.groups)
+    if (!keys || g.instances.size () > keys->instances.size ())
+      keys = &g;
+  ASSERT_NE (keys, nullptr);
+  std::cout << "[ detection ] keyboard 400k: " << r->detection.groups.size () << " groups; key group: "
+            << keys->instances.size () << " instances, dimension " << keys->dimension << ", eigenvalues";
+  for (Eigen::Index k = 0; k < keys->all_eigenvalues.size () && k < 4; ++k)
+    std::cout << " " << keys->all_eigenvalues[k];
+  std::cout << std::endl;
+  std::map<int, int> hits;
+  for (const auto& inst : keys->instances) {
+    const InstanceTruth& t = truth.at (inst.label);
+    ASSERT_GT (t.dominant, 0) << "instance " << inst.id << " on the plate";
+    EXPECT_GE (t.dominant_share, 0.99) << "instance " << inst.id;
+    EXPECT_LT (static_cast<double> (t.background) / t.total, 0.5) << "instance " << inst.id;
+    ++hits[t.dominant];
+  }
+  // Every key up to 2u wide is one instance (61 keys; the 6u space bar is beyond the
+  // matching's length ratio 3 from the others).
+  for (const auto& in : r->scene.instances) {
+    EXPECT_LE (hits[in.id], 1) << "key " << in.id;
+    if (in.latent[0] < 2.0)
+      EXPECT_EQ (hits[in.id], 1) << "key " << in.id << " (width " << in.latent[0] << ")";
+  }
+  // Width and height vary (latent [W, H]), but the height's mode is below the paper's
+  // 10 % threshold (measured: second eigenvalue 7.4 % of the first), so the model has one
+  // dimension; the third eigenvalue is noise.
+  EXPECT_GE (keys->dimension, 1);
+  ASSERT_GE (keys->all_eigenvalues.size (), 3);
+  EXPECT_LT (keys->all_eigenvalues[2], 0.01 * keys->all_eigenvalues[0]);
+}
+
+// ====================================================================== the tool
+
+namespace
+{
+json::Value
+withoutTimings (const json::Value& report)
+{
+  json::Value out = json::Value::object ();
+  for (const auto& m : report.members ())
+    if (m.first != "timings_s")
+      out[m.first] = m.second;
+  return out;
+}
+} // namespace
+
+TEST (DetectTool, ReportAndLabelsFollowTheContract)
+{
+  ScratchDir dir ("detect_tool");
+  synth::SceneOptions o;
+  o.scene = "facade";
+  o.num_points = 100000;
+  const auto scene = synth::generateScene (o);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
+  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  for (const char* stage : {"curvature:", "creases:", "graph:", "matching:", "discrete_model:", "refinement:", "labels:"})
+    EXPECT_NE (r.err.find (std::string ("\n") + stage), std::string::npos) << stage << " missing in -v output:\n" << r.err;
+  EXPECT_NE (r.out.find ("group 0:"), std::string::npos) << r.out;
+
+  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_EQ (report.at ("input").asString (), dir.file ("facade.pcd"));
+  EXPECT_EQ (report.at ("num_points").asInt (), 100000);
+  EXPECT_TRUE (report.at ("parameters").at ("matching").isObject ());
+  EXPECT_EQ (report.at ("parameters").at ("subspace").at ("max_mahalanobis").asNumber (), 3.0);
+  const json::Value& timings = report.at ("timings_s");
+  for (const char* stage :
+       {"load", "curvature", "creases", "graph", "matching", "discrete_model", "refinement", "total"})
+    EXPECT_TRUE (timings.contains (stage) && timings.at (stage).isNumber ()) << stage;
+  const json::Value& groups = report.at ("groups");
+  ASSERT_TRUE (groups.isArray ());
+  ASSERT_GT (groups.size (), 0u) << "the 100k facade has groups (window fragments, cornice caps)";
+
+  std::map<long long, std::pair<long long, long long>> label_info; // label → (group, num_points)
+  long long next_label = 1;
+  for (std::size_t gi = 0; gi < groups.size (); ++gi) {
+    const json::Value& g = groups[gi];
+    EXPECT_EQ (g.at ("id").asInt (), static_cast<long long> (gi));
+    const long long d = g.at ("dimension").asInt ();
+    EXPECT_EQ (g.at ("eigenvalues").size (), static_cast<std::size_t> (d));
+    const json::Value& instances = g.at ("instances");
+    ASSERT_GE (instances.size (), 2u);
+    const long long ref = g.at ("reference_instance").asInt ();
+    EXPECT_TRUE (ref >= 0 && ref < static_cast<long long> (instances.size ()));
+    EXPECT_TRUE (instances[static_cast<std::size_t> (ref)].at ("complete").asBool ());
+    for (std::size_t i = 0; i < instances.size (); ++i) {
+      const json::Value& inst = instances[i];
+      EXPECT_EQ (inst.at ("id").asInt (), static_cast<long long> (i));
+      EXPECT_EQ (inst.at ("label").asInt (), next_label++) << "labels run 1, 2, … over the file";
+      EXPECT_EQ (inst.at ("coefficients").size (), static_cast<std::size_t> (d));
+      EXPECT_TRUE (inst.at ("mahalanobis").isNumber ());
+      EXPECT_TRUE (inst.at ("complete").isBool ());
+      const json::Value& t = inst.at ("transform");
+      ASSERT_EQ (t.size (), 4u);
+      Eigen::Matrix4d m;
+      for (int a = 0; a < 4; ++a) {
+        ASSERT_EQ (t[a].size (), 4u);
+        for (int b = 0; b < 4; ++b)
+          m (a, b) = t[a][b].asNumber ();
+      }
+      EXPECT_TRUE (m.row (3).isApprox (Eigen::RowVector4d (0, 0, 0, 1)));
+      const Eigen::Matrix3d rot = m.topLeftCorner<3, 3> ();
+      EXPECT_TRUE ((rot * rot.transpose ()).isApprox (Eigen::Matrix3d::Identity (), 1e-5));
+      EXPECT_NEAR (rot.determinant (), 1.0, 1e-5);
+      label_info[inst.at ("label").asInt ()] = {static_cast<long long> (gi), inst.at ("num_points").asInt ()};
+    }
+  }
+
+  // labels.pcd: one row per input point, in input order, consistent with the report.
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
+  ASSERT_EQ (labels.size (), scene.cloud.size ());
+  std::map<long long, long long> counted;
+  for (std::size_t i = 0; i < labels.size (); ++i) {
+    const auto& p = labels[i];
+    ASSERT_EQ (p.x, scene.cloud[i].x) << i;
+    ASSERT_EQ (p.y, scene.cloud[i].y) << i;
+    ASSERT_EQ (p.z, scene.cloud[i].z) << i;
+    if (p.label == 0) {
+      EXPECT_EQ (p.group, -1);
+      EXPECT_TRUE (std::isnan (p.u) && std::isnan (p.v) && std::isnan (p.w));
+      continue;
+    }
+    ASSERT_TRUE (label_info.count (p.label)) << "label " << p.label << " not in the report";
+    EXPECT_EQ (p.group, label_info[p.label].first);
+    EXPECT_TRUE (std::isfinite (p.u) && std::isfinite (p.v) && std::isfinite (p.w));
+    ++counted[p.label];
+  }
+  for (const auto& kv : label_info)
+    EXPECT_EQ (counted[kv.first], kv.second.second) << "num_points of label " << kv.first;
+  EXPECT_TRUE (std::filesystem::exists (dir.file ("out/labels.ply")));
+}
+
+TEST (DetectTool, SameSeedSameReport)
+{
+  ScratchDir dir ("detect_seed");
+  synth::SceneOptions o;
+  o.scene = "facade";
+  o.num_points = 300000;
+  const auto scene = synth::generateScene (o);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
+  const std::string in = quote (dir.file ("facade.pcd"));
+  std::ofstream (dir.file ("one_thread.json")) << R"({"general": {"threads": 1}})";
+  ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("a"))).exit_code, 0);
+  ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("b"))).exit_code, 0);
+  ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("c")) + " --config " +
+                                               quote (dir.file ("one_thread.json")))
+                 .exit_code,
+             0);
+  const json::Value a = json::parseFile (dir.file ("a/report.json"));
+  const json::Value b = json::parseFile (dir.file ("b/report.json"));
+  const json::Value c = json::parseFile (dir.file ("c/report.json"));
+  ASSERT_GT (a.at ("groups").size (), 0u);
+  EXPECT_EQ (withoutTimings (a).dump (), withoutTimings (b).dump ());
+  EXPECT_EQ (readAll (dir.file ("a/labels.pcd")), readAll (dir.file ("b/labels.pcd")));
+  // One thread or all: the same groups and labels.
+  EXPECT_EQ (a.at ("groups").dump (), c.at ("groups").dump ());
+  EXPECT_EQ (readAll (dir.file ("a/labels.pcd")), readAll (dir.file ("c/labels.pcd")));
+}
+
+TEST (DetectTool, NoGroupIsASuccess)
+{
+  ScratchDir dir ("detect_none");
+  pcl::PointCloud<pcl::PointXYZ> sheet;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j)
+      sheet.push_back (pcl::PointXYZ (i * 0.1f, j * 0.1f, 0.05f * std::sin (0.3f * i + 0.2f * j)));
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("sheet.pcd"), sheet), 0);
+  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("sheet.pcd")) + " -o " + quote (dir.file ("out")));
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  EXPECT_NE (r.out.find ("no symmetry groups found"), std::string::npos) << r.out;
+  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  ASSERT_TRUE (report.at ("groups").isArray ());
+  EXPECT_EQ (report.at ("groups").size (), 0u);
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
+  ASSERT_EQ (labels.size (), sheet.size ());
+  for (const auto& p : labels)
+    EXPECT_EQ (p.label, 0u);
+}
