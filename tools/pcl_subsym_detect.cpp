@@ -140,23 +140,13 @@ main (int argc, char** argv)
         "the crease lines' arc-length samples. No group found is a success (exit 0).\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
         "curvature, creases, graph, matching, subspace; see the README's parameter table.");
-    args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
-    tools::addConfigOptions (args);
-    args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
-    args.setPositionals ("INPUT", 0, 1);
-    if (!args.parse (argc, argv))
+    tools::StandardRun run;
+    if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
-    bool print_only = false;
-    const Parameters params = tools::readParameters (args, print_only);
-    if (print_only)
-      return 0;
-    if (args.positionals ().empty ())
-      throw tools::UsageError ("missing INPUT (usage: pcl_subsym_detect INPUT -o OUTDIR)");
-    if (!args.has ("output"))
-      throw tools::UsageError ("missing -o OUTDIR");
-    const std::string input = args.positionals ()[0];
-    const std::string outdir = args.get ("output");
-    const bool verbose = args.has ("verbose");
+    const Parameters& params = run.params;
+    const std::string& input = run.input;
+    const std::string& outdir = run.outdir;
+    const bool verbose = run.verbose;
 
     pcl::console::TicToc total, stage;
     total.tic ();

@@ -57,22 +57,13 @@ main (int argc, char** argv)
                            "Signed principal curvature, crease lines and the feature graph of a point cloud or mesh\n"
                            "(PCD, PLY or OBJ), paper section 4.1. Writes OUTDIR/curvature.pcd (x y z kmax kmin dx dy dz,\n"
                            "one row per input point), creases.pcd (x y z kind edge), graph.json and graph.ply.");
-    args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
-    tools::addConfigOptions (args);
-    args.addFlag ("-v,--verbose", "progress per stage with counts and times");
-    args.setPositionals ("INPUT", 0, 1);
-    if (!args.parse (argc, argv))
+    tools::StandardRun run;
+    if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
-    bool print_only = false;
-    const Parameters params = tools::readParameters (args, print_only);
-    if (print_only)
-      return 0;
-    if (args.positionals ().empty ())
-      throw tools::UsageError ("missing INPUT (usage: pcl_subsym_features INPUT -o OUTDIR)");
-    if (!args.has ("output"))
-      throw tools::UsageError ("missing -o OUTDIR");
-    const std::string input = args.positionals ()[0], outdir = args.get ("output");
-    const bool verbose = args.has ("verbose");
+    const Parameters& params = run.params;
+    const std::string& input = run.input;
+    const std::string& outdir = run.outdir;
+    const bool verbose = run.verbose;
 
     pcl::console::TicToc total;
     total.tic ();

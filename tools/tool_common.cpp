@@ -329,6 +329,29 @@ readParameters (const ArgParser& args, bool& print_only)
   return params;
 }
 
+bool
+parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run)
+{
+  args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
+  addConfigOptions (args);
+  args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
+  args.setPositionals ("INPUT", 0, 1);
+  if (!args.parse (argc, argv))
+    return false;
+  bool print_only = false;
+  run.params = readParameters (args, print_only);
+  if (print_only)
+    return false;
+  if (args.positionals ().empty ())
+    throw UsageError ("missing INPUT (see --help)");
+  if (!args.has ("output"))
+    throw UsageError ("missing -o OUTDIR");
+  run.input = args.positionals ()[0];
+  run.outdir = args.get ("output");
+  run.verbose = args.has ("verbose");
+  return true;
+}
+
 LoadedCloud
 loadInput (const std::string& path, const Parameters& params, bool verbose)
 {

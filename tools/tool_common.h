@@ -120,6 +120,21 @@ addConfigOptions (ArgParser& args);
 Parameters
 readParameters (const ArgParser& args, bool& print_only);
 
+/** \brief What every `TOOL INPUT -o OUTDIR [--config F] [-v]` tool is given. */
+struct StandardRun
+{
+  Parameters params;
+  std::string input;
+  std::string outdir;
+  bool verbose = false;
+};
+
+/** \brief Declare -o/--output, --config, --print-config, -v/--verbose and INPUT on args,
+  * parse, and read the parameters. Returns false when the tool has nothing more to do
+  * (--help or --print-config printed); throws UsageError on a missing INPUT or -o. */
+bool
+parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run);
+
 /** \brief Load the tool's input with the parameters' loading options; warns on stderr
   * (`warning: FILE: …`) about dropped non-finite points. */
 LoadedCloud
