@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <analytic_shapes.h>
+#include <curvature_helpers.h>
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
 
@@ -27,23 +28,12 @@ using pcl_subsym::CreaseSegmentation;
 using pcl_subsym::CreaseSkeleton;
 using pcl_subsym::SignedCurvature;
 using pcl_subsym::test::ShapeCloud;
+using pcl_subsym::test::curvatureOf;
 using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
 using Segmenter = CreaseSegmentation<pcl::PointNormal, pcl::PointNormal>;
 
 constexpr double kSide = 2.0;
 constexpr double kSpacing = 0.04; // 50 cells per cube side, 15000 points
-
-CurvatureCloud::Ptr
-curvatureOf (const ShapeCloud::ConstPtr& cloud, double radius, unsigned int threads = 0)
-{
-  pcl_subsym::SignedCurvatureEstimation<pcl::PointNormal, pcl::PointNormal> est (threads);
-  est.setInputCloud (cloud);
-  est.setInputNormals (cloud);
-  est.setRadiusSearch (radius);
-  CurvatureCloud::Ptr out (new CurvatureCloud);
-  est.compute (*out);
-  return (out);
-}
 
 struct Segmented
 {

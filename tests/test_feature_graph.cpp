@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <analytic_shapes.h>
+#include <curvature_helpers.h>
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/features/signed_curvature.h>
@@ -44,6 +45,7 @@ using pcl_subsym::FeatureGraph;
 using pcl_subsym::FeatureGraphExtraction;
 using pcl_subsym::SignedCurvature;
 using pcl_subsym::test::ShapeCloud;
+using pcl_subsym::test::curvatureOf;
 using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -201,18 +203,6 @@ angleBetween (const FeatureGraph& g, int a, int b)
 }
 
 // ------------------------------------------------------------------ real pipelines
-
-CurvatureCloud::Ptr
-curvatureOf (const ShapeCloud::ConstPtr& cloud, double radius)
-{
-  pcl_subsym::SignedCurvatureEstimation<pcl::PointNormal, pcl::PointNormal> est;
-  est.setInputCloud (cloud);
-  est.setInputNormals (cloud);
-  est.setRadiusSearch (radius);
-  CurvatureCloud::Ptr out (new CurvatureCloud);
-  est.compute (*out);
-  return (out);
-}
 
 struct Features
 {
