@@ -989,17 +989,27 @@ finishInstance (const FeatureGraph& g, const RoundMatches& rm, const MatchInfo& 
 
 /** \brief Output order of a group's instances (and acceptance order within a round):
   * complete first, larger coverage, lower cost, lower deviation, lower seed target. */
+template <typename A, typename B> int
+compareMatchQuality (const A& a, const B& b)
+{
+  // The quality part of both orders below: complete first, larger coverage, lower cost,
+  // lower deviation. < 0: a first, > 0: b first, 0: a tie on all four.
+  if (a.complete != b.complete)
+    return (a.complete ? -1 : 1);
+  if (std::abs (a.coverage - b.coverage) > 1e-9)
+    return (a.coverage > b.coverage ? -1 : 1);
+  if (a.cost != b.cost)
+    return (a.cost < b.cost ? -1 : 1);
+  if (a.deviation != b.deviation)
+    return (a.deviation < b.deviation ? -1 : 1);
+  return (0);
+}
+
 bool
 instanceBefore (const GraphInstance& a, const GraphInstance& b)
 {
-  if (a.complete != b.complete)
-    return (a.complete);
-  if (std::abs (a.coverage - b.coverage) > 1e-9)
-    return (a.coverage > b.coverage);
-  if (a.cost != b.cost)
-    return (a.cost < b.cost);
-  if (a.deviation != b.deviation)
-    return (a.deviation < b.deviation);
+  if (const int q = compareMatchQuality (a, b))
+    return (q < 0);
   if (a.seed_target_edge != b.seed_target_edge)
     return (a.seed_target_edge < b.seed_target_edge);
   return (a.seed_reversed < b.seed_reversed);
@@ -1190,14 +1200,8 @@ private:
     auto before = [&kept, &infos] (std::size_t i, std::size_t j) {
       const Kept& a = kept[i];
       const Kept& b = kept[j];
-      if (a.complete != b.complete)
-        return (a.complete);
-      if (std::abs (a.coverage - b.coverage) > 1e-9)
-        return (a.coverage > b.coverage);
-      if (a.cost != b.cost)
-        return (a.cost < b.cost);
-      if (a.deviation != b.deviation)
-        return (a.deviation < b.deviation);
+      if (const int q = compareMatchQuality (a, b))
+        return (q < 0);
       const MatchInfo& x = infos[a.info];
       const MatchInfo& y = infos[b.info];
       if (x.seed_target != y.seed_target)
