@@ -159,6 +159,28 @@ struct Parameters
     double min_fitness = 0.5;
   } subspace;
 
+  /** \brief Stages 8–9: dense regions, dense correspondences (thin-plate deformable ICP)
+    * and the dense subspace model, §4.2. */
+  struct Dense
+  {
+    /** \brief Growth of an instance's enclosing prism around its outline (the matched
+      * crease lines), in crease-graph radii (see InstanceRegionExtraction). */
+    double margin_radii = 1.0;
+    /** \brief Height extension of the prism beyond the outline's height range, as a
+      * fraction of the outline hull's minimum width. */
+    double depth_extension = 0.25;
+    /** \brief TPS grid cells along the longest side of the reference region. */
+    int grid_resolution = 16;
+    /** \brief λ_r, λ_b and the final λ_d of the TPS warp (scale-free, see TpsWarper). */
+    double regularization = 1.0;
+    double boundary_weight = 1.0;
+    double data_weight = 1.0;
+    /** \brief Outer iterations of the TPS warp (the first with λ_d = 0). */
+    int iterations = 6;
+    /** \brief Data-term truncation of the TPS warp, in crease-graph radii. */
+    double truncation_radii = 2.0;
+  } dense;
+
   /** \brief Read a configuration file and apply it on top of the current values.
     * \throws ParameterError naming the file and the key; json::Error on bad syntax. */
   void
