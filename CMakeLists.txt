@@ -60,14 +60,24 @@ if(PCL_SUBSYM_BUILD_TOOLS)
   endforeach()
 endif()
 
-# ---------------------------------------------------------------- benchmarks
+# ---------------------------------------------------------------- scorer
 option(PCL_SUBSYM_BUILD_BENCH "Build the benchmark programs under bench/" ON)
+# The detection scorer of issue 5 (tests/scoring/), shared by the tests and the bench;
+# not installed. It sits in a subfolder so the tests/*.cpp glob below does not take it.
+if(PCL_SUBSYM_BUILD_BENCH OR PCL_SUBSYM_BUILD_TESTS)
+  add_library(pcl_subsym_scorer STATIC tests/scoring/scorer.cpp)
+  target_link_libraries(pcl_subsym_scorer PUBLIC pcl_subsym)
+  target_include_directories(pcl_subsym_scorer PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_options(pcl_subsym_scorer PRIVATE -Wall -Wextra -Wno-unknown-pragmas)
+endif()
+
+# ---------------------------------------------------------------- benchmarks
 if(PCL_SUBSYM_BUILD_BENCH)
   file(GLOB PCL_SUBSYM_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.cpp)
   foreach(src ${PCL_SUBSYM_BENCH_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(pcl_subsym_${name} ${src})
-    target_link_libraries(pcl_subsym_${name} PRIVATE pcl_subsym)
+    target_link_libraries(pcl_subsym_${name} PRIVATE pcl_subsym pcl_subsym_scorer)
     set_target_properties(pcl_subsym_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   endforeach()
 endif()
@@ -80,7 +90,7 @@ if(PCL_SUBSYM_BUILD_TESTS)
   file(GLOB PCL_SUBSYM_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*.cpp)
   list(SORT PCL_SUBSYM_TEST_SOURCES)
   add_executable(pcl_subsym_tests ${PCL_SUBSYM_TEST_SOURCES})
-  target_link_libraries(pcl_subsym_tests PRIVATE pcl_subsym GTest::gtest GTest::gtest_main)
+  target_link_libraries(pcl_subsym_tests PRIVATE pcl_subsym pcl_subsym_scorer GTest::gtest GTest::gtest_main)
   target_include_directories(pcl_subsym_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(pcl_subsym_tests PRIVATE
     PCL_SUBSYM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -91,6 +101,9 @@ if(PCL_SUBSYM_BUILD_TESTS)
       get_filename_component(tool ${src} NAME_WE)
       add_dependencies(pcl_subsym_tests ${tool})
     endforeach()
+  endif()
+  if(PCL_SUBSYM_BUILD_BENCH)
+    add_dependencies(pcl_subsym_tests pcl_subsym_bench_score) # Scorer.BenchScoreTool*
   endif()
   gtest_discover_tests(pcl_subsym_tests DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
