@@ -1,7 +1,9 @@
 /*
- * Detection (stages 5–7: graph matching, discrete subspace model, discrete refinement)
- * through Pipeline::detectSymmetries and Pipeline::labelPoints, checked against the
- * synthetic scenes' ground truth, and pcl_subsym_detect as a user runs it.
+ * Detection (stages 5–9: graph matching, discrete subspace model, discrete refinement,
+ * dense regions and correspondences, dense model) through Pipeline::detectSymmetries,
+ * computeDense and labelPoints, checked against the synthetic scenes' ground truth (also
+ * through the benchmarks' scorer, tests/scoring/scorer.h), and pcl_subsym_detect as a
+ * user runs it.
  *
  * Densities: the facade's windows all give the same feature graph at 300k points (6
  * edges: rim and back-corner loops, each split at the two bottom corners, and the two
@@ -13,6 +15,7 @@
  */
 #include <gtest/gtest.h>
 
+#include "scoring/scorer.h"
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/json.h>
@@ -76,6 +79,7 @@ runScene (const std::string& name, long long points, double noise, std::uint64_t
   Pipeline pipeline;
   r->features = pipeline.computeFeatures (r->in);
   r->detection = pipeline.detectSymmetries (r->in, r->features);
+  pipeline.computeDense (r->in, r->features, r->detection);
   pipeline.labelPoints (r->in, r->detection, r->labels);
   return r;
 }
@@ -144,6 +148,21 @@ groupsOnInstances (const std::map<std::uint32_t, InstanceTruth>& truth)
   return groups;
 }
 
+/** The scene's score (tests/scoring/scorer.h, the benchmarks' scorer). */
+scoring::DetectionScore
+scoreRun (const SceneRun& r)
+{
+  std::vector<double> diagonals (r.scene.instances.size () + 1, 0.0);
+  for (const auto& in : r.scene.instances)
+    diagonals[static_cast<std::size_t> (in.id)] = in.diagonal;
+  const auto s = scoring::scoreDetection (r.labels, r.scene.truth, diagonals);
+  std::cout << "[ detection ] score: " << s.true_positives << " of " << s.truth_instances << " found, "
+            << s.predicted_instances << " predicted, F1 " << s.f1 << ", mean best IoU " << s.mean_best_iou
+            << ", correspondence error median " << s.median_correspondence_error << ", p90 "
+            << s.p90_correspondence_error << " (of B's diagonal)" << std::endl;
+  return s;
+}
+
 } // namespace
 
 // ====================================================================== facade, clean
@@ -162,7 +181,7 @@ TEST (Detection, CleanFacadeOneGroupOfAllWindowsDimensionTwo)
   std::cout << ", sigma " << g.sigma << std::endl;
 
   // Every instance of the group sits on one window (its non-background points all on
-  // that window: measured 100 %; the rest is the wall band around the rim, ~27 %), and
+  // that window: measured 100 %; the rest is the ring of wall the region prism takes around the rim, ~6 %), and
   // every window is hit exactly once.
   std::map<int, int> hits;
   for (const auto& inst : g.instances) {
@@ -223,13 +242,31 @@ TEST (Detection, CleanFacadeOneGroupOfAllWindowsDimensionTwo)
   EXPECT_EQ (g.instances[g.reference_instance].complete, true);
 }
 
+TEST (Detection, CleanFacadeScoresAgainstTheTruth)
+{
+  // Every window found (IoU ≥ 0.5) and nothing else; the regions' IoU with the windows
+  // (measured 0.94: the prism's margin takes a ring of wall around each rim) and the
+  // dense correspondence error (measured median 2.1 %, p90 6.9 % of a window's
+  // diagonal) as floors. The error is above the 1 % target: the template maps the
+  // straight part and the arch separately (a kink at the arch's spring line), and on the
+  // flat glass nothing but the thin-plate prior places points, which spreads the kink
+  // smoothly over the glass (see CleanFacadeCorrespondencesFollowTheTemplate).
+  const auto s = scoreRun (cleanFacade ());
+  EXPECT_EQ (s.truth_instances, 15);
+  EXPECT_EQ (s.true_positives, 15);
+  EXPECT_EQ (s.predicted_instances, 15);
+  EXPECT_DOUBLE_EQ (s.f1, 1.0);
+  EXPECT_GE (s.mean_best_iou, 0.92);
+  EXPECT_LT (s.median_correspondence_error, 0.025);
+  EXPECT_LT (s.p90_correspondence_error, 0.08);
+}
+
 TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
 {
-  // u v w of a labelled window point is a position on the reference window; it must be
-  // near the reference point with the same template coordinates (a mirrored
-  // correspondence would be off by up to the window's width). Resolution: u v w is the
-  // nearest arc-length sample (16 per edge, ~0.3 apart on the rim, i.e. up to 0.15 away),
-  // and points are labelled up to 2 crease-graph radii (0.14) from the crease.
+  // u v w of a labelled window point is a position on the reference window (the
+  // reference point whose thin-plate warp lands nearest to it); it must be near the
+  // reference point with the same template coordinates (a mirrored correspondence would be
+  // off by up to the window's width).
   const SceneRun& r = cleanFacade ();
   const auto truth = instanceTruth (r);
   const int gid = *groupsOnInstances (truth).begin ();
@@ -238,6 +275,7 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
   const auto& ref = r.scene.instances[ref_window - 1];
   std::vector<double> errors;
   std::map<std::uint32_t, std::vector<double>> per_instance, per_instance_mirrored;
+  std::map<int, std::vector<double>> per_part; // glass / reveal × straight / arch
   for (std::size_t i = 0; i < r.labels.size (); ++i) {
     const auto& p = r.labels[i];
     if (p.label == 0 || p.group != gid)
@@ -251,6 +289,8 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
     const double e = (expected - Eigen::Vector3d (p.u, p.v, p.w)).norm ();
     errors.push_back (e);
     per_instance[p.label].push_back (e);
+    const int part = (t.tw > 0.999f ? 0 : 2) + (t.tv > 1.0f ? 1 : 0);
+    per_part[part].push_back (e);
     const Eigen::Vector3d mirrored = ref.templateToWorld (Eigen::Vector3d (-t.tu, t.tv, t.tw));
     per_instance_mirrored[p.label].push_back ((mirrored - Eigen::Vector3d (p.u, p.v, p.w)).norm ());
   }
@@ -260,6 +300,10 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
     return v[v.size () / 2];
   };
   const double overall = median (errors);
+  for (const auto& kv : per_part)
+    std::cout << "[ detection ] u v w error on the " << (kv.first < 2 ? "glass" : "reveal") << ", "
+              << (kv.first % 2 ? "arch" : "straight part") << ": median " << median (kv.second) << " over "
+              << kv.second.size () << " points" << std::endl;
   double worst = 0.0, worst_ratio = 0.0;
   for (const auto& kv : per_instance) {
     const double m = median (kv.second), mm = median (per_instance_mirrored[kv.first]);
@@ -270,11 +314,13 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
   std::cout << "[ detection ] u v w error against the template correspondence: median " << overall
             << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's "
             << worst_ratio << std::endl;
-  // Measured 0.13 and 0.21: the normalised arc length of the rim loop runs over the
-  // straight sides and the arch in proportions that change with (w, h), while the
-  // template maps them separately; dense correspondences (§4.2) are to remove that.
-  EXPECT_LT (overall, 0.2);
-  EXPECT_LT (worst, 0.3);
+  // Measured 0.097 and 0.229 (window diagonals 2.4–3.6): smallest on the reveals' straight
+  // parts (0.044), largest on the glass (0.11–0.13). The template maps the straight part
+  // and the arch separately, scaled by (w, h_s) and by w alone, so the true map has a kink
+  // at the arch's spring line; on the flat glass nothing but the thin-plate prior places
+  // the points, and it spreads the kink smoothly.
+  EXPECT_LT (overall, 0.12);
+  EXPECT_LT (worst, 0.27);
 }
 
 TEST (Detection, SameSeedSameDetection)
@@ -282,6 +328,7 @@ TEST (Detection, SameSeedSameDetection)
   const SceneRun& a = cleanFacade ();
   Pipeline pipeline;
   DetectionResult b = pipeline.detectSymmetries (a.in, a.features);
+  pipeline.computeDense (a.in, a.features, b);
   pcl::PointCloud<PointInstanceLabel> labels;
   pipeline.labelPoints (a.in, b, labels);
   ASSERT_EQ (b.groups.size (), a.detection.groups.size ());
@@ -391,6 +438,16 @@ TEST (Detection, KeyboardGroupOfKeys)
   EXPECT_GE (keys->dimension, 1);
   ASSERT_GE (keys->all_eigenvalues.size (), 3);
   EXPECT_LT (keys->all_eigenvalues[2], 0.01 * keys->all_eigenvalues[0]);
+
+  // Against the truth: 61 of 62 found, nothing else (measured F1 0.992); the dense
+  // correspondences follow the keys' template (measured median 1.07 %, p90 2.3 % of a
+  // key's diagonal). Before the dense stages preferred the least-turning of the equally
+  // good symmetric matches, a key's half and quarter turns made this 44 %.
+  const auto s = scoreRun (*r);
+  EXPECT_EQ (s.true_positives, 61);
+  EXPECT_EQ (s.predicted_instances, 61);
+  EXPECT_LT (s.median_correspondence_error, 0.013);
+  EXPECT_LT (s.p90_correspondence_error, 0.03);
 }
 
 // ====================================================================== the tool
@@ -418,7 +475,8 @@ TEST (DetectTool, ReportAndLabelsFollowTheContract)
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  for (const char* stage : {"curvature:", "creases:", "graph:", "matching:", "discrete_model:", "refinement:", "labels:"})
+  for (const char* stage : {"curvature:", "creases:", "graph:", "matching:", "discrete_model:", "refinement:", "regions:",
+                            "dense_correspondence:", "dense_model:", "labels:"})
     EXPECT_NE (r.err.find (std::string ("\n") + stage), std::string::npos) << stage << " missing in -v output:\n" << r.err;
   EXPECT_NE (r.out.find ("group 0:"), std::string::npos) << r.out;
 

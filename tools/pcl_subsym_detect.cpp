@@ -9,10 +9,10 @@
  * points, Mahalanobis test), and reports every group with its instances' transforms,
  * coefficients and Mahalanobis distances.
  *
- * Still missing: the dense correspondences (§4.2, thin-plate deformable ICP) and hence
- * dense labels. Until they exist labels.pcd labels only the points near each instance's
- * matched crease lines (within 2 crease-graph radii; the nearer instance wins), with
- * u v w read through the arc-length samples of the crease lines.
+ * Then the dense stages (§4.2): each instance's region (the points its matched crease
+ * pattern encloses), the thin-plate warp of the reference region onto every other
+ * instance, and the dense subspace model; labels.pcd gives every region point its
+ * instance and, as u v w, the reference point it corresponds to.
  */
 #include "tool_common.h"
 
@@ -101,6 +101,7 @@ groupsJson (const DetectionResult& detection)
     json::Value jg = json::Value::object ();
     jg["id"] = g.id;
     jg["dimension"] = g.dimension;
+    jg["discrete_dimension"] = g.discrete_dimension;
     jg["eigenvalues"] = json::Value::numbers (std::vector<double> (g.eigenvalues.data (), g.eigenvalues.data () + g.eigenvalues.size ()));
     jg["reference_instance"] = g.reference_instance;
     json::Value instances = json::Value::array ();
@@ -134,12 +135,12 @@ main (int argc, char** argv)
         "(PCD, PLY or OBJ) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
         "Stages: load and check, signed curvature, crease lines, feature graph, randomized graph\n"
         "matching, a discrete subspace model (Procrustes + PCA) per group of complete matches,\n"
-        "refinement of the partial matches against the crease points (Mahalanobis <= 3).\n"
-        "Not built yet: dense correspondences. Until then labels.pcd labels only the points\n"
-        "within 2 crease-graph radii of an instance's matched crease lines, and u v w come from\n"
-        "the crease lines' arc-length samples. No group found is a success (exit 0).\n"
+        "refinement of the partial matches against the crease points (Mahalanobis <= 3), each\n"
+        "instance's dense region, a thin-plate warp of the reference region onto every other\n"
+        "instance (dense correspondences, u v w in labels.pcd) and the dense subspace model.\n"
+        "No group found is a success (exit 0).\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
-        "curvature, creases, graph, matching, subspace; see the README's parameter table.");
+        "curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
     tools::StandardRun run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
@@ -165,6 +166,7 @@ main (int argc, char** argv)
       });
     const FeatureResult features = pipeline.computeFeatures (in);
     DetectionResult detection = pipeline.detectSymmetries (in, features);
+    pipeline.computeDense (in, features, detection);
     pcl::PointCloud<PointInstanceLabel> labels;
     pipeline.labelPoints (in, detection, labels);
     for (const auto& t : pipeline.timings ())

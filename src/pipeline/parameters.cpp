@@ -137,10 +137,15 @@ table ()
       make ("dense", "data_weight", K::Double, 0, 1e9,
             "final lambda_d, weight of the point-to-plane data term (annealed from 0)",
             [] (Parameters& p) -> double& { return p.dense.data_weight; }),
+      make ("dense", "slide_iterations", K::Int, 0, 1000,
+            "rounds of sliding the discrete matches along their crease edges to the thin-plate warp's "
+            "prediction, 0 = arc-length correspondences",
+            [] (Parameters& p) -> int& { return p.dense.slide_iterations; }),
       make ("dense", "iterations", K::Int, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0",
             [] (Parameters& p) -> int& { return p.dense.iterations; }),
-      make ("dense", "truncation_radii", K::Double, 0.1, 1000,
-            "closest points farther than this many crease-graph radii are ignored by the warp's data term",
+      make ("dense", "truncation_radii", K::Double, 0, 1000,
+            "closest points farther than this many crease-graph radii are ignored by the warp's data term, "
+            "0 = 5 % of the reference region's diagonal",
             [] (Parameters& p) -> double& { return p.dense.truncation_radii; }),
   };
   return t;

@@ -112,8 +112,6 @@ namespace
 {
 
 constexpr double kPiDeg = 3.14159265358979323846 / 180.0;
-/** Provisional labelling radius, in crease-graph radii (see Pipeline::labelPoints). */
-constexpr double kLabelRadiusRadii = 2.0;
 
 GraphMatchingParameters
 matchingParameters (const Parameters& p)
@@ -311,14 +309,16 @@ referenceSymmetries (const FeatureGraph& g, const GraphMatchGroup& group, const 
 }
 
 /** RMS residual of the rigid fit of `reference` onto `shape` over the columns finite in
-  * both (+inf with fewer than 3). */
+  * both (+inf with fewer than 3), and the rotation angle of that fit (radians). */
 double
-rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape)
+rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape, double* angle = nullptr)
 {
   std::vector<int> valid;
   for (Eigen::Index c = 0; c < shape.cols (); ++c)
     if (shape.col (c).allFinite () && reference.col (c).allFinite ())
       valid.push_back (static_cast<int> (c));
+  if (angle)
+    *angle = 0.0;
   if (valid.size () < 3)
     return std::numeric_limits<double>::infinity ();
   Eigen::Matrix3Xd a (3, valid.size ()), b (3, valid.size ());
@@ -327,9 +327,20 @@ rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape)
     b.col (j) = shape.col (valid[j]);
   }
   const Eigen::Matrix4d t = estimateRigidTransform (a, b);
+  if (angle)
+    *angle = std::acos (std::clamp ((t.topLeftCorner<3, 3> ().trace () - 1.0) / 2.0, -1.0, 1.0));
   const Eigen::Matrix3Xd moved = (t.topLeftCorner<3, 3> () * a).colwise () + t.topRightCorner<3, 1> ();
   return std::sqrt ((moved - b).squaredNorm () / static_cast<double> (valid.size ()));
 }
+
+/** Among the reference subgraph's symmetries, those whose rigid residual is within this
+  * factor of the best are equally good fits (an exact symmetry of the shape — a key's
+  * 180° turn, a near-square key's 90° turn — fits as well as the identity, up to the
+  * instances' own variation); of those the one with the smallest rotation relative to
+  * the reference is taken, so repeated parts placed in one orientation (windows, keys)
+  * correspond in that orientation instead of in whichever turn the matcher happened to
+  * find. */
+constexpr double kSymmetryResidualSlack = 1.5;
 
 std::string
 seconds (double s)
@@ -348,7 +359,6 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   pcl::console::TicToc clock;
   const FeatureGraph& graph = features.graph;
   result.truncation_distance = params_.subspace.truncation_radii * features.neighbour_radius;
-  result.label_radius = kLabelRadiusRadii * features.neighbour_radius;
 
   // ------------------------------------------------------------ stage 5: matching
   clock.tic ();
@@ -399,17 +409,22 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     const auto symmetries = referenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
     for (std::size_t s = 1; s < p.samples.shapes.size (); ++s) {
       Eigen::Matrix3Xd& shape = p.samples.shapes[s];
-      double best = rigidResidual (p.samples.shapes[0], shape);
-      std::size_t best_k = 0;
+      std::vector<double> residual (symmetries.size ()), angle (symmetries.size ());
+      residual[0] = rigidResidual (p.samples.shapes[0], shape, &angle[0]);
       for (std::size_t k = 1; k < symmetries.size (); ++k) {
         Eigen::Matrix3Xd permuted (3, shape.cols ());
         for (Eigen::Index c = 0; c < shape.cols (); ++c)
           permuted.col (c) = shape.col (symmetries[k][c]);
-        const double r = rigidResidual (p.samples.shapes[0], permuted);
-        if (r < best) {
-          best = r;
+        residual[k] = rigidResidual (p.samples.shapes[0], permuted, &angle[k]);
+      }
+      const double fit = *std::min_element (residual.begin (), residual.end ());
+      std::size_t best_k = 0;
+      for (std::size_t k = 0; k < symmetries.size (); ++k) {
+        const bool good = residual[k] <= kSymmetryResidualSlack * fit;
+        const bool best_good = residual[best_k] <= kSymmetryResidualSlack * fit;
+        if (good && (!best_good || angle[k] < angle[best_k] - 1e-6 ||
+                     (std::abs (angle[k] - angle[best_k]) <= 1e-6 && residual[k] < residual[best_k])))
           best_k = k;
-        }
       }
       if (best_k > 0) {
         Eigen::Matrix3Xd permuted (3, shape.cols ());
@@ -626,113 +641,6 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     report ("refinement", msg.str ());
   }
   return result;
-}
-
-void
-Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels)
-{
-  pcl::console::TicToc clock;
-  clock.tic ();
-  const float nan = std::numeric_limits<float>::quiet_NaN ();
-  const auto& cloud = *input.cloud;
-  labels.clear ();
-  labels.resize (input.num_input_points);
-  for (auto& p : labels) {
-    p.x = p.y = p.z = nan;
-    p.label = 0;
-    p.group = -1;
-    p.u = p.v = p.w = nan;
-  }
-  labels.width = static_cast<std::uint32_t> (labels.size ());
-  labels.height = 1;
-  labels.is_dense = input.num_dropped == 0;
-  for (std::size_t i = 0; i < cloud.size (); ++i) {
-    auto& p = labels[input.input_index[i]];
-    p.x = cloud[i].x;
-    p.y = cloud[i].y;
-    p.z = cloud[i].z;
-  }
-
-  // Every instance's matched crease points, tagged with (group, instance).
-  pcl::PointCloud<pcl::PointXYZ>::Ptr crease (new pcl::PointCloud<pcl::PointXYZ>);
-  std::vector<std::pair<int, int>> owner;
-  for (auto& g : detection.groups)
-    for (auto& inst : g.instances) {
-      inst.num_points = 0;
-      for (const auto& x : inst.crease_positions) {
-        crease->push_back (pcl::PointXYZ (x.x (), x.y (), x.z ()));
-        owner.emplace_back (g.id, inst.id);
-      }
-    }
-  std::size_t labelled = 0;
-  if (!crease->empty ()) {
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud (crease);
-    // Per instance: its covered sample columns, for u v w.
-    std::vector<std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>>> sample_trees (detection.groups.size ());
-    std::vector<std::vector<std::vector<int>>> sample_columns (detection.groups.size ());
-    for (const auto& g : detection.groups) {
-      sample_trees[g.id].resize (g.instances.size ());
-      sample_columns[g.id].resize (g.instances.size ());
-      for (const auto& inst : g.instances) {
-        pcl::PointCloud<pcl::PointXYZ>::Ptr cols (new pcl::PointCloud<pcl::PointXYZ>);
-        for (Eigen::Index c = 0; c < inst.samples.cols (); ++c)
-          if (inst.samples.col (c).allFinite ()) {
-            const Eigen::Vector3f x = inst.samples.col (c).cast<float> ();
-            cols->push_back (pcl::PointXYZ (x.x (), x.y (), x.z ()));
-            sample_columns[g.id][inst.id].push_back (static_cast<int> (c));
-          }
-        if (!cols->empty ())
-          sample_trees[g.id][inst.id].setInputCloud (cols);
-      }
-    }
-    const float r2 = static_cast<float> (detection.label_radius * detection.label_radius);
-    const int n = static_cast<int> (cloud.size ());
-    std::vector<int> owner_of (cloud.size (), -1);
-    std::vector<Eigen::Vector3f> uvw (cloud.size (), Eigen::Vector3f::Constant (nan));
-    const auto& groups = detection.groups;
-#ifdef _OPENMP
-    const int threads = params_.general.threads > 0 ? params_.general.threads : omp_get_max_threads ();
-#else
-    const int threads = 1;
-#endif
-#pragma omp parallel for default(none) shared(cloud, tree, owner, groups, sample_trees, sample_columns, owner_of, uvw, r2, n) \
-    schedule(static, 4096) num_threads(threads)
-    for (int i = 0; i < n; ++i) {
-      pcl::Indices nn (1);
-      std::vector<float> d2 (1);
-      pcl::PointXYZ q (cloud[i].x, cloud[i].y, cloud[i].z);
-      if (tree.nearestKSearch (q, 1, nn, d2) < 1 || d2[0] > r2)
-        continue;
-      owner_of[i] = nn[0];
-      const int gid = owner[nn[0]].first, iid = owner[nn[0]].second;
-      if (sample_columns[gid][iid].empty ())
-        continue;
-      if (sample_trees[gid][iid].nearestKSearch (q, 1, nn, d2) < 1)
-        continue;
-      const int col = sample_columns[gid][iid][nn[0]];
-      uvw[i] = groups[gid].instances[groups[gid].reference_instance].samples.col (col).cast<float> ();
-    }
-    for (int i = 0; i < n; ++i) {
-      if (owner_of[i] < 0)
-        continue;
-      const auto& o = owner[owner_of[i]];
-      auto& inst = detection.groups[o.first].instances[o.second];
-      auto& p = labels[input.input_index[i]];
-      p.label = static_cast<std::uint32_t> (inst.label);
-      p.group = o.first;
-      p.u = uvw[i].x ();
-      p.v = uvw[i].y ();
-      p.w = uvw[i].z ();
-      ++inst.num_points;
-      ++labelled;
-    }
-  }
-  timings_.emplace_back ("labels", clock.toc () / 1000.0);
-  std::ostringstream msg;
-  msg << labelled << " of " << cloud.size () << " points labelled (within " << detection.label_radius
-      << " of an instance's matched creases), " << seconds (timings_.back ().second);
-  report ("labels", msg.str ());
 }
 
 } // namespace pcl_subsym

@@ -119,8 +119,11 @@ struct Parameters
     int outer_iterations = 100;
     /** \brief Matches must cover this fraction of the largest match (paper: 60 %). */
     double min_overlap = 0.6;
-    /** \brief Complete instances (the reference counted) a group needs. */
-    int min_complete_instances = 2;
+    /** \brief Complete instances (the reference counted) a group needs. 3, not the
+      * matcher's minimum of 2: a shape space from two examples is the line through them,
+      * so any two similar pieces qualify — the two end caps of a cornice, the two ends of
+      * a bench — and they are rarely what a user means by a repeated part. */
+    int min_complete_instances = 3;
     /** \brief At most this many groups (0 = no cap). */
     int max_groups = 16;
     /** \brief Work budget of one search and of all searches, in elementary match tests
@@ -165,20 +168,27 @@ struct Parameters
   {
     /** \brief Growth of an instance's enclosing prism around its outline (the matched
       * crease lines), in crease-graph radii (see InstanceRegionExtraction). */
-    double margin_radii = 1.0;
+    double margin_radii = 0.5;
     /** \brief Height extension of the prism beyond the outline's height range, as a
       * fraction of the outline hull's minimum width. */
     double depth_extension = 0.25;
     /** \brief TPS grid cells along the longest side of the reference region. */
-    int grid_resolution = 16;
-    /** \brief λ_r, λ_b and the final λ_d of the TPS warp (scale-free, see TpsWarper). */
-    double regularization = 1.0;
+    int grid_resolution = 12;
+    /** \brief λ_r, λ_b and the final λ_d of the TPS warp (scale-free, see TpsWarper;
+      * its defaults: λ_r = 1e-6 sits between following match noise (1e-7) and flattening
+      * bends (1e-5)). */
+    double regularization = 1e-6;
     double boundary_weight = 1.0;
     double data_weight = 1.0;
+    /** \brief Rounds of sliding the boundary constraints along their matched crease
+      * edges before the warp (each a λ_d = 0 thin-plate solve; 0 = keep the arc-length
+      * correspondences). */
+    int slide_iterations = 0;
     /** \brief Outer iterations of the TPS warp (the first with λ_d = 0). */
     int iterations = 6;
-    /** \brief Data-term truncation of the TPS warp, in crease-graph radii. */
-    double truncation_radii = 2.0;
+    /** \brief Data-term truncation of the TPS warp, in crease-graph radii; 0 = the
+      * warper's automatic 5 % of the reference region's bounding-box diagonal. */
+    double truncation_radii = 0.0;
   } dense;
 
   /** \brief Read a configuration file and apply it on top of the current values.

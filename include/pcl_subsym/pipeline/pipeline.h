@@ -6,9 +6,9 @@
  * also usable alone through its own class; this is the one place where the tools'
  * scale-relative parameters become those classes' absolute settings.
  *
- * Stages so far: features (2–4), detection (5–7: graph matching, discrete subspace
- * model, discrete refinement) and a provisional labelling of the points near each
- * instance's matched crease lines. Dense correspondences (8–9) are not built yet.
+ * Stages: features (2–4), detection (5–7: graph matching, discrete subspace model,
+ * discrete refinement), dense correspondences and the dense model (8–9), and the
+ * per-point labels of labels.pcd.
  */
 #pragma once
 
@@ -82,7 +82,7 @@ struct DetectedInstance
     * polylines, nodes included; sorted, unique). */
   std::vector<int> crease_indices;
   /** \brief The matched crease polylines' positions (all points of the matched edges;
-    * what the provisional labelling measures distances to). */
+    * kept for inspection). */
   std::vector<Eigen::Vector3f> crease_positions;
   /** \brief Arc-length samples of this instance, 3×n, column j corresponding to column
     * j of every other instance of the group (NaN columns where a partial match does not
@@ -90,6 +90,19 @@ struct DetectedInstance
   Eigen::Matrix3Xd samples;
   /** \brief Points labelled with this instance (set by Pipeline::labelPoints). */
   std::size_t num_points = 0;
+  /** \brief Dense region (stage 8): the analysis-cloud indices this instance owns,
+    * ascending (set by Pipeline::computeDense). */
+  std::vector<int> dense_indices;
+  /** \brief Per dense point: the analysis index of the reference point it corresponds
+    * to (the reference's own index for the reference; -1 where no warp exists). */
+  std::vector<int> dense_reference;
+  /** \brief The warp of the reference onto this instance (not for the reference):
+    * boundary RMS (absolute), data RMS (absolute), fraction of warped reference points with
+    * a target point within the truncation distance, outer iterations. */
+  double warp_boundary_rms = 0.0;
+  double warp_data_rms = 0.0;
+  double warp_inlier_fraction = 1.0;
+  int warp_iterations = 0;
 };
 
 /** \brief One symmetry group: a discrete subspace model and its instances. */
@@ -125,6 +138,14 @@ struct DetectedGroup
   int partial_rejected = 0;
   /** \brief The graph match the group came from. */
   GraphMatchGroup match;
+  /** \brief The discrete model's dimension and kept eigenvalues (dimension and
+    * eigenvalues above hold the dense model's once Pipeline::computeDense has built it). */
+  int discrete_dimension = 0;
+  Eigen::VectorXd discrete_eigenvalues;
+  /** \brief The dense subspace model S = {S1, f2(S1), …} (stage 9; null until built):
+    * the reference region's points and their warps onto the complete instances. */
+  SubspaceModel::Ptr dense_model;
+  double dense_sigma = 0.0;
 };
 
 /** \brief What the detection stages (5–7) produce. */
@@ -138,7 +159,10 @@ struct DetectionResult
   int groups_dropped = 0;
   /** \brief Absolute values in force: refinement truncation distance, labelling radius. */
   double truncation_distance = 0.0;
-  double label_radius = 0.0;
+  /** \brief True once Pipeline::computeDense has run on this result; the prism margin it
+    * used (absolute). */
+  bool dense = false;
+  double region_margin = 0.0;
 };
 
 /** \brief Runs the pipeline's stages on a loaded cloud.
@@ -193,8 +217,11 @@ public:
     * A graph match is unique only up to the symmetries of the reference subgraph (e.g.
     * the left-right mirror of a window's crease graph, which the matching's attribute
     * tests cannot tell apart when node angles are off by a few degrees): before the model
-    * is built, every instance's samples are composed with the symmetry (column
-    * permutation) whose rigid fit to the reference's samples has the smallest residual.
+    * is built, every instance's samples are composed with a symmetry (column
+    * permutation): of those whose rigid fit to the reference's samples has a residual
+    * within 1.5 × the smallest, the one whose fit turns least (an exact symmetry of the
+    * shape, like a key's half turn, fits as well as the identity; repeated parts are
+    * taken to correspond in the orientation they share).
     * Labels are assigned in order (groups, then instances), starting at 1.
     * \throws std::runtime_error when a stage fails internally (inconsistent inputs).
     * \note Berner et al. 2011, §4.1 ("Multiple instances", "Building a discrete subspace
@@ -202,16 +229,37 @@ public:
   DetectionResult
   detectSymmetries (const LoadedCloud& input, const FeatureResult& features);
 
-  /** \brief Provisional labels (until the dense correspondences of §4.2 exist): every
-    * point within 2 crease-graph radii of an instance's matched crease polylines gets
-    * that instance (the nearest crease point decides between instances); u v w is the
-    * reference-instance sample corresponding to the instance's arc-length sample nearest
-    * to the point (for reference points, their own nearest reference sample). One row per
-    * point of the file, in file order (points the loader dropped keep NaN coordinates and
-    * no label). Sets DetectedInstance::num_points; timed as stage "labels".
+  /** \brief Stages 8–9 on a detection of the same input:
+    *  - "regions": every instance's dense points, cut out by InstanceRegionExtraction
+    *    (prism over the convex hull of its outline, grown by dense.margin_radii
+    *    crease-graph radii; every point to at most one instance over all groups). The
+    *    outline is the instance's arc-length samples of its matched crease lines, with the
+    *    columns a partial match misses taken from its fitted model shape T (b0 + B β);
+    *  - "dense_correspondence": per group, the reference region warped onto every other
+    *    instance's region by TpsWarper (the discrete matches' sample columns as boundary
+    *    constraints, λ_d annealed from 0; grid, weights and iterations from the dense
+    *    group); every point of the instance corresponds to the reference point whose warp
+    *    lands nearest to it;
+    *  - "dense_model": per group with at least 2 complete instances, the dense subspace
+    *    model (Procrustes + PCA) of the reference region and its warps onto the complete
+    *    instances, σ as for the discrete model; the group's dimension and eigenvalues
+    *    become the dense model's (the discrete ones are kept in discrete_*), and every
+    *    instance's T, β and Mahalanobis distance are those of its warped reference in the
+    *    dense model.
+    * \throws std::runtime_error when a stage fails internally.
+    * \note Berner et al. 2011, §4.2 */
+  void
+  computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection);
+
+  /** \brief Labels from the dense regions (run computeDense first): every point of an
+    * instance's region gets its label and group, and u v w = the position of the reference
+    * point it corresponds to (its own position on the reference). One row per point of
+    * the file, in file order (points the loader dropped keep NaN coordinates and no
+    * label). Sets DetectedInstance::num_points; timed as stage "labels".
     * \param[in] input the loaded cloud
-    * \param[in,out] detection its detection (num_points filled)
-    * \param[out] labels the rows of labels.pcd */
+    * \param[in,out] detection its detection, dense stages run (num_points filled)
+    * \param[out] labels the rows of labels.pcd
+    * \throws std::logic_error when computeDense has not run on the detection */
   void
   labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
 

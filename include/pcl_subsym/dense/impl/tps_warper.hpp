@@ -1,0 +1,906 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Implementation of TpsWarper (see tps_warper.h). Include this file to use the warper
+ * with point types that src/dense/tps_warper.cpp does not instantiate.
+ */
+#pragma once
+
+#include <pcl_subsym/dense/tps_warper.h>
+
+#include <pcl/common/point_tests.h> // for pcl::isFinite
+#include <pcl/surface/impl/processing.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/LU>
+#include <Eigen/Sparse>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace pcl_subsym
+{
+namespace detail
+{
+
+/** Largest grid accepted (nodes): 64³; the system matrix takes ≈ 1.6 kB per node. */
+constexpr std::int64_t kTpsMaxGridNodes = std::int64_t (1) << 18;
+/** Relative weight ε / max(λ_b, λ_d) of the Tikhonov term towards the affine fit. */
+constexpr double kTpsTikhonov = 1e-6;
+/** Automatic truncation distance, as a fraction of the bounding-box diagonal ℓ. */
+constexpr double kTpsAutoTruncation = 0.05;
+/** Eigenvalue ratio of the correspondences' covariance below which a direction counts as
+  * having no spread in the affine fit (a singular-value ratio of 1 %). */
+constexpr double kTpsAffineRank = 1e-4;
+/** Number of distinct neighbour offsets of a node in the system matrix: the 27 of the
+  * 3 × 3 × 3 block (trilinear terms, mixed differences) and ±2 along each axis (pure
+  * second differences). */
+constexpr int kTpsCodes = 33;
+
+/** Offset code of the 3 × 3 × 3 neighbour (dx, dy, dz) ∈ {−1, 0, 1}³. */
+inline int
+tpsBlockCode (int dx, int dy, int dz)
+{
+  return ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
+}
+
+/** Offset code of (dx, dy, dz), or −1 if the matrix has no entry for it. */
+inline int
+tpsOffsetCode (int dx, int dy, int dz)
+{
+  if (std::abs (dx) <= 1 && std::abs (dy) <= 1 && std::abs (dz) <= 1)
+    return (tpsBlockCode (dx, dy, dz));
+  if (dy == 0 && dz == 0 && std::abs (dx) == 2)
+    return (dx > 0 ? 27 : 28);
+  if (dx == 0 && dz == 0 && std::abs (dy) == 2)
+    return (dy > 0 ? 29 : 30);
+  if (dx == 0 && dy == 0 && std::abs (dz) == 2)
+    return (dz > 0 ? 31 : 32);
+  return (-1);
+}
+
+/** \brief Least-squares affine map f ≈ A x + t of the correspondences (columns), with the
+  * directions in which the x have no spread completed (see TpsWarper). */
+inline void
+fitTpsAffine (const Eigen::Matrix3Xd &x, const Eigen::Matrix3Xd &f, Eigen::Matrix3d &A,
+              Eigen::Vector3d &t)
+{
+  const Eigen::Vector3d cx = x.rowwise ().mean ();
+  const Eigen::Vector3d cf = f.rowwise ().mean ();
+  const Eigen::Matrix3Xd X = x.colwise () - cx;
+  const Eigen::Matrix3Xd F = f.colwise () - cf;
+  const Eigen::Matrix3d C = X * X.transpose ();
+  const Eigen::Matrix3d G = F * X.transpose ();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (C);
+  const Eigen::Vector3d ev = es.eigenvalues (); // ascending
+  const Eigen::Matrix3d V = es.eigenvectors ();
+  Eigen::Matrix3d AV; // column k: A v_k
+  bool spread[3];
+  int rank = 0;
+  for (int k = 0; k < 3; ++k)
+  {
+    spread[k] = ev[2] > 0.0 && ev[k] > kTpsAffineRank * ev[2];
+    if (spread[k])
+    {
+      AV.col (k) = G * V.col (k) / ev[k];
+      ++rank;
+    }
+  }
+  if (rank == 2)
+  {
+    // Coplanar: the normal v0 goes to the cross product of the mapped in-plane axes,
+    // scaled to their geometric mean length, with the orientation of (v0, v1, v2).
+    const Eigen::Vector3d c = AV.col (1).cross (AV.col (2));
+    const double c_norm = c.norm ();
+    const double s = (V.col (1).cross (V.col (2)).dot (V.col (0)) >= 0.0) ? 1.0 : -1.0;
+    AV.col (0) = (c_norm > 0.0 && std::isfinite (c_norm)) ? Eigen::Vector3d (s * c / std::sqrt (c_norm))
+                                                          : Eigen::Vector3d (V.col (0));
+  }
+  else
+  {
+    for (int k = 0; k < 3; ++k)
+      if (!spread[k])
+        AV.col (k) = V.col (k);
+  }
+  A = AV * V.transpose ();
+  t = cf - A * cx;
+}
+
+} // namespace detail
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+TpsWarper<PointT>::TpsWarper (unsigned int nr_threads)
+  : name_ ("TpsWarper")
+  , force_no_recompute_ (false)
+  , tree_dirty_ (true)
+  , cell_size_ (0.0)
+  , grid_resolution_ (16)
+  , lambda_r_ (1e-6)
+  , lambda_b_ (1.0)
+  , lambda_d_ (1.0)
+  , max_iterations_ (10)
+  , max_corr_dist_ (0.0)
+  , cg_tolerance_ (1e-4)
+  , cg_max_iterations_ (2000)
+  , convergence_threshold_ (1e-2)
+  , threads_ (1)
+  , origin_ (Eigen::Vector3d::Zero ())
+  , h_ (0.0)
+  , dims_ (Eigen::Vector3i::Zero ())
+{
+  setNumberOfThreads (nr_threads);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::setNumberOfThreads (unsigned int nr_threads)
+{
+  if (nr_threads == 0)
+#ifdef _OPENMP
+    threads_ = static_cast<unsigned int> (omp_get_num_procs ());
+#else
+    threads_ = 1;
+#endif
+  else
+    threads_ = nr_threads;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::setInputTarget (const TargetCloud::ConstPtr &target)
+{
+  target_ = target;
+  tree_dirty_ = true;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr &tree, bool force_no_recompute)
+{
+  tree_ = tree;
+  force_no_recompute_ = force_no_recompute;
+  tree_dirty_ = true;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::setCorrespondences (const Eigen::Matrix3Xd &source_points,
+                                       const Eigen::Matrix3Xd &target_points)
+{
+  corr_source_ = source_points;
+  corr_target_ = target_points;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::resetState ()
+{
+  origin_.setZero ();
+  h_ = 0.0;
+  dims_.setZero ();
+  displacement_.resize (0);
+  result_ = TpsWarpResult ();
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> bool
+TpsWarper<PointT>::initCompute ()
+{
+  const char *cls = getClassName ().c_str ();
+  if (!input_)
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] No input cloud was given.\n", cls);
+    return (false);
+  }
+  if (!pcl::PCLBase<PointT>::initCompute ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] Invalid input cloud or indices.\n", cls);
+    return (false);
+  }
+  auto finite_nonneg = [] (double v) { return (std::isfinite (v) && v >= 0.0); };
+  if (!(finite_nonneg (lambda_r_) && lambda_r_ > 0.0) || !finite_nonneg (lambda_b_) ||
+      !finite_nonneg (lambda_d_))
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] Weights must be finite with lambda_r > 0, lambda_b >= 0, "
+               "lambda_d >= 0 "
+               "(are %g, %g, %g).\n", cls, lambda_r_, lambda_b_, lambda_d_);
+    return (false);
+  }
+  if (!finite_nonneg (cell_size_) || grid_resolution_ < 1)
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] Grid cell size must be >= 0 and the resolution >= 1 "
+               "(are %g, %d).\n", cls, cell_size_, grid_resolution_);
+    return (false);
+  }
+  if (max_iterations_ < 1 || cg_max_iterations_ < 1 || !(cg_tolerance_ > 0.0) ||
+      !std::isfinite (cg_tolerance_) || !finite_nonneg (max_corr_dist_) ||
+      !finite_nonneg (convergence_threshold_))
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] Invalid iteration parameters (iterations %d, CG "
+               "iterations %d, CG tolerance %g, truncation %g, convergence %g).\n", cls,
+               max_iterations_, cg_max_iterations_, cg_tolerance_, max_corr_dist_,
+               convergence_threshold_);
+    return (false);
+  }
+  if (!target_ || target_->empty ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] No target cloud was given or it is empty.\n", cls);
+    return (false);
+  }
+  if (corr_source_.cols () != corr_target_.cols ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] Correspondence source and target points differ in "
+               "number (%ld vs %ld).\n", cls, static_cast<long> (corr_source_.cols ()),
+               static_cast<long> (corr_target_.cols ()));
+    return (false);
+  }
+  if (corr_source_.cols () == 0)
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] No correspondences were given.\n", cls);
+    return (false);
+  }
+  return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::process (PointCloud &output)
+{
+  resetState ();
+  if (!initCompute ())
+  {
+    output.width = output.height = 0;
+    output.clear ();
+    return;
+  }
+  output.header = input_->header;
+  performProcessing (output);
+  deinitCompute ();
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::stencil (const Eigen::Vector3d &p, int nodes[8], double weights[8],
+                            Eigen::Vector3d &t) const
+{
+  const Eigen::Vector3d g = (p - origin_) / h_;
+  int base[3];
+  for (int a = 0; a < 3; ++a)
+  {
+    double fl = std::floor (g[a]);
+    fl = std::min (std::max (fl, 0.0), static_cast<double> (dims_[a] - 2));
+    base[a] = static_cast<int> (fl);
+    t[a] = g[a] - fl;
+  }
+  const int nx = dims_[0], nxy = dims_[0] * dims_[1];
+  const int b0 = base[0] + nx * base[1] + nxy * base[2];
+  for (int c = 0; c < 8; ++c)
+  {
+    const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
+    nodes[c] = b0 + cx + nx * cy + nxy * cz;
+    weights[c] = (cx ? t[0] : 1.0 - t[0]) * (cy ? t[1] : 1.0 - t[1]) * (cz ? t[2] : 1.0 - t[2]);
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> Eigen::Vector3d
+TpsWarper<PointT>::warpPoint (const Eigen::Vector3d &p) const
+{
+  if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
+    return (Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
+  int nodes[8];
+  double w[8];
+  Eigen::Vector3d t;
+  stencil (p, nodes, w, t);
+  Eigen::Vector3d f = p;
+  for (int c = 0; c < 8; ++c)
+    f += w[c] * displacement_.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c]));
+  return (f);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> Eigen::Matrix3d
+TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d &p) const
+{
+  if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
+    return (Eigen::Matrix3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
+  int nodes[8];
+  double w[8];
+  Eigen::Vector3d t;
+  stencil (p, nodes, w, t);
+  Eigen::Matrix3d J = Eigen::Matrix3d::Identity ();
+  for (int c = 0; c < 8; ++c)
+  {
+    const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
+    const double wx = cx ? t[0] : 1.0 - t[0], wy = cy ? t[1] : 1.0 - t[1],
+                 wz = cz ? t[2] : 1.0 - t[2];
+    const double sx = cx ? 1.0 : -1.0, sy = cy ? 1.0 : -1.0, sz = cz ? 1.0 : -1.0;
+    const Eigen::Vector3d grad (sx * wy * wz, wx * sy * wz, wx * wy * sz);
+    J += displacement_.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) *
+         grad.transpose () / h_;
+  }
+  return (J);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT> void
+TpsWarper<PointT>::performProcessing (PointCloud &output)
+{
+  const char *cls = getClassName ().c_str ();
+  auto fail = [&output, this] () {
+    resetState ();
+    output.width = output.height = 0;
+    output.clear ();
+  };
+  const PointCloud &input = *input_;
+  const pcl::Indices &indices = *indices_;
+
+  // ---------------------------------------------------------------- inputs
+  std::vector<Eigen::Vector3d> src;
+  src.reserve (indices.size ());
+  for (const auto &idx : indices)
+    if (pcl::isFinite (input[idx]))
+      src.emplace_back (input[idx].getVector3fMap ().template cast<double> ());
+  if (src.empty ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] The input cloud has no finite point.\n", cls);
+    fail ();
+    return;
+  }
+  std::vector<Eigen::Index> valid_corr;
+  for (Eigen::Index i = 0; i < corr_source_.cols (); ++i)
+    if (corr_source_.col (i).allFinite () && corr_target_.col (i).allFinite ())
+      valid_corr.push_back (i);
+  if (valid_corr.empty ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] No correspondence is finite.\n", cls);
+    fail ();
+    return;
+  }
+  const Eigen::Index K = static_cast<Eigen::Index> (valid_corr.size ());
+  Eigen::Matrix3Xd cx (3, K), cf (3, K);
+  for (Eigen::Index i = 0; i < K; ++i)
+  {
+    cx.col (i) = corr_source_.col (valid_corr[i]);
+    cf.col (i) = corr_target_.col (valid_corr[i]);
+  }
+
+  // Target search tree on the points with finite positions and normals.
+  if (!tree_)
+  {
+    tree_.reset (new TargetTree (false));
+    force_no_recompute_ = false;
+    tree_dirty_ = true;
+  }
+  if (tree_dirty_ && !force_no_recompute_)
+  {
+    auto valid = std::make_shared<pcl::Indices> ();
+    valid->reserve (target_->size ());
+    for (std::size_t i = 0; i < target_->size (); ++i)
+    {
+      const pcl::PointNormal &q = (*target_)[i];
+      if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) &&
+          std::isfinite (q.normal_z))
+        valid->push_back (static_cast<pcl::index_t> (i));
+    }
+    if (valid->empty ())
+    {
+      PCL_ERROR ("[pcl_subsym::%s::process] The target has no finite point with a finite normal.\n", cls);
+      fail ();
+      return;
+    }
+    tree_->setInputCloud (target_, valid);
+  }
+  tree_dirty_ = false;
+  if (!tree_->getInputCloud ())
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] The target search method has no input cloud.\n", cls);
+    fail ();
+    return;
+  }
+
+  // ---------------------------------------------------------------- grid
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
+  Eigen::Vector3d hi = -lo;
+  for (const auto &p : src)
+  {
+    lo = lo.cwiseMin (p);
+    hi = hi.cwiseMax (p);
+  }
+  for (Eigen::Index i = 0; i < K; ++i)
+  {
+    lo = lo.cwiseMin (cx.col (i));
+    hi = hi.cwiseMax (cx.col (i));
+  }
+  const Eigen::Vector3d ext = hi - lo;
+  const double ell = ext.norm ();
+  const double h = (cell_size_ > 0.0) ? cell_size_ : ext.maxCoeff () / grid_resolution_;
+  if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell))
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] The source and correspondence points span no volume.\n", cls);
+    fail ();
+    return;
+  }
+  std::int64_t n_nodes = 1;
+  Eigen::Vector3i dims;
+  Eigen::Vector3d origin;
+  for (int a = 0; a < 3; ++a)
+  {
+    const double cells_inner = std::max (0.0, std::ceil (ext[a] / h - 1e-9));
+    const double cells = cells_inner + 2.0; // one margin cell on each side
+    if (cells + 1.0 > static_cast<double> (detail::kTpsMaxGridNodes))
+    {
+      n_nodes = detail::kTpsMaxGridNodes + 1;
+      break;
+    }
+    dims[a] = static_cast<int> (cells) + 1;
+    origin[a] = lo[a] - 0.5 * (cells * h - ext[a]);
+    n_nodes *= dims[a];
+  }
+  if (n_nodes > detail::kTpsMaxGridNodes)
+  {
+    PCL_ERROR ("[pcl_subsym::%s::process] The grid would have more than %ld nodes; increase the "
+               "cell size (is %g).\n", cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
+    fail ();
+    return;
+  }
+  origin_ = origin;
+  h_ = h;
+  dims_ = dims;
+  const int nx = dims[0], ny = dims[1], nz = dims[2];
+  const int N = static_cast<int> (n_nodes);
+  const Eigen::Index n3 = 3 * static_cast<Eigen::Index> (N);
+  const double tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
+
+  // ---------------------------------------------------------------- sparsity pattern
+  // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
+  // then, for every neighbour a > b in increasing order, the rows 3a, 3a+1, 3a+2
+  // (3 × 3 × 3 neighbours) or 3a + s (±2 along an axis). The lexicographic order of the
+  // offsets (dz, dy, dx) is the order of the linear node indices.
+  auto after = [] (int dx, int dy, int dz) { return (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0)))); };
+  const int self_code = detail::tpsBlockCode (0, 0, 0);
+  std::vector<int> local (static_cast<std::size_t> (N) * detail::kTpsCodes, -1);
+  std::vector<int> count (N); // entries of the neighbours a > b in each column of b
+  std::vector<Eigen::Index> node_start (static_cast<std::size_t> (N) + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+      {
+        const int b = i + nx * (j + ny * k);
+        int pos = 0;
+        for (int dz = 0; dz <= 2; ++dz)
+          for (int dy = -2; dy <= 2; ++dy)
+            for (int dx = -2; dx <= 2; ++dx)
+            {
+              const int code = detail::tpsOffsetCode (dx, dy, dz);
+              if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                  j + dy >= ny || k + dz >= nz)
+                continue;
+              local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
+              pos += (code < 27) ? 3 : 1;
+            }
+        count[b] = pos;
+        node_start[b + 1] = node_start[b] + 3 * pos + 6;
+      }
+  const Eigen::Index nnz = node_start[N];
+  static constexpr int self_offset[3] = {0, 3, 5};
+  auto col_start = [&] (int b, int s) -> Eigen::Index {
+    return (node_start[b] + s * count[b] + self_offset[s]);
+  };
+  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  SpMat A (n3, n3);
+  A.resizeNonZeros (nnz);
+  {
+    int *outer = A.outerIndexPtr ();
+    int *inner = A.innerIndexPtr ();
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+        {
+          const int b = i + nx * (j + ny * k);
+          for (int s = 0; s < 3; ++s)
+          {
+            Eigen::Index pos = col_start (b, s);
+            outer[3 * b + s] = static_cast<int> (pos);
+            for (int r = s; r < 3; ++r)
+              inner[pos++] = 3 * b + r;
+            for (int dz = 0; dz <= 2; ++dz)
+              for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx)
+                {
+                  const int code = detail::tpsOffsetCode (dx, dy, dz);
+                  if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                      j + dy >= ny || k + dz >= nz)
+                    continue;
+                  const int a = (i + dx) + nx * ((j + dy) + ny * (k + dz));
+                  if (code < 27)
+                  {
+                    inner[pos++] = 3 * a;
+                    inner[pos++] = 3 * a + 1;
+                    inner[pos++] = 3 * a + 2;
+                  }
+                  else
+                    inner[pos++] = 3 * a + s;
+                }
+          }
+        }
+    outer[n3] = static_cast<int> (nnz);
+  }
+  double *values = A.valuePtr ();
+  std::fill (values, values + nnz, 0.0);
+  // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
+  // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
+  auto entry = [&] (int b, int code, int r, int s) -> Eigen::Index {
+    const Eigen::Index c0 = col_start (b, s);
+    if (code == self_code)
+      return (c0 + r - s);
+    const Eigen::Index l = local[static_cast<std::size_t> (b) * detail::kTpsCodes + code];
+    return (c0 + 3 - s + l + ((code < 27) ? r : 0));
+  };
+  // Corner c relative to corner d of a cell.
+  int corner_code[8][8];
+  for (int c = 0; c < 8; ++c)
+    for (int d = 0; d < 8; ++d)
+      corner_code[c][d] = detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1),
+                                                ((c >> 2) & 1) - ((d >> 2) & 1));
+
+  // ---------------------------------------------------------------- regulariser
+  // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
+  {
+    struct Node
+    {
+      int i, j, k;
+      double c;
+    };
+    auto add_stencil = [&] (const Node *st, int n, double weight) {
+      for (int p = 0; p < n; ++p)
+        for (int q = 0; q < n; ++q)
+        {
+          const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
+          const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
+          if (a < b)
+            continue; // the upper triangle is implied
+          const int code = detail::tpsOffsetCode (st[p].i - st[q].i, st[p].j - st[q].j, st[p].k - st[q].k);
+          const double v = weight * st[p].c * st[q].c;
+          for (int s = 0; s < 3; ++s)
+            values[entry (b, code, s, s)] += v;
+        }
+    };
+    const double scale = lambda_r_ * ell * ell / (h * h * h * h);
+    const int dim[3] = {nx, ny, nz};
+    // Pure second differences along axis a.
+    for (int a = 0; a < 3; ++a)
+    {
+      if (dim[a] < 3)
+        continue;
+      const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
+      const double w = scale / m;
+      for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+          for (int i = 0; i < nx; ++i)
+          {
+            int c[3] = {i, j, k};
+            if (c[a] < 1 || c[a] > dim[a] - 2)
+              continue;
+            Node st[3];
+            for (int q = 0; q < 3; ++q)
+            {
+              int e[3] = {i, j, k};
+              e[a] += q - 1;
+              st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
+            }
+            add_stencil (st, 3, w);
+          }
+    }
+    // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
+    for (int a = 0; a < 3; ++a)
+      for (int b = a + 1; b < 3; ++b)
+      {
+        const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
+        const double w = 2.0 * scale / m;
+        for (int k = 0; k < nz; ++k)
+          for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i)
+            {
+              int c[3] = {i, j, k};
+              if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
+                continue;
+              Node st[4];
+              for (int q = 0; q < 4; ++q)
+              {
+                int e[3] = {i, j, k};
+                e[a] += q & 1;
+                e[b] += (q >> 1) & 1;
+                st[q] = Node{e[0], e[1], e[2], (q == 0 || q == 3) ? 1.0 : -1.0};
+              }
+              add_stencil (st, 4, w);
+            }
+      }
+  }
+
+  // ---------------------------------------------------------------- boundary + Tikhonov
+  Eigen::VectorXd rhs_base = Eigen::VectorXd::Zero (n3);
+  {
+    const double alpha = lambda_b_ / (static_cast<double> (K) * ell * ell);
+    int nodes[8];
+    double w[8];
+    Eigen::Vector3d t;
+    for (Eigen::Index i = 0; i < K; ++i)
+    {
+      stencil (cx.col (i), nodes, w, t);
+      const Eigen::Vector3d r = cf.col (i) - cx.col (i);
+      for (int c = 0; c < 8; ++c)
+      {
+        rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
+        for (int d = 0; d < 8; ++d)
+        {
+          if (nodes[c] < nodes[d])
+            continue;
+          const double v = alpha * w[c] * w[d];
+          for (int s = 0; s < 3; ++s)
+            values[entry (nodes[d], corner_code[c][d], s, s)] += v;
+        }
+      }
+    }
+  }
+  Eigen::Matrix3d aff_A;
+  Eigen::Vector3d aff_t;
+  detail::fitTpsAffine (cx, cf, aff_A, aff_t);
+  Eigen::VectorXd u0 (n3);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+      {
+        const Eigen::Vector3d g = origin + h * Eigen::Vector3d (i, j, k);
+        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) =
+            aff_A * g + aff_t - g;
+      }
+  {
+    const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
+    // Keep the system definite even for λ_b = λ_d = 0.
+    const double alpha = (eps > 0.0) ? eps : detail::kTpsTikhonov / (static_cast<double> (N) * ell * ell);
+    for (int b = 0; b < N; ++b)
+      for (int s = 0; s < 3; ++s)
+        values[entry (b, self_code, s, s)] += alpha;
+    rhs_base += alpha * u0;
+  }
+  const std::vector<double> values_base (values, values + nnz);
+
+  // ---------------------------------------------------------------- data points
+  const std::size_t n_src = src.size ();
+  std::vector<std::array<int, 8>> src_nodes (n_src);
+  std::vector<std::array<double, 8>> src_w (n_src);
+  {
+    Eigen::Vector3d t;
+    for (std::size_t j = 0; j < n_src; ++j)
+      stencil (src[j], src_nodes[j].data (), src_w[j].data (), t);
+  }
+  std::vector<Eigen::Vector3d> warped (n_src);
+  std::vector<int> nn_index (n_src);
+  auto closest_points = [&] (const Eigen::VectorXd &u) {
+    for (std::size_t j = 0; j < n_src; ++j)
+    {
+      Eigen::Vector3d p = src[j];
+      for (int c = 0; c < 8; ++c)
+        p += src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (src_nodes[j][c]));
+      warped[j] = p;
+    }
+    const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
+    const TargetTree &tree = *tree_;
+    pcl::Indices k_idx (1);
+    std::vector<float> k_d2 (1);
+#pragma omp parallel for \
+  default(none) \
+  shared(tree, n, warped, nn_index) \
+  firstprivate(k_idx, k_d2) \
+  schedule(static, 512) \
+  num_threads(threads_)
+    for (std::ptrdiff_t j = 0; j < n; ++j)
+    {
+      pcl::PointNormal q;
+      q.x = static_cast<float> (warped[j][0]);
+      q.y = static_cast<float> (warped[j][1]);
+      q.z = static_cast<float> (warped[j][2]);
+      if (!pcl::isFinite (q) || tree.nearestKSearch (q, 1, k_idx, k_d2) < 1)
+        nn_index[j] = -1;
+      else
+        nn_index[j] = static_cast<int> (k_idx[0]);
+    }
+  };
+  // Target point and normal of source point j if within τ, else false.
+  const TargetCloud &target = *target_;
+  auto target_of = [&] (std::size_t j, Eigen::Vector3d &q, Eigen::Vector3d &n) -> bool {
+    if (nn_index[j] < 0 || static_cast<std::size_t> (nn_index[j]) >= target.size ())
+      return (false);
+    const pcl::PointNormal &pt = target[static_cast<std::size_t> (nn_index[j])];
+    q = pt.getVector3fMap ().template cast<double> ();
+    n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
+    const double n_norm = n.norm ();
+    if (!q.allFinite () || !(n_norm > 0.0) || !std::isfinite (n_norm) || (q - warped[j]).norm () > tau)
+      return (false);
+    n /= n_norm;
+    return (true);
+  };
+
+  // ---------------------------------------------------------------- iterations
+  Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> cg;
+  cg.setMaxIterations (cg_max_iterations_);
+  Eigen::VectorXd u = u0;
+  Eigen::VectorXd rhs (n3);
+  const int ramp = std::max (1, (max_iterations_ - 1) / 2);
+  bool outer_converged = false;
+  bool cg_ok = false;
+  int iterations = 0;
+  int cg_iterations = 0;
+  double last_change = 0.0;
+  for (int it = 0; it < max_iterations_; ++it)
+  {
+    const double frac = (it == 0) ? 0.0 : std::min (1.0, static_cast<double> (it) / ramp);
+    const double lambda_d = lambda_d_ * frac;
+    if (it > 0 && !(lambda_d > 0.0))
+      break;
+    std::copy (values_base.begin (), values_base.end (), values);
+    rhs = rhs_base;
+    if (lambda_d > 0.0)
+    {
+      closest_points (u);
+      const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
+      Eigen::Vector3d q, n;
+      for (std::size_t j = 0; j < n_src; ++j)
+      {
+        if (!target_of (j, q, n))
+          continue;
+        const double r0 = n.dot (q - src[j]);
+        const Eigen::Matrix3d nn = alpha * n * n.transpose ();
+        const int *nodes = src_nodes[j].data ();
+        const double *w = src_w[j].data ();
+        for (int c = 0; c < 8; ++c)
+        {
+          rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
+          for (int d = 0; d < 8; ++d)
+          {
+            const int b = nodes[d];
+            if (nodes[c] < b)
+              continue; // the upper triangle is implied
+            const double wcd = w[c] * w[d];
+            if (c == d)
+            {
+              for (int s = 0; s < 3; ++s)
+                for (int r = s; r < 3; ++r)
+                  values[entry (b, self_code, r, s)] += wcd * nn (r, s);
+            }
+            else
+            {
+              for (int s = 0; s < 3; ++s)
+              {
+                const Eigen::Index col0 = entry (b, corner_code[c][d], 0, s);
+                for (int r = 0; r < 3; ++r)
+                  values[col0 + r] += wcd * nn (r, s);
+              }
+            }
+          }
+        }
+      }
+    }
+    // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
+    // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
+    // criterion ignores the (exactly represented) affine part of the warp, so a far
+    // translation or a large rotation does not loosen it.
+    const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
+    const double r_norm = r.norm ();
+    const double r_ref = std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * u0).norm (),
+                                   1e-8 * rhs.norm ());
+    Eigen::VectorXd u_new = u;
+    int its = 0;
+    if (r_norm > cg_tolerance_ * r_ref)
+    {
+      cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
+      cg.compute (A);
+      u_new += cg.solve (r);
+      its = static_cast<int> (cg.iterations ());
+      cg_ok = (cg.info () == Eigen::Success);
+    }
+    else
+      cg_ok = true;
+    cg_iterations += its;
+    last_change = 0.0;
+    for (int b = 0; b < N; ++b)
+      last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
+                                            u.template segment<3> (3 * static_cast<Eigen::Index> (b))).norm ());
+    u.swap (u_new);
+    iterations = it + 1;
+    if (!(lambda_d_ > 0.0))
+    {
+      outer_converged = true;
+      break;
+    }
+    if (frac >= 1.0 && last_change <= convergence_threshold_ * h)
+    {
+      outer_converged = true;
+      break;
+    }
+  }
+  displacement_ = u;
+
+  // ---------------------------------------------------------------- result
+  result_.iterations = iterations;
+  result_.cg_iterations = cg_iterations;
+  result_.converged = outer_converged && cg_ok;
+  result_.num_correspondences = static_cast<int> (K);
+  result_.cell_size = h;
+  result_.grid_size = dims;
+  result_.max_correspondence_distance = tau;
+  result_.last_change = last_change;
+  {
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < K; ++i)
+      sum += (warpPoint (cx.col (i)) - cf.col (i)).squaredNorm ();
+    result_.boundary_rms = std::sqrt (sum / static_cast<double> (K));
+  }
+  {
+    closest_points (u);
+    double sum = 0.0;
+    std::size_t inliers = 0;
+    Eigen::Vector3d q, n;
+    for (std::size_t j = 0; j < n_src; ++j)
+    {
+      if (!target_of (j, q, n))
+        continue;
+      const double r = n.dot (warped[j] - q);
+      sum += r * r;
+      ++inliers;
+    }
+    result_.data_rms = inliers > 0 ? std::sqrt (sum / static_cast<double> (inliers)) : 0.0;
+    result_.data_inlier_fraction = static_cast<double> (inliers) / static_cast<double> (n_src);
+  }
+
+  // ---------------------------------------------------------------- output
+  output = input;
+  output.header = input.header;
+  bool dense = true;
+  for (auto &pt : output.points)
+  {
+    if (!pcl::isFinite (pt))
+    {
+      dense = false;
+      continue;
+    }
+    const Eigen::Vector3d p = pt.getVector3fMap ().template cast<double> ();
+    const Eigen::Vector3d fp = warpPoint (p);
+    pt.x = static_cast<float> (fp[0]);
+    pt.y = static_cast<float> (fp[1]);
+    pt.z = static_cast<float> (fp[2]);
+    if constexpr (pcl::traits::has_normal_v<PointT>)
+    {
+      const Eigen::Vector3d n (pt.normal_x, pt.normal_y, pt.normal_z);
+      if (n.allFinite ())
+      {
+        const Eigen::Matrix3d J = warpJacobian (p);
+        Eigen::Vector3d m = J.inverse ().transpose () * n;
+        const double m_norm = m.norm ();
+        const double n_norm = n.norm ();
+        m = (m_norm > 0.0 && std::isfinite (m_norm)) ? Eigen::Vector3d (m * (n_norm / m_norm))
+                                                     : Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ());
+        pt.normal_x = static_cast<float> (m[0]);
+        pt.normal_y = static_cast<float> (m[1]);
+        pt.normal_z = static_cast<float> (m[2]);
+      }
+    }
+  }
+  output.is_dense = dense && input.is_dense;
+}
+
+} // namespace pcl_subsym
+
+#define PCL_SUBSYM_INSTANTIATE_TpsWarper(T) template class pcl_subsym::TpsWarper<T>;

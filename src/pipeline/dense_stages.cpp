@@ -1,0 +1,433 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Pipeline stages 8–9 and the labels: dense regions, dense correspondences by the
+ * thin-plate warp of the reference region onto every instance, the dense subspace model,
+ * and labels.pcd's rows (see pipeline.h).
+ */
+#include <pcl_subsym/dense/instance_regions.h>
+#include <pcl_subsym/dense/tps_warper.h>
+#include <pcl_subsym/pipeline/pipeline.h>
+
+#include <pcl/common/io.h>
+#include <pcl/console/time.h>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace pcl_subsym
+{
+
+namespace
+{
+
+std::string
+seconds (double s)
+{
+  std::ostringstream o;
+  o << s << " s";
+  return o.str ();
+}
+
+/** The outline of an instance: its arc-length samples, with the columns a partial match
+  * misses taken from the fitted model shape T (b0 + B β). */
+Eigen::Matrix3Xd
+instanceOutline (const DetectedGroup& g, const DetectedInstance& inst)
+{
+  Eigen::Matrix3Xd outline = inst.samples;
+  if (outline.allFinite () || !g.model || g.model->empty ())
+    return outline;
+  const Eigen::Matrix3Xd fitted = g.model->reconstruct (inst.coefficients, inst.transform);
+  if (fitted.cols () != outline.cols ())
+    return outline;
+  for (Eigen::Index c = 0; c < outline.cols (); ++c)
+    if (!outline.col (c).allFinite ())
+      outline.col (c) = fitted.col (c);
+  return outline;
+}
+
+/** The positions of a cloud as a 3×n shape. */
+Eigen::Matrix3Xd
+positions (const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  Eigen::Matrix3Xd x (3, static_cast<Eigen::Index> (cloud.size ()));
+  for (std::size_t i = 0; i < cloud.size (); ++i)
+    x.col (static_cast<Eigen::Index> (i)) = cloud[i].getVector3fMap ().cast<double> ();
+  return x;
+}
+
+/** Closest point to y on a polyline. */
+Eigen::Vector3d
+closestOnPolyline (const std::vector<Eigen::Vector3d>& line, const Eigen::Vector3d& y, double* distance = nullptr)
+{
+  Eigen::Vector3d best = line.front ();
+  double best_d2 = (y - best).squaredNorm ();
+  for (std::size_t k = 1; k < line.size (); ++k) {
+    const Eigen::Vector3d a = line[k - 1], ab = line[k] - a;
+    const double len2 = ab.squaredNorm ();
+    const double t = len2 > 0.0 ? std::clamp ((y - a).dot (ab) / len2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d q = a + t * ab;
+    const double d2 = (y - q).squaredNorm ();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = q;
+    }
+  }
+  if (distance)
+    *distance = std::sqrt (best_d2);
+  return best;
+}
+
+/** Sliding boundary constraints: the discrete matches put corresponding points at equal
+  * normalised arc length along corresponding crease edges, which is right only where an
+  * edge stretches uniformly (a window's rim edge runs over straight sides and an arch
+  * that scale differently with the window's width and height). Each target that lies
+  * inside one of the instance's matched edges is instead slid along that edge to the
+  * point nearest to where the current thin-plate warp (boundary + regulariser, λ_d = 0)
+  * takes its source; targets at the edges' end nodes stay. So the warp, not arc length,
+  * decides the correspondence along each edge: a curve-to-curve ICP under the thin-plate
+  * prior. */
+class SlidingTargets
+{
+public:
+  SlidingTargets (const std::vector<std::vector<Eigen::Vector3d>>& lines, const Eigen::Matrix3Xd& targets,
+                  double node_tolerance)
+    : lines_ (lines), line_of_ (static_cast<std::size_t> (targets.cols ()), -1)
+  {
+    for (Eigen::Index c = 0; c < targets.cols (); ++c) {
+      double best = std::numeric_limits<double>::infinity ();
+      for (std::size_t l = 0; l < lines_.size (); ++l) {
+        if (lines_[l].size () < 2)
+          continue;
+        double d;
+        closestOnPolyline (lines_[l], targets.col (c), &d);
+        if (d < best) {
+          best = d;
+          line_of_[c] = static_cast<int> (l);
+        }
+      }
+      const int l = line_of_[c];
+      if (l >= 0 && ((targets.col (c) - lines_[l].front ()).norm () <= node_tolerance ||
+                     (targets.col (c) - lines_[l].back ()).norm () <= node_tolerance))
+        line_of_[c] = -1; // a node: fixed
+    }
+  }
+
+  /** Slide every sliding target to its edge's point nearest to warped.col (c). */
+  void
+  slide (const Eigen::Matrix3Xd& warped, Eigen::Matrix3Xd& targets) const
+  {
+    for (Eigen::Index c = 0; c < targets.cols (); ++c)
+      if (line_of_[c] >= 0)
+        targets.col (c) = closestOnPolyline (lines_[line_of_[c]], warped.col (c));
+  }
+
+private:
+  const std::vector<std::vector<Eigen::Vector3d>>& lines_;
+  std::vector<int> line_of_;
+};
+
+pcl::PointCloud<pcl::PointNormal>::Ptr
+subset (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::vector<int>& indices)
+{
+  pcl::PointCloud<pcl::PointNormal>::Ptr out (new pcl::PointCloud<pcl::PointNormal>);
+  pcl::copyPointCloud (cloud, indices, *out);
+  return out;
+}
+
+/** Warp a group's reference region (source) onto one instance's region: boundary
+  * constraints from the sample columns both have (slid along the instance's matched
+  * crease edges, see SlidingTargets), then the annealed thin-plate warp; every point of
+  * the instance then corresponds to the reference point whose warp lands nearest to it.
+  * Fills the instance's dense_reference and warp figures and the warped reference shape.
+  * \return false when the warp failed (the instance keeps no correspondences). */
+bool
+warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResult& features,
+                   const Parameters::Dense& dense, const DetectedGroup& g,
+                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, DetectedInstance& inst,
+                   Eigen::Matrix3Xd& warped_shape)
+{
+  const DetectedInstance& ref = g.instances[g.reference_instance];
+  std::vector<Eigen::Index> cols;
+  for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
+    if (ref.samples.col (c).allFinite () && inst.samples.col (c).allFinite ())
+      cols.push_back (c);
+  Eigen::Matrix3Xd from (3, static_cast<Eigen::Index> (cols.size ())), to (3, from.cols ());
+  for (std::size_t j = 0; j < cols.size (); ++j) {
+    from.col (static_cast<Eigen::Index> (j)) = ref.samples.col (cols[j]);
+    to.col (static_cast<Eigen::Index> (j)) = inst.samples.col (cols[j]);
+  }
+  const auto target = subset (cloud, inst.dense_indices);
+  TpsWarper<pcl::PointNormal> warper (1);
+  warper.setInputCloud (source);
+  warper.setInputTarget (target);
+  warper.setGridResolution (dense.grid_resolution);
+  warper.setRegularizationWeight (dense.regularization);
+  warper.setBoundaryWeight (dense.boundary_weight);
+  warper.setDataWeight (dense.data_weight);
+  warper.setMaxCorrespondenceDistance (dense.truncation_radii * features.neighbour_radius);
+  pcl::PointCloud<pcl::PointNormal> warped;
+  if (dense.slide_iterations > 0) {
+    std::vector<std::vector<Eigen::Vector3d>> lines;
+    const auto& edges = inst.graph_instance < 0 ? g.match.source_edges : g.match.instances[inst.graph_instance].edges;
+    for (const int e : edges) {
+      if (e < 0 || e >= static_cast<int> (features.graph.edges.size ()))
+        continue;
+      lines.emplace_back ();
+      for (const auto& x : features.graph.edges[e].polyline)
+        lines.back ().push_back (x.cast<double> ());
+    }
+    const SlidingTargets sliding (lines, to, 0.01 * features.neighbour_radius);
+    warper.setMaximumIterations (1);
+    for (int round = 0; round < dense.slide_iterations; ++round) {
+      warper.setCorrespondences (from, to);
+      warper.process (warped);
+      if (warped.size () != source->size ())
+        break;
+      Eigen::Matrix3Xd moved (3, from.cols ());
+      for (Eigen::Index c = 0; c < from.cols (); ++c)
+        moved.col (c) = warper.warpPoint (from.col (c));
+      sliding.slide (moved, to);
+    }
+  }
+  warper.setCorrespondences (from, to);
+  warper.setMaximumIterations (dense.iterations);
+  warper.process (warped);
+  if (warped.size () != source->size ())
+    return false;
+  const TpsWarpResult& wr = warper.getResult ();
+  inst.warp_boundary_rms = wr.boundary_rms;
+  inst.warp_data_rms = wr.data_rms;
+  inst.warp_inlier_fraction = wr.data_inlier_fraction;
+  inst.warp_iterations = wr.iterations;
+  warped_shape = positions (warped);
+
+  pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (warped));
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (landed);
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  for (std::size_t j = 0; j < inst.dense_indices.size (); ++j)
+    if (tree.nearestKSearch (cloud[inst.dense_indices[j]], 1, nn, d2) == 1)
+      inst.dense_reference[j] = ref.dense_indices[nn[0]];
+  return true;
+}
+
+} // namespace
+
+void
+Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection)
+{
+  pcl::console::TicToc clock;
+  const auto& cloud = input.cloud;
+  const unsigned threads = static_cast<unsigned> (params_.general.threads);
+
+  // ------------------------------------------------------------ stage 8a: regions
+  clock.tic ();
+  detection.region_margin = params_.dense.margin_radii * features.neighbour_radius;
+  std::vector<Eigen::Matrix3Xd> outlines;
+  std::vector<DetectedInstance*> owners;
+  for (auto& g : detection.groups)
+    for (auto& inst : g.instances) {
+      outlines.push_back (instanceOutline (g, inst));
+      owners.push_back (&inst);
+    }
+  std::size_t in_regions = 0;
+  if (!outlines.empty ()) {
+    InstanceRegionExtraction<pcl::PointNormal> regions;
+    regions.setInputCloud (cloud);
+    regions.setInputNormals (cloud);
+    regions.setOutlines (outlines);
+    regions.setMargin (detection.region_margin);
+    regions.setDepthExtensionFraction (params_.dense.depth_extension);
+    regions.setNumberOfThreads (threads);
+    std::vector<pcl::PointIndices> cut;
+    regions.extract (cut);
+    if (cut.size () != outlines.size ())
+      throw std::runtime_error ("cutting out the instances' dense regions failed");
+    for (std::size_t k = 0; k < cut.size (); ++k) {
+      owners[k]->dense_indices.assign (cut[k].indices.begin (), cut[k].indices.end ());
+      owners[k]->dense_reference.assign (cut[k].indices.size (), -1);
+      in_regions += cut[k].indices.size ();
+    }
+  }
+  timings_.emplace_back ("regions", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << in_regions << " points in " << outlines.size () << " instance regions (margin " << detection.region_margin
+        << "), " << seconds (timings_.back ().second);
+    report ("regions", msg.str ());
+  }
+
+  // ------------------------------------------------------------ stage 8b: warps
+  clock.tic ();
+  std::vector<std::vector<Eigen::Matrix3Xd>> warped_shapes (detection.groups.size ());
+  std::vector<pcl::PointCloud<pcl::PointNormal>::ConstPtr> sources (detection.groups.size ());
+  std::vector<std::pair<int, int>> tasks; // (group, instance)
+  for (auto& g : detection.groups) {
+    warped_shapes[g.id].assign (g.instances.size (), Eigen::Matrix3Xd ());
+    DetectedInstance& ref = g.instances[g.reference_instance];
+    ref.dense_reference = ref.dense_indices;
+    if (ref.dense_indices.empty ())
+      continue;
+    auto source = subset (*cloud, ref.dense_indices);
+    warped_shapes[g.id][g.reference_instance] = positions (*source);
+    sources[g.id] = source;
+    for (const auto& inst : g.instances)
+      if (inst.id != g.reference_instance && !inst.dense_indices.empty ())
+        tasks.emplace_back (g.id, inst.id);
+  }
+  // One warp per task, the tasks in parallel (each warp single-threaded, Eigen's own
+  // OpenMP products off: on systems of a few thousand unknowns their fork-join costs more
+  // than the product, and they would oversubscribe the cores the tasks already use).
+  std::vector<char> ok (tasks.size (), 0);
+  {
+    const int eigen_threads = Eigen::nbThreads ();
+    Eigen::setNbThreads (1);
+#ifdef _OPENMP
+    const int nthreads = params_.general.threads > 0 ? params_.general.threads : omp_get_max_threads ();
+#else
+    const int nthreads = 1;
+#endif
+    const int count = static_cast<int> (tasks.size ());
+    auto& groups = detection.groups;
+    const Parameters::Dense& dense = params_.dense;
+#pragma omp parallel for default(none) shared(tasks, ok, groups, sources, warped_shapes, cloud, features, dense, count) \
+    schedule(dynamic, 1) num_threads(nthreads)
+    for (int t = 0; t < count; ++t) {
+      DetectedGroup& g = groups[tasks[t].first];
+      DetectedInstance& inst = g.instances[tasks[t].second];
+      ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id]);
+    }
+    Eigen::setNbThreads (eigen_threads);
+  }
+  int failed = 0;
+  double worst_boundary = 0.0;
+  for (std::size_t t = 0; t < tasks.size (); ++t) {
+    failed += !ok[t];
+    if (ok[t])
+      worst_boundary =
+          std::max (worst_boundary, detection.groups[tasks[t].first].instances[tasks[t].second].warp_boundary_rms);
+  }
+  const std::size_t warps = tasks.size ();
+  timings_.emplace_back ("dense_correspondence", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << warps << " warps of reference regions" << (failed ? " (" + std::to_string (failed) + " failed)" : "")
+        << ", worst boundary RMS " << worst_boundary << ", " << seconds (timings_.back ().second);
+    report ("dense_correspondence", msg.str ());
+  }
+
+  // ------------------------------------------------------------ stage 9: dense model
+  clock.tic ();
+  int models = 0;
+  std::ostringstream dims;
+  for (auto& g : detection.groups) {
+    g.discrete_dimension = g.dimension;
+    g.discrete_eigenvalues = g.eigenvalues;
+    const auto& shapes = warped_shapes[g.id];
+    SubspaceModel::ShapeList complete;
+    for (const auto& inst : g.instances)
+      if (inst.complete && shapes[inst.id].cols () > 0)
+        complete.push_back (shapes[inst.id]);
+    if (complete.size () < 2)
+      continue;
+    auto model = std::make_shared<SubspaceModel> ();
+    model->setRelativeEigenvalueThreshold (params_.subspace.eigenvalue_threshold);
+    model->setMaxDimension (params_.subspace.max_dimension);
+    if (!model->build (complete))
+      throw std::runtime_error ("building the dense subspace model of a group failed");
+    // σ as for the discrete model: the examples' RMS residual outside the kept modes, at
+    // least subspace.sigma × |b0|.
+    const Eigen::VectorXd& all = model->getAllEigenvalues ();
+    double discarded = 0.0;
+    for (Eigen::Index j = model->getDimension (); j < all.size (); ++j)
+      discarded += std::max (all[j], 0.0);
+    const double k = static_cast<double> (complete.size ());
+    g.dense_sigma = std::max (params_.subspace.sigma * model->getMean ().norm (), std::sqrt (discarded * (k - 1.0) / k));
+    model->setSigma (g.dense_sigma);
+    g.dense_model = model;
+    g.dimension = model->getDimension ();
+    g.eigenvalues = model->getEigenvalues ();
+    g.all_eigenvalues = all;
+    for (auto& inst : g.instances) {
+      if (shapes[inst.id].cols () == 0)
+        continue;
+      const SubspaceModel::Projection p = model->project (shapes[inst.id]);
+      inst.transform = p.transformation;
+      inst.coefficients = p.coefficients;
+      inst.mahalanobis = p.mahalanobis;
+    }
+    dims << (models ? ", " : " (dimensions ") << g.dimension;
+    ++models;
+  }
+  detection.dense = true;
+  timings_.emplace_back ("dense_model", clock.toc () / 1000.0);
+  {
+    std::ostringstream msg;
+    msg << models << " dense models" << (models ? dims.str () + ")" : "") << ", " << seconds (timings_.back ().second);
+    report ("dense_model", msg.str ());
+  }
+}
+
+void
+Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels)
+{
+  if (!detection.dense)
+    throw std::logic_error ("Pipeline::labelPoints needs the dense stages (computeDense) run first");
+  pcl::console::TicToc clock;
+  clock.tic ();
+  const float nan = std::numeric_limits<float>::quiet_NaN ();
+  const auto& cloud = *input.cloud;
+  labels.clear ();
+  labels.resize (input.num_input_points);
+  for (auto& p : labels) {
+    p.x = p.y = p.z = nan;
+    p.label = 0;
+    p.group = -1;
+    p.u = p.v = p.w = nan;
+  }
+  labels.width = static_cast<std::uint32_t> (labels.size ());
+  labels.height = 1;
+  labels.is_dense = input.num_dropped == 0;
+  for (std::size_t i = 0; i < cloud.size (); ++i) {
+    auto& p = labels[input.input_index[i]];
+    p.x = cloud[i].x;
+    p.y = cloud[i].y;
+    p.z = cloud[i].z;
+  }
+  std::size_t labelled = 0;
+  for (auto& g : detection.groups)
+    for (auto& inst : g.instances) {
+      inst.num_points = inst.dense_indices.size ();
+      for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
+        auto& p = labels[input.input_index[inst.dense_indices[j]]];
+        p.label = static_cast<std::uint32_t> (inst.label);
+        p.group = g.id;
+        const int r = inst.dense_reference[j];
+        if (r >= 0) {
+          p.u = cloud[r].x;
+          p.v = cloud[r].y;
+          p.w = cloud[r].z;
+        }
+      }
+      labelled += inst.num_points;
+    }
+  timings_.emplace_back ("labels", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  msg << labelled << " of " << cloud.size () << " points labelled, " << seconds (timings_.back ().second);
+  report ("labels", msg.str ());
+}
+
+} // namespace pcl_subsym
