@@ -14,7 +14,9 @@
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/features/signed_curvature.h>
+#include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/json.h>
+#include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/synth/scenes.h>
 
 #include <pcl/point_types.h>
@@ -27,6 +29,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <set>
 #include <sstream>
 #include <string>
@@ -445,12 +448,68 @@ TEST (FeatureGraph, ClosedLoopGetsOneNodeAndASelfLoop)
   EXPECT_FLOAT_EQ (g.edges[0].curvature, -2.0f);
   EXPECT_NEAR (g.edges[0].length, 2 * kPi * 0.5, 0.005 * 2 * kPi * 0.5);
   // The two ends of the loop leave the node in opposite directions, each tangent fitted
-  // over the tangent length (4 radii = 0.3 of arc: the chord of that arc is turned inwards
-  // by 0.3 / 2 / r radians).
+  // over the tangent length (max(4 radii, 5 resolutions) with the default resolution of
+  // 1.5 radii: 7.5 radii = 0.5625 of arc; the chord of that arc is turned inwards by
+  // 0.5625 / 2 / r radians). The circle (radius 0.5 = 4.4 resolutions) gets no corners.
   ASSERT_EQ (g.edges[0].ends[0].adjacent.size (), 1u);
   EXPECT_EQ (g.edges[0].ends[0].adjacent[0].edge, 0);
   EXPECT_EQ (g.edges[0].ends[0].adjacent[0].end, 1);
-  EXPECT_NEAR (g.edges[0].ends[0].adjacent[0].angle, kPi - 2.0 * (0.3 / 2.0 / 0.5), 0.1);
+  const double tangent_length = 7.5 * kRadius;
+  EXPECT_NEAR (g.edges[0].ends[0].adjacent[0].angle, kPi - 2.0 * (tangent_length / 2.0 / 0.5), 0.1);
+}
+
+// Two square loops, a ridge above a valley (a recessed opening's rim and back edge
+// without the short creases between their corners): corners become nodes (step 3b), and
+// a ridge-only and a valley-only node closer than 3 resolutions (default resolution 1.5
+// radii = 0.1125: 0.34) are merged (3c). Loops of one kind, or farther apart, are not.
+TEST (FeatureGraph, CornersOfAnUnresolvedStepAreMergedAcrossKinds)
+{
+  auto square = [] (float z) {
+    return (std::vector<Eigen::Vector3f>{{-0.6f, -0.6f, z}, {0.6f, -0.6f, z}, {0.6f, 0.6f, z}, {-0.6f, 0.6f, z},
+                                          {-0.6f, -0.6f, z}});
+  };
+  {
+    SCOPED_TRACE ("ridge over valley, 0.2 apart");
+    Sketch sk;
+    sk.add (square (0.0f), 1, 0);
+    sk.add (square (-0.2f), -1, 1);
+    const FeatureGraph g = extract (sk.build (kStep, kRadius));
+    expectConsistent (g);
+    EXPECT_EQ (degrees (g), (std::vector<int>{4, 4, 4, 4}));
+    ASSERT_EQ (g.edges.size (), 8u);
+    int ridges = 0;
+    for (const auto& e : g.edges)
+    {
+      ridges += e.kind > 0;
+      EXPECT_NE (e.source, e.target);
+      // The side, plus at most the detours to the merged nodes 0.1 off it.
+      EXPECT_GT (e.length, 1.2f - 0.01f);
+      EXPECT_LT (e.length, 1.2f + 0.2f);
+    }
+    EXPECT_EQ (ridges, 4);
+    for (const auto& n : g.nodes)
+    {
+      EXPECT_NEAR (std::abs (n.position.x ()), 0.6f, 0.02f);
+      EXPECT_NEAR (std::abs (n.position.y ()), 0.6f, 0.02f);
+      EXPECT_NEAR (n.position.z (), -0.1f, 0.02f);
+    }
+    // At a merged corner the ridge's two sides meet at a right angle, as do the valley's.
+    for (const auto& e : g.edges)
+      for (const auto& a : e.ends[0].adjacent)
+        if (g.edges[a.edge].kind == e.kind)
+          EXPECT_NEAR (a.angle, 0.5 * kPi, 0.1);
+  }
+  for (const auto& c : {std::make_pair (-1, -0.2f), std::make_pair (1, -0.5f)})
+  {
+    SCOPED_TRACE ("second loop of kind " + std::to_string (c.first) + " at z = " + std::to_string (c.second));
+    Sketch sk;
+    sk.add (square (0.0f), -1, 0);
+    sk.add (square (c.second), c.first, 1);
+    const FeatureGraph g = extract (sk.build (kStep, kRadius));
+    expectConsistent (g);
+    EXPECT_EQ (degrees (g), (std::vector<int> (8, 2))) << "corner nodes only, not merged";
+    EXPECT_EQ (g.edges.size (), 8u);
+  }
 }
 
 TEST (FeatureGraph, ShortSpurIsPrunedAndItsNodeDissolved)
@@ -736,31 +795,50 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
   EXPECT_FALSE (pcl_subsym::buildCreaseSkeleton (*cube, *curvature, lines, seg.getLineKinds (), 0.0f, *rebuilt));
 }
 
-// Every window of a noise-free facade gives the same graph (issue 3). At 300k points the
-// windows' creases (outline, back-corner loop, reveal corners) are several graph radii
-// long; the graph resolves edges of at least 2 graph radii (~4 spacings).
-TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraph)
+// Every window of a noise-free facade gives the same graph (issues 3 and 4), through the
+// pipeline's feature stage as the tools run it. The reveal's bottom corners (creases 0.3
+// long between the front rim ridge and the back glass valley) are shorter than 3 curvature
+// fit radii at 300k (R = 4 spacings = 0.11) and far below it at 100k (R = 0.19): whether
+// they survive thinning, and how long they measure, depends on the sampling, so the graph
+// contracts them where they survive and merges the rim's and the glass's corner nodes
+// where they do not. Every window is then the same 4 edges: the rim's bottom and its
+// sides-and-arch (ridges), the glass's bottom and sides-and-arch (valleys), between two
+// degree-4 nodes at the bottom corners. Before (issue 4) the 100k windows had 2-6 edges.
+namespace
 {
+
+void
+expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed)
+{
+  SCOPED_TRACE ("facade " + std::to_string (points) + " points, seed " + std::to_string (seed));
   pcl_subsym::synth::SceneOptions options;
   options.scene = "facade";
-  options.num_points = 300000;
-  options.seed = 1;
+  options.num_points = points;
+  options.seed = seed;
   const auto scene = pcl_subsym::synth::generateScene (options);
-  ShapeCloud::Ptr cloud (new ShapeCloud (scene.cloud));
-  const Features f = features (cloud, meanSpacing (*cloud));
+  pcl_subsym::LoadedCloud in;
+  in.cloud.reset (new pcl::PointCloud<pcl::PointNormal> (scene.cloud));
+  in.input_index.resize (scene.cloud.size ());
+  std::iota (in.input_index.begin (), in.input_index.end (), std::size_t (0));
+  in.num_input_points = scene.cloud.size ();
+  in.normals_from_file = true;
+  in.scale = pcl_subsym::computeScale (*in.cloud);
+  pcl_subsym::Pipeline pipeline;
+  const pcl_subsym::FeatureResult f = pipeline.computeFeatures (in);
   const FeatureGraph& g = f.graph;
   expectConsistent (g);
 
   // Edges of each window: both nodes inside its bounding box grown by 0.15.
   auto windowOf = [&] (const Eigen::Vector3f& p) {
-    for (const auto& in : scene.instances)
-      if ((p.cast<double> ().array () >= in.bbox_min.array () - 0.15).all () &&
-          (p.cast<double> ().array () <= in.bbox_max.array () + 0.15).all ())
-        return (in.id);
+    for (const auto& inst : scene.instances)
+      if ((p.cast<double> ().array () >= inst.bbox_min.array () - 0.15).all () &&
+          (p.cast<double> ().array () <= inst.bbox_max.array () + 0.15).all ())
+        return (inst.id);
     return (0);
   };
   // Signature: the multiset of (kind, smaller end degree, larger end degree, loop).
-  std::map<int, std::multiset<std::tuple<int, int, int, bool>>> signature;
+  using Signature = std::multiset<std::tuple<int, int, int, bool>>;
+  std::map<int, Signature> signature;
   std::map<int, std::set<int>> nodes;
   for (const auto& e : g.edges)
   {
@@ -773,13 +851,36 @@ TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraph)
     nodes[w].insert (e.source);
     nodes[w].insert (e.target);
   }
+  const Signature expected = {{-1, 4, 4, false}, {-1, 4, 4, false}, {1, 4, 4, false}, {1, 4, 4, false}};
   ASSERT_EQ (signature.size (), scene.instances.size ());
-  for (const auto& in : scene.instances)
+  for (const auto& inst : scene.instances)
   {
-    SCOPED_TRACE ("window " + std::to_string (in.id));
-    EXPECT_EQ (signature[in.id], signature[1]);
-    EXPECT_EQ (nodes[in.id].size (), nodes[1].size ());
+    SCOPED_TRACE ("window " + std::to_string (inst.id));
+    EXPECT_EQ (signature[inst.id], expected);
+    EXPECT_EQ (nodes[inst.id].size (), 2u);
+    // The two nodes are the bottom corners: at the opening's bottom, half a width either
+    // side of its centre, between the wall (z = 0) and the glass (z = -0.3).
+    for (const int v : nodes[inst.id])
+    {
+      const Eigen::Vector3d local = g.nodes[v].position.cast<double> () - inst.origin;
+      EXPECT_NEAR (std::abs (local.x ()), 0.5 * inst.latent[0], 0.05); // measured < 0.025
+      EXPECT_NEAR (local.y (), 0.0, 0.05);
+      EXPECT_NEAR (local.z (), -0.15, 0.05);
+    }
   }
+}
+
+} // namespace
+
+TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraph)
+{
+  expectFacadeWindowsHaveTheCornerGraph (300000, 1);
+}
+
+TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraphAt100k)
+{
+  expectFacadeWindowsHaveTheCornerGraph (100000, 1);
+  expectFacadeWindowsHaveTheCornerGraph (100000, 2);
 }
 
 // ====================================================================== serialisation

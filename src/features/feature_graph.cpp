@@ -25,6 +25,7 @@
 #include <locale>
 #include <numeric>
 #include <sstream>
+#include <tuple>
 #include <unordered_map>
 #include <utility>
 
@@ -139,10 +140,15 @@ initialTangent (const std::vector<Eigen::Vector3f>& polyline, bool reversed, flo
   Eigen::Vector3d dir = away.normalized ();
   if (count > 2)
   {
+    const std::size_t first = 0;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero ();
+    for (std::size_t k = first; k < count; ++k)
+      centre += at (k).cast<double> ();
+    centre /= static_cast<double> (count - first);
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-    for (std::size_t k = 0; k < count; ++k)
+    for (std::size_t k = first; k < count; ++k)
     {
-      const Eigen::Vector3d d = at (k).cast<double> () - mean;
+      const Eigen::Vector3d d = at (k).cast<double> () - centre;
       cov += d * d.transpose ();
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
@@ -246,8 +252,16 @@ FeatureGraphExtraction::FeatureGraphExtraction ()
   , join_distance_ (0.0f)
   , refine_nodes_ (true)
   , smoothing_iterations_ (3)
+  , resolution_ (0.0f)
+  , bridge_length_ (0.0f)
+  , merge_distance_ (0.0f)
+  , corner_angle_ (1.0471975511965976f)
+  , corner_reach_ (0.0f)
+  , tangent_resolutions_ (5.0f)
   , used_min_edge_length_ (0.0f)
   , used_tangent_length_ (0.0f)
+  , used_bridge_length_ (0.0f)
+  , used_merge_distance_ (0.0f)
   , name_ ("FeatureGraphExtraction")
 {
 }
@@ -260,6 +274,7 @@ struct WorkNode
   std::vector<int> members; // skeleton ids
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero ();
   bool alive = true;
+  bool corner = false; // a corner of a line (step 3b): kept at degree 2
 };
 
 struct WorkEdge
@@ -278,7 +293,7 @@ bool
 FeatureGraphExtraction::compute (FeatureGraph& graph)
 {
   graph.clear ();
-  used_min_edge_length_ = used_tangent_length_ = 0.0f;
+  used_min_edge_length_ = used_tangent_length_ = used_bridge_length_ = used_merge_distance_ = 0.0f;
   if (!skeleton_)
   {
     PCL_ERROR ("[pcl_subsym::%s::compute] No input skeleton given!\n", name_.c_str ());
@@ -327,10 +342,22 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     radius = count ? static_cast<float> (sum / static_cast<double> (count)) : 0.0f;
   }
   const float min_length = min_edge_length_ > 0.0f ? min_edge_length_ : 2.0f * radius;
-  const float tangent_length = tangent_length_ > 0.0f ? tangent_length_ : 4.0f * radius;
+
   const float join = join_distance_ < 0.0f ? 0.0f : (join_distance_ > 0.0f ? join_distance_ : 2.5f * radius);
+  // The curvature resolution R and the lengths derived from it.
+  const float resolution = resolution_ > 0.0f ? resolution_ : 1.5f * radius;
+  const float contract_length =
+      std::max (min_length, bridge_length_ < 0.0f ? 0.0f : (bridge_length_ > 0.0f ? bridge_length_ : 3.0f * resolution));
+  const float merge_distance =
+      merge_distance_ < 0.0f ? 0.0f : (merge_distance_ > 0.0f ? merge_distance_ : 3.0f * resolution);
+  const float corner_reach = corner_reach_ > 0.0f ? corner_reach_ : 2.0f * resolution;
+  const float tangent_length =
+      tangent_length_ > 0.0f ? tangent_length_ : std::max (4.0f * radius, tangent_resolutions_ * resolution);
+  const float corner_angle = corner_angle_;
   used_min_edge_length_ = min_length;
   used_tangent_length_ = tangent_length;
+  used_bridge_length_ = contract_length;
+  used_merge_distance_ = merge_distance;
   const auto& pos = s.centres.empty () ? s.positions : s.centres;
 
   // Symmetric adjacency without self links.
@@ -519,6 +546,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
                       [&] (int x, int y) { return edges[x].length < edges[y].length; });
     return (order);
   };
+  auto prune = [&] () {
   bool changed = true;
   for (int round = 0; changed && round < 10000; ++round)
   {
@@ -528,7 +556,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     recount ();
     for (std::size_t v = 0; v < nodes.size (); ++v)
     {
-      if (!nodes[v].alive || degree[v] != 2 || incident[v].size () != 2)
+      if (!nodes[v].alive || nodes[v].corner || degree[v] != 2 || incident[v].size () != 2)
         continue;
       const int e1 = incident[v][0], e2 = incident[v][1];
       if (e1 == e2 || edges[e1].kind != edges[e2].kind)
@@ -580,7 +608,9 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     for (const int e : byLength ())
     {
       WorkEdge& edge = edges[e];
-      if (!edge.alive || edge.length >= min_length)
+      // A loop shorter than the bridge length (a circle of radius below half a fit
+      // radius, e.g. left where a corner's short creases were contracted) is not resolved.
+      if (!edge.alive || edge.length >= (edge.a == edge.b ? contract_length : min_length))
         continue;
       if (edge.a == edge.b)
       {
@@ -617,7 +647,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     for (const int e : byLength ())
     {
       WorkEdge& edge = edges[e];
-      if (!edge.alive || edge.length >= min_length || edge.a == edge.b)
+      if (!edge.alive || edge.length >= contract_length || edge.a == edge.b)
         continue;
       if (degree[edge.a] < 2 || degree[edge.b] < 2)
         continue;
@@ -626,6 +656,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
       na.members.insert (na.members.end (), edge.points.begin (), edge.points.end ());
       na.members.insert (na.members.end (), nodes[b].members.begin (), nodes[b].members.end ());
       std::sort (na.members.begin (), na.members.end ());
+      na.corner = na.corner || nodes[b].corner;
       nodes[b].alive = false;
       edge.alive = false;
       for (const int f : incident[b])
@@ -651,6 +682,242 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     }
   }
   recount ();
+  };
+  prune ();
+
+  // 3b. Corners: a crease line that turns by more than the corner angle within the corner
+  //     reach gets a node there. Below the curvature resolution the short crease that
+  //     meets a line at its corner (a reveal's corner) is lost or kept depending on the
+  //     sampling; the corner stays, so the node is there either way.
+  bool restructured = false;
+  if (corner_angle > 0.0f && corner_reach > 0.0f)
+  {
+    recount ();
+    const float cos_corner = std::cos (corner_angle);
+    const std::size_t edge_count = edges.size ();
+    std::vector<int> id;
+    std::vector<Eigen::Vector3f> q;
+    std::vector<float> arc, cosine;
+    for (std::size_t ei = 0; ei < edge_count; ++ei)
+    {
+      if (!edges[ei].alive)
+        continue;
+      const int a = edges[ei].a, b = edges[ei].b;
+      // A loop alone at its node is walked cyclically through the node (its crease point
+      // nearest the centroid), which may move to one of the loop's corners.
+      const bool cyclic = a == b && degree[a] == 2;
+      id.clear ();
+      q.clear ();
+      int through = -1;
+      if (cyclic)
+      {
+        float best = std::numeric_limits<float>::max ();
+        for (const int m : nodes[a].members)
+          if ((pos[m] - nodes[a].centroid).squaredNorm () < best)
+          {
+            best = (pos[m] - nodes[a].centroid).squaredNorm ();
+            through = m;
+          }
+      }
+      id.push_back (through);
+      q.push_back (cyclic ? pos[through] : nodes[a].centroid);
+      for (const int p : edges[ei].points)
+      {
+        id.push_back (p);
+        q.push_back (pos[p]);
+      }
+      if (!cyclic)
+      {
+        id.push_back (-1);
+        q.push_back (nodes[b].centroid);
+      }
+      const int n = static_cast<int> (q.size ());
+      if (n < 3)
+        continue;
+      arc.assign (n, 0.0f);
+      for (int k = 1; k < n; ++k)
+        arc[k] = arc[k - 1] + (q[k] - q[k - 1]).norm ();
+      const float total = cyclic ? arc[n - 1] + (q[0] - q[n - 1]).norm () : arc[n - 1];
+      if (total < (cyclic ? 4.0f : 2.0f) * corner_reach)
+        continue;
+      // Cosine of the turn at k: the chords from the point corner_reach back along the line
+      // to k and from k to the point corner_reach ahead (2 = not measurable).
+      auto walk = [&] (int k, int step) {
+        float travelled = 0.0f;
+        int j = k;
+        for (int count = 0; count < n; ++count)
+        {
+          int next = j + step;
+          if (cyclic)
+            next = (next + n) % n;
+          else if (next < 0 || next >= n)
+            return (-1);
+          travelled += (q[next] - q[j]).norm ();
+          j = next;
+          if (travelled >= corner_reach)
+            return (j);
+        }
+        return (-1);
+      };
+      cosine.assign (n, 2.0f);
+      for (int k = cyclic ? 0 : 1; k < (cyclic ? n : n - 1); ++k)
+      {
+        const int back = walk (k, -1), ahead = walk (k, 1);
+        if (back < 0 || ahead < 0)
+          continue;
+        const Eigen::Vector3f d1 = q[k] - q[back], d2 = q[ahead] - q[k];
+        if (d1.norm () <= 0.0f || d2.norm () <= 0.0f)
+          continue;
+        cosine[k] = d1.normalized ().dot (d2.normalized ());
+      }
+      // Sharpest first; no two corners (nor a corner and a line end) within the reach.
+      std::vector<int> order;
+      for (int k = 0; k < n; ++k)
+        if (cosine[k] < cos_corner)
+          order.push_back (k);
+      std::stable_sort (order.begin (), order.end (), [&] (int x, int y) { return cosine[x] < cosine[y]; });
+      std::vector<int> corners;
+      for (const int k : order)
+      {
+        bool free = true;
+        for (const int c : corners)
+        {
+          float d = std::abs (arc[k] - arc[c]);
+          if (cyclic)
+            d = std::min (d, total - d);
+          free = free && d >= corner_reach;
+        }
+        if (free)
+          corners.push_back (k);
+      }
+      if (corners.empty ())
+        continue;
+      std::sort (corners.begin (), corners.end ());
+      restructured = true;
+      // The pieces between consecutive corners (cyclic: starting at the first corner,
+      // which becomes the loop's node).
+      std::vector<int> cut;
+      int start = 0;
+      if (cyclic)
+      {
+        start = corners.front ();
+        nodes[a].members.assign (1, id[start]);
+        nodes[a].corner = true;
+        centroid (nodes[a]);
+        for (const int c : corners)
+          cut.push_back (c);
+        cut.push_back (start + n);
+      }
+      else
+      {
+        cut.push_back (0);
+        for (const int c : corners)
+          cut.push_back (c);
+        cut.push_back (n - 1);
+      }
+      std::vector<int> node_at (cut.size (), -1);
+      node_at.front () = a;
+      node_at.back () = cyclic ? a : b;
+      for (std::size_t c = 1; c + 1 < cut.size (); ++c)
+      {
+        WorkNode corner;
+        corner.members.push_back (id[cut[c] % n]);
+        corner.corner = true;
+        centroid (corner);
+        node_at[c] = static_cast<int> (nodes.size ());
+        nodes.push_back (std::move (corner));
+      }
+      const int kind = edges[ei].kind;
+      for (std::size_t c = 0; c + 1 < cut.size (); ++c)
+      {
+        WorkEdge piece;
+        piece.a = node_at[c];
+        piece.b = node_at[c + 1];
+        piece.kind = kind;
+        for (int k = cut[c] + 1; k < cut[c + 1]; ++k)
+          piece.points.push_back (id[k % n]);
+        if (c == 0)
+          edges[ei] = std::move (piece);
+        else
+          edges.push_back (std::move (piece));
+      }
+    }
+  }
+
+  // 3c. Unresolved steps: a ridge-only node and a valley-only node closer than the merge
+  //     distance (and not joined by an edge) are merged, closest pairs first. A ridge and
+  //     a valley closer than the curvature fit diameter are the two sides of one step
+  //     whose crease between them (a reveal's corner) the fit does not resolve, so their
+  //     feature points coincide. Nodes of one kind are never merged (the valleys around
+  //     neighbouring keys stay apart).
+  if (merge_distance > 0.0f)
+  {
+    recount ();
+    std::vector<int> mask (nodes.size (), 0);
+    for (const auto& e : edges)
+      if (e.alive)
+      {
+        const int bit = e.kind > 0 ? 1 : 2;
+        mask[e.a] |= bit;
+        mask[e.b] |= bit;
+      }
+    std::vector<int> candidates;
+    std::vector<Eigen::Vector3f> where;
+    for (std::size_t v = 0; v < nodes.size (); ++v)
+      if (nodes[v].alive && degree[v] > 0 && (mask[v] == 1 || mask[v] == 2))
+      {
+        candidates.push_back (static_cast<int> (v));
+        where.push_back (nodes[v].centroid);
+      }
+    std::vector<std::tuple<float, int, int>> pairs;
+    if (!candidates.empty ())
+    {
+      const Grid grid (where, merge_distance);
+      for (std::size_t i = 0; i < candidates.size (); ++i)
+        grid.forEachNear (where[i], [&] (int j) {
+          const int u = candidates[i], v = candidates[j];
+          if (u >= v || mask[u] == mask[v])
+            return;
+          const float d = (where[i] - where[j]).norm ();
+          if (d >= merge_distance)
+            return;
+          for (const int e : incident[u])
+            if (edges[e].a == v || edges[e].b == v)
+              return;
+          pairs.emplace_back (d, u, v);
+        });
+    }
+    std::sort (pairs.begin (), pairs.end ());
+    std::vector<char> merged (nodes.size (), 0);
+    for (const auto& pr : pairs)
+    {
+      const int u = std::get<1> (pr), v = std::get<2> (pr);
+      if (merged[u] || merged[v])
+        continue;
+      merged[u] = merged[v] = 1;
+      WorkNode& nu = nodes[u];
+      nu.members.insert (nu.members.end (), nodes[v].members.begin (), nodes[v].members.end ());
+      std::sort (nu.members.begin (), nu.members.end ());
+      nu.corner = nu.corner || nodes[v].corner;
+      nodes[v].alive = false;
+      for (const int e : incident[v])
+      {
+        if (edges[e].a == v)
+          edges[e].a = u;
+        if (edges[e].b == v)
+          edges[e].b = u;
+      }
+      centroid (nu);
+      restructured = true;
+    }
+  }
+  if (restructured)
+  {
+    for (auto& e : edges)
+      if (e.alive)
+        edgeLength (e);
+    prune ();
+  }
 
   // 4. Node positions.
   std::vector<Eigen::Vector3f> node_position (nodes.size ());

@@ -67,6 +67,17 @@ table ()
       make ("graph", "min_edge_length_radii", K::Double, 0.5, 100,
             "spur edges shorter than this many crease-graph radii are pruned, short edges between crossings contracted",
             [] (Parameters& p) -> double& { return p.graph.min_edge_length_radii; }),
+      make ("graph", "bridge_length_fit_radii", K::Double, 0, 100,
+            "edges between crossings shorter than this many curvature fit radii are contracted (unresolved creases), "
+            "0 = off",
+            [] (Parameters& p) -> double& { return p.graph.bridge_length_fit_radii; }),
+      make ("graph", "step_merge_fit_radii", K::Double, 0, 100,
+            "ridge-only and valley-only nodes closer than this many curvature fit radii are merged (a step whose "
+            "crease between them is unresolved), 0 = off",
+            [] (Parameters& p) -> double& { return p.graph.step_merge_fit_radii; }),
+      make ("graph", "corner_angle_deg", K::Double, 0, 180,
+            "a crease line turning by more than this over two fit radii gets a node there, degrees, 0 = no corners",
+            [] (Parameters& p) -> double& { return p.graph.corner_angle_deg; }),
       make ("matching", "max_length_ratio", K::Double, 1, 1000, "edges match only within this length ratio (paper: 3)",
             [] (Parameters& p) -> double& { return p.matching.max_length_ratio; }),
       make ("matching", "max_curvature_factor", K::Double, 1, 1000,

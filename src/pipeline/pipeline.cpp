@@ -95,6 +95,13 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     FeatureGraphExtraction extraction;
     extraction.setInputSkeleton (r.skeleton);
     extraction.setMinEdgeLength (static_cast<float> (params_.graph.min_edge_length_radii * r.neighbour_radius));
+    // The graph resolves what the curvature fit resolves (its radius, not the thinning's).
+    extraction.setResolution (static_cast<float> (r.curvature_radius));
+    const double bridge = params_.graph.bridge_length_fit_radii * r.curvature_radius;
+    extraction.setBridgeLength (bridge > 0.0 ? static_cast<float> (bridge) : -1.0f);
+    const double merge = params_.graph.step_merge_fit_radii * r.curvature_radius;
+    extraction.setStepMergeDistance (merge > 0.0 ? static_cast<float> (merge) : -1.0f);
+    extraction.setCornerAngle (static_cast<float> (params_.graph.corner_angle_deg * 3.14159265358979323846 / 180.0));
     extraction.compute (r.graph);
     r.min_edge_length = extraction.getUsedMinEdgeLength ();
   }

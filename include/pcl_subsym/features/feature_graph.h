@@ -192,10 +192,23 @@ struct FeatureGraph
   *  3. Pruning, repeated until nothing changes: degree-2 nodes between two edges of the
   *     same kind are dissolved (the edges joined); spur edges (one free end, the other
   *     at a crossing) shorter than the minimum edge length are removed with their free
-  *     node, shortest first; self-loops and isolated edges shorter than it are removed;
-  *     then edges shorter than it between two nodes that are not free ends (crossings,
-  *     or the degree-2 nodes where a ridge meets a valley) are contracted, shortest
-  *     first, and their nodes merged.
+  *     node, shortest first; isolated edges shorter than it, and self-loops shorter than
+  *     the bridge length (setBridgeLength), are removed;
+  *     then edges shorter than the bridge length (setBridgeLength, at least the minimum
+  *     edge length) between two nodes that are not free ends (crossings, corners, or the
+  *     degree-2 nodes where a ridge meets a valley) are contracted, shortest first, and
+  *     their nodes merged.
+  *  3b. Corners (setCornerAngle): a line turning by more than the corner angle between
+  *     the chords over the corner reach before and after a point gets a node there (the
+  *     sharpest first, none within the reach of another or of a line end; a loop alone
+  *     at its node is walked cyclically and its node moved to its first corner).
+  *  3c. Unresolved steps (setStepMergeDistance): a node whose edges are all ridges and
+  *     one whose edges are all valleys, closer than the merge distance and not joined by
+  *     an edge, are merged, closest pairs first. Then step 3 runs again.
+  *     3b and 3c make the graph independent of whether a crease shorter than the
+  *     curvature resolution survived thinning: where it survives it is contracted
+  *     (step 3); where it is lost, the corners of the lines it joined are nodes (3b)
+  *     and are merged (3c), which gives the same graph.
   *  4. Node positions: the centroid of the node's crease points (their centres when the
   *     skeleton has them); a crossing (degree >= 3) is moved to the least-squares
   *     intersection of its edges' arm lines (fitted over the tangent length) when that is
@@ -230,9 +243,12 @@ public:
 
   /** \brief Arc length over which an edge's initial tangent at a node is fitted (and over
     * which the arms of a crossing are fitted to place it), at most half the edge.
-    * 0 (default) = 4 x the skeleton radius (about 8 point spacings: the crease points
-    * near a crossing wander by up to a spacing, so shorter reaches give angle errors
-    * above the matching's 10°). */
+    * 0 (default) = max(4 x the skeleton radius, 5 R) with R the resolution (about 11
+    * and 20 point spacings with the pipeline's defaults: the crease points near a
+    * crossing wander by up to a spacing, a thinned line is rounded over about R at a
+    * corner, and a node merged from an unresolved step lies up to 1.5 R off its lines;
+    * measured on the facade's merged corners, reaches of 2.7 R / 4.6 R give angle
+    * spreads of 25° / 10°, against the matching's ±10°). */
   void setTangentLength (float length) { tangent_length_ = length; }
   float getTangentLength () const { return tangent_length_; }
 
@@ -256,6 +272,53 @@ public:
   void setSmoothingIterations (int iterations) { smoothing_iterations_ = iterations; }
   int getSmoothingIterations () const { return smoothing_iterations_; }
 
+  /** \brief The curvature resolution R: the radius of the fit the crease curvature came
+    * from (SignedCurvatureEstimation's search radius). Creases closer than about 2 R
+    * interfere in the fit, so structure below that scale is not resolved reliably: the
+    * bridge length, merge distance and corner reach derive from it. 0 (default) =
+    * 1.5 x the skeleton radius (the pipeline's default fit radius of 4 spacings over its
+    * crease-graph radius of 2.7 spacings). */
+  void setResolution (float radius) { resolution_ = radius; }
+  float getResolution () const { return resolution_; }
+
+  /** \brief Edges between two nodes that are not free ends (crossings, corners, ridge /
+    * valley meetings) shorter than max(this, the minimum edge length) are contracted
+    * (step 3). 0 (default) = 2 R: a crease that short (a reveal's corner between its front
+    * ridge and back valley) lies within the fit of its neighbours everywhere, so whether
+    * it survives thinning, and how long it measures, depends on the sampling; contracting
+    * it always gives every copy the same graph. Measured on the thinned lines, between
+    * the crossing clusters' centroids, such a crease is up to ~R shorter than it is, so
+    * the default is 3 R, not 2 R (at 2 R the facade's 0.3-deep reveal corners measure
+    * 1.85 R-2.3 R at 300k points and half of them survive). Negative = the minimum edge
+    * length only. */
+  void setBridgeLength (float length) { bridge_length_ = length; }
+  float getBridgeLength () const { return bridge_length_; }
+
+  /** \brief A ridge-only node and a valley-only node closer than this that no edge joins
+    * are merged (step 3c): the two sides of a step whose crease between them is below the
+    * resolution (lost in thinning), so the graph is the same as when that crease survives
+    * and is contracted. 0 (default) = 3 R (the bridge length's default); negative
+    * disables. Nodes of one kind are never merged: the valleys around two neighbouring
+    * keys stay apart however close. */
+  void setStepMergeDistance (float distance) { merge_distance_ = distance; }
+  float getStepMergeDistance () const { return merge_distance_; }
+
+  /** \brief A line that turns by more than this angle (radians) between the chords over
+    * the corner reach before and after a point gets a node there (step 3b), so a corner
+    * is a node whether or not the short crease meeting it there was resolved. Default 60°
+    * (1.0472: a box corner turns by ~90° over the default reach of 2 R, a circular arc
+    * of radius r by 2 R / r, so arcs of radius above ~2 R never get corners); 0 disables
+    * corners. */
+  void setCornerAngle (float angle) { corner_angle_ = angle; }
+  float getCornerAngle () const { return corner_angle_; }
+
+  /** \brief Arc length of the chords that measure a corner's turn, and the least distance
+    * between two corners or a corner and a line end. 0 (default) = 2 R (the thinned line
+    * is rounded over about R at a corner, and cut short where a crease of the other kind
+    * meets it: chords of R measure a reveal's 90° corner as 58°-63°). */
+  void setCornerReach (float length) { corner_reach_ = length; }
+  float getCornerReach () const { return corner_reach_; }
+
   /** \brief Build the graph.
     * \param[out] graph the feature graph (cleared on failure)
     * \return false (with PCL_ERROR) when no skeleton is set or it is inconsistent. */
@@ -264,6 +327,8 @@ public:
   /** \brief The values in force during the last compute (defaults resolved). */
   float getUsedMinEdgeLength () const { return used_min_edge_length_; }
   float getUsedTangentLength () const { return used_tangent_length_; }
+  float getUsedBridgeLength () const { return used_bridge_length_; }
+  float getUsedStepMergeDistance () const { return used_merge_distance_; }
 
   const std::string& getClassName () const { return name_; }
 
@@ -274,8 +339,16 @@ private:
   float join_distance_;
   bool refine_nodes_;
   int smoothing_iterations_;
+  float resolution_;
+  float bridge_length_;
+  float merge_distance_;
+  float corner_angle_;
+  float corner_reach_;
+  float tangent_resolutions_;
   float used_min_edge_length_;
   float used_tangent_length_;
+  float used_bridge_length_;
+  float used_merge_distance_;
   std::string name_;
 };
 

@@ -91,6 +91,22 @@ struct Parameters
       * (creases.neighbour_radius_spacing x spacing) are pruned, short edges between
       * crossings contracted. */
     double min_edge_length_radii = 2.0;
+    /** \brief Edges between crossings (or corners, ridge / valley meetings) shorter than
+      * this many curvature fit radii (curvature.radius_spacing x spacing) are contracted:
+      * creases that short lie inside their neighbours' fits, so they survive thinning by
+      * chance and the copies of a pattern would get different graphs (3, not 2: thinned
+      * creases measure up to a fit radius short). 0 = off (contraction below
+      * min_edge_length_radii only). */
+    double bridge_length_fit_radii = 3.0;
+    /** \brief A crease line turning by more than this (degrees) over two fit radii gets a
+      * node there, so a corner is a node whether or not the short crease meeting it was
+      * resolved; 0 = no corner nodes. 60: a box corner measures ~90, an arc of radius r
+      * turns by 2 R / r over the chords of 2 fit radii R, so arcs above ~2 R get none. */
+    double corner_angle_deg = 60.0;
+    /** \brief A ridge-only node and a valley-only node closer than this many curvature fit
+      * radii (no edge between them) are merged: the two sides of a step whose crease
+      * between them was lost below the resolution. 0 = no merging. */
+    double step_merge_fit_radii = 3.0;
   } graph;
 
   /** \brief Stage 5: randomized greedy graph matching (§4.1), mapped onto
