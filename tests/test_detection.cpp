@@ -385,9 +385,11 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
   // the noisy facade has ~2300 edges of fragmented creases (clean: 108); the matching
   // finds 2-edge fragments in many copies (each covering ≤ 8 % of a window's creases).
   // Larger curvature radii (8–16 spacings) and graph radii (4 spacings) did not give
-  // whole windows either (at most 2 of 15). So this test asserts no detection floor (a
-  // floor of 0 could not fail); it prints the measured fraction and checks that the
-  // outputs keep the contract. Add the floor when the feature stages cope with noise.
+  // whole windows either (at most 2 of 15). So this test of the pipeline on the raw
+  // noisy points asserts no detection floor (a floor of 0 could not fail); it prints the
+  // measured fraction and checks that the outputs keep the contract. What copes with the
+  // noise is Poisson resampling first, which pcl_subsym_detect does by itself at this
+  // noise level: DetectTool.NoisyFacadeIsResampledAndItsWindowsFound (15 of 15).
   const SceneRun& clean = cleanFacade ();
   const auto noisy = runScene ("facade", 300000, 0.002);
   ASSERT_EQ (noisy->labels.size (), clean.labels.size ());
@@ -574,6 +576,44 @@ TEST (DetectTool, ReportAndLabelsFollowTheContract)
   for (const auto& kv : label_info)
     EXPECT_EQ (counted[kv.first], kv.second.second) << "num_points of label " << kv.first;
   EXPECT_TRUE (std::filesystem::exists (dir.file ("out/labels.ply")));
+}
+
+TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
+{
+  // 0.2 % noise at 100k points (σ = 0.044, 0.7 mean spacings): the crease graph of the raw
+  // points fragments (no window found), so detect estimates the noise (measured 0.044),
+  // resamples by Poisson reconstruction (cell ≥ 3 σ: 45.6k mesh vertices) and carries
+  // the labels back to the input rows. Measured: all 15 windows, F1 1, mean best IoU
+  // 0.84, median correspondence error 4.4 % of a window's diagonal.
+  ScratchDir dir ("detect_noisy");
+  synth::SceneOptions o;
+  o.scene = "facade";
+  o.num_points = 100000;
+  o.noise = 0.002;
+  const auto scene = synth::generateScene (o);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("noisy.pcd"), scene.cloud), 0);
+  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("noisy.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  EXPECT_NE (r.err.find ("resampling (above poisson.auto_noise_spacing)"), std::string::npos) << r.err;
+  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_TRUE (report.at ("resampled").asBool ());
+  EXPECT_NEAR (report.at ("noise_estimate").asNumber (), 0.044, 0.01);
+  EXPECT_TRUE (report.at ("timings_s").contains ("poisson"));
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
+  ASSERT_EQ (labels.size (), scene.cloud.size ()); // one row per input point, in order
+  for (std::size_t i = 0; i < labels.size (); i += 997)
+    EXPECT_EQ (labels[i].getVector3fMap (), scene.cloud[i].getVector3fMap ()) << "row " << i;
+  std::vector<double> diagonals (scene.instances.size () + 1, 0.0);
+  for (const auto& in : scene.instances)
+    diagonals[static_cast<std::size_t> (in.id)] = in.diagonal;
+  const auto s = scoring::scoreDetection (labels, scene.truth, diagonals);
+  std::cout << "[ detection ] noisy facade 100k through Poisson: " << s.true_positives << " of " << s.truth_instances
+            << ", F1 " << s.f1 << ", mean best IoU " << s.mean_best_iou << ", correspondence error median "
+            << s.median_correspondence_error << std::endl;
+  EXPECT_GE (s.f1, 0.9);
+  EXPECT_GE (s.mean_best_iou, 0.75);
+  EXPECT_LT (s.median_correspondence_error, 0.06);
 }
 
 TEST (DetectTool, SameSeedSameReport)

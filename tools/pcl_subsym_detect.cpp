@@ -1,5 +1,5 @@
 /*
- * pcl_subsym_detect INPUT -o OUTDIR [--config F] [-v]
+ * pcl_subsym_detect INPUT -o OUTDIR [--config F] [--poisson] [-v]
  *
  * The main job: find the subspace symmetries of a scan and write report.json,
  * labels.pcd and labels.ply (SPEC.md). It runs loading and checking, the feature stages
@@ -19,6 +19,7 @@
 #include <pcl_subsym/io/json.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
+#include <pcl_subsym/surface/poisson_resampling.h>
 
 #include <pcl/console/time.h>
 #include <pcl/io/pcd_io.h>
@@ -32,6 +33,11 @@ using namespace pcl_subsym;
 
 namespace
 {
+
+/** Neighbours of the noise estimate's plane fits: with noise near the spacing, 16
+  * nearest neighbours prefer the points displaced toward the query and measure σ low
+  * (the 300k facade at σ = 0.044: 0.028); 48 reach far enough to see it. */
+constexpr int kNoiseNeighbours = 48;
 
 /** A distinct, deterministic colour per label (golden-ratio hues); grey for none. */
 void
@@ -80,8 +86,9 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
 }
 
 json::Value
-matrixJson (const Eigen::Matrix4d& m)
+matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset)
 {
+  m.topRightCorner<3, 1> () += offset; // model frame → the file's frame
   json::Value rows = json::Value::array ();
   for (int r = 0; r < 4; ++r) {
     json::Value row = json::Value::array ();
@@ -94,7 +101,7 @@ matrixJson (const Eigen::Matrix4d& m)
 
 /** The "groups" array of report.json (SPEC.md). */
 json::Value
-groupsJson (const DetectionResult& detection)
+groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
 {
   json::Value groups = json::Value::array ();
   for (const auto& g : detection.groups) {
@@ -110,7 +117,7 @@ groupsJson (const DetectionResult& detection)
       ji["id"] = inst.id;
       ji["label"] = inst.label;
       ji["num_points"] = inst.num_points;
-      ji["transform"] = matrixJson (inst.transform);
+      ji["transform"] = matrixJson (inst.transform, offset);
       ji["coefficients"] =
           json::Value::numbers (std::vector<double> (inst.coefficients.data (), inst.coefficients.data () + inst.coefficients.size ()));
       ji["mahalanobis"] = inst.mahalanobis;
@@ -130,7 +137,7 @@ main (int argc, char** argv)
 {
   return tools::runTool ([&] {
     tools::ArgParser args (
-        "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [-v]",
+        "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [--poisson] [-v]",
         "Find subspace symmetries (repeated, non-rigidly varying parts) in a point cloud or mesh\n"
         "(PCD, PLY or OBJ) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
         "Stages: load and check, signed curvature, crease lines, feature graph, randomized graph\n"
@@ -140,7 +147,11 @@ main (int argc, char** argv)
         "instance (dense correspondences, u v w in labels.pcd) and the dense subspace model.\n"
         "No group found is a success (exit 0).\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
-        "curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
+        "poisson, curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
+    args.addFlag ("--poisson",
+                  "resample the input by Poisson surface reconstruction first (raw LiDAR; parameters: poisson\n"
+                  "group); also done without it when the estimated noise exceeds poisson.auto_noise_spacing\n"
+                  "spacings. Labels are carried back to the input points");
     tools::StandardRun run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
@@ -154,10 +165,41 @@ main (int argc, char** argv)
     json::Value timings = json::Value::object ();
 
     stage.tic ();
-    const LoadedCloud in = tools::loadInput (input, params, verbose);
+    LoadedCloud in = tools::loadInput (input, params, verbose);
     timings["load"] = stage.toc () / 1000.0;
     if (verbose)
       std::cerr << "load: " << timings["load"].asNumber () << " s" << std::endl;
+    // Noise level: decides the automatic resampling and the Poisson cell size.
+    stage.tic ();
+    const double noise = estimateNoise (*in.cloud, kNoiseNeighbours, 20000, params.general.threads);
+    timings["noise"] = stage.toc () / 1000.0;
+    const bool resample = args.has ("poisson") || (params.poisson.auto_noise_spacing > 0.0 &&
+                                                   noise > params.poisson.auto_noise_spacing * in.scale.spacing);
+    if (verbose)
+      std::cerr << "noise: estimated sigma " << noise << " (" << noise / in.scale.spacing << " spacings), "
+                << (args.has ("poisson") ? "resampling (--poisson)"
+                                         : resample ? "resampling (above poisson.auto_noise_spacing)" : "no resampling")
+                << ", " << timings["noise"].asNumber () << " s" << std::endl;
+    if (resample) {
+      stage.tic ();
+      PoissonOptions po;
+      po.noise = noise;
+      po.noise_cells = params.poisson.noise_cells;
+      po.depth = params.poisson.depth;
+      po.cell_spacing = params.poisson.cell_spacing;
+      po.samples_per_node = static_cast<float> (params.poisson.samples_per_node);
+      po.point_weight = static_cast<float> (params.poisson.point_weight);
+      po.trim_spacing = params.poisson.trim_spacing;
+      po.threads = params.general.threads;
+      std::vector<int> row_to_analysis;
+      const std::size_t before = in.cloud->size ();
+      in = poissonResample (in, po, row_to_analysis);
+      timings["poisson"] = stage.toc () / 1000.0;
+      if (verbose)
+        std::cerr << "poisson: " << before << " points resampled to " << in.cloud->size () << " mesh vertices, "
+                  << in.polygons.size () << " faces, mean spacing " << in.scale.spacing << ", "
+                  << timings["poisson"].asNumber () << " s" << std::endl;
+    }
 
     Pipeline pipeline (params);
     if (verbose)
@@ -177,8 +219,10 @@ main (int argc, char** argv)
     json::Value report = json::Value::object ();
     report["input"] = input;
     report["num_points"] = in.num_input_points;
+    report["noise_estimate"] = noise;
+    report["resampled"] = resample;
     report["parameters"] = params.toJson ();
-    report["groups"] = groupsJson (detection);
+    report["groups"] = groupsJson (detection, in.offset);
 
     stage.tic ();
     if (pcl::io::savePCDFileBinary (out.path (outdir + "/labels.pcd"), labels) < 0)

@@ -366,7 +366,12 @@ loadInput (const std::string& path, const Parameters& params, bool verbose)
   if (verbose)
     std::cerr << "loaded " << path << ": " << in.cloud->size () << " points, " << in.polygons.size ()
               << " faces, normals " << (in.normals_from_file ? "from the file" : "estimated") << ", diagonal "
-              << in.scale.diagonal << ", mean spacing " << in.scale.spacing << std::endl;
+              << in.scale.diagonal << ", mean spacing " << in.scale.spacing;
+  if (verbose && !in.offset.isZero ())
+    std::cerr << ", recentred by (" << in.offset.x () << ", " << in.offset.y () << ", " << in.offset.z ()
+              << ") (georeferenced coordinates)";
+  if (verbose)
+    std::cerr << std::endl;
   return in;
 }
 

@@ -3,6 +3,7 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/PolygonMesh.h>
 #include <pcl/common/common.h>
+#include <pcl/common/io.h>
 #include <pcl/common/pca.h>
 #include <pcl/conversions.h>
 #include <pcl/features/normal_3d.h>
@@ -15,6 +16,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <queue>
@@ -35,13 +39,6 @@ lowerExtension (const std::string& path)
   std::string ext = fs::path (path).extension ().string ();
   std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
   return ext;
-}
-
-bool
-hasField (const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  return std::any_of (blob.fields.begin (), blob.fields.end (),
-                      [&] (const pcl::PCLPointField& f) { return f.name == name; });
 }
 
 /** PCL's readers trust their headers: a garbage or truncated file can crash them
@@ -285,7 +282,7 @@ readBlob (const std::string& path, const std::string& ext, pcl::PCLPointCloud2& 
     polygons = mesh.polygons;
     return;
   }
-  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply or .obj)");
+  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply, .obj, .xyz, .txt, .pts or .asc)");
 }
 } // namespace
 
@@ -460,6 +457,199 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, c
   }
 }
 
+namespace
+{
+/** What a file holds before the analysis cloud is built: positions in double, normals
+  * if the file has them, the grid shape and sensor origin. */
+struct RawPoints
+{
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3f> normals; // empty when the file has none
+  std::uint32_t width = 0, height = 1;
+  Eigen::Vector4f origin = Eigen::Vector4f::Zero ();
+};
+
+bool
+isXyzExtension (const std::string& ext)
+{
+  return ext == ".xyz" || ext == ".txt" || ext == ".pts" || ext == ".asc";
+}
+
+/** Parse one number token entirely (strtod: accepts nan/inf and exponents). */
+bool
+parseNumber (const std::string& tok, double& value)
+{
+  if (tok.empty ())
+    return false;
+  const char* b = tok.c_str ();
+  char* e = nullptr;
+  value = std::strtod (b, &e);
+  return e == b + tok.size ();
+}
+
+void
+readXyzText (const std::string& path, RawPoints& raw)
+{
+  std::ifstream in (path, std::ios::binary);
+  if (!in)
+    throw InputError (path, "cannot open the file for reading");
+  std::string line;
+  std::vector<std::string> toks;
+  std::vector<double> vals;
+  bool first = true, six_all = true, unit_all = true;
+  std::vector<Eigen::Vector3f> normals;
+  for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
+    if (!line.empty () && line.back () == '\r')
+      line.pop_back ();
+    const std::size_t b = line.find_first_not_of (" \t");
+    if (b == std::string::npos || line[b] == '#' || line.compare (b, 2, "//") == 0)
+      continue;
+    toks.clear ();
+    std::string cur;
+    for (const char c : line) {
+      if (c == ' ' || c == '\t' || c == ',' || c == ';') {
+        if (!cur.empty ())
+          toks.push_back (cur);
+        cur.clear ();
+      }
+      else
+        cur += c;
+    }
+    if (!cur.empty ())
+      toks.push_back (cur);
+    if (toks.empty ())
+      continue;
+    vals.assign (toks.size (), 0.0);
+    std::size_t bad = toks.size (), numeric = 0;
+    for (std::size_t t = 0; t < toks.size (); ++t) {
+      if (parseNumber (toks[t], vals[t]))
+        ++numeric;
+      else if (bad == toks.size ())
+        bad = t;
+    }
+    if (first) {
+      first = false;
+      // Column names ("x y z nx ny nz"), or the point count of a .pts file.
+      if (numeric == 0)
+        continue;
+      if (toks.size () == 1 && toks[0].find_first_not_of ("0123456789") == std::string::npos)
+        continue;
+    }
+    if (bad != toks.size ())
+      throw InputError (path, "line " + std::to_string (lineno) + ": '" + toks[bad] +
+                                  "' is not a number (expected x y z [more columns])");
+    if (toks.size () < 3)
+      throw InputError (path, "line " + std::to_string (lineno) + ": expected at least 3 numbers (x y z), found " +
+                                  std::to_string (toks.size ()));
+    raw.positions.emplace_back (vals[0], vals[1], vals[2]);
+    if (toks.size () != 6)
+      six_all = false;
+    if (six_all) {
+      const Eigen::Vector3d n (vals[3], vals[4], vals[5]);
+      const double len = n.norm ();
+      if (!(std::abs (len - 1.0) <= 0.1))
+        unit_all = false;
+      normals.push_back (n.cast<float> ());
+    }
+  }
+  if (in.bad ())
+    throw InputError (path, "read error");
+  if (six_all && unit_all && !raw.positions.empty ())
+    raw.normals.swap (normals);
+  raw.width = static_cast<std::uint32_t> (raw.positions.size ());
+  raw.height = 1;
+}
+
+std::size_t
+rowStep (const pcl::PCLPointCloud2& blob)
+{
+  return blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
+}
+
+/** Field f (its first element) of point i as double, whatever its type. */
+double
+fieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i)
+{
+  const std::size_t row = blob.width ? i / blob.width : 0, col = blob.width ? i % blob.width : i;
+  const std::uint8_t* p = blob.data.data () + row * rowStep (blob) + col * blob.point_step + f.offset;
+  switch (f.datatype) {
+  case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy (&v, p, 1); return v; }
+  case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy (&v, p, 1); return v; }
+  case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy (&v, p, 2); return v; }
+  case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy (&v, p, 2); return v; }
+  case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
+  default: return std::numeric_limits<double>::quiet_NaN ();
+  }
+}
+
+const pcl::PCLPointField*
+findField (const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  for (const auto& f : blob.fields)
+    if (f.name == name)
+      return &f;
+  return nullptr;
+}
+
+/** Positions (and normals) out of a blob, in double, whatever the fields' types; PCL's
+  * fromPCLPointCloud2 would leave a double x uninitialised (no field match). */
+void
+blobToRaw (const std::string& path, const pcl::PCLPointCloud2& blob, RawPoints& raw)
+{
+  const pcl::PCLPointField *fx = findField (blob, "x"), *fy = findField (blob, "y"), *fz = findField (blob, "z");
+  if (!fx || !fy || !fz)
+    throw InputError (path, "the file has no x, y, z point fields");
+  const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
+  const auto fits = [&] (const pcl::PCLPointField* f) {
+    const std::size_t size = pcl::getFieldSize (f->datatype);
+    return size > 0 && f->offset + size <= blob.point_step;
+  };
+  if (!fits (fx) || !fits (fy) || !fits (fz) ||
+      (n > 0 && (blob.height - 1) * rowStep (blob) +
+                        static_cast<std::size_t> (blob.width) * blob.point_step > blob.data.size ()))
+    throw InputError (path, "corrupt point data (fields or rows beyond the data)");
+  raw.positions.resize (n);
+  for (std::size_t i = 0; i < n; ++i)
+    raw.positions[i] = Eigen::Vector3d (fieldValue (blob, *fx, i), fieldValue (blob, *fy, i), fieldValue (blob, *fz, i));
+  const pcl::PCLPointField *nx = findField (blob, "normal_x"), *ny = findField (blob, "normal_y"),
+                           *nz = findField (blob, "normal_z");
+  if (nx && ny && nz && fits (nx) && fits (ny) && fits (nz)) {
+    raw.normals.resize (n);
+    for (std::size_t i = 0; i < n; ++i)
+      raw.normals[i] = Eigen::Vector3d (fieldValue (blob, *nx, i), fieldValue (blob, *ny, i), fieldValue (blob, *nz, i))
+                           .cast<float> ();
+  }
+  raw.width = blob.width;
+  raw.height = blob.height;
+}
+
+/** The recentring rule of LoadedCloud::offset. */
+Eigen::Vector3d
+recentringOffset (const std::vector<Eigen::Vector3d>& positions)
+{
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
+  Eigen::Vector3d hi = -lo;
+  bool any = false;
+  for (const auto& p : positions)
+    if (p.allFinite ()) {
+      lo = lo.cwiseMin (p);
+      hi = hi.cwiseMax (p);
+      any = true;
+    }
+  if (!any)
+    return Eigen::Vector3d::Zero ();
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  const double extent = (hi - lo).maxCoeff ();
+  const double far = centre.cwiseAbs ().maxCoeff ();
+  if (far > 1e4 || far > 1e3 * extent)
+    return centre;
+  return Eigen::Vector3d::Zero ();
+}
+} // namespace
+
 LoadedCloud
 loadCloud (const std::string& path, const LoadOptions& options)
 {
@@ -477,46 +667,52 @@ loadCloud (const std::string& path, const LoadOptions& options)
   }
   const std::string ext = lowerExtension (path);
 
-  pcl::PCLPointCloud2 blob;
   LoadedCloud out;
-  Eigen::Vector4f origin;
-  readBlob (path, ext, blob, out.polygons, origin);
-  if (!hasField (blob, "x") || !hasField (blob, "y") || !hasField (blob, "z"))
-    throw InputError (path, "the file has no x, y, z point fields");
+  RawPoints raw;
+  if (isXyzExtension (ext))
+    readXyzText (path, raw);
+  else {
+    pcl::PCLPointCloud2 blob;
+    readBlob (path, ext, blob, out.polygons, raw.origin);
+    blobToRaw (path, blob, raw);
+  }
+  const bool file_normals = !raw.normals.empty ();
+  const bool organized = raw.height > 1;
+  out.num_input_points = raw.positions.size ();
 
-  pcl::PointCloud<pcl::PointNormal> raw;
-  pcl::fromPCLPointCloud2 (blob, raw);
-  const bool file_normals = hasField (blob, "normal_x") && hasField (blob, "normal_y") && hasField (blob, "normal_z");
-  out.num_input_points = raw.size ();
+  // Recentre georeferenced coordinates, in double, before the cast to float.
+  out.offset = recentringOffset (raw.positions);
+  Eigen::Vector4f origin = raw.origin;
+  origin.head<3> () = (raw.origin.head<3> ().cast<double> () - out.offset).cast<float> ();
 
   // Keep finite points, remembering where each came from.
   out.cloud.reset (new pcl::PointCloud<pcl::PointNormal>);
-  out.cloud->reserve (raw.size ());
-  out.input_index.reserve (raw.size ());
-  std::vector<int> new_index (raw.size (), -1);
+  out.cloud->reserve (raw.positions.size ());
+  out.input_index.reserve (raw.positions.size ());
+  std::vector<int> new_index (raw.positions.size (), -1);
   bool normals_ok = file_normals;
-  for (std::size_t i = 0; i < raw.size (); ++i) {
-    const auto& p = raw[i];
-    if (!p.getVector3fMap ().allFinite ())
+  for (std::size_t i = 0; i < raw.positions.size (); ++i) {
+    const Eigen::Vector3f pos = (raw.positions[i] - out.offset).cast<float> ();
+    if (!raw.positions[i].allFinite () || !pos.allFinite ())
       continue;
     new_index[i] = static_cast<int> (out.cloud->size ());
     out.input_index.push_back (i);
-    pcl::PointNormal q = p;
+    pcl::PointNormal q;
+    q.getVector3fMap () = pos;
+    q.normal_x = q.normal_y = q.normal_z = q.curvature = 0.0f;
     if (file_normals) {
-      const Eigen::Vector3f nn = q.getNormalVector3fMap ();
+      const Eigen::Vector3f nn = raw.normals[i];
       const float len = nn.norm ();
       if (!std::isfinite (len) || len < 1e-6f)
         normals_ok = false;
       else
         q.getNormalVector3fMap () = nn / len;
     }
-    if (!file_normals)
-      q.normal_x = q.normal_y = q.normal_z = q.curvature = 0.0f;
     out.cloud->push_back (q);
   }
-  out.num_dropped = raw.size () - out.cloud->size ();
+  out.num_dropped = raw.positions.size () - out.cloud->size ();
   // An organized cloud stays organized only without drops; the analysis needs no grid.
-  if (out.num_dropped == 0 && raw.isOrganized ()) {
+  if (out.num_dropped == 0 && organized) {
     out.cloud->width = raw.width;
     out.cloud->height = raw.height;
   }
@@ -555,7 +751,7 @@ loadCloud (const std::string& path, const LoadOptions& options)
     // A range image (organized cloud) is oriented toward its sensor origin.
     const float nan = std::numeric_limits<float>::quiet_NaN ();
     estimateNormals (*out.cloud, options.normal_k, options.threads,
-                     raw.isOrganized () ? origin : Eigen::Vector4f (nan, nan, nan, 0.0f));
+                     organized ? origin : Eigen::Vector4f (nan, nan, nan, 0.0f));
   }
   out.scale = computeScale (*out.cloud);
   return out;

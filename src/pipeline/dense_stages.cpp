@@ -390,6 +390,36 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl
   clock.tic ();
   const float nan = std::numeric_limits<float>::quiet_NaN ();
   const auto& cloud = *input.cloud;
+  const Eigen::Vector3d& offset = input.offset;
+  auto toFile = [&offset] (const pcl::PointNormal& p) {
+    return (p.getVector3fMap ().cast<double> () + offset).cast<float> ();
+  };
+
+  // Per analysis point: its instance (index into `owners`) and u v w.
+  struct Owner
+  {
+    int group;
+    DetectedInstance* instance;
+  };
+  std::vector<Owner> owners;
+  std::vector<int> owner_of (cloud.size (), -1);
+  std::vector<Eigen::Vector3f> uvw (cloud.size (), Eigen::Vector3f::Constant (nan));
+  for (auto& g : detection.groups)
+    for (auto& inst : g.instances) {
+      inst.num_points = 0;
+      const int o = static_cast<int> (owners.size ());
+      owners.push_back ({g.id, &inst});
+      for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
+        owner_of[inst.dense_indices[j]] = o;
+        const int r = inst.dense_reference[j];
+        if (r >= 0)
+          uvw[inst.dense_indices[j]] = toFile (cloud[r]);
+      }
+    }
+
+  // One row per file point. Rows come from the analysis points through input_index, or,
+  // for a resampled cloud, through row_to_analysis (positions from the cloud it was
+  // resampled from).
   labels.clear ();
   labels.resize (input.num_input_points);
   for (auto& p : labels) {
@@ -401,32 +431,38 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl
   labels.width = static_cast<std::uint32_t> (labels.size ());
   labels.height = 1;
   labels.is_dense = input.num_dropped == 0;
-  for (std::size_t i = 0; i < cloud.size (); ++i) {
-    auto& p = labels[input.input_index[i]];
-    p.x = cloud[i].x;
-    p.y = cloud[i].y;
-    p.z = cloud[i].z;
+  const LoadedCloud& rows = input.resampled_from ? *input.resampled_from : input;
+  for (std::size_t i = 0; i < rows.cloud->size (); ++i) {
+    auto& p = labels[rows.input_index[i]];
+    p.getVector3fMap () = toFile ((*rows.cloud)[i]);
   }
+  std::vector<int> analysis_of_row = input.row_to_analysis;
+  if (analysis_of_row.empty ()) {
+    analysis_of_row.assign (input.num_input_points, -1);
+    for (std::size_t i = 0; i < cloud.size (); ++i)
+      analysis_of_row[input.input_index[i]] = static_cast<int> (i);
+  }
+  if (analysis_of_row.size () != labels.size ())
+    throw std::logic_error ("Pipeline::labelPoints: the row map does not cover the file's rows");
   std::size_t labelled = 0;
-  for (auto& g : detection.groups)
-    for (auto& inst : g.instances) {
-      inst.num_points = inst.dense_indices.size ();
-      for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
-        auto& p = labels[input.input_index[inst.dense_indices[j]]];
-        p.label = static_cast<std::uint32_t> (inst.label);
-        p.group = g.id;
-        const int r = inst.dense_reference[j];
-        if (r >= 0) {
-          p.u = cloud[r].x;
-          p.v = cloud[r].y;
-          p.w = cloud[r].z;
-        }
-      }
-      labelled += inst.num_points;
-    }
+  for (std::size_t row = 0; row < labels.size (); ++row) {
+    const int a = analysis_of_row[row];
+    if (a < 0 || owner_of[a] < 0)
+      continue;
+    const Owner& o = owners[owner_of[a]];
+    auto& p = labels[row];
+    p.label = static_cast<std::uint32_t> (o.instance->label);
+    p.group = o.group;
+    p.u = uvw[a].x ();
+    p.v = uvw[a].y ();
+    p.w = uvw[a].z ();
+    ++o.instance->num_points;
+    ++labelled;
+  }
   timings_.emplace_back ("labels", clock.toc () / 1000.0);
   std::ostringstream msg;
-  msg << labelled << " of " << cloud.size () << " points labelled, " << seconds (timings_.back ().second);
+  msg << labelled << " of " << labels.size () << " rows labelled" << (input.resampled_from ? " (through the resampling)" : "")
+      << ", " << seconds (timings_.back ().second);
   report ("labels", msg.str ());
 }
 

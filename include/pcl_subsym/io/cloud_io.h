@@ -1,9 +1,10 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
- * Stage 0 of the pipeline: load a PCD, PLY (cloud or mesh) or OBJ file into a
+ * Stage 0 of the pipeline: load a PCD, PLY (cloud or mesh), OBJ or XYZ text file into a
  * pcl::PointCloud<pcl::PointNormal>, check that it is something the pipeline can work
- * with, estimate normals when the file has none, and measure its scale.
+ * with, estimate normals when the file has none, and measure its scale. Georeferenced
+ * coordinates are recentred (LoadedCloud::offset) so float keeps their precision.
  */
 #pragma once
 
@@ -14,8 +15,11 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <Eigen/Core>
+
 #include <cstddef>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -44,9 +48,18 @@ struct LoadedCloud
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud;
   /** \brief Faces of a mesh file, indexing `cloud` (faces on dropped points removed). */
   std::vector<pcl::Vertices> polygons;
-  /** \brief For each point of `cloud`, its index in the file. Results are mapped back to
-    * the file's order through it (SPEC: one output point per input point). */
+  /** \brief For each point of `cloud`, its index (row) in the file. Results are mapped
+    * back to the file's order through it (SPEC: one output point per input point).
+    * After poissonResample (stage 1) `cloud` is a mesh and this is, for each mesh vertex,
+    * the file row of the input point nearest to it: still a row for every analysis
+    * point, but no longer one-to-one (use row_to_analysis to map results back). */
   std::vector<std::size_t> input_index;
+  /** \brief For each file row (num_input_points entries), the index in `cloud` of the
+    * analysis point that row's results come from, −1 for a dropped row. Empty (as
+    * loadCloud leaves it) means the identity through input_index: row input_index[i]
+    * ↔ point i, dropped rows have none. Filled by poissonResample (row → nearest mesh
+    * vertex), so labels are carried back as label[row] = label_of[row_to_analysis[row]]. */
+  std::vector<int> row_to_analysis;
   /** \brief Points in the file, including the dropped ones. */
   std::size_t num_input_points = 0;
   /** \brief Points dropped for NaN/Inf coordinates. */
@@ -55,17 +68,44 @@ struct LoadedCloud
   bool normals_from_file = false;
   /** \brief Scale figures of `cloud`. */
   ScaleInfo scale;
+  /** \brief Subtracted from every file coordinate on load (computed in double before
+    * the cast to float): file position = cloud position + offset. Zero unless the
+    * coordinates are georeferenced — the bounding-box centre c and longest side L of the
+    * finite points satisfy max|c_i| > 1e4 (file units) or max|c_i| > 1e3 · L — in which
+    * case it is c itself. Writers of outputs "in input coordinates" must add it back
+    * (in double). Also subtracted from an organized cloud's sensor origin. */
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero ();
+  /** \brief The cloud this one was resampled from (set by poissonResample; null for a
+    * cloud loaded as it is): outputs with one row per file point take the rows'
+    * positions from it. */
+  std::shared_ptr<const LoadedCloud> resampled_from;
 };
 
 /** \brief Load and check a point cloud or mesh file.
   *
   * Formats by extension (case-insensitive): `.pcd`, `.ply` (vertices and, if present,
-  * faces), `.obj`. Normals are taken from the file when every kept point has a finite,
+  * faces), `.obj`, and XYZ text `.xyz`, `.txt`, `.pts`, `.asc`. Fields other than
+  * x y z and normal_x/y/z (colours, intensity, labels, …) are ignored; coordinates of any
+  * numeric type (float, double, integers) are read in double.
+  *
+  * XYZ text: one point per line, numbers separated by spaces, tabs, commas or
+  * semicolons; the first three are x y z, further columns are ignored, except that when
+  * every row has exactly 6 columns and columns 4–6 have unit length (±10 %) on every
+  * row, they are taken as the normal nx ny nz (so `x y z r g b` colours are not
+  * mistaken for normals). Blank lines and lines starting with '#' or "//" are skipped;
+  * so are a first line of non-numeric words (column names) and a first line holding one
+  * integer (the point count of .pts files). Any other row with a non-numeric token or
+  * fewer than 3 numbers is an InputError naming the line. "nan"/"inf" values are
+  * non-finite points (dropped like in the other formats).
+  *
+  * Normals are taken from the file when every kept point has a finite,
   * non-zero normal (they are normalised); otherwise (or with recompute_normals) they are
   * estimated and oriented consistently (see estimateNormals).
   *
+  * Huge coordinates (georeferenced scans) are recentred: see LoadedCloud::offset.
+  *
   * \throws InputError("FILE: problem") when the file is missing, unreadable, truncated,
-  * of an unknown format, has no x/y/z, has too few finite points, or all its points
+  * of an unknown format, has no x/y/z, has a malformed text row, has too few finite points, or all its points
   * coincide or lie on one line.
   */
 LoadedCloud

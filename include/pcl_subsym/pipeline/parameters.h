@@ -66,6 +66,30 @@ struct Parameters
   } normals;
 
   /** \brief Stage 2: signed principal curvature (MLS quadric fit, §4.1 [DB02]). */
+  /** \brief Stage 1 (optional, `--poisson`): Poisson resampling of raw scans, §6 (see
+    * PoissonOptions for the rules behind the defaults). */
+  struct Poisson
+  {
+    /** \brief Octree depth; 0 = the smallest whose finest cell is at most
+      * cell_spacing mean spacings. */
+    int depth = 0;
+    double cell_spacing = 2.0;
+    /** \brief Fewest points per octree leaf, and the screening weight. */
+    double samples_per_node = 1.5;
+    double point_weight = 4.0;
+    /** \brief Mesh vertices farther than this many spacings from every input point are
+      * trimmed (0 = keep Poisson's closed surface). */
+    double trim_spacing = 2.0;
+    /** \brief The finest cell is also at least this many noise σ (estimateNoise). */
+    double noise_cells = 3.0;
+    /** \brief pcl_subsym_detect resamples without --poisson when the estimated noise σ
+      * exceeds this many mean spacings (0 = only with --poisson). 0.25: noise-free
+      * samplings measure ~0 (the synthetic scenes: below 0.01), while at a quarter of the
+      * spacing the crease graph starts to fragment (the 100k facade at 0.2 % noise,
+      * σ = 0.7 spacings, loses every window without resampling and keeps all 15 with it). */
+    double auto_noise_spacing = 0.25;
+  } poisson;
+
   struct Curvature
   {
     /** \brief Fit radius in mean point spacings. */

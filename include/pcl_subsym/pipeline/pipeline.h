@@ -255,7 +255,10 @@ public:
     * instance's region gets its label and group, and u v w = the position of the reference
     * point it corresponds to (its own position on the reference). One row per point of
     * the file, in file order (points the loader dropped keep NaN coordinates and no
-    * label). Sets DetectedInstance::num_points; timed as stage "labels".
+    * label); for a Poisson-resampled input (poissonResample) each row takes the results of
+    * its nearest mesh vertex and keeps its own position. Positions and u v w are written
+    * in the file's frame (LoadedCloud::offset added back). Sets
+    * DetectedInstance::num_points (rows); timed as stage "labels".
     * \param[in] input the loaded cloud
     * \param[in,out] detection its detection, dense stages run (num_points filled)
     * \param[out] labels the rows of labels.pcd
