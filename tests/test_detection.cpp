@@ -616,6 +616,60 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
   EXPECT_LT (s.median_correspondence_error, 0.06);
 }
 
+TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
+{
+  // The 300k facade written as XYZ text at a 5e5 / 4e6 m offset (UTM-like): the loader
+  // recentres in double, detection runs as on the original, and labels.pcd, u v w and
+  // the transforms come back in the file's frame.
+  const SceneRun& r = cleanFacade ();
+  ScratchDir dir ("detect_georef");
+  const Eigen::Vector3d offset (512345.0, 4012345.0, 120.0);
+  {
+    std::ofstream xyz (dir.file ("facade.xyz"));
+    xyz.precision (12);
+    for (const auto& p : r.scene.cloud)
+      xyz << p.x + offset.x () << ' ' << p.y + offset.y () << ' ' << p.z + offset.z () << ' ' << p.normal_x << ' '
+          << p.normal_y << ' ' << p.normal_z << '\n';
+  }
+  const RunResult run = runTool ("pcl_subsym_detect", quote (dir.file ("facade.xyz")) + " -o " + quote (dir.file ("out")));
+  ASSERT_EQ (run.exit_code, 0) << run.err;
+  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  const json::Value& groups = report.at ("groups");
+  ASSERT_EQ (groups.size (), r.detection.groups.size ());
+  // The recentred points round differently in float than the original ones, so the
+  // detection is the same up to which window is the reference and the order: compare
+  // labels through the majority map, transforms and u v w by where they lie.
+  const json::Value& instances = groups[0].at ("instances");
+  ASSERT_EQ (instances.size (), r.detection.groups[0].instances.size ());
+  for (std::size_t i = 0; i < instances.size (); ++i)
+    for (int a = 0; a < 3; ++a) {
+      const double t = instances[i].at ("transform")[static_cast<std::size_t> (a)][3].asNumber () - offset[a];
+      EXPECT_TRUE (t > -1.0 && t < 23.0) << "instance " << i << " axis " << a << ": " << t;
+    }
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
+  ASSERT_EQ (labels.size (), r.labels.size ());
+  std::map<std::uint32_t, std::map<std::uint32_t, std::size_t>> votes;
+  for (std::size_t i = 0; i < labels.size (); ++i) {
+    // float32 at 4e6 m keeps 0.25 m steps: compare in the file's frame at that precision.
+    ASSERT_NEAR (labels[i].y, r.scene.cloud[i].y + offset.y (), 0.5) << i;
+    ASSERT_NEAR (labels[i].x, r.scene.cloud[i].x + offset.x (), 0.1) << i;
+    ++votes[r.labels[i].label][labels[i].label];
+    if (labels[i].label) {
+      const Eigen::Vector3d uvw = Eigen::Vector3d (labels[i].u, labels[i].v, labels[i].w) - offset;
+      EXPECT_TRUE (uvw.x () > -1.0 && uvw.x () < 23.0 && uvw.y () > -1.0 && uvw.y () < 14.0) << i;
+    }
+  }
+  std::size_t agree = 0;
+  for (const auto& v : votes) {
+    std::size_t best = 0;
+    for (const auto& w : v.second)
+      best = std::max (best, w.second);
+    agree += best;
+  }
+  EXPECT_GE (static_cast<double> (agree), 0.99 * static_cast<double> (labels.size ()));
+}
+
 TEST (DetectTool, SameSeedSameReport)
 {
   ScratchDir dir ("detect_seed");

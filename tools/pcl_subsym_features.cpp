@@ -32,7 +32,7 @@ curvatureRows (const LoadedCloud& in, const pcl::PointCloud<SignedCurvature>& cu
   bool dense = in.num_dropped == 0;
   for (std::size_t i = 0; i < in.cloud->size (); ++i) {
     auto& p = rows[in.input_index[i]];
-    p.getVector3fMap () = (*in.cloud)[i].getVector3fMap ();
+    p.getVector3fMap () = ((*in.cloud)[i].getVector3fMap ().cast<double> () + in.offset).cast<float> ();
     const auto& c = curvature[i];
     p.kmax = c.kmax;
     p.kmin = c.kmin;
@@ -75,8 +75,19 @@ main (int argc, char** argv)
       });
     const FeatureResult features = pipeline.computeFeatures (in);
 
+    // The outputs are in the file's frame: add back the recentring offset of
+    // georeferenced coordinates (zero otherwise).
+    FeatureGraph graph = features.graph;
+    if (!in.offset.isZero ()) {
+      auto shift = [&in] (Eigen::Vector3f& x) { x = (x.cast<double> () + in.offset).cast<float> (); };
+      for (auto& n : graph.nodes)
+        shift (n.position);
+      for (auto& e : graph.edges)
+        for (auto& x : e.polyline)
+          shift (x);
+    }
     pcl::PointCloud<CreasePoint> creases;
-    graphToCreaseCloud (features.graph, creases);
+    graphToCreaseCloud (graph, creases);
 
     tools::OutputFiles out;
     out.makeDirectory (outdir);
@@ -89,8 +100,8 @@ main (int argc, char** argv)
     }
     else if (pcl::io::savePCDFileBinary (out.path (outdir + "/creases.pcd"), creases) < 0)
       throw std::runtime_error ("cannot write creases.pcd");
-    tools::writeTextFile (out.path (outdir + "/graph.json"), graphToJson (features.graph).dump () + "\n");
-    tools::writeTextFile (out.path (outdir + "/graph.ply"), graphToPly (features.graph));
+    tools::writeTextFile (out.path (outdir + "/graph.json"), graphToJson (graph).dump () + "\n");
+    tools::writeTextFile (out.path (outdir + "/graph.ply"), graphToPly (graph));
     out.commit ();
 
     std::size_t ridges = 0;
