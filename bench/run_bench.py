@@ -175,6 +175,15 @@ def main():
                       flush=True)
                 if "score" in entry:
                     print("%-22s %-9s %7d pts  %s" % ("  score", label, n, score_line(entry["score"])), flush=True)
+        # The Poisson stage (detect's resampling of noisy input) against pcl::Poisson's own
+        # work on the same cloud and depth (bench/bench_poisson.cpp).
+        poisson = os.path.join(bindir, "pcl_subsym_bench_poisson")
+        if os.path.exists(poisson):
+            wall, rss, out = run_measured([poisson])
+            entry = {"tool": "pcl_subsym_bench_poisson", "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
+            entry.update(json.loads(out))
+            result["runs"].append(entry)
+            print("%-22s %s" % ("bench_poisson", out.strip()), flush=True)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)

@@ -5,6 +5,10 @@
 
 #include "tool_runner.h"
 
+#include <pcl_subsym/point_types.h>
+
+#include <pcl/io/pcd_io.h>
+
 #include <vtkImageData.h>
 #include <vtkNew.h>
 #include <vtkPNGReader.h>
@@ -80,4 +84,54 @@ TEST (RenderTool, RejectsBadArguments)
   EXPECT_EQ (r.exit_code, 2);
   EXPECT_EQ (r.err.rfind ("error: " + dir.file ("missing.pcd") + ": no such file", 0), 0u) << r.err;
   EXPECT_EQ (dir.count (), 0u);
+}
+
+TEST (RenderTool, TextureTravelsThroughTheCorrespondences)
+{
+  // Two unit squares of one group, the second's u v w pointing at the first (x − 2): the
+  // texture painted on the first through u v w must reappear on the second.
+  ScratchDir dir ("render_texture");
+  pcl::PointCloud<pcl_subsym::PointInstanceLabel> labels;
+  for (int copy = 0; copy < 2; ++copy)
+    for (int i = 0; i < 200; ++i)
+      for (int j = 0; j < 200; ++j) {
+        pcl_subsym::PointInstanceLabel p;
+        p.x = 2.0f * copy + i / 199.0f;
+        p.y = j / 199.0f;
+        p.z = 0.0f;
+        p.label = static_cast<std::uint32_t> (copy + 1);
+        p.group = 0;
+        p.u = i / 199.0f;
+        p.v = p.y;
+        p.w = 0.0f;
+        labels.push_back (p);
+      }
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("labels.pcd"), labels), 0);
+  ::unsetenv ("DISPLAY");
+  const RunResult r = runTool ("pcl_subsym_render", "--color-by texture --view z --size 600x200 " +
+                                                        quote (dir.file ("labels.pcd")) + " -o " + quote (dir.file ("t.png")));
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  vtkNew<vtkPNGReader> reader;
+  reader->SetFileName (dir.file ("t.png").c_str ());
+  reader->Update ();
+  vtkImageData* img = reader->GetOutput ();
+  int dims[3];
+  img->GetDimensions (dims);
+  const int comps = img->GetNumberOfScalarComponents ();
+  const auto* px = static_cast<const unsigned char*> (img->GetScalarPointer ());
+  std::set<int> left, right;
+  for (int y = 0; y < dims[1]; ++y)
+    for (int x = 0; x < dims[0]; ++x) {
+      const unsigned char* p = px + (static_cast<std::size_t> (y) * dims[0] + x) * comps;
+      if (p[0] == 255 && p[1] == 255 && p[2] == 255)
+        continue;
+      (x < dims[0] / 2 ? left : right).insert (p[0] << 16 | p[1] << 8 | p[2]);
+    }
+  EXPECT_GE (left.size (), 8u) << "the texture has cells";
+  EXPECT_EQ (left, right) << "the second square carries the first one's texture";
+  // Without u v w the mode refuses.
+  const std::string truth = std::string (PCL_SUBSYM_SOURCE_DIR) + "/sample_clouds/facade_clean_truth.pcd";
+  EXPECT_EQ (runTool ("pcl_subsym_render", "--color-by texture " + quote (truth) + " -o " + quote (dir.file ("u.png")))
+                 .exit_code,
+             2);
 }

@@ -22,6 +22,8 @@
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -144,7 +146,16 @@ loadScene (const std::string& path, const std::string& colour_by)
     if (mode == "auto")
       mode = "shade";
   }
-  if (mode != "shade" && mode != "height") {
+  const pcl::PCLPointField *fu = nullptr, *fv = nullptr, *fw = nullptr, *fg = nullptr;
+  if (mode == "texture") {
+    fu = findField (blob, "u");
+    fv = findField (blob, "v");
+    fw = findField (blob, "w");
+    fg = findField (blob, "group");
+    if (!fu || !fv || !fw || !fg)
+      throw tools::UsageError ("--color-by texture: " + path + " has no u v w and group fields (a labels.pcd)");
+  }
+  else if (mode != "shade" && mode != "height") {
     cf = findField (blob, mode);
     if (!cf)
       throw tools::UsageError ("--color-by " + mode + ": " + path + " has no field '" + mode + "'");
@@ -153,11 +164,17 @@ loadScene (const std::string& path, const std::string& colour_by)
   const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
   Scene s;
   std::vector<float> values;
+  std::vector<Eigen::Vector3f> uvw;
+  std::vector<int> groups;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f p (fieldValue (blob, *fx, i), fieldValue (blob, *fy, i), fieldValue (blob, *fz, i));
     if (!p.allFinite ())
       continue;
     s.points.push_back (p);
+    if (fu) {
+      uvw.emplace_back (fieldValue (blob, *fu, i), fieldValue (blob, *fv, i), fieldValue (blob, *fw, i));
+      groups.push_back (static_cast<int> (fieldValue (blob, *fg, i)));
+    }
     if (nx && ny && nz)
       s.normals.emplace_back (fieldValue (blob, *nx, i), fieldValue (blob, *ny, i), fieldValue (blob, *nz, i));
     values.push_back (cf ? fieldValue (blob, *cf, i) : 0.0f);
@@ -176,6 +193,41 @@ loadScene (const std::string& path, const std::string& colour_by)
 
   if (mode == "shade" || mode == "height") {
     s.colours.assign (s.points.size (), {200, 200, 200});
+    return s;
+  }
+  if (mode == "texture") {
+    // The paper's Figure 5 view: a texture painted on each group's reference instance
+    // (a checkerboard of 8 cells along the largest extent of its u v w, in the plane of
+    // its two largest extents, one colour per cell) and carried to every instance through
+    // u v w, so corresponding points have the same colour.
+    std::map<int, Eigen::AlignedBox3f> boxes;
+    for (std::size_t i = 0; i < uvw.size (); ++i)
+      if (groups[i] >= 0 && uvw[i].allFinite ())
+        boxes[groups[i]].extend (uvw[i]);
+    for (std::size_t i = 0; i < uvw.size (); ++i) {
+      if (groups[i] < 0 || !uvw[i].allFinite ()) {
+        s.colours.push_back ({200, 200, 200});
+        continue;
+      }
+      const Eigen::AlignedBox3f& box = boxes[groups[i]];
+      const Eigen::Vector3f extent = box.sizes ();
+      int a = 0, b = 1;
+      for (int k = 0; k < 3; ++k)
+        if (extent[k] > extent[a])
+          a = k;
+      b = a == 0 ? 1 : 0;
+      for (int k = 0; k < 3; ++k)
+        if (k != a && extent[k] > extent[b])
+          b = k;
+      const float cell = std::max (extent[a] / 8.0f, 1e-30f);
+      const Eigen::Vector3f r = uvw[i] - box.min ();
+      const long ix = static_cast<long> (std::floor (r[a] / cell)), iy = static_cast<long> (std::floor (r[b] / cell));
+      const Rgb c = categorical (1 + ((ix * 7 + iy * 3) % 13 + 13) % 13);
+      const bool dark = ((ix + iy) % 2 + 2) % 2 == 1;
+      s.colours.push_back (dark ? Rgb {static_cast<unsigned char> (c[0] / 2), static_cast<unsigned char> (c[1] / 2),
+                                       static_cast<unsigned char> (c[2] / 2)}
+                                : c);
+    }
     return s;
   }
   if (mode == "label" || mode == "instance" || mode == "edge" || mode == "group") {
@@ -277,7 +329,9 @@ main (int argc, char** argv)
                            "Render a point cloud (PCD or PLY) to a PNG, headless: orthographic, z-buffered splats,\n"
                            "coloured by a field, optionally with a feature graph (graph.json) drawn on top.\n"
                            "Colour modes: label/instance/group/edge (categorical), kind/kmax/any scalar (blue\n"
-                           "negative, yellow positive), rgb, shade (grey with normal shading).");
+                           "negative, yellow positive), rgb, shade (grey with normal shading), texture (a labels.pcd:\n"
+                           "a checkerboard painted on each group's reference instance and carried to the other\n"
+                           "instances through u v w, so corresponding points share a colour).");
     args.addOption ("-o,--output", "OUT.png", "the picture to write");
     args.addOption ("--color-by", "FIELD", "field that colours the points", "auto: label, instance, kind, kmax, rgb, else shade");
     args.addOption ("--graph", "graph.json", "feature graph to draw on top (edges as lines, nodes as dots)");

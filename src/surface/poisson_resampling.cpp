@@ -339,8 +339,13 @@ estimateNoise (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, std::size_
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov, Eigen::EigenvaluesOnly);
     rms[s] = std::sqrt (std::max (eig.eigenvalues ()[0], 0.0) / (k - 3));
   }
-  std::nth_element (rms.begin (), rms.begin () + rms.size () / 2, rms.end ());
-  return rms[rms.size () / 2];
+  // The lower quartile: noise is everywhere, creases and curved parts are not, so this
+  // ignores up to three quarters of the points lying near features; for pure noise the
+  // per-point figures (45 degrees of freedom at k = 48) have a spread of ~10 %, and
+  // their lower quartile is 0.93 σ.
+  const std::size_t q = rms.size () / 4;
+  std::nth_element (rms.begin (), rms.begin () + q, rms.end ());
+  return rms[q] / 0.93;
 }
 
 } // namespace pcl_subsym

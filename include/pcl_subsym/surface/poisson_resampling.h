@@ -215,10 +215,12 @@ poissonResample (const LoadedCloud& in, const PoissonOptions& opts, std::vector<
 /** \brief Estimate the noise level σ of a sampled surface: for (up to max_samples evenly
   * strided) points, the RMS distance of the point's k nearest neighbours to their
   * least-squares plane, corrected by sqrt(k / (k − 3)) for the fitted plane's degrees of
-  * freedom; the median over the points. Creases and curvature raise single points'
-  * figures, the median ignores them as long as most of the surface is smooth at the
-  * scale of k neighbours; a noise-free sampling of smooth surfaces gives about
-  * (spacing)² / (curvature radius), i.e. nearly 0.
+  * freedom; the lower quartile over the points, divided by 0.93 (the lower quartile of
+  * those figures for pure noise at k = 48). Creases and curvature raise single points'
+  * figures; the lower quartile ignores them as long as a quarter of the surface is smooth
+  * at the scale of k neighbours (a median did not: on a 25k-point facade most points are
+  * within 48 neighbours of a window). A noise-free sampling of smooth surfaces gives
+  * about (spacing)² / (curvature radius), i.e. nearly 0.
   * \param[in] cloud the points (non-finite ones skipped)
   * \param[in] k neighbours per plane fit (default 16)
   * \param[in] max_samples points evaluated at most (default 20000)
