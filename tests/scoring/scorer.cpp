@@ -12,6 +12,7 @@
 #include <pcl/point_types.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -353,7 +354,8 @@ readTruthDiagonals (const std::string& truth_json)
         throw InputError (truth_json, "instance id " + std::to_string (id) + " out of range");
       if (static_cast<std::size_t> (id) >= diagonals.size ())
         diagonals.resize (static_cast<std::size_t> (id) + 1, kNaN);
-      diagonals[static_cast<std::size_t> (id)] = instances[i].at ("diagonal").asNumber ();
+      if (instances[i].contains ("diagonal"))
+        diagonals[static_cast<std::size_t> (id)] = instances[i].at ("diagonal").asNumber ();
     }
   }
   catch (const json::Error& e) {
@@ -389,7 +391,22 @@ scoreFiles (const std::string& labels_pcd, const std::string& truth_prefix, cons
     throw InputError (labels_pcd, "has " + std::to_string (labels.size ()) + " rows but " + truth_pcd + " has " +
                                       std::to_string (truth.size ()) + " (not the labels of that scene?)");
   const std::string truth_json = truth_prefix + ".json";
-  const std::vector<double> diagonals = readTruthDiagonals (truth_json);
+  std::vector<double> diagonals = readTruthDiagonals (truth_json);
+  // Truth made by others (the NUIST facades' labels) gives no diagonals: take each
+  // instance's from the bounding box of its truth points.
+  {
+    std::map<int, Eigen::AlignedBox3f> boxes;
+    for (const auto& t : truth)
+      if (t.instance > 0 && t.getVector3fMap ().allFinite ())
+        boxes[t.instance].extend (t.getVector3fMap ());
+    for (const auto& b : boxes) {
+      const auto id = static_cast<std::size_t> (b.first);
+      if (id >= diagonals.size ())
+        diagonals.resize (id + 1, kNaN);
+      if (!std::isfinite (diagonals[id]))
+        diagonals[id] = static_cast<double> (b.second.diagonal ().norm ());
+    }
+  }
   try {
     return scoreDetection (labels, truth, diagonals, options);
   }

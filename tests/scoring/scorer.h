@@ -147,7 +147,10 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
                 const std::vector<double>& truth_diagonals, const ScoreOptions& options = ScoreOptions ());
 
 /** \brief Read labels.pcd, PREFIX.pcd and PREFIX.json (its "instances"[i]."id" and
-  * "diagonal") and score them.
+  * "diagonal") and score them. Truth made by others (the NUIST facades' labels in
+  * ../shared/real/truth/: extra fields, NaN template coordinates, no diagonals) is
+  * scored too: missing diagonals come from the bounding box of each instance's truth
+  * points, and rows without template coordinates give no correspondence samples.
   * \throws pcl_subsym::InputError ("FILE: problem") on a missing or unreadable file, a
   *         missing field, different row counts, or any problem scoreDetection reports. */
 DetectionScore
