@@ -277,6 +277,15 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   std::vector<std::pair<int, int>> tasks; // (group, instance)
   for (auto& g : detection.groups) {
     warped_shapes[g.id].assign (g.instances.size (), Eigen::Matrix3Xd ());
+    // The dense reference: the complete instance nearest to the discrete model's mean
+    // (smallest Mahalanobis distance), so that the warps onto the others deform as little
+    // as possible and their errors do not pile up on one side of the shape space.
+    double nearest = std::numeric_limits<double>::infinity ();
+    for (const auto& inst : g.instances)
+      if (inst.complete && !inst.dense_indices.empty () && inst.samples.allFinite () && inst.mahalanobis < nearest) {
+        nearest = inst.mahalanobis;
+        g.reference_instance = inst.id;
+      }
     DetectedInstance& ref = g.instances[g.reference_instance];
     ref.dense_reference = ref.dense_indices;
     if (ref.dense_indices.empty ())

@@ -116,7 +116,9 @@ struct DetectedGroup
   Eigen::VectorXd eigenvalues;
   /** \brief All PCA eigenvalues before the 10 % threshold (for inspection). */
   Eigen::VectorXd all_eigenvalues;
-  /** \brief Id of the reference instance (always 0: instances[0]). */
+  /** \brief Id of the reference instance: instances[0] (the graph match's source) after
+    * detectSymmetries; computeDense makes it the complete instance nearest to the discrete
+    * model's mean, the one whose region is warped onto the others. */
   int reference_instance = 0;
   /** \brief The reference first, then the complete instances, then the partial ones kept
     * by the refinement. */
@@ -235,7 +237,8 @@ public:
     *    crease-graph radii; every point to at most one instance over all groups). The
     *    outline is the instance's arc-length samples of its matched crease lines, with the
     *    columns a partial match misses taken from its fitted model shape T (b0 + B β);
-    *  - "dense_correspondence": per group, the reference region warped onto every other
+    *  - "dense_correspondence": per group, the reference (from here on the complete
+    *    instance with the smallest Mahalanobis distance) region warped onto every other
     *    instance's region by TpsWarper (the discrete matches' sample columns as boundary
     *    constraints, λ_d annealed from 0; grid, weights and iterations from the dense
     *    group); every point of the instance corresponds to the reference point whose warp
