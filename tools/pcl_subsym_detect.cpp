@@ -139,19 +139,17 @@ main (int argc, char** argv)
     tools::ArgParser args (
         "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [--poisson] [-v]",
         "Find subspace symmetries (repeated, non-rigidly varying parts) in a point cloud or mesh\n"
-        "(PCD, PLY or OBJ) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
-        "Stages: load and check, signed curvature, crease lines, feature graph, randomized graph\n"
-        "matching, a discrete subspace model (Procrustes + PCA) per group of complete matches,\n"
-        "refinement of the partial matches against the crease points (Mahalanobis <= 3), each\n"
-        "instance's dense region, a thin-plate warp of the reference region onto every other\n"
-        "instance (dense correspondences, u v w in labels.pcd) and the dense subspace model.\n"
+        "(PCD, PLY, OBJ or XYZ text) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
+        "Stages: load and check, noise estimate and Poisson resampling of noisy input, signed\n"
+        "curvature, crease lines, feature graph, randomized graph matching, a discrete subspace\n"
+        "model (Procrustes + PCA) per group of complete matches, refinement of the partial\n"
+        "matches against the crease points (Mahalanobis <= 3), each instance's dense region, a\n"
+        "thin-plate warp of the reference region onto every other instance (dense\n"
+        "correspondences, u v w in labels.pcd) and the dense subspace model.\n"
         "No group found is a success (exit 0).\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
         "poisson, curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
-    args.addFlag ("--poisson",
-                  "resample the input by Poisson surface reconstruction first (raw LiDAR; parameters: poisson\n"
-                  "group); also done without it when the estimated noise exceeds poisson.auto_noise_spacing\n"
-                  "spacings. Labels are carried back to the input points");
+    args.addFlag ("--poisson", "Poisson-resample first (automatic above poisson.auto_noise_spacing); labels map back");
     tools::StandardRun run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
