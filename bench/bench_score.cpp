@@ -56,22 +56,6 @@ struct Usage : std::runtime_error
   explicit Usage (const std::string& w) : std::runtime_error (w) {}
 };
 
-json::Value
-readJson (const std::string& path)
-{
-  std::ifstream in (path, std::ios::binary);
-  if (!in)
-    throw InputError (path, "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf ();
-  try {
-    return json::Value::parse (ss.str ());
-  }
-  catch (const json::Error& e) {
-    throw InputError (path, e.what ());
-  }
-}
-
 double
 number (const std::string& option, const std::string& text)
 {
@@ -96,8 +80,8 @@ void
 addDimensions (json::Value& out, const scoring::DetectionScore& score, const std::string& report_path,
                const std::string& truth_json_path)
 {
-  const json::Value report = readJson (report_path);
-  const json::Value truth = readJson (truth_json_path);
+  const json::Value report = scoring::readJsonFile (report_path);
+  const json::Value truth = scoring::readJsonFile (truth_json_path);
   std::map<long long, long long> truth_group_dim;  // truth group id → latent dimension
   std::map<long long, long long> instance_group;   // truth instance id → truth group id
   try {

@@ -9,6 +9,8 @@
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 
+#include "pipeline_detail.h"
+
 #include <pcl/common/io.h>
 #include <pcl/console/time.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -32,13 +34,7 @@ namespace pcl_subsym
 namespace
 {
 
-std::string
-seconds (double s)
-{
-  std::ostringstream o;
-  o << s << " s";
-  return o.str ();
-}
+using detail::seconds;
 
 /** The outline of an instance: its arc-length samples, with the columns a partial match
   * misses taken from the fitted model shape T (b0 + B β). */
@@ -213,7 +209,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   inst.warp_iterations = wr.iterations;
   warped_shape = positions (warped);
 
-  pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (warped));
+  pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (std::move (warped)));
   pcl::KdTreeFLANN<pcl::PointNormal> tree;
   tree.setInputCloud (landed);
   pcl::Indices nn (1);
@@ -297,13 +293,11 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       if (inst.id != g.reference_instance && !inst.dense_indices.empty ())
         tasks.emplace_back (g.id, inst.id);
   }
-  // One warp per task, the tasks in parallel (each warp single-threaded, Eigen's own
-  // OpenMP products off: on systems of a few thousand unknowns their fork-join costs more
-  // than the product, and they would oversubscribe the cores the tasks already use).
+  // One warp per task, the tasks in parallel, each warp single-threaded (TpsWarper keeps
+  // Eigen's own OpenMP sparse products out of its solves: on systems of a few thousand
+  // unknowns their fork-join costs more than the product).
   std::vector<char> ok (tasks.size (), 0);
   {
-    const int eigen_threads = Eigen::nbThreads ();
-    Eigen::setNbThreads (1);
 #ifdef _OPENMP
     const int nthreads = params_.general.threads > 0 ? params_.general.threads : omp_get_max_threads ();
 #else
@@ -319,7 +313,6 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       DetectedInstance& inst = g.instances[tasks[t].second];
       ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id]);
     }
-    Eigen::setNbThreads (eigen_threads);
   }
   int failed = 0;
   double worst_boundary = 0.0;
@@ -352,20 +345,10 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
         complete.push_back (shapes[inst.id]);
     if (complete.size () < 2)
       continue;
-    auto model = std::make_shared<SubspaceModel> ();
-    model->setRelativeEigenvalueThreshold (params_.subspace.eigenvalue_threshold);
-    model->setMaxDimension (params_.subspace.max_dimension);
-    if (!model->build (complete))
-      throw std::runtime_error ("building the dense subspace model of a group failed");
-    // σ as for the discrete model: the examples' RMS residual outside the kept modes, at
-    // least subspace.sigma × |b0|.
+    detail::ModelSigma sigma;
+    const auto model = detail::buildGroupModel (complete, params_.subspace, "dense subspace model", sigma);
+    g.dense_sigma = sigma.value;
     const Eigen::VectorXd& all = model->getAllEigenvalues ();
-    double discarded = 0.0;
-    for (Eigen::Index j = model->getDimension (); j < all.size (); ++j)
-      discarded += std::max (all[j], 0.0);
-    const double k = static_cast<double> (complete.size ());
-    g.dense_sigma = std::max (params_.subspace.sigma * model->getMean ().norm (), std::sqrt (discarded * (k - 1.0) / k));
-    model->setSigma (g.dense_sigma);
     g.dense_model = model;
     g.dimension = model->getDimension ();
     g.eigenvalues = model->getEigenvalues ();

@@ -3,6 +3,8 @@
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/subspace/subspace_registration.h>
 
+#include "pipeline_detail.h"
+
 #include <pcl/console/time.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/search/kdtree.h>
@@ -349,13 +351,7 @@ rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape,
   * find. */
 constexpr double kSymmetryResidualSlack = 1.5;
 
-std::string
-seconds (double s)
-{
-  std::ostringstream o;
-  o << s << " s";
-  return o.str ();
-}
+using detail::seconds;
 
 } // namespace
 
@@ -456,25 +452,11 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
       ++result.groups_dropped;
       continue;
     }
-    auto model = std::make_shared<SubspaceModel> ();
-    model->setRelativeEigenvalueThreshold (params_.subspace.eigenvalue_threshold);
-    model->setMaxDimension (params_.subspace.max_dimension);
-    if (!model->build (complete))
-      throw std::runtime_error ("building the subspace model of a group failed");
-    // σ: the noise level of the examples (their RMS residual outside the kept modes, which
-    // the discarded eigenvalues measure: Σ_discarded λ = Σ_i |r_i|² / (k − 1)), at least
-    // subspace.sigma × |b0| (few examples leave no residual to measure).
-    {
-      const Eigen::VectorXd& all = model->getAllEigenvalues ();
-      double discarded = 0.0;
-      for (Eigen::Index j = model->getDimension (); j < all.size (); ++j)
-        discarded += std::max (all[j], 0.0);
-      const double k = static_cast<double> (complete.size ());
-      p.group.sigma_floor = params_.subspace.sigma * model->getMean ().norm ();
-      p.group.sigma_estimate = std::sqrt (discarded * (k - 1.0) / k);
-      p.group.sigma = std::max (p.group.sigma_floor, p.group.sigma_estimate);
-    }
-    model->setSigma (p.group.sigma);
+    detail::ModelSigma sigma;
+    const auto model = detail::buildGroupModel (complete, params_.subspace, "subspace model", sigma);
+    p.group.sigma_floor = sigma.floor;
+    p.group.sigma_estimate = sigma.estimate;
+    p.group.sigma = sigma.value;
     p.group.model = model;
     p.group.dimension = model->getDimension ();
     p.group.eigenvalues = model->getEigenvalues ();

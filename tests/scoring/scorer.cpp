@@ -125,21 +125,6 @@ loadRows (const std::string& path, const std::vector<std::pair<std::string, std:
   pcl::fromPCLPointCloud2 (blob, cloud);
 }
 
-json::Value
-readJson (const std::string& path)
-{
-  std::ifstream in (path, std::ios::binary);
-  if (!in)
-    throw InputError (path, "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf ();
-  try {
-    return json::Value::parse (ss.str ());
-  }
-  catch (const json::Error& e) {
-    throw InputError (path, e.what ());
-  }
-}
 
 json::Value
 matchJson (const InstanceMatch& m)
@@ -344,7 +329,7 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
 std::vector<double>
 readTruthDiagonals (const std::string& truth_json)
 {
-  const json::Value v = readJson (truth_json);
+  const json::Value v = readJsonFile (truth_json);
   std::vector<double> diagonals;
   try {
     const json::Value& instances = v.at ("instances");
@@ -362,6 +347,21 @@ readTruthDiagonals (const std::string& truth_json)
     throw InputError (truth_json, std::string ("not a pcl_subsym_synth truth file: ") + e.what ());
   }
   return diagonals;
+}
+
+json::Value
+readJsonFile (const std::string& path)
+{
+  try {
+    return json::parseFile (path);
+  }
+  catch (const json::Error& e) {
+    // json::parseFile's message is "PATH: problem"; InputError adds the path itself.
+    std::string problem = e.what ();
+    if (problem.rfind (path + ": ", 0) == 0)
+      problem.erase (0, path.size () + 2);
+    throw InputError (path, problem);
+  }
 }
 
 DetectionScore

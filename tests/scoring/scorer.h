@@ -157,6 +157,11 @@ DetectionScore
 scoreFiles (const std::string& labels_pcd, const std::string& truth_prefix,
             const ScoreOptions& options = ScoreOptions ());
 
+/** \brief Read and parse a JSON file (json::parseFile).
+  * \throws pcl_subsym::InputError ("FILE: problem") when it is missing or malformed. */
+json::Value
+readJsonFile (const std::string& path);
+
 /** \brief Read the per-instance diagonals of PREFIX.json (index = id, NaN where absent).
   * \throws pcl_subsym::InputError on a missing file or missing keys. */
 std::vector<double>
