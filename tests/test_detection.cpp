@@ -153,10 +153,7 @@ groupsOnInstances (const std::map<std::uint32_t, InstanceTruth>& truth)
 scoring::DetectionScore
 scoreRun (const SceneRun& r)
 {
-  std::vector<double> diagonals (r.scene.instances.size () + 1, 0.0);
-  for (const auto& in : r.scene.instances)
-    diagonals[static_cast<std::size_t> (in.id)] = in.diagonal;
-  const auto s = scoring::scoreDetection (r.labels, r.scene.truth, diagonals);
+  const auto s = scoring::scoreDetection (r.labels, r.scene.truth, scoring::sceneDiagonals (r.scene));
   std::cout << "[ detection ] score: " << s.true_positives << " of " << s.truth_instances << " found, "
             << s.predicted_instances << " predicted, F1 " << s.f1 << ", mean best IoU " << s.mean_best_iou
             << ", correspondence error median " << s.median_correspondence_error << ", p90 "
@@ -605,10 +602,7 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
   ASSERT_EQ (labels.size (), scene.cloud.size ()); // one row per input point, in order
   for (std::size_t i = 0; i < labels.size (); i += 997)
     EXPECT_EQ (labels[i].getVector3fMap (), scene.cloud[i].getVector3fMap ()) << "row " << i;
-  std::vector<double> diagonals (scene.instances.size () + 1, 0.0);
-  for (const auto& in : scene.instances)
-    diagonals[static_cast<std::size_t> (in.id)] = in.diagonal;
-  const auto s = scoring::scoreDetection (labels, scene.truth, diagonals);
+  const auto s = scoring::scoreDetection (labels, scene.truth, scoring::sceneDiagonals (scene));
   std::cout << "[ detection ] noisy facade 100k through Poisson: " << s.true_positives << " of " << s.truth_instances
             << ", F1 " << s.f1 << ", mean best IoU " << s.mean_best_iou << ", correspondence error median "
             << s.median_correspondence_error << std::endl;

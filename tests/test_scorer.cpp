@@ -148,15 +148,6 @@ perfectLabels (const synth::Scene& scene, bool mirrored = false)
   return labels;
 }
 
-std::vector<double>
-diagonalsOf (const synth::Scene& scene)
-{
-  std::vector<double> d (scene.instances.size () + 1, std::numeric_limits<double>::quiet_NaN ());
-  for (const auto& in : scene.instances)
-    d[in.id] = in.diagonal;
-  return d;
-}
-
 synth::Scene
 makeScene (const std::string& name, long long points)
 {
@@ -385,7 +376,7 @@ TEST (Scorer, PerfectLabelsOnTheFacadeAndAMirroredInstance)
   // measured median 0 (most b are b*), p90 2.6 % at 60k and 1.2 % at 300k points.
   for (long long n : {60000LL, 300000LL}) {
     const synth::Scene scene = makeScene ("facade", n);
-    const DetectionScore s = scoreDetection (perfectLabels (scene), scene.truth, diagonalsOf (scene));
+    const DetectionScore s = scoreDetection (perfectLabels (scene), scene.truth, sceneDiagonals (scene));
     EXPECT_EQ (s.truth_instances, 15);
     EXPECT_EQ (s.true_positives, 15);
     EXPECT_EQ (s.f1, 1.0);
@@ -412,7 +403,7 @@ TEST (Scorer, PerfectLabelsOnTheFacadeAndAMirroredInstance)
       labels[i].u = labels[i].v = labels[i].w = kNaNf;
     }
   }
-  const DetectionScore m = scoreDetection (labels, scene.truth, diagonalsOf (scene));
+  const DetectionScore m = scoreDetection (labels, scene.truth, sceneDiagonals (scene));
   EXPECT_EQ (m.true_positives, 2);
   EXPECT_EQ (m.correspondence_pairs, 2);
   EXPECT_GT (m.median_correspondence_error, 0.1);
@@ -425,7 +416,7 @@ TEST (Scorer, PerfectLabelsOnTheKeyboard)
   // Keys of every width correspond through the normalised template coordinates; 62 keys
   // make 3782 ordered pairs, of which max_pairs_per_group (1000) are scored.
   const synth::Scene scene = makeScene ("keyboard", 60000);
-  const DetectionScore s = scoreDetection (perfectLabels (scene), scene.truth, diagonalsOf (scene));
+  const DetectionScore s = scoreDetection (perfectLabels (scene), scene.truth, sceneDiagonals (scene));
   EXPECT_EQ (s.truth_instances, 62);
   EXPECT_EQ (s.f1, 1.0);
   EXPECT_EQ (s.correspondence_pairs, 1000);
@@ -458,10 +449,10 @@ TEST (Scorer, FilesScoreAsTheClouds)
 {
   Files f;
   const DetectionScore a = scoreFiles (f.labels_pcd, f.prefix);
-  const DetectionScore b = scoreDetection (f.labels, f.scene.truth, diagonalsOf (f.scene));
+  const DetectionScore b = scoreDetection (f.labels, f.scene.truth, sceneDiagonals (f.scene));
   EXPECT_EQ (toJson (a).dump (), toJson (b).dump ());
   EXPECT_EQ (a.f1, 1.0);
-  const std::vector<double> diagonals = readTruthDiagonals (f.prefix + ".json"), expected = diagonalsOf (f.scene);
+  const std::vector<double> diagonals = readTruthDiagonals (f.prefix + ".json"), expected = sceneDiagonals (f.scene);
   ASSERT_EQ (diagonals.size (), expected.size ());
   EXPECT_TRUE (std::isnan (diagonals[0])); // no instance 0
   for (std::size_t i = 1; i < expected.size (); ++i)

@@ -349,6 +349,15 @@ readTruthDiagonals (const std::string& truth_json)
   return diagonals;
 }
 
+std::vector<double>
+sceneDiagonals (const synth::Scene& scene)
+{
+  std::vector<double> d (scene.instances.size () + 1, kNaN);
+  for (const auto& in : scene.instances)
+    d[static_cast<std::size_t> (in.id)] = in.diagonal;
+  return d;
+}
+
 json::Value
 readJsonFile (const std::string& path)
 {

@@ -65,6 +65,7 @@
 
 #include <pcl_subsym/io/json.h>
 #include <pcl_subsym/point_types.h>
+#include <pcl_subsym/synth/scenes.h>
 
 #include <pcl/point_cloud.h>
 
@@ -156,6 +157,11 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
 DetectionScore
 scoreFiles (const std::string& labels_pcd, const std::string& truth_prefix,
             const ScoreOptions& options = ScoreOptions ());
+
+/** \brief The per-instance diagonals of a generated scene, indexed by instance id (NaN
+  * at 0), as scoreDetection takes them. */
+std::vector<double>
+sceneDiagonals (const synth::Scene& scene);
 
 /** \brief Read and parse a JSON file (json::parseFile).
   * \throws pcl_subsym::InputError ("FILE: problem") when it is missing or malformed. */
