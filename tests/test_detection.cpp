@@ -266,19 +266,18 @@ TEST (Detection, CleanFacadeScoresAgainstTheTruth)
 {
   // Every window found (IoU ≥ 0.5) and nothing else; the regions' IoU with the windows
   // (measured 0.94: the prism's margin takes a ring of wall around each rim) and the
-  // dense correspondence error (measured median 2.1 %, p90 6.9 % of a window's
-  // diagonal) as floors. The error is above the 1 % target: the template maps the
-  // straight part and the arch separately (a kink at the arch's spring line), and on the
-  // flat glass nothing but the thin-plate prior places points, which spreads the kink
-  // smoothly over the glass (see CleanFacadeCorrespondencesFollowTheTemplate).
+  // dense correspondence error (measured median 0.77 %, p90 1.8 % of a window's
+  // diagonal) as floors. Before the samples along a window's outline followed its
+  // turning (the spring points of the arch) and the warps' boundary constraints came
+  // from the discrete model, this was 2.1 % and 6.9 %.
   const auto s = scoreRun (cleanFacade ());
   EXPECT_EQ (s.truth_instances, 15);
   EXPECT_EQ (s.true_positives, 15);
   EXPECT_EQ (s.predicted_instances, 15);
   EXPECT_DOUBLE_EQ (s.f1, 1.0);
   EXPECT_GE (s.mean_best_iou, 0.92);
-  EXPECT_LT (s.median_correspondence_error, 0.025);
-  EXPECT_LT (s.p90_correspondence_error, 0.08);
+  EXPECT_LT (s.median_correspondence_error, 0.01);
+  EXPECT_LT (s.p90_correspondence_error, 0.025);
 }
 
 TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
@@ -334,13 +333,13 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
   std::cout << "[ detection ] u v w error against the template correspondence: median " << overall
             << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's "
             << worst_ratio << std::endl;
-  // Measured 0.097 and 0.229 (window diagonals 2.4–3.6): smallest on the reveals' straight
-  // parts (0.044), largest on the glass (0.11–0.13). The template maps the straight part
-  // and the arch separately, scaled by (w, h_s) and by w alone, so the true map has a kink
-  // at the arch's spring line; on the flat glass nothing but the thin-plate prior places
-  // the points, and it spreads the kink smoothly.
-  EXPECT_LT (overall, 0.12);
-  EXPECT_LT (worst, 0.27);
+  // Measured 0.0087 and 0.017 (window diagonals 2.4–3.6), about evenly over glass and
+  // reveals, straight parts and arches (0.007–0.012). The template maps the straight
+  // part and the arch separately, scaled by (w, h_s) and by w alone; with the outline's
+  // samples placed by arc length alone (the paper) the spring points did not correspond
+  // and this was 0.097 and 0.229.
+  EXPECT_LT (overall, 0.015);
+  EXPECT_LT (worst, 0.03);
 }
 
 TEST (Detection, SameSeedSameDetection)
@@ -608,7 +607,7 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
             << s.median_correspondence_error << std::endl;
   EXPECT_GE (s.f1, 0.9);
   EXPECT_GE (s.mean_best_iou, 0.75);
-  EXPECT_LT (s.median_correspondence_error, 0.06);
+  EXPECT_LT (s.median_correspondence_error, 0.045); // measured 3.8 % (4.4 % before the turning alignment and the model boundary)
 }
 
 TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)

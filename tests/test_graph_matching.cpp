@@ -534,6 +534,118 @@ TEST (ArcLengthSamples, StraightPanelsUnderAffineMaps)
     }
 }
 
+namespace
+{
+
+/** An arched window's outline as one chain (the straight sides are tangent to the arch,
+  * so no node splits them): bottom right (r, 0) up to (r, hs), the half circle of
+  * radius r over (0, hs), down to (−r, 0); the template mapped by F, with seeded jitter
+  * of the crease points. */
+int
+addArchedOutline (GraphBuilder& b, float r, float hs, const Eigen::Affine3f& F, float step, float jitter,
+                  std::uint64_t seed)
+{
+  std::vector<Eigen::Vector3f> pts = segmentPoints ({r, 0.0f, 0.0f}, {r, hs, 0.0f}, F, step);
+  pts.push_back (F * Eigen::Vector3f (r, hs, 0.0f));
+  for (const auto& p : arcPoints ({0.0f, hs, 0.0f}, r, 0.0f, static_cast<float> (kGraphPi), F, step))
+    pts.push_back (p);
+  pts.push_back (F * Eigen::Vector3f (-r, hs, 0.0f));
+  for (const auto& p : segmentPoints ({-r, hs, 0.0f}, {-r, 0.0f, 0.0f}, F, step))
+    pts.push_back (p);
+  GraphRng rng (seed);
+  for (auto& p : pts)
+    p += jitter * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5), static_cast<float> (rng.uniform () - 0.5),
+                                   static_cast<float> (rng.uniform () - 0.5));
+  const int a = b.addNode (F * Eigen::Vector3f (r, 0.0f, 0.0f));
+  const int c = b.addNode (F * Eigen::Vector3f (-r, 0.0f, 0.0f));
+  return (b.addEdge (a, c, 1, 1.0f / r, pts));
+}
+
+/** Normalised parameter of the outline point at template height y on the right side
+  * (y ≤ hs) or at angle φ along the arch (arch = true). */
+double
+outlineParameter (double r, double hs, double y_or_phi, bool arch)
+{
+  const double length = 2.0 * hs + kGraphPi * r;
+  return ((arch ? hs + y_or_phi * r : y_or_phi) / length);
+}
+
+} // namespace
+
+TEST (ChainAlignment, ArchedOutlinesCorrespondByTheirTurning)
+{
+  // A window 1 wide with straight sides 1 high, and one 1.2 wide with sides 1.8 high,
+  // rotated and moved: the spring points are at 28 % of the first outline's length and
+  // at 33 % of the second's, so arc length maps the first's spring point 0.24 below the
+  // second's (4.8 % of its outline). By their turning the spring points, equal heights
+  // along the sides (scaled by 1.8) and equal angles along the arch correspond.
+  const float r0 = 0.5f, h0 = 1.0f, r1 = 0.6f, h1 = 1.8f;
+  GraphBuilder b;
+  const int e0 = addArchedOutline (b, r0, h0, Eigen::Affine3f::Identity (), 0.01f, 0.004f, 1);
+  const Eigen::Affine3f F (Eigen::Translation3f (5.0f, 1.0f, -2.0f) *
+                           Eigen::AngleAxisf (0.7f, Eigen::Vector3f (1.0f, 2.0f, 0.5f).normalized ()));
+  const int e1 = addArchedOutline (b, r1, h1, F, 0.01f, 0.004f, 2);
+  b.finish ();
+  const ChainParameterMap m = alignChainsByTurning (b.graph, {{e0, false}}, {{e1, false}});
+  ASSERT_FALSE (m.source.empty ());
+  const double len1 = 2.0 * h1 + kGraphPi * r1;
+  auto check = [&] (double x, bool arch, double tol) {
+    const double want = arch ? outlineParameter (r1, h1, x, true) : outlineParameter (r1, h1, x * h1 / h0, false);
+    const double got = m (outlineParameter (r0, h0, x, arch));
+    EXPECT_NEAR (got * len1, want * len1, tol) << (arch ? "angle " : "height ") << x;
+  };
+  // The sides' lower part is within the end margin (no turning there: arc length, which
+  // the stretch term keeps uniform); the rest follows the turning to within a
+  // hundredth of the outline (the map's resolution is 1/384 of it).
+  for (const double y : {0.4, 0.6, 0.8, 1.0})
+    check (y, false, 0.05);
+  for (const double phi : {0.4, 0.8, 1.2, 1.6, 2.0, 2.4, 2.8})
+    check (phi, true, 0.05);
+  const double spring = m (outlineParameter (r0, h0, h0, false));
+  EXPECT_GT (std::abs (outlineParameter (r0, h0, h0, false) - outlineParameter (r1, h1, h1, false)) * len1, 0.2)
+      << "the test's arc-length error";
+  EXPECT_NEAR (spring * len1, h1, 0.04);
+  // Monotone, ends fixed.
+  EXPECT_DOUBLE_EQ (m (0.0), 0.0);
+  EXPECT_DOUBLE_EQ (m (1.0), 1.0);
+  for (std::size_t k = 1; k < m.target.size (); ++k)
+    EXPECT_GE (m.target[k], m.target[k - 1]);
+
+  // The same outline onto a similar copy (uniform scale 1.5): the turning is the arc
+  // length's, the map the identity to within its resolution.
+  GraphBuilder c;
+  const int s0 = addArchedOutline (c, r0, h0, Eigen::Affine3f::Identity (), 0.01f, 0.0f, 1);
+  const int s1 = addArchedOutline (c, 1.5f * r0, 1.5f * h0, F, 0.015f, 0.0f, 2);
+  c.finish ();
+  const ChainParameterMap same = alignChainsByTurning (c.graph, {{s0, false}}, {{s1, false}});
+  for (double x = 0.05; x < 1.0; x += 0.05)
+    EXPECT_NEAR (same (x), x, 0.006) << x;
+}
+
+TEST (ChainAlignment, StraightAndReversedChains)
+{
+  GraphBuilder b;
+  const Eigen::Affine3f I = Eigen::Affine3f::Identity ();
+  const int n0 = b.addNode ({0.0f, 0.0f, 0.0f}), n1 = b.addNode ({1.0f, 0.0f, 0.0f});
+  const int n2 = b.addNode ({0.0f, 2.0f, 0.0f}), n3 = b.addNode ({2.0f, 2.5f, 0.0f});
+  const int line0 = b.addEdge (n0, n1, 1, 0.0f, segmentPoints ({0, 0, 0}, {1, 0, 0}, I, 0.01f));
+  const int line1 = b.addEdge (n2, n3, 1, 0.0f, segmentPoints ({0, 2, 0}, {2, 2.5f, 0}, I, 0.01f));
+  b.finish ();
+  // Straight chains keep arc length.
+  EXPECT_TRUE (alignChainsByTurning (b.graph, {{line0, false}}, {{line1, false}}).source.empty ());
+  // A reversed target chain: walked from its far end, the outline maps as it does forwards.
+  GraphBuilder c;
+  const int a0 = addArchedOutline (c, 0.5f, 1.0f, I, 0.01f, 0.0f, 1);
+  const int a1 = addArchedOutline (c, 0.6f, 1.8f, Eigen::Affine3f (Eigen::Translation3f (3, 0, 0)), 0.01f, 0.0f, 2);
+  c.finish ();
+  const ChainParameterMap fwd = alignChainsByTurning (c.graph, {{a0, false}}, {{a1, false}});
+  const ChainParameterMap rev = alignChainsByTurning (c.graph, {{a0, true}}, {{a1, true}});
+  ASSERT_FALSE (fwd.source.empty ());
+  ASSERT_FALSE (rev.source.empty ());
+  for (double x = 0.1; x < 0.95; x += 0.1)
+    EXPECT_NEAR (rev (1.0 - x), 1.0 - fwd (x), 0.01) << x; // the outline is mirror-symmetric
+}
+
 TEST (GraphMatching, NodeCorrespondences)
 {
   const Facade f = makeFacade (2, 2, [] (int) { return (WindowOptions ()); },

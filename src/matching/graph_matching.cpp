@@ -21,6 +21,7 @@
 
 #include <pcl/console/print.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -1768,7 +1769,151 @@ chainParameter (const FeatureGraph& g, const std::vector<OrientedEdge>& chain,
   return ((before + local) / total);
 }
 
+/** \brief The turning function of a chain: at n points of uniform normalised arc length,
+  * the angle of the tangent (the chord over ±half samples, a light smoothing of crease
+  * noise) against the chain's end-to-end chord, measured in the chain's least-squares
+  * plane, its normal oriented so that the chain turns counter-clockwise on the whole.
+  * Near the ends (2·half samples, at least end_margin of length, at most a quarter of
+  * the chain), where crease polylines hook into their nodes' corners, the angle is held
+  * at its value just inside. Sets *net to the net turning
+  * (end angle − start angle, ≥ 0) and *range to max − min of the angle. */
+std::vector<double>
+chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int n, int half,
+              double end_margin, double* net, double* range)
+{
+  std::vector<Eigen::Vector3d> p (n);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+  for (int i = 0; i < n; ++i)
+    mean += (p[i] = chainPoint (g, chain, static_cast<double> (i) / (n - 1), nullptr));
+  mean /= n;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+  for (const auto& x : p)
+    cov += (x - mean) * (x - mean).transpose ();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
+  Eigen::Vector3d normal = es.eigenvectors ().col (0);
+  Eigen::Vector3d ex = p.back () - p.front ();
+  ex -= ex.dot (normal) * normal;
+  if (!(ex.norm () > 0.0)) // closed chain: the first tangent instead
+    ex = p[std::min (n - 1, 2 * half + 1)] - p[0];
+  ex -= ex.dot (normal) * normal;
+  std::vector<double> theta (n, 0.0);
+  if (!(ex.norm () > 0.0))
+  {
+    *net = *range = 0.0;
+    return (theta);
+  }
+  ex.normalize ();
+  double length = 0.0;
+  for (int i = 1; i < n; ++i)
+    length += (p[i] - p[i - 1]).norm ();
+  int margin = 2 * half;
+  if (length > 0.0)
+    margin = std::max (margin, static_cast<int> (std::ceil (end_margin / length * (n - 1))));
+  margin = std::min (margin, (n - 1) / 4);
+  const int lo = margin, hi = n - 1 - margin;
+  double previous = 0.0;
+  for (int i = lo; i <= hi; ++i)
+  {
+    const Eigen::Vector3d t = p[std::min (n - 1, i + half)] - p[std::max (0, i - half)];
+    const Eigen::Vector3d ey = normal.cross (ex);
+    double angle = std::atan2 (t.dot (ey), t.dot (ex));
+    if (i > lo) // unwrap
+      angle = previous + std::remainder (angle - previous, 2.0 * std::acos (-1.0));
+    theta[i] = previous = angle;
+  }
+  std::fill (theta.begin (), theta.begin () + lo, theta[lo]);
+  std::fill (theta.begin () + hi + 1, theta.end (), theta[hi]);
+  if (theta[hi] < theta[lo]) // orient: net counter-clockwise
+    for (double& x : theta)
+      x = -x;
+  *net = theta[hi] - theta[lo];
+  const auto mm = std::minmax_element (theta.begin (), theta.end ());
+  *range = *mm.second - *mm.first;
+  return (theta);
+}
+
 } // namespace
+
+////////////////////////////////////////////////////////////////////////////////////////
+ChainParameterMap
+alignChainsByTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& source,
+                      const std::vector<OrientedEdge>& target, const TurningAlignment& params)
+{
+  ChainParameterMap map; // empty = identity
+  const int n_s = std::max (2, params.source_samples);
+  const int q = std::max (1, params.resolution);
+  const int n_t = (n_s - 1) * q + 1;
+  // Both profiles on the fine grid, so that the smoothing spans the same fraction of
+  // each chain.
+  const int half = std::max (1, static_cast<int> (std::lround (params.smoothing * (n_t - 1))));
+  double net_s = 0.0, net_t = 0.0, range_s = 0.0, range_t = 0.0;
+  const std::vector<double> ts = chainTurning (g, source, n_t, half, params.end_margin, &net_s, &range_s);
+  const std::vector<double> tt = chainTurning (g, target, n_t, half, params.end_margin, &net_t, &range_t);
+  const double min_turn = params.min_turning_deg * std::acos (-1.0) / 180.0;
+  // Straight chains: arc length is right. Chains that turn but not on the whole (an S)
+  // have no orientation to compare their turning by: arc length too.
+  if (!(std::min (range_s, range_t) >= min_turn && std::min (net_s, net_t) >= min_turn))
+    return (map);
+  // Dynamic programming over monotone maps i (source sample) → j (target sample), ends
+  // fixed: cost |θs(i) − θt(j)| (the tangent angles, radians; L1, so that a turning
+  // feature is aligned fully instead of in part) + stretch · ((Δj − q) / q)², the local
+  // stretch against the uniform one (0 ≤ Δj ≤ max_stretch · q).
+  const int k_max = std::max (q, static_cast<int> (std::lround (params.max_stretch * q)));
+  const double inf = std::numeric_limits<double>::infinity ();
+  std::vector<double> cost (static_cast<std::size_t> (n_s) * n_t, inf);
+  std::vector<int> from (cost.size (), -1);
+  auto at = [n_t] (int i, int j) { return (static_cast<std::size_t> (i) * n_t + j); };
+  cost[at (0, 0)] = 0.0;
+  std::vector<double> stretch (k_max + 1);
+  for (int k = 0; k <= k_max; ++k)
+    stretch[k] = params.stretch_weight * std::pow (static_cast<double> (k - q) / q, 2);
+  for (int i = 1; i < n_s; ++i)
+  {
+    const double si = ts[static_cast<std::size_t> (i) * q];
+    for (int j = 0; j < n_t; ++j)
+    {
+      double best = inf;
+      int arg = -1;
+      for (int k = 0; k <= k_max && k <= j; ++k)
+      {
+        const double c = cost[at (i - 1, j - k)] + stretch[k];
+        if (c < best)
+        {
+          best = c;
+          arg = j - k;
+        }
+      }
+      if (arg < 0)
+        continue;
+      cost[at (i, j)] = best + std::abs (si - tt[j]);
+      from[at (i, j)] = arg;
+    }
+  }
+  if (!std::isfinite (cost[at (n_s - 1, n_t - 1)]))
+    return (map);
+  map.source.resize (n_s);
+  map.target.resize (n_s);
+  for (int i = n_s - 1, j = n_t - 1; i >= 0; j = i > 0 ? from[at (i, j)] : 0, --i)
+  {
+    map.source[i] = static_cast<double> (i) / (n_s - 1);
+    map.target[i] = static_cast<double> (j) / (n_t - 1);
+  }
+  return (map);
+}
+
+double
+ChainParameterMap::operator() (double sigma) const
+{
+  if (source.size () < 2)
+    return (sigma);
+  sigma = std::min (1.0, std::max (0.0, sigma));
+  const auto it = std::upper_bound (source.begin (), source.end (), sigma);
+  const std::size_t k =
+      std::min (source.size () - 1, static_cast<std::size_t> (std::max<std::ptrdiff_t> (1, it - source.begin ())));
+  const double a = source[k - 1], b = source[k];
+  const double t = b > a ? (sigma - a) / (b - a) : 0.0;
+  return (target[k - 1] + t * (target[k] - target[k - 1]));
+}
 
 ////////////////////////////////////////////////////////////////////////////////////////
 bool
@@ -1878,6 +2023,12 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
       }
     for (const auto& nm : inst->nodes)
       node_img[nm.first] = nm.second;
+    // Per element: source chain parameter → target chain parameter.
+    std::vector<ChainParameterMap> chain_map (inst->elements.size ());
+    if (params.align_turning && inst != &group.reference)
+      for (std::size_t i = 0; i < inst->elements.size (); ++i)
+        chain_map[i] = alignChainsByTurning (g, inst->elements[i].source, inst->elements[i].target,
+                                             params.turning);
     for (std::size_t i = 0; i < inst->elements.size (); ++i)
     {
       const auto& src = inst->elements[i].source;
@@ -1899,8 +2050,8 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
         if (node_img[v] >= 0)
           shape.col (c) = g.nodes[node_img[v]].position.cast<double> ();
         else if (node_elem[v] >= 0)
-          shape.col (c) =
-              chainPoint (g, inst->elements[node_elem[v]].target, node_sigma[v], nullptr);
+          shape.col (c) = chainPoint (g, inst->elements[node_elem[v]].target,
+                                      chain_map[node_elem[v]] (node_sigma[v]), nullptr);
         else
           shape.col (c).setConstant (nan);
         continue;
@@ -1915,7 +2066,7 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
       const auto& el = inst->elements[i];
       const double sigma =
           chainParameter (g, el.source, step_of[e], samples.column_parameter[c]);
-      shape.col (c) = chainPoint (g, el.target, sigma, nullptr);
+      shape.col (c) = chainPoint (g, el.target, chain_map[i] (sigma), nullptr);
     }
     samples.shapes.push_back (std::move (shape));
 
@@ -1937,7 +2088,7 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
         const double tau = len > 0.0 ? offsets[k] / len : 0.0;
         int index = -1;
         const Eigen::Vector3d x =
-            chainPoint (g, el.target, chainParameter (g, el.source, step_of[e], tau), &index);
+            chainPoint (g, el.target, chain_map[i] (chainParameter (g, el.source, step_of[e], tau)), &index);
         if (index < 0)
           continue;
         corr.emplace_back (edge.indices[k], index,
@@ -1956,7 +2107,7 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
       {
         int index = -1;
         const Eigen::Vector3d x =
-            chainPoint (g, inst->elements[node_elem[v]].target, node_sigma[v], &index);
+            chainPoint (g, inst->elements[node_elem[v]].target, chain_map[node_elem[v]] (node_sigma[v]), &index);
         if (index >= 0)
           corr.emplace_back (g.nodes[v].point_index, index,
                              static_cast<float> ((x - g.nodes[v].position.cast<double> ()).norm ()));

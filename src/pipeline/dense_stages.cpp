@@ -142,8 +142,57 @@ subset (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::vector<int>& 
   return out;
 }
 
+/** The nearest point to q on the crease polylines of an instance's matched edges. */
+Eigen::Vector3d
+nearestOnEdges (const FeatureGraph& graph, const std::vector<int>& edges, const Eigen::Vector3d& q)
+{
+  double best = std::numeric_limits<double>::infinity ();
+  Eigen::Vector3d arg = q;
+  for (const int e : edges) {
+    if (e < 0 || e >= static_cast<int> (graph.edges.size ()))
+      continue;
+    const auto& pl = graph.edges[e].polyline;
+    for (std::size_t k = 1; k < pl.size (); ++k) {
+      const Eigen::Vector3d a = pl[k - 1].cast<double> (), ab = pl[k].cast<double> () - a;
+      const double l2 = ab.squaredNorm ();
+      const double t = l2 > 0.0 ? std::clamp ((q - a).dot (ab) / l2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector3d z = a + t * ab;
+      const double d2 = (z - q).squaredNorm ();
+      if (d2 < best) {
+        best = d2;
+        arg = z;
+      }
+    }
+  }
+  return arg;
+}
+
+/** An instance's crease samples as the group's discrete model reconstructs them,
+  * T (b0 + B β) with (T, β) its projection, each put back onto the nearest point of the
+  * instance's own matched crease lines. The model keeps what the instances share; what
+  * it drops is each instance's sampling noise along its creases (where its nodes and
+  * thinned crease points fell), which the warp would otherwise carry into the dense map;
+  * the snap removes the reconstruction's residual across the crease. Instances with
+  * uncovered (NaN) columns keep their raw samples. */
+Eigen::Matrix3Xd
+modelBoundary (const DetectedGroup& g, const FeatureGraph& graph, const DetectedInstance& x)
+{
+  if (!g.model || g.model->empty () || !x.samples.allFinite () ||
+      static_cast<std::size_t> (x.samples.cols ()) != g.model->getNumberOfPoints ())
+    return x.samples;
+  const SubspaceModel::Projection p = g.model->project (x.samples);
+  Eigen::Matrix3Xd y = g.model->reconstruct (p.coefficients, p.transformation);
+  if (!y.allFinite ())
+    return x.samples;
+  const auto& edges = x.graph_instance < 0 ? g.match.source_edges : g.match.instances[x.graph_instance].edges;
+  for (Eigen::Index c = 0; c < y.cols (); ++c)
+    y.col (c) = nearestOnEdges (graph, edges, y.col (c));
+  return y;
+}
+
 /** Warp a group's reference region (source) onto one instance's region: boundary
-  * constraints from the sample columns both have (slid along the instance's matched
+  * constraints from the sample columns both have (modelBoundary unless
+  * dense.model_boundary is off; slid along the instance's matched
   * crease edges, see SlidingTargets), then the annealed thin-plate warp; every point of
   * the instance then corresponds to the reference point whose warp lands nearest to it.
   * Fills the instance's dense_reference and warp figures and the warped reference shape.
@@ -159,10 +208,14 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
     if (ref.samples.col (c).allFinite () && inst.samples.col (c).allFinite ())
       cols.push_back (c);
+  auto boundary = [&g, &features, &dense] (const DetectedInstance& x) {
+    return dense.model_boundary ? modelBoundary (g, features.graph, x) : x.samples;
+  };
+  const Eigen::Matrix3Xd ref_samples = boundary (ref), inst_samples = boundary (inst);
   Eigen::Matrix3Xd from (3, static_cast<Eigen::Index> (cols.size ())), to (3, from.cols ());
   for (std::size_t j = 0; j < cols.size (); ++j) {
-    from.col (static_cast<Eigen::Index> (j)) = ref.samples.col (cols[j]);
-    to.col (static_cast<Eigen::Index> (j)) = inst.samples.col (cols[j]);
+    from.col (static_cast<Eigen::Index> (j)) = ref_samples.col (cols[j]);
+    to.col (static_cast<Eigen::Index> (j)) = inst_samples.col (cols[j]);
   }
   const auto target = subset (cloud, inst.dense_indices);
   TpsWarper<pcl::PointNormal> warper (1);
@@ -212,11 +265,41 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (std::move (warped)));
   pcl::KdTreeFLANN<pcl::PointNormal> tree;
   tree.setInputCloud (landed);
-  pcl::Indices nn (1);
-  std::vector<float> d2 (1);
-  for (std::size_t j = 0; j < inst.dense_indices.size (); ++j)
-    if (tree.nearestKSearch (cloud[inst.dense_indices[j]], 1, nn, d2) == 1)
-      inst.dense_reference[j] = ref.dense_indices[nn[0]];
+  inst.dense_uvw.assign (inst.dense_indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
+  // Every instance point's reference point, between the reference's samples (snapping to
+  // the nearest warped sample would add half a sample spacing of error): the inverse of
+  // the warp near it is fitted as an affine map over its nearest warped samples,
+  // r ≈ r̄ + M (x − f̄), M = R Fᵀ (F Fᵀ + ε I)⁻¹ (F, R: the samples' warped and reference
+  // positions about their means). ε (a tenth of the neighbourhood's spread, squared)
+  // keeps M finite across the surface's normal, where the samples do not spread: an
+  // offset off the warped surface does not move r off the reference surface.
+  constexpr int k = 8;
+  pcl::Indices nn (k);
+  std::vector<float> d2 (k);
+  for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
+    const auto& q = cloud[inst.dense_indices[j]];
+    const int found = tree.nearestKSearch (q, k, nn, d2);
+    if (found < 1)
+      continue;
+    inst.dense_reference[j] = ref.dense_indices[nn[0]];
+    Eigen::Vector3d fm = Eigen::Vector3d::Zero (), rm = Eigen::Vector3d::Zero ();
+    for (int i = 0; i < found; ++i) {
+      fm += (*landed)[nn[i]].getVector3fMap ().cast<double> ();
+      rm += (*source)[nn[i]].getVector3fMap ().cast<double> ();
+    }
+    fm /= found;
+    rm /= found;
+    Eigen::Matrix3d FF = Eigen::Matrix3d::Zero (), RF = Eigen::Matrix3d::Zero ();
+    for (int i = 0; i < found; ++i) {
+      const Eigen::Vector3d f = (*landed)[nn[i]].getVector3fMap ().cast<double> () - fm;
+      const Eigen::Vector3d r = (*source)[nn[i]].getVector3fMap ().cast<double> () - rm;
+      FF += f * f.transpose ();
+      RF += r * f.transpose ();
+    }
+    const double eps = 0.01 * FF.trace () / 3.0 + 1e-30;
+    const Eigen::Matrix3d M = RF * (FF + eps * Eigen::Matrix3d::Identity ()).inverse ();
+    inst.dense_uvw[j] = (rm + M * (q.getVector3fMap ().cast<double> () - fm)).cast<float> ();
+  }
   return true;
 }
 
@@ -284,6 +367,9 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       }
     DetectedInstance& ref = g.instances[g.reference_instance];
     ref.dense_reference = ref.dense_indices;
+    ref.dense_uvw.clear ();
+    for (const int i : ref.dense_indices)
+      ref.dense_uvw.push_back ((*cloud)[i].getVector3fMap ());
     if (ref.dense_indices.empty ())
       continue;
     auto source = subset (*cloud, ref.dense_indices);
@@ -403,9 +489,8 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl
       owners.push_back ({g.id, &inst});
       for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
         owner_of[inst.dense_indices[j]] = o;
-        const int r = inst.dense_reference[j];
-        if (r >= 0)
-          uvw[inst.dense_indices[j]] = toFile (cloud[r]);
+        if (j < inst.dense_uvw.size () && inst.dense_uvw[j].allFinite ())
+          uvw[inst.dense_indices[j]] = (inst.dense_uvw[j].cast<double> () + offset).cast<float> ();
       }
     }
 

@@ -138,6 +138,9 @@ table ()
             [] (Parameters& p) -> double& { return p.subspace.sigma; }),
       make ("subspace", "samples_per_edge", K::Int, 1, 10000, "arc-length samples per reference edge",
             [] (Parameters& p) -> int& { return p.subspace.samples_per_edge; }),
+      make ("subspace", "align_turning", K::Bool, 0, 1,
+            "samples along matched chains by their turning (curvature features correspond), false = plain arc length",
+            [] (Parameters& p) -> bool& { return p.subspace.align_turning; }),
       make ("subspace", "truncation_radii", K::Double, 0.1, 1000,
             "truncation distance of the refinement ICP, in crease-graph radii",
             [] (Parameters& p) -> double& { return p.subspace.truncation_radii; }),
@@ -170,6 +173,10 @@ table ()
             "rounds of sliding the discrete matches along their crease edges to the thin-plate warp's "
             "prediction, 0 = arc-length correspondences",
             [] (Parameters& p) -> int& { return p.dense.slide_iterations; }),
+      make ("dense", "model_boundary", K::Bool, 0, 1,
+            "boundary constraints = the crease samples as the discrete model reconstructs them, snapped onto the "
+            "instance's crease lines (false = raw samples)",
+            [] (Parameters& p) -> bool& { return p.dense.model_boundary; }),
       make ("dense", "iterations", K::Int, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0",
             [] (Parameters& p) -> int& { return p.dense.iterations; }),
       make ("dense", "truncation_radii", K::Double, 0, 1000,

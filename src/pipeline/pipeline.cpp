@@ -396,6 +396,8 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   arc.samples_per_edge = params_.subspace.samples_per_edge;
   arc.include_nodes = true;
   arc.include_partial = true;
+  arc.align_turning = params_.subspace.align_turning;
+  arc.turning.end_margin = 2.0 * features.curvature_radius;
   struct Pending
   {
     DetectedGroup group;

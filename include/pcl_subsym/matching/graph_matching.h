@@ -402,9 +402,70 @@ private:
   std::string name_;
 };
 
+/** \brief Options of alignChainsByTurning. */
+struct TurningAlignment
+{
+  /** \brief Samples of the source chain the map is computed at (the target chain gets
+    * resolution times as many, so the map's resolution is 1/((source_samples - 1) ·
+    * resolution) of the target's length). */
+  int source_samples = 97;
+  int resolution = 8;
+  /** \brief Tangents are chords over ± this fraction of the chain's length. */
+  double smoothing = 0.03;
+  /** \brief Length at each end of a chain whose turning is ignored (crease polylines
+    * hook into their nodes' corners over about the curvature fit radius); at least two
+    * smoothing widths, at most a quarter of the chain. Absolute units; 0 = two smoothing
+    * widths only. */
+  double end_margin = 0.0;
+  /** \brief Chains whose tangent turns less than this (degrees, net or over its range,
+    * either of the two) keep arc length. */
+  double min_turning_deg = 20.0;
+  /** \brief Weight of the squared deviation of the local stretch from the uniform one,
+    * against the L1 difference of the tangent angles (radians). */
+  double stretch_weight = 0.3;
+  /** \brief Largest local stretch, as a multiple of the uniform one. */
+  double max_stretch = 3.0;
+};
+
+/** \brief A monotone map of normalised chain parameters, source → target, piecewise
+  * linear through (source[k], target[k]); empty = the identity. */
+struct ChainParameterMap
+{
+  std::vector<double> source;
+  std::vector<double> target;
+  double operator() (double sigma) const;
+};
+
+/** \brief Where a point of one chain lies on a matched chain, by the turning of the
+  * curves instead of by arc length alone.
+  *
+  * Normalised arc length puts corresponding points in the wrong place when the parts of
+  * a chain stretch differently: an arched window's outline is one chain (the straight
+  * sides are tangent to the arch), and on a taller window of the same width the spring
+  * points are not at the same fraction of the length. Each chain's turning function
+  * θ(σ) (the tangent's angle against the chain's end-to-end chord, in its least-squares
+  * plane; see TurningAlignment for the smoothing and the ends) is the same at the same
+  * place on both curves wherever they turn (the spring points, equal angles along the
+  * arch); where they run straight it is constant and the map stretches uniformly. The
+  * monotone map m, chain ends fixed, minimises Σ |θs(σ) − θt(m(σ))| + stretch_weight ·
+  * Σ (m'(σ) / m̄' − 1)² by dynamic programming: the elastic curve matching of
+  * Sebastian, Klein and Kimia (2003) with the tangent angle as the only attribute (L1,
+  * so that a turning feature is aligned fully rather than in part). On straight chains,
+  * or on chains that are similar copies (arcs, circles, scaled outlines), it reduces to
+  * the paper's arc length (§4.1). Cost O(source_samples² · resolution² · max_stretch).
+  * \return the map, or the identity (empty) when either chain turns less than
+  * params.min_turning_deg, or turns both ways with no net turning to orient it by. */
+ChainParameterMap
+alignChainsByTurning (const FeatureGraph& graph, const std::vector<OrientedEdge>& source,
+                      const std::vector<OrientedEdge>& target, const TurningAlignment& params = {});
+
 /** \brief Options of computeArcLengthSamples. */
 struct ArcLengthParameters
 {
+  /** \brief Place points along matched chains by alignChainsByTurning instead of by
+    * normalised arc length alone (false = the paper's plain arc length). */
+  bool align_turning = true;
+  TurningAlignment turning;
   /** \brief Samples per reference edge (interior points at arc length j/(n+1),
     * j = 1…n, of the normalised parameter). */
   int samples_per_edge = 16;

@@ -189,6 +189,10 @@ struct Parameters
     double sigma = 0.01;
     /** \brief Arc-length samples per reference edge. */
     int samples_per_edge = 16;
+    /** \brief Place the samples along matched chains by their turning
+      * (alignChainsByTurning: a window's spring points correspond wherever they fall along
+      * its outline) instead of by plain normalised arc length (the paper). */
+    bool align_turning = true;
     /** \brief Truncation distance of the refinement ICP, in crease-graph radii
       * (creases.neighbour_radius_spacing × spacing). */
     double truncation_radii = 3.0;
@@ -224,6 +228,12 @@ struct Parameters
       * edges before the warp (each a λ_d = 0 thin-plate solve; 0 = keep the arc-length
       * correspondences). */
     int slide_iterations = 0;
+    /** \brief The warp's boundary constraints are the crease samples as the discrete
+      * model reconstructs them (T (b0 + B β) of each instance), put back onto the
+      * instance's own crease lines; false = the raw samples. The model keeps what the
+      * instances share and drops each one's sampling noise (where its nodes and crease
+      * points happened to fall), which would otherwise stay in the dense map. */
+    bool model_boundary = true;
     /** \brief Outer iterations of the TPS warp (the first with λ_d = 0). */
     int iterations = 6;
     /** \brief Data-term truncation of the TPS warp, in crease-graph radii; 0 = the

@@ -96,6 +96,11 @@ struct DetectedInstance
   /** \brief Per dense point: the analysis index of the reference point it corresponds
     * to (the reference's own index for the reference; -1 where no warp exists). */
   std::vector<int> dense_reference;
+  /** \brief Per dense point: the point of the reference instance it corresponds to
+    * (analysis frame), between the reference's points: the warp inverted locally by an
+    * affine fit over the nearest warped reference points (the reference's own positions
+    * for the reference; NaN where no warp exists). */
+  std::vector<Eigen::Vector3f> dense_uvw;
   /** \brief The warp of the reference onto this instance (not for the reference):
     * boundary RMS (absolute), data RMS (absolute), fraction of warped reference points with
     * a target point within the truncation distance, outer iterations. */
