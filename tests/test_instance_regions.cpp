@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <pcl_subsym/dense/instance_regions.h>
+#include <pcl_subsym/pipeline/pipeline.h>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -140,6 +141,15 @@ TEST (InstanceRegions, RecessIsExactlyItsPoints)
   EXPECT_NEAR (f.axis.z (), 1.0, 1e-9); // the mean normal at the outline points out
   EXPECT_NEAR (f.min_width, 2.0, 1e-9);
   EXPECT_NEAR (f.depth_max - f.depth_min, 0.5, 1e-9);
+
+  // The prism test of a frame (margin 0.02, depth extension max(0.02, 0.25 × 2) = 0.5).
+  EXPECT_TRUE (f.contains ({3.0, 3.0, -0.25}, 0.02));
+  EXPECT_TRUE (f.contains ({2.0 + 1e-9, 3.0, 0.0}, 0.0));
+  EXPECT_FALSE (f.contains ({1.9, 3.0, 0.0}, 0.02));     // 0.1 outside the hull
+  EXPECT_TRUE (f.contains ({1.9, 3.0, 0.0}, 0.2));       // ... within a 0.2 margin
+  EXPECT_TRUE (f.contains ({3.0, 3.0, 0.45}, 0.02));     // within the depth extension
+  EXPECT_FALSE (f.contains ({3.0, 3.0, 0.55}, 0.02));    // beyond it
+  EXPECT_FALSE (InstanceRegionFrame ().contains (f.centre, 1.0)); // invalid frame
 }
 
 TEST (InstanceRegions, MarginTakesTheRingOfWallAroundTheRim)
@@ -280,4 +290,95 @@ TEST (InstanceRegions, UnusableOutlinesGiveEmptyRegions)
   ext.setMargin (-1.0); // invalid: output cleared
   ext.extract (regions);
   EXPECT_TRUE (regions.empty ());
+}
+
+namespace
+{
+
+/** A square outline of side a centred at (cx, cy) at height z, 8 samples per side. */
+Eigen::Matrix3Xd
+squareOutline (double cx, double cy, double z, double a)
+{
+  Eigen::Matrix3Xd m (3, 32);
+  for (int i = 0; i < 8; ++i) {
+    const double s = a * i / 8.0 - 0.5 * a, h = 0.5 * a;
+    m.col (4 * i) << cx + s, cy - h, z;
+    m.col (4 * i + 1) << cx + h, cy + s, z;
+    m.col (4 * i + 2) << cx - s, cy + h, z;
+    m.col (4 * i + 3) << cx - h, cy - s, z;
+  }
+  return m;
+}
+
+pcl_subsym::DetectedGroup
+groupOf (const std::vector<Eigen::Matrix3Xd>& outlines)
+{
+  pcl_subsym::DetectedGroup g;
+  for (std::size_t i = 0; i < outlines.size (); ++i) {
+    pcl_subsym::DetectedInstance inst;
+    inst.id = static_cast<int> (i);
+    inst.samples = outlines[i];
+    inst.complete = true;
+    g.instances.push_back (inst);
+  }
+  return g;
+}
+
+} // namespace
+
+TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
+{
+  // Three recesses (group 0, outlines rim + bottom); inside each, a small square on its
+  // bottom (group 1: what is left of each recess once its outline is matched); and three
+  // small squares on the open wall (group 2). Group 1 lies inside group 0's instances and
+  // is dropped; group 2 is kept, as group 1, labels renumbered.
+  const RecessWall w = recessWall ({0.5, 3.5, 6.5});
+  pcl_subsym::LoadedCloud input;
+  input.cloud = w.cloud;
+  pcl_subsym::FeatureResult features;
+  features.neighbour_radius = 0.04; // region margin 0.5 × 0.04: wall points 0.05 from a rim stay out
+  features.curvature_radius = 0.04;
+  auto detection = [&] () {
+    pcl_subsym::DetectionResult d;
+    std::vector<Eigen::Matrix3Xd> inner, wall;
+    for (const double x0 : {0.5, 3.5, 6.5}) {
+      inner.push_back (squareOutline (x0 + 1.0, 3.0, -0.5, 0.6));
+      wall.push_back (squareOutline (x0 + 1.0, 7.0, 0.0, 0.6));
+    }
+    d.groups = {groupOf (w.outlines), groupOf (inner), groupOf (wall)};
+    int label = 0;
+    for (std::size_t gi = 0; gi < d.groups.size (); ++gi) {
+      d.groups[gi].id = static_cast<int> (gi);
+      for (auto& inst : d.groups[gi].instances)
+        inst.label = ++label;
+    }
+    return d;
+  };
+  pcl_subsym::Parameters params;
+  params.general.threads = 1;
+  {
+    pcl_subsym::DetectionResult d = detection ();
+    pcl_subsym::Pipeline (params).computeDense (input, features, d);
+    ASSERT_EQ (d.groups.size (), 2u);
+    EXPECT_EQ (d.groups_nested, 1);
+    EXPECT_NEAR (d.groups[1].instances[0].samples (1, 0), 7.0 - 0.3, 1e-9); // the wall squares
+    int label = 0;
+    for (std::size_t gi = 0; gi < d.groups.size (); ++gi) {
+      EXPECT_EQ (d.groups[gi].id, static_cast<int> (gi));
+      for (const auto& inst : d.groups[gi].instances)
+        EXPECT_EQ (inst.label, ++label);
+    }
+    // The recesses keep their points, the bottom squares' too.
+    for (std::size_t i = 0; i < 3; ++i)
+      EXPECT_EQ (std::set<int> (d.groups[0].instances[i].dense_indices.begin (),
+                                d.groups[0].instances[i].dense_indices.end ()),
+                 w.recess_points[i]);
+  }
+  {
+    params.dense.drop_nested = false;
+    pcl_subsym::DetectionResult d = detection ();
+    pcl_subsym::Pipeline (params).computeDense (input, features, d);
+    EXPECT_EQ (d.groups.size (), 3u);
+    EXPECT_EQ (d.groups_nested, 0);
+  }
 }

@@ -262,6 +262,19 @@ extractInstanceRegions (const std::vector<Eigen::Vector3f>& positions, const std
 }
 
 } // namespace detail
+
+bool
+InstanceRegionFrame::contains (const Eigen::Vector3d& q, double margin) const
+{
+  if (!valid)
+    return false;
+  const Eigen::Vector3d r = q - centre;
+  const double t = r.dot (axis);
+  if (t < depth_min - depth_extension || t > depth_max + depth_extension)
+    return false;
+  return detail::signedDistanceToConvexPolygon (hull, Eigen::Vector2d (r.dot (u), r.dot (v))) <= margin;
+}
+
 } // namespace pcl_subsym
 
 #ifndef PCL_NO_PRECOMPILE

@@ -317,13 +317,20 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   detection.region_margin = params_.dense.margin_radii * features.neighbour_radius;
   std::vector<Eigen::Matrix3Xd> outlines;
   std::vector<DetectedInstance*> owners;
-  for (auto& g : detection.groups)
-    for (auto& inst : g.instances) {
-      outlines.push_back (instanceOutline (g, inst));
-      owners.push_back (&inst);
-    }
-  std::size_t in_regions = 0;
-  if (!outlines.empty ()) {
+  std::vector<InstanceRegionFrame> frames;
+  std::vector<pcl::PointIndices> cut;
+  auto cutRegions = [&] () {
+    outlines.clear ();
+    owners.clear ();
+    for (auto& g : detection.groups)
+      for (auto& inst : g.instances) {
+        outlines.push_back (instanceOutline (g, inst));
+        owners.push_back (&inst);
+      }
+    cut.clear ();
+    frames.clear ();
+    if (outlines.empty ())
+      return;
     InstanceRegionExtraction<pcl::PointNormal> regions;
     regions.setInputCloud (cloud);
     regions.setInputNormals (cloud);
@@ -331,21 +338,82 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     regions.setMargin (detection.region_margin);
     regions.setDepthExtensionFraction (params_.dense.depth_extension);
     regions.setNumberOfThreads (threads);
-    std::vector<pcl::PointIndices> cut;
     regions.extract (cut);
     if (cut.size () != outlines.size ())
       throw std::runtime_error ("cutting out the instances' dense regions failed");
-    for (std::size_t k = 0; k < cut.size (); ++k) {
-      owners[k]->dense_indices.assign (cut[k].indices.begin (), cut[k].indices.end ());
-      owners[k]->dense_reference.assign (cut[k].indices.size (), -1);
-      in_regions += cut[k].indices.size ();
+    frames = regions.getFrames ();
+  };
+  cutRegions ();
+
+  // Nested groups. The matching removes a group's edges before it searches the next, but
+  // not the other creases of the same objects: what is left of a repeated object after
+  // its first group (a block's top edges once its foot is matched) is repeated too, and
+  // becomes a group of pieces inside the first group's instances. Each point belongs to
+  // one instance: a group most of whose instances lie inside instances of a group found
+  // before it is a part of that pattern, and is dropped.
+  int nested = 0;
+  if (params_.dense.drop_nested && detection.groups.size () > 1) {
+    std::vector<char> drop (detection.groups.size (), 0);
+    std::vector<int> first (detection.groups.size (), 0); // index of a group's first outline
+    for (std::size_t gi = 1; gi < detection.groups.size (); ++gi)
+      first[gi] = first[gi - 1] + static_cast<int> (detection.groups[gi - 1].instances.size ());
+    for (std::size_t gi = 1; gi < detection.groups.size (); ++gi) {
+      const auto& g = detection.groups[gi];
+      std::size_t inside = 0;
+      for (std::size_t i = 0; i < g.instances.size (); ++i) {
+        const Eigen::Matrix3Xd& outline = outlines[first[gi] + i];
+        for (std::size_t hi = 0; hi < gi; ++hi) {
+          if (drop[hi])
+            continue;
+          bool found = false;
+          for (std::size_t j = 0; j < detection.groups[hi].instances.size () && !found; ++j) {
+            const InstanceRegionFrame& f = frames[first[hi] + j];
+            int finite = 0, in = 0;
+            for (Eigen::Index c = 0; c < outline.cols (); ++c)
+              if (outline.col (c).allFinite ()) {
+                ++finite;
+                in += f.contains (outline.col (c), detection.region_margin);
+              }
+            found = finite > 0 && 4 * in >= 3 * finite; // three quarters of the outline
+          }
+          if (found) {
+            ++inside;
+            break;
+          }
+        }
+      }
+      if (2 * inside >= g.instances.size ())
+        drop[gi] = 1;
     }
+    nested = static_cast<int> (std::count (drop.begin (), drop.end (), 1));
+    if (nested) {
+      std::vector<DetectedGroup> kept;
+      for (std::size_t gi = 0; gi < detection.groups.size (); ++gi)
+        if (!drop[gi])
+          kept.push_back (std::move (detection.groups[gi]));
+      detection.groups = std::move (kept);
+      int label = 0;
+      for (std::size_t gi = 0; gi < detection.groups.size (); ++gi) {
+        detection.groups[gi].id = static_cast<int> (gi);
+        for (auto& inst : detection.groups[gi].instances)
+          inst.label = ++label;
+      }
+      detection.groups_nested = nested;
+      cutRegions ();
+    }
+  }
+  std::size_t in_regions = 0;
+  for (std::size_t k = 0; k < cut.size (); ++k) {
+    owners[k]->dense_indices.assign (cut[k].indices.begin (), cut[k].indices.end ());
+    owners[k]->dense_reference.assign (cut[k].indices.size (), -1);
+    in_regions += cut[k].indices.size ();
   }
   timings_.emplace_back ("regions", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
     msg << in_regions << " points in " << outlines.size () << " instance regions (margin " << detection.region_margin
-        << "), " << seconds (timings_.back ().second);
+        << ")" << (nested ? ", " + std::to_string (nested) + " nested groups dropped" : "") << ", "
+        << seconds (timings_.back ().second);
     report ("regions", msg.str ());
   }
 

@@ -177,6 +177,9 @@ table ()
             "boundary constraints = the crease samples as the discrete model reconstructs them, snapped onto the "
             "instance's crease lines (false = raw samples)",
             [] (Parameters& p) -> bool& { return p.dense.model_boundary; }),
+      make ("dense", "drop_nested", K::Bool, 0, 1,
+            "drop a group most of whose instances lie inside instances of a group found before it",
+            [] (Parameters& p) -> bool& { return p.dense.drop_nested; }),
       make ("dense", "iterations", K::Int, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0",
             [] (Parameters& p) -> int& { return p.dense.iterations; }),
       make ("dense", "truncation_radii", K::Double, 0, 1000,

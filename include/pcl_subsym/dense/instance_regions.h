@@ -41,6 +41,12 @@ struct InstanceRegionFrame
   /** \brief False when the outline was unusable (fewer than 3 finite points, or all on
     * a line in the projection); the region is then empty. */
   bool valid = false;
+
+  /** \brief True when q lies in the region's prism: its projection within margin of the
+    * hull (inside, or outside by at most margin) and its height within the depth range
+    * extended by depth_extension. Always false for an invalid frame. */
+  bool
+  contains (const Eigen::Vector3d& q, double margin) const;
 };
 
 namespace detail

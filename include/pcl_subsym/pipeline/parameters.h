@@ -234,6 +234,10 @@ struct Parameters
       * instances share and drops each one's sampling noise (where its nodes and crease
       * points happened to fall), which would otherwise stay in the dense map. */
     bool model_boundary = true;
+    /** \brief Drop a group when at least half its instances each have three quarters of
+      * their outline inside an instance of a group found before it (the rest of a
+      * repeated object once its first group is matched: a part of that pattern). */
+    bool drop_nested = true;
     /** \brief Outer iterations of the TPS warp (the first with λ_d = 0). */
     int iterations = 6;
     /** \brief Data-term truncation of the TPS warp, in crease-graph radii; 0 = the

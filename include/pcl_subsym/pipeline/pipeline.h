@@ -164,6 +164,9 @@ struct DetectionResult
   /** \brief Graph-matching groups dropped for fewer than 2 complete instances with
     * finite samples. */
   int groups_dropped = 0;
+  /** \brief Groups dropped by computeDense as parts of an earlier group's pattern (most
+    * of their instances inside that group's instances; dense.drop_nested). */
+  int groups_nested = 0;
   /** \brief Absolute values in force: refinement truncation distance, labelling radius. */
   double truncation_distance = 0.0;
   /** \brief True once Pipeline::computeDense has run on this result; the prism margin it
