@@ -266,7 +266,7 @@ TEST (Detection, CleanFacadeScoresAgainstTheTruth)
 {
   // Every window found (IoU ≥ 0.5) and nothing else; the regions' IoU with the windows
   // (measured 0.94: the prism's margin takes a ring of wall around each rim) and the
-  // dense correspondence error (measured median 0.77 %, p90 1.8 % of a window's
+  // dense correspondence error (measured median 0.65 %, p90 1.8 % of a window's
   // diagonal) as floors. Before the samples along a window's outline followed its
   // turning (the spring points of the arch) and the warps' boundary constraints came
   // from the discrete model, this was 2.1 % and 6.9 %.
@@ -333,7 +333,7 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
   std::cout << "[ detection ] u v w error against the template correspondence: median " << overall
             << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's "
             << worst_ratio << std::endl;
-  // Measured 0.0087 and 0.017 (window diagonals 2.4–3.6), about evenly over glass and
+  // Measured 0.0082 and 0.015 (window diagonals 2.4–3.6), about evenly over glass and
   // reveals, straight parts and arches (0.007–0.012). The template maps the straight
   // part and the arch separately, scaled by (w, h_s) and by w alone; with the outline's
   // samples placed by arc length alone (the paper) the spring points did not correspond

@@ -596,7 +596,7 @@ TEST (ChainAlignment, ArchedOutlinesCorrespondByTheirTurning)
   };
   // The sides' lower part is within the end margin (no turning there: arc length, which
   // the stretch term keeps uniform); the rest follows the turning to within a
-  // hundredth of the outline (the map's resolution is 1/384 of it).
+  // hundredth of the outline (the map's resolution is 1/512 of it).
   for (const double y : {0.4, 0.6, 0.8, 1.0})
     check (y, false, 0.05);
   for (const double phi : {0.4, 0.8, 1.2, 1.6, 2.0, 2.4, 2.8})

@@ -267,38 +267,31 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   tree.setInputCloud (landed);
   inst.dense_uvw.assign (inst.dense_indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
   // Every instance point's reference point, between the reference's samples (snapping to
-  // the nearest warped sample would add half a sample spacing of error): the inverse of
-  // the warp near it is fitted as an affine map over its nearest warped samples,
-  // r ≈ r̄ + M (x − f̄), M = R Fᵀ (F Fᵀ + ε I)⁻¹ (F, R: the samples' warped and reference
-  // positions about their means). ε (a tenth of the neighbourhood's spread, squared)
-  // keeps M finite across the surface's normal, where the samples do not spread: an
-  // offset off the warped surface does not move r off the reference surface.
-  constexpr int k = 8;
-  pcl::Indices nn (k);
-  std::vector<float> d2 (k);
+  // the nearest warped sample would add half a sample spacing of error): one Newton step
+  // of inverting the warp from the nearest warped sample r, r + J(r)⁻¹ (x − f(r)), the
+  // step kept in the reference surface's tangent plane at r (an offset off the warped
+  // surface, noise, does not move the point off the reference surface).
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  inst.dense_uvw.assign (inst.dense_indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
   for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
     const auto& q = cloud[inst.dense_indices[j]];
-    const int found = tree.nearestKSearch (q, k, nn, d2);
-    if (found < 1)
+    if (tree.nearestKSearch (q, 1, nn, d2) != 1)
       continue;
     inst.dense_reference[j] = ref.dense_indices[nn[0]];
-    Eigen::Vector3d fm = Eigen::Vector3d::Zero (), rm = Eigen::Vector3d::Zero ();
-    for (int i = 0; i < found; ++i) {
-      fm += (*landed)[nn[i]].getVector3fMap ().cast<double> ();
-      rm += (*source)[nn[i]].getVector3fMap ().cast<double> ();
+    const auto& r = (*source)[nn[0]];
+    const Eigen::Vector3d r0 = r.getVector3fMap ().cast<double> ();
+    const Eigen::Matrix3d J = warper.warpJacobian (r0);
+    Eigen::Vector3d step = Eigen::Vector3d::Zero ();
+    if (J.allFinite () && std::abs (J.determinant ()) > 1e-12) {
+      step = J.inverse () * (q.getVector3fMap ().cast<double> () - (*landed)[nn[0]].getVector3fMap ().cast<double> ());
+      const Eigen::Vector3d n = r.getNormalVector3fMap ().cast<double> ();
+      if (n.allFinite () && n.squaredNorm () > 0.0)
+        step -= step.dot (n) / n.squaredNorm () * n;
+      if (!step.allFinite ())
+        step.setZero ();
     }
-    fm /= found;
-    rm /= found;
-    Eigen::Matrix3d FF = Eigen::Matrix3d::Zero (), RF = Eigen::Matrix3d::Zero ();
-    for (int i = 0; i < found; ++i) {
-      const Eigen::Vector3d f = (*landed)[nn[i]].getVector3fMap ().cast<double> () - fm;
-      const Eigen::Vector3d r = (*source)[nn[i]].getVector3fMap ().cast<double> () - rm;
-      FF += f * f.transpose ();
-      RF += r * f.transpose ();
-    }
-    const double eps = 0.01 * FF.trace () / 3.0 + 1e-30;
-    const Eigen::Matrix3d M = RF * (FF + eps * Eigen::Matrix3d::Identity ()).inverse ();
-    inst.dense_uvw[j] = (rm + M * (q.getVector3fMap ().cast<double> () - fm)).cast<float> ();
+    inst.dense_uvw[j] = (r0 + step).cast<float> ();
   }
   return true;
 }

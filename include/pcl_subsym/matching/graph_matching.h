@@ -408,7 +408,7 @@ struct TurningAlignment
   /** \brief Samples of the source chain the map is computed at (the target chain gets
     * resolution times as many, so the map's resolution is 1/((source_samples - 1) ·
     * resolution) of the target's length). */
-  int source_samples = 97;
+  int source_samples = 65;
   int resolution = 8;
   /** \brief Tangents are chords over ± this fraction of the chain's length. */
   double smoothing = 0.03;

@@ -97,9 +97,9 @@ struct DetectedInstance
     * to (the reference's own index for the reference; -1 where no warp exists). */
   std::vector<int> dense_reference;
   /** \brief Per dense point: the point of the reference instance it corresponds to
-    * (analysis frame), between the reference's points: the warp inverted locally by an
-    * affine fit over the nearest warped reference points (the reference's own positions
-    * for the reference; NaN where no warp exists). */
+    * (analysis frame), between the reference's points: from the nearest warped reference
+    * point, one Newton step of inverting the warp, in the reference's tangent plane (the
+    * reference's own positions for the reference; NaN where no warp exists). */
   std::vector<Eigen::Vector3f> dense_uvw;
   /** \brief The warp of the reference onto this instance (not for the reference):
     * boundary RMS (absolute), data RMS (absolute), fraction of warped reference points with
