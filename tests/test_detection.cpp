@@ -262,6 +262,14 @@ TEST (Detection, CleanFacadeAt100kOneGroupOfAllWindows)
     expectOneGroupOfAllWindows (*runScene ("facade", 100000, 0.0, seed), "facade 100k seed " + std::to_string (seed));
 }
 
+// At 400k points the reveal corners measure about the bridge length: with a fixed
+// threshold some windows' corners were contracted and others' kept, and the windows fell
+// into groups of 12 and 3. The threshold in force sits in a gap of the bridges' lengths.
+TEST (Detection, CleanFacadeAt400kOneGroupOfAllWindows)
+{
+  expectOneGroupOfAllWindows (*runScene ("facade", 400000, 0.0, 1), "facade 400k seed 1");
+}
+
 TEST (Detection, CleanFacadeScoresAgainstTheTruth)
 {
   // Every window found (IoU ≥ 0.5) and nothing else; the regions' IoU with the windows

@@ -547,6 +547,42 @@ TEST (FeatureGraph, ShortEdgeBetweenCrossingsIsContracted)
     EXPECT_NEAR (e.length, std::sqrt (2.0f), 0.05f);
 }
 
+TEST (FeatureGraph, BridgesOfOneLengthAreAllContractedOrAllKept)
+{
+  // Six H shapes (two 1-long ridges joined in the middle by a bridge) with bridges of
+  // 0.1, 0.38, 0.39, 0.41, 0.42 and 0.8 against a bridge length of 0.4. The four near
+  // 0.4 are one repeated structure: a threshold among them would contract two and keep
+  // two; the threshold in force moves into the widest gap of the lengths within √2 of
+  // 0.4, so the four go together. 0.1 is always contracted, 0.8 never.
+  Sketch sk;
+  const std::vector<float> bridges{0.1f, 0.38f, 0.39f, 0.41f, 0.42f, 0.8f};
+  for (std::size_t i = 0; i < bridges.size (); ++i) {
+    const float x = 3.0f * static_cast<float> (i), b = bridges[i];
+    sk.add ({{x, -0.5f, 0}, {x, 0, 0}, {x, 0.5f, 0}}, 1, static_cast<int> (i));
+    sk.add ({{x + b, -0.5f, 0}, {x + b, 0, 0}, {x + b, 0.5f, 0}}, 1, static_cast<int> (i));
+    sk.add ({{x, 0, 0}, {x + b, 0, 0}}, 1, static_cast<int> (i));
+  }
+  FeatureGraphExtraction fge;
+  fge.setInputSkeleton (sk.build (kStep, kRadius));
+  fge.setBridgeLength (0.4f);
+  FeatureGraph g;
+  ASSERT_TRUE (fge.compute (g));
+  expectConsistent (g);
+  // Per H: contracted = one node of degree 4 near its middle.
+  std::vector<int> contracted (bridges.size (), 0);
+  for (const auto& n : g.nodes)
+    if (n.degree == 4)
+      ++contracted[static_cast<std::size_t> (std::lround (n.position.x () / 3.0f))];
+  EXPECT_EQ (contracted[0], 1);
+  EXPECT_EQ (contracted[5], 0);
+  for (std::size_t i = 2; i <= 4; ++i)
+    EXPECT_EQ (contracted[i], contracted[1]) << "bridge " << bridges[i] << " against " << bridges[1];
+  const float used = fge.getUsedBridgeLength ();
+  EXPECT_TRUE (used < 0.37f || used > 0.43f) << used;
+  EXPECT_GT (used, 0.4f / std::sqrt (2.0f));
+  EXPECT_LT (used, 0.4f * std::sqrt (2.0f));
+}
+
 TEST (FeatureGraph, RidgeAndValleyMeetAtANode)
 {
   // End to end: a degree-2 node that is not dissolved, because the kinds differ.

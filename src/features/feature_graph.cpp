@@ -546,6 +546,34 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
                       [&] (int x, int y) { return edges[x].length < edges[y].length; });
     return (order);
   };
+  // The bridge length in force: the contraction length moved into the widest gap of the
+  // bridge candidates' lengths within a factor √2 of it. A repeated structure's bridges
+  // (a window's reveal corners) have nearly one length; a threshold that falls among
+  // them contracts some instances' bridges and not others', and the instances' graphs
+  // no longer match. Set once, when the first contraction pass starts.
+  float bridge_threshold = 0.0f;
+  auto bridgeGap = [&] () {
+    if (!(contract_length > 0.0f))
+      return contract_length;
+    const float lo = contract_length / std::sqrt (2.0f), hi = contract_length * std::sqrt (2.0f);
+    std::vector<float> lengths{lo, hi};
+    for (const auto& edge : edges)
+      if (edge.alive && edge.a != edge.b && degree[edge.a] >= 2 && degree[edge.b] >= 2 && edge.length > lo &&
+          edge.length < hi)
+        lengths.push_back (edge.length);
+    if (lengths.size () == 2)
+      return contract_length;
+    std::sort (lengths.begin (), lengths.end ());
+    float best = contract_length, widest = -1.0f;
+    for (std::size_t k = 1; k < lengths.size (); ++k) {
+      const float gap = std::log (lengths[k] / lengths[k - 1]);
+      if (gap > widest) {
+        widest = gap;
+        best = std::sqrt (lengths[k] * lengths[k - 1]);
+      }
+    }
+    return best;
+  };
   auto prune = [&] () {
   bool changed = true;
   for (int round = 0; changed && round < 10000; ++round)
@@ -644,10 +672,12 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     // (e) contract short edges between two nodes that are not free ends (crossings, and
     //     the degree-2 nodes where a ridge meets a valley).
     recount ();
+    if (!(bridge_threshold > 0.0f))
+      bridge_threshold = bridgeGap ();
     for (const int e : byLength ())
     {
       WorkEdge& edge = edges[e];
-      if (!edge.alive || edge.length >= contract_length || edge.a == edge.b)
+      if (!edge.alive || edge.length >= bridge_threshold || edge.a == edge.b)
         continue;
       if (degree[edge.a] < 2 || degree[edge.b] < 2)
         continue;
@@ -684,6 +714,8 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
   recount ();
   };
   prune ();
+  if (bridge_threshold > 0.0f)
+    used_bridge_length_ = bridge_threshold;
 
   // 3b. Corners: a crease line that turns by more than the corner angle within the corner
   //     reach gets a node there. Below the curvature resolution the short crease that

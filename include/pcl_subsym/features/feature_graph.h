@@ -290,7 +290,10 @@ public:
     * the crossing clusters' centroids, such a crease is up to ~R shorter than it is, so
     * the default is 3 R, not 2 R (at 2 R the facade's 0.3-deep reveal corners measure
     * 1.85 R-2.3 R at 300k points and half of them survive). Negative = the minimum edge
-    * length only. */
+    * length only. The length in force (getUsedBridgeLength) is this moved into the widest
+    * gap of the candidate bridges' lengths within a factor √2 of it: a repeated
+    * structure's bridges have nearly one length, and a threshold among them would
+    * contract some copies' bridges and not others'. */
   void setBridgeLength (float length) { bridge_length_ = length; }
   float getBridgeLength () const { return bridge_length_; }
 
