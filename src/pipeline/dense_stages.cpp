@@ -63,14 +63,15 @@ positions (const pcl::PointCloud<pcl::PointNormal>& cloud)
   return x;
 }
 
-/** Closest point to y on a polyline. */
+/** Closest point to y on a polyline (of Eigen::Vector3d or Eigen::Vector3f points). */
+template <typename Point>
 Eigen::Vector3d
-closestOnPolyline (const std::vector<Eigen::Vector3d>& line, const Eigen::Vector3d& y, double* distance = nullptr)
+closestOnPolyline (const std::vector<Point>& line, const Eigen::Vector3d& y, double* distance = nullptr)
 {
-  Eigen::Vector3d best = line.front ();
+  Eigen::Vector3d best = line.front ().template cast<double> ();
   double best_d2 = (y - best).squaredNorm ();
   for (std::size_t k = 1; k < line.size (); ++k) {
-    const Eigen::Vector3d a = line[k - 1], ab = line[k] - a;
+    const Eigen::Vector3d a = line[k - 1].template cast<double> (), ab = line[k].template cast<double> () - a;
     const double len2 = ab.squaredNorm ();
     const double t = len2 > 0.0 ? std::clamp ((y - a).dot (ab) / len2, 0.0, 1.0) : 0.0;
     const Eigen::Vector3d q = a + t * ab;
@@ -149,19 +150,13 @@ nearestOnEdges (const FeatureGraph& graph, const std::vector<int>& edges, const 
   double best = std::numeric_limits<double>::infinity ();
   Eigen::Vector3d arg = q;
   for (const int e : edges) {
-    if (e < 0 || e >= static_cast<int> (graph.edges.size ()))
+    if (e < 0 || e >= static_cast<int> (graph.edges.size ()) || graph.edges[e].polyline.empty ())
       continue;
-    const auto& pl = graph.edges[e].polyline;
-    for (std::size_t k = 1; k < pl.size (); ++k) {
-      const Eigen::Vector3d a = pl[k - 1].cast<double> (), ab = pl[k].cast<double> () - a;
-      const double l2 = ab.squaredNorm ();
-      const double t = l2 > 0.0 ? std::clamp ((q - a).dot (ab) / l2, 0.0, 1.0) : 0.0;
-      const Eigen::Vector3d z = a + t * ab;
-      const double d2 = (z - q).squaredNorm ();
-      if (d2 < best) {
-        best = d2;
-        arg = z;
-      }
+    double d = 0.0;
+    const Eigen::Vector3d z = closestOnPolyline (graph.edges[e].polyline, q, &d);
+    if (d < best) {
+      best = d;
+      arg = z;
     }
   }
   return arg;
