@@ -543,9 +543,9 @@ namespace
   * of the crease points. */
 int
 addArchedOutline (GraphBuilder& b, float r, float hs, const Eigen::Affine3f& F, float step, float jitter,
-                  std::uint64_t seed)
+                  std::uint64_t seed, float tail = 0.0f, bool backwards = false)
 {
-  std::vector<Eigen::Vector3f> pts = segmentPoints ({r, 0.0f, 0.0f}, {r, hs, 0.0f}, F, step);
+  std::vector<Eigen::Vector3f> pts = segmentPoints ({r, -tail, 0.0f}, {r, hs, 0.0f}, F, step);
   pts.push_back (F * Eigen::Vector3f (r, hs, 0.0f));
   for (const auto& p : arcPoints ({0.0f, hs, 0.0f}, r, 0.0f, static_cast<float> (kGraphPi), F, step))
     pts.push_back (p);
@@ -556,8 +556,13 @@ addArchedOutline (GraphBuilder& b, float r, float hs, const Eigen::Affine3f& F, 
   for (auto& p : pts)
     p += jitter * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5), static_cast<float> (rng.uniform () - 0.5),
                                    static_cast<float> (rng.uniform () - 0.5));
-  const int a = b.addNode (F * Eigen::Vector3f (r, 0.0f, 0.0f));
+  const int a = b.addNode (F * Eigen::Vector3f (r, -tail, 0.0f));
   const int c = b.addNode (F * Eigen::Vector3f (-r, 0.0f, 0.0f));
+  if (backwards)
+  {
+    std::reverse (pts.begin (), pts.end ());
+    return (b.addEdge (c, a, 1, 1.0f / r, pts));
+  }
   return (b.addEdge (a, c, 1, 1.0f / r, pts));
 }
 
@@ -622,6 +627,31 @@ TEST (ChainAlignment, ArchedOutlinesCorrespondByTheirTurning)
     EXPECT_NEAR (same (x), x, 0.006) << x;
 }
 
+TEST (ChainAlignment, ClosedLoopsOfSimilarShapeKeepArcLength)
+{
+  // Two jittered circles (self-loops through one node), radii 0.5 and 0.8: similar
+  // copies, so the map is arc length. The angle reference of a closed chain is the
+  // tangent at its node (its end-to-end chord is only rounding noise).
+  GraphBuilder b;
+  std::vector<int> loops;
+  for (const float r : {0.5f, 0.8f})
+  {
+    const Eigen::Affine3f F (Eigen::Translation3f (3.0f * r, 0.0f, 0.0f));
+    std::vector<Eigen::Vector3f> pts =
+        arcPoints ({0.0f, 0.0f, 0.0f}, r, 0.0f, static_cast<float> (2.0 * kGraphPi), F, 0.01f);
+    GraphRng rng (static_cast<std::uint64_t> (10.0f * r));
+    for (auto& p : pts)
+      p += 0.002f * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5), static_cast<float> (rng.uniform () - 0.5),
+                                     static_cast<float> (rng.uniform () - 0.5));
+    const int n = b.addNode (F * Eigen::Vector3f (r, 0.0f, 0.0f));
+    loops.push_back (b.addEdge (n, n, 1, 1.0f / r, pts));
+  }
+  b.finish ();
+  const ChainParameterMap m = alignChainsByTurning (b.graph, {{loops[0], false}}, {{loops[1], false}});
+  for (double x = 0.05; x < 1.0; x += 0.05)
+    EXPECT_NEAR (m (x), x, 0.01) << x;
+}
+
 TEST (ChainAlignment, StraightAndReversedChains)
 {
   GraphBuilder b;
@@ -633,17 +663,27 @@ TEST (ChainAlignment, StraightAndReversedChains)
   b.finish ();
   // Straight chains keep arc length.
   EXPECT_TRUE (alignChainsByTurning (b.graph, {{line0, false}}, {{line1, false}}).source.empty ());
-  // A reversed target chain: walked from its far end, the outline maps as it does forwards.
+  // A target edge stored the other way round (from its far end), walked reversed: the
+  // same geometry in the same direction, the same map. The outlines are asymmetric (a
+  // straight tail below one side), so walking it the wrong way would change the map.
   GraphBuilder c;
-  const int a0 = addArchedOutline (c, 0.5f, 1.0f, I, 0.01f, 0.0f, 1);
-  const int a1 = addArchedOutline (c, 0.6f, 1.8f, Eigen::Affine3f (Eigen::Translation3f (3, 0, 0)), 0.01f, 0.0f, 2);
+  const Eigen::Affine3f F (Eigen::Translation3f (3, 0, 0));
+  const int a0 = addArchedOutline (c, 0.5f, 1.0f, I, 0.01f, 0.0f, 1, 0.3f);
+  const int a1 = addArchedOutline (c, 0.6f, 1.8f, F, 0.01f, 0.0f, 2, 0.6f);
+  const int a2 = addArchedOutline (c, 0.6f, 1.8f, F, 0.01f, 0.0f, 2, 0.6f, true);
   c.finish ();
   const ChainParameterMap fwd = alignChainsByTurning (c.graph, {{a0, false}}, {{a1, false}});
-  const ChainParameterMap rev = alignChainsByTurning (c.graph, {{a0, true}}, {{a1, true}});
+  const ChainParameterMap rev = alignChainsByTurning (c.graph, {{a0, false}}, {{a2, true}});
+  const ChainParameterMap wrong = alignChainsByTurning (c.graph, {{a0, false}}, {{a2, false}});
   ASSERT_FALSE (fwd.source.empty ());
   ASSERT_FALSE (rev.source.empty ());
+  double differs = 0.0;
   for (double x = 0.1; x < 0.95; x += 0.1)
-    EXPECT_NEAR (rev (1.0 - x), 1.0 - fwd (x), 0.01) << x; // the outline is mirror-symmetric
+  {
+    EXPECT_NEAR (rev (x), fwd (x), 0.004) << x;
+    differs = std::max (differs, std::abs (wrong (x) - fwd (x)));
+  }
+  EXPECT_GT (differs, 0.02); // the check can fail
 }
 
 TEST (GraphMatching, NodeCorrespondences)

@@ -555,7 +555,9 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
   auto bridgeGap = [&] () {
     if (!(contract_length > 0.0f))
       return contract_length;
-    const float lo = contract_length / std::sqrt (2.0f), hi = contract_length * std::sqrt (2.0f);
+    const float lo = std::max (min_length, contract_length / std::sqrt (2.0f)), hi = contract_length * std::sqrt (2.0f);
+    if (!(hi > lo))
+      return contract_length;
     std::vector<float> lengths{lo, hi};
     for (const auto& edge : edges)
       if (edge.alive && edge.a != edge.b && degree[edge.a] >= 2 && degree[edge.b] >= 2 && edge.length > lo &&

@@ -1772,7 +1772,8 @@ chainParameter (const FeatureGraph& g, const std::vector<OrientedEdge>& chain,
 /** \brief The turning function of a chain: at n points of uniform normalised arc length,
   * the angle of the tangent (the chord over ±half samples, a light smoothing of crease
   * noise) against the chain's end-to-end chord, measured in the chain's least-squares
-  * plane, its normal oriented so that the chain turns counter-clockwise on the whole.
+  * plane (for a closed chain: against the tangent at its node), its normal oriented so
+  * that the chain turns counter-clockwise on the whole.
   * Near the ends (2·half samples, at least end_margin of length, at most a quarter of
   * the chain), where crease polylines hook into their nodes' corners, the angle is held
   * at its value just inside. Sets *net to the net turning
@@ -1791,10 +1792,24 @@ chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int
     cov += (x - mean) * (x - mean).transpose ();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
   Eigen::Vector3d normal = es.eigenvectors ().col (0);
+  double length = 0.0;
+  for (int i = 1; i < n; ++i)
+    length += (p[i] - p[i - 1]).norm ();
+  int margin = 2 * half;
+  if (length > 0.0)
+    margin = std::max (margin, static_cast<int> (std::ceil (std::min (0.25, end_margin / length) * (n - 1))));
+  margin = std::min (margin, (n - 1) / 4);
+  const int lo = margin, hi = n - 1 - margin;
+  // The reference direction: the end-to-end chord; for a closed chain (a loop through
+  // one node, or ends closer than a thousandth of the length) the chord across the node
+  // between the two ends of the ignored margins, i.e. the tangent at the node.
+  const auto& first = g.edges[chain.front ().edge];
+  const auto& last = g.edges[chain.back ().edge];
+  const int start = chain.front ().reversed ? first.target : first.source;
+  const int end = chain.back ().reversed ? last.source : last.target;
   Eigen::Vector3d ex = p.back () - p.front ();
-  ex -= ex.dot (normal) * normal;
-  if (!(ex.norm () > 0.0)) // closed chain: the first tangent instead
-    ex = p[std::min (n - 1, 2 * half + 1)] - p[0];
+  if (start == end || !(ex.norm () > 1e-3 * length))
+    ex = p[lo] - p[hi];
   ex -= ex.dot (normal) * normal;
   std::vector<double> theta (n, 0.0);
   if (!(ex.norm () > 0.0))
@@ -1803,14 +1818,6 @@ chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int
     return (theta);
   }
   ex.normalize ();
-  double length = 0.0;
-  for (int i = 1; i < n; ++i)
-    length += (p[i] - p[i - 1]).norm ();
-  int margin = 2 * half;
-  if (length > 0.0)
-    margin = std::max (margin, static_cast<int> (std::ceil (end_margin / length * (n - 1))));
-  margin = std::min (margin, (n - 1) / 4);
-  const int lo = margin, hi = n - 1 - margin;
   double previous = 0.0;
   for (int i = lo; i <= hi; ++i)
   {

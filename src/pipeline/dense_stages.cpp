@@ -189,7 +189,9 @@ modelBoundary (const DetectedGroup& g, const FeatureGraph& graph, const Detected
   * constraints from the sample columns both have (modelBoundary unless
   * dense.model_boundary is off; slid along the instance's matched
   * crease edges, see SlidingTargets), then the annealed thin-plate warp; every point of
-  * the instance then corresponds to the reference point whose warp lands nearest to it.
+  * the instance then corresponds to the reference point whose warp lands nearest to it
+  * (dense_reference) and, between the reference's points, to that point moved by one
+  * Newton step of inverting the warp (dense_uvw).
   * Fills the instance's dense_reference and warp figures and the warped reference shape.
   * \return false when the warp failed (the instance keeps no correspondences). */
 bool
@@ -268,7 +270,6 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   // surface, noise, does not move the point off the reference surface).
   pcl::Indices nn (1);
   std::vector<float> d2 (1);
-  inst.dense_uvw.assign (inst.dense_indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
   for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
     const auto& q = cloud[inst.dense_indices[j]];
     if (tree.nearestKSearch (q, 1, nn, d2) != 1)
@@ -277,13 +278,17 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
     const auto& r = (*source)[nn[0]];
     const Eigen::Vector3d r0 = r.getVector3fMap ().cast<double> ();
     const Eigen::Matrix3d J = warper.warpJacobian (r0);
+    // A folded (det ≤ 0) or nearly singular warp, or a step much longer than the
+    // residual it corrects (a stretch beyond the ×3 the matching allows), keeps r.
     Eigen::Vector3d step = Eigen::Vector3d::Zero ();
-    if (J.allFinite () && std::abs (J.determinant ()) > 1e-12) {
-      step = J.inverse () * (q.getVector3fMap ().cast<double> () - (*landed)[nn[0]].getVector3fMap ().cast<double> ());
+    const Eigen::Vector3d residual =
+        q.getVector3fMap ().cast<double> () - (*landed)[nn[0]].getVector3fMap ().cast<double> ();
+    if (J.allFinite () && J.determinant () > 1e-3 * std::pow (J.norm () / std::sqrt (3.0), 3)) {
+      step = J.inverse () * residual;
       const Eigen::Vector3d n = r.getNormalVector3fMap ().cast<double> ();
       if (n.allFinite () && n.squaredNorm () > 0.0)
         step -= step.dot (n) / n.squaredNorm () * n;
-      if (!step.allFinite ())
+      if (!step.allFinite () || step.norm () > 3.0 * residual.norm ())
         step.setZero ();
     }
     inst.dense_uvw[j] = (r0 + step).cast<float> ();
@@ -337,8 +342,11 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   // not the other creases of the same objects: what is left of a repeated object after
   // its first group (a block's top edges once its foot is matched) is repeated too, and
   // becomes a group of pieces inside the first group's instances. Each point belongs to
-  // one instance: a group most of whose instances lie inside instances of a group found
-  // before it is a part of that pattern, and is dropped.
+  // one instance: a group at least half of whose instances lie inside instances of a
+  // group found before it is a part of that pattern, and is dropped whole (its other
+  // instances are taken to be the same part of objects the earlier group missed; a
+  // genuine pattern half of whose copies sit inside larger repeated objects, windows
+  // inside balconies, is lost with it).
   int nested = 0;
   if (params_.dense.drop_nested && detection.groups.size () > 1) {
     std::vector<char> drop (detection.groups.size (), 0);
@@ -394,6 +402,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   for (std::size_t k = 0; k < cut.size (); ++k) {
     owners[k]->dense_indices.assign (cut[k].indices.begin (), cut[k].indices.end ());
     owners[k]->dense_reference.assign (cut[k].indices.size (), -1);
+    owners[k]->dense_uvw.assign (cut[k].indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
     in_regions += cut[k].indices.size ();
   }
   timings_.emplace_back ("regions", clock.toc () / 1000.0);
