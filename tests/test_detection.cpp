@@ -469,15 +469,16 @@ TEST (Detection, KeyboardGroupOfKeys)
   EXPECT_LT (keys->all_eigenvalues[2], 0.01 * keys->all_eigenvalues[0]);
 
   // Against the truth: 61 of 62 found, nothing else (measured F1 0.992); the dense
-  // correspondences follow the keys' template (measured median 0.95 %, p90 2.3 % of a
-  // key's diagonal; 1.07 % with the graph match's source as the reference instead of the
-  // instance nearest to the mean). Before the dense stages preferred the least-turning of the equally
-  // good symmetric matches, a key's half and quarter turns made this 44 %.
+  // correspondences follow the keys' template (measured median 0, p90 2.0 % of a key's
+  // diagonal: most points' nearest in u v w is their true correspondent; median 0.95 %,
+  // p90 2.3 % while u v w snapped to the nearest reference point). Before the dense
+  // stages preferred the least-turning of the equally good symmetric matches, a key's
+  // half and quarter turns made this 44 %.
   const auto s = scoreRun (*r);
   EXPECT_EQ (s.true_positives, 61);
   EXPECT_EQ (s.predicted_instances, 61);
-  EXPECT_LT (s.median_correspondence_error, 0.011);
-  EXPECT_LT (s.p90_correspondence_error, 0.03);
+  EXPECT_LT (s.median_correspondence_error, 0.005);
+  EXPECT_LT (s.p90_correspondence_error, 0.025);
 }
 
 // ====================================================================== the tool
