@@ -8,6 +8,7 @@
  */
 #include "tool_common.h"
 
+#include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/json.h>
 
@@ -86,27 +87,7 @@ struct Scene
 float
 fieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i)
 {
-  const std::uint8_t* p = blob.data.data () + i * blob.point_step + f.offset;
-  switch (f.datatype) {
-  case pcl::PCLPointField::INT8: return static_cast<float> (*reinterpret_cast<const std::int8_t*> (p));
-  case pcl::PCLPointField::UINT8: return static_cast<float> (*p);
-  case pcl::PCLPointField::INT16: return static_cast<float> (*reinterpret_cast<const std::int16_t*> (p));
-  case pcl::PCLPointField::UINT16: return static_cast<float> (*reinterpret_cast<const std::uint16_t*> (p));
-  case pcl::PCLPointField::INT32: return static_cast<float> (*reinterpret_cast<const std::int32_t*> (p));
-  case pcl::PCLPointField::UINT32: return static_cast<float> (*reinterpret_cast<const std::uint32_t*> (p));
-  case pcl::PCLPointField::FLOAT32: return *reinterpret_cast<const float*> (p);
-  case pcl::PCLPointField::FLOAT64: return static_cast<float> (*reinterpret_cast<const double*> (p));
-  default: return std::numeric_limits<float>::quiet_NaN ();
-  }
-}
-
-const pcl::PCLPointField*
-findField (const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  for (const auto& f : blob.fields)
-    if (f.name == name)
-      return &f;
-  return nullptr;
+  return static_cast<float> (blobFieldValue (blob, f, i));
 }
 
 Scene
@@ -129,17 +110,17 @@ loadScene (const std::string& path, const std::string& colour_by)
     throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd or .ply)");
   if (rc < 0)
     throw InputError (path, "unreadable point cloud file");
-  const auto *fx = findField (blob, "x"), *fy = findField (blob, "y"), *fz = findField (blob, "z");
+  const auto *fx = blobField (blob, "x"), *fy = blobField (blob, "y"), *fz = blobField (blob, "z");
   if (!fx || !fy || !fz)
     throw InputError (path, "the file has no x, y, z point fields");
-  const auto *nx = findField (blob, "normal_x"), *ny = findField (blob, "normal_y"),
-             *nz = findField (blob, "normal_z");
+  const auto *nx = blobField (blob, "normal_x"), *ny = blobField (blob, "normal_y"),
+             *nz = blobField (blob, "normal_z");
 
   const pcl::PCLPointField* cf = nullptr;
   std::string mode = colour_by;
   if (mode == "auto") {
     for (const char* name : {"label", "instance", "kind", "kmax", "rgb", "rgba"})
-      if (findField (blob, name)) {
+      if (blobField (blob, name)) {
         mode = name;
         break;
       }
@@ -148,15 +129,15 @@ loadScene (const std::string& path, const std::string& colour_by)
   }
   const pcl::PCLPointField *fu = nullptr, *fv = nullptr, *fw = nullptr, *fg = nullptr;
   if (mode == "texture") {
-    fu = findField (blob, "u");
-    fv = findField (blob, "v");
-    fw = findField (blob, "w");
-    fg = findField (blob, "group");
+    fu = blobField (blob, "u");
+    fv = blobField (blob, "v");
+    fw = blobField (blob, "w");
+    fg = blobField (blob, "group");
     if (!fu || !fv || !fw || !fg)
       throw tools::UsageError ("--color-by texture: " + path + " has no u v w and group fields (a labels.pcd)");
   }
   else if (mode != "shade" && mode != "height") {
-    cf = findField (blob, mode);
+    cf = blobField (blob, mode);
     if (!cf)
       throw tools::UsageError ("--color-by " + mode + ": " + path + " has no field '" + mode + "'");
   }

@@ -459,6 +459,13 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, c
 
 namespace
 {
+
+std::size_t
+rowStep (const pcl::PCLPointCloud2& blob)
+{
+  return blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
+}
+
 /** What a file holds before the analysis cloud is built: positions in double, normals
   * if the file has them, the grid shape and sensor origin. */
 struct RawPoints
@@ -560,46 +567,12 @@ readXyzText (const std::string& path, RawPoints& raw)
   raw.height = 1;
 }
 
-std::size_t
-rowStep (const pcl::PCLPointCloud2& blob)
-{
-  return blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
-}
-
-/** Field f (its first element) of point i as double, whatever its type. */
-double
-fieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i)
-{
-  const std::size_t row = blob.width ? i / blob.width : 0, col = blob.width ? i % blob.width : i;
-  const std::uint8_t* p = blob.data.data () + row * rowStep (blob) + col * blob.point_step + f.offset;
-  switch (f.datatype) {
-  case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy (&v, p, 1); return v; }
-  case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy (&v, p, 1); return v; }
-  case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy (&v, p, 2); return v; }
-  case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy (&v, p, 2); return v; }
-  case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
-  default: return std::numeric_limits<double>::quiet_NaN ();
-  }
-}
-
-const pcl::PCLPointField*
-findField (const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  for (const auto& f : blob.fields)
-    if (f.name == name)
-      return &f;
-  return nullptr;
-}
-
 /** Positions (and normals) out of a blob, in double, whatever the fields' types; PCL's
   * fromPCLPointCloud2 would leave a double x uninitialised (no field match). */
 void
 blobToRaw (const std::string& path, const pcl::PCLPointCloud2& blob, RawPoints& raw)
 {
-  const pcl::PCLPointField *fx = findField (blob, "x"), *fy = findField (blob, "y"), *fz = findField (blob, "z");
+  const pcl::PCLPointField *fx = blobField (blob, "x"), *fy = blobField (blob, "y"), *fz = blobField (blob, "z");
   if (!fx || !fy || !fz)
     throw InputError (path, "the file has no x, y, z point fields");
   const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
@@ -613,13 +586,13 @@ blobToRaw (const std::string& path, const pcl::PCLPointCloud2& blob, RawPoints& 
     throw InputError (path, "corrupt point data (fields or rows beyond the data)");
   raw.positions.resize (n);
   for (std::size_t i = 0; i < n; ++i)
-    raw.positions[i] = Eigen::Vector3d (fieldValue (blob, *fx, i), fieldValue (blob, *fy, i), fieldValue (blob, *fz, i));
-  const pcl::PCLPointField *nx = findField (blob, "normal_x"), *ny = findField (blob, "normal_y"),
-                           *nz = findField (blob, "normal_z");
+    raw.positions[i] = Eigen::Vector3d (blobFieldValue (blob, *fx, i), blobFieldValue (blob, *fy, i), blobFieldValue (blob, *fz, i));
+  const pcl::PCLPointField *nx = blobField (blob, "normal_x"), *ny = blobField (blob, "normal_y"),
+                           *nz = blobField (blob, "normal_z");
   if (nx && ny && nz && fits (nx) && fits (ny) && fits (nz)) {
     raw.normals.resize (n);
     for (std::size_t i = 0; i < n; ++i)
-      raw.normals[i] = Eigen::Vector3d (fieldValue (blob, *nx, i), fieldValue (blob, *ny, i), fieldValue (blob, *nz, i))
+      raw.normals[i] = Eigen::Vector3d (blobFieldValue (blob, *nx, i), blobFieldValue (blob, *ny, i), blobFieldValue (blob, *nz, i))
                            .cast<float> ();
   }
   raw.width = blob.width;
@@ -649,6 +622,33 @@ recentringOffset (const std::vector<Eigen::Vector3d>& positions)
   return Eigen::Vector3d::Zero ();
 }
 } // namespace
+
+double
+blobFieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i)
+{
+  const std::size_t row = blob.width ? i / blob.width : 0, col = blob.width ? i % blob.width : i;
+  const std::uint8_t* p = blob.data.data () + row * rowStep (blob) + col * blob.point_step + f.offset;
+  switch (f.datatype) {
+  case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy (&v, p, 1); return v; }
+  case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy (&v, p, 1); return v; }
+  case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy (&v, p, 2); return v; }
+  case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy (&v, p, 2); return v; }
+  case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
+  case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
+  default: return std::numeric_limits<double>::quiet_NaN ();
+  }
+}
+
+const pcl::PCLPointField*
+blobField (const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  for (const auto& f : blob.fields)
+    if (f.name == name)
+      return &f;
+  return nullptr;
+}
 
 LoadedCloud
 loadCloud (const std::string& path, const LoadOptions& options)

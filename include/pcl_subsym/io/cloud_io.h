@@ -11,6 +11,7 @@
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/pipeline/parameters.h>
 
+#include <pcl/PCLPointCloud2.h>
 #include <pcl/Vertices.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -140,5 +141,14 @@ computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud);
 void
 checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path,
                  std::size_t min_points);
+
+/** \brief The field called name of a blob, or null. */
+const pcl::PCLPointField*
+blobField (const pcl::PCLPointCloud2& blob, const std::string& name);
+
+/** \brief Field f (its first element) of point i (row-major, row_step respected) as a
+  * double, whatever its numeric type; NaN for an unknown type. */
+double
+blobFieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::size_t i);
 
 } // namespace pcl_subsym
