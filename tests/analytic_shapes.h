@@ -230,6 +230,30 @@ makeCube (double side, double spacing)
   return (cloud);
 }
 
+/** \brief Surface of the axis-aligned cube [-side/2, side/2]³ sampled i.i.d. uniformly by
+  * area (n points: each picks a face uniformly, then a uniform position on it), exact
+  * outward face normals. The sampling of a scanner, with its clumps and gaps, unlike
+  * makeCube's grid; the spacing h = sqrt(6 side² / n). */
+inline ShapeCloud::Ptr
+makeRandomCube (double side, std::size_t n, std::uint64_t seed)
+{
+  ShapeCloud::Ptr cloud (new ShapeCloud);
+  Rng rng (seed);
+  for (std::size_t k = 0; k < n; ++k)
+  {
+    const int face = std::min (5, static_cast<int> (6.0 * rng.uniform ()));
+    const int axis = face / 2, sign = face % 2 ? 1 : -1;
+    Eigen::Vector3d n3 = Eigen::Vector3d::Zero ();
+    n3[axis] = sign;
+    Eigen::Vector3d p;
+    p[axis] = 0.5 * side * sign;
+    p[(axis + 1) % 3] = side * (rng.uniform () - 0.5);
+    p[(axis + 2) % 3] = side * (rng.uniform () - 0.5);
+    addPoint (*cloud, p, n3);
+  }
+  return (cloud);
+}
+
 /** \brief Longest side of the axis-aligned bounding box of the finite points. */
 inline double
 bboxLongestSide (const ShapeCloud &cloud)

@@ -1,8 +1,10 @@
 /*
- * Tests of pcl_subsym::CreaseSegmentation on analytic shapes: the thinned crease points of
- * a cube are one point wide, connected, and within half a spacing of the cube's edges; a
- * V-groove gives one valley and two ridges; invariants (rotation, scale, thread count,
- * inverted normals) and the error paths.
+ * Tests of pcl_subsym::CreaseSegmentation on analytic shapes, for both algorithms: the
+ * traced lines of a cube (the default) are connected, follow the cube's edges to within
+ * half a spacing and cover them end to end, also on i.i.d. random samplings; the thinned
+ * crease points (the paper's erosion) are one point wide, connected, and within half a
+ * spacing of the edges; a V-groove gives one valley and two ridges; invariants (rotation,
+ * scale, thread count, inverted normals) and the error paths.
  */
 #include <gtest/gtest.h>
 
@@ -46,9 +48,10 @@ struct Segmented
 
 Segmented
 segment (const ShapeCloud::ConstPtr& cloud, const CurvatureCloud::ConstPtr& curvature,
-         double radius = 0.0, unsigned int threads = 0)
+         double radius = 0.0, unsigned int threads = 0, bool tracing = true)
 {
   Segmenter seg;
+  seg.setTracing (tracing);
   seg.setInputCloud (cloud);
   seg.setInputNormals (cloud);
   seg.setInputCurvature (curvature);
@@ -147,6 +150,75 @@ expectThinCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, double
   EXPECT_LE (wide, 8 * 4);
 }
 
+/** The properties every traced cube must have: one ridge line, connected, its centres (the
+  * traced crest, what the graph is built from) within `centre_distance` spacings of the
+  * edges (the crest is the centroid of the upper half of the |k_max| bump, on both faces
+  * of an edge: about half a spacing inside a convex edge), every skeleton point an input
+  * point within `point_distance` spacings of an edge (the input point nearest the crest
+  * that no other vertex took), crossings only at the corners, and all 12 edges covered up
+  * to 2.5 fit radii from the corners. Within 2.5 fit radii of a corner, where the fit blends
+  * the three creases, a line may stop short, bend, or leave a spur along a face's diagonal
+  * up to 1.25 fit radii off the edges (where the fit sees two edges, |k_max| has a ridge
+  * of its own); the graph stage joins the ends and prunes the spurs there
+  * (FeatureGraph.*Cube* check the graph). */
+void
+expectTracedCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, double side, double spacing,
+                        double centre_distance, double point_distance)
+{
+  ASSERT_EQ (s.lines.size (), 1u);
+  EXPECT_EQ (s.kinds[0], 1);
+  ASSERT_TRUE (s.skeleton);
+  const CreaseSkeleton& sk = *s.skeleton;
+  ASSERT_GT (sk.size (), 12u * 10u);
+  ASSERT_EQ (sk.centres.size (), sk.size ());
+  EXPECT_EQ (sk.size (), s.lines[0].indices.size ()) << "one input point per skeleton point";
+  EXPECT_TRUE (std::is_sorted (sk.indices.begin (), sk.indices.end ()));
+  EXPECT_EQ (skeletonComponents (sk), 1);
+  const double unit = to_cube.linear ().col (0).norm ();
+  const double fit_radius = 3.0 * spacing; // the curvature radius the tests use
+  int crossings = 0;
+  for (std::size_t i = 0; i < sk.size (); ++i)
+  {
+    const Eigen::Vector3d c = to_cube * sk.centres[i].cast<double> ();
+    const Eigen::Vector3d p = to_cube * sk.positions[i].cast<double> ();
+    const double corner = distanceToCubeCorner (c, side);
+    const bool near_corner = corner <= 2.5 * fit_radius;
+    EXPECT_LE (distanceToCubeEdge (c, side), near_corner ? 1.25 * fit_radius : centre_distance * spacing)
+        << "centre " << i << " at " << c.transpose ();
+    EXPECT_LE (distanceToCubeEdge (p, side), near_corner ? 1.25 * fit_radius + spacing : point_distance * spacing)
+        << "point " << i;
+    EXPECT_GE (sk.neighbours[i].size (), 1u);
+    EXPECT_EQ (sk.kinds[i], 1);
+    EXPECT_GT (sk.kmax[i], 0.0f);
+    if (sk.neighbours[i].size () > 2)
+    {
+      ++crossings;
+      EXPECT_TRUE (near_corner) << "point " << i << " at " << c.transpose ();
+    }
+    for (const int j : sk.neighbours[i])
+    {
+      const auto& back = sk.neighbours[j];
+      EXPECT_NE (std::find (back.begin (), back.end (), static_cast<int> (i)), back.end ());
+    }
+  }
+  EXPECT_GE (crossings, 8);
+  EXPECT_LE (crossings, 8 * 4);
+  for (int axis = 0; axis < 3; ++axis)
+    for (int sa = -1; sa <= 1; sa += 2)
+      for (int sb = -1; sb <= 1; sb += 2)
+        for (const double t : {-1.0, 0.0, 1.0})
+        {
+          Eigen::Vector3d q;
+          q[axis] = t * (0.5 * side - 2.5 * fit_radius);
+          q[(axis + 1) % 3] = 0.5 * sa * side;
+          q[(axis + 2) % 3] = 0.5 * sb * side;
+          double best = std::numeric_limits<double>::max ();
+          for (const auto& c : sk.centres)
+            best = std::min (best, (to_cube * c.cast<double> () - q).norm ());
+          EXPECT_LE (best, 1.5 * spacing) << "edge point " << q.transpose ();
+        }
+}
+
 ShapeCloud::Ptr
 jittered (const ShapeCloud& cube, double side, double spacing, double fraction, std::uint64_t seed)
 {
@@ -183,10 +255,37 @@ makeGroovePatch (double spacing, double a, double d)
 
 } // namespace
 
-TEST (CreaseSegmentation, CubeEdgesThinToOnePointWideLinesOnTheEdges)
+TEST (CreaseSegmentation, CubeEdgesTraceToOneConnectedLineOnTheEdges)
 {
   const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
   const Segmented s = segment (cube, curvatureOf (cube, 3 * kSpacing));
+  expectTracedCubeRidges (s, Eigen::Affine3d::Identity (), kSide, kSpacing, 0.6, 1.6);
+  EXPECT_NEAR (s.radius, 2.1 * kSpacing, 0.05 * kSpacing) << "automatic radius ~2 spacings";
+}
+
+TEST (CreaseSegmentation, RandomlySampledCubesTraceAlongTheEdges)
+{
+  // i.i.d. points: clumps and gaps of a few spacings, where thinning a thresholded band
+  // breaks lines and leaves spurs.
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
+  {
+    SCOPED_TRACE (seed);
+    const auto cube = pcl_subsym::test::makeRandomCube (kSide, 15000, seed);
+    const Segmented s = segment (cube, curvatureOf (cube, 3 * kSpacing));
+    // Single vertices wobble by up to ~2 spacings where the sampling leaves a gap; on
+    // average the crest is as close to the edge as on the grid.
+    expectTracedCubeRidges (s, Eigen::Affine3d::Identity (), kSide, kSpacing, 2.5, 2.5);
+    double sum = 0.0;
+    for (const auto& c : s.skeleton->centres)
+      sum += distanceToCubeEdge (c.cast<double> (), kSide);
+    EXPECT_LE (sum / static_cast<double> (s.skeleton->size ()), 0.6 * kSpacing);
+  }
+}
+
+TEST (CreaseSegmentation, CubeEdgesThinToOnePointWideLinesOnTheEdges)
+{
+  const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
+  const Segmented s = segment (cube, curvatureOf (cube, 3 * kSpacing), 0.0, 0, false);
   // The grid's nearest points are half a spacing from each edge.
   expectThinCubeRidges (s, Eigen::Affine3d::Identity (), kSide, kSpacing, 0.51);
   EXPECT_NEAR (s.radius, 2.1 * kSpacing, 0.05 * kSpacing) << "automatic radius ~2 spacings";
@@ -218,18 +317,26 @@ TEST (CreaseSegmentation, RotatedJitteredAndNoisyCubesStayThinAndOnTheEdges)
     t.rotate (Eigen::AngleAxisd (angle, Eigen::Vector3d (1, 2, 3).normalized ()));
     const auto rotated = pcl_subsym::test::transformed (*cube, t);
     SCOPED_TRACE (angle);
-    expectThinCubeRidges (segment (rotated, curvatureOf (rotated, 3 * kSpacing)), t.inverse (),
-                          kSide, kSpacing, 0.51);
+    const auto curvature = curvatureOf (rotated, 3 * kSpacing);
+    expectThinCubeRidges (segment (rotated, curvature, 0.0, 0, false), t.inverse (), kSide, kSpacing, 0.51);
+    expectTracedCubeRidges (segment (rotated, curvature), t.inverse (), kSide, kSpacing, 0.6, 1.6);
   }
   // Jittered grid (±0.45 spacing) with noise of 0.1 % of the side.
   auto rough = jittered (*cube, kSide, kSpacing, 0.45, 7);
   pcl_subsym::test::addGaussianNoise (*rough, 0.001 * kSide, 11);
-  const Segmented s = segment (rough, curvatureOf (rough, 3 * kSpacing));
+  const auto curvature = curvatureOf (rough, 3 * kSpacing);
+  const Segmented s = segment (rough, curvature, 0.0, 0, false);
   expectThinCubeRidges (s, Eigen::Affine3d::Identity (), kSide, kSpacing, 2.0);
   double sum = 0.0;
   for (const auto& p : s.skeleton->positions)
     sum += distanceToCubeEdge (p.cast<double> (), kSide);
   EXPECT_LE (sum / static_cast<double> (s.skeleton->size ()), 0.5 * kSpacing);
+  const Segmented traced = segment (rough, curvature);
+  expectTracedCubeRidges (traced, Eigen::Affine3d::Identity (), kSide, kSpacing, 1.5, 2.5);
+  sum = 0.0;
+  for (const auto& c : traced.skeleton->centres)
+    sum += distanceToCubeEdge (c.cast<double> (), kSide);
+  EXPECT_LE (sum / static_cast<double> (traced.skeleton->size ()), 0.5 * kSpacing);
 }
 
 TEST (CreaseSegmentation, InvertedNormalsTurnTheRidgesIntoValleys)
@@ -253,8 +360,22 @@ TEST (CreaseSegmentation, VGrooveGivesOneValleyAndTwoRidgesAcrossThePatch)
 {
   const double spacing = 0.02, a = 0.2, d = 0.2;
   const auto patch = makeGroovePatch (spacing, a, d);
-  const Segmented s = segment (patch, curvatureOf (patch, 3 * spacing));
+  const auto curvature = curvatureOf (patch, 3 * spacing);
+  for (const bool tracing : {true, false})
+  {
+  SCOPED_TRACE (tracing ? "traced" : "thinned");
+  const Segmented s = segment (patch, curvature, 0.0, 0, tracing);
   ASSERT_EQ (s.lines.size (), 3u);
+  // Traced lines stand on the input point nearest their crest that no other vertex took;
+  // their centres are the crest.
+  const double tolerance = tracing ? 1.6 * spacing : spacing;
+  if (tracing)
+    for (std::size_t i = 0; i < s.skeleton->size (); ++i)
+    {
+      const double y = s.skeleton->centres[i].y ();
+      const double crease_y = s.skeleton->kinds[i] < 0 ? 0.25 * spacing : 0.25 * spacing + (y < 0 ? -a : a);
+      EXPECT_LE (std::abs (y - crease_y), 0.6 * spacing) << "centre " << i;
+    }
   int valleys = 0;
   for (std::size_t l = 0; l < s.lines.size (); ++l)
   {
@@ -263,7 +384,7 @@ TEST (CreaseSegmentation, VGrooveGivesOneValleyAndTwoRidgesAcrossThePatch)
     for (const int idx : s.lines[l].indices)
     {
       const auto& p = (*patch)[idx];
-      EXPECT_LE (std::abs (p.y - crease_y), spacing) << "line " << l;
+      EXPECT_LE (std::abs (p.y - crease_y), tolerance) << "line " << l;
       xmin = std::min<double> (xmin, p.x);
       xmax = std::max<double> (xmax, p.x);
     }
@@ -274,6 +395,7 @@ TEST (CreaseSegmentation, VGrooveGivesOneValleyAndTwoRidgesAcrossThePatch)
   }
   EXPECT_EQ (valleys, 1);
   EXPECT_EQ (s.kinds[1], -1) << "lines are ordered by their first point (y ascending)";
+  }
 }
 
 TEST (CreaseSegmentation, ScalingBy1000ScalesTheThresholdAndKeepsTheLines)
@@ -288,7 +410,9 @@ TEST (CreaseSegmentation, ScalingBy1000ScalesTheThresholdAndKeepsTheLines)
   EXPECT_NEAR (b.radius / 1000.0, a.radius, 1e-5 * a.radius);
   ASSERT_EQ (b.lines.size (), 1u);
   EXPECT_EQ (b.kinds, a.kinds);
-  expectThinCubeRidges (b, scale.inverse (), kSide, kSpacing, 0.51);
+  expectTracedCubeRidges (b, scale.inverse (), kSide, kSpacing, 0.6, 1.6);
+  expectThinCubeRidges (segment (big, curvatureOf (big, 3000 * kSpacing), 0.0, 0, false), scale.inverse (), kSide,
+                        kSpacing, 0.51);
 }
 
 TEST (CreaseSegmentation, ResultDoesNotDependOnTheThreadCount)
@@ -315,6 +439,7 @@ TEST (CreaseSegmentation, SphereHasNoCreasesAndUserThresholdOverrides)
   const Segmented automatic = segment (cube, curvature);
   Segmenter seg;
   seg.setInputCloud (cube);
+  seg.setInputNormals (cube);
   seg.setInputCurvature (curvature);
   seg.setCurvatureThreshold (automatic.threshold);
   std::vector<pcl::PointIndices> lines;

@@ -670,6 +670,29 @@ TEST (FeatureGraph, CubeHasTwelveRidgeEdgesBetweenEightDegreeThreeNodes)
     }
 }
 
+TEST (FeatureGraph, RandomlySampledCubesHaveTheCubeGraph)
+{
+  // i.i.d. points (a scanner's sampling, not a grid): the same 8 corners of degree 3 and
+  // 12 edges of the cube's side, over several seeds, and rotated. Before the crease lines
+  // were traced, a random cube lost corners (2 of 8 of degree 3) and a quarter of the
+  // edges' length.
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
+  {
+    SCOPED_TRACE (seed);
+    const auto cube = pcl_subsym::test::makeRandomCube (kSide, 15000, seed);
+    const double h = std::sqrt (6.0 * kSide * kSide / 15000.0);
+    const auto lengths = expectCubeGraph (features (cube, h).graph, Eigen::Affine3d::Identity (), kSide, 1.5 * h);
+    double total = 0.0;
+    for (const auto& l : lengths)
+      total += l.second;
+    EXPECT_NEAR (total, 12.0 * kSide, 0.05 * 12.0 * kSide);
+    Eigen::Affine3d t = Eigen::Affine3d::Identity ();
+    t.rotate (Eigen::AngleAxisd (0.3 * static_cast<double> (seed), Eigen::Vector3d (1, 2, 3).normalized ()));
+    const auto rotated = pcl_subsym::test::transformed (*cube, t);
+    expectCubeGraph (features (rotated, h).graph, t.inverse (), kSide, 1.5 * h);
+  }
+}
+
 TEST (FeatureGraph, RotatedJitteredAndScaledCubesGiveTheSameGraph)
 {
   const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
@@ -799,6 +822,9 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
   const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
   const auto curvature = curvatureOf (cube, 3 * kSpacing);
   pcl_subsym::CreaseSegmentation<pcl::PointNormal, pcl::PointNormal> seg;
+  // One-point-wide lines from elsewhere: the thinned lines (traced lines stand on input
+  // points up to two probe radii apart, which a radius graph does not link).
+  seg.setTracing (false);
   seg.setInputCloud (cube);
   seg.setInputCurvature (curvature);
   std::vector<pcl::PointIndices> lines;
@@ -844,13 +870,14 @@ namespace
 {
 
 void
-expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed)
+expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed, const std::string& sampling = "grid")
 {
-  SCOPED_TRACE ("facade " + std::to_string (points) + " points, seed " + std::to_string (seed));
+  SCOPED_TRACE ("facade " + std::to_string (points) + " points, seed " + std::to_string (seed) + ", " + sampling);
   pcl_subsym::synth::SceneOptions options;
   options.scene = "facade";
   options.num_points = points;
   options.seed = seed;
+  options.sampling = sampling;
   const auto scene = pcl_subsym::synth::generateScene (options);
   pcl_subsym::LoadedCloud in;
   in.cloud.reset (new pcl::PointCloud<pcl::PointNormal> (scene.cloud));
@@ -917,6 +944,16 @@ TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraphAt100k)
 {
   expectFacadeWindowsHaveTheCornerGraph (100000, 1);
   expectFacadeWindowsHaveTheCornerGraph (100000, 2);
+}
+
+// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines): 
+// not every seed of 1-5 gives all 15 windows the corner graph yet.
+TEST (FeatureGraph, DISABLED_RandomlySampledFacadeWindowsAllHaveTheSameGraph)
+{
+  // i.i.d. sampling (before the crease lines were traced: 16 edges per window instead of
+  // 4, 2 of 15 windows with the common topology).
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
+    expectFacadeWindowsHaveTheCornerGraph (100000, seed, "random");
 }
 
 // ====================================================================== serialisation

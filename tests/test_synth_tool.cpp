@@ -1,6 +1,7 @@
 /*
  * pcl_subsym_synth as a user runs it: the files of the SPEC.md contract, byte-identical
- * reruns, holes, and bad options (exit 2, one `error:` line, no files).
+ * reruns, holes, every scene and sampling, and bad options (exit 2, one `error:` line,
+ * no files).
  */
 #include <gtest/gtest.h>
 
@@ -101,6 +102,8 @@ TEST (SynthTool, WritesTheContractFilesFromTheLibrary)
   EXPECT_EQ (j.at ("options").at ("noise").asNumber (), 0.002);
   EXPECT_EQ (j.at ("options").at ("hole").asNumber (), 0.0);
   EXPECT_EQ (j.at ("options").at ("seed").asInt (), 4);
+  EXPECT_EQ (j.at ("options").at ("sampling").asString (), "random");
+  EXPECT_FALSE (j.contains ("scanner"));
   EXPECT_EQ (j.at ("num_points").asInt (), 20000);
   EXPECT_EQ (j.at ("bbox_diagonal").asNumber (), scene.bbox_diagonal);
   EXPECT_EQ (j.at ("noise_sigma").asNumber (), 0.002 * 22.0);
@@ -143,6 +146,52 @@ TEST (SynthTool, SameSeedSameBytesOtherSeedOtherLatents)
   for (std::size_t i = 0; i < ja.at ("instances").size (); ++i)
     differ += ja.at ("instances")[i].at ("latent")[1].asNumber () != jc.at ("instances")[i].at ("latent")[1].asNumber ();
   EXPECT_EQ (differ, ja.at ("instances").size ());
+}
+
+TEST (SynthTool, EverySceneAndSamplingMatchesTheLibraryAndRerunsToTheSameBytes)
+{
+  for (const auto& scene : synth::sceneNames ())
+    for (const auto& sampling : synth::samplingNames ()) {
+      SCOPED_TRACE (scene + " " + sampling);
+      ScratchDir a ("synth_" + scene + "_" + sampling + "_a"), b ("synth_" + scene + "_" + sampling + "_b");
+      const std::string opts = "--scene " + scene + " --sampling " + sampling + " --points 8000 --seed 6";
+      const RunResult ra = runTool ("pcl_subsym_synth", synthArgs (a, opts));
+      ASSERT_EQ (ra.exit_code, 0) << ra.err;
+      EXPECT_NE (ra.out.find (sampling + " sampling"), std::string::npos) << ra.out;
+      ASSERT_EQ (runTool ("pcl_subsym_synth", synthArgs (b, opts)).exit_code, 0);
+      for (const char* f : {"scene.pcd", "truth.pcd", "truth.json"})
+        EXPECT_EQ (readAll (a.file (f)), readAll (b.file (f))) << f << " differs between two runs";
+
+      synth::SceneOptions o;
+      o.scene = scene;
+      o.sampling = sampling;
+      o.num_points = 8000;
+      o.seed = 6;
+      const synth::Scene lib = synth::generateScene (o);
+      pcl::PointCloud<PointSynthTruth> truth;
+      ASSERT_EQ (pcl::io::loadPCDFile (a.file ("truth.pcd"), truth), 0);
+      ASSERT_EQ (truth.size (), 8000u);
+      for (std::size_t i = 0; i < truth.size (); ++i) {
+        ASSERT_EQ (std::memcmp (truth[i].data, lib.truth[i].data, 3 * sizeof (float)), 0) << i;
+        ASSERT_EQ (truth[i].instance, lib.truth[i].instance) << i;
+      }
+      const json::Value j = json::parseFile (a.file ("truth.json"));
+      EXPECT_EQ (j.at ("scene").asString (), scene);
+      EXPECT_EQ (j.at ("options").at ("sampling").asString (), sampling);
+      EXPECT_EQ (j.at ("instances").size (), static_cast<std::size_t> (synth::sceneInstanceCount (scene)));
+      EXPECT_EQ (j.at ("groups")[0].at ("class").asString (), lib.instances[0].class_name);
+      EXPECT_EQ (j.at ("groups")[0].at ("latent_names").size (), 2u);
+      EXPECT_EQ (j.at ("instances")[0].at ("transform").size (), 4u);
+      EXPECT_EQ (j.contains ("scanner"), sampling == "scanline");
+      if (sampling == "scanline") {
+        const json::Value& st = j.at ("scanner");
+        EXPECT_EQ (st.at ("step").asNumber (), lib.scanner.step);
+        EXPECT_EQ (st.at ("elevation0").asNumber (), lib.scanner.elevation0);
+        EXPECT_EQ (st.at ("position")[2].asNumber (), lib.scanner.position.z ());
+        EXPECT_GE (st.at ("num_hits").asInt (), 8000);
+        EXPECT_EQ (st.at ("rows").asInt (), lib.scanner.rows);
+      }
+    }
 }
 
 TEST (SynthTool, HolePointsGoToTheirOwnFile)
@@ -188,6 +237,9 @@ TEST (SynthTool, BadOptionsExitTwoAndWriteNothing)
       {"--scene facade --hole -0.2" + o + t, "--hole"},
       {"--scene facade --hole 0.2 --hole-instance 16" + o + t, "--hole-instance"},
       {"--scene facade --seed -1" + o + t, "--seed"},
+      {"--scene facade --sampling bogus" + o + t, "unknown sampling 'bogus' (known: random, grid, scanline)"},
+      {"--scene facade" + o + t + " --sampling", "--sampling"},
+      {"--scene ornaments --hole 0.2 --hole-instance 12" + o + t, "--hole-instance"},
       {"--scene facade" + t, "-o"},
       {"--scene facade" + o, "--truth"},
       {o.substr (1) + t, "--scene"},
@@ -212,10 +264,14 @@ TEST (SynthTool, HelpAndList)
 {
   const RunResult help = runTool ("pcl_subsym_synth", "--help");
   EXPECT_EQ (help.exit_code, 0);
-  for (const char* opt : {"--scene", "--output", "--truth", "--points", "--noise", "--hole", "--seed", "--list"})
+  for (const char* opt : {"--scene", "--output", "--truth", "--points", "--noise", "--hole", "--seed", "--sampling",
+                          "--list", "scanline", "mullions", "ornaments"})
     EXPECT_NE (help.out.find (opt), std::string::npos) << opt;
   const RunResult list = runTool ("pcl_subsym_synth", "--list");
   EXPECT_EQ (list.exit_code, 0);
-  EXPECT_NE (list.out.find ("facade"), std::string::npos);
-  EXPECT_NE (list.out.find ("keyboard"), std::string::npos);
+  for (const auto& name : synth::sceneNames ())
+    EXPECT_NE (list.out.find (name + "  " + std::to_string (synth::sceneInstanceCount (name)) + " instances"),
+               std::string::npos)
+        << name;
+  EXPECT_NE (list.out.find ("samplings: random grid scanline"), std::string::npos) << list.out;
 }

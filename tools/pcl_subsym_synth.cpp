@@ -1,12 +1,14 @@
 /*
  * pcl_subsym_synth --scene NAME -o OUT.pcd --truth PREFIX [--points N] [--noise F]
- *                  [--hole F] [--seed S] [--hole-instance ID] [--list] [-v]
+ *                  [--hole F] [--seed S] [--hole-instance ID]
+ *                  [--sampling random|grid|scanline] [--list] [-v]
  *
  * Synthetic scenes with ground truth (SPEC.md): OUT.pcd holds the (noisy) points with
  * exact normals (PointNormal, binary), PREFIX.pcd one truth row per output point in the
  * same order (x y z clean position, instance, tu tv tw), PREFIX.json the scene, its
  * options and its instances, and, with --hole, PREFIX_hole.pcd the removed points.
- * Same options, same bytes.
+ * Scenes: facade, keyboard, mullions, ornaments; samplings: random (default), grid,
+ * scanline (see include/pcl_subsym/synth/scenes.h). Same options, same bytes.
  */
 #include "tool_common.h"
 
@@ -35,6 +37,8 @@ readOptions (const tools::ArgParser& args)
   o.num_points = args.getInt ("points", o.num_points);
   o.noise = args.getDouble ("noise", o.noise);
   o.hole = args.getDouble ("hole", o.hole);
+  if (args.has ("sampling"))
+    o.sampling = args.get ("sampling");
   const long long seed = args.getInt ("seed", 1);
   if (seed < 0)
     throw tools::UsageError ("--seed must be in [0, 2^53] (got " + std::to_string (seed) + ")");
@@ -79,14 +83,20 @@ main (int argc, char** argv)
 {
   return tools::runTool ([&] {
     tools::ArgParser args (
-        "pcl_subsym_synth", "--scene NAME -o OUT.pcd --truth PREFIX [--points N] [--noise F] [--hole F] [--seed S]",
+        "pcl_subsym_synth",
+        "--scene NAME -o OUT.pcd --truth PREFIX [--points N] [--noise F] [--hole F] [--seed S] [--sampling KIND]",
         "Generate a synthetic scene whose repeated parts vary non-rigidly in a known 2D shape space, with\n"
         "ground truth. Writes OUT.pcd (x y z normal_x normal_y normal_z curvature, binary; exact normals,\n"
         "noisy positions), PREFIX.pcd (one row per OUT point, same order: clean x y z, instance (0 =\n"
         "background), template coordinates tu tv tw), PREFIX.json (scene, options, bounding box, per\n"
         "instance id, latent parameters, diagonal, placement) and with --hole PREFIX_hole.pcd (the removed\n"
-        "points). Same options, same bytes. Scenes: facade, keyboard (see --list).");
-    args.addOption ("--scene", "NAME", "scene to generate: facade or keyboard");
+        "points). Same options, same bytes. Scenes: facade, keyboard, mullions, ornaments (see --list).\n"
+        "Samplings: random (N i.i.d. points uniform by area), grid (a half-jittered grid per surface piece,\n"
+        "in proportion to area) and scanline (a terrestrial laser station in front of the scene: a regular\n"
+        "azimuth x elevation grid of rays, each keeping the first surface it hits, so density falls with\n"
+        "range and shadowed parts are missing; exactly N of the hits are kept; the station is in\n"
+        "PREFIX.json \"scanner\").");
+    args.addOption ("--scene", "NAME", "scene to generate: facade, keyboard, mullions or ornaments");
     args.addOption ("-o,--output", "OUT.pcd", "output cloud (.pcd)");
     args.addOption ("--truth", "PREFIX", "ground-truth prefix: writes PREFIX.json, PREFIX.pcd [, PREFIX_hole.pcd]");
     args.addOption ("--points", "N", "number of surface samples before the hole", "100000");
@@ -96,8 +106,13 @@ main (int argc, char** argv)
                     "0");
     args.addOption ("--hole", "F", "remove a contiguous fraction F in [0, 1) of one instance's points", "0");
     args.addOption ("--hole-instance", "ID", "instance that gets the hole", "chosen from the seed");
+    args.addOption ("--sampling", "KIND",
+                    "random (i.i.d. uniform by area), grid (half-jittered grid per piece) or scanline "
+                    "(a terrestrial laser station: rows of constant elevation, columns of constant azimuth, "
+                    "first hits only, density falling with range, shadows)",
+                    "random");
     args.addOption ("--seed", "S", "random seed (latent parameters, sampling, noise, hole)", "1");
-    args.addFlag ("--list", "list the scenes and exit");
+    args.addFlag ("--list", "list the scenes and the samplings and exit");
     args.addFlag ("-v,--verbose", "print the instances and timings");
     if (!args.parse (argc, argv))
       return 0;
@@ -105,6 +120,10 @@ main (int argc, char** argv)
       for (const auto& name : synth::sceneNames ())
         std::cout << name << "  " << synth::sceneInstanceCount (name) << " instances: "
                   << synth::sceneDescription (name) << "\n";
+      std::cout << "samplings:";
+      for (const auto& name : synth::samplingNames ())
+        std::cout << " " << name;
+      std::cout << " (default random)\n";
       return 0;
     }
     if (args.has ("verbose"))
@@ -158,6 +177,10 @@ main (int argc, char** argv)
     std::cout << "pcl_subsym_synth: " << options.scene << ", seed " << options.seed << ": " << scene.cloud.size ()
               << " points, " << scene.instances.size () << " instances, " << scene.num_background_points
               << " background points";
+    std::cout << ", " << options.sampling << " sampling";
+    if (options.sampling == "scanline")
+      std::cout << " (" << scene.scanner.num_hits << " hits of " << scene.scanner.columns * scene.scanner.rows
+                << " rays, step " << scene.scanner.step << " rad)";
     if (options.noise > 0.0)
       std::cout << ", noise sigma " << scene.noise_sigma;
     if (scene.hole_instance > 0)

@@ -8,6 +8,8 @@
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/impl/crease_segmentation.hpp>
 
+#include "point_grid.h"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include <limits>
 #include <numeric>
 #include <queue>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -575,6 +578,541 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
     }
     skeleton.centres[skeleton_id[i]] = (centre / static_cast<double> (adj[i].size () + 1)).cast<float> ();
   }
+}
+
+///////////////////////////////////////////////////////////////////////////////////////////
+namespace
+{
+
+/** \brief Union-find with path halving. */
+struct DisjointSets
+{
+  explicit DisjointSets (std::size_t n) : parent (n) { std::iota (parent.begin (), parent.end (), 0); }
+  int
+  find (int x)
+  {
+    while (parent[x] != x)
+      x = parent[x] = parent[parent[x]];
+    return (x);
+  }
+  void unite (int a, int b) { parent[find (a)] = find (b); }
+  std::vector<int> parent;
+};
+
+/** \brief The state of the crease tracer over the candidate points (local ids). */
+class Tracer
+{
+public:
+  /** \brief What the candidates around a position say: their weight, the crest position
+    * across the line, the line direction, and whose line they already belong to. */
+  struct Probe
+  {
+    float weight = 0.0f;
+    Eigen::Vector3f position = Eigen::Vector3f::Zero ();
+    Eigen::Vector3f tangent = Eigen::Vector3f::Zero ();
+    float strength = 0.0f;
+    /** \brief The largest |k_max| in the probe. */
+    float peak = 0.0f;
+    /** \brief Weight of candidates owned by another line, or by this line more than the
+      * loop distance away along it, and the vertex of the heaviest such owner. */
+    float foreign_weight = 0.0f;
+    int foreign_vertex = -1;
+  };
+
+  Tracer (const std::vector<Eigen::Vector3f>& x, const std::vector<float>& s, const std::vector<signed char>& sign,
+          const std::vector<Eigen::Vector3f>& tangent, const std::vector<Eigen::Vector3f>& normals,
+          const std::vector<char>& alive, const TraceParameters& params)
+    : x_ (x), s_ (s), sign_ (sign), t_ (tangent), n_ (normals), alive_ (alive), p_ (params),
+      grid_ (x, params.radius), claim_grid_ (x, std::max (params.radius, params.claim_width)),
+      owner_ (x.size (), -1)
+  {
+  }
+
+  /** \brief Trace every line, strongest seeds first. */
+  void
+  run (const std::vector<int>& seeds)
+  {
+    for (const int a : seeds)
+      if (owner_[a] < 0)
+        traceLine (a);
+  }
+
+  // Output: vertices (position, strength, sign, line) and links between them.
+  std::vector<Eigen::Vector3f> vertex_position;
+  std::vector<float> vertex_strength;
+  std::vector<signed char> vertex_sign;
+  std::vector<int> vertex_line;
+  std::vector<std::pair<int, int>> links;
+
+private:
+  /** \brief The candidates of one sign within the radius of q that reach half the
+    * largest |k_max| among them, weighted by their excess over that half and a quadratic
+    * fall-off. The crest is their weighted mean, moved only across the line (in the plane
+    * normal to the tangent): on the bump of |k_max| across a crease that is its maximum,
+    * a soft non-maximum suppression that does not depend on where the samples fell. (The
+    * k_max directions themselves are no guide across a concave crease: on each face the
+    * fit turns them into that face's plane.) Only the upper half of the bump counts, so that a curved
+    * surface beside the crease (the arch's cylindrical reveal beside the glass: |k_max|
+    * above the low threshold, but with its k_max direction around the arch and its line
+    * direction across the reveal) neither pulls the crest nor turns the line. Only
+    * candidates whose own line direction is within the alignment angle of the line's
+    * count: where two creases meet, the other crease neither bends this one's path (which
+    * would cut the corner) nor extends it. */
+  Probe
+  probe (const Eigen::Vector3f& q, const Eigen::Vector3f& t_ref, signed char sign, int line, float arc) const
+  {
+    Probe r;
+    const float r2 = p_.radius * p_.radius;
+    Eigen::Vector3f tangent = Eigen::Vector3f::Zero ();
+    Eigen::Vector3f centroid = Eigen::Vector3f::Zero ();
+    Eigen::Matrix3f planes = Eigen::Matrix3f::Zero ();
+    Eigen::Vector3f offsets = Eigen::Vector3f::Zero ();
+    std::vector<std::pair<int, float>> foreign;
+    const float cos_align = std::cos (p_.align_angle);
+    const auto member = [&] (int j) {
+      return alive_[j] && sign_[j] == sign && (x_[j] - q).squaredNorm () < r2 &&
+             std::abs (t_[j].dot (t_ref)) >= cos_align;
+    };
+    grid_.forEachNear (q, [&] (int j) {
+      if (member (j))
+        r.peak = std::max (r.peak, s_[j]);
+    });
+    const float floor = 0.5f * r.peak;
+    grid_.forEachNear (q, [&] (int j) {
+      if (!member (j) || s_[j] <= floor)
+        return;
+      const float d2 = (x_[j] - q).squaredNorm ();
+      if (d2 >= r2)
+        return;
+      const float w = (s_[j] - floor) * (1.0f - d2 / r2);
+      r.weight += w;
+      centroid += w * x_[j];
+      tangent += w * (t_[j].dot (t_ref) < 0.0f ? -t_[j] : t_[j]);
+      if (!n_.empty ())
+      {
+        const Eigen::Vector3f& nj = n_[j];
+        planes += w * nj * nj.transpose ();
+        offsets += w * nj * nj.dot (x_[j]);
+      }
+      const int o = owner_[j];
+      if (o >= 0 && (vertex_line[o] != line || std::abs (vertex_arc_[o] - arc) > p_.loop_distance))
+        foreign.emplace_back (o, w);
+    });
+    if (!(r.weight > 0.0f))
+      return (r);
+    centroid /= r.weight;
+    r.strength = r.peak;
+    r.tangent = tangent.norm () > 0.0f ? tangent.normalized () : t_ref;
+    const Eigen::Vector3f shift = centroid - q;
+    r.position = q + shift - shift.dot (r.tangent) * r.tangent;
+    // With normals: the point of the cross-section nearest (in the least-squares sense) to
+    // the members' tangent planes, regularised towards the centroid (the vertex placement
+    // of quadric error metrics, as Kobbelt et al.'s extended marching cubes places sharp
+    // features). On a sharp crease it is the intersection of the faces, where the centroid
+    // of the points on both faces lies inside the solid (half a spacing on a sampled box).
+    if (!n_.empty ())
+    {
+      const Eigen::Vector3f u = r.tangent.unitOrthogonal (), v = r.tangent.cross (u);
+      Eigen::Matrix<float, 3, 2> basis;
+      basis << u, v;
+      const Eigen::Matrix2f a = basis.transpose () * planes * basis;
+      const float mu = 1e-2f * std::max (a.trace (), 1e-12f);
+      const Eigen::Vector2f y = (a + mu * Eigen::Matrix2f::Identity ())
+                                    .ldlt ()
+                                    .solve (basis.transpose () * (offsets - planes * r.position));
+      if (y.allFinite () && y.norm () < p_.radius)
+        r.position += basis * y;
+    }
+    float best = 0.0f;
+    std::unordered_map<int, float> by_vertex;
+    for (const auto& f : foreign)
+    {
+      r.foreign_weight += f.second;
+      const float v = by_vertex[f.first] += f.second;
+      if (v > best)
+      {
+        best = v;
+        r.foreign_vertex = f.first;
+      }
+    }
+    return (r);
+  }
+
+  int
+  addVertex (const Probe& at, signed char sign, int line, float arc)
+  {
+    const int v = static_cast<int> (vertex_position.size ());
+    vertex_position.push_back (at.position);
+    vertex_strength.push_back (at.strength);
+    vertex_sign.push_back (sign);
+    vertex_line.push_back (line);
+    vertex_arc_.push_back (arc);
+    claim (at.position, at.tangent, sign, v);
+    return (v);
+  }
+
+  /** \brief Claim for vertex v the unclaimed candidates of the line's cross-section at c:
+    * within a step along the tangent and the claim width across. The plateau of |k_max|
+    * across a crease can be wider than the probe (a concave crease under a fit with the
+    * faces' normals); unclaimed, its edge would seed a second line beside the first. */
+  void
+  claim (const Eigen::Vector3f& c, const Eigen::Vector3f& tangent, signed char sign, int v)
+  {
+    const float w2 = p_.claim_width * p_.claim_width;
+    claim_grid_.forEachNear (c, [&] (int j) {
+      if (!alive_[j] || sign_[j] != sign || owner_[j] >= 0)
+        return;
+      const Eigen::Vector3f delta = x_[j] - c;
+      const float along = delta.dot (tangent);
+      if (std::abs (along) <= p_.step && (delta - along * tangent).squaredNorm () < w2)
+        owner_[j] = v;
+    });
+  }
+
+  void
+  traceLine (int seed)
+  {
+    const signed char sign = sign_[seed];
+    const int line = line_count_;
+    // Centre the seed on its crest (twice: the first tangent is the seed's own).
+    Probe at = probe (x_[seed], t_[seed], sign, line, 0.0f);
+    if (!(at.weight > 0.0f))
+      return;
+    at = probe (at.position, at.tangent, sign, line, 0.0f);
+    if (at.foreign_weight > 0.5f * at.weight)
+    {
+      owner_[seed] = at.foreign_vertex; // the crest of an existing line: nothing new
+      return;
+    }
+    ++line_count_;
+    const int first = addVertex (at, sign, line, 0.0f);
+    owner_[seed] = first;
+    for (const float direction : {1.0f, -1.0f})
+      walk (first, at.position, direction * at.tangent, sign, line, direction);
+  }
+
+  /** \brief Step along the line from vertex `from` until it ends, turns too sharply, or
+    * runs into another line (or itself, closing a loop), bridging gaps where the tangent
+    * continues. */
+  void
+  walk (int from, Eigen::Vector3f p, Eigen::Vector3f t, signed char sign, int line, float direction)
+  {
+    int last = from;
+    float arc = 0.0f;
+    // The crest's strength so far (a moving average of the probes' peaks): a line ends
+    // where the peak falls below a fraction of it (a crease running out into a smooth
+    // curved surface whose |k_max| still passes the low threshold).
+    float running = vertex_strength[from];
+    const float cos_turn = std::cos (p_.max_turn);
+    const float cos_bridge = std::cos (p_.bridge_angle);
+    for (int guard = 0; guard < 1000000; ++guard)
+    {
+      Probe next;
+      float step = p_.step;
+      bool found = false;
+      for (; step <= std::max (p_.step, p_.gap) + 1e-6f; step += p_.step)
+      {
+        next = probe (p + step * t, t, sign, line, arc + direction * step);
+        if (next.weight > p_.min_weight)
+          next = probe (next.position, t, sign, line, arc + direction * step);
+        if (next.weight > p_.min_weight && next.peak >= p_.min_peak_ratio * running)
+        {
+          // Beyond the first step this is a bridge over a gap: only where the line's
+          // direction carries on.
+          found = step <= p_.step + 1e-6f || next.tangent.dot (t) >= cos_bridge;
+          break;
+        }
+      }
+      if (!found)
+        return;
+      if (next.foreign_weight > 0.5f * next.weight)
+      {
+        links.emplace_back (last, next.foreign_vertex);
+        return;
+      }
+      const Eigen::Vector3f t_new = next.tangent.dot (t) < 0.0f ? -next.tangent : next.tangent;
+      if (t_new.dot (t) < cos_turn)
+        return;
+      arc += direction * step;
+      running += 0.2f * (next.peak - running);
+      const int v = addVertex (next, sign, line, arc);
+      // A bridge claims the cross-sections along the whole gap, not only at its far end.
+      if (step > p_.step + 1e-6f)
+      {
+        const Eigen::Vector3f chord = next.position - p;
+        const Eigen::Vector3f dir = chord.normalized ();
+        for (float along = p_.step; along < chord.norm (); along += p_.step)
+          claim (p + along * dir, dir, sign, v);
+      }
+      links.emplace_back (last, v);
+      last = v;
+      // The step from p to the new vertex is the better tangent where the crest bends.
+      const Eigen::Vector3f chord = next.position - p;
+      p = next.position;
+      t = chord.norm () > 1e-6f ? (0.5f * (chord.normalized () + t_new)).normalized () : t_new;
+    }
+  }
+
+  const std::vector<Eigen::Vector3f>& x_;
+  const std::vector<float>& s_;
+  const std::vector<signed char>& sign_;
+  const std::vector<Eigen::Vector3f>& t_;
+  const std::vector<Eigen::Vector3f>& n_; // unit normals, or empty
+  const std::vector<char>& alive_;
+  const TraceParameters p_;
+  const Grid grid_;
+  const Grid claim_grid_;
+  std::vector<int> owner_;
+  std::vector<float> vertex_arc_;
+  int line_count_ = 0;
+};
+
+} // namespace
+
+namespace
+{
+
+/** \brief The skeleton of the traced lines. Every vertex stands for one input point, the
+  * nearest same-sign candidate no other vertex took (within twice the probe radius): the
+  * skeleton keeps the one-point-per-input-point contract of the thinning, its positions
+  * are input points and its centres the traced crest. A vertex without a free point is
+  * spliced out (its neighbours joined). Lines shorter than the minimum length that touch
+  * no other line are dropped. The points are ordered by input index, the lines (connected
+  * components) by their smallest input index. */
+void
+buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const std::vector<float>& vertex_strength,
+                     const std::vector<signed char>& vertex_sign, const std::vector<int>& vertex_line,
+                     const std::vector<std::pair<int, int>>& links, const std::vector<Eigen::Vector3f>& x,
+                     const std::vector<signed char>& sign, const std::vector<char>& alive,
+                     const std::vector<int>& kept, const TraceParameters& params, CreaseThinningResult& result)
+{
+  const std::size_t nv = vertex_position.size ();
+  int lines = 0;
+  for (const int l : vertex_line)
+    lines = std::max (lines, l + 1);
+  std::vector<int> line_vertices (lines, 0);
+  std::vector<char> line_touches (lines, 0);
+  for (const int l : vertex_line)
+    ++line_vertices[l];
+  std::vector<std::vector<int>> adj (nv);
+  for (const auto& lk : links)
+  {
+    if (lk.first == lk.second)
+      continue;
+    adj[lk.first].push_back (lk.second);
+    adj[lk.second].push_back (lk.first);
+    if (vertex_line[lk.first] != vertex_line[lk.second])
+      line_touches[vertex_line[lk.first]] = line_touches[vertex_line[lk.second]] = 1;
+  }
+
+  // One free input point per vertex.
+  const float reach = 2.0f * params.radius;
+  const Grid grid (x, reach);
+  std::vector<int> point (nv, -1);
+  std::vector<char> taken (x.size (), 0);
+  std::vector<std::pair<float, int>> near;
+  for (std::size_t v = 0; v < nv; ++v)
+  {
+    const int l = vertex_line[v];
+    if (line_vertices[l] < 2 ||
+        (!line_touches[l] && static_cast<float> (line_vertices[l] - 1) * params.step < params.min_length))
+      continue;
+    const Eigen::Vector3f& q = vertex_position[v];
+    near.clear ();
+    grid.forEachNear (q, [&] (int j) {
+      const float d2 = (x[j] - q).squaredNorm ();
+      if (alive[j] && !taken[j] && sign[j] == vertex_sign[v] && d2 < reach * reach)
+        near.emplace_back (d2, j);
+    });
+    if (near.empty ())
+      continue;
+    const int j = std::min_element (near.begin (), near.end ())->second;
+    point[v] = j;
+    taken[j] = 1;
+  }
+  // Splice out vertices without a point: their neighbours are joined.
+  for (std::size_t v = 0; v < nv; ++v)
+  {
+    if (point[v] >= 0 || adj[v].empty ())
+      continue;
+    const std::vector<int> around = adj[v];
+    for (const int a : around)
+    {
+      auto& la = adj[a];
+      la.erase (std::remove (la.begin (), la.end (), static_cast<int> (v)), la.end ());
+    }
+    for (std::size_t k = 1; k < around.size (); ++k)
+      if (around[0] != around[k])
+      {
+        adj[around[0]].push_back (around[k]);
+        adj[around[k]].push_back (around[0]);
+      }
+    adj[v].clear ();
+  }
+
+  // The skeleton in input-index order.
+  std::vector<int> order;
+  for (std::size_t v = 0; v < nv; ++v)
+    if (point[v] >= 0)
+      order.push_back (static_cast<int> (v));
+  std::sort (order.begin (), order.end (), [&] (int a, int b) { return kept[point[a]] < kept[point[b]]; });
+  std::vector<int> skeleton_id (nv, -1);
+  CreaseSkeleton& skeleton = *result.skeleton;
+  for (const int v : order)
+  {
+    skeleton_id[v] = static_cast<int> (skeleton.indices.size ());
+    skeleton.indices.push_back (kept[point[v]]);
+    skeleton.positions.push_back (x[point[v]]);
+    skeleton.centres.push_back (vertex_position[v]);
+    skeleton.kinds.push_back (vertex_sign[v]);
+    skeleton.kmax.push_back (static_cast<float> (vertex_sign[v]) * vertex_strength[v]);
+  }
+  const std::size_t k = skeleton.indices.size ();
+  skeleton.neighbours.assign (k, {});
+  DisjointSets parts (k);
+  for (const int v : order)
+    for (const int w : adj[v])
+      if (skeleton_id[w] >= 0 && w != v)
+      {
+        skeleton.neighbours[skeleton_id[v]].push_back (skeleton_id[w]);
+        parts.unite (skeleton_id[v], skeleton_id[w]);
+      }
+  for (auto& list : skeleton.neighbours)
+  {
+    std::sort (list.begin (), list.end ());
+    list.erase (std::unique (list.begin (), list.end ()), list.end ());
+  }
+  // Components in the order of their smallest input index (the points are in that order).
+  std::vector<int> component_id (k, -1);
+  skeleton.components.assign (k, -1);
+  for (std::size_t v = 0; v < k; ++v)
+  {
+    const int r = parts.find (static_cast<int> (v));
+    if (component_id[r] < 0)
+    {
+      component_id[r] = static_cast<int> (result.lines.size ());
+      result.lines.emplace_back ();
+      result.line_kinds.push_back (skeleton.kinds[v]);
+    }
+    skeleton.components[v] = component_id[r];
+    result.lines[component_id[r]].indices.push_back (skeleton.indices[v]);
+  }
+}
+
+} // namespace
+
+///////////////////////////////////////////////////////////////////////////////////////////
+void
+traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<float>& kmax,
+              const std::vector<Eigen::Vector3f>& tangents, const std::vector<Eigen::Vector3f>& normals,
+              const std::vector<int>& kept, const std::vector<std::vector<int>>& neighbours,
+              const TraceParameters& params, CreaseThinningResult& result)
+{
+  result = CreaseThinningResult ();
+  result.skeleton.reset (new CreaseSkeleton);
+  result.skeleton->radius = params.radius;
+  const std::size_t m = kept.size ();
+  if (m == 0)
+    return;
+  std::vector<int> local (positions.size (), -1);
+  for (std::size_t a = 0; a < m; ++a)
+    local[kept[a]] = static_cast<int> (a);
+
+  std::vector<Eigen::Vector3f> x (m), t (m);
+  std::vector<float> s (m);
+  std::vector<signed char> sign (m);
+  for (std::size_t a = 0; a < m; ++a)
+  {
+    const int i = kept[a];
+    x[a] = positions[i];
+    s[a] = std::abs (kmax[i]);
+    sign[a] = kmax[i] > 0.0f ? 1 : -1;
+  }
+  // Same-sign regions (connected within the radius) and the hysteresis: a region counts
+  // when it is big enough and one of its points reaches the high threshold.
+  DisjointSets sets (m);
+  for (std::size_t a = 0; a < m; ++a)
+    for (const int c : neighbours[a])
+      if (c >= 0 && static_cast<std::size_t> (c) < local.size () && local[c] >= 0 && sign[local[c]] == sign[a])
+        sets.unite (static_cast<int> (a), local[c]);
+  std::vector<int> size (m, 0);
+  std::vector<char> seeded (m, 0);
+  for (std::size_t a = 0; a < m; ++a)
+  {
+    const int r = sets.find (static_cast<int> (a));
+    ++size[r];
+    if (s[a] >= params.high)
+      seeded[r] = 1;
+  }
+  std::vector<char> alive (m, 0);
+  std::vector<int> region_id (m, -1);
+  for (std::size_t a = 0; a < m; ++a)
+  {
+    const int r = sets.find (static_cast<int> (a));
+    if (!seeded[r] || size[r] < params.min_cluster_size)
+      continue;
+    alive[a] = 1;
+    if (region_id[r] < 0)
+    {
+      region_id[r] = static_cast<int> (result.regions.size ());
+      result.regions.emplace_back ();
+      result.region_kinds.push_back (sign[a]);
+    }
+    result.regions[region_id[r]].indices.push_back (kept[a]);
+  }
+
+  // Line directions: the given tangent (normal x k_max direction), else the principal axis
+  // of the same-sign candidates around the point.
+  for (std::size_t a = 0; a < m; ++a)
+  {
+    const int i = kept[a];
+    if (tangents[i].allFinite () && tangents[i].squaredNorm () > 0.25f)
+    {
+      t[a] = tangents[i].normalized ();
+      continue;
+    }
+    Eigen::Vector3f mean = x[a];
+    int count = 1;
+    for (const int c : neighbours[a])
+      if (c >= 0 && static_cast<std::size_t> (c) < local.size () && local[c] >= 0 && sign[local[c]] == sign[a])
+      {
+        mean += x[local[c]];
+        ++count;
+      }
+    mean /= static_cast<float> (count);
+    Eigen::Matrix3f cov = (x[a] - mean) * (x[a] - mean).transpose ();
+    for (const int c : neighbours[a])
+      if (c >= 0 && static_cast<std::size_t> (c) < local.size () && local[c] >= 0 && sign[local[c]] == sign[a])
+        cov += (x[local[c]] - mean) * (x[local[c]] - mean).transpose ();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es (cov);
+    t[a] = es.eigenvectors ().col (2);
+  }
+
+  std::vector<int> seeds;
+  for (std::size_t a = 0; a < m; ++a)
+    if (alive[a] && s[a] >= params.high)
+      seeds.push_back (static_cast<int> (a));
+  std::stable_sort (seeds.begin (), seeds.end (), [&] (int p, int q) { return s[p] > s[q]; });
+
+  // Normals per candidate (all of them finite and unit, or none used).
+  std::vector<Eigen::Vector3f> nl;
+  if (normals.size () == positions.size ())
+  {
+    nl.resize (m);
+    for (std::size_t a = 0; a < m && !nl.empty (); ++a)
+    {
+      const Eigen::Vector3f& nn = normals[kept[a]];
+      if (!nn.allFinite () || nn.norm () < 0.5f)
+        nl.clear ();
+      else
+        nl[a] = nn.normalized ();
+    }
+  }
+  Tracer tracer (x, s, sign, t, nl, alive, params);
+  tracer.run (seeds);
+
+  buildTracedSkeleton (tracer.vertex_position, tracer.vertex_strength, tracer.vertex_sign, tracer.vertex_line,
+                       tracer.links, x, sign, alive, kept, params, result);
 }
 
 } // namespace detail

@@ -8,6 +8,8 @@
 #include <pcl_subsym/features/impl/feature_graph.hpp>
 #include <pcl_subsym/point_types.h>
 
+#include "point_grid.h"
+
 #include <pcl/console/print.h>
 #include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
@@ -27,6 +29,7 @@
 #include <sstream>
 #include <tuple>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 
 #include <unistd.h>
@@ -51,56 +54,40 @@ CreaseSkeleton::clear ()
 namespace
 {
 
-/** \brief Uniform grid over points for fixed-radius queries. */
-class Grid
+using detail::Grid;
+
+/** \brief A threshold moved into the widest gap (in log scale) of the values within a
+  * factor √2 of it (and above floor): where a repeated structure's values (the lengths of
+  * its bridges, the distances of its step nodes) lie near a fixed threshold, one that
+  * falls among them treats some copies one way and the rest the other, and the copies'
+  * graphs no longer match. Returns nominal when no value is in the range. */
+float
+thresholdInWidestGap (const std::vector<float>& values, float nominal, float floor)
 {
-public:
-  Grid (const std::vector<Eigen::Vector3f>& positions, float cell)
-    : positions_ (positions), inv_cell_ (1.0f / cell)
+  if (!(nominal > 0.0f))
+    return nominal;
+  const float lo = std::max (floor, nominal / std::sqrt (2.0f)), hi = nominal * std::sqrt (2.0f);
+  if (!(hi > lo))
+    return nominal;
+  std::vector<float> in{lo, hi};
+  for (const float v : values)
+    if (v > lo && v < hi)
+      in.push_back (v);
+  if (in.size () == 2)
+    return nominal;
+  std::sort (in.begin (), in.end ());
+  float best = nominal, widest = -1.0f;
+  for (std::size_t k = 1; k < in.size (); ++k)
   {
-    for (std::size_t i = 0; i < positions.size (); ++i)
-      cells_[key (cellOf (positions[i]))].push_back (static_cast<int> (i));
+    const float gap = std::log (in[k] / in[k - 1]);
+    if (gap > widest)
+    {
+      widest = gap;
+      best = std::sqrt (in[k] * in[k - 1]);
+    }
   }
-
-  /** \brief Calls f(j) for every point j in the 27 cells around p (j ascending per cell). */
-  template <typename F> void
-  forEachNear (const Eigen::Vector3f& p, F f) const
-  {
-    const Eigen::Vector3i c = cellOf (p);
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-        {
-          const auto it = cells_.find (key (c + Eigen::Vector3i (dx, dy, dz)));
-          if (it == cells_.end ())
-            continue;
-          for (const int j : it->second)
-            f (j);
-        }
-  }
-
-private:
-  Eigen::Vector3i
-  cellOf (const Eigen::Vector3f& p) const
-  {
-    return Eigen::Vector3i (static_cast<int> (std::floor (p[0] * inv_cell_)),
-                            static_cast<int> (std::floor (p[1] * inv_cell_)),
-                            static_cast<int> (std::floor (p[2] * inv_cell_)));
-  }
-
-  static std::uint64_t
-  key (const Eigen::Vector3i& c)
-  {
-    const std::uint64_t mask = (1u << 21) - 1;
-    return ((static_cast<std::uint64_t> (c[0]) & mask) << 42) |
-           ((static_cast<std::uint64_t> (c[1]) & mask) << 21) |
-           (static_cast<std::uint64_t> (c[2]) & mask);
-  }
-
-  const std::vector<Eigen::Vector3f>& positions_;
-  const float inv_cell_;
-  std::unordered_map<std::uint64_t, std::vector<int>> cells_;
-};
+  return best;
+}
 
 float
 polylineLength (const std::vector<Eigen::Vector3f>& polyline)
@@ -381,6 +368,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     const Grid grid (pos, join);
     const float join2 = join * join;
     std::vector<std::pair<int, int>> links;
+    std::unordered_set<int> own;
     for (std::size_t i = 0; i < m; ++i)
     {
       if (nb[i].size () > 1)
@@ -401,10 +389,30 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
         if (ahead.norm () > 0.0f)
           ahead.normalize ();
       }
+      // Points of the line itself within twice the join distance along it are not
+      // targets (the end would link back onto its own last stretch); farther points of
+      // the same line are: a traced line that turns a corner and stops short of its own
+      // start closes there.
+      own.clear ();
+      {
+        std::vector<std::pair<int, float>> stack (1, {static_cast<int> (i), 0.0f});
+        own.insert (static_cast<int> (i));
+        while (!stack.empty ())
+        {
+          const auto [q, d] = stack.back ();
+          stack.pop_back ();
+          for (const int r : nb[q])
+          {
+            const float dr = d + (pos[r] - pos[q]).norm ();
+            if (dr <= 2.0f * join && own.insert (r).second)
+              stack.emplace_back (r, dr);
+          }
+        }
+      }
       int best = -1;
       float best_d2 = join2;
       grid.forEachNear (pos[i], [&] (int j) {
-        if (s.components[j] == s.components[i])
+        if (own.count (j))
           return;
         const Eigen::Vector3f link = pos[j] - pos[i];
         const float d2 = link.squaredNorm ();
@@ -553,28 +561,11 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
   // no longer match. Set once, when the first contraction pass starts.
   float bridge_threshold = 0.0f;
   auto bridgeGap = [&] () {
-    if (!(contract_length > 0.0f))
-      return contract_length;
-    const float lo = std::max (min_length, contract_length / std::sqrt (2.0f)), hi = contract_length * std::sqrt (2.0f);
-    if (!(hi > lo))
-      return contract_length;
-    std::vector<float> lengths{lo, hi};
+    std::vector<float> lengths;
     for (const auto& edge : edges)
-      if (edge.alive && edge.a != edge.b && degree[edge.a] >= 2 && degree[edge.b] >= 2 && edge.length > lo &&
-          edge.length < hi)
+      if (edge.alive && edge.a != edge.b && degree[edge.a] >= 2 && degree[edge.b] >= 2)
         lengths.push_back (edge.length);
-    if (lengths.size () == 2)
-      return contract_length;
-    std::sort (lengths.begin (), lengths.end ());
-    float best = contract_length, widest = -1.0f;
-    for (std::size_t k = 1; k < lengths.size (); ++k) {
-      const float gap = std::log (lengths[k] / lengths[k - 1]);
-      if (gap > widest) {
-        widest = gap;
-        best = std::sqrt (lengths[k] * lengths[k - 1]);
-      }
-    }
-    return best;
+    return thresholdInWidestGap (lengths, contract_length, min_length);
   };
   auto prune = [&] () {
   bool changed = true;
@@ -906,14 +897,26 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     std::vector<std::tuple<float, int, int>> pairs;
     if (!candidates.empty ())
     {
-      const Grid grid (where, merge_distance);
+      // The distance in force: the merge distance moved into the widest gap of the
+      // candidate pairs' distances near it (a window's rim and glass corners all lie one
+      // reveal depth apart, which can be close to the merge distance).
+      const float reach = std::sqrt (2.0f) * merge_distance;
+      const Grid grid (where, reach);
+      std::vector<float> distances;
+      for (std::size_t i = 0; i < candidates.size (); ++i)
+        grid.forEachNear (where[i], [&] (int j) {
+          const int u = candidates[i], v = candidates[j];
+          if (u < v && mask[u] != mask[v])
+            distances.push_back ((where[i] - where[j]).norm ());
+        });
+      used_merge_distance_ = thresholdInWidestGap (distances, merge_distance, 0.0f);
       for (std::size_t i = 0; i < candidates.size (); ++i)
         grid.forEachNear (where[i], [&] (int j) {
           const int u = candidates[i], v = candidates[j];
           if (u >= v || mask[u] == mask[v])
             return;
           const float d = (where[i] - where[j]).norm ();
-          if (d >= merge_distance)
+          if (d >= used_merge_distance_)
             return;
           for (const int e : incident[u])
             if (edges[e].a == v || edges[e].b == v)

@@ -332,26 +332,40 @@ computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud)
   if (cloud.size () < 2)
     return s;
 
+  // The spacing is a density, not a nearest-neighbour distance: h = sqrt(area per point),
+  // from the ball of the k-th neighbour (k = 16, exact duplicates ignored). For points
+  // spread over a surface at density rho, pi rho r_k^2 is Gamma(k, 1) distributed on an
+  // i.i.d. (scanner-like) sampling, with median ~ k - 1/3, and about k on even samplings,
+  // so h^2 = pi median(r_k^2) / (k - 1/3) measures the same h on random, jittered-grid and
+  // scan-line samplings alike. The mean nearest-neighbour distance does not: it is ~0.5 h
+  // on an i.i.d. sampling and ~0.85 h on a jittered grid, and every radius derived from it
+  // shrank by a third on random samplings.
+  constexpr int kNeighbours = 16;
   pcl::KdTreeFLANN<pcl::PointNormal> tree;
   tree.setInputCloud (cloud.makeShared ());
   const std::size_t samples = std::min<std::size_t> (cloud.size (), 20000);
   const double stride = static_cast<double> (cloud.size ()) / static_cast<double> (samples);
-  const int k = static_cast<int> (std::min<std::size_t> (cloud.size (), 8));
+  const int k = static_cast<int> (std::min<std::size_t> (cloud.size (), 4 * kNeighbours));
   std::vector<int> idx (k);
   std::vector<float> d2 (k);
-  double sum = 0.0;
-  std::size_t count = 0;
+  std::vector<double> radius2;
+  radius2.reserve (samples);
+  const int used_k = std::min (kNeighbours, static_cast<int> (cloud.size ()) - 1);
   for (std::size_t i = 0; i < samples; ++i) {
     const std::size_t p = static_cast<std::size_t> (i * stride);
     const int found = tree.nearestKSearch (cloud[p], k, idx, d2);
+    int distinct = 0;
     for (int j = 0; j < found; ++j)
-      if (d2[j] > 0.0f) {
-        sum += std::sqrt (static_cast<double> (d2[j]));
-        ++count;
+      if (d2[j] > 0.0f && ++distinct == used_k) {
+        radius2.push_back (static_cast<double> (d2[j]));
         break;
       }
   }
-  s.spacing = count ? sum / static_cast<double> (count) : 0.0;
+  if (!radius2.empty ()) {
+    const auto mid = radius2.begin () + static_cast<std::ptrdiff_t> (radius2.size () / 2);
+    std::nth_element (radius2.begin (), mid, radius2.end ());
+    s.spacing = std::sqrt (M_PI * *mid / (static_cast<double> (used_k) - 1.0 / 3.0));
+  }
   return s;
 }
 

@@ -75,6 +75,8 @@ Pipeline::computeFeatures (const LoadedCloud& input)
   creases.setSearchMethod (tree);
   creases.setRadius (r.neighbour_radius);
   creases.setNumberOfThreads (threads);
+  creases.setHysteresisRatio (static_cast<float> (params_.creases.hysteresis));
+  creases.setTracing (params_.creases.tracing);
   if (!input.polygons.empty ())
     creases.setInputPolygons (input.polygons);
   if (params_.creases.threshold > 0.0)

@@ -67,6 +67,58 @@ radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vec
                    const std::vector<std::vector<int>>& neighbours, std::vector<char>& border,
                    int threads);
 
+/** \brief Parameters of the crease tracer (see CreaseSegmentation, tracing). */
+struct TraceParameters
+{
+  /** \brief Radius of a probe: the candidates within it place the next vertex. */
+  float radius = 0.0f;
+  /** \brief Distance between consecutive vertices along a line. */
+  float step = 0.0f;
+  /** \brief Longest gap bridged where the line's direction carries on. */
+  float gap = 0.0f;
+  /** \brief A bridge needs the direction beyond the gap within this angle (radians). */
+  float bridge_angle = 0.5236f;
+  /** \brief A probe counts only candidates whose line direction is within this angle
+    * (radians) of the line's. */
+  float align_angle = 0.7854f;
+  /** \brief A line ends where its direction turns by more than this in one step. */
+  float max_turn = 0.7854f;
+  /** \brief A probe finds the line when its weight (sum of |k_max| x fall-off) exceeds
+    * this. */
+  float min_weight = 0.0f;
+  /** \brief A line ends (or a gap starts) where the largest |k_max| of a probe falls
+    * below this fraction of the line's running strength. */
+  float min_peak_ratio = 0.4f;
+  /** \brief Half width across a line of the candidates each vertex claims. */
+  float claim_width = 0.0f;
+  /** \brief Candidates claimed by this line farther than this along it close a loop. */
+  float loop_distance = 0.0f;
+  /** \brief Threshold that seeds a line (the candidates are above the low threshold). */
+  float high = 0.0f;
+  /** \brief Smallest region of candidates that is traced. */
+  int min_cluster_size = 5;
+  /** \brief Lines shorter than this that touch no other line are dropped. */
+  float min_length = 0.0f;
+};
+
+/** \brief Crease lines by tracing (the default algorithm of CreaseSegmentation).
+  * \param[in] positions per cloud index
+  * \param[in] kmax signed k_max per cloud index
+  * \param[in] tangents per cloud index the line direction (normal x k_max direction), or
+  *            zero where unknown (then the principal axis of the candidates around it)
+  * \param[in] normals per cloud index the surface normal, or empty: with normals each
+  *            vertex is placed where the members' tangent planes meet (see the tracer)
+  * \param[in] kept candidate cloud indices (above the low threshold), ascending
+  * \param[in] neighbours per candidate: cloud indices of its radius neighbours
+  * \param[in] params the tracer's lengths and thresholds
+  * \param[out] result regions, lines and skeleton (skeleton centres = positions = the
+  *             traced vertices) */
+void
+traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<float>& kmax,
+              const std::vector<Eigen::Vector3f>& tangents, const std::vector<Eigen::Vector3f>& normals,
+              const std::vector<int>& kept, const std::vector<std::vector<int>>& neighbours,
+              const TraceParameters& params, CreaseThinningResult& result);
+
 /** \brief Regions, thinning and skeleton (the algorithm of CreaseSegmentation).
   * \param[in] positions per cloud index
   * \param[in] kmax signed k_max per cloud index
@@ -237,6 +289,22 @@ public:
   void setEndAngle (float angle) { end_angle_ = angle; }
   float getEndAngle () const { return end_angle_; }
 
+  /** \brief Ratio of the low (continuation) threshold to τ in the hysteresis (default 0.5):
+    * a point with |k_max| >= ratio x τ belongs to a crease when it is connected to one
+    * with |k_max| >= τ. 1 = a single threshold. */
+  void setHysteresisRatio (float ratio) { hysteresis_ = ratio; }
+  float getHysteresisRatio () const { return hysteresis_; }
+
+  /** \brief Trace the crease lines (default true) or thin the thresholded regions (the
+    * paper's morphological erosion); see the class description. */
+  void setTracing (bool trace) { tracing_ = trace; }
+  bool getTracing () const { return tracing_; }
+
+  /** \brief Longest gap a traced line bridges where its direction carries on. 0
+    * (default) = 3 x radius (about two curvature fit radii). */
+  void setBridgeGap (float gap) { bridge_gap_ = gap; }
+  float getBridgeGap () const { return bridge_gap_; }
+
   /** \brief Threads for the neighbour searches (0 = all cores, the default). */
   void setNumberOfThreads (unsigned int threads) { threads_ = threads; }
   unsigned int getNumberOfThreads () const { return threads_; }
@@ -285,6 +353,9 @@ protected:
   int min_cluster_size_;
   float min_branch_length_;
   float end_angle_;
+  float hysteresis_;
+  bool tracing_;
+  float bridge_gap_;
   unsigned int threads_;
 
   float used_threshold_;

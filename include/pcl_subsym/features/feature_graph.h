@@ -302,7 +302,9 @@ public:
     * resolution (lost in thinning), so the graph is the same as when that crease survives
     * and is contracted. 0 (default) = 3 R (the bridge length's default); negative
     * disables. Nodes of one kind are never merged: the valleys around two neighbouring
-    * keys stay apart however close. */
+    * keys stay apart however close. The distance in force (getUsedStepMergeDistance) is
+    * this moved into the widest gap of the candidate pairs' distances within a factor √2
+    * of it, as the bridge length is. */
   void setStepMergeDistance (float distance) { merge_distance_ = distance; }
   float getStepMergeDistance () const { return merge_distance_; }
 

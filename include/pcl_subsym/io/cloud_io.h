@@ -130,9 +130,14 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads = 
                  const Eigen::Vector4f& sensor_origin = Eigen::Vector4f::Constant (
                      std::numeric_limits<float>::quiet_NaN ()));
 
-/** \brief Bounding-box diagonal, longest side and mean nearest-neighbour spacing.
-  * The spacing is averaged over at most 20000 points spread evenly over the cloud
-  * (deterministic), ignoring exact duplicates. */
+/** \brief Bounding-box diagonal, longest side and the point spacing h = sqrt(area per
+  * point), from the median squared distance to the 16th neighbour over at most 20000
+  * points spread evenly over the cloud (deterministic), ignoring exact duplicates:
+  * h^2 = pi median(r_16^2) / (16 - 1/3). It is the same on i.i.d. random, jittered-grid
+  * and scan-line samplings of one density (within a few per cent; a perfect square
+  * lattice measures ~1.0 h), unlike the mean nearest-neighbour distance (~0.5 h on random
+  * samplings, ~0.85 h on jittered grids). Points near the cloud's border see a larger
+  * ball; on small clouds that biases h up. */
 ScaleInfo
 computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud);
 

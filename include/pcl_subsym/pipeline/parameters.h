@@ -3,7 +3,8 @@
  *
  * The parameter set of the pipeline: one place that holds every value the orchestrating
  * class and the tools use, with the paper's values as defaults and lengths expressed
- * relative to the input's scale (multiples of the mean point spacing or fractions of the
+ * relative to the input's scale (multiples of the point spacing h = sqrt(area per point),
+ * see computeScale, or fractions of the
  * bounding-box diagonal), so the same defaults work on millimetres and on metres.
  *
  * PCL users who drive single classes set absolute values through the classes' setters;
@@ -35,7 +36,9 @@ struct ScaleInfo
   double diagonal = 0.0;
   /** \brief Longest side of the axis-aligned bounding box. */
   double longest_side = 0.0;
-  /** \brief Mean distance of a point to its nearest neighbour. */
+  /** \brief Point spacing h = sqrt(area per point), measured from the density (the
+    * 16-neighbour ball, see computeScale), so that it is the same on random, grid and
+    * scan-line samplings of one density. */
   double spacing = 0.0;
 };
 
@@ -71,29 +74,30 @@ struct Parameters
   struct Poisson
   {
     /** \brief Octree depth; 0 = the smallest whose finest cell is at most
-      * cell_spacing mean spacings. */
+      * cell_spacing spacings. */
     int depth = 0;
-    double cell_spacing = 2.0;
+    double cell_spacing = 1.6;
     /** \brief Fewest points per octree leaf, and the screening weight. */
     double samples_per_node = 1.5;
     double point_weight = 4.0;
     /** \brief Mesh vertices farther than this many spacings from every input point are
       * trimmed (0 = keep Poisson's closed surface). */
-    double trim_spacing = 2.0;
+    double trim_spacing = 1.6;
     /** \brief The finest cell is also at least this many noise σ (estimateNoise). */
     double noise_cells = 3.0;
     /** \brief pcl_subsym_detect resamples without --poisson when the estimated noise σ
-      * exceeds this many mean spacings (0 = only with --poisson). 0.25: noise-free
-      * samplings measure ~0 (the synthetic scenes: below 0.01), while at a quarter of the
+      * exceeds this many spacings (0 = only with --poisson). 0.2: noise-free
+      * samplings measure ~0 (the synthetic scenes: below 0.01), while at a fifth of the
       * spacing the crease graph starts to fragment (the 100k facade at 0.2 % noise,
-      * σ = 0.7 spacings, loses every window without resampling and keeps all 15 with it). */
-    double auto_noise_spacing = 0.25;
+      * σ = 0.55 spacings, loses every window without resampling and keeps all 15 with it). */
+    double auto_noise_spacing = 0.2;
   } poisson;
 
   struct Curvature
   {
-    /** \brief Fit radius in mean point spacings. */
-    double radius_spacing = 4.0;
+    /** \brief Fit radius in point spacings (3.1 h: 4 mean nearest-neighbour distances of
+      * the jittered grid it was first tuned on). */
+    double radius_spacing = 3.1;
   } curvature;
 
   /** \brief Stage 3: crease segmentation (threshold on |kmax| and thinning, §4.1). */
@@ -102,10 +106,15 @@ struct Parameters
     /** \brief |kmax| threshold in units of 1/diagonal; 0 = automatic from the
       * curvature distribution. */
     double threshold = 0.0;
-    /** \brief Neighbourhood-graph radius for region growing and erosion, in mean
-      * nearest-neighbour spacings. 2.7 is about two grid spacings of an evenly sampled
-      * surface (~12 neighbours); thinning breaks lines below ~2. */
-    double neighbour_radius_spacing = 2.7;
+    /** \brief Neighbourhood-graph radius of the crease stage, in point spacings: about
+      * 14 neighbours on average. */
+    double neighbour_radius_spacing = 2.1;
+    /** \brief Low threshold of the hysteresis, as a fraction of the threshold: points
+      * above it continue a line that a point above the threshold seeds. */
+    double hysteresis = 0.5;
+    /** \brief Trace the crease lines (true) or thin the thresholded regions (the paper's
+      * erosion). */
+    bool tracing = true;
   } creases;
 
   /** \brief Stage 4: feature graph. */
@@ -119,9 +128,10 @@ struct Parameters
       * this many curvature fit radii (curvature.radius_spacing x spacing) are contracted:
       * creases that short lie inside their neighbours' fits, so they survive thinning by
       * chance and the copies of a pattern would get different graphs (3, not 2: thinned
-      * creases measure up to a fit radius short). 0 = off (contraction below
-      * min_edge_length_radii only). */
-    double bridge_length_fit_radii = 3.0;
+      * creases measure up to a fit radius short; 3.5 since the lines are traced: the 300k
+      * facade's reveal corners, 0.3 deep, measure 2.9-3.1 fit radii, and at 3 half of
+      * its windows kept them). 0 = off (contraction below min_edge_length_radii only). */
+    double bridge_length_fit_radii = 3.5;
     /** \brief A crease line turning by more than this (degrees) over two fit radii gets a
       * node there, so a corner is a node whether or not the short crease meeting it was
       * resolved; 0 = no corner nodes. 60: a box corner measures ~90, an arc of radius r

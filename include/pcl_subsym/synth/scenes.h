@@ -3,10 +3,11 @@
  *
  * Synthetic scenes with ground truth (the library side of pcl_subsym_synth): surfaces
  * whose repeated parts vary non-rigidly in a known two-dimensional shape space, sampled
- * near-uniformly with exact normals, with per-point instance labels and template
- * coordinates, optional Gaussian noise and an optional hole in one instance.
+ * with exact normals, with per-point instance labels and template coordinates, optional
+ * Gaussian noise and an optional hole in one instance.
  *
- * Two scenes:
+ * Four scenes (the crease graphs of their instances differ: one closed loop with an arch,
+ * a tapered box, a loop with interior T and X junctions, a bevelled rhombus on a sphere):
  *
  *  - "facade": a 22 × 13 wall (front face z = 0, x ∈ [0, 22], y ∈ [0, 12.2] up to the
  *    cornice) with 3 floors × 5 columns of recessed ARCHED windows (instances 1..15,
@@ -25,6 +26,35 @@
  *    H_low ∈ [0.40, 0.50] on rows 0, 2, 4 and H_high ∈ [0.55, 0.70] on rows 1, 3 (row 0 is
  *    the front, space-bar row). Latent per key: [W, H] (footprint width, cap height).
  *    The plate is background. Instances 1..62 row by row from the front left.
+ *
+ *  - "mullions": a 16 × 8 wall (front face z = 0, x ∈ [0, 16], y ∈ [0.5, 8]) on a plinth
+ *    (y ∈ [0, 0.5], standing out 0.12, with its top and end faces), with 2 floors × 5
+ *    columns of recessed RECTANGULAR windows (instances 1..10, floor-major from the bottom
+ *    left; sills at y = 1.1 and 4.6, columns at x = 1.6 + 3.2 c), each divided by a cross
+ *    of raised bars: a vertical mullion on the window's axis and a horizontal transom at
+ *    0.62 of the opening height, both b = 0.16 wide, standing e = 0.14 out of the glass
+ *    (the glass is at z = −d, d = 0.32); and one raised sign panel (3 × 0.5, 0.1 out, at
+ *    x ∈ [6.5, 9.5], y ∈ [3.8, 4.3]). Wall, plinth and sign are background. Latent per
+ *    window: [w, h], w ∈ [1.2, 1.7] (opening width), h ∈ [1.8, 2.5] (opening height);
+ *    bar width, bar depth, recess depth and the transom fraction are the same for all,
+ *    so the bars do NOT scale with the window. The crease graph of a window has four T
+ *    junctions (bars meeting the reveal) and an X junction (the bars crossing).
+ *
+ *  - "ornaments": an apse against a 13 × 8.5 wall (z = 0, x ∈ [−6.5, 6.5], y ∈ [0, 8.5]):
+ *    a half-cylinder drum of radius R = 4 about the y axis (y ∈ [0, 3.25]), a cornice
+ *    band (radius 4.15, y ∈ [3.25, 3.5], with its top and bottom faces) and a semi-dome
+ *    (the quarter sphere of radius R centred at C = (0, 3.5, 0), z ≥ 0, y ≥ 3.5). On the
+ *    semi-dome sit 11 raised rhombus tiles with bevelled sides (instances 1..11: 5 on the
+ *    ring at latitude 14°, longitudes −72°, −36°, 0°, 36°, 72°; 4 at latitude 40°,
+ *    longitudes ±22.5°, ±67.5°; 2 at latitude 66°, longitudes ±45°; ring by ring from
+ *    the bottom, left to right; longitude 0 faces +z), each turned in the dome's tangent
+ *    plane by its own angle ρ ∈ [0, π) drawn from the seed (rotated copies). Wall, drum,
+ *    band and dome are background. Latent per tile: [a, b], the footprint's
+ *    half-diagonals along the tile's own x and y axes, a ∈ [0.5, 0.8], b ∈ [0.32, 0.5];
+ *    relief H = 0.14 and bevel t = 0.12 are the same for all. The tiles are BENT with the
+ *    dome exactly (see SphereBend), and since every rotation about a dome normal and
+ *    every move along the sphere is a symmetry of the sphere, tiles with equal latents are
+ *    rigid copies whatever their place and turn.
  *
  * Template coordinates (tu, tv, tw) — equal template coordinates on two instances of a
  * group are corresponding points under the scene's known deformation, which maps
@@ -50,15 +80,71 @@
  *        tw = z / H ∈ [0, 1],  tu = x / (2 a(tw)) ∈ [−½, ½],  tv = y / (2 b(tw)) ∈ [−½, ½]
  *    Top face: tw = 1; side faces: |tu| = ½ or |tv| = ½.
  *
- * Sampling: every surface piece gets points in proportion to its exact area (largest
- * remainder, so the total is exactly N before the hole), placed on a jittered grid in an
- * area-preserving parameterisation of the piece (blue-noise-like, near-uniform density).
+ *  - Mullion window, in the window frame above (origin = bottom centre of the opening on
+ *    the wall plane, x right, y up, z out of the wall). Each axis is mapped piecewise
+ *    affinely so that the bars land on fixed template bands whatever (w, h):
+ *        tu: x = −w/2, −b/2, b/2, w/2        ↦ −½, −β_u, β_u, ½        (β_u = 0.055)
+ *        tv: y = 0, φh − b/2, φh + b/2, h    ↦ 0, φ − β_v, φ + β_v, 1  (φ = 0.62, β_v = 0.04)
+ *        tw = −z / d                          (0 at the wall, 1 on the glass, 1 − e/d on
+ *                                              the bars' front faces)
+ *    linear between the listed values. The instance surface is the reveal (the opening's
+ *    four sides × z ∈ [−d, 0], minus where the bars abut it), the four glass panes, the
+ *    bars' front faces and their eight side faces.
+ *
+ *  - Ornament tile, in its flat local frame (origin = footprint centre, x and y the tile's
+ *    own axes in the tangent plane, z the height above the dome). With the inradius
+ *    r = ab / √(a² + b²) of the footprint rhombus |x|/a + |y|/b ≤ 1 and the height
+ *    fraction s, the cross-section at height sH is the rhombus of half-diagonals
+ *    a·k(s), b·k(s), k(s) = 1 − s·t/r (every edge inset by s·t: a frustum, NOT a scaled
+ *    copy for different (a, b)):
+ *        tw = z / H,  tu = x / (2 a k(tw)),  tv = y / (2 b k(tw))
+ *    Top face: tw = 1, |tu| + |tv| ≤ ½; bevels: |tu| + |tv| = ½. The world position is the
+ *    bent local position (SphereBend::localToWorld), so the map is exact on the dome.
+ *
+ * Sampling (SceneOptions::sampling), N points before the hole in every case:
+ *  - "random" (default): N i.i.d. points uniform by area over the whole surface (each
+ *    point picks its piece with probability proportional to the piece's exact area, then
+ *    a uniform position in the piece's area-preserving parameterisation; the bent tiles'
+ *    pieces, whose parameterisation is not area-preserving, by rejection with the exact
+ *    area element). Clumps and gaps as a scanner's points have them.
+ *  - "grid": every piece gets points in proportion to its exact area (largest remainder),
+ *    placed on a half-jittered grid of its parameterisation (blue-noise-like; on the bent
+ *    tiles thinned by the area element, which varies by a few per cent).
+ *  - "scanline": a terrestrial laser station in front of the scene (ScanStation): rays
+ *    on a regular grid of azimuth φ (columns) and elevation θ (rows) with one angular
+ *    step δ in both, each ray jittered by at most ±0.1 δ in each angle, each keeping the
+ *    FIRST surface it meets. So density falls with range and with obliquity
+ *    (∝ cos(incidence) / (range² cos θ)), shadowed parts get no points (a window reveal
+ *    facing away from the station, the plate behind a key, the tops of sills above the
+ *    station, the backs of the tiles) and no point faces away from the station. δ is
+ *    chosen so that the grid gives at least N hits; exactly N of them are kept, a random
+ *    subset in scan order (rows from the lowest elevation up, each row by increasing
+ *    azimuth). Stations (up is the world axis that is "up" in the scene):
+ *        facade    (9.9, 1.6, 27.5), up +y: on the ground 1.25 wall widths in front,
+ *                  left of the centre, 1.6 above the ground;
+ *        keyboard  (7.1, −12, 8.5), up +z: above and in front of the plate, looking down
+ *                  at ≈ 30° onto its centre;
+ *        mullions  (7.2, 1.6, 20), up +y: 1.25 wall widths in front;
+ *        ornaments (1.2, 1.6, 20), up +y: 1.25 wall widths in front of the wall, 16 in
+ *                  front of the apse.
+ *    Rays are cast exactly against a fine triangle tessellation of every piece in its
+ *    parameterisation (a bounding volume hierarchy); the hit's parameters, found by
+ *    barycentric interpolation and checked against the piece's exact domain, are moved
+ *    onto the exact surface along the ray on curved pieces (Newton; planar pieces are
+ *    exact already) and evaluated there: the sample's position, normal, instance and
+ *    template coordinates are exact and it lies on its ray. (Which surface a ray meets
+ *    first is decided on the tessellation, whose chords stay within 3e-4 of the curved
+ *    pieces: a ray grazing a curved silhouette closer than that may be misjudged; a ray
+ *    that slips through a crack where two pieces meet and reaches a surface from behind
+ *    returns nothing.)
  * The geometry and the latent parameters depend on the seed only, never on N; the
  * sampling, the noise and the hole draw from separate streams of the seed, so the same
  * seed with and without noise gives the same clean points.
  *
- * Point order: piece by piece (facade: wall, then each window's reveal and glass, door,
- * cornice; keyboard: plate, plate sides, then each key's top and sides), not shuffled.
+ * Point order (random and grid): piece by piece (facade: wall, then each window's reveal
+ * and glass, door, cornice; keyboard: plate, plate sides, then each key's top and sides;
+ * mullions: wall, plinth, sign, then each window's faces; ornaments: wall, drum, band,
+ * dome, then each tile's top and bevels), not shuffled. Scanline: scan order.
  *
  * Determinism: std::mt19937_64 (bit-exact by the standard) with our own uniform and
  * Box–Muller transforms; same options → same points, bit for bit.
@@ -100,12 +186,18 @@ struct SceneOptions
   std::uint64_t seed = 1;
   /** \brief Instance that gets the hole (1..K); 0 = chosen from the seed. */
   int hole_instance = 0;
+  /** \brief How the surface is sampled: "random" (default: i.i.d. uniform by area, the
+    * way a scanner's points fall far more closely than a grid), "grid" (a half-jittered
+    * grid in each piece's area-preserving parameterisation: blue-noise-like) or
+    * "scanline" (a terrestrial laser station in front of the scene: rows of constant
+    * elevation angle, density falling with range, shadowed parts missing). */
+  std::string sampling = "random";
 
   /** \brief Largest accepted num_points (memory guard). */
   static constexpr long long kMaxPoints = 50000000;
 
   /** \return an empty string when the options are valid, else what is wrong
-    * (e.g. "unknown scene 'x' (known: facade, keyboard)"). hole_instance is checked
+    * (e.g. "unknown scene 'x' (known: facade, keyboard, mullions, ornaments)"). hole_instance is checked
     * against the scene's number of instances. */
   std::string
   check () const;
@@ -154,28 +246,111 @@ struct KeyShape
   distance (const Eigen::Vector3d& p) const;
 };
 
+/** \brief The canonical rectangular window with a cross of bars of the "mullions" scene
+  * (see the file comment for the frame and the template coordinates). */
+struct MullionShape
+{
+  double width = 1.45;     ///< w, opening width
+  double height = 2.1;     ///< h, opening height
+  double depth = 0.32;     ///< d, recess depth (glass at z = −d)
+  double bar_width = 0.16; ///< b, width of the mullion and of the transom
+  double bar_depth = 0.14; ///< e, how far the bars stand out of the glass (front at z = e − d)
+  double transom = 0.62;   ///< φ, height of the transom's axis as a fraction of h
+  /** \brief β_u: the mullion covers |tu| ≤ β_u in template coordinates. */
+  static constexpr double kBarU = 0.055;
+  /** \brief β_v: the transom covers |tv − φ| ≤ β_v in template coordinates. */
+  static constexpr double kBarV = 0.04;
+
+  /** \brief Template coordinates → local position (exact for every template point). */
+  Eigen::Vector3d
+  templateToLocal (const Eigen::Vector3d& t) const;
+  /** \brief Local position → template coordinates (the inverse, everywhere). */
+  Eigen::Vector3d
+  localToTemplate (const Eigen::Vector3d& p) const;
+  /** \return the Euclidean distance of a local point to the window surface (reveal, glass,
+    * bars), computed analytically (the surface is 27 rectangles). */
+  double
+  distance (const Eigen::Vector3d& p) const;
+};
+
+/** \brief The canonical bevelled rhombus tile of the "ornaments" scene, in its flat local
+  * frame (see the file comment). */
+struct OrnamentShape
+{
+  double a = 0.65;       ///< half-diagonal of the footprint along the tile's x axis
+  double b = 0.42;       ///< half-diagonal of the footprint along the tile's y axis
+  double relief = 0.14;  ///< H, height of the top face above the dome
+  double bevel = 0.12;   ///< t, inset of the top face's edges (perpendicular to them)
+
+  /** \return r = ab / √(a² + b²), the inradius of the footprint rhombus. */
+  double
+  inradius () const;
+  /** \brief Template coordinates → flat local position. */
+  Eigen::Vector3d
+  templateToLocal (const Eigen::Vector3d& t) const;
+  /** \brief Flat local position → template coordinates (the inverse, for z < H·r/t). */
+  Eigen::Vector3d
+  localToTemplate (const Eigen::Vector3d& p) const;
+};
+
+/** \brief The exact bending of a tile's flat local frame onto a sphere (the ornaments'
+  * dome): the local point (x, y, z) goes to
+  *     p = C + (R + z) · Q · (x, y, R) / |(x, y, R)|,
+  * the central (gnomonic) projection of the tangent plane onto the sphere, lifted by z
+  * along the sphere's normal. Q's columns are the tile's x and y axes and the sphere's
+  * outward normal at the tile centre (a rotation). The map commutes with every rotation
+  * about that normal, so the bent shape of a tile does not depend on its turn ρ, and
+  * straight lines of the tangent plane go to great circles. */
+struct SphereBend
+{
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero (); ///< C, the sphere's centre
+  double radius = 1.0;                               ///< R
+  Eigen::Matrix3d frame = Eigen::Matrix3d::Identity (); ///< Q (tile x, tile y, normal)
+
+  /** \brief Flat local position → world position. */
+  Eigen::Vector3d
+  localToWorld (const Eigen::Vector3d& l) const;
+  /** \brief World position → flat local position (the inverse, on the tile's half of
+    * the sphere's surroundings; NaN on the other half). */
+  Eigen::Vector3d
+  worldToLocal (const Eigen::Vector3d& p) const;
+  /** \return d world / d local at a local position (3 × 3). */
+  Eigen::Matrix3d
+  jacobian (const Eigen::Vector3d& l) const;
+};
+
 /** \brief Kinds of instances. */
-enum class InstanceKind { Window, Key };
+enum class InstanceKind { Window, Key, MullionWindow, Ornament };
 
 /** \brief One instance of a scene with its ground truth. */
 struct Instance
 {
   int id = 0;                    ///< 1..K, the `instance` field of the truth
-  int group = 0;                 ///< the symmetry group (one per kind; 0 in both scenes)
+  int group = 0;                 ///< the symmetry group (one per kind; 0 in every scene)
   InstanceKind kind = InstanceKind::Window;
-  std::string class_name;        ///< "window" or "key"
-  std::vector<double> latent;    ///< window [w, h]; key [W, H]
+  std::string class_name;        ///< "window", "key", "mullion_window" or "ornament"
+  std::vector<double> latent;    ///< window [w, h]; key [W, H]; mullion window [w, h]; ornament [a, b]
   WindowShape window;            ///< the shape when kind == Window
   KeyShape key;                  ///< the shape when kind == Key
-  /** \brief Rigid placement local → world: p_world = origin + p_local (axes are the world
-    * axes in both scenes). */
+  MullionShape mullion;          ///< the shape when kind == MullionWindow
+  OrnamentShape ornament;        ///< the shape when kind == Ornament
+  SphereBend bend;               ///< the placement when kind == Ornament
+  /** \brief Placement local → world. Window, Key, MullionWindow: p_world = origin +
+    * p_local (the local axes are the world axes). Ornament: p_world =
+    * bend.localToWorld (p_local), and origin = C + R·n is the footprint centre on the dome. */
   Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
+  /** \brief The local axes in world coordinates (identity but for ornaments, whose axes
+    * are bend.frame: the tangent frame at the tile centre, the rigid part of the bend). */
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity ();
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero (); ///< world bounding box of the surface
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero ();
   double diagonal = 0.0;         ///< bounding-box diagonal of the instance
-  int row = 0;                   ///< facade: floor (0 = ground); keyboard: row (0 = front)
-  int column = 0;                ///< facade: column; keyboard: position in the row
-  double width_units = 0.0;      ///< keyboard: key width in units (1, 1.25, …); 0 for windows
+  int row = 0;                   ///< facade, mullions: floor (0 = ground); keyboard: row (0 = front); ornaments: ring (0 = lowest)
+  int column = 0;                ///< facade, mullions: column; keyboard, ornaments: position in the row / ring
+  double width_units = 0.0;      ///< keyboard: key width in units (1, 1.25, …); 0 otherwise
+  double turn = 0.0;             ///< ornaments: the tile's turn ρ in the tangent plane (radians)
+  double latitude = 0.0;         ///< ornaments: latitude of the tile centre on the dome (radians)
+  double longitude = 0.0;        ///< ornaments: longitude of the tile centre (radians, 0 faces +z)
   std::size_t num_points = 0;    ///< points in the output cloud (after the hole)
   std::size_t num_hole_points = 0; ///< points removed by the hole
 
@@ -185,12 +360,36 @@ struct Instance
   /** \brief World position (on the surface) → template coordinates. */
   Eigen::Vector3d
   worldToTemplate (const Eigen::Vector3d& p) const;
-  /** \return the analytic distance of a world point to this instance's surface. */
+  /** \return the distance of a world point to this instance's surface: analytic for
+    * windows, keys and mullion windows; for ornaments the exact minimum over the five
+    * bent faces, each a smooth convex problem solved to machine precision (Gauss–Newton
+    * inside the face, golden section along its edges). */
   double
   distanceToSurface (const Eigen::Vector3d& p) const;
   /** \return a JSON description (id, class, group, latent, diagonal, num_points, …). */
   json::Value
   toJson () const;
+};
+
+/** \brief The terrestrial laser station of a "scanline" sampling. A ray of column i and
+  * row j leaves `position` in the direction
+  *     cos θ (cos φ · forward + sin φ · right) + sin θ · up,
+  *     φ = azimuth0 + i·step + ε_ij,  θ = elevation0 + j·step + η_ij,  |ε|, |η| ≤ jitter·step,
+  * with forward the horizontal direction to the centre of the scene's bounding box and
+  * right = forward × up. */
+struct ScanStation
+{
+  Eigen::Vector3d position = Eigen::Vector3d::Zero ();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY ();
+  Eigen::Vector3d forward = -Eigen::Vector3d::UnitZ ();
+  Eigen::Vector3d right = Eigen::Vector3d::UnitX ();
+  double step = 0.0;            ///< δ, the angular step of rows and columns (radians)
+  double azimuth0 = 0.0;        ///< φ of column 0 (radians)
+  double elevation0 = 0.0;      ///< θ of row 0 (radians)
+  double jitter = 0.0;          ///< largest angular jitter as a fraction of the step
+  long long columns = 0;        ///< rays per row
+  long long rows = 0;           ///< rows
+  std::size_t num_hits = 0;     ///< rays that hit the scene (≥ N; N of them are kept)
 };
 
 /** \brief A generated scene: the cloud, its per-point truth, the hole, the instances.
@@ -214,6 +413,8 @@ struct Scene
   int hole_instance = 0;                     ///< instance with the hole, 0 if none
   Eigen::Vector3d hole_seed = Eigen::Vector3d::Zero (); ///< where the hole was grown from
   std::size_t num_background_points = 0;
+  /** \brief The station, when options.sampling == "scanline" (else default values). */
+  ScanStation scanner;
 
   /** \return the PREFIX.json contents (SPEC.md, pcl_subsym_synth):
     * `{ "scene", "description", "options": {points, noise, hole, seed, hole_instance},
@@ -225,12 +426,21 @@ struct Scene
     *                     "num_hole_points", "transform" (4×4 row-major, local → world),
     *                     "bbox_min", "bbox_max", "shape": {…}, "floor"|"row", "column",
     *                     ["width_units"] } ],
-    *    "hole": null | { "instance", "fraction", "num_points", "seed_point" } }` */
+    *    "hole": null | { "instance", "fraction", "num_points", "seed_point" },
+    *    ["scanner": { "position", "up", "forward", "right", "step", "azimuth0", "elevation0",
+    *                  "jitter", "columns", "rows", "num_hits" }] }`
+    * (options also hold "sampling"; "scanner" only with the scanline sampling; ornaments'
+    * instances add "ring", "column", "turn", "latitude", "longitude" and their transform
+    * is the tangent frame at the tile centre, the rigid part of the bend). */
   json::Value
   toJson () const;
 };
 
-/** \return the names of the scenes: {"facade", "keyboard"}. */
+/** \return the names of the samplings: {"random", "grid", "scanline"}. */
+std::vector<std::string>
+samplingNames ();
+
+/** \return the names of the scenes: {"facade", "keyboard", "mullions", "ornaments"}. */
 std::vector<std::string>
 sceneNames ();
 
@@ -238,13 +448,14 @@ sceneNames ();
 std::string
 sceneDescription (const std::string& name);
 
-/** \return the number of instances a scene has (15 facade, 62 keyboard), 0 if unknown. */
+/** \return the number of instances a scene has (15 facade, 62 keyboard, 10 mullions,
+  * 11 ornaments), 0 if unknown. */
 int
 sceneInstanceCount (const std::string& name);
 
 /** \brief Generate a scene. A pure function of its options (no global state), so calls
   * from several threads are safe.
-  * \param[in] options scene name, N, noise, hole, seed
+  * \param[in] options scene name, N, noise, hole, seed, sampling
   * \return the scene with its truth
   * \throws std::invalid_argument when options.check () fails. */
 Scene

@@ -36,6 +36,9 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::CreaseSegmentation ()
   , min_cluster_size_ (5)
   , min_branch_length_ (0.0f)
   , end_angle_ (static_cast<float> (M_PI / 6.0))
+  , hysteresis_ (0.5f)
+  , tracing_ (true)
+  , bridge_gap_ (0.0f)
   , threads_ (0)
   , used_threshold_ (0.0f)
   , used_radius_ (0.0)
@@ -90,6 +93,12 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::prepare ()
   {
     PCL_ERROR ("[pcl_subsym::%s::extract] The end angle must be in (0, pi/2), not %g!\n",
                class_name_.c_str (), static_cast<double> (end_angle_));
+    return (false);
+  }
+  if (!(hysteresis_ > 0.0f) || !(hysteresis_ <= 1.0f))
+  {
+    PCL_ERROR ("[pcl_subsym::%s::extract] The hysteresis ratio must be in (0, 1], not %g!\n",
+               class_name_.c_str (), static_cast<double> (hysteresis_));
     return (false);
   }
   if (!std::isfinite (min_branch_length_))
@@ -165,9 +174,12 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
                         ? threshold_
                         : detail::automaticCreaseThreshold (abs_values, mad_factor_,
                                                             peak_fraction_, peak_quantile_);
+  // Candidates: above the low (continuation) threshold of the hysteresis when tracing
+  // (τ only seeds lines); the erosion works on the regions above τ.
+  const float low_threshold = tracing_ ? hysteresis_ * used_threshold_ : used_threshold_;
   std::vector<int> kept;
   for (std::size_t i = 0; i < n; ++i)
-    if (std::isfinite (kmax[i]) && std::abs (kmax[i]) >= used_threshold_ && kmax[i] != 0.0f)
+    if (std::isfinite (kmax[i]) && std::abs (kmax[i]) >= low_threshold && kmax[i] != 0.0f)
       kept.push_back (static_cast<int> (i));
 
   // Graph: mesh edges or radius neighbourhoods (of the kept points only).
@@ -258,7 +270,8 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
             out.push_back (static_cast<int> (j));
         std::sort (out.begin (), out.end ());
       }
-      detail::radiusBorderFlags (positions, kept, neighbours, border, threads);
+      if (!tracing_)
+        detail::radiusBorderFlags (positions, kept, neighbours, border, threads);
     }
   }
   if (!(used_radius_ > 0.0))
@@ -270,13 +283,43 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
     return;
   }
 
-  detail::CreaseThinningParameters params;
-  params.min_cluster_size = min_cluster_size_;
-  params.min_branch_length = min_branch_length_ == 0.0f ? static_cast<float> (used_radius_)
-                                                        : min_branch_length_;
-  params.end_cone_cos = std::cos (end_angle_);
-  params.radius = static_cast<float> (used_radius_);
-  detail::thinCreases (positions, kmax, kept, neighbours, border, params, result_);
+  if (tracing_)
+  {
+    // Line directions from the fit: normal x k_max direction (zero without normals).
+    std::vector<Eigen::Vector3f> along (n, Eigen::Vector3f::Zero ()), normal;
+    if (normals_)
+    {
+      normal.assign (n, Eigen::Vector3f::Zero ());
+      for (const int i : kept)
+      {
+        const auto& c = (*curvature_)[i];
+        const PointNT& nn = (*normals_)[i];
+        normal[i] = Eigen::Vector3f (nn.normal_x, nn.normal_y, nn.normal_z);
+        along[i] = normal[i].cross (Eigen::Vector3f (c.direction[0], c.direction[1], c.direction[2]));
+      }
+    }
+    detail::TraceParameters params;
+    params.radius = static_cast<float> (used_radius_);
+    params.step = 0.5f * params.radius;
+    params.gap = bridge_gap_ > 0.0f ? bridge_gap_ : 3.0f * params.radius;
+    params.min_weight = 0.5f * low_threshold;
+    params.claim_width = 2.0f * params.radius;
+    params.loop_distance = 4.0f * params.radius;
+    params.high = used_threshold_;
+    params.min_cluster_size = min_cluster_size_;
+    params.min_length = min_branch_length_ == 0.0f ? 2.0f * params.radius : std::max (0.0f, min_branch_length_);
+    detail::traceCreases (positions, kmax, along, normal, kept, neighbours, params, result_);
+  }
+  else
+  {
+    detail::CreaseThinningParameters params;
+    params.min_cluster_size = min_cluster_size_;
+    params.min_branch_length = min_branch_length_ == 0.0f ? static_cast<float> (used_radius_)
+                                                          : min_branch_length_;
+    params.end_cone_cos = std::cos (end_angle_);
+    params.radius = static_cast<float> (used_radius_);
+    detail::thinCreases (positions, kmax, kept, neighbours, border, params, result_);
+  }
   lines = result_.lines;
   deinitCompute ();
 }
