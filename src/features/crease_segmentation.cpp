@@ -723,15 +723,17 @@ private:
       if (y.allFinite () && y.norm () < p_.radius)
         r.position += basis * y;
     }
-    float best = 0.0f;
-    std::unordered_map<int, float> by_vertex;
+    // The link goes to the owning vertex nearest the crest found here: at a corner the
+    // heaviest owner may lie a step or two along the other line, and a link to it cuts
+    // the corner into two half turns that no longer read as a corner.
+    float best = std::numeric_limits<float>::max ();
     for (const auto& f : foreign)
     {
       r.foreign_weight += f.second;
-      const float v = by_vertex[f.first] += f.second;
-      if (v > best)
+      const float d2 = (vertex_position[f.first] - r.position).squaredNorm ();
+      if (d2 < best || (d2 == best && f.first < r.foreign_vertex))
       {
-        best = v;
+        best = d2;
         r.foreign_vertex = f.first;
       }
     }

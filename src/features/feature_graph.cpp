@@ -630,8 +630,14 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
     {
       WorkEdge& edge = edges[e];
       // A loop shorter than the bridge length (a circle of radius below half a fit
-      // radius, e.g. left where a corner's short creases were contracted) is not resolved.
-      if (!edge.alive || edge.length >= (edge.a == edge.b ? contract_length : min_length))
+      // radius, e.g. left where a corner's short creases were contracted) is not resolved,
+      // and neither is a spur at a crossing shorter than it: a crease below the curvature
+      // resolution is traced at some copies of a pattern and not at others (a window's
+      // reveal corner, where the trace of the glass valley stopped short of the corner
+      // node), just like a bridge.
+      const bool spur = edge.a != edge.b && ((degree[edge.a] == 1) != (degree[edge.b] == 1));
+      if (!edge.alive ||
+          edge.length >= (edge.a == edge.b || spur ? std::max (contract_length, min_length) : min_length))
         continue;
       if (edge.a == edge.b)
       {
