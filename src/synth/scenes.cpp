@@ -376,36 +376,18 @@ samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>
   }
 }
 
-/** Exactly n i.i.d. uniform samples of a patch's domain (rejection from its rectangle;
-  * the parameterisation is area-preserving, so they are uniform on the surface). */
+/** Exactly n i.i.d. uniform samples of a patch: rejection from its (u, v) rectangle,
+  * against `inside` and, for weighted pieces (Patch::density), with probability
+  * density / density_max, so that the points are uniform on the surface. Unweighted
+  * pieces draw no third number, so their samples do not depend on the weighting code. */
 void
 samplePatchRandom (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>& out)
 {
   std::size_t attempts = 0, made = 0;
   while (made < n) {
     const double u = rng.uniform () * patch.U, v = rng.uniform () * patch.V;
-    if (patch.inside && !patch.inside (u, v)) {
-      if (++attempts > 1000000 + 1000 * n)
-        throw std::runtime_error ("synth: cannot sample a surface piece (empty domain)");
-      continue;
-    }
-    Sample s;
-    patch.eval (u, v, s);
-    out.push_back (s);
-    ++made;
-  }
-}
-
-/** Weighted pieces (Patch::density), random: rejection from the domain with probability
-  * density / density_max, so that the points are uniform on the surface. */
-void
-samplePatchRandomWeighted (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>& out)
-{
-  std::size_t attempts = 0, made = 0;
-  while (made < n) {
-    const double u = rng.uniform () * patch.U, v = rng.uniform () * patch.V;
     const bool in = !patch.inside || patch.inside (u, v);
-    if (!in || rng.uniform () * patch.density_max >= patch.density (u, v)) {
+    if (!in || (patch.density && rng.uniform () * patch.density_max >= patch.density (u, v))) {
       if (++attempts > 1000000 + 1000 * n)
         throw std::runtime_error ("synth: cannot sample a surface piece (empty domain)");
       continue;
@@ -2256,7 +2238,7 @@ generateScene (const SceneOptions& options)
         if (grid)
           (p.density ? samplePatchGridWeighted : samplePatch) (p, counts[i], rng, samples);
         else
-          (p.density ? samplePatchRandomWeighted : samplePatchRandom) (p, counts[i], rng, samples);
+          samplePatchRandom (p, counts[i], rng, samples);
       }
     }
   }
