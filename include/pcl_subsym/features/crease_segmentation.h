@@ -137,6 +137,20 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
 /** \brief CreaseSegmentation extracts crease lines — one-point-wide lines along ridges and
   * valleys — from a cloud with signed principal curvatures (SignedCurvatureEstimation).
   *
+  * Two algorithms (setTracing). By default the lines are TRACED (detail::traceCreases):
+  * candidates above the low threshold of a hysteresis (setHysteresisRatio x τ, τ as in
+  * step 1 below) in same-sign regions that reach τ are followed from the strongest seeds
+  * along their crest; each step's probe keeps the candidates whose line direction
+  * (normal x k_max direction) agrees with the line's and whose |k_max| is in the upper
+  * half of the probe's (a soft non-maximum suppression across the crease), places the
+  * vertex where their tangent planes meet in the cross-section, claims the cross-section
+  * for the line, and bridges gaps up to setBridgeGap where the direction carries on; a
+  * walk ends at another line (a link to its nearest vertex), where the crest fades, or on
+  * a sharp turn. Each vertex stands for one input point, the nearest no other vertex took;
+  * the skeleton's centres are the traced crest. This keeps lines whole on i.i.d.
+  * (scanner-like) samplings, where the thinning below breaks them every few spacings.
+  * With setTracing (false) the paper's erosion runs instead:
+  *
   * Algorithm (Berner et al. 2011, §4.1, "threshold ..., keeping only points with large
   * absolute maximum curvature. Next, we apply a morphological erosion operation to shrink
   * the remaining area to thin lines and crossings"):
