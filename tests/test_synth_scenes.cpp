@@ -398,7 +398,10 @@ TEST_P (SynthSampling, ExactlyNPointsOnTheAnalyticSurfacesWithExactNormalsAndTem
     EXPECT_LE (best, 1e-5) << "point " << i << " normal " << n.transpose ();
     ++checked;
   }
-  EXPECT_GT (checked, s.truth.size () / 40); // the tiles are 5 % of the ornaments scene
+  // A fifth of the points lie on instances (the old floor), except on the ornaments scene
+  // (its tiles are 5 % of it) and under the scan-line station, which sees part of each
+  // window's reveal in shadow (facade: 18.6 %).
+  EXPECT_GT (checked, s.truth.size () / (scene () == "ornaments" ? 40 : (sampling () == "scanline" ? 8 : 5)));
   // Every instance is sampled (the scanline station sees at least part of each).
   for (const auto& inst : s.instances)
     EXPECT_GT (inst.num_points, 0u) << "instance " << inst.id;

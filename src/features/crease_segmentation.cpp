@@ -161,6 +161,20 @@ radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vec
 namespace
 {
 
+/** \brief Reset a result to an empty skeleton of the given radius, and map cloud indices
+  * to candidate ids (-1 for non-candidates). Both crease algorithms start so. */
+std::vector<int>
+startResult (std::size_t cloud_size, const std::vector<int>& kept, float radius, CreaseThinningResult& result)
+{
+  result = CreaseThinningResult ();
+  result.skeleton.reset (new CreaseSkeleton);
+  result.skeleton->radius = radius;
+  std::vector<int> local (cloud_size, -1);
+  for (std::size_t i = 0; i < kept.size (); ++i)
+    local[kept[i]] = static_cast<int> (i);
+  return (local);
+}
+
 /** \brief The thinning state: same-sign region graph over the kept points (local ids). */
 class Thinner
 {
@@ -353,16 +367,10 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
              const std::vector<char>& border, const CreaseThinningParameters& params,
              CreaseThinningResult& result)
 {
-  result = CreaseThinningResult ();
-  result.skeleton.reset (new CreaseSkeleton);
-  result.skeleton->radius = params.radius;
+  const std::vector<int> local = startResult (positions.size (), kept, params.radius, result);
   const std::size_t m = kept.size ();
   if (m == 0)
     return;
-
-  std::vector<int> local (positions.size (), -1);
-  for (std::size_t i = 0; i < m; ++i)
-    local[kept[i]] = static_cast<int> (i);
   std::vector<signed char> sign (m);
   for (std::size_t i = 0; i < m; ++i)
     sign[i] = kmax[kept[i]] > 0.0f ? 1 : -1;
@@ -610,8 +618,7 @@ public:
     float weight = 0.0f;
     Eigen::Vector3f position = Eigen::Vector3f::Zero ();
     Eigen::Vector3f tangent = Eigen::Vector3f::Zero ();
-    float strength = 0.0f;
-    /** \brief The largest |k_max| in the probe. */
+    /** \brief The largest |k_max| in the probe (the vertex's strength). */
     float peak = 0.0f;
     /** \brief Weight of candidates owned by another line, or by this line more than the
       * loop distance away along it, and the vertex of the heaviest such owner. */
@@ -701,7 +708,6 @@ private:
     if (!(r.weight > 0.0f))
       return (r);
     centroid /= r.weight;
-    r.strength = r.peak;
     r.tangent = tangent.norm () > 0.0f ? tangent.normalized () : t_ref;
     const Eigen::Vector3f shift = centroid - q;
     r.position = q + shift - shift.dot (r.tangent) * r.tangent;
@@ -745,7 +751,7 @@ private:
   {
     const int v = static_cast<int> (vertex_position.size ());
     vertex_position.push_back (at.position);
-    vertex_strength.push_back (at.strength);
+    vertex_strength.push_back (at.peak);
     vertex_sign.push_back (sign);
     vertex_line.push_back (line);
     vertex_arc_.push_back (arc);
@@ -1010,15 +1016,10 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
               const std::vector<int>& kept, const std::vector<std::vector<int>>& neighbours,
               const TraceParameters& params, CreaseThinningResult& result)
 {
-  result = CreaseThinningResult ();
-  result.skeleton.reset (new CreaseSkeleton);
-  result.skeleton->radius = params.radius;
+  const std::vector<int> local = startResult (positions.size (), kept, params.radius, result);
   const std::size_t m = kept.size ();
   if (m == 0)
     return;
-  std::vector<int> local (positions.size (), -1);
-  for (std::size_t a = 0; a < m; ++a)
-    local[kept[a]] = static_cast<int> (a);
 
   std::vector<Eigen::Vector3f> x (m), t (m);
   std::vector<float> s (m);
