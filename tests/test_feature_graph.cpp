@@ -13,6 +13,7 @@
 #include <curvature_helpers.h>
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/feature_graph.h>
+#include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/json.h>

@@ -7,6 +7,7 @@
  */
 #include "tool_common.h"
 
+#include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 
 #include <pcl/console/time.h>
