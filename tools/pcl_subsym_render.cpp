@@ -380,8 +380,8 @@ main (int argc, char** argv)
             canvas.put (cx + dx, cy + dy, q.z (), c);
     }
     if (!graph.isNull ()) {
-      // Edges: ridges dark red, valleys dark blue (by the sign of the mean curvature);
-      // nodes: black dots.
+      // Edges: ridges dark red, valleys dark blue, borders dark green (by "kind", else by
+      // the sign of the mean curvature); nodes: black dots.
       const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
         const int steps = static_cast<int> (std::ceil ((b - a).head<2> ().norm ())) + 1;
         for (int s = 0; s <= steps; ++s) {
@@ -393,7 +393,10 @@ main (int argc, char** argv)
         }
       };
       for (const auto& e : graph.at ("edges").elements ()) {
-        const Rgb c = e.at ("curvature").isNumber () && e.at ("curvature").asNumber () < 0 ? Rgb {20, 40, 160} : Rgb {170, 20, 20};
+        const json::Value* kind = e.find ("kind");
+        const double sign = kind && kind->isNumber () ? kind->asNumber ()
+                            : (e.at ("curvature").isNumber () && e.at ("curvature").asNumber () < 0 ? -1.0 : 1.0);
+        const Rgb c = sign < 0 ? Rgb {20, 40, 160} : (sign > 0 ? Rgb {170, 20, 20} : Rgb {10, 130, 30});
         const auto& poly = e.at ("polyline").elements ();
         for (std::size_t k = 1; k < poly.size (); ++k) {
           const Eigen::Vector3f a (poly[k - 1][0].asNumber (), poly[k - 1][1].asNumber (), poly[k - 1][2].asNumber ());

@@ -224,6 +224,7 @@ private:
   bool dissolveDegreeTwoNodes ();
   bool removeShortEnds ();
   bool contractBridges ();
+  float mergedExtent (const WorkNode& a, const WorkEdge& e, const WorkNode& b) const;
   bool splitEdgeAtCorners (std::size_t ei);
   void stepPairs (std::vector<std::tuple<float, int, int>>& pairs);
   void armPoints (const WorkEdge& e, int v, std::vector<Eigen::Vector3f>& out) const;
@@ -624,12 +625,36 @@ GraphBuilder::removeShortEnds ()
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
+float
+GraphBuilder::mergedExtent (const WorkNode& a, const WorkEdge& e, const WorkNode& b) const
+{
+  // The largest distance of the merged node's points from their centroid.
+  Eigen::Vector3d c = Eigen::Vector3d::Zero ();
+  std::size_t count = 0;
+  for (const auto* list : {&a.members, &e.points, &b.members})
+    for (const int q : *list)
+    {
+      c += pos_[q].cast<double> ();
+      ++count;
+    }
+  const Eigen::Vector3f centre = (c / static_cast<double> (count)).cast<float> ();
+  float extent = 0.0f;
+  for (const auto* list : {&a.members, &e.points, &b.members})
+    for (const int q : *list)
+      extent = std::max (extent, (pos_[q] - centre).norm ());
+  return (extent);
+}
+
+///////////////////////////////////////////////////////////////////////////////////////////
 bool
 GraphBuilder::contractBridges ()
 {
   // Short edges between two nodes that are not free ends (crossings, and the degree-2
   // nodes where a ridge meets a valley) are contracted, shortest first. The threshold is
-  // set once, when the first contraction pass starts.
+  // set once, when the first contraction pass starts. A contraction that would make a
+  // node whose points spread farther than the bridge length from their centroid is not
+  // made: in a tangle of short creases (noisy real scans) one contraction after another
+  // would otherwise merge a whole neighbourhood into one hub of twenty edges.
   bool changed = false;
   recount ();
   if (!(bridge_threshold_ > 0.0f))
@@ -640,6 +665,8 @@ GraphBuilder::contractBridges ()
     if (!edge.alive || edge.length >= bridge_threshold_ || edge.a == edge.b)
       continue;
     if (degree_[edge.a] < 2 || degree_[edge.b] < 2)
+      continue;
+    if (mergedExtent (nodes_[edge.a], edge, nodes_[edge.b]) > bridge_threshold_)
       continue;
     const int a = edge.a, b = edge.b;
     WorkNode& na = nodes_[a];
@@ -863,12 +890,13 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
 void
 GraphBuilder::stepPairs (std::vector<std::tuple<float, int, int>>& pairs)
 {
-  // Candidates: alive nodes whose edges are all ridges (mask 1) or all valleys (mask 2).
+  // Candidates: alive nodes whose edges are all ridges (mask 1) or all valleys (mask 2);
+  // border lines (kind 0, mask 4) are not steps.
   std::vector<int> mask (nodes_.size (), 0);
   for (const auto& e : edges_)
     if (e.alive)
     {
-      const int bit = e.kind > 0 ? 1 : 2;
+      const int bit = e.kind > 0 ? 1 : (e.kind < 0 ? 2 : 4);
       mask[e.a] |= bit;
       mask[e.b] |= bit;
     }

@@ -159,7 +159,7 @@ graphFromJson (const json::Value& value, float tangent_length)
     curvatures.push_back (static_cast<float> (j.at ("curvature").asNumber ()));
     edge.curvature = curvatures.back ();
     if (const json::Value* kind = j.find ("kind"))
-      edge.kind = kind->asInt () >= 0 ? 1 : -1;
+      edge.kind = kind->asInt () > 0 ? 1 : (kind->asInt () < 0 ? -1 : 0);
     else
       edge.kind = edge.curvature >= 0.0f ? 1 : -1;
     const json::Value& polyline = j.at ("polyline");
@@ -250,7 +250,7 @@ graphToPly (const FeatureGraph& graph)
   out << "ply\n"
       << "format ascii 1.0\n"
       << "comment pcl_subsym feature graph: " << graph.nodes.size () << " nodes, "
-      << graph.edges.size () << " edges; nodes white, ridges red, valleys blue\n"
+      << graph.edges.size () << " edges; nodes white, ridges red, valleys blue, borders green\n"
       << "element vertex " << vertices << "\n"
       << "property float x\nproperty float y\nproperty float z\n"
       << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
@@ -263,7 +263,7 @@ graphToPly (const FeatureGraph& graph)
         << " 255 255 255\n";
   for (const auto& edge : graph.edges)
   {
-    const char* colour = edge.kind >= 0 ? " 255 0 0\n" : " 0 0 255\n";
+    const char* colour = edge.kind > 0 ? " 255 0 0\n" : (edge.kind < 0 ? " 0 0 255\n" : " 0 160 0\n");
     for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k)
       out << edge.polyline[k][0] << " " << edge.polyline[k][1] << " " << edge.polyline[k][2]
           << colour;

@@ -674,6 +674,10 @@ private:
       if (inChain (chain, next) || (exclude && inChain (*exclude, next)))
         break;
       const auto& en = c_.g.edges[next];
+      // A border line (kind 0) and a crease line are different features even where one
+      // runs on into the other.
+      if ((en.kind == 0) != (e0.kind == 0))
+        break;
       chain.push_back (Step{next, next_end});
       prefixes.push_back (Prefix{last.length + en.length,
                                  last.curvature_length +

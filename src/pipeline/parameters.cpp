@@ -88,6 +88,13 @@ table ()
       make ("creases", "tracing", K::Bool, 0, 1,
             "trace the crease lines along their crest (else thin the thresholded regions, the paper's erosion)",
             [] (Parameters& p) -> bool& { return p.creases.tracing; }),
+      make ("creases", "borders", K::Bool, 0, 1,
+            "add the surface's border lines (where the scanned surface ends) to the feature graph as lines of kind 0",
+            [] (Parameters& p) -> bool& { return p.creases.borders; }),
+      make ("creases", "border_angle_deg", K::Double, 60, 179,
+            "a point is on a border when its neighbours within the curvature fit radius leave an angular gap above "
+            "this (degrees)",
+            [] (Parameters& p) -> double& { return p.creases.border_angle_deg; }),
       make ("graph", "min_edge_length_radii", K::Double, 0.5, 100,
             "spur edges shorter than this many crease-graph radii are pruned, short edges between crossings contracted",
             [] (Parameters& p) -> double& { return p.graph.min_edge_length_radii; }),

@@ -1,3 +1,4 @@
+#include <pcl_subsym/features/boundary_lines.h>
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/pipeline/pipeline.h>
@@ -92,6 +93,40 @@ Pipeline::computeFeatures (const LoadedCloud& input)
         << r.crease_threshold << (params_.creases.threshold > 0.0 ? "" : " (automatic)") << ", "
         << timings_.back ().second << " s";
     report ("creases", msg.str ());
+  }
+
+  // Border lines: where the scanned surface ends (on a resampled cloud, where the
+  // trimmed Poisson mesh ends, which is where the scan does).
+  if (params_.creases.borders) {
+    clock.tic ();
+    BoundaryLines<pcl::PointNormal, pcl::PointNormal> borders;
+    borders.setInputCloud (cloud);
+    borders.setInputNormals (cloud);
+    borders.setSearchMethod (tree);
+    borders.setNumberOfThreads (threads);
+    borders.setRadiusSearch (static_cast<float> (r.curvature_radius));
+    borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * 3.14159265358979323846 / 180.0));
+    CreaseSkeleton lines;
+    borders.extract (lines);
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < lines.size (); ++i)
+      if (i == 0 || lines.components[i] != lines.components[i - 1]) {
+        r.lines.emplace_back ();
+        r.line_kinds.push_back (0);
+        ++count;
+      }
+    for (std::size_t i = 0; i < lines.size (); ++i)
+      r.lines[r.lines.size () - count + static_cast<std::size_t> (lines.components[i])].indices.push_back (lines.indices[i]);
+    if (!lines.empty ()) {
+      CreaseSkeleton merged = r.skeleton ? mergeSkeletons (*r.skeleton, lines) : lines;
+      // The graph's lengths derive from the crease graph's radius, for both kinds of line.
+      merged.radius = static_cast<float> (r.neighbour_radius);
+      r.skeleton = std::make_shared<const CreaseSkeleton> (std::move (merged));
+    }
+    timings_.emplace_back ("borders", clock.toc () / 1000.0);
+    std::ostringstream msg;
+    msg << count << " lines, " << lines.size () << " points, " << timings_.back ().second << " s";
+    report ("borders", msg.str ());
   }
 
   clock.tic ();

@@ -185,8 +185,9 @@ struct FeatureGraph
   *     than the skeleton radius or lies ahead of it (within 60° of the line's direction
   *     over its last half radius), so ridges and valleys (or lines broken by the
   *     threshold) meet at a node.
-  *  2. Nodes: line ends (degree <= 1) and connected clusters of crossing points
-  *     (degree >= 3) become nodes; the chains of degree-2 points between them become
+  *  2. Nodes: line ends (degree <= 1), connected clusters of crossing points
+  *     (degree >= 3) and points next to a line of another kind (ridge, valley, border)
+  *     become nodes; the chains of degree-2 points between them become
   *     edges; a closed loop without a node gets one node at its lowest-index point.
   *  3. Pruning, repeated until nothing changes: degree-2 nodes between two edges of the
   *     same kind are dissolved (the edges joined); spur edges (one free end, the other
@@ -196,7 +197,9 @@ struct FeatureGraph
   *     then edges shorter than the bridge length (setBridgeLength, at least the minimum
   *     edge length) between two nodes that are not free ends (crossings, corners, or the
   *     degree-2 nodes where a ridge meets a valley) are contracted, shortest first, and
-  *     their nodes merged.
+  *     their nodes merged, unless the merged node's points would spread farther than the
+  *     bridge length from their centroid (a tangle of short creases is not collapsed
+  *     into one hub).
   *  3b. Corners (setCornerAngle): a line turning by more than the corner angle between
   *     the chords over the corner reach before and after a point gets a node there (the
   *     sharpest first, none within the reach of another or of a line end; a loop alone

@@ -22,7 +22,7 @@ graphToCreaseCloud (const FeatureGraph& graph, pcl::PointCloud<CreasePoint>& clo
 
 /** \brief `graph.json`: { "nodes": [ { "id", "position", "degree" } ],
   * "edges": [ { "id", "source", "target", "kind", "length", "curvature", "polyline" } ] }.
-  * ("kind", +1 ridge / -1 valley, is an addition to the file contract's fields.) */
+  * ("kind", +1 ridge / -1 valley / 0 border, is an addition to the file contract's fields.) */
 json::Value
 graphToJson (const FeatureGraph& graph);
 
@@ -41,7 +41,8 @@ bool
 saveGraphJson (const std::string& path, const FeatureGraph& graph, std::string* error = nullptr);
 
 /** \brief ASCII PLY of the graph for viewers (MeshLab, CloudCompare): element vertex
-  * (x y z, red green blue: nodes white, ridge points red, valley points blue) with the
+  * (x y z, red green blue: nodes white, ridge points red, valley points blue, border
+  * points green) with the
   * nodes first and then every edge's interior polyline points, and element edge
   * (vertex1 vertex2) with one segment per polyline step. */
 std::string

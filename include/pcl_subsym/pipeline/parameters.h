@@ -115,6 +115,16 @@ struct Parameters
     /** \brief Trace the crease lines (true) or thin the thresholded regions (the paper's
       * erosion). */
     bool tracing = true;
+    /** \brief Add the surface's border lines (BoundaryLines: where the scanned surface
+      * ends, e.g. glass that returned nothing, reveals the scanner did not see) to the
+      * feature graph as lines of kind 0. Off by default: on the NUIST facades it did not
+      * raise F1 (the matching still returns 2-edge fragments there), and on the
+      * synthetic scenes the short border pieces along the walls' thin sides cost a
+      * window at some seeds (see the README's border-line figures). */
+    bool borders = false;
+    /** \brief Largest angular gap between a point's neighbours (within the curvature fit
+      * radius) above which it is a border point, in degrees. */
+    double border_angle_deg = 126.0;
   } creases;
 
   /** \brief Stage 4: feature graph. */
