@@ -27,15 +27,18 @@
 #include <pcl/io/pcd_io.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <numeric>
 #include <set>
+#include <tuple>
 
 using namespace pcl_subsym;
 using namespace pcl_subsym::test;
@@ -66,6 +69,18 @@ fromScene (const synth::Scene& scene)
   return in;
 }
 
+/** The whole pipeline with default parameters on r.scene.cloud. */
+void
+detectOn (SceneRun& r)
+{
+  r.in = fromScene (r.scene);
+  Pipeline pipeline;
+  r.features = pipeline.computeFeatures (r.in);
+  r.detection = pipeline.detectSymmetries (r.in, r.features);
+  pipeline.computeDense (r.in, r.features, r.detection);
+  pipeline.labelPoints (r.in, r.detection, r.labels);
+}
+
 std::shared_ptr<SceneRun>
 runScene (const std::string& name, long long points, double noise, std::uint64_t seed = 1,
           const std::string& sampling = "grid")
@@ -81,12 +96,7 @@ runScene (const std::string& name, long long points, double noise, std::uint64_t
   // of its own (RandomlySampled*).
   o.sampling = sampling;
   r->scene = synth::generateScene (o);
-  r->in = fromScene (r->scene);
-  Pipeline pipeline;
-  r->features = pipeline.computeFeatures (r->in);
-  r->detection = pipeline.detectSymmetries (r->in, r->features);
-  pipeline.computeDense (r->in, r->features, r->detection);
-  pipeline.labelPoints (r->in, r->detection, r->labels);
+  detectOn (*r);
   return r;
 }
 
@@ -318,6 +328,43 @@ TEST (Detection, RandomlySampledFacadeAt100kOverSeeds)
   }
 }
 
+TEST (Detection, RandomFacadeInMillimetresAndRotatedGivesTheSameDetection)
+{
+  // Scale and rotation invariance: the seed-1 random facade with its positions ×1000 (a
+  // scan in millimetres) and rotated by 37° about (1, 2, 3), normals rotated with them.
+  // The copy is scored against the same truth rows (F1 needs only the rows' instances;
+  // the correspondence error compares u v w neighbours within the copy, whatever its
+  // frame, and measures in the truth's frame). Measured: both F1 1.00, one group of 15,
+  // dimension 2, the same labelled rows.
+  const auto base = runScene ("facade", 100000, 0.0, 1, "random");
+  SceneRun copy;
+  copy.scene = base->scene;
+  const Eigen::Matrix3f rotation =
+      Eigen::AngleAxisf (37.0f * 3.14159265f / 180.0f, Eigen::Vector3f (1.0f, 2.0f, 3.0f).normalized ()).toRotationMatrix ();
+  for (auto& p : copy.scene.cloud) {
+    p.getVector3fMap () = rotation * (1000.0f * p.getVector3fMap ());
+    p.getNormalVector3fMap () = rotation * p.getNormalVector3fMap ();
+  }
+  detectOn (copy);
+  const auto s0 = scoreRun (*base), s1 = scoreRun (copy);
+  EXPECT_EQ (s1.true_positives, s0.true_positives);
+  EXPECT_EQ (s1.predicted_instances, s0.predicted_instances);
+  EXPECT_DOUBLE_EQ (s1.f1, s0.f1);
+  EXPECT_GE (s1.f1, 0.96);
+  EXPECT_LT (s1.median_correspondence_error, 0.013);
+  ASSERT_EQ (copy.detection.groups.size (), base->detection.groups.size ());
+  for (std::size_t g = 0; g < base->detection.groups.size (); ++g) {
+    EXPECT_EQ (copy.detection.groups[g].dimension, base->detection.groups[g].dimension);
+    EXPECT_EQ (copy.detection.groups[g].instances.size (), base->detection.groups[g].instances.size ());
+  }
+  // The same rows carry a label (at least 99 %: a row on a region's rim may fall either way).
+  ASSERT_EQ (copy.labels.size (), base->labels.size ());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < base->labels.size (); ++i)
+    same += (base->labels[i].label > 0) == (copy.labels[i].label > 0);
+  EXPECT_GE (static_cast<double> (same), 0.99 * static_cast<double> (base->labels.size ()));
+}
+
 TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
 {
   // u v w of a labelled window point is a position on the reference window (the
@@ -450,10 +497,29 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
   std::cout << "[ detection ] noisy facade 300k (0.2 %): " << noisy->features.graph.edges.size () << " graph edges, "
             << noisy->detection.groups.size () << " groups, windows found " << found.size () << " of "
             << noisy->scene.instances.size () << std::endl;
-  // Whatever it finds, the outputs keep the contract.
+  // Whatever it finds, the outputs keep the contract: every instance has a finite pose
+  // and finite coefficients, a refined partial one passed the Mahalanobis test, labels
+  // are unique over the detection, and each instance labels exactly the points it
+  // reports (num_points), no label in labels.pcd without an instance.
+  std::map<std::uint32_t, std::size_t> reported;
   for (const auto& g : noisy->detection.groups)
-    for (const auto& inst : g.instances)
+    for (const auto& inst : g.instances) {
       EXPECT_EQ (inst.coefficients.size (), g.dimension);
+      EXPECT_TRUE (inst.coefficients.allFinite ()) << "label " << inst.label;
+      EXPECT_TRUE (inst.transform.allFinite ()) << "label " << inst.label;
+      if (!inst.complete)
+        EXPECT_LE (inst.mahalanobis, 3.0) << "label " << inst.label;
+      EXPECT_TRUE (reported.emplace (static_cast<std::uint32_t> (inst.label), inst.num_points).second)
+          << "label " << inst.label << " twice";
+    }
+  std::map<std::uint32_t, std::size_t> counted;
+  for (const auto& p : noisy->labels)
+    if (p.label)
+      ++counted[p.label];
+  for (const auto& kv : counted)
+    EXPECT_TRUE (reported.count (kv.first)) << "label " << kv.first << " in the labels without an instance";
+  for (const auto& kv : reported)
+    EXPECT_EQ (counted[kv.first], kv.second) << "label " << kv.first;
 }
 
 // ====================================================================== keyboard
@@ -496,7 +562,7 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
   // Width and height vary (latent [W, H]), but the height's mode is below the paper's
   // 10 % threshold (measured: second eigenvalue 7.4 % of the first), so the model has one
   // dimension; the third eigenvalue is noise.
-  EXPECT_GE (keys->dimension, 1);
+  EXPECT_EQ (keys->dimension, 1);
   ASSERT_GE (keys->all_eigenvalues.size (), 3);
   EXPECT_LT (keys->all_eigenvalues[2], 0.01 * keys->all_eigenvalues[0]);
 
@@ -730,6 +796,34 @@ TEST (DetectTool, SameSeedSameReport)
   // One thread or all: the same groups and labels.
   EXPECT_EQ (a.at ("groups").dump (), c.at ("groups").dump ());
   EXPECT_EQ (readAll (dir.file ("a/labels.pcd")), readAll (dir.file ("c/labels.pcd")));
+}
+
+TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
+{
+  // Real laser scans of facades with their authors' window and door labels
+  // (../shared/real, see SOURCES.md there; skipped where absent). The floors sit just
+  // under this revision's F1 at IoU >= 0.25 (area 6: 0.29, 27 of 96; street 3: 0.09),
+  // far below what a user needs (0.5): they catch a regression, not a success.
+  const char* env = std::getenv ("PCL_SUBSYM_REAL_DIR");
+  const std::filesystem::path real (env && *env ? env : PCL_SUBSYM_REAL_DIR);
+  if (!std::filesystem::exists (real / "nuist_street_3.pcd"))
+    GTEST_SKIP () << "no " << real;
+  ScratchDir dir ("nuist_floors");
+  for (const auto& [name, floor, found] :
+       {std::tuple<std::string, double, int> ("nuist_street_3", 0.08, 2), {"nuist_facade_area6", 0.27, 25}}) {
+    SCOPED_TRACE (name);
+    const RunResult r = runTool ("pcl_subsym_detect", quote ((real / (name + ".pcd")).string ()) + " -o " +
+                                                          quote (dir.file (name)));
+    ASSERT_EQ (r.exit_code, 0) << r.err;
+    scoring::ScoreOptions options;
+    options.iou_threshold = 0.25;
+    const auto s = scoring::scoreFiles (dir.file (name + "/labels.pcd"), (real / "truth" / (name + "_truth")).string (),
+                                        options);
+    std::cout << "[ detection ] " << name << " at IoU >= 0.25: " << s.true_positives << " of " << s.truth_instances
+              << ", " << s.predicted_instances << " predicted, F1 " << s.f1 << std::endl;
+    EXPECT_GE (s.f1, floor);
+    EXPECT_GE (s.true_positives, found);
+  }
 }
 
 TEST (DetectTool, NoGroupIsASuccess)
