@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Quick start: install, build, and run the main job on a bundled sample (60k points, so
-# that each file stays under 2 MB: 14 of its 15 windows are found) and score it against
+# that each file stays under 2 MB: all 15 of its windows are found) and score it against
 # the sample's truth; then on a 300k-point synthetic facade (all 15 windows), with two
 # pictures: the instances, and a texture carried through the dense correspondences.
 set -euo pipefail

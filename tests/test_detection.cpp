@@ -271,8 +271,11 @@ TEST (Detection, CleanFacadeOneGroupOfAllWindowsDimensionTwo)
 // At 100k points the windows' reveal corners (0.3 deep, 1.6 curvature fit radii) are below
 // the resolution: the feature graph contracts or merges them at every window, so the
 // windows still have one graph and form one group (issue 4; before: 1-5 groups).
-// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines): 
-// 100k grid: one refined partial window at Mahalanobis 3.6, seed 2 finds 14 of 15 (was 15/15).
+// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
+// 100k grid, seed 2: all 15 windows in one group (12 complete, 3 refined), but the model
+// keeps one mode: its second eigenvalue is 8.9 % of the first, under the paper's 10 %
+// (this seed's widths vary less: latent variance ratio 0.17 against 0.32 for seed 1), so
+// the latent fit (RMS w 0.14) and one refined window (Mahalanobis 3.5) fail. Seed 1 passes.
 // Disabled so that CI stays green while it is fixed; run with --gtest_also_run_disabled_tests.
 TEST (Detection, DISABLED_CleanFacadeAt100kOneGroupOfAllWindows)
 {
@@ -289,7 +292,8 @@ TEST (Detection, CleanFacadeAt400kOneGroupOfAllWindows)
 }
 
 // OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
-// 300k grid: all 15 windows, but 18 predicted (a 2-edge fragment group of 3); was 15.
+// 300k grid: all 15 windows, but 18 predicted (a 2-edge fragment group of 3 on the
+// cornice); was 15. Measured again at this revision: the same.
 TEST (Detection, DISABLED_CleanFacadeScoresAgainstTheTruth)
 {
   // Every window found (IoU ≥ 0.5) and nothing else; the regions' IoU with the windows
@@ -524,8 +528,9 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
 
 // ====================================================================== keyboard
 
-// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines): 
-// keyboard 400k grid: 61 of 62 keys but 64 predicted, p90 correspondence 45 % (was 61/61, 2 %).
+// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
+// keyboard 400k grid: 61 of 62 keys but 64 predicted, p90 correspondence 16 % (was 61/61,
+// 2 %).
 TEST (Detection, DISABLED_KeyboardGroupOfKeys)
 {
   // 400k points: every key is a separate 12-edge graph (top loop, 4 slanted side edges,
