@@ -529,8 +529,9 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
 // ====================================================================== keyboard
 
 // OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
-// keyboard 400k grid: 61 of 62 keys but 64 predicted, p90 correspondence 16 % (was 61/61,
-// 2 %).
+// keyboard 400k grid: 61 of 62 keys and, since a nested piece may straddle two keys,
+// nothing else (61 predicted); what still fails is the p90 correspondence error, 3.5 %
+// against the 2.5 % floor (it was 2 % before the lines were traced).
 TEST (Detection, DISABLED_KeyboardGroupOfKeys)
 {
   // 400k points: every key is a separate 12-edge graph (top loop, 4 slanted side edges,

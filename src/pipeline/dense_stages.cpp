@@ -342,8 +342,8 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   // not the other creases of the same objects: what is left of a repeated object after
   // its first group (a block's top edges once its foot is matched) is repeated too, and
   // becomes a group of pieces inside the first group's instances. Each point belongs to
-  // one instance: a group at least half of whose instances lie inside instances of a
-  // group found before it is a part of that pattern, and is dropped whole (its other
+  // one instance: a group at least half of whose instances lie inside instances of
+  // groups found before it is a part of those patterns, and is dropped whole (its other
   // instances are taken to be the same part of objects the earlier group missed; a
   // genuine pattern half of whose copies sit inside larger repeated objects, windows
   // inside balconies, is lost with it).
@@ -357,26 +357,26 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       const auto& g = detection.groups[gi];
       std::size_t inside = 0;
       for (std::size_t i = 0; i < g.instances.size (); ++i) {
+        // Inside when three quarters of its outline lie inside earlier instances (one or
+        // several: what is left between two neighbouring keys once the keys are matched
+        // straddles both).
         const Eigen::Matrix3Xd& outline = outlines[first[gi] + i];
-        for (std::size_t hi = 0; hi < gi; ++hi) {
-          if (drop[hi])
+        int finite = 0, in = 0;
+        for (Eigen::Index c = 0; c < outline.cols (); ++c) {
+          if (!outline.col (c).allFinite ())
             continue;
-          bool found = false;
-          for (std::size_t j = 0; j < detection.groups[hi].instances.size () && !found; ++j) {
-            const InstanceRegionFrame& f = frames[first[hi] + j];
-            int finite = 0, in = 0;
-            for (Eigen::Index c = 0; c < outline.cols (); ++c)
-              if (outline.col (c).allFinite ()) {
-                ++finite;
-                in += f.contains (outline.col (c), detection.region_margin);
-              }
-            found = finite > 0 && 4 * in >= 3 * finite; // three quarters of the outline
+          ++finite;
+          bool covered = false;
+          for (std::size_t hi = 0; hi < gi && !covered; ++hi) {
+            if (drop[hi])
+              continue;
+            for (std::size_t j = 0; j < detection.groups[hi].instances.size () && !covered; ++j)
+              covered = frames[first[hi] + j].contains (outline.col (c), detection.region_margin);
           }
-          if (found) {
-            ++inside;
-            break;
-          }
+          in += covered;
         }
+        if (finite > 0 && 4 * in >= 3 * finite)
+          ++inside;
       }
       if (2 * inside >= g.instances.size ())
         drop[gi] = 1;
