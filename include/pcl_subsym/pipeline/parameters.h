@@ -149,8 +149,12 @@ struct Parameters
     double corner_angle_deg = 60.0;
     /** \brief A ridge-only node and a valley-only node closer than this many curvature fit
       * radii (no edge between them) are merged: the two sides of a step whose crease
-      * between them was lost below the resolution. 0 = no merging. */
-    double step_merge_fit_radii = 3.0;
+      * between them was lost below the resolution. 0 = no merging. The merge stands in for
+      * the bridge contraction where that crease was not traced, so that both give the same
+      * graph: the same length, 3.5 (at 3, two of the 300k random facade's windows, whose
+      * reveal-corner crease was lost, kept their corners 3.05 and 3.13 fit radii apart
+      * unmerged while the other 13 had theirs contracted as bridges). */
+    double step_merge_fit_radii = 3.5;
   } graph;
 
   /** \brief Stage 5: randomized greedy graph matching (§4.1), mapped onto
