@@ -66,19 +66,26 @@ spacingOf (std::size_t n)
   return (std::sqrt ((kSide * kSide - (kHole1 - kHole0) * (kHole1 - kHole0)) / static_cast<double> (n)));
 }
 
+/** The border lines of cloud (spacing h) with the pipeline's radius, 3.1 spacings. */
+CreaseSkeleton
+bordersOf (const ShapeCloud::Ptr& cloud, double h)
+{
+  Lines lines;
+  lines.setInputCloud (cloud);
+  lines.setInputNormals (cloud);
+  lines.setRadiusSearch (static_cast<float> (3.1 * h));
+  CreaseSkeleton sk;
+  EXPECT_TRUE (lines.extract (sk));
+  return (sk);
+}
+
 TEST (BoundaryLines, RandomlySampledHoledSheetHasItsTwoBordersAsClosedLines)
 {
   for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
   {
     const std::size_t n = 40000;
     const double h = spacingOf (n);
-    const auto cloud = makeHoledSheet (n, seed);
-    Lines lines;
-    lines.setInputCloud (cloud);
-    lines.setInputNormals (cloud);
-    lines.setRadiusSearch (static_cast<float> (3.1 * h));
-    CreaseSkeleton sk;
-    ASSERT_TRUE (lines.extract (sk));
+    const CreaseSkeleton sk = bordersOf (makeHoledSheet (n, seed), h);
     std::set<int> components (sk.components.begin (), sk.components.end ());
     ASSERT_EQ (components.size (), 2u) << "seed " << seed;
     // Every vertex is of kind 0 and has two neighbours (both lines are closed loops), and
@@ -114,27 +121,15 @@ TEST (BoundaryLines, RandomlySampledHoledSheetHasItsTwoBordersAsClosedLines)
 TEST (BoundaryLines, ClosedSurfaceHasNoBorder)
 {
   const auto cube = pcl_subsym::test::makeRandomCube (2.0, 60000, 7);
-  const double h = std::sqrt (24.0 / 60000.0);
-  Lines lines;
-  lines.setInputCloud (cube);
-  lines.setInputNormals (cube);
-  lines.setRadiusSearch (static_cast<float> (3.1 * h));
-  CreaseSkeleton sk;
-  ASSERT_TRUE (lines.extract (sk));
-  EXPECT_EQ (sk.size (), 0u);
+  EXPECT_EQ (bordersOf (cube, std::sqrt (24.0 / 60000.0)).size (), 0u);
 }
 
 TEST (BoundaryLines, HoleBecomesASquareOfFourBorderEdgesInTheGraph)
 {
   const std::size_t n = 40000;
   const double h = spacingOf (n);
-  const auto cloud = makeHoledSheet (n, 11);
-  Lines lines;
-  lines.setInputCloud (cloud);
-  lines.setInputNormals (cloud);
-  lines.setRadiusSearch (static_cast<float> (3.1 * h));
-  CreaseSkeleton::Ptr sk (new CreaseSkeleton);
-  ASSERT_TRUE (lines.extract (*sk));
+  CreaseSkeleton::Ptr sk (new CreaseSkeleton (bordersOf (makeHoledSheet (n, 11), h)));
+  ASSERT_FALSE (sk->empty ());
   sk->radius = static_cast<float> (2.1 * h);
   pcl_subsym::FeatureGraphExtraction extraction;
   extraction.setInputSkeleton (sk);

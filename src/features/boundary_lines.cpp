@@ -31,7 +31,8 @@ public:
   BorderWalk (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
               const std::vector<Eigen::Vector3f>& inward, const std::vector<int>& points, float step)
     : positions_ (positions), normals_ (normals), inward_ (inward), points_ (points), step_ (step),
-      grid_ (gather (positions, points), 4.5f * step), claimed_ (points.size (), 0)
+      grid_ (gather (positions, points), 4.5f * step), claim_grid_ (gather (positions, points), 1.3f * step),
+      claimed_ (points.size (), 0)
   {
   }
 
@@ -119,7 +120,7 @@ private:
   {
     claimed_[k] = 1;
     const Eigen::Vector3f& p = pos (k);
-    grid_.forEachNear (p, [&] (int j) {
+    claim_grid_.forEachNear (p, [&] (int j) {
       const Eigen::Vector3f d = pos (j) - p;
       const float along = d.dot (t);
       if (std::abs (along) <= 0.5f * step_ && (d - along * t).squaredNorm () <= 1.44f * step_ * step_)
@@ -161,7 +162,8 @@ private:
   const std::vector<Eigen::Vector3f>& inward_;
   const std::vector<int>& points_;
   const float step_;
-  const Grid grid_;
+  const Grid grid_;       // cells of the longest step (4.5 steps, a bridged gap)
+  const Grid claim_grid_; // cells of the claim reach (1.3 steps: 0.5 along, 1.2 across)
   std::vector<char> claimed_;
 };
 

@@ -108,15 +108,17 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * 3.14159265358979323846 / 180.0));
     CreaseSkeleton lines;
     borders.extract (lines);
-    std::size_t count = 0;
-    for (std::size_t i = 0; i < lines.size (); ++i)
-      if (i == 0 || lines.components[i] != lines.components[i - 1]) {
+    // The border lines' components are numbered 0, 1, ... in order: one line each.
+    const std::size_t first_line = r.lines.size ();
+    for (std::size_t i = 0; i < lines.size (); ++i) {
+      const std::size_t line = first_line + static_cast<std::size_t> (lines.components[i]);
+      if (line == r.lines.size ()) {
         r.lines.emplace_back ();
         r.line_kinds.push_back (0);
-        ++count;
       }
-    for (std::size_t i = 0; i < lines.size (); ++i)
-      r.lines[r.lines.size () - count + static_cast<std::size_t> (lines.components[i])].indices.push_back (lines.indices[i]);
+      r.lines[line].indices.push_back (lines.indices[i]);
+    }
+    const std::size_t count = r.lines.size () - first_line;
     if (!lines.empty ()) {
       CreaseSkeleton merged = r.skeleton ? mergeSkeletons (*r.skeleton, lines) : lines;
       // The graph's lengths derive from the crease graph's radius, for both kinds of line.
