@@ -1,5 +1,5 @@
 /*
- * pcl_subsym_detect INPUT -o OUTDIR [--config F] [--poisson] [-v]
+ * pcl_subsym_detect INPUT -o OUTDIR [--config F] [--seeds SEEDS.txt] [--poisson] [-v]
  *
  * The main job: find the subspace symmetries of a scan and write report.json,
  * labels.pcd and labels.ply (SPEC.md). It runs loading and checking, the feature stages
@@ -16,12 +16,16 @@
  */
 #include "tool_common.h"
 
+#include <pcl_subsym/io/graph_io.h>
+#include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 
 #include <pcl/console/time.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
@@ -130,6 +134,49 @@ groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
   return groups;
 }
 
+/** A click farther than this many mean spacings from every input point is an error. */
+constexpr double kMaxClickDistanceSpacings = 3.0;
+
+/** The clicks as indices of the cloud's points (nearest point; the clicks are in file
+  * coordinates, the cloud in the analysis frame). With check, a click farther than
+  * kMaxClickDistanceSpacings spacings from every point is an InputError naming its
+  * line. */
+std::vector<std::vector<int>>
+snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
+{
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (in.cloud);
+  std::vector<std::vector<int>> clicks (seeds.numExamples ());
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  for (std::size_t e = 0; e < seeds.numExamples (); ++e)
+    for (std::size_t k = 0; k < seeds.pointsPerExample (); ++k) {
+      const Eigen::Vector3d p = seeds.points[e][k] - in.offset;
+      pcl::PointNormal q;
+      q.x = static_cast<float> (p.x ());
+      q.y = static_cast<float> (p.y ());
+      q.z = static_cast<float> (p.z ());
+      tree.nearestKSearch (q, 1, nn, d2);
+      const double d = std::sqrt (static_cast<double> (d2[0]));
+      if (check && d > kMaxClickDistanceSpacings * in.scale.spacing) {
+        std::ostringstream msg;
+        msg << "line " << seeds.lines[e][k] << ": the point (" << seeds.points[e][k].transpose ()
+            << ") is " << d << " from the nearest input point, more than " << kMaxClickDistanceSpacings
+            << " mean spacings (" << kMaxClickDistanceSpacings * in.scale.spacing << "): not on the surface";
+        throw InputError (seeds.file, msg.str ());
+      }
+      clicks[e].push_back (nn[0]);
+    }
+  for (std::size_t e = 0; e < clicks.size (); ++e)
+    for (std::size_t a = 0; a < clicks[e].size (); ++a)
+      for (std::size_t b = 0; b < a; ++b)
+        if (clicks[e][a] == clicks[e][b])
+          throw InputError (seeds.file, "lines " + std::to_string (seeds.lines[e][b]) + " and " +
+                                            std::to_string (seeds.lines[e][a]) +
+                                            " click the same point of the cloud (example '" + seeds.tags[e] + "')");
+  return clicks;
+}
+
 } // namespace
 
 int
@@ -137,7 +184,7 @@ main (int argc, char** argv)
 {
   return tools::runTool ([&] {
     tools::ArgParser args (
-        "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [--poisson] [-v]",
+        "pcl_subsym_detect", "INPUT -o OUTDIR [--config F] [--seeds SEEDS.txt] [--poisson] [-v]",
         "Find subspace symmetries (repeated, non-rigidly varying parts) in a point cloud or mesh\n"
         "(PCD, PLY, OBJ or XYZ text) and write OUTDIR/report.json, labels.pcd and labels.ply.\n"
         "Stages: load and check, noise estimate and Poisson resampling of noisy input, signed\n"
@@ -146,9 +193,14 @@ main (int argc, char** argv)
         "matches against the crease points (Mahalanobis <= 3), each instance's dense region, a\n"
         "thin-plate warp of the reference region onto every other instance (dense\n"
         "correspondences, u v w in labels.pcd) and the dense subspace model.\n"
+        "With --seeds, the semi-supervised mode: the clicked examples' descriptors find the feature\n"
+        "points, their geodesic Voronoi graph carries the clicked pattern, and its matches form the group.\n"
         "No group found is a success (exit 0).\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
         "poisson, curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
+    args.addOption ("--seeds", "SEEDS.txt",
+                    "semi-supervised: clicked points 'x y z instance' a line (file coordinates, # comments); the k-th "
+                    "point of every example corresponds; at least 2 examples of at least 3 points");
     args.addFlag ("--poisson", "Poisson-resample first (automatic above poisson.auto_noise_spacing); labels map back");
     tools::StandardRun run;
     if (!tools::parseStandardRun (args, argc, argv, run))
@@ -165,6 +217,15 @@ main (int argc, char** argv)
     stage.tic ();
     LoadedCloud in = tools::loadInput (input, params, verbose);
     timings["load"] = stage.toc () / 1000.0;
+    const bool seeded = args.has ("seeds");
+    SeedExamples seeds;
+    if (seeded) {
+      seeds = loadSeeds (args.get ("seeds"));
+      snapSeeds (seeds, in, true);
+      if (verbose)
+        std::cerr << "seeds: " << seeds.numExamples () << " examples of " << seeds.pointsPerExample ()
+                  << " points from " << seeds.file << std::endl;
+    }
     if (verbose)
       std::cerr << "load: " << timings["load"].asNumber () << " s" << std::endl;
     // Noise level: decides the automatic resampling and the Poisson cell size.
@@ -204,8 +265,26 @@ main (int argc, char** argv)
       pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
         std::cerr << name << ": " << msg << std::endl;
       });
-    const FeatureResult features = pipeline.computeFeatures (in);
-    DetectionResult detection = pipeline.detectSymmetries (in, features);
+    FeatureResult features = pipeline.computeFeatures (in);
+    DetectionResult detection;
+    json::Value seeded_report = json::Value::object ();
+    if (seeded) {
+      const SeededFeatures s = pipeline.computeSeeded (in, features, snapSeeds (seeds, in, false));
+      if (s.matches.groups.empty ())
+        throw InputError (seeds.file, "the first example's clicks are not connected on the surface");
+      features = s.features;
+      detection = pipeline.detectSymmetries (in, features, s.matches);
+      seeded_report["examples"] = seeds.numExamples ();
+      seeded_report["points_per_example"] = seeds.pointsPerExample ();
+      seeded_report["descriptor_radius"] = s.descriptor_radius;
+      seeded_report["working_points"] = s.samples;
+      seeded_report["candidates"] = s.candidates;
+      seeded_report["feature_points"] = s.feature_points;
+      seeded_report["pattern_edges"] = s.pattern.size ();
+      seeded_report["matches"] = s.matches_found;
+      seeded_report["sigma_descr"] = json::Value::numbers (s.sigma);
+    } else
+      detection = pipeline.detectSymmetries (in, features);
     pipeline.computeDense (in, features, detection);
     pcl::PointCloud<PointInstanceLabel> labels;
     pipeline.labelPoints (in, detection, labels);
@@ -219,6 +298,9 @@ main (int argc, char** argv)
     report["num_points"] = in.num_input_points;
     report["noise_estimate"] = noise;
     report["resampled"] = resample;
+    report["mode"] = seeded ? "seeded" : "automatic";
+    if (seeded)
+      report["seeded"] = seeded_report;
     report["parameters"] = params.toJson ();
     report["groups"] = groupsJson (detection, in.offset);
 
@@ -226,6 +308,12 @@ main (int argc, char** argv)
     if (pcl::io::savePCDFileBinary (out.path (outdir + "/labels.pcd"), labels) < 0)
       throw std::runtime_error ("cannot write labels.pcd");
     saveLabelsPly (labels, out.path (outdir + "/labels.ply"));
+    if (seeded) {
+      // The seeded feature graph (feature points and their dual edges), for inspection.
+      std::string error;
+      if (!saveGraphJson (out.path (outdir + "/seeded_graph.json"), features.graph, &error))
+        throw std::runtime_error ("cannot write seeded_graph.json: " + error);
+    }
     timings["write"] = stage.toc () / 1000.0;
     timings["total"] = total.toc () / 1000.0;
     report["timings_s"] = timings;

@@ -97,6 +97,18 @@ struct EIGEN_ALIGN16 PointInstanceLabel
   PCL_MAKE_ALIGNED_OPERATOR_NEW
 };
 
+/** \brief The local shape descriptor of the semi-supervised mode
+  * (IntrinsicDescriptorEstimation): a histogram of intrinsic (geodesic) distances to the
+  * samples in a ball and a few moments of the ball that a normalised histogram cannot
+  * see (see the estimator for the layout). NaN when the ball is too small. */
+struct IntrinsicDescriptor
+{
+  static constexpr int kSize = 19;
+  float descriptor[kSize];
+  static constexpr int descriptorSize () { return kSize; }
+  PCL_MAKE_ALIGNED_OPERATOR_NEW
+};
+
 } // namespace pcl_subsym
 
 // clang-format off
@@ -142,4 +154,6 @@ POINT_CLOUD_REGISTER_POINT_STRUCT (pcl_subsym::PointInstanceLabel,
   (float, u, u)
   (float, v, v)
   (float, w, w))
+POINT_CLOUD_REGISTER_POINT_STRUCT (pcl_subsym::IntrinsicDescriptor,
+  (float[19], descriptor, descriptor))
 // clang-format on

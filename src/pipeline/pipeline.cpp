@@ -397,10 +397,8 @@ using detail::seconds;
 DetectionResult
 Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& features)
 {
-  DetectionResult result;
   pcl::console::TicToc clock;
   const FeatureGraph& graph = features.graph;
-  result.truncation_distance = params_.subspace.truncation_radii * features.neighbour_radius;
 
   // ------------------------------------------------------------ stage 5: matching
   clock.tic ();
@@ -413,7 +411,6 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     if (!matching.compute (matches))
       throw std::runtime_error ("graph matching failed on the feature graph");
   }
-  result.matching = matches.statistics;
   timings_.emplace_back ("matching", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
@@ -428,6 +425,17 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
         << ", " << seconds (timings_.back ().second);
     report ("matching", msg.str ());
   }
+  return detectSymmetries (input, features, matches);
+}
+
+DetectionResult
+Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& features, const GraphMatchingResult& matches)
+{
+  DetectionResult result;
+  pcl::console::TicToc clock;
+  const FeatureGraph& graph = features.graph;
+  result.truncation_distance = params_.subspace.truncation_radii * features.neighbour_radius;
+  result.matching = matches.statistics;
 
   // ------------------------------------------------------------ stage 6: discrete model
   clock.tic ();

@@ -269,6 +269,43 @@ struct Parameters
     double truncation_radii = 0.0;
   } dense;
 
+  /** \brief The semi-supervised mode (--seeds): descriptors of the clicked points,
+    * candidate feature points, their geodesic Voronoi graph and the match of the
+    * examples' pattern, §4.3. Lengths are relative to the clicked examples' size, so
+    * nothing depends on the units. */
+  struct Seeds
+  {
+    /** \brief Descriptor ball radius R as a fraction of the shortest distance between
+      * two clicked points of one example (the median over the examples). */
+    double descriptor_radius_fraction = 0.25;
+    /** \brief ... but at least this many point spacings (a ball needs samples). */
+    double min_descriptor_radius_spacing = 4.0;
+    /** \brief The descriptors and the geodesics run on a subsample of the cloud with
+      * this spacing, as a fraction of R (never finer than the cloud). */
+    double sample_spacing_fraction = 0.2;
+    /** \brief Points within this fraction of R of a click enter its feature type's
+      * model with it (a click is only so precise). */
+    double click_radius_fraction = 0.34;
+    /** \brief σ_descr as a multiple of the clicked examples' RMS descriptor spread (the
+      * paper asks the user; this is the data-driven default). */
+    double sigma_scale = 1.0;
+    /** \brief Candidates: Mahalanobis distance to a type's model at most this (paper:
+      * three sigma). */
+    double max_mahalanobis = 3.0;
+    /** \brief Non-maximum suppression radius among candidates, as a fraction of R. */
+    double suppression_fraction = 1.0;
+    /** \brief A match may miss at most this fraction of the pattern's points (a
+      * partial instance, refined against the model like the automatic mode's). */
+    double max_missing_fraction = 0.25;
+    /** \brief A match's region image must correlate with the examples' at least this
+      * fraction of their own agreement. */
+    double min_region_correlation = 0.55;
+    /** \brief Move each match's corners to where its region correlates best first
+      * (default false: measured on the 100k facade it found the same 13 windows with 2
+      * more false ones and no better correspondences). */
+    bool refine = false;
+  } seeds;
+
   /** \brief Read a configuration file and apply it on top of the current values.
     * \throws ParameterError naming the file and the key; json::Error on bad syntax. */
   void

@@ -175,6 +175,31 @@ struct DetectionResult
   double region_margin = 0.0;
 };
 
+/** \brief What the semi-supervised stages produce (Pipeline::computeSeeded). */
+struct SeededFeatures
+{
+  /** \brief The automatic features with the seeded feature graph in place of the crease
+    * graph (radii and the crease skeleton stay: the refinement and the dense stages use
+    * them). */
+  FeatureResult features;
+  /** \brief The clicked pattern's group (the first example its reference). */
+  GraphMatchingResult matches;
+  /** \brief Absolute values in force: descriptor radius R, working-sample spacing. */
+  double descriptor_radius = 0.0;
+  double sample_spacing = 0.0;
+  /** \brief Working points, candidate feature points before suppression, feature points
+    * (graph nodes), pattern edges, anchors tried and matches found before the overlap
+    * resolution. */
+  std::size_t samples = 0;
+  std::size_t candidates = 0;
+  std::size_t feature_points = 0;
+  std::vector<std::pair<int, int>> pattern;
+  int anchors = 0;
+  int matches_found = 0;
+  /** \brief σ_descr per clicked type. */
+  std::vector<double> sigma;
+};
+
 /** \brief Runs the pipeline's stages on a loaded cloud.
   *
   * Holds a copy of the parameters; not thread-safe (one run at a time per object).
@@ -238,6 +263,25 @@ public:
     * model", "Discrete refinement"). */
   DetectionResult
   detectSymmetries (const LoadedCloud& input, const FeatureResult& features);
+
+  /** \brief Stages 6–7 alone (discrete model and refinement, as detectSymmetries) on
+    * graph matches found elsewhere: the semi-supervised mode's clicked pattern. */
+  DetectionResult
+  detectSymmetries (const LoadedCloud& input, const FeatureResult& features, const GraphMatchingResult& matches);
+
+  /** \brief The semi-supervised mode's stages 2–5 (Berner et al. 2011, §4.3) on the
+    * automatic features of the same input:
+    *  - "seeded_graph": SeededFeatureGraph with R = seeds.descriptor_radius_fraction ×
+    *    the shortest distance between two clicks of one example (median over the
+    *    examples), at least seeds.min_descriptor_radius_spacing spacings; working sample
+    *    spacing seeds.sample_spacing_fraction × R (never below the cloud's spacing);
+    *  - "seeded_matching": SeededMatching of the clicked pattern with the matching
+    *    group's length ratio and angle tolerance.
+    * \param[in] clicks clicks[e][k]: the analysis-cloud index of the k-th click of
+    * example e
+    * \throws std::runtime_error when a stage fails internally. */
+  SeededFeatures
+  computeSeeded (const LoadedCloud& input, const FeatureResult& features, const std::vector<std::vector<int>>& clicks);
 
   /** \brief Stages 8–9 on a detection of the same input:
     *  - "regions": every instance's dense points, cut out by InstanceRegionExtraction

@@ -1,0 +1,150 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * The feature graph of the semi-supervised mode (Berner et al. 2011, §4.3): feature
+ * points found by the clicked examples' descriptor model, joined along the geodesic
+ * Voronoi dual.
+ */
+#pragma once
+
+#include <pcl_subsym/features/feature_graph.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace pcl_subsym
+{
+
+/** \brief Every tunable value of SeededFeatureGraph (absolute lengths; the pipeline
+  * derives them from the clicked examples' size). */
+struct SeededGraphParameters
+{
+  /** \brief Descriptor ball radius R (IntrinsicDescriptorEstimation), absolute. */
+  double descriptor_radius = 0.0;
+  /** \brief Spacing of the working subsample (voxel cells of this size keep the point
+    * nearest to their centre); 0 = every point. */
+  double sample_spacing = 0.0;
+  /** \brief Neighbours per point in the geodesic graph (symmetrised). */
+  int graph_neighbours = 10;
+  /** \brief Working points within this distance of a click join its type's model. */
+  double click_radius = 0.0;
+  /** \brief σ_descr = this × the RMS spread of a type's model samples around their
+    * mean, at least sigma_floor (descriptor units). */
+  double sigma_scale = 1.0;
+  double sigma_floor = 0.1;
+  /** \brief Candidates: Mahalanobis distance at most this to some type's model (paper:
+    * 3). */
+  double max_mahalanobis = 3.0;
+  /** \brief Non-maximum suppression radius among candidates, absolute. */
+  double suppression_radius = 0.0;
+  /** \brief Worker threads (0 = all cores). */
+  int threads = 0;
+};
+
+/** \brief What SeededFeatureGraph::compute produces. */
+struct SeededGraphResult
+{
+  /** \brief Nodes = feature points (the clicked ones first, example by example), edges =
+    * the geodesic paths between nodes whose Voronoi cells touch (kind 0, curvature 0,
+    * polylines and indices on the input cloud); attributes updated. */
+  FeatureGraph graph;
+  /** \brief example_nodes[e][k]: the node of the k-th click of example e. */
+  std::vector<std::vector<int>> example_nodes;
+  /** \brief Per node: the clicked types (k) whose model it fits (Mahalanobis at most the
+    * bound), and its smallest Mahalanobis distance over the types. */
+  std::vector<std::vector<int>> node_types;
+  std::vector<float> node_mahalanobis;
+  /** \brief Per node: the surface normal at the pattern's scale (least-variance direction of the
+    * working points within 2 R, oriented like their normals). */
+  std::vector<Eigen::Vector3f> node_normals;
+  /** \brief Working points, candidates before suppression, σ_descr per type. */
+  std::size_t samples = 0;
+  std::size_t candidates = 0;
+  std::vector<double> sigma;
+};
+
+/** \brief SeededFeatureGraph builds the semi-supervised mode's feature graph from the
+  * points a user clicked on a few examples of a repeated part.
+  *
+  * Steps (Berner et al. 2011, §4.3):
+  *  1. a working subsample of the cloud (sample_spacing; the descriptors and the
+  *     geodesics need the cloud's shape, not its every point);
+  *  2. the IntrinsicDescriptorEstimation descriptor of every working point;
+  *  3. per clicked type k (the k-th click of every example): a PCA model of the
+  *     descriptors of the working points within click_radius of its clicks, mean μ_k and
+  *     covariance C_k, plus σ_descr² I, σ_descr = sigma_scale × sqrt(trace C_k / D) (the
+  *     examples' own spread; the paper has the user tune it until false positives
+  *     appear, which a batch tool cannot ask for);
+  *  4. every working point within Mahalanobis max_mahalanobis of some type's model is a
+  *     candidate; non-maximum suppression keeps the candidates whose smallest
+  *     Mahalanobis distance is the least within suppression_radius (the clicked points
+  *     are kept first and suppress the candidates near them);
+  *  5. regions grow from all feature points at once (multi-source Dijkstra on the
+  *     working points' k-nearest-neighbour graph: geodesic Voronoi cells), and two
+  *     feature points are joined where their cells touch (the dual triangulation); the
+  *     edge is the geodesic path through the cheapest crossing of the two cells.
+  *
+  * geodesicPath joins two nodes that are not neighbours in the dual (the pattern of a
+  * clicked example needs its own edges even where another feature point's cell lies
+  * between two of its points).
+  *
+  * Holds a shared reference to the input cloud and, after compute, its working graph;
+  * not thread-safe while computing.
+  * \note Berner et al. 2011, §4.3.
+  */
+class SeededFeatureGraph
+{
+public:
+  using Ptr = std::shared_ptr<SeededFeatureGraph>;
+  using ConstPtr = std::shared_ptr<const SeededFeatureGraph>;
+  using Cloud = pcl::PointCloud<pcl::PointNormal>;
+
+  SeededFeatureGraph ();
+
+  /** \brief The cloud with unit normals. */
+  void setInputCloud (const Cloud::ConstPtr& cloud) { cloud_ = cloud; }
+  /** \brief The clicks: seeds[e][k] = the cloud index of the k-th click of example e
+    * (at least 2 examples of the same count, at least 3 each). */
+  void setSeeds (const std::vector<std::vector<int>>& seeds) { seeds_ = seeds; }
+  void setParameters (const SeededGraphParameters& p) { params_ = p; }
+  const SeededGraphParameters& getParameters () const { return params_; }
+
+  /** \brief Build the graph.
+    * \param[out] result the graph and its feature points (cleared first)
+    * \return false (PCL_ERROR, result cleared) on missing or inconsistent input. */
+  bool compute (SeededGraphResult& result);
+
+  /** \brief Add to graph an edge along the geodesic path between two of its nodes,
+    * searched no farther than max_length (after compute, on the graph it returned).
+    * \return the new edge's id, or -1 when no path within max_length exists. */
+  int addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length) const;
+
+  /** \brief Add to graph a node at the working point nearest to position (after
+    * compute, on the graph it returned); its normal is not recorded anywhere.
+    * \return the new node's id, or -1 before compute. */
+  int addNode (FeatureGraph& graph, const Eigen::Vector3f& position) const;
+
+  /** \brief The working subsample (after compute; null before) and its density: the
+    * mean number of working points per unit area (from the neighbour counts within 2
+    * sample spacings). */
+  Cloud::ConstPtr getWorkingCloud () const;
+  double getWorkingDensity () const;
+
+  const std::string& getClassName () const { return name_; }
+
+private:
+  /** Working point of every graph node and the working graph (after compute). */
+  struct Working;
+  Cloud::ConstPtr cloud_;
+  std::vector<std::vector<int>> seeds_;
+  SeededGraphParameters params_;
+  std::shared_ptr<Working> work_;
+  std::string name_;
+};
+
+} // namespace pcl_subsym
