@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The README's figures: measured by one script, saved, and printed from what was saved.
 
-  python3 scripts/figures.py run [--build build] [--only bench,generalisation,real]
+  python3 scripts/figures.py run [--build build] [--only bench,generalisation,real,seeded]
       measures and saves:
         bench/results.json         bench/run_bench.py (per-stage times, peak memory, the
                                    features stage against PCL's, the Poisson stage)
@@ -13,6 +13,11 @@
                                    SOURCES.md), the NUIST facades scored against their
                                    authors' window and door labels at IoU >= 0.5 and >= 0.25;
                                    docs/real_<scan>.png drawn coloured by instance
+        bench/seeded.json          pcl_subsym_detect --seeds (the semi-supervised mode) with
+                                   the corners of two instances clicked from the truth by
+                                   scripts/seeds_from_truth.py, on synthetic scenes (clean,
+                                   0.5 % noise, other samplings and families) and the NUIST
+                                   facades; per-stage times from the reports
       then prints the tables.
   python3 scripts/figures.py tables [--readme README.md]
       prints the README's tables (Markdown) from the saved JSON files only, or writes them
@@ -56,6 +61,16 @@ MATRIX = [
 ]
 # Transformed copies of one scene: the same groups and labels are expected.
 TRANSFORMS = [("mm", 1000.0, 0.0), ("rotated", 1.0, 37.0), ("mm+rotated", 1000.0, 37.0)]
+# The semi-supervised runs: (scene, points, sampling, seed, noise), and the real facades
+# with the class whose instances are clicked.
+SEEDED_MATRIX = [
+    ("facade", 100000, "random", 1, 0.0), ("facade", 100000, "random", 2, 0.0),
+    ("facade", 100000, "random", 1, 0.005), ("facade", 100000, "random", 2, 0.005),
+    ("facade", 100000, "scanline", 1, 0.0), ("facade", 100000, "grid", 1, 0.0),
+    ("keyboard", 100000, "random", 1, 0.0), ("keyboard", 100000, "random", 1, 0.005),
+    ("mullions", 100000, "random", 1, 0.0), ("ornaments", 100000, "random", 1, 0.0),
+]
+SEEDED_REAL = [("nuist_facade_area6", "window"), ("nuist_street_1", "door"), ("nuist_street_3", "door")]
 VIEWS = {"nuist_facade_area6": "y", "nuist_street_1": "x", "nuist_street_3": "x", "Lille_street_small": "x",
          "lucy_vtkdata_50k": "y"}
 
@@ -157,8 +172,8 @@ def score(bindir, outdir, truth, iou=0.5, name="score.json", with_report=True):
     return {k: s.get(k) for k in keep}
 
 
-def detect(bindir, cloud, outdir):
-    wall = run([os.path.join(bindir, "pcl_subsym_detect"), cloud, "-o", outdir, "-v"],
+def detect(bindir, cloud, outdir, extra=()):
+    wall = run([os.path.join(bindir, "pcl_subsym_detect"), cloud, "-o", outdir, "-v"] + list(extra),
                log=outdir + ".log")
     with open(os.path.join(outdir, "report.json")) as f:
         r = json.load(f)
@@ -167,7 +182,8 @@ def detect(bindir, cloud, outdir):
             "dense_s": r.get("timings_s", {}).get("dense_correspondence"),
             "groups": len(groups), "instances": [len(g["instances"]) for g in groups],
             "dimensions": [g["dimension"] for g in groups], "resampled": r.get("resampled"),
-            "noise_estimate": r.get("noise_estimate"), "num_points": r.get("num_points")}
+            "noise_estimate": r.get("noise_estimate"), "num_points": r.get("num_points"),
+            "timings_s": r.get("timings_s", {}), "seeded": r.get("seeded")}
 
 
 def synth(bindir, scene, points, sampling, seed, noise, prefix):
@@ -263,6 +279,42 @@ def measure_real(bindir, out, real, names=None):
     return runs
 
 
+def measure_seeded(bindir, out, real):
+    runs = []
+    seeds_script = os.path.join(ROOT, "scripts", "seeds_from_truth.py")
+
+    def one(entry, cloud, truth_pcd, truth, klass=None, ious=(0.5,)):
+        outdir = os.path.join(out, "seeded_" + entry["name"])
+        shutil.rmtree(outdir, ignore_errors=True)
+        seeds = outdir + "_seeds.txt"
+        run([sys.executable, seeds_script, truth_pcd, "-o", seeds] + (["--class", klass] if klass else []))
+        entry.update(detect(bindir, cloud, outdir, ["--seeds", seeds]))
+        for iou in ious:
+            entry["score" if iou == 0.5 else "score_iou025"] = score(
+                bindir, outdir, truth, iou, "score.json" if iou == 0.5 else "score_iou025.json",
+                with_report=klass is None)
+        runs.append(entry)
+        s = entry.get("score_iou025", entry.get("score"))
+        print("%-40s F1 %.2f (%d of %d, %d predicted), %.1f s" % (
+            entry["name"], s["f1"], s["true_positives"], s["truth_instances"], s["predicted_instances"],
+            entry["wall_s"]), flush=True)
+
+    for scene, points, sampling, seed, noise in SEEDED_MATRIX:
+        name = "%s_%dk_%s_s%d%s" % (scene, points // 1000, sampling, seed, "_n%g" % noise if noise else "")
+        prefix = os.path.join(out, "seeded_scene_" + name)
+        synth(bindir, scene, points, sampling, seed, noise, prefix)
+        one({"name": name, "scene": scene, "points": points, "sampling": sampling, "seed": seed, "noise": noise},
+            prefix + ".pcd", prefix + "_truth.pcd", prefix + "_truth")
+    if os.path.isdir(real):
+        for name, klass in SEEDED_REAL:
+            truth = os.path.join(real, "truth", name + "_truth")
+            if not os.path.exists(truth + ".pcd"):
+                continue
+            one({"name": name, "scene": name, "clicked": klass}, os.path.join(real, name + ".pcd"), truth + ".pcd",
+                truth, klass, ious=(0.5, 0.25))
+    return runs
+
+
 # ----------------------------------------------------------------------------- tables
 def fmt_score(s):
     return "%d of %d, %d predicted (%.2f)" % (s["true_positives"], s["truth_instances"], s["predicted_instances"],
@@ -347,8 +399,30 @@ def table_bench(doc):
         print()
 
 
+def table_seeded(doc):
+    print("Semi-supervised (`bench/seeded.json`, commit %s, %s): `pcl_subsym_detect --seeds` with default "
+          "parameters, the four corners of two instances clicked from the truth (`scripts/seeds_from_truth.py`); "
+          "F1 at IoU ≥ 0.5 (synthetic) and ≥ 0.25 (NUIST, whose labels are window parts).\n" % (
+              doc["commit"], doc["date"][:10]))
+    print("| scene | sampling | noise | seed | found, predicted (F1) | dimension (latent) | correspondence median | "
+          "feature points | seeded graph | seeded matching | dense correspondence | total |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for e in doc["runs"]:
+        s = e.get("score_iou025", e.get("score"))
+        t = e.get("timings_s", {})
+        seeded = e.get("seeded") or {}
+        dims = ", ".join(str(d) for d in e["dimensions"]) or "—"
+        print("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %.2f s | %.2f s | %.2f s | %.1f s |" % (
+            e["scene"] + (" (%dk)" % (e["points"] // 1000) if "points" in e else " (%s clicked)" % e.get("clicked")),
+            e.get("sampling", "scan"), "%.1f %%" % (100 * e["noise"]) if e.get("noise") else "—",
+            e.get("seed", "—"), fmt_score(s), dims, s.get("latent_dimension", "—") or "—",
+            pct(s.get("median_correspondence_error")), seeded.get("feature_points", "—"), t.get("seeded_graph", 0.0),
+            t.get("seeded_matching", 0.0), t.get("dense_correspondence", 0.0), t.get("total", 0.0)))
+    print()
+
+
 SECTIONS = (("bench", "results.json", table_bench), ("generalisation", "generalisation.json", table_generalisation),
-            ("real", "real.json", table_real))
+            ("real", "real.json", table_real), ("seeded", "seeded.json", table_seeded))
 
 
 def section_text(name, fn):
@@ -415,6 +489,8 @@ def measure(args):
             table_real({"commit": git_commit(), "date": time.strftime("%Y-%m-%d"), "runs": runs})
         else:
             save("real.json", runs)
+    if "seeded" in only:
+        save("seeded.json", measure_seeded(bindir, args.out, args.real))
     tables(args)
 
 
@@ -425,7 +501,7 @@ def main():
     m.add_argument("--build", default=os.path.join(ROOT, "build"))
     m.add_argument("--out", default=os.path.join(ROOT, "out", "figures"))
     m.add_argument("--real", default=os.path.join(os.path.dirname(ROOT), "shared", "real"))
-    m.add_argument("--only", default="bench,generalisation,real")
+    m.add_argument("--only", default="bench,generalisation,real,seeded")
     m.add_argument("--scans", default="", help="real scans to run (names, comma separated; a partial run is "
                    "printed, not saved); default all")
     t = sub.add_parser("tables", help="print the tables from the saved JSON files")

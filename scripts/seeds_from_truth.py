@@ -12,8 +12,10 @@ point counts are nearest the median (of the class). Each example gets 4 clicks, 
 corners in one frame shared by all instances: the template coordinates (tu, tv) when the
 cloud has finite, varying ones, else the plane of all labelled points (its two principal
 directions, the first made horizontal when the cloud's z is up). The k-th click of every
-example is the same corner (lower left, lower right, upper right, upper left), the point
-of the instance extreme in that diagonal direction.
+example is the same corner: the points of the instance extreme in the four diagonal
+directions (lower left, lower right, upper right, upper left: a rectangle's corners) or
+along the four axes (bottom, right, top, left: a rhombus's vertices), whichever span the
+larger quadrilateral.
 Same input, same bytes.
 """
 import argparse
@@ -109,6 +111,22 @@ def unit(a):
     return [x / n for x in a]
 
 
+def corners(idx, su, sv):
+    """Four clicks on one instance, counter-clockwise from the lower left: the extreme
+    points in the diagonal directions (a rectangle's corners) or along the axes (a
+    rhombus's vertices), whichever quadrilateral is larger in (su, sv)."""
+    def extremes(scores):
+        return [max(idx, key=lambda i: (score(i), -i)) for score in scores]
+    diagonal = extremes((lambda i: -(su[i] + sv[i]), lambda i: su[i] - sv[i], lambda i: su[i] + sv[i],
+                         lambda i: sv[i] - su[i]))
+    axes = extremes((lambda i: -sv[i], lambda i: su[i], lambda i: sv[i], lambda i: -su[i]))
+
+    def area(q):
+        pts = [(su[i], sv[i]) for i in q]
+        return abs(sum(pts[k][0] * pts[(k + 1) % 4][1] - pts[(k + 1) % 4][0] * pts[k][1] for k in range(4))) / 2
+    return diagonal if area(diagonal) >= area(axes) else axes
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("truth")
@@ -169,9 +187,7 @@ def main():
         v0, v1 = min(v[i] for i in idx), max(v[i] for i in idx)
         su = {i: (u[i] - u0) / max(u1 - u0, 1e-12) for i in idx}
         sv = {i: (v[i] - v0) / max(v1 - v0, 1e-12) for i in idx}
-        for score in (lambda i: -(su[i] + sv[i]), lambda i: su[i] - sv[i], lambda i: su[i] + sv[i],
-                      lambda i: sv[i] - su[i]):
-            best = max(idx, key=lambda i: (score(i), -i))
+        for best in corners(idx, su, sv):
             p = [xyz[best][k] + a.offset[k] for k in range(3)]
             lines.append(f"{p[0]:.6f} {p[1]:.6f} {p[2]:.6f} {tag}")
     with open(a.output, "w") as f:

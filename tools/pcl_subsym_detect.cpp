@@ -232,12 +232,17 @@ main (int argc, char** argv)
     stage.tic ();
     const double noise = estimateNoise (*in.cloud, kNoiseNeighbours, 20000, params.general.threads);
     timings["noise"] = stage.toc () / 1000.0;
-    const bool resample = args.has ("poisson") || (params.poisson.auto_noise_spacing > 0.0 &&
+    // The seeded mode resamples only when asked: its descriptors and region images average
+    // over balls and cells, and the resampling's cell (about 3 σ) is coarse enough at
+    // 0.5 % noise to erase the parts (measured on the 100k facade, σ = 1.1 spacings:
+    // 6 of 15 windows after resampling, 14 of 15 without).
+    const bool resample = args.has ("poisson") || (!seeded && params.poisson.auto_noise_spacing > 0.0 &&
                                                    noise > params.poisson.auto_noise_spacing * in.scale.spacing);
     if (verbose)
       std::cerr << "noise: estimated sigma " << noise << " (" << noise / in.scale.spacing << " spacings), "
                 << (args.has ("poisson") ? "resampling (--poisson)"
-                                         : resample ? "resampling (above poisson.auto_noise_spacing)" : "no resampling")
+                    : resample ? "resampling (above poisson.auto_noise_spacing)"
+                               : seeded ? "no resampling (seeded: only with --poisson)" : "no resampling")
                 << ", " << timings["noise"].asNumber () << " s" << std::endl;
     if (resample) {
       stage.tic ();

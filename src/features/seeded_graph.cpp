@@ -34,8 +34,6 @@ struct SeededFeatureGraph::Working
   std::vector<std::vector<std::pair<int, float>>> adjacency;
   /** Working point of every node of the returned graph. */
   std::vector<int> node_point;
-  /** Working points per unit area. */
-  double density = 0.0;
   /** Search over the working points. */
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree;
 };
@@ -323,16 +321,20 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
   std::vector<TypeModel> models (K);
   pcl::Indices nn;
   std::vector<float> d2;
+  // Pooled: one model of all clicks, used for every type (see pool_types).
   for (std::size_t k = 0; k < K; ++k) {
     std::vector<const float*> samples;
-    for (std::size_t e = 0; e < E; ++e) {
-      const int s = slot_of.at (seeds_[e][k]);
+    for (std::size_t e = 0; e < E; ++e)
+      for (std::size_t kk = 0; kk < K; ++kk) {
+      if (kk != k && !p.pool_types)
+        continue;
+      const int s = slot_of.at (seeds_[e][kk]);
       tree->radiusSearch ((*work->cloud)[s], std::max (p.click_radius, 0.0), nn, d2);
       nn.push_back (s);
       for (const auto j : nn)
         if (std::isfinite (descriptors[j].descriptor[0]))
           samples.push_back (descriptors[j].descriptor);
-    }
+      }
     if (samples.empty ())
       return fail ("no valid descriptor near a clicked type (too few points in the descriptor ball)");
     models[k] = buildTypeModel (samples, p.sigma_scale, p.sigma_floor);
@@ -434,18 +436,6 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
   }
   g.updateAttributes (static_cast<float> (p.descriptor_radius));
   work->node_point = nodes;
-  {
-    // Density from the neighbour counts within r of every 16th working point.
-    const double h = p.sample_spacing > 0.0 ? p.sample_spacing : 0.25 * p.descriptor_radius;
-    const double r = 2.0 * h;
-    double sum = 0.0;
-    int taken = 0;
-    for (int s = 0; s < n; s += 16) {
-      sum += static_cast<double> (tree->radiusSearch ((*work->cloud)[s], r, nn, d2));
-      ++taken;
-    }
-    work->density = taken ? sum / taken / (M_PI * r * r) : 0.0;
-  }
   work->tree = tree;
   work_ = work;
   return true;
@@ -476,14 +466,10 @@ SeededFeatureGraph::getWorkingCloud () const
   return work_ ? work_->cloud : Cloud::ConstPtr ();
 }
 
-double
-SeededFeatureGraph::getWorkingDensity () const
-{
-  return work_ ? work_->density : 0.0;
-}
 
 int
-SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length) const
+SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length,
+                                     bool update) const
 {
   if (!work_ || node_a < 0 || node_b < 0 || node_a >= static_cast<int> (work_->node_point.size ()) ||
       node_b >= static_cast<int> (work_->node_point.size ()) || node_a == node_b)
@@ -504,7 +490,8 @@ SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b
     edge.polyline.push_back ((*work_->cloud)[s].getVector3fMap ());
   }
   graph.edges.push_back (std::move (edge));
-  graph.updateAttributes (static_cast<float> (params_.descriptor_radius));
+  if (update)
+    graph.updateAttributes (static_cast<float> (params_.descriptor_radius));
   return static_cast<int> (graph.edges.size ()) - 1;
 }
 

@@ -50,8 +50,9 @@ struct Pattern
   std::vector<double> length;
   /** incident[k]: (other type, pattern edge) pairs. */
   std::vector<std::vector<std::pair<int, int>>> incident;
-  /** (type, edge p, edge q) → (mean angle from p's chord to q's, tolerance). */
-  std::map<std::tuple<int, int, int>, std::pair<double, double>> angles;
+  /** (type k, edge p, edge q), p < q, at (k × P + p) × P + q → (mean angle from p's
+    * chord to q's, tolerance). */
+  std::vector<std::pair<double, double>> angles;
   /** Breadth-first tree from type 0: (parent, child) in visiting order. */
   std::vector<std::pair<int, int>> tree;
 };
@@ -64,15 +65,15 @@ constexpr double kRegionMargin = 0.25;
 /** The region image of a match (see SeededMatching): a kRegionGrid² grid over the box
   * of its corners in the frame of their plane and the first axis, grown by
   * kRegionMargin of the box on every side; per cell the working points' occupancy
-  * (count over density × area, at most 2) and their mean height over the corners' plane
+  * (count over the image's mean count, at most 3) and their mean height over the corners' plane
   * (over unit; 0 where empty). corners: the placed corners (missing ones skipped);
   * e1_from/e1_to: the corners whose direction is the frame's first axis. */
 bool
 regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d& e1_from, const Eigen::Vector3d& e1_to,
              const Eigen::Vector3d& reference_normal, double unit, const pcl::PointCloud<pcl::PointNormal>& cloud,
-             pcl::KdTreeFLANN<pcl::PointNormal>& tree, double density, Eigen::VectorXd& image)
+             pcl::KdTreeFLANN<pcl::PointNormal>& tree, Eigen::VectorXd& image)
 {
-  if (corners.size () < 3 || !(unit > 0.0) || !(density > 0.0))
+  if (corners.size () < 3 || !(unit > 0.0))
     return false;
   Eigen::Vector3d c = Eigen::Vector3d::Zero ();
   for (const auto& x : corners)
@@ -109,7 +110,9 @@ regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d&
   q.z = static_cast<float> (c.z ());
   pcl::Indices nn;
   std::vector<float> d2;
-  tree.radiusSearch (q, static_cast<float> (0.5 * (hi - lo).norm () + unit), nn, d2);
+  // The ball around c that holds the box (in the plane) and the height range (±unit).
+  const double reach_u = std::max (-lo.x (), hi.x ()), reach_v = std::max (-lo.y (), hi.y ());
+  tree.radiusSearch (q, static_cast<float> (std::sqrt (reach_u * reach_u + reach_v * reach_v + unit * unit)), nn, d2);
   for (const auto i : nn) {
     const Eigen::Vector3d x = cloud[i].getVector3fMap ().cast<double> () - c;
     const Eigen::Vector2d uv (x.dot (e1), x.dot (e2));
@@ -122,9 +125,14 @@ regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d&
     height[cv * kRegionGrid + cu] += h;
   }
   image.resize (2 * cells);
-  const double area = cell.x () * cell.y ();
+  // Occupancy relative to the image's mean count: the correlation does not care for
+  // the scale, and a density estimate does (a noisy surface is thick); capped at 3 so
+  // that a doubly sampled crease does not outweigh the rest.
+  const double mean_count = std::accumulate (count.begin (), count.end (), 0.0) / cells;
+  if (!(mean_count > 0.0))
+    return false;
   for (int j = 0; j < cells; ++j) {
-    image[j] = std::min (count[j] / (density * area), 2.0);
+    image[j] = std::min (count[j] / mean_count, 3.0);
     image[cells + j] = count[j] > 0.0 ? height[j] / count[j] / unit : 0.0;
   }
   return true;
@@ -219,6 +227,42 @@ refineCorners (std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d& ref
   }
   corners = place (q);
   return best;
+}
+
+/** Otsu's threshold of values in [-1, 1] (64 bins): the split maximising the
+  * between-class variance; -1 without values. */
+double
+otsuThreshold (const std::vector<double>& values)
+{
+  constexpr int kBins = 64;
+  std::vector<double> hist (kBins, 0.0);
+  double total = 0.0;
+  for (const double v : values)
+    if (std::isfinite (v)) {
+      hist[std::clamp (static_cast<int> ((v + 1.0) / 2.0 * kBins), 0, kBins - 1)] += 1.0;
+      total += 1.0;
+    }
+  if (total < 2.0)
+    return -1.0;
+  double sum = 0.0;
+  for (int b = 0; b < kBins; ++b)
+    sum += b * hist[b];
+  double w0 = 0.0, sum0 = 0.0, best = -1.0;
+  int split = 0;
+  for (int b = 0; b < kBins - 1; ++b) {
+    w0 += hist[b];
+    sum0 += b * hist[b];
+    const double w1 = total - w0;
+    if (w0 <= 0.0 || w1 <= 0.0)
+      continue;
+    const double m0 = sum0 / w0, m1 = (sum - sum0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) {
+      best = between;
+      split = b;
+    }
+  }
+  return (split + 1.0) / kBins * 2.0 - 1.0;
 }
 
 /** Union-find root. */
@@ -355,6 +399,7 @@ SeededMatching::compute (SeededMatchingResult& result)
       mean += (pos (examples[e][k]) - pos (examples[e][l])).norm () / E;
     return mean;
   };
+  pat.angles.assign (static_cast<std::size_t> (K) * P * P, {0.0, 0.0});
   for (int k = 0; k < K; ++k)
     for (const auto& [a, p] : pat.incident[k])
       for (const auto& [b, q] : pat.incident[k]) {
@@ -375,7 +420,7 @@ SeededMatching::compute (SeededMatchingResult& result)
         const double shorter = std::min (pat_length_of (k, a), pat_length_of (k, b));
         const double positional =
             shorter > 0.0 ? 2.0 * std::atan (params_.position_tolerance / shorter) : 0.0;
-        pat.angles[{k, p, q}] = {mean, std::max ({static_cast<double> (params_.max_angle_difference),
+        pat.angles[(static_cast<std::size_t> (k) * P + p) * P + q] = {mean, std::max ({static_cast<double> (params_.max_angle_difference),
                                                   2.0 * spread, positional})};
       }
   {
@@ -428,29 +473,27 @@ SeededMatching::compute (SeededMatchingResult& result)
     // (between the new edge and c's other placed pattern edges).
     auto angleAt = [&] (int k, int at_node, int p, int q, const Eigen::Vector3d& to_p, const Eigen::Vector3d& to_q) {
       const int lo = std::min (p, q), hi = std::max (p, q);
-      const auto& [mean, tol] = pat.angles.at ({k, lo, hi});
+      const auto& [mean, tol] = pat.angles[(static_cast<std::size_t> (k) * P + lo) * P + hi];
       const Eigen::Vector3d x = pos (at_node);
       double theta = signedAngle ((p < q ? to_p : to_q) - x, (p < q ? to_q : to_p) - x, normal[at_node]);
       return std::abs (wrapAngle (theta - mean)) <= tol ? std::abs (wrapAngle (theta - mean))
                                                           : std::numeric_limits<double>::infinity ();
     };
-    std::vector<int> placed_map = map;
-    placed_map[b] = y;
     for (const auto& [c, p] : pat.incident[b]) {
       if (map[c] < 0)
         continue;
       for (const auto& [c2, q] : pat.incident[b])
-        if (q > p && map[c2] >= 0)
+        if (q > p && map[c2] >= 0 && std::isfinite (dev))
           dev += angleAt (b, y, p, q, pos (map[c]), pos (map[c2]));
       for (const auto& [c3, q] : pat.incident[c])
-        if (q != p && placed_map[c3] >= 0 && c3 != b)
-          dev += angleAt (c, map[c], p, q, py, pos (placed_map[c3]));
+        if (q != p && c3 != b && map[c3] >= 0 && std::isfinite (dev))
+          dev += angleAt (c, map[c], p, q, py, pos (map[c3]));
+      if (!std::isfinite (dev))
+        return dev;
     }
     return dev;
   };
 
-  // Node positions in a grid-free search: a sorted list by x would do, but the
-  // candidates per type are few; a brute-force scan over the nodes fitting the type.
   std::vector<std::vector<int>> of_type (K);
   for (int v = 0; v < N; ++v)
     for (int k = 0; k < K; ++k)
@@ -459,6 +502,7 @@ SeededMatching::compute (SeededMatchingResult& result)
 
   // Nodes within reach of each node (the only ones a pattern edge can go to).
   std::vector<std::vector<int>> near (N);
+  std::vector<std::vector<float>> near_d2 (N);
   {
     pcl::PointCloud<pcl::PointXYZ>::Ptr nodes (new pcl::PointCloud<pcl::PointXYZ>);
     for (int v = 0; v < N; ++v)
@@ -468,11 +512,17 @@ SeededMatching::compute (SeededMatchingResult& result)
     pcl::Indices nn;
     std::vector<float> d2;
     for (int v = 0; v < N; ++v) {
+      // Sorted by distance (radiusSearch sorts), so a pattern edge scans only its reach.
       tree.radiusSearch ((*nodes)[v], static_cast<float> (reach), nn, d2);
       near[v].assign (nn.begin (), nn.end ());
-      std::sort (near[v].begin (), near[v].end ());
+      near_d2[v].assign (d2.begin (), d2.end ());
     }
   }
+  // The reach of the pattern edge between two types: the length ratio bound.
+  auto edgeReach2 = [&] (int a, int b) {
+    const double r = params_.max_length_ratio * pat_length_of (a, b);
+    return static_cast<float> (r * r);
+  };
 
   std::vector<char> in_example (N, 0);
   for (const auto& ex : examples)
@@ -510,6 +560,9 @@ SeededMatching::compute (SeededMatchingResult& result)
   };
   const int min_mapped = std::max (3, K - static_cast<int> (std::floor (params_.max_missing_fraction * K + 1e-9)));
 
+  std::vector<float> tree_reach2;
+  for (const auto& [a, b] : pat.tree)
+    tree_reach2.push_back (edgeReach2 (a, b));
   // Greedy completion of a tuple along the tree (first tree edge already placed).
   auto complete = [&] (Tuple& t, std::size_t from) {
     for (std::size_t i = from; i < pat.tree.size (); ++i) {
@@ -518,7 +571,11 @@ SeededMatching::compute (SeededMatchingResult& result)
         continue;
       int best = -1;
       double best_dev = std::numeric_limits<double>::infinity ();
-      for (const int y : near[t.nodes[a]]) {
+      const auto& around = near[t.nodes[a]];
+      const auto& around_d2 = near_d2[t.nodes[a]];
+      const float limit = tree_reach2[i];
+      for (std::size_t j = 0; j < around.size () && around_d2[j] <= limit; ++j) {
+        const int y = around[j];
         if (!fits[y][b] || in_example[y] || std::find (t.nodes.begin (), t.nodes.end (), y) != t.nodes.end ())
           continue;
         const double dev = placeCost (t.nodes, b, y);
@@ -548,9 +605,23 @@ SeededMatching::compute (SeededMatchingResult& result)
     const int x0 = anchors[ai];
     std::vector<Tuple>& best = per_anchor[ai];
     const int b0 = pat.tree.front ().second;
-    for (const int y : near[x0]) {
+    // The first edge's candidates, nearest to the pattern's length first; only the few
+    // best are grown (each growth scans the anchor's neighbourhood again).
+    std::vector<std::pair<double, int>> first;
+    for (std::size_t j = 0; j < near[x0].size () && near_d2[x0][j] <= tree_reach2.front (); ++j) {
+      const int y = near[x0][j];
       if (y == x0 || !fits[y][b0] || in_example[y])
         continue;
+      std::vector<int> probe (K, -1);
+      probe[0] = x0;
+      const double dev = placeCost (probe, b0, y);
+      if (std::isfinite (dev))
+        first.emplace_back (dev, y);
+    }
+    std::sort (first.begin (), first.end ());
+    if (static_cast<int> (first.size ()) > params_.first_edge_candidates)
+      first.resize (params_.first_edge_candidates);
+    for (const auto& [dev0, y] : first) {
       Tuple t;
       t.nodes.assign (K, -1);
       t.nodes[0] = x0;
@@ -583,16 +654,28 @@ SeededMatching::compute (SeededMatchingResult& result)
         best.pop_back ();
     }
   }
+  // One match per point set (a part is found from each of its corners, turned): the
+  // cheapest, whose cost includes the turn.
   std::vector<Tuple> found;
-  for (auto& list : per_anchor)
-    for (auto& t : list)
-      found.push_back (std::move (t));
+  {
+    std::map<std::vector<int>, std::size_t> of_set;
+    for (auto& list : per_anchor)
+      for (auto& t : list) {
+        std::vector<int> key = t.nodes;
+        std::sort (key.begin (), key.end ());
+        const auto it = of_set.find (key);
+        if (it == of_set.end ()) {
+          of_set.emplace (std::move (key), found.size ());
+          found.push_back (std::move (t));
+        } else if (t.cost < found[it->second].cost)
+          found[it->second] = std::move (t);
+      }
+  }
   result.matches_found = static_cast<int> (found.size ());
 
   // ------------------------------------------------------------ region verification
   if (params_.verify_regions) {
     const auto cloud = builder_->getWorkingCloud ();
-    const double density = builder_->getWorkingDensity ();
     double unit = std::numeric_limits<double>::infinity ();
     for (const double l : pat.length)
       unit = std::min (unit, l);
@@ -627,7 +710,7 @@ SeededMatching::compute (SeededMatchingResult& result)
       }
       if (a < 0 || b < 0 || !cloud)
         return false;
-      return regionImage (corners, by_type[a], by_type[b], reference_normal, unit, *cloud, tree, density, image);
+      return regionImage (corners, by_type[a], by_type[b], reference_normal, unit, *cloud, tree, image);
     };
     std::vector<Eigen::VectorXd> described;
     for (const auto& ex : examples) {
@@ -662,9 +745,16 @@ SeededMatching::compute (SeededMatchingResult& result)
         if (params_.refine_regions && ncc[i] >= 0.5 * params_.min_region_correlation * mutual)
           ncc[i] = refineCorners (t.corners, reference_normal, correlation, ncc[i]);
       }
+      // The threshold: at least min_region_correlation × the examples' agreement (never
+      // below the floor: examples that disagree vouch for nothing), and at least Otsu's split of the matches' correlations (most matches are chance
+      // placements on the host surface; the parts stand out as a second mode).
+      double threshold = std::max (params_.min_region_correlation * mutual, params_.min_region_correlation_floor);
+      if (params_.adaptive_threshold)
+        threshold = std::max (threshold, otsuThreshold (ncc));
+      result.region_threshold = threshold;
       std::vector<Tuple> kept;
       for (std::size_t i = 0; i < found.size (); ++i) {
-        if (!(ncc[i] >= params_.min_region_correlation * mutual)) {
+        if (!(ncc[i] >= threshold)) {
           ++result.regions_rejected;
           continue;
         }
@@ -692,38 +782,94 @@ SeededMatching::compute (SeededMatchingResult& result)
     for (const int v : ex)
       used[v] = 1;
   }
-  // A match also overlaps one already taken when their corners' centroids are closer
-  // than the shortest pattern edge: two parts that close share most of their area (on a
-  // regular arrangement, keys in a row, a match half a part off still correlates
-  // somewhat, and its region would take half of two parts).
+  // A match also overlaps one already taken when the centroid of either's corners lies
+  // inside the other's corner polygon (in that one's plane), or the centroids are
+  // closer than the shortest pattern edge: two such matches share a good part of their
+  // area (refined or neighbouring feature points converge on one part, and on a regular
+  // arrangement a match half a part off still correlates somewhat).
   double shortest = std::numeric_limits<double>::infinity ();
   for (const double l : pat.length)
     shortest = std::min (shortest, l);
-  auto centroidOf = [&] (const std::vector<int>& nodes, const std::vector<Eigen::Vector3d>& corners) {
-    Eigen::Vector3d c = Eigen::Vector3d::Zero ();
-    int n = 0;
+  struct Outline
+  {
+    Eigen::Vector3d centroid, normal, u, v;
+    std::vector<Eigen::Vector2d> hull;
+    bool
+    contains (const Eigen::Vector3d& x) const
+    {
+      const Eigen::Vector3d d = x - centroid;
+      const Eigen::Vector2d q (d.dot (u), d.dot (v));
+      if (hull.size () < 3)
+        return false;
+      for (std::size_t i = 0; i < hull.size (); ++i) {
+        const Eigen::Vector2d& a = hull[i];
+        const Eigen::Vector2d& b = hull[(i + 1) % hull.size ()];
+        if ((b.x () - a.x ()) * (q.y () - a.y ()) - (b.y () - a.y ()) * (q.x () - a.x ()) < 0.0)
+          return false;
+      }
+      return true;
+    }
+  };
+  auto outlineOf = [&] (const std::vector<int>& nodes, const std::vector<Eigen::Vector3d>& corners) {
+    std::vector<Eigen::Vector3d> pts;
     for (int k = 0; k < K; ++k) {
       const bool refined_k = corners.size () == static_cast<std::size_t> (K) && corners[k].allFinite ();
-      if (refined_k || nodes[k] >= 0) {
-        c += refined_k ? corners[k] : pos (nodes[k]);
-        ++n;
-      }
+      if (refined_k || nodes[k] >= 0)
+        pts.push_back (refined_k ? corners[k] : pos (nodes[k]));
     }
-    return Eigen::Vector3d (c / std::max (n, 1));
+    Outline o;
+    o.centroid = Eigen::Vector3d::Zero ();
+    for (const auto& x : pts)
+      o.centroid += x / static_cast<double> (pts.size ());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+    for (const auto& x : pts)
+      cov += (x - o.centroid) * (x - o.centroid).transpose ();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
+    o.normal = eig.eigenvectors ().col (0);
+    o.u = eig.eigenvectors ().col (2);
+    o.v = o.normal.cross (o.u);
+    // Convex hull (counter-clockwise) of the corners in the plane.
+    std::vector<Eigen::Vector2d> q;
+    for (const auto& x : pts)
+      q.emplace_back ((x - o.centroid).dot (o.u), (x - o.centroid).dot (o.v));
+    std::sort (q.begin (), q.end (), [] (const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return a.x () != b.x () ? a.x () < b.x () : a.y () < b.y ();
+    });
+    auto cross2 = [] (const Eigen::Vector2d& o2, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a.x () - o2.x ()) * (b.y () - o2.y ()) - (a.y () - o2.y ()) * (b.x () - o2.x ());
+    };
+    std::vector<Eigen::Vector2d> h (2 * q.size () + 1);
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < q.size (); ++i) {
+      while (k >= 2 && cross2 (h[k - 2], h[k - 1], q[i]) <= 0.0)
+        --k;
+      h[k++] = q[i];
+    }
+    for (std::size_t i = q.size () - 1, t = k + 1; i > 0; --i) {
+      while (k >= t && cross2 (h[k - 2], h[k - 1], q[i - 1]) <= 0.0)
+        --k;
+      h[k++] = q[i - 1];
+    }
+    h.resize (k > 0 ? k - 1 : 0);
+    o.hull = h;
+    return o;
   };
-  std::vector<Eigen::Vector3d> taken;
+  std::vector<Outline> taken;
   for (const auto& ex : examples)
-    taken.push_back (centroidOf (ex, {}));
+    taken.push_back (outlineOf (ex, {}));
   for (const auto& t : found) {
     bool free = true;
     for (const int v : t.nodes)
       free = free && (v < 0 || !used[v]);
-    const Eigen::Vector3d c = centroidOf (t.nodes, t.corners);
-    for (const auto& other : taken)
-      free = free && (c - other).norm () >= shortest;
     if (!free)
       continue;
-    taken.push_back (c);
+    const Outline o = outlineOf (t.nodes, t.corners);
+    for (const auto& other : taken)
+      free = free && (o.centroid - other.centroid).norm () >= shortest && !other.contains (o.centroid) &&
+             !o.contains (other.centroid);
+    if (!free)
+      continue;
+    taken.push_back (o);
     for (const int v : t.nodes)
       if (v >= 0)
         used[v] = 1;
@@ -754,13 +900,16 @@ SeededMatching::compute (SeededMatchingResult& result)
       if (it != dual_edge.end ())
         edge_of[i][p] = it->second;
       else {
-        const int e = builder_->addGeodesicEdge (g, a, b, 2.0 * params_.max_length_ratio * length_of (realised[p]));
+        // A geodesic between two corners of one part is at most about twice their chord.
+        const int e = builder_->addGeodesicEdge (g, a, b, 2.0 * (pos (a) - pos (b)).norm () + 0.5 * length_of (realised[p]),
+                                                 false);
         if (e >= 0) {
           edge_of[i][p] = e;
           dual_edge.emplace (std::make_pair (std::min (a, b), std::max (a, b)), e);
         }
       }
     }
+  g.updateAttributes (builder_->getTangentLength ());
   // The reference needs every pattern edge.
   for (int p = 0; p < PR; ++p)
     if (edge_of[0][p] < 0) {

@@ -106,7 +106,8 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   {
     std::ostringstream msg;
     msg << out.pattern.size () << " pattern edges, " << out.anchors << " anchors, " << out.matches_found
-        << " matches, " << matched.regions_rejected << " rejected by their regions, ";
+        << " matches, " << matched.regions_rejected << " rejected by their regions (examples' own correlation "
+        << matched.example_correlation << ", threshold " << matched.region_threshold << "), ";
     if (out.matches.groups.empty ())
       msg << "no group";
     else {

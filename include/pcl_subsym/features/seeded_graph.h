@@ -37,6 +37,11 @@ struct SeededGraphParameters
     * mean, at least sigma_floor (descriptor units). */
   double sigma_scale = 1.0;
   double sigma_floor = 0.1;
+  /** \brief One model of all clicks for every type (default true): the clicks of one
+    * example are often mirror images of each other (a window's four corners), which a
+    * mirror-invariant descriptor cannot tell apart, so their spread is the tolerance the
+    * user has shown; false = a model per type from its own clicks. */
+  bool pool_types = true;
   /** \brief Candidates: Mahalanobis distance at most this to some type's model (paper:
     * 3). */
   double max_mahalanobis = 3.0;
@@ -121,19 +126,21 @@ public:
 
   /** \brief Add to graph an edge along the geodesic path between two of its nodes,
     * searched no farther than max_length (after compute, on the graph it returned).
+    * With update false the graph's attributes are left for the caller to update (once,
+    * after adding many edges: FeatureGraph::updateAttributes with getTangentLength ()).
     * \return the new edge's id, or -1 when no path within max_length exists. */
-  int addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length) const;
+  int addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length, bool update = true) const;
+
+  /** \brief The tangent length the graph's attributes are computed with (R). */
+  float getTangentLength () const { return static_cast<float> (params_.descriptor_radius); }
 
   /** \brief Add to graph a node at the working point nearest to position (after
     * compute, on the graph it returned); its normal is not recorded anywhere.
     * \return the new node's id, or -1 before compute. */
   int addNode (FeatureGraph& graph, const Eigen::Vector3f& position) const;
 
-  /** \brief The working subsample (after compute; null before) and its density: the
-    * mean number of working points per unit area (from the neighbour counts within 2
-    * sample spacings). */
+  /** \brief The working subsample (after compute; null before). */
   Cloud::ConstPtr getWorkingCloud () const;
-  double getWorkingDensity () const;
 
   const std::string& getClassName () const { return name_; }
 

@@ -42,6 +42,9 @@ struct SeededMatchingParameters
     * (default true: the clicks of one example, like a window's four corners, are often
     * mirror images that the descriptor cannot tell apart); false = only its own types. */
   bool pool_types = true;
+  /** \brief Candidates of the first pattern edge grown per anchor: those whose length
+    * is nearest the pattern's (the growth's cost is this × the anchor's neighbours). */
+  int first_edge_candidates = 12;
   /** \brief Matches kept per anchor for the region test (the best by completeness and
     * deviation, distinct point sets). */
   int matches_per_anchor = 4;
@@ -49,7 +52,13 @@ struct SeededMatchingParameters
   bool verify_regions = true;
   /** \brief ... keeping a match whose region image correlates with the examples' mean
     * image at least this fraction of the examples' own agreement. */
-  double min_region_correlation = 0.55;
+  double min_region_correlation = 0.65;
+  /** \brief ... but at least this correlation (when the examples' images disagree, as
+    * when the clicks' order differs between them, their agreement vouches for nothing). */
+  double min_region_correlation_floor = 0.2;
+  /** \brief ... and at least Otsu's split of all matches' correlations (default true):
+    * most matches are chance placements, the parts a second mode above them. */
+  bool adaptive_threshold = true;
   /** \brief Before the test, move each match's corners (a shift in their plane and a
     * stretch along its axes) to where its region image correlates best with the
     * examples' (the feature points are only as precise as their suppression radius);
@@ -77,6 +86,8 @@ struct SeededMatchingResult
   /** \brief The examples' own agreement: the smallest correlation of an example's region
     * image with the mean of the others'. */
   double example_correlation = 0.0;
+  /** \brief The region correlation a match needed. */
+  double region_threshold = 0.0;
 };
 
 /** \brief SeededMatching finds every other instance of the clicked examples' pattern.
@@ -95,7 +106,7 @@ struct SeededMatchingResult
   * length ratio of the pattern edge and agree in angle with every already placed
   * pattern edge at both ends (the loop topology: closing edges are checked the same
   * way), the one with the smallest deviation |ln l/L| + Σ|Δangle|. The first tree
-  * edge tries every candidate. A type without a candidate stays missing, with the
+  * edge tries the first_edge_candidates nearest the pattern's length. A type without a candidate stays missing, with the
   * subtree behind it. The paper joins feature points by the dual triangulation and
   * matches that graph; the dual of a regular arrangement is not unique (the corners of a
   * rectangle are co-circular, so each window gets an arbitrary diagonal), so the
@@ -107,7 +118,7 @@ struct SeededMatchingResult
   * edge) and a box, and the surface in the box must look like the examples'. The region
   * image is an 8 × 8 grid over the box grown by a quarter of its size on every side (the
   * surroundings tell a whole instance from one shifted by half of it): per cell, the
-  * working points' occupancy (count over density × area; a window hole is empty) and
+  * working points' occupancy (count over the image's mean; a window hole is empty) and
   * their mean height over the corners' plane (over the shortest pattern edge). Images
   * are compared by normalised cross-correlation, per channel, so a size or depth scale
   * between instances does not count. A match is kept when its image correlates with the

@@ -299,7 +299,7 @@ struct Parameters
     double max_missing_fraction = 0.25;
     /** \brief A match's region image must correlate with the examples' at least this
       * fraction of their own agreement. */
-    double min_region_correlation = 0.55;
+    double min_region_correlation = 0.65;
     /** \brief Move each match's corners to where its region correlates best first
       * (default false: measured on the 100k facade it found the same 13 windows with 2
       * more false ones and no better correspondences). */
