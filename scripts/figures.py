@@ -83,16 +83,29 @@ def git_commit():
         return "unknown"
 
 
+LAST_PEAK_RSS_MIB = [0.0]
+
+
 def run(cmd, log=None):
-    """Run cmd; returns its wall time. Raises with its stderr on failure."""
+    """Run cmd; returns its wall time (its peak resident memory, MiB, goes to
+    LAST_PEAK_RSS_MIB[0]). Raises with its stderr on failure."""
+    import tempfile
     start = time.monotonic()
-    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True)
+    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
+        proc = subprocess.Popen([str(c) for c in cmd], stdout=fo, stderr=fe, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak memory
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.monotonic() - start
+        LAST_PEAK_RSS_MIB[0] = usage.ru_maxrss / 1024.0
+        fo.seek(0)
+        fe.seek(0)
+        out, err = fo.read(), fe.read()
     if log:
         with open(log, "w") as f:
-            f.write(proc.stdout + proc.stderr)
+            f.write(out + err)
     if proc.returncode != 0:
-        raise RuntimeError("%s failed (%d): %s" % (" ".join(map(str, cmd)), proc.returncode, proc.stderr[-2000:]))
-    return time.monotonic() - start
+        raise RuntimeError("%s failed (%d): %s" % (" ".join(map(str, cmd)), proc.returncode, err[-2000:]))
+    return wall
 
 
 # ----------------------------------------------------------------------------- PCD rows
@@ -183,7 +196,8 @@ def detect(bindir, cloud, outdir, extra=()):
             "groups": len(groups), "instances": [len(g["instances"]) for g in groups],
             "dimensions": [g["dimension"] for g in groups], "resampled": r.get("resampled"),
             "noise_estimate": r.get("noise_estimate"), "num_points": r.get("num_points"),
-            "timings_s": r.get("timings_s", {}), "seeded": r.get("seeded")}
+            "timings_s": r.get("timings_s", {}), "seeded": r.get("seeded"),
+            "peak_rss_mib": round(LAST_PEAK_RSS_MIB[0], 1)}
 
 
 def synth(bindir, scene, points, sampling, seed, noise, prefix):
@@ -405,19 +419,20 @@ def table_seeded(doc):
           "F1 at IoU ≥ 0.5 (synthetic) and ≥ 0.25 (NUIST, whose labels are window parts).\n" % (
               doc["commit"], doc["date"][:10]))
     print("| scene | sampling | noise | seed | found, predicted (F1) | dimension (latent) | correspondence median | "
-          "feature points | seeded graph | seeded matching | dense correspondence | total |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "feature points | seeded graph | seeded matching | dense correspondence | total | peak RSS |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for e in doc["runs"]:
         s = e.get("score_iou025", e.get("score"))
         t = e.get("timings_s", {})
         seeded = e.get("seeded") or {}
         dims = ", ".join(str(d) for d in e["dimensions"]) or "—"
-        print("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %.2f s | %.2f s | %.2f s | %.1f s |" % (
+        print("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %.2f s | %.2f s | %.2f s | %.1f s | %s |" % (
             e["scene"] + (" (%dk)" % (e["points"] // 1000) if "points" in e else " (%s clicked)" % e.get("clicked")),
             e.get("sampling", "scan"), "%.1f %%" % (100 * e["noise"]) if e.get("noise") else "—",
             e.get("seed", "—"), fmt_score(s), dims, s.get("latent_dimension", "—") or "—",
             pct(s.get("median_correspondence_error")), seeded.get("feature_points", "—"), t.get("seeded_graph", 0.0),
-            t.get("seeded_matching", 0.0), t.get("dense_correspondence", 0.0), t.get("total", 0.0)))
+            t.get("seeded_matching", 0.0), t.get("dense_correspondence", 0.0), t.get("total", 0.0),
+            "%.0f MiB" % e["peak_rss_mib"] if e.get("peak_rss_mib") else "—"))
     print()
 
 

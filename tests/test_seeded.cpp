@@ -45,6 +45,19 @@ problemOf (const std::string& text)
   return "";
 }
 
+/** The point (x, y, 0) with normal +z. */
+pcl::PointNormal
+planePoint (double x, double y)
+{
+  pcl::PointNormal p;
+  p.x = static_cast<float> (x);
+  p.y = static_cast<float> (y);
+  p.z = 0.0f;
+  p.normal_x = p.normal_y = 0.0f;
+  p.normal_z = 1.0f;
+  return p;
+}
+
 /** A grid of points with normal +z on the plane z = 0, kept where keep(x, y). */
 template <typename Keep>
 pcl::PointCloud<pcl::PointNormal>::Ptr
@@ -57,13 +70,7 @@ gridPlane (double half, double h, Keep keep)
       const double x = i * h, y = j * h;
       if (!keep (x, y))
         continue;
-      pcl::PointNormal p;
-      p.x = static_cast<float> (x);
-      p.y = static_cast<float> (y);
-      p.z = 0.0f;
-      p.normal_x = p.normal_y = 0.0f;
-      p.normal_z = 1.0f;
-      c->push_back (p);
+      c->push_back (planePoint (x, y));
     }
   return c;
 }
@@ -284,13 +291,7 @@ TEST (SeededDetection, FindsEveryHoleOfAPlateWithItsCornersInOrder)
     const double x = ux (rng), y = uy (rng);
     if (inHole (x, y))
       continue;
-    pcl::PointNormal p;
-    p.x = static_cast<float> (x);
-    p.y = static_cast<float> (y);
-    p.z = 0.0f;
-    p.normal_x = p.normal_y = 0.0f;
-    p.normal_z = 1.0f;
-    in.cloud->push_back (p);
+    in.cloud->push_back (planePoint (x, y));
   }
   in.input_index.resize (in.cloud->size ());
   std::iota (in.input_index.begin (), in.input_index.end (), std::size_t (0));
@@ -357,34 +358,58 @@ TEST (SeededDetection, FindsEveryHoleOfAPlateWithItsCornersInOrder)
     EXPECT_EQ (found[h], 1) << "hole " << h;
 }
 
-TEST (DetectTool, SeededFacadeFindsTheWindowsFromTwoClickedExamples)
+namespace
 {
-  // A generated facade (random sampling, clean), the corners of two windows clicked
-  // from its truth. This revision finds 13 of the 15 windows (14 predicted, F1 0.90).
-  ScratchDir dir ("seeded_facade");
+
+/** The seeded tool on a generated facade (random sampling) with the corners of two
+  * windows clicked from its truth; the score. */
+scoring::DetectionScore
+seededFacade (double noise, const std::string& tag)
+{
+  ScratchDir dir (tag);
   synth::SceneOptions o;
   o.scene = "facade";
   o.num_points = 100000;
   o.seed = 1;
+  o.noise = noise;
   const synth::Scene scene = synth::generateScene (o);
-  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
+  EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   {
     std::ofstream s (dir.file ("seeds.txt"));
     s << seedsFromTruth (scene.truth);
   }
   const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) +
                                                         " --seeds " + quote (dir.file ("seeds.txt")));
-  ASSERT_EQ (r.exit_code, 0) << r.err;
+  EXPECT_EQ (r.exit_code, 0) << r.err;
   const json::Value report = json::parseFile (dir.file ("out/report.json"));
   EXPECT_EQ (report.at ("mode").asString (), "seeded");
+  EXPECT_FALSE (report.at ("resampled").asBool ());
   EXPECT_GT (report.at ("seeded").at ("feature_points").asNumber (), 8);
   pcl::PointCloud<PointInstanceLabel> labels;
-  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
+  EXPECT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
   const auto s = scoring::scoreDetection (labels, scene.truth, scoring::sceneDiagonals (scene));
-  std::cout << "[ seeded ] facade: " << s.true_positives << " of " << s.truth_instances << ", "
+  std::cout << "[ seeded ] facade, noise " << noise << ": " << s.true_positives << " of " << s.truth_instances << ", "
             << s.predicted_instances << " predicted, F1 " << s.f1 << std::endl;
+  return s;
+}
+
+} // namespace
+
+TEST (DetectTool, SeededFacadeFindsTheWindowsFromTwoClickedExamples)
+{
+  // Clean: this revision finds 13 of the 15 windows (14 predicted, F1 0.90).
+  const auto s = seededFacade (0.0, "seeded_facade");
   EXPECT_GE (s.true_positives, 12);
   EXPECT_GE (s.f1, 0.85);
+}
+
+TEST (DetectTool, SeededNoisyFacadeFindsTheWindows)
+{
+  // At 0.5 % noise (σ = 1.1 spacings), where the automatic mode finds nothing: this
+  // revision finds all 15 windows (16 predicted, F1 0.97).
+  const auto s = seededFacade (0.005, "seeded_noisy_facade");
+  EXPECT_GE (s.true_positives, 14);
+  EXPECT_GE (s.f1, 0.9);
 }
 
 TEST (DetectTool, BadSeedsAreExit2WithoutOutput)
