@@ -33,8 +33,9 @@ struct SeededGraphParameters
   int graph_neighbours = 10;
   /** \brief Working points within this distance of a click join its type's model. */
   double click_radius = 0.0;
-  /** \brief σ_descr = this × the RMS spread of a type's model samples around their
-    * mean, at least sigma_floor (descriptor units). */
+  /** \brief σ_descr = this × the RMS spread per value of a type's model samples around
+    * their mean, at least sigma_floor (values are in units of their spread over the
+    * cloud, so the floor is a tenth of that). */
   double sigma_scale = 1.0;
   double sigma_floor = 0.1;
   /** \brief One model of all clicks for every type (default true): the clicks of one
@@ -79,12 +80,16 @@ struct SeededGraphResult
   * Steps (Berner et al. 2011, §4.3):
   *  1. a working subsample of the cloud (sample_spacing; the descriptors and the
   *     geodesics need the cloud's shape, not its every point);
-  *  2. the IntrinsicDescriptorEstimation descriptor of every working point;
-  *  3. per clicked type k (the k-th click of every example): a PCA model of the
-  *     descriptors of the working points within click_radius of its clicks, mean μ_k and
-  *     covariance C_k, plus σ_descr² I, σ_descr = sigma_scale × sqrt(trace C_k / D) (the
-  *     examples' own spread; the paper has the user tune it until false positives
-  *     appear, which a batch tool cannot ask for);
+  *  2. the IntrinsicDescriptorEstimation descriptor of every working point, each value
+  *     in units of its spread over the cloud and averaged over the working points
+  *     within click_radius (single points of a random sampling scatter the histogram
+  *     bins by where their neighbours fell; a click is no more precise);
+  *  3. per clicked type k (the k-th click of every example; with pool_types, all clicks
+  *     for every type): a PCA model of the descriptors of the working points within
+  *     click_radius of its clicks, mean μ_k and covariance C_k, plus σ_descr² I,
+  *     σ_descr = max(sigma_scale × sqrt(trace C_k / D), sigma_floor) with D the
+  *     descriptor's size (the examples' own spread per value; the paper has the user
+  *     tune it until false positives appear, which a batch tool cannot ask for);
   *  4. every working point within Mahalanobis max_mahalanobis of some type's model is a
   *     candidate; non-maximum suppression keeps the candidates whose smallest
   *     Mahalanobis distance is the least within suppression_radius (the clicked points
@@ -94,9 +99,9 @@ struct SeededGraphResult
   *     feature points are joined where their cells touch (the dual triangulation); the
   *     edge is the geodesic path through the cheapest crossing of the two cells.
   *
-  * geodesicPath joins two nodes that are not neighbours in the dual (the pattern of a
-  * clicked example needs its own edges even where another feature point's cell lies
-  * between two of its points).
+  * addGeodesicEdge joins two nodes that are not neighbours in the dual (a clicked
+  * pattern needs its own edges even where another feature point's cell lies between two
+  * of its points); addNode adds a node at a working point.
   *
   * Holds a shared reference to the input cloud and, after compute, its working graph;
   * not thread-safe while computing.
