@@ -31,7 +31,7 @@ struct SeededFeatureGraph::Working
   std::vector<int> index;
   /** The working cloud and its symmetrised kNN graph. */
   Cloud::Ptr cloud;
-  std::vector<std::vector<std::pair<int, float>>> adjacency;
+  std::shared_ptr<const std::vector<std::vector<std::pair<int, float>>>> adjacency;
   /** Working point of every node of the returned graph. */
   std::vector<int> node_point;
   /** Search over the working points. */
@@ -303,7 +303,14 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
   // 2. Descriptors.
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree (new pcl::search::KdTree<pcl::PointNormal>);
   tree->setInputCloud (work->cloud);
+  // One geodesic graph for the descriptors, the Voronoi cells and the paths.
+  {
+    auto graph = std::make_shared<std::vector<std::vector<std::pair<int, float>>>> ();
+    detail::intrinsicKnnGraph (*work->cloud, *tree, std::max (p.graph_neighbours, 2), *graph);
+    work->adjacency = graph;
+  }
   IntrinsicDescriptorEstimation<pcl::PointNormal, pcl::PointNormal> estimation;
+  estimation.setGeodesicGraph (work->adjacency);
   estimation.setInputCloud (work->cloud);
   estimation.setInputNormals (work->cloud);
   estimation.setSearchMethod (tree);
@@ -314,7 +321,6 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
   estimation.compute (descriptors);
   if (descriptors.size () != work->cloud->size ())
     return fail ("the descriptor estimation failed");
-  detail::intrinsicKnnGraph (*work->cloud, *tree, std::max (p.graph_neighbours, 2), work->adjacency);
   whitenAndSmooth (*work->cloud, *tree, p.click_radius, descriptors);
 
   // 3. A model per clicked type.
@@ -387,10 +393,10 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
   // 5. Geodesic Voronoi cells and their dual.
   std::vector<double> dist;
   std::vector<int> owner, parent;
-  dijkstra (work->adjacency, nodes, std::numeric_limits<double>::infinity (), dist, owner, parent);
+  dijkstra (*work->adjacency, nodes, std::numeric_limits<double>::infinity (), dist, owner, parent);
   std::map<std::pair<int, int>, std::pair<double, std::pair<int, int>>> crossing;
   for (int a = 0; a < n; ++a)
-    for (const auto& [b, w] : work->adjacency[a]) {
+    for (const auto& [b, w] : (*work->adjacency)[a]) {
       if (owner[a] < 0 || owner[b] < 0 || owner[a] >= owner[b])
         continue;
       const double c = dist[a] + w + dist[b];
@@ -476,7 +482,7 @@ SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b
     return -1;
   std::vector<double> dist;
   std::vector<int> owner, parent;
-  dijkstra (work_->adjacency, {work_->node_point[node_a]}, max_length, dist, owner, parent);
+  dijkstra (*work_->adjacency, {work_->node_point[node_a]}, max_length, dist, owner, parent);
   const int target = work_->node_point[node_b];
   if (!std::isfinite (dist[target]))
     return -1;

@@ -31,14 +31,9 @@ regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d&
 {
   if (corners.size () < 3 || !(unit > 0.0))
     return false;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero ();
-  for (const auto& x : corners)
-    c += x / static_cast<double> (corners.size ());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-  for (const auto& x : corners)
-    cov += (x - c) * (x - c).transpose ();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
-  Eigen::Vector3d n = eig.eigenvectors ().col (0);
+  const PointsPlane plane = fitPlane (corners);
+  const Eigen::Vector3d c = plane.centroid;
+  Eigen::Vector3d n = plane.normal;
   if (n.dot (reference_normal) < 0.0)
     n = -n;
   Eigen::Vector3d e1 = (e1_to - e1_from) - (e1_to - e1_from).dot (n) * n;

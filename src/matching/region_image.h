@@ -22,6 +22,29 @@ namespace pcl_subsym
 namespace detail
 {
 
+/** The least-squares plane of a few points: their centroid, the least-variance
+  * direction (the plane's normal, unoriented) and the largest-variance one. */
+struct PointsPlane
+{
+  Eigen::Vector3d centroid, normal, major;
+};
+
+inline PointsPlane
+fitPlane (const std::vector<Eigen::Vector3d>& points)
+{
+  PointsPlane plane;
+  plane.centroid = Eigen::Vector3d::Zero ();
+  for (const auto& x : points)
+    plane.centroid += x / static_cast<double> (points.size ());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+  for (const auto& x : points)
+    cov += (x - plane.centroid) * (x - plane.centroid).transpose ();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
+  plane.normal = eig.eigenvectors ().col (0);
+  plane.major = eig.eigenvectors ().col (2);
+  return plane;
+}
+
 /** The region image of a match: a kRegionGrid² grid (8 × 8) over the box of its corners
   * in the frame of their plane and the first axis (e1_from → e1_to), grown by a quarter
   * of the box on every side; per cell the points' occupancy (count over the image's
@@ -54,23 +77,18 @@ refineCorners (std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d& ref
                const Correlation& correlation, double start)
 {
   std::vector<int> placed;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero ();
+  std::vector<Eigen::Vector3d> points;
   for (std::size_t k = 0; k < corners.size (); ++k)
     if (corners[k].allFinite ()) {
       placed.push_back (static_cast<int> (k));
-      c += corners[k];
+      points.push_back (corners[k]);
     }
   if (placed.size () < 3)
     return start;
-  c /= static_cast<double> (placed.size ());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-  for (const int k : placed)
-    cov += (corners[k] - c) * (corners[k] - c).transpose ();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
-  Eigen::Vector3d n = eig.eigenvectors ().col (0);
-  if (n.dot (reference_normal) < 0.0)
-    n = -n;
-  const Eigen::Vector3d e1 = eig.eigenvectors ().col (2), e2 = n.cross (e1);
+  const PointsPlane plane = fitPlane (points);
+  const Eigen::Vector3d c = plane.centroid;
+  const Eigen::Vector3d n = plane.normal.dot (reference_normal) < 0.0 ? Eigen::Vector3d (-plane.normal) : plane.normal;
+  const Eigen::Vector3d e1 = plane.major, e2 = n.cross (e1);
   double ext1 = 0.0, ext2 = 0.0;
   for (const int k : placed) {
     ext1 = std::max (ext1, std::abs ((corners[k] - c).dot (e1)));

@@ -122,15 +122,10 @@ struct Outline
 
   explicit Outline (const std::vector<Eigen::Vector3d>& pts)
   {
-    centroid = Eigen::Vector3d::Zero ();
-    for (const auto& x : pts)
-      centroid += x / static_cast<double> (pts.size ());
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-    for (const auto& x : pts)
-      cov += (x - centroid) * (x - centroid).transpose ();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
-    normal = eig.eigenvectors ().col (0);
-    u = eig.eigenvectors ().col (2);
+    const detail::PointsPlane plane = detail::fitPlane (pts);
+    centroid = plane.centroid;
+    normal = plane.normal;
+    u = plane.major;
     v = normal.cross (u);
     std::vector<Eigen::Vector2d> q;
     for (const auto& x : pts)

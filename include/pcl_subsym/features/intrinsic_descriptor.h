@@ -10,6 +10,8 @@
 
 #include <pcl/features/feature.h>
 
+#include <memory>
+#include <utility>
 #include <vector>
 
 namespace pcl_subsym
@@ -83,6 +85,16 @@ public:
   void setGraphNeighbours (int k) { graph_neighbours_ = k; }
   int getGraphNeighbours () const { return graph_neighbours_; }
 
+  /** \brief The graph the geodesics run on: per surface point, its neighbours and the
+    * edge lengths (symmetric). */
+  using GeodesicGraph = std::vector<std::vector<std::pair<int, float>>>;
+
+  /** \brief Use this graph of the search surface instead of building the symmetrised
+    * k-nearest-neighbour graph in compute (a caller that needs the graph too builds it
+    * once, with detail::intrinsicKnnGraph). Ignored unless it has one list per surface
+    * point; null = build it. */
+  void setGeodesicGraph (const std::shared_ptr<const GeodesicGraph>& graph) { geodesic_graph_ = graph; }
+
   /** \brief Worker threads (0 = all cores). */
   void setNumberOfThreads (unsigned int threads) { threads_ = threads; }
   unsigned int getNumberOfThreads () const { return threads_; }
@@ -94,6 +106,7 @@ protected:
 private:
   int graph_neighbours_;
   unsigned int threads_;
+  std::shared_ptr<const GeodesicGraph> geodesic_graph_;
 };
 
 } // namespace pcl_subsym

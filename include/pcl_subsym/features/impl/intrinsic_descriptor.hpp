@@ -90,8 +90,13 @@ IntrinsicDescriptorEstimation<PointInT, PointNT, PointOutT>::computeFeature (Poi
     output.clear ();
     return;
   }
-  std::vector<std::vector<std::pair<int, float>>> adjacency;
-  detail::intrinsicKnnGraph (surface, *tree_, std::max (graph_neighbours_, 2), adjacency);
+  std::shared_ptr<const GeodesicGraph> graph = geodesic_graph_;
+  if (!graph || graph->size () != surface.size ()) {
+    auto built = std::make_shared<GeodesicGraph> ();
+    detail::intrinsicKnnGraph (surface, *tree_, std::max (graph_neighbours_, 2), *built);
+    graph = built;
+  }
+  const GeodesicGraph& adjacency = *graph;
 
   int threads = static_cast<int> (threads_);
 #ifdef _OPENMP
