@@ -1,0 +1,101 @@
+/*
+ * pcl_subsym — the detection run every tool shares (not installed, not part of the
+ * library): pcl_subsym_detect writes it to OUTDIR, and the application tools
+ * (denoise, complete, transfer) either run it themselves or read an earlier run's
+ * OUTDIR back.
+ */
+#pragma once
+
+#include "tool_common.h"
+
+#include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/pipeline/parameters.h>
+#include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/point_types.h>
+
+#include <pcl/point_cloud.h>
+
+#include <string>
+
+namespace pcl_subsym
+{
+namespace tools
+{
+
+/** \brief The detection options beside the parameters: semi-supervised seeds, forced
+  * Poisson resampling, progress output. */
+struct DetectOptions
+{
+  std::string seeds;
+  bool poisson = false;
+  bool verbose = false;
+};
+
+/** \brief Declare --seeds and --poisson on a parser. */
+void
+addDetectOptions (ArgParser& args);
+
+/** \brief The options addDetectOptions declared, with -v. */
+DetectOptions
+readDetectOptions (const ArgParser& args, bool verbose);
+
+/** \brief Everything one detection produced. */
+struct DetectionRun
+{
+  /** \brief The cloud the stages ran on (Poisson-resampled, or the loaded input). */
+  LoadedCloud analysis;
+  FeatureResult features;
+  DetectionResult detection;
+  /** \brief One row per input file row (labels.pcd). */
+  pcl::PointCloud<PointInstanceLabel> labels;
+  /** \brief report.json without "timings_s". */
+  json::Value report = json::Value::object ();
+  /** \brief Stage times in run order ("noise", "poisson", the pipeline's stages). */
+  json::Value timings = json::Value::object ();
+  bool seeded = false;
+};
+
+/** \brief Run the detection (noise estimate, optional resampling, features, automatic or
+  * seeded matching, model, refinement, dense stages, labels) on a loaded input.
+  * \throws InputError for bad seeds, std::runtime_error on internal failure */
+DetectionRun
+runDetection (const std::string& input_path, const LoadedCloud& input, const Parameters& params,
+              const DetectOptions& options);
+
+/** \brief Register and write labels.pcd, labels.ply (and seeded_graph.json in the seeded
+  * mode) of a run under outdir. */
+void
+writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputFiles& out);
+
+/** \brief Print the one-line-per-group summary of a run to stdout. */
+void
+printDetectionSummary (const std::string& tool, const std::string& input, const DetectionRun& run);
+
+/** \brief An earlier pcl_subsym_detect output directory, read back. */
+struct DetectionFiles
+{
+  /** \brief OUTDIR/labels.pcd: one row per input row. */
+  pcl::PointCloud<PointInstanceLabel> labels;
+  /** \brief OUTDIR/report.json (its "groups" give each group's reference label). */
+  json::Value report;
+};
+
+/** \brief Read OUTDIR/labels.pcd and OUTDIR/report.json, checking that labels.pcd has
+  * the fields of the contract and num_rows rows (the input's).
+  * \throws InputError naming the file and the problem */
+DetectionFiles
+loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::string& input_path);
+
+/** \brief The label of each group's reference instance from a report ("groups" → id,
+  * reference_instance → that instance's label); groups without one are left out. */
+std::map<int, std::uint32_t>
+referenceLabels (const json::Value& report);
+
+/** \brief Labels of an analysis cloud from the rows of labels.pcd: row input_index[i]
+  * for point i, u v w moved into the analysis frame (offset subtracted). */
+pcl::PointCloud<PointInstanceLabel>::Ptr
+analysisLabels (const LoadedCloud& input, const pcl::PointCloud<PointInstanceLabel>& rows);
+
+} // namespace tools
+} // namespace pcl_subsym
