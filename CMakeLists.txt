@@ -47,7 +47,7 @@ set_target_properties(pcl_subsym PROPERTIES
 if(PCL_SUBSYM_BUILD_TOOLS)
   file(GLOB PCL_SUBSYM_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/pcl_subsym_*.cpp)
   list(SORT PCL_SUBSYM_TOOL_SOURCES)
-  add_library(pcl_subsym_tool_common STATIC tools/tool_common.cpp tools/detection_run.cpp)
+  add_library(pcl_subsym_tool_common STATIC tools/tool_common.cpp tools/detection_run.cpp tools/output_rows.cpp)
   target_link_libraries(pcl_subsym_tool_common PUBLIC pcl_subsym)
   target_include_directories(pcl_subsym_tool_common PUBLIC ${PROJECT_SOURCE_DIR}/tools)
   foreach(src ${PCL_SUBSYM_TOOL_SOURCES})

@@ -389,5 +389,51 @@ analysisLabels (const LoadedCloud& input, const pcl::PointCloud<PointInstanceLab
   return labels;
 }
 
+double
+estimateInputNoise (const LoadedCloud& input, const Parameters& params)
+{
+  return estimateNoise (*input.cloud, kNoiseNeighbours, 20000, params.general.threads);
+}
+
+void
+addApplicationOptions (ArgParser& args)
+{
+  args.addOption ("--result", "OUTDIR",
+                  "an earlier pcl_subsym_detect output of INPUT (labels.pcd, report.json); without it the detection "
+                  "runs here");
+  addDetectOptions (args);
+}
+
+ApplicationInput
+loadApplicationInput (const std::string& input_path, const Parameters& params, const ArgParser& args, bool verbose)
+{
+  ApplicationInput app;
+  pcl::console::TicToc clock;
+  clock.tic ();
+  app.input = loadInput (input_path, params, verbose);
+  app.load_s = clock.toc () / 1000.0;
+  clock.tic ();
+  if (args.has ("result")) {
+    if (args.has ("seeds") || args.has ("poisson"))
+      throw UsageError ("--seeds and --poisson are detection options: not with --result");
+    DetectionFiles files = loadDetectionFiles (args.get ("result"), app.input.num_input_points, input_path);
+    app.rows = std::move (files.labels);
+    app.report = std::move (files.report);
+    if (verbose)
+      std::cerr << "result: read " << args.get ("result") << "/labels.pcd and report.json" << std::endl;
+  }
+  else {
+    if (verbose)
+      std::cerr << "no --result: running the detection" << std::endl;
+    DetectionRun run = runDetection (input_path, app.input, params, readDetectOptions (args, verbose));
+    app.rows = std::move (run.labels);
+    app.report = std::move (run.report);
+  }
+  app.detect_s = clock.toc () / 1000.0;
+  app.references = referenceLabels (app.report);
+  app.labels = analysisLabels (app.input, app.rows);
+  return app;
+}
+
 } // namespace tools
 } // namespace pcl_subsym

@@ -16,6 +16,8 @@
 
 #include <pcl/point_cloud.h>
 
+#include <cstdint>
+#include <map>
 #include <string>
 
 namespace pcl_subsym
@@ -96,6 +98,38 @@ referenceLabels (const json::Value& report);
   * for point i, u v w moved into the analysis frame (offset subtracted). */
 pcl::PointCloud<PointInstanceLabel>::Ptr
 analysisLabels (const LoadedCloud& input, const pcl::PointCloud<PointInstanceLabel>& rows);
+
+/** \brief What an application tool (denoise, complete, transfer) works on: the loaded
+  * input and a detection of it, from --result OUTDIR or run here. */
+struct ApplicationInput
+{
+  LoadedCloud input;
+  /** \brief One row per point of input.cloud, u v w in the analysis frame. */
+  pcl::PointCloud<PointInstanceLabel>::Ptr labels;
+  /** \brief One row per file row, as in labels.pcd (file frame). */
+  pcl::PointCloud<PointInstanceLabel> rows;
+  /** \brief Group id → label of its reference instance. */
+  std::map<int, std::uint32_t> references;
+  /** \brief The detection's report.json. */
+  json::Value report;
+  /** \brief Seconds spent loading and detecting (or reading --result). */
+  double load_s = 0.0;
+  double detect_s = 0.0;
+};
+
+/** \brief The noise σ of a loaded cloud as the detection estimates it (absolute). */
+double
+estimateInputNoise (const LoadedCloud& input, const Parameters& params);
+
+/** \brief Declare --result and the detection options (addDetectOptions). */
+void
+addApplicationOptions (ArgParser& args);
+
+/** \brief Load INPUT and take its detection from --result OUTDIR, or run it.
+  * \throws InputError on bad input, a bad OUTDIR or bad seeds */
+ApplicationInput
+loadApplicationInput (const std::string& input_path, const Parameters& params, const ArgParser& args,
+                      bool verbose);
 
 } // namespace tools
 } // namespace pcl_subsym

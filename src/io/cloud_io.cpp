@@ -772,3 +772,42 @@ loadCloud (const std::string& path, const LoadOptions& options)
 }
 
 } // namespace pcl_subsym
+
+namespace pcl_subsym
+{
+
+pcl::PCLPointCloud2
+loadFileRows (const std::string& path)
+{
+  std::error_code ec;
+  if (!fs::exists (path, ec))
+    throw InputError (path, "no such file");
+  const std::string ext = lowerExtension (path);
+  pcl::PCLPointCloud2 blob;
+  if (!isXyzExtension (ext)) {
+    std::vector<pcl::Vertices> polygons;
+    Eigen::Vector4f origin;
+    readBlob (path, ext, blob, polygons, origin);
+    return blob;
+  }
+  RawPoints raw;
+  readXyzText (path, raw);
+  const bool normals = !raw.normals.empty ();
+  pcl::PointCloud<pcl::PointNormal> rows;
+  rows.resize (raw.positions.size ());
+  for (std::size_t i = 0; i < rows.size (); ++i) {
+    rows[i].getVector3fMap () = raw.positions[i].cast<float> ();
+    if (normals)
+      rows[i].getNormalVector3fMap () = raw.normals[i];
+  }
+  if (normals)
+    pcl::toPCLPointCloud2 (rows, blob);
+  else {
+    pcl::PointCloud<pcl::PointXYZ> xyz;
+    pcl::copyPointCloud (rows, xyz);
+    pcl::toPCLPointCloud2 (xyz, blob);
+  }
+  return blob;
+}
+
+} // namespace pcl_subsym

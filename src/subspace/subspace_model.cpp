@@ -8,6 +8,7 @@
 
 #include <pcl/console/print.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
@@ -424,6 +425,69 @@ SubspaceModel::project (const Shape &shape) const
   p.coefficients = basis_.transpose () * delta;
   p.residual = (delta - basis_ * p.coefficients).norm ();
   p.mahalanobis = mahalanobisDistanceOfCoefficients (p.coefficients, p.residual);
+  return (p);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+SubspaceModel::Projection
+SubspaceModel::projectPartial (const Shape &shape) const
+{
+  Projection p;
+  p.residual = p.mahalanobis = std::numeric_limits<double>::infinity ();
+  if (empty () || shape.cols () != mean_.cols ())
+    return (p);
+  std::vector<Eigen::Index> observed;
+  for (Eigen::Index j = 0; j < shape.cols (); ++j)
+    if (shape.col (j).allFinite ())
+      observed.push_back (j);
+  if (observed.size () < 3)
+    return (p);
+  const Eigen::Index m = static_cast<Eigen::Index> (observed.size ());
+  const int d = getDimension ();
+  Shape y (3, m), b0 (3, m);
+  Eigen::MatrixXd B (3 * m, d);
+  for (Eigen::Index k = 0; k < m; ++k)
+  {
+    y.col (k) = shape.col (observed[k]);
+    b0.col (k) = mean_.col (observed[k]);
+    B.middleRows (3 * k, 3) = basis_.middleRows (3 * observed[k], 3);
+  }
+  const double sigma2 = getEffectiveSigma () * getEffectiveSigma ();
+  Eigen::MatrixXd normal = B.transpose () * B;
+  for (int i = 0; i < d; ++i)
+    normal (i, i) += sigma2 / std::max (eigenvalues_[i], 1e-300);
+  const Eigen::LDLT<Eigen::MatrixXd> solver (normal);
+  const double tol = 1e-9 * std::max (asVector (mean_).norm (), 1e-300);
+  Eigen::VectorXd beta = Eigen::VectorXd::Zero (d);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity ();
+  for (int round = 0; round < 50; ++round)
+  {
+    Shape model = b0;
+    if (d > 0)
+    {
+      const Eigen::VectorXd offset = B * beta;
+      model += Eigen::Map<const Shape> (offset.data (), 3, m);
+    }
+    T = estimateRigidTransform (model, y);
+    if (d == 0)
+      break;
+    const Eigen::Matrix3d r = T.topLeftCorner<3, 3> ();
+    const Eigen::Vector3d t = T.topRightCorner<3, 1> ();
+    const Shape aligned = r.transpose () * (y.colwise () - t);
+    const Eigen::VectorXd next = solver.solve (B.transpose () * (asVector (aligned) - asVector (b0)));
+    const double change = (next - beta).norm ();
+    beta = next;
+    if (change < tol)
+      break;
+  }
+  p.transformation = T;
+  p.coefficients = beta;
+  const Shape fitted = reconstruct (beta, T);
+  double sum = 0.0;
+  for (Eigen::Index k = 0; k < m; ++k)
+    sum += (fitted.col (observed[k]) - y.col (k)).squaredNorm ();
+  p.residual = std::sqrt (sum / static_cast<double> (m));
+  p.mahalanobis = mahalanobisDistanceOfCoefficients (beta);
   return (p);
 }
 

@@ -147,6 +147,15 @@ void
 checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path,
                  std::size_t min_points);
 
+/** \brief The rows of a point cloud file as a blob, every field kept (for outputs that
+  * must carry the input's colours, intensities and labels through): PCD, PLY and OBJ
+  * as PCL reads them (a mesh's vertices; its faces are not kept), XYZ text as float
+  * x y z (and normal_x/y/z when loadCloud would take the columns as normals).
+  * Rows are in file order, one per point loadCloud counted (num_input_points).
+  * \throws InputError as loadCloud does */
+pcl::PCLPointCloud2
+loadFileRows (const std::string& path);
+
 /** \brief The field called name of a blob, or null. */
 const pcl::PCLPointField*
 blobField (const pcl::PCLPointCloud2& blob, const std::string& name);

@@ -306,6 +306,39 @@ struct Parameters
     bool refine = false;
   } seeds;
 
+  /** \brief Non-local denoising (pcl_subsym_denoise, §5). The MLS radius follows the
+    * sampling and the noise, so the same defaults work in any unit. */
+  struct Denoise
+  {
+    /** \brief MLS radius: at least this many mean point spacings (a quadric fit wants
+      * some 30 samples in its ball on one instance: 3 spacings hold about 28) ... */
+    double radius_spacing = 3.0;
+    /** \brief ... and at least this many noise σ (estimated), so a fit sees the surface
+      * through the noise. */
+    double radius_noise = 3.0;
+    /** \brief Order of the MLS polynomial. */
+    int polynomial_order = 2;
+    /** \brief Grid cells along an instance's longest side of the map between the
+      * instances (coarse: the map must follow the shapes' variation, not the noise). */
+    int map_grid_cells = 8;
+    /** \brief Also smooth the points outside the instances by plain MLS (--local). */
+    bool local = false;
+  } denoise;
+
+  /** \brief Shape completion (pcl_subsym_complete, §5). */
+  struct Complete
+  {
+    /** \brief A point of an instance's fitted model shape is missing when no input
+      * point lies within this many mean spacings of it. */
+    double hole_spacing = 2.0;
+    /** \brief An instance is completed only when at least this fraction of its model's
+      * points are missing (a complete instance misses a few to sampling gaps). */
+    double min_missing_fraction = 0.05;
+    /** \brief Grid cells along an instance's longest side of the map between the
+      * instances. */
+    int map_grid_cells = 8;
+  } complete;
+
   /** \brief Read a configuration file and apply it on top of the current values.
     * \throws ParameterError naming the file and the key; json::Error on bad syntax. */
   void

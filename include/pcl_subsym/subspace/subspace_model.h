@@ -438,6 +438,23 @@ public:
   Projection
   project (const Shape &shape) const;
 
+  /** \brief Project a partly observed shape onto the model: its NaN columns are the
+    * missing points. Alternates the rigid fit of the model shape b0 + Bβ to the observed
+    * columns (estimateRigidTransform) with the coefficients that fit them best under the
+    * model's prior, β = (B_oᵀ B_o + σ² Λ⁻¹)⁻¹ B_oᵀ (Rᵀ (y_o − t) − b0_o) (B_o, b0_o: the
+    * observed rows; the prior keeps β finite when the observed part does not see every
+    * mode), from β = 0, until β changes by less than 1e-9 |b0| (at most 50 rounds).
+    * reconstruct (coefficients, transformation) then gives the whole shape, the missing
+    * points included. residual is the RMS distance of the observed points to the fitted
+    * shape (per point, not the R^{3n} norm), mahalanobis that of β alone.
+    * \param[in] shape y, 3×n, NaN columns missing
+    * \return the projection (empty coefficients and D = +inf on a size mismatch, an
+    * empty model or fewer than 3 observed points)
+    * \note Berner et al. 2011, §5 ("Shape completion": "project the partial shape onto
+    * the subspace") */
+  Projection
+  projectPartial (const Shape &shape) const;
+
   /** \brief Coefficients of a shape already in the model frame: β = Bᵀ (y − b0).
     * \param[in] shape y, 3×n, in the model frame
     * \return β (empty on a size mismatch)

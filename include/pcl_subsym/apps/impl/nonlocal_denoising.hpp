@@ -1,0 +1,184 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Implementation of NonLocalDenoising (see nonlocal_denoising.h).
+ */
+#pragma once
+
+#include <pcl_subsym/apps/labelled_instances.h>
+#include <pcl_subsym/apps/nonlocal_denoising.h>
+
+#include <pcl/common/io.h>
+#include <pcl/common/point_tests.h>
+#include <pcl/console/print.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
+
+#include <Eigen/LU>
+
+#include <cmath>
+#include <vector>
+
+namespace pcl_subsym
+{
+
+namespace detail
+{
+
+/** MLS projection of the points of cloud selected by indices (all when empty), with the
+  * neighbourhoods from the whole cloud: projected[k] is the new position of the k-th
+  * selected point, NaN where the fit failed (too few neighbours). */
+inline void
+mlsProject (const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, const pcl::Indices& indices, double radius,
+            int order, unsigned int threads, std::vector<Eigen::Vector3f>& projected)
+{
+  const std::size_t n = indices.empty () ? cloud->size () : indices.size ();
+  projected.assign (n, Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
+  if (n == 0)
+    return;
+  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
+  mls.setInputCloud (cloud);
+  if (!indices.empty ())
+    mls.setIndices (pcl::make_shared<pcl::Indices> (indices));
+  mls.setSearchMethod (pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>> ());
+  mls.setSearchRadius (radius);
+  mls.setPolynomialOrder (order);
+  mls.setComputeNormals (false);
+  mls.setNumberOfThreads (threads);
+  pcl::PointCloud<pcl::PointXYZ> out;
+  mls.process (out);
+  const pcl::PointIndicesPtr corr = mls.getCorrespondingIndices ();
+  if (!corr || corr->indices.size () != out.size ())
+    return;
+  // Input index → position in the selection.
+  std::vector<int> slot (cloud->size (), -1);
+  for (std::size_t k = 0; k < n; ++k)
+    slot[indices.empty () ? k : static_cast<std::size_t> (indices[k])] = static_cast<int> (k);
+  for (std::size_t o = 0; o < out.size (); ++o) {
+    const int k = slot[static_cast<std::size_t> (corr->indices[o])];
+    if (k >= 0 && pcl::isFinite (out[o]))
+      projected[static_cast<std::size_t> (k)] = out[o].getVector3fMap ();
+  }
+}
+
+} // namespace detail
+
+template <typename PointT>
+NonLocalDenoising<PointT>::NonLocalDenoising ()
+  : name_ ("NonLocalDenoising")
+  , radius_ (0.0)
+  , order_ (2)
+  , smooth_outside_ (false)
+  , threads_ (0)
+{
+}
+
+template <typename PointT>
+void
+NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
+{
+  stats_ = DenoisingStatistics ();
+  const char* cls = getClassName ().c_str ();
+  if (!labels_ || labels_->size () != input_->size ()) {
+    PCL_ERROR ("[pcl_subsym::%s::process] The labels (%zu) must have one row per input point (%zu).\n", cls,
+               labels_ ? labels_->size () : std::size_t (0), input_->size ());
+    output.clear ();
+    return;
+  }
+  if (!(radius_ > 0.0) || order_ < 0) {
+    PCL_ERROR ("[pcl_subsym::%s::process] Invalid search radius %g or polynomial order %d.\n", cls, radius_, order_);
+    output.clear ();
+    return;
+  }
+  output = *input_;
+  const auto& labels = *labels_;
+  std::vector<bool> in_group (input_->size (), false);
+  InstanceMapOptions map_options = map_options_;
+  map_options.threads = static_cast<int> (threads_);
+  double sum_d2 = 0.0;
+
+  for (const LabelledGroup& group : groupInstances (labels, references_)) {
+    if (group.instances.size () < 2)
+      continue;
+    // Steps 1–2: every instance pulled back into the reference domain.
+    auto pooled = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+    std::vector<pcl::index_t> owner;          // input index of each pooled point
+    std::vector<Eigen::Matrix3f> jacobian;    // dg at its u v w
+    int instances = 0;
+    for (const LabelledInstance& inst : group.instances) {
+      const Eigen::Index n = static_cast<Eigen::Index> (inst.indices.size ());
+      Eigen::Matrix3Xf from (3, n), to (3, n);
+      for (Eigen::Index j = 0; j < n; ++j) {
+        const PointInstanceLabel& l = labels[static_cast<std::size_t> (inst.indices[j])];
+        from.col (j) = Eigen::Vector3f (l.u, l.v, l.w);
+        to.col (j) = (*input_)[static_cast<std::size_t> (inst.indices[j])].getVector3fMap ();
+      }
+      Eigen::Matrix3Xf mapped;
+      std::vector<Eigen::Matrix3f> J;
+      if (!to.allFinite () || !fitInstanceMap (from, to, from, map_options, mapped, &J)) {
+        ++stats_.instances_failed;
+        continue;
+      }
+      ++instances;
+      for (Eigen::Index j = 0; j < n; ++j) {
+        Eigen::Matrix3f Jinv;
+        bool invertible = false;
+        J[static_cast<std::size_t> (j)].computeInverseWithCheck (Jinv, invertible, 1e-6f);
+        if (!invertible) {
+          J[static_cast<std::size_t> (j)].setIdentity ();
+          Jinv.setIdentity ();
+        }
+        pcl::PointXYZ q;
+        q.getVector3fMap () = from.col (j) + Jinv * (to.col (j) - mapped.col (j));
+        pooled->push_back (q);
+        owner.push_back (inst.indices[j]);
+        jacobian.push_back (J[static_cast<std::size_t> (j)]);
+      }
+    }
+    if (instances < 2)
+      continue;
+    ++stats_.groups;
+    stats_.instances += instances;
+    stats_.points_pooled += pooled->size ();
+    // Step 3: one MLS surface of the pool.
+    std::vector<Eigen::Vector3f> projected;
+    detail::mlsProject (pooled, pcl::Indices (), radius_, order_, threads_, projected);
+    // Step 4: the correction mapped back onto each instance.
+    for (std::size_t k = 0; k < pooled->size (); ++k) {
+      const std::size_t i = static_cast<std::size_t> (owner[k]);
+      in_group[i] = true;
+      if (!projected[k].allFinite ()) {
+        ++stats_.points_unfitted;
+        continue;
+      }
+      const Eigen::Vector3f delta = jacobian[k] * (projected[k] - (*pooled)[k].getVector3fMap ());
+      output[i].getVector3fMap () += delta;
+      sum_d2 += delta.squaredNorm ();
+      ++stats_.points_moved;
+    }
+  }
+  if (stats_.groups > 0)
+    stats_.mean_instances_per_group = static_cast<double> (stats_.instances) / stats_.groups;
+  if (stats_.points_moved > 0)
+    stats_.rms_displacement = std::sqrt (sum_d2 / static_cast<double> (stats_.points_moved));
+
+  if (smooth_outside_) {
+    auto xyz = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+    pcl::copyPointCloud (*input_, *xyz);
+    pcl::Indices outside;
+    for (std::size_t i = 0; i < input_->size (); ++i)
+      if (!in_group[i] && pcl::isFinite ((*input_)[i]))
+        outside.push_back (static_cast<pcl::index_t> (i));
+    std::vector<Eigen::Vector3f> projected;
+    detail::mlsProject (xyz, outside, radius_, order_, threads_, projected);
+    for (std::size_t k = 0; k < outside.size (); ++k)
+      if (projected[k].allFinite ()) {
+        output[static_cast<std::size_t> (outside[k])].getVector3fMap () = projected[k];
+        ++stats_.points_local;
+      }
+  }
+}
+
+} // namespace pcl_subsym
+
+#define PCL_SUBSYM_INSTANTIATE_NonLocalDenoising(T) template class pcl_subsym::NonLocalDenoising<T>;

@@ -1,0 +1,194 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Non-local non-rigid denoising (Berner et al. 2011, §5): the instances of a symmetry
+ * group are mapped into one domain through their dense correspondences, pooled, and
+ * smoothed together by moving least squares, so each instance is denoised with the
+ * samples of all of them.
+ */
+#pragma once
+
+#include <pcl_subsym/apps/instance_map.h>
+#include <pcl_subsym/point_types.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/surface/processing.h>
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+
+namespace pcl_subsym
+{
+
+/** \brief What one NonLocalDenoising::process did. */
+struct DenoisingStatistics
+{
+  /** \brief Groups and instances denoised (a group needs two instances with a map). */
+  int groups = 0;
+  int instances = 0;
+  /** \brief Instances whose map could not be fitted (left as they were). */
+  int instances_failed = 0;
+  /** \brief Instance points moved by the pooled fit, points in the pooled clouds, and
+    * instance points the fit could not reach (too few pooled neighbours). */
+  std::size_t points_moved = 0;
+  std::size_t points_pooled = 0;
+  std::size_t points_unfitted = 0;
+  /** \brief Points outside the instances smoothed locally (setSmoothOutsideInstances). */
+  std::size_t points_local = 0;
+  /** \brief Mean number of instances pooled per group (the k-fold density that makes
+    * the fit non-local). */
+  double mean_instances_per_group = 0.0;
+  /** \brief RMS displacement of the moved instance points (absolute). */
+  double rms_displacement = 0.0;
+};
+
+/** \brief NonLocalDenoising moves the points of every detected instance onto the
+  * moving-least-squares surface fitted to ALL instances of its group together.
+  *
+  * For each group of the labels (setLabels: labels.pcd's fields, u v w the point of the
+  * group's reference instance each point corresponds to, in the input's frame):
+  *  1. per instance i, the smooth map g_i: reference domain → instance is fitted to the
+  *     instance's correspondences (u v w → x y z) (fitInstanceMap: a coarse thin-plate
+  *     grid, so g_i follows the instances' shape variation but not the noise);
+  *  2. every point p is pulled back into the reference domain, q = g_i⁻¹(p), by one
+  *     Newton step from its u v w: q = uvw + J⁻¹ (p − g_i(uvw)) (J = dg_i at uvw). The
+  *     step keeps p's own offset from the surface, which u v w (a point on the reference
+  *     surface) has lost;
+  *  3. the pulled-back points of all instances are pooled and each is projected onto the
+  *     MLS surface of the pool (pcl::MovingLeastSquares, polynomial order
+  *     setPolynomialOrder (), radius setSearchRadius ()): q → q′. With k instances the
+  *     pool is k times denser than any one of them, so the same radius averages k times
+  *     more samples;
+  *  4. the point moves by the mapped correction: p′ = p + J (q′ − q).
+  * Points outside every instance are left as they were, or (setSmoothOutsideInstances)
+  * projected by plain MLS of the whole cloud at the same radius.
+  * Output: the input cloud (all points, in order, every field kept) with x y z moved.
+  * A group with a single instance is smoothed like the outside points.
+  * Holds shared pointers to its inputs; one process () at a time per object.
+  * \note Berner et al. 2011, §5 ("Non-local denoising")
+  */
+template <typename PointT>
+class NonLocalDenoising : public pcl::CloudSurfaceProcessing<PointT, PointT>
+{
+public:
+  using Ptr = std::shared_ptr<NonLocalDenoising<PointT>>;
+  using ConstPtr = std::shared_ptr<const NonLocalDenoising<PointT>>;
+  using PointCloud = pcl::PointCloud<PointT>;
+  using LabelCloud = pcl::PointCloud<PointInstanceLabel>;
+  using pcl::CloudSurfaceProcessing<PointT, PointT>::input_;
+
+  NonLocalDenoising ();
+
+  /** \brief Class name, for messages. */
+  const std::string&
+  getClassName () const
+  {
+    return (name_);
+  }
+
+  /** \brief The detection: one row per input point, same order, u v w in the input's
+    * frame. */
+  void
+  setLabels (const LabelCloud::ConstPtr& labels)
+  {
+    labels_ = labels;
+  }
+  const LabelCloud::ConstPtr&
+  getLabels () const
+  {
+    return (labels_);
+  }
+
+  /** \brief The label of each group's reference instance (group id → label); groups not
+    * listed find theirs from the labels (see groupInstances). */
+  void
+  setReferenceLabels (const std::map<int, std::uint32_t>& references)
+  {
+    references_ = references;
+  }
+
+  /** \brief MLS search radius (absolute, > 0), of the pooled and the local fits. */
+  void
+  setSearchRadius (double radius)
+  {
+    radius_ = radius;
+  }
+  double
+  getSearchRadius () const
+  {
+    return (radius_);
+  }
+
+  /** \brief Order of the MLS polynomial (default 2). */
+  void
+  setPolynomialOrder (int order)
+  {
+    order_ = order;
+  }
+  int
+  getPolynomialOrder () const
+  {
+    return (order_);
+  }
+
+  /** \brief Also smooth the points outside the instances, by plain MLS (default false). */
+  void
+  setSmoothOutsideInstances (bool smooth)
+  {
+    smooth_outside_ = smooth;
+  }
+  bool
+  getSmoothOutsideInstances () const
+  {
+    return (smooth_outside_);
+  }
+
+  /** \brief Options of the instance maps. */
+  void
+  setMapOptions (const InstanceMapOptions& options)
+  {
+    map_options_ = options;
+  }
+  const InstanceMapOptions&
+  getMapOptions () const
+  {
+    return (map_options_);
+  }
+
+  /** \brief Worker threads of the MLS fits and the maps (0 = all cores). */
+  void
+  setNumberOfThreads (unsigned int threads)
+  {
+    threads_ = threads;
+  }
+
+  /** \brief What the last process () did. */
+  const DenoisingStatistics&
+  getStatistics () const
+  {
+    return (stats_);
+  }
+
+protected:
+  void
+  performProcessing (PointCloud& output) override;
+
+private:
+  std::string name_;
+  LabelCloud::ConstPtr labels_;
+  std::map<int, std::uint32_t> references_;
+  double radius_;
+  int order_;
+  bool smooth_outside_;
+  InstanceMapOptions map_options_;
+  unsigned int threads_;
+  DenoisingStatistics stats_;
+};
+
+} // namespace pcl_subsym
+
+#ifdef PCL_NO_PRECOMPILE
+#include <pcl_subsym/apps/impl/nonlocal_denoising.hpp>
+#endif

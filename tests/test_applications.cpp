@@ -1,0 +1,342 @@
+/*
+ * The applications: the instance map (an affine map and its Jacobian reproduced), the
+ * partial projection onto a subspace (a missing half recovered), non-local denoising
+ * (instances of a bumpy patch with known correspondences: pooling beats local MLS at
+ * the same radius; points outside the instances and every other field untouched) and
+ * shape completion (a hole cut from one instance is filled, nothing is added elsewhere),
+ * and the two tools on generated facades, and on bad input.
+ */
+#include <gtest/gtest.h>
+
+#include "tool_runner.h"
+
+#include <pcl_subsym/apps/instance_map.h>
+#include <pcl_subsym/apps/labelled_instances.h>
+#include <pcl_subsym/apps/nonlocal_denoising.h>
+#include <pcl_subsym/apps/shape_completion.h>
+#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/point_types.h>
+#include <pcl_subsym/subspace/subspace_model.h>
+#include <pcl_subsym/synth/scenes.h>
+
+#include <pcl/io/pcd_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+using namespace pcl_subsym;
+using namespace pcl_subsym::test;
+
+namespace
+{
+
+/** The bumpy unit patch z = 0.15 sin(πu) sin(πv) of instance k: stretched along x by
+  * 1 + 0.08 k (a non-rigid family), shifted by 1.6 k along x. */
+Eigen::Vector3f
+patchPoint (int k, double u, double v)
+{
+  const double z = 0.15 * std::sin (M_PI * u) * std::sin (M_PI * v);
+  return Eigen::Vector3f (static_cast<float> (1.6 * k + (1.0 + 0.08 * k) * u), static_cast<float> (v),
+                          static_cast<float> (z));
+}
+
+/** Its exact unit normal. */
+Eigen::Vector3f
+patchNormal (int k, double u, double v)
+{
+  const double sx = 1.0 + 0.08 * k;
+  const Eigen::Vector3d du (sx, 0.0, 0.15 * M_PI * std::cos (M_PI * u) * std::sin (M_PI * v));
+  const Eigen::Vector3d dv (0.0, 1.0, 0.15 * M_PI * std::sin (M_PI * u) * std::cos (M_PI * v));
+  return du.cross (dv).normalized ().cast<float> ();
+}
+
+/** K instances of the patch (label k + 1, group 0, instance 0 the reference) on a flat
+  * background strip (label 0), sampled at random, with Gaussian noise sigma; u v w of
+  * every instance point is the exact corresponding point on the reference's clean
+  * surface (the reference's own noisy position for its points). clean holds the
+  * noise-free positions and normal_x/y/z the exact normals. */
+struct PatchScene
+{
+  pcl::PointCloud<pcl::PointXYZRGBNormal>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZRGBNormal>};
+  pcl::PointCloud<PointInstanceLabel>::Ptr labels{new pcl::PointCloud<PointInstanceLabel>};
+  std::vector<Eigen::Vector3f> clean;
+  std::vector<Eigen::Vector2f> uv;
+};
+
+PatchScene
+makePatchScene (int instances, int per_instance, double sigma, unsigned seed)
+{
+  PatchScene s;
+  std::mt19937 rng (seed);
+  std::uniform_real_distribution<double> unit (0.0, 1.0);
+  std::normal_distribution<float> noise (0.0f, static_cast<float> (sigma));
+  auto add = [&] (const Eigen::Vector3f& c, const Eigen::Vector3f& n, std::uint32_t label, const Eigen::Vector3f& uvw,
+                  const Eigen::Vector2f& uv) {
+    pcl::PointXYZRGBNormal p;
+    p.getVector3fMap () = c + (sigma > 0 ? Eigen::Vector3f (noise (rng), noise (rng), noise (rng)) : Eigen::Vector3f::Zero ());
+    p.getNormalVector3fMap () = n;
+    p.r = static_cast<std::uint8_t> (label * 20);
+    p.g = 7;
+    p.b = 200;
+    s.cloud->push_back (p);
+    PointInstanceLabel l;
+    l.getVector3fMap () = p.getVector3fMap ();
+    l.label = label;
+    l.group = label ? 0 : -1;
+    const float nan = std::numeric_limits<float>::quiet_NaN ();
+    l.u = label ? uvw.x () : nan;
+    l.v = label ? uvw.y () : nan;
+    l.w = label ? uvw.z () : nan;
+    s.labels->push_back (l);
+    s.clean.push_back (c);
+    s.uv.push_back (uv);
+  };
+  for (int k = 0; k < instances; ++k)
+    for (int j = 0; j < per_instance; ++j) {
+      const double u = unit (rng), v = unit (rng);
+      add (patchPoint (k, u, v), patchNormal (k, u, v), static_cast<std::uint32_t> (k + 1), patchPoint (0, u, v),
+           Eigen::Vector2f (static_cast<float> (u), static_cast<float> (v)));
+    }
+  // The reference's u v w are its own (noisy) positions, as in labels.pcd.
+  for (std::size_t i = 0; i < s.labels->size (); ++i)
+    if ((*s.labels)[i].label == 1)
+      (*s.labels)[i].getArray3fMap ().swap ((*s.labels)[i].getArray3fMap ()),
+          (*s.labels)[i].u = (*s.cloud)[i].x, (*s.labels)[i].v = (*s.cloud)[i].y, (*s.labels)[i].w = (*s.cloud)[i].z;
+  // A background strip below the instances, as dense as they are.
+  for (int j = 0; j < per_instance * instances / 2; ++j) {
+    const Eigen::Vector3f c (static_cast<float> (unit (rng) * 1.6 * instances), static_cast<float> (-0.6 + 0.5 * unit (rng)),
+                             0.f);
+    add (c, Eigen::Vector3f::UnitZ (), 0, Eigen::Vector3f::Zero (), Eigen::Vector2f::Zero ());
+  }
+  s.cloud->width = static_cast<std::uint32_t> (s.cloud->size ());
+  s.cloud->height = 1;
+  s.labels->width = static_cast<std::uint32_t> (s.labels->size ());
+  s.labels->height = 1;
+  return s;
+}
+
+/** RMS distance of the instance points of cloud to the clean surface (the tangent plane
+  * at the exact clean position of the same row). */
+template <typename CloudT>
+double
+instanceRms (const PatchScene& s, const CloudT& cloud)
+{
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < cloud.size (); ++i) {
+    if ((*s.labels)[i].label == 0)
+      continue;
+    const Eigen::Vector3f nrm = (*s.cloud)[i].getNormalVector3fMap ();
+    const double d = nrm.dot (cloud[i].getVector3fMap () - s.clean[i]);
+    sum += d * d;
+    ++n;
+  }
+  return std::sqrt (sum / static_cast<double> (n));
+}
+
+} // namespace
+
+TEST (InstanceMap, ReproducesAnAffineMapAndItsJacobian)
+{
+  // The regulariser's null space is the affine maps: fitted to exact affine pairs, the
+  // map and its Jacobian must be the affine map itself.
+  const PatchScene s = makePatchScene (1, 3000, 0.0, 3);
+  Eigen::Matrix3f A = Eigen::AngleAxisf (0.4f, Eigen::Vector3f (1, 2, 3).normalized ()).toRotationMatrix () *
+                      Eigen::Vector3f (1.2f, 0.9f, 1.0f).asDiagonal ();
+  A (0, 1) += 0.1f;
+  const Eigen::Vector3f t (5.f, -2.f, 1.f);
+  Eigen::Matrix3Xf from (3, 3000), to (3, 3000);
+  for (int j = 0; j < 3000; ++j) {
+    from.col (j) = s.clean[static_cast<std::size_t> (j)];
+    to.col (j) = A * from.col (j) + t;
+  }
+  Eigen::Matrix3Xf mapped;
+  std::vector<Eigen::Matrix3f> J;
+  ASSERT_TRUE (fitInstanceMap (from, to, from.leftCols (200), InstanceMapOptions (), mapped, &J));
+  ASSERT_EQ (mapped.cols (), 200);
+  for (int j = 0; j < 200; ++j) {
+    EXPECT_LT ((mapped.col (j) - to.col (j)).norm (), 2e-4f) << j;
+    EXPECT_LT ((J[static_cast<std::size_t> (j)] - A).norm (), 2e-2f) << j;
+  }
+  // Too few pairs: no map.
+  EXPECT_FALSE (fitInstanceMap (from.leftCols (3), to.leftCols (3), from.leftCols (3), InstanceMapOptions (), mapped));
+}
+
+TEST (SubspaceModel, ProjectPartialRecoversTheMissingHalf)
+{
+  // Rectangle outlines of width w (a one-dimensional family), the bottom half of a new,
+  // rotated and shifted one observed: the top half must follow.
+  auto rectangle = [] (double w) {
+    SubspaceModel::Shape s (3, 40);
+    for (int j = 0; j < 40; ++j) {
+      const int side = j / 10;
+      const double f = (j % 10) / 10.0;
+      const Eigen::Vector2d corner[4] = {{0, 0}, {w, 0}, {w, 1}, {0, 1}};
+      const Eigen::Vector2d p = corner[side] + f * (corner[(side + 1) % 4] - corner[side]);
+      s.col (j) = Eigen::Vector3d (p.x (), p.y (), 0.1 * p.x () * p.y ());
+    }
+    return s;
+  };
+  SubspaceModel model;
+  ASSERT_TRUE (model.build ({rectangle (1.0), rectangle (1.2), rectangle (1.4), rectangle (1.6), rectangle (1.8)}));
+  ASSERT_GE (model.getDimension (), 1);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity ();
+  T.topLeftCorner<3, 3> () = Eigen::AngleAxisd (0.7, Eigen::Vector3d (0.2, 1, 0.3).normalized ()).toRotationMatrix ();
+  T.topRightCorner<3, 1> () = Eigen::Vector3d (3, -1, 2);
+  const SubspaceModel::Shape truth = (T.topLeftCorner<3, 3> () * rectangle (1.5)).colwise () + T.topRightCorner<3, 1> ();
+  SubspaceModel::Shape partial = truth;
+  for (int j = 0; j < 40; ++j)
+    if (rectangle (1.5) (1, j) > 0.5)
+      partial.col (j).setConstant (std::numeric_limits<double>::quiet_NaN ());
+  const SubspaceModel::Projection p = model.projectPartial (partial);
+  ASSERT_EQ (p.coefficients.size (), model.getDimension ());
+  EXPECT_LT (p.residual, 1e-3);
+  const SubspaceModel::Shape fitted = model.reconstruct (p.coefficients, p.transformation);
+  for (int j = 0; j < 40; ++j)
+    EXPECT_LT ((fitted.col (j) - truth.col (j)).norm (), 5e-3) << j;
+  // Fewer than 3 observed points: no projection.
+  SubspaceModel::Shape none = truth;
+  none.rightCols (38).setConstant (std::numeric_limits<double>::quiet_NaN ());
+  EXPECT_TRUE (model.projectPartial (none).coefficients.size () == 0);
+}
+
+TEST (NonLocalDenoising, PoolingTheInstancesBeatsLocalMlsAtTheSameRadius)
+{
+  const int K = 9;
+  const double sigma = 0.01;
+  const PatchScene s = makePatchScene (K, 2500, sigma, 11);
+  const double radius = 0.06; // about 3 spacings of one instance (spacing 0.02)
+  NonLocalDenoising<pcl::PointXYZRGBNormal> denoiser;
+  denoiser.setInputCloud (s.cloud);
+  denoiser.setLabels (s.labels);
+  denoiser.setSearchRadius (radius);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> out;
+  denoiser.process (out);
+  ASSERT_EQ (out.size (), s.cloud->size ());
+  EXPECT_EQ (denoiser.getStatistics ().groups, 1);
+  EXPECT_EQ (denoiser.getStatistics ().instances, K);
+
+  pcl::MovingLeastSquares<pcl::PointXYZRGBNormal, pcl::PointXYZRGBNormal> mls;
+  mls.setInputCloud (s.cloud);
+  mls.setSearchMethod (pcl::make_shared<pcl::search::KdTree<pcl::PointXYZRGBNormal>> ());
+  mls.setSearchRadius (radius);
+  mls.setPolynomialOrder (2);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> local_out;
+  mls.process (local_out);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> local = *s.cloud;
+  const auto corr = mls.getCorrespondingIndices ();
+  for (std::size_t o = 0; o < local_out.size (); ++o)
+    local[static_cast<std::size_t> (corr->indices[o])].getVector3fMap () = local_out[o].getVector3fMap ();
+
+  const double before = instanceRms (s, *s.cloud), after = instanceRms (s, out), mls_rms = instanceRms (s, local);
+  std::cout << "[ denoise ] RMS before " << before << ", local MLS " << mls_rms << ", pooled " << after << std::endl;
+  EXPECT_NEAR (before, sigma, 0.1 * sigma);
+  // Nine instances pooled: the noise of the fit falls like 1/3; measured 0.38 × MLS.
+  EXPECT_LT (after, 0.6 * mls_rms);
+  EXPECT_LT (after, 0.3 * before);
+  // Background untouched; every other field kept.
+  for (std::size_t i = 0; i < out.size (); ++i) {
+    EXPECT_EQ (out[i].rgba, (*s.cloud)[i].rgba);
+    EXPECT_EQ (out[i].normal_z, (*s.cloud)[i].normal_z);
+    if ((*s.labels)[i].label == 0)
+      EXPECT_EQ (out[i].getVector3fMap (), (*s.cloud)[i].getVector3fMap ()) << i;
+  }
+  // With local smoothing, the background moves too.
+  denoiser.setSmoothOutsideInstances (true);
+  denoiser.process (out);
+  EXPECT_GE (denoiser.getStatistics ().points_local, 0.98 * 2500 * K / 2);
+}
+
+TEST (NonLocalDenoising, BadInputClearsTheOutput)
+{
+  const PatchScene s = makePatchScene (2, 200, 0.0, 1);
+  NonLocalDenoising<pcl::PointXYZRGBNormal> denoiser;
+  denoiser.setInputCloud (s.cloud);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> out;
+  denoiser.setSearchRadius (0.1);
+  denoiser.process (out); // no labels
+  EXPECT_TRUE (out.empty ());
+  denoiser.setLabels (s.labels);
+  denoiser.setSearchRadius (0.0);
+  denoiser.process (out);
+  EXPECT_TRUE (out.empty ());
+}
+
+TEST (ShapeCompletion, FillsTheHoleOfAPartialInstanceAndNothingElse)
+{
+  const int K = 6;
+  PatchScene s = makePatchScene (K, 2500, 0.0, 5);
+  // Cut a disc of radius 0.3 around (u, v) = (0.3, 0.6) out of instance 4.
+  PatchScene cut;
+  std::vector<Eigen::Vector3f> removed;
+  for (std::size_t i = 0; i < s.cloud->size (); ++i) {
+    if ((*s.labels)[i].label == 4 && (s.uv[i] - Eigen::Vector2f (0.3f, 0.6f)).norm () < 0.3f) {
+      removed.push_back (s.clean[i]);
+      continue;
+    }
+    cut.cloud->push_back ((*s.cloud)[i]);
+    cut.labels->push_back ((*s.labels)[i]);
+  }
+  ShapeCompletion<pcl::PointXYZRGBNormal> completion;
+  completion.setInputCloud (cut.cloud);
+  completion.setLabels (cut.labels);
+  const double h = 0.02; // one instance's spacing
+  completion.setHoleDistance (2 * h);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> out;
+  completion.process (out);
+  ASSERT_GT (out.size (), cut.cloud->size ());
+  for (std::size_t i = 0; i < cut.cloud->size (); ++i)
+    ASSERT_EQ (out[i].getVector3fMap (), (*cut.cloud)[i].getVector3fMap ());
+  const std::size_t added = out.size () - cut.cloud->size ();
+  const auto& stats = completion.getStatistics ();
+  EXPECT_EQ (stats.groups, 1);
+  EXPECT_EQ (stats.completed, 1);
+  ASSERT_EQ (completion.getAddedLabels ().size (), added);
+  for (const auto l : completion.getAddedLabels ())
+    EXPECT_EQ (l, 4u);
+  // Every added point on instance 4's clean surface, inside the hole (no farther than the
+  // hole distance from a removed point), with the surface's normal.
+  auto removed_cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  for (const auto& r : removed)
+    removed_cloud->push_back (pcl::PointXYZ (r.x (), r.y (), r.z ()));
+  pcl::KdTreeFLANN<pcl::PointXYZ> removed_tree;
+  removed_tree.setInputCloud (removed_cloud);
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  auto added_cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  for (std::size_t k = 0; k < added; ++k) {
+    const auto& p = out[cut.cloud->size () + k];
+    added_cloud->push_back (pcl::PointXYZ (p.x, p.y, p.z));
+    removed_tree.nearestKSearch (added_cloud->back (), 1, nn, d2);
+    EXPECT_LT (std::sqrt (d2[0]), 2 * h) << k;
+    const double u = (p.x - 1.6 * 3) / (1.0 + 0.08 * 3), v = p.y;
+    EXPECT_LT (std::abs (p.z - patchPoint (3, u, v).z ()), 0.2 * h) << k;
+    EXPECT_GT (std::abs (p.getNormalVector3fMap ().dot (patchNormal (3, u, v))), 0.98f) << k;
+  }
+  // The hole covered: every removed point has an added point within one spacing... of
+  // the base's density (the reference's samples are as dense as the input).
+  pcl::KdTreeFLANN<pcl::PointXYZ> added_tree;
+  added_tree.setInputCloud (added_cloud);
+  std::size_t covered = 0;
+  for (const auto& r : *removed_cloud) {
+    added_tree.nearestKSearch (r, 1, nn, d2);
+    covered += std::sqrt (d2[0]) < 2 * h;
+  }
+  std::cout << "[ complete ] " << removed.size () << " removed, " << added << " added, coverage "
+            << static_cast<double> (covered) / removed.size () << std::endl;
+  EXPECT_GE (static_cast<double> (covered) / removed.size (), 0.95);
+
+  // The uncut scene: nothing to complete.
+  ShapeCompletion<pcl::PointXYZRGBNormal> none;
+  none.setInputCloud (s.cloud);
+  none.setLabels (s.labels);
+  none.setHoleDistance (2 * h);
+  none.process (out);
+  EXPECT_EQ (out.size (), s.cloud->size ());
+}
