@@ -88,7 +88,23 @@ struct CleanSurface
 {
   pcl::PointCloud<pcl::PointXYZ>::Ptr points;
   std::vector<Eigen::Vector3f> normals;
+  /** Per clean sample: its 16 nearest clean samples share its normal (within 10°). */
+  std::vector<bool> flat;
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+
+  void
+  markFlat ()
+  {
+    flat.assign (points->size (), true);
+    pcl::Indices nn;
+    std::vector<float> d2;
+    for (std::size_t i = 0; i < points->size (); ++i) {
+      tree.nearestKSearch ((*points)[i], 16, nn, d2);
+      for (const auto j : nn)
+        if (normals[static_cast<std::size_t> (j)].dot (normals[i]) < std::cos (10.0 * M_PI / 180.0))
+          flat[i] = false;
+    }
+  }
 
   double
   distance (const Eigen::Vector3f& p) const
@@ -107,14 +123,18 @@ struct CleanSurface
 json::Value
 rmsOf (const CleanSurface& clean, const pcl::PointCloud<pcl::PointXYZ>& cloud, const std::vector<double>& instance)
 {
-  double s_in = 0, s_out = 0;
-  std::size_t n_in = 0, n_out = 0;
+  double s_in = 0, s_out = 0, s_flat = 0;
+  std::size_t n_in = 0, n_out = 0, n_flat = 0;
   std::map<int, std::pair<double, std::size_t>> per;
   for (std::size_t i = 0; i < cloud.size (); ++i) {
     const double d = clean.distance (cloud[i].getVector3fMap ());
     if (!std::isfinite (d))
       continue;
     if (instance[i] != 0) {
+      if (clean.flat[i]) {
+        s_flat += d * d;
+        ++n_flat;
+      }
       auto& e = per[static_cast<int> (instance[i])];
       e.first += d * d;
       ++e.second;
@@ -129,6 +149,8 @@ rmsOf (const CleanSurface& clean, const pcl::PointCloud<pcl::PointXYZ>& cloud, c
   json::Value v = json::Value::object ();
   v["instances"] = n_in ? std::sqrt (s_in / n_in) : 0.0;
   v["background"] = n_out ? std::sqrt (s_out / n_out) : 0.0;
+  v["instances_flat"] = n_flat ? std::sqrt (s_flat / n_flat) : 0.0;
+  v["instances_feature"] = n_in > n_flat ? std::sqrt ((s_in - s_flat) / (n_in - n_flat)) : 0.0;
   json::Value pi = json::Value::array ();
   for (const auto& e : per)
     pi.push_back (std::sqrt (e.second.first / e.second.second));
@@ -154,6 +176,7 @@ denoise (const std::vector<std::string>& pos, double radius)
   for (std::size_t i = 0; i < nx.size (); ++i)
     clean.normals.emplace_back (static_cast<float> (nx[i]), static_cast<float> (ny[i]), static_cast<float> (nz[i]));
   clean.tree.setInputCloud (clean.points);
+  clean.markFlat ();
 
   json::Value result = json::Value::object ();
   result["radius"] = radius;

@@ -82,9 +82,7 @@ main (int argc, char** argv)
     denoiser.setSearchRadius (radius);
     denoiser.setPolynomialOrder (params.denoise.polynomial_order);
     denoiser.setSmoothOutsideInstances (params.denoise.local);
-    InstanceMapOptions map_options;
-    map_options.grid_resolution = params.denoise.map_grid_cells;
-    denoiser.setMapOptions (map_options);
+    denoiser.setMapNeighbours (params.denoise.map_neighbours);
     denoiser.setNumberOfThreads (static_cast<unsigned int> (std::max (0, params.general.threads)));
     pcl::PointCloud<pcl::PointNormal> denoised;
     denoiser.process (denoised);

@@ -8,7 +8,6 @@
  */
 #pragma once
 
-#include <pcl_subsym/apps/instance_map.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
@@ -49,19 +48,19 @@ struct DenoisingStatistics
   *
   * For each group of the labels (setLabels: labels.pcd's fields, u v w the point of the
   * group's reference instance each point corresponds to, in the input's frame):
-  *  1. per instance i, the smooth map g_i: reference domain → instance is fitted to the
-  *     instance's correspondences (u v w → x y z) (fitInstanceMap: a coarse thin-plate
-  *     grid, so g_i follows the instances' shape variation but not the noise);
-  *  2. every point p is pulled back into the reference domain, q = g_i⁻¹(p), by one
-  *     Newton step from its u v w: q = uvw + J⁻¹ (p − g_i(uvw)) (J = dg_i at uvw). The
-  *     step keeps p's own offset from the surface, which u v w (a point on the reference
-  *     surface) has lost;
+  *  1. per instance i and point p of it, the rigid motion T_p (R_p, t_p) that best maps
+  *     the u v w of p's setMapNeighbours () nearest neighbours onto their positions
+  *     (Eigen::umeyama). Local, so it follows the instances' non-rigid variation; rigid,
+  *     because an affine or thin-plate fit of the noisy instance offsets on the reference's
+  *     (independently) noisy offsets regresses to a slope of zero along the normal, and
+  *     the reference's noise, left in u v w, then passes into the pool unmapped;
+  *  2. p is pulled back into the reference domain: q = T_p⁻¹ p;
   *  3. the pulled-back points of all instances are pooled and each is projected onto the
   *     MLS surface of the pool (pcl::MovingLeastSquares, polynomial order
   *     setPolynomialOrder (), radius setSearchRadius ()): q → q′. With k instances the
   *     pool is k times denser than any one of them, so the same radius averages k times
   *     more samples;
-  *  4. the point moves by the mapped correction: p′ = p + J (q′ − q).
+  *  4. the point moves by the mapped correction: p′ = T_p q′ = p + R_p (q′ − q).
   * Points outside every instance are left as they were, or (setSmoothOutsideInstances)
   * projected by plain MLS of the whole cloud at the same radius.
   * Output: the input cloud (all points, in order, every field kept) with x y z moved.
@@ -145,16 +144,17 @@ public:
     return (smooth_outside_);
   }
 
-  /** \brief Options of the instance maps. */
+  /** \brief Neighbours of each point's local rigid map between its instance and the
+    * reference (default 64). */
   void
-  setMapOptions (const InstanceMapOptions& options)
+  setMapNeighbours (int k)
   {
-    map_options_ = options;
+    map_neighbours_ = k;
   }
-  const InstanceMapOptions&
-  getMapOptions () const
+  int
+  getMapNeighbours () const
   {
-    return (map_options_);
+    return (map_neighbours_);
   }
 
   /** \brief Worker threads of the MLS fits and the maps (0 = all cores). */
@@ -182,7 +182,7 @@ private:
   double radius_;
   int order_;
   bool smooth_outside_;
-  InstanceMapOptions map_options_;
+  int map_neighbours_;
   unsigned int threads_;
   DenoisingStatistics stats_;
 };

@@ -318,9 +318,9 @@ struct Parameters
     double radius_noise = 3.0;
     /** \brief Order of the MLS polynomial. */
     int polynomial_order = 2;
-    /** \brief Grid cells along an instance's longest side of the map between the
-      * instances (coarse: the map must follow the shapes' variation, not the noise). */
-    int map_grid_cells = 8;
+    /** \brief Neighbours of each point's local rigid map between its instance and the
+      * group's reference (the map averages the noise of this many correspondences). */
+    int map_neighbours = 64;
     /** \brief Also smooth the points outside the instances by plain MLS (--local). */
     bool local = false;
   } denoise;

@@ -14,9 +14,14 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
 
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 namespace pcl_subsym
@@ -61,6 +66,45 @@ mlsProject (const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, const pcl::In
   }
 }
 
+/** Per point j of an instance, the rigid motion (R_j, t_j) that best maps the reference
+  * points u v w of its k nearest neighbours (in the instance, j included) onto their
+  * positions (Eigen::umeyama, no scaling). A rigid map, unlike a fitted affine or
+  * thin-plate one, cannot shrink along the normal: regressing the instance's noisy
+  * offsets on the reference's (independent) noisy offsets would fit a slope of zero
+  * there, and the reference's noise, left in u v w, would then pass into the pooled
+  * cloud unmapped. Here it enters only through the neighbourhood's mean. */
+inline bool
+localRigidMaps (const Eigen::Matrix3Xf& from, const Eigen::Matrix3Xf& to, int k, std::vector<Eigen::Matrix3f>& R,
+                std::vector<Eigen::Vector3f>& t)
+{
+  const Eigen::Index n = to.cols ();
+  if (n < 3 || k < 3 || !from.allFinite ())
+    return false;
+  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  cloud->resize (static_cast<std::size_t> (n));
+  for (Eigen::Index j = 0; j < n; ++j)
+    (*cloud)[static_cast<std::size_t> (j)].getVector3fMap () = to.col (j);
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud (cloud);
+  const int kk = static_cast<int> (std::min<Eigen::Index> (k, n));
+  R.assign (static_cast<std::size_t> (n), Eigen::Matrix3f::Identity ());
+  t.assign (static_cast<std::size_t> (n), Eigen::Vector3f::Zero ());
+  pcl::Indices nn;
+  std::vector<float> d2;
+  Eigen::Matrix3Xf a (3, kk), b (3, kk);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    tree.nearestKSearch ((*cloud)[static_cast<std::size_t> (j)], kk, nn, d2);
+    for (int c = 0; c < kk; ++c) {
+      a.col (c) = from.col (nn[static_cast<std::size_t> (c)]);
+      b.col (c) = to.col (nn[static_cast<std::size_t> (c)]);
+    }
+    const Eigen::Matrix4f T = Eigen::umeyama (a, b, false);
+    R[static_cast<std::size_t> (j)] = T.topLeftCorner<3, 3> ();
+    t[static_cast<std::size_t> (j)] = T.topRightCorner<3, 1> ();
+  }
+  return true;
+}
+
 } // namespace detail
 
 template <typename PointT>
@@ -69,6 +113,7 @@ NonLocalDenoising<PointT>::NonLocalDenoising ()
   , radius_ (0.0)
   , order_ (2)
   , smooth_outside_ (false)
+  , map_neighbours_ (64)
   , threads_ (0)
 {
 }
@@ -93,18 +138,17 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
   output = *input_;
   const auto& labels = *labels_;
   std::vector<bool> in_group (input_->size (), false);
-  InstanceMapOptions map_options = map_options_;
-  map_options.threads = static_cast<int> (threads_);
   double sum_d2 = 0.0;
 
   for (const LabelledGroup& group : groupInstances (labels, references_)) {
     if (group.instances.size () < 2)
       continue;
-    // Steps 1–2: every instance pulled back into the reference domain.
     auto pooled = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
-    std::vector<pcl::index_t> owner;          // input index of each pooled point
-    std::vector<Eigen::Matrix3f> jacobian;    // dg at its u v w
+    std::vector<pcl::index_t> owner;       // input index of each pooled point
+    std::vector<Eigen::Matrix3f> jacobian; // rotation of its local map
+    std::vector<Eigen::Vector3f> projected;
     int instances = 0;
+    // Steps 1–2: every instance pulled back into the reference domain.
     for (const LabelledInstance& inst : group.instances) {
       const Eigen::Index n = static_cast<Eigen::Index> (inst.indices.size ());
       Eigen::Matrix3Xf from (3, n), to (3, n);
@@ -113,36 +157,29 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
         from.col (j) = Eigen::Vector3f (l.u, l.v, l.w);
         to.col (j) = (*input_)[static_cast<std::size_t> (inst.indices[j])].getVector3fMap ();
       }
-      Eigen::Matrix3Xf mapped;
-      std::vector<Eigen::Matrix3f> J;
-      if (!to.allFinite () || !fitInstanceMap (from, to, from, map_options, mapped, &J)) {
+      std::vector<Eigen::Matrix3f> R;
+      std::vector<Eigen::Vector3f> t;
+      if (!to.allFinite () || !detail::localRigidMaps (from, to, map_neighbours_, R, t)) {
         ++stats_.instances_failed;
         continue;
       }
       ++instances;
       for (Eigen::Index j = 0; j < n; ++j) {
-        Eigen::Matrix3f Jinv;
-        bool invertible = false;
-        J[static_cast<std::size_t> (j)].computeInverseWithCheck (Jinv, invertible, 1e-6f);
-        if (!invertible) {
-          J[static_cast<std::size_t> (j)].setIdentity ();
-          Jinv.setIdentity ();
-        }
+        const std::size_t js = static_cast<std::size_t> (j);
         pcl::PointXYZ q;
-        q.getVector3fMap () = from.col (j) + Jinv * (to.col (j) - mapped.col (j));
+        q.getVector3fMap () = R[js].transpose () * (to.col (j) - t[js]);
         pooled->push_back (q);
         owner.push_back (inst.indices[j]);
-        jacobian.push_back (J[static_cast<std::size_t> (j)]);
+        jacobian.push_back (R[js]);
       }
     }
     if (instances < 2)
       continue;
+    // Step 3: one MLS surface of the pool.
+    detail::mlsProject (pooled, pcl::Indices (), radius_, order_, threads_, projected);
     ++stats_.groups;
     stats_.instances += instances;
     stats_.points_pooled += pooled->size ();
-    // Step 3: one MLS surface of the pool.
-    std::vector<Eigen::Vector3f> projected;
-    detail::mlsProject (pooled, pcl::Indices (), radius_, order_, threads_, projected);
     // Step 4: the correction mapped back onto each instance.
     for (std::size_t k = 0; k < pooled->size (); ++k) {
       const std::size_t i = static_cast<std::size_t> (owner[k]);

@@ -1,0 +1,432 @@
+/*
+ * pcl_subsym_transfer INPUT --from LABEL -o OUTPUT.ply [--result OUTDIR] [--field NAME]
+ *                     [--neighbours K] [--combine MODE] [--max-distance S] [--config F] [-v]
+ *
+ * Attribute transfer (§5): the per-point colour (or another named field) of one instance
+ * is copied onto every other instance of its group through the dense correspondences of
+ * a detection (labels.pcd's u v w): each point of another instance takes the value of
+ * the source point nearest to its own u v w. The detection is read from an earlier
+ * pcl_subsym_detect OUTDIR (--result) or run here (same options as pcl_subsym_detect).
+ * Writes every input row, in order: x y z, the field, and the row's instance label.
+ */
+#include "detection_run.h"
+#include "tool_common.h"
+
+#include <pcl_subsym/apps/attribute_transfer.h>
+#include <pcl_subsym/io/input_error.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/console/time.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <sstream>
+
+using namespace pcl_subsym;
+
+namespace
+{
+
+/** A source farther than this many of its own point spacings (in u v w) from a target's
+  * u v w lacks the target's part: the target keeps its value. Three spacings: within the
+  * source's points the nearest one is rarely more than one spacing away (i.i.d. points:
+  * P(d > 2 h) = e^{-4π}), while a hole or a partial instance leaves a gap many spacings
+  * wide. */
+constexpr double kDefaultMaxDistanceSpacings = 3.0;
+
+/** More neighbours only blur (and the vote costs O(K²) per target). */
+constexpr long long kMaxNeighbours = 64;
+
+/** The value of one field: how it is read into channels and written back. */
+struct FieldValues
+{
+  std::string name;
+  /** rgb / rgba: three channels r g b (0..255), written as uchar red green blue. */
+  bool colour = false;
+  /** The field's PCL datatype (scalars are written back in it). */
+  std::uint8_t datatype = pcl::PCLPointField::FLOAT32;
+  /** One row per input row. */
+  Eigen::MatrixXf values;
+};
+
+/** The fields of a blob as "x y z rgb …", for messages. */
+std::string
+fieldList (const pcl::PCLPointCloud2& blob)
+{
+  std::string s;
+  for (const auto& f : blob.fields)
+    if (!f.name.empty () && f.name != "_")
+      s += (s.empty () ? "" : " ") + f.name;
+  return s.empty () ? "none" : s;
+}
+
+/** The input file's rows with all their fields. loadInput has checked the file (format,
+  * header, truncation), so PCL's readers are safe on it. */
+pcl::PCLPointCloud2
+readFields (const std::string& path)
+{
+  std::string ext = std::filesystem::path (path).extension ().string ();
+  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+  pcl::PCLPointCloud2 blob;
+  if (ext == ".pcd") {
+    if (pcl::io::loadPCDFile (path, blob) < 0)
+      throw InputError (path, "unreadable PCD file");
+  }
+  else if (ext == ".ply") {
+    pcl::PLYReader reader;
+    if (reader.read (path, blob) < 0)
+      throw InputError (path, "unreadable PLY file");
+  }
+  else
+    throw InputError (path, "has no named fields to transfer (only PCD and PLY files carry rgb, intensity, ...)");
+  return blob;
+}
+
+/** The field to transfer: --field, else rgb (or rgba), else intensity. */
+FieldValues
+readField (const pcl::PCLPointCloud2& blob, const std::string& path, const std::string& requested)
+{
+  std::string name = requested;
+  if (name.empty ()) {
+    name = blobField (blob, "rgb") ? "rgb" : blobField (blob, "rgba") ? "rgba" : "intensity";
+    if (!blobField (blob, name))
+      throw InputError (path, "has neither rgb nor intensity; name a field with --field (fields: " + fieldList (blob) +
+                                  ")");
+  }
+  if (name == "rgb" && !blobField (blob, "rgb") && blobField (blob, "rgba"))
+    name = "rgba";
+  if (name == "x" || name == "y" || name == "z")
+    throw tools::UsageError ("--field " + name + ": the coordinates are not transferred");
+  const pcl::PCLPointField* f = blobField (blob, name);
+  if (!f)
+    throw InputError (path, "has no field '" + name + "' (fields: " + fieldList (blob) + ")");
+  if (f->count != 1)
+    throw InputError (path, "field '" + name + "' has " + std::to_string (f->count) +
+                                " values per point; only single-valued fields are transferred");
+  FieldValues out;
+  out.name = name;
+  out.datatype = f->datatype;
+  out.colour = name == "rgb" || name == "rgba";
+  const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
+  out.values.resize (n, out.colour ? 3 : 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = blobFieldValue (blob, *f, i);
+    if (!out.colour) {
+      out.values (i, 0) = static_cast<float> (v);
+      continue;
+    }
+    // Packed colour: a float's bits (PCL's rgb) or a uint32 (rgba); 0x00RRGGBB.
+    std::uint32_t packed = 0;
+    if (f->datatype == pcl::PCLPointField::FLOAT32) {
+      const float fv = static_cast<float> (v);
+      std::memcpy (&packed, &fv, 4);
+    }
+    else
+      packed = static_cast<std::uint32_t> (v);
+    out.values (i, 0) = static_cast<float> ((packed >> 16) & 0xff);
+    out.values (i, 1) = static_cast<float> ((packed >> 8) & 0xff);
+    out.values (i, 2) = static_cast<float> (packed & 0xff);
+  }
+  return out;
+}
+
+/** "1, 2, 5-9" from a set of labels. */
+std::string
+labelRanges (const std::set<std::uint32_t>& labels)
+{
+  std::ostringstream s;
+  for (auto it = labels.begin (); it != labels.end ();) {
+    auto end = it;
+    while (std::next (end) != labels.end () && *std::next (end) == *end + 1)
+      ++end;
+    s << (it == labels.begin () ? "" : ", ") << *it;
+    if (end != it)
+      s << "-" << *end;
+    it = std::next (end);
+  }
+  return labels.empty () ? "none" : s.str ();
+}
+
+/** The source label must be an instance of a group in the labels (file: where they came
+  * from, for the message). */
+void
+checkSourceLabel (const pcl::PointCloud<PointInstanceLabel>& labels, long long from, const std::string& file)
+{
+  std::set<std::uint32_t> present, grouped;
+  for (const auto& p : labels)
+    if (p.label != 0) {
+      present.insert (p.label);
+      if (p.group >= 0)
+        grouped.insert (p.label);
+    }
+  if (from == 0)
+    throw InputError (file, "--from 0: label 0 marks points in no instance; give an instance label (present: " +
+                                labelRanges (present) + ")");
+  if (!present.count (static_cast<std::uint32_t> (from)))
+    throw InputError (file, "--from " + std::to_string (from) + ": no instance has this label (present: " +
+                                labelRanges (present) + ")");
+  if (!grouped.count (static_cast<std::uint32_t> (from)))
+    throw InputError (file, "--from " + std::to_string (from) + ": the instance belongs to no group");
+}
+
+/** Mean point spacing of the source instance in u v w (computeScale), the unit of the
+  * maximum distance; fallback when the source has too few points to measure. */
+double
+sourceSpacing (const pcl::PointCloud<PointInstanceLabel>& labels, std::uint32_t from, double fallback)
+{
+  pcl::PointCloud<pcl::PointNormal> uvw;
+  for (const auto& p : labels)
+    if (p.label == from && std::isfinite (p.u) && std::isfinite (p.v) && std::isfinite (p.w)) {
+      pcl::PointNormal q;
+      q.x = p.u;
+      q.y = p.v;
+      q.z = p.w;
+      uvw.push_back (q);
+    }
+  if (uvw.size () < 32)
+    return fallback;
+  const double h = computeScale (uvw).spacing;
+  return std::isfinite (h) && h > 0.0 ? h : fallback;
+}
+
+/** The output rows: the input's x y z (in its precision), the transferred field, the
+  * instance label. */
+pcl::PCLPointCloud2
+outputBlob (const pcl::PCLPointCloud2& input, const FieldValues& field, const Eigen::MatrixXf& values,
+            const pcl::PointCloud<PointInstanceLabel>& labels)
+{
+  const std::size_t n = static_cast<std::size_t> (input.width) * input.height;
+  const pcl::PCLPointField* xf = blobField (input, "x");
+  const pcl::PCLPointField* yf = blobField (input, "y");
+  const pcl::PCLPointField* zf = blobField (input, "z");
+  const bool wide = xf->datatype == pcl::PCLPointField::FLOAT64;
+  const std::uint32_t coord = wide ? 8 : 4;
+  const std::uint8_t coord_type = wide ? pcl::PCLPointField::FLOAT64 : pcl::PCLPointField::FLOAT32;
+  pcl::PCLPointCloud2 out;
+  std::uint32_t offset = 0;
+  const auto add = [&] (const std::string& name, std::uint8_t type, std::uint32_t size) {
+    pcl::PCLPointField f;
+    f.name = name;
+    f.offset = offset;
+    f.datatype = type;
+    f.count = 1;
+    out.fields.push_back (f);
+    offset += size;
+  };
+  add ("x", coord_type, coord);
+  add ("y", coord_type, coord);
+  add ("z", coord_type, coord);
+  const std::uint8_t value_type =
+      field.colour ? static_cast<std::uint8_t> (pcl::PCLPointField::FLOAT32) : field.datatype;
+  const std::uint32_t value_size = pcl::getFieldSize (value_type);
+  const std::uint32_t value_offset = offset;
+  add (field.colour ? "rgb" : field.name, value_type, value_size);
+  const bool with_label = field.name != "label";
+  const std::uint32_t label_offset = offset;
+  if (with_label)
+    add ("label", pcl::PCLPointField::UINT32, 4);
+  out.point_step = offset;
+  out.width = static_cast<std::uint32_t> (n);
+  out.height = 1;
+  out.row_step = out.point_step * out.width;
+  out.is_dense = false;
+  out.data.assign (static_cast<std::size_t> (out.row_step), 0);
+  const auto put = [] (std::uint8_t* p, std::uint8_t type, double v) {
+    switch (type) {
+    case pcl::PCLPointField::INT8: { const auto c = static_cast<std::int8_t> (std::lround (v)); std::memcpy (p, &c, 1); break; }
+    case pcl::PCLPointField::UINT8: { const auto c = static_cast<std::uint8_t> (std::lround (v)); std::memcpy (p, &c, 1); break; }
+    case pcl::PCLPointField::INT16: { const auto c = static_cast<std::int16_t> (std::lround (v)); std::memcpy (p, &c, 2); break; }
+    case pcl::PCLPointField::UINT16: { const auto c = static_cast<std::uint16_t> (std::lround (v)); std::memcpy (p, &c, 2); break; }
+    case pcl::PCLPointField::INT32: { const auto c = static_cast<std::int32_t> (std::llround (v)); std::memcpy (p, &c, 4); break; }
+    case pcl::PCLPointField::UINT32: { const auto c = static_cast<std::uint32_t> (std::llround (v)); std::memcpy (p, &c, 4); break; }
+    case pcl::PCLPointField::FLOAT64: { std::memcpy (p, &v, 8); break; }
+    default: { const auto c = static_cast<float> (v); std::memcpy (p, &c, 4); break; }
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint8_t* row = out.data.data () + i * out.point_step;
+    put (row, coord_type, blobFieldValue (input, *xf, i));
+    put (row + coord, coord_type, blobFieldValue (input, *yf, i));
+    put (row + 2 * coord, coord_type, blobFieldValue (input, *zf, i));
+    if (field.colour) {
+      std::uint32_t packed = 0;
+      for (int c = 0; c < 3; ++c) {
+        const float v = values (i, c);
+        const auto byte = static_cast<std::uint32_t> (std::isfinite (v) ? std::clamp (std::lround (v), 0L, 255L) : 0L);
+        packed |= byte << (8 * (2 - c));
+      }
+      std::memcpy (row + value_offset, &packed, 4);
+    }
+    else
+      put (row + value_offset, value_type, values (i, 0));
+    if (with_label)
+      put (row + label_offset, pcl::PCLPointField::UINT32, labels[i].label);
+  }
+  return out;
+}
+
+/** Write the output by its extension (.ply binary: rgb as uchar red green blue; .pcd binary). */
+void
+writeOutput (const pcl::PCLPointCloud2& blob, const std::string& path)
+{
+  std::string ext = std::filesystem::path (path).extension ().string ();
+  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+  int rc = -1;
+  if (ext == ".ply")
+    rc = pcl::io::savePLYFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true, false);
+  else
+    rc = pcl::io::savePCDFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true);
+  if (rc < 0)
+    throw std::runtime_error ("cannot write " + path);
+}
+
+} // namespace
+
+int
+main (int argc, char** argv)
+{
+  return tools::runTool ([&] {
+    tools::ArgParser args (
+        "pcl_subsym_transfer",
+        "INPUT --from LABEL -o OUTPUT.ply [--result OUTDIR] [--field NAME] [--neighbours K] [--combine MODE]\n"
+        "       [--max-distance S] [--config F] [--seeds SEEDS.txt] [--poisson] [-v]",
+        "Copy a per-point field (colour, intensity, a class id, ...) of one instance onto every other\n"
+        "instance of its symmetry group through the dense correspondences (paper section 5). Each point\n"
+        "of another instance of the group takes the value of the source point nearest to its own u v w\n"
+        "(the point of the reference instance it corresponds to), or the inverse-distance weighted mean\n"
+        "of the K nearest (class ids: their weighted vote, so no class is made up). A point with\n"
+        "no source point within --max-distance (a part the source lacks) keeps its value; so do all\n"
+        "points outside the group. The detection is read from an earlier pcl_subsym_detect OUTDIR\n"
+        "(--result), or run here with the options of pcl_subsym_detect (--config, --seeds, --poisson).\n"
+        "INPUT is a PCD or PLY file; OUTPUT (.ply, or .pcd) has every input row in order: x y z (in\n"
+        "the input's precision), the field (rgb as uchar red green blue in a PLY; a scalar in its own\n"
+        "type and name) and label (the row's instance label, 0 for none).");
+    args.addOption ("-o,--output", "OUTPUT.ply", "output cloud (.ply binary, or .pcd)");
+    args.addOption ("--from", "LABEL", "instance label (labels.pcd / report.json) whose values are copied");
+    args.addOption ("--result", "OUTDIR", "an earlier pcl_subsym_detect output directory of INPUT",
+                    "none: run the detection");
+    args.addOption ("--field", "NAME", "field to transfer: rgb, rgba, intensity or any single-valued field",
+                    "rgb if present, else intensity");
+    args.addOption ("--neighbours", "K", "source points per target (1..64): 1 = the nearest, K > 1 = see --combine",
+                    "1");
+    args.addOption ("--combine", "MODE",
+                    "how K > 1 neighbours combine: mean (inverse-distance weighted) or vote (weighted majority, "
+                    "for class ids)",
+                    "auto: vote for integer fields other than intensity, else mean");
+    args.addOption ("--max-distance", "S",
+                    "targets farther than S source point spacings (in u v w) from every source point keep their value; 0 = no limit",
+                    "3");
+    tools::addConfigOptions (args);
+    tools::addDetectOptions (args);
+    args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
+    args.setPositionals ("INPUT", 0, 1);
+    if (!args.parse (argc, argv))
+      return 0;
+    bool print_only = false;
+    const Parameters params = tools::readParameters (args, print_only);
+    if (print_only)
+      return 0;
+    if (args.positionals ().empty ())
+      throw tools::UsageError ("missing INPUT (see --help)");
+    if (!args.has ("output"))
+      throw tools::UsageError ("missing -o OUTPUT.ply");
+    if (!args.has ("from"))
+      throw tools::UsageError ("missing --from LABEL (the instance whose values are copied)");
+    const std::string input = args.positionals ()[0];
+    const std::string output = args.get ("output");
+    const bool verbose = args.has ("verbose");
+    const long long from = args.getInt ("from", 0);
+    if (from < 0 || from > static_cast<long long> (UINT32_MAX))
+      throw tools::UsageError ("option '--from': " + std::to_string (from) + " is not an instance label (1 or more)");
+    const long long neighbours = args.getInt ("neighbours", 1);
+    if (neighbours < 1 || neighbours > kMaxNeighbours)
+      throw tools::UsageError ("option '--neighbours': " + std::to_string (neighbours) + " must be in 1.." +
+                               std::to_string (kMaxNeighbours));
+    const std::string combine = args.get ("combine", "auto");
+    if (combine != "auto" && combine != "mean" && combine != "vote")
+      throw tools::UsageError ("option '--combine': '" + combine + "' is not auto, mean or vote");
+    const double max_spacings = args.getDouble ("max-distance", kDefaultMaxDistanceSpacings);
+    if (!(max_spacings >= 0.0) || !std::isfinite (max_spacings))
+      throw tools::UsageError ("option '--max-distance': must be a number of spacings >= 0 (0 = no limit)");
+    {
+      std::string ext = std::filesystem::path (output).extension ().string ();
+      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+      if (ext != ".ply" && ext != ".pcd")
+        throw tools::UsageError (output + ": the output must be a .ply or .pcd file");
+    }
+    tools::OutputFiles out;
+    const std::string tmp = out.path (output); // fails now on a missing output directory
+
+    pcl::console::TicToc total, stage;
+    total.tic ();
+    stage.tic ();
+    const LoadedCloud in = tools::loadInput (input, params, verbose);
+    const pcl::PCLPointCloud2 blob = readFields (input);
+    FieldValues field = readField (blob, input, args.get ("field"));
+    if (verbose)
+      std::cerr << "load: field '" << field.name << "', " << stage.toc () / 1000.0 << " s" << std::endl;
+
+    pcl::PointCloud<PointInstanceLabel>::Ptr labels (new pcl::PointCloud<PointInstanceLabel>);
+    std::string labels_file = input;
+    if (args.has ("result")) {
+      if (args.has ("seeds") || args.has ("poisson"))
+        std::cerr << "warning: --seeds and --poisson are for the detection, which --result replaces: ignored"
+                  << std::endl;
+      stage.tic ();
+      *labels = tools::loadDetectionFiles (args.get ("result"), in.num_input_points, input).labels;
+      labels_file = args.get ("result") + "/labels.pcd";
+      if (verbose)
+        std::cerr << "result: " << labels_file << ", " << stage.toc () / 1000.0 << " s" << std::endl;
+    }
+    else {
+      tools::DetectionRun det = tools::runDetection (input, in, params, tools::readDetectOptions (args, verbose));
+      tools::printDetectionSummary ("pcl_subsym_transfer", input, det);
+      *labels = std::move (det.labels);
+    }
+    if (labels->size () != static_cast<std::size_t> (field.values.rows ()))
+      throw InputError (labels_file, "has " + std::to_string (labels->size ()) + " rows but " + input + " has " +
+                                         std::to_string (field.values.rows ()));
+    checkSourceLabel (*labels, from, labels_file);
+
+    stage.tic ();
+    const auto source = static_cast<std::uint32_t> (from);
+    const double spacing = sourceSpacing (*labels, source, in.scale.spacing);
+    AttributeTransfer transfer;
+    transfer.setLabels (labels);
+    transfer.setSourceLabel (source);
+    transfer.setNeighbours (static_cast<int> (neighbours));
+    transfer.setMaxDistance (max_spacings * spacing);
+    const bool floating =
+        field.datatype == pcl::PCLPointField::FLOAT32 || field.datatype == pcl::PCLPointField::FLOAT64;
+    transfer.setAverage (combine == "auto" ? field.colour || floating || field.name == "intensity" : combine == "mean");
+    transfer.setNumberOfThreads (params.general.threads);
+    Eigen::MatrixXf values;
+    if (!transfer.transfer (field.values, values))
+      throw std::runtime_error ("AttributeTransfer::transfer failed on checked input");
+    const AttributeTransferResult& r = transfer.getResult ();
+    const double transfer_s = stage.toc () / 1000.0;
+    if (verbose)
+      std::cerr << "transfer: " << r.source_points << " source points (spacing " << spacing << " in u v w, max distance "
+                << transfer.getMaxDistance () << "), " << r.target_points << " target points, k = " << neighbours
+                << (neighbours > 1 ? (transfer.getAverage () ? " (mean)" : " (vote)") : "") << ", " << transfer_s << " s"
+                << std::endl;
+
+    writeOutput (outputBlob (blob, field, values, *labels), tmp);
+    out.commit ();
+    std::cout << "pcl_subsym_transfer: " << input << ": " << field.name << " of label " << source << " (group "
+              << r.group << ", " << r.source_points << " points) onto " << r.changed << " points of "
+              << r.target_instances << " instances";
+    if (r.beyond_max_distance)
+      std::cout << "; " << r.beyond_max_distance << " points farther than " << max_spacings
+                << " spacings from the source kept their value";
+    std::cout << "\nwrote " << output << " in " << total.toc () / 1000.0 << " s" << std::endl;
+    return 0;
+  });
+}
