@@ -26,8 +26,10 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 using namespace pcl_subsym;
@@ -339,4 +341,247 @@ TEST (ShapeCompletion, FillsTheHoleOfAPartialInstanceAndNothingElse)
   none.setHoleDistance (2 * h);
   none.process (out);
   EXPECT_EQ (out.size (), s.cloud->size ());
+}
+
+namespace
+{
+
+/** RMS over the rows with truth instance != 0 of the distance of cloud's row to the clean
+  * surface: to the tangent plane of the nearest clean sample (the exact normals of the
+  * scene), as pcl_subsym_bench_apply measures it. */
+template <typename CloudT>
+double
+truthInstanceRms (const synth::Scene& scene, const CloudT& cloud)
+{
+  auto clean = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  for (const auto& t : scene.truth)
+    clean->push_back (pcl::PointXYZ (t.x, t.y, t.z));
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud (clean);
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < cloud.size (); ++i) {
+    if (scene.truth[i].instance == 0)
+      continue;
+    pcl::PointXYZ p (cloud[i].x, cloud[i].y, cloud[i].z);
+    tree.nearestKSearch (p, 1, nn, d2);
+    const std::size_t j = static_cast<std::size_t> (nn[0]);
+    const double d = scene.cloud[j].getNormalVector3fMap ().dot (p.getVector3fMap () - (*clean)[j].getVector3fMap ());
+    sum += d * d;
+    ++n;
+  }
+  return std::sqrt (sum / static_cast<double> (n));
+}
+
+synth::Scene
+facadeScene (double noise, std::uint64_t seed)
+{
+  synth::SceneOptions o;
+  o.scene = "facade";
+  o.num_points = 100000;
+  o.seed = seed;
+  o.noise = noise;
+  return synth::generateScene (o);
+}
+
+} // namespace
+
+TEST (DenoiseTool, NoisyFacadeHalvesTheErrorAndBeatsLocalMls)
+{
+  // 0.2 % noise, random sampling: the automatic detection finds 14 windows in one group.
+  // This revision: RMS 0.0418 before, 0.0176 after (0.42), PCL's MLS at the same radius
+  // 0.0200 (ours 0.88 of it).
+  ScratchDir dir ("denoise_facade");
+  const synth::Scene scene = facadeScene (0.002, 1);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("in.pcd"), scene.cloud), 0);
+  const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("det")));
+  ASSERT_EQ (det.exit_code, 0) << det.err;
+  const RunResult r = runTool ("pcl_subsym_denoise", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
+                                                         " --result " + quote (dir.file ("det")));
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  const auto at = r.out.find ("MLS radius ");
+  ASSERT_NE (at, std::string::npos) << r.out;
+  const double radius = std::stod (r.out.substr (at + 11));
+  pcl::PointCloud<pcl::PointNormal> out;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out.pcd"), out), 0);
+  ASSERT_EQ (out.size (), scene.cloud.size ());
+  pcl::PCLPointCloud2 blob;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out.pcd"), blob), 0);
+  std::vector<std::string> fields;
+  for (const auto& f : blob.fields)
+    fields.push_back (f.name);
+  EXPECT_EQ (fields, (std::vector<std::string>{"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature"}));
+  // Points outside the detected instances are left exactly as they were.
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("det/labels.pcd"), labels), 0);
+  for (std::size_t i = 0; i < out.size (); ++i) {
+    if (labels[i].label == 0)
+      ASSERT_EQ (out[i].getVector3fMap (), scene.cloud[i].getVector3fMap ()) << i;
+    ASSERT_EQ (out[i].normal_x, scene.cloud[i].normal_x);
+  }
+  auto noisy = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>> (scene.cloud);
+  pcl::MovingLeastSquares<pcl::PointNormal, pcl::PointNormal> mls;
+  mls.setInputCloud (noisy);
+  mls.setSearchMethod (pcl::make_shared<pcl::search::KdTree<pcl::PointNormal>> ());
+  mls.setSearchRadius (radius);
+  mls.setPolynomialOrder (2);
+  pcl::PointCloud<pcl::PointNormal> mls_out;
+  mls.process (mls_out);
+  pcl::PointCloud<pcl::PointNormal> local = scene.cloud;
+  const auto corr = mls.getCorrespondingIndices ();
+  for (std::size_t o = 0; o < mls_out.size (); ++o)
+    local[static_cast<std::size_t> (corr->indices[o])].getVector3fMap () = mls_out[o].getVector3fMap ();
+  const double before = truthInstanceRms (scene, scene.cloud), after = truthInstanceRms (scene, out),
+               local_rms = truthInstanceRms (scene, local);
+  std::cout << "[ denoise tool ] radius " << radius << ", RMS before " << before << ", after " << after
+            << ", PCL MLS " << local_rms << std::endl;
+  EXPECT_LT (after, 0.5 * before);
+  EXPECT_LT (after, 0.95 * local_rms);
+}
+
+TEST (CompleteTool, FillsAHoleCutFromADetectedWindowAndNothingElse)
+{
+  // A clean facade and its detection; 40 % of one detected window is then cut from both
+  // (contiguous: the points nearest to one of its points), so the detection is known to
+  // hold the partial instance. This revision: coverage 1.0, precision 1.0, nothing
+  // elsewhere.
+  ScratchDir dir ("complete_facade");
+  const synth::Scene scene = facadeScene (0.0, 3);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("full.pcd"), scene.cloud), 0);
+  const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("full.pcd")) + " -o " + quote (dir.file ("det")));
+  ASSERT_EQ (det.exit_code, 0) << det.err;
+  // The untouched scene: nothing to complete.
+  const RunResult none = runTool ("pcl_subsym_complete", quote (dir.file ("full.pcd")) + " -o " +
+                                                           quote (dir.file ("none.pcd")) + " --result " + quote (dir.file ("det")));
+  ASSERT_EQ (none.exit_code, 0) << none.err;
+  pcl::PointCloud<pcl::PointNormal> none_out;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("none.pcd"), none_out), 0);
+  EXPECT_EQ (none_out.size (), scene.cloud.size ()) << none.out;
+
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("det/labels.pcd"), labels), 0);
+  const json::Value report = json::parseFile (dir.file ("det/report.json"));
+  const json::Value& group = report.at ("groups")[0];
+  std::uint32_t label = 0; // a window other than the reference
+  for (const auto& inst : group.at ("instances").elements ())
+    if (inst.at ("id").asInt () != group.at ("reference_instance").asInt () && inst.at ("complete").asBool ())
+      label = static_cast<std::uint32_t> (inst.at ("label").asInt ());
+  ASSERT_NE (label, 0u);
+  std::vector<std::size_t> rows;
+  for (std::size_t i = 0; i < labels.size (); ++i)
+    if (labels[i].label == label)
+      rows.push_back (i);
+  const Eigen::Vector3f seed = scene.cloud[rows[rows.size () / 3]].getVector3fMap ();
+  std::sort (rows.begin (), rows.end (), [&] (std::size_t a, std::size_t b) {
+    return (scene.cloud[a].getVector3fMap () - seed).squaredNorm () < (scene.cloud[b].getVector3fMap () - seed).squaredNorm ();
+  });
+  std::vector<bool> cut (scene.cloud.size (), false);
+  for (std::size_t k = 0; k < rows.size () * 4 / 10; ++k)
+    cut[rows[k]] = true;
+  pcl::PointCloud<pcl::PointNormal> cut_cloud;
+  pcl::PointCloud<PointInstanceLabel> cut_labels;
+  auto removed = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  auto surface = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  for (std::size_t i = 0; i < scene.cloud.size (); ++i) {
+    const pcl::PointXYZ p (scene.truth[i].x, scene.truth[i].y, scene.truth[i].z);
+    surface->push_back (p);
+    if (cut[i]) {
+      removed->push_back (p);
+      continue;
+    }
+    cut_cloud.push_back (scene.cloud[i]);
+    cut_labels.push_back (labels[i]);
+  }
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("cut.pcd"), cut_cloud), 0);
+  std::filesystem::create_directories (dir.file ("cut_det"));
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("cut_det/labels.pcd"), cut_labels), 0);
+  std::filesystem::copy_file (dir.file ("det/report.json"), dir.file ("cut_det/report.json"));
+  const RunResult r = runTool ("pcl_subsym_complete", quote (dir.file ("cut.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
+                                                          " --result " + quote (dir.file ("cut_det")));
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  pcl::PCLPointCloud2 blob;
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out.pcd"), blob), 0);
+  pcl::PointCloud<pcl::PointNormal> out;
+  pcl::fromPCLPointCloud2 (blob, out);
+  ASSERT_GT (out.size (), cut_cloud.size ()) << r.out;
+  for (std::size_t i = 0; i < cut_cloud.size (); ++i)
+    ASSERT_EQ (out[i].getVector3fMap (), cut_cloud[i].getVector3fMap ());
+  const pcl::PCLPointField* added_field = nullptr;
+  for (const auto& f : blob.fields)
+    if (f.name == "added")
+      added_field = &f;
+  ASSERT_NE (added_field, nullptr);
+  for (std::size_t i = 0; i < out.size (); ++i)
+    ASSERT_EQ (blob.data[i * blob.point_step + added_field->offset], i < cut_cloud.size () ? 0 : 1) << i;
+
+  const double tol = 0.01 * scene.bbox_diagonal;
+  pcl::KdTreeFLANN<pcl::PointXYZ> removed_tree, surface_tree, added_tree;
+  removed_tree.setInputCloud (removed);
+  surface_tree.setInputCloud (surface);
+  auto added = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  std::size_t precise = 0, elsewhere = 0, covered = 0;
+  for (std::size_t i = cut_cloud.size (); i < out.size (); ++i) {
+    const pcl::PointXYZ p (out[i].x, out[i].y, out[i].z);
+    added->push_back (p);
+    surface_tree.nearestKSearch (p, 1, nn, d2);
+    precise += std::sqrt (d2[0]) <= tol;
+    removed_tree.nearestKSearch (p, 1, nn, d2);
+    elsewhere += std::sqrt (d2[0]) > tol;
+  }
+  added_tree.setInputCloud (added);
+  for (const auto& p : *removed) {
+    added_tree.nearestKSearch (p, 1, nn, d2);
+    covered += std::sqrt (d2[0]) <= tol;
+  }
+  const double coverage = static_cast<double> (covered) / removed->size (),
+               precision = static_cast<double> (precise) / added->size ();
+  std::cout << "[ complete tool ] " << removed->size () << " removed, " << added->size () << " added, coverage "
+            << coverage << ", precision " << precision << ", elsewhere " << elsewhere << std::endl;
+  EXPECT_GE (coverage, 0.9);
+  EXPECT_GE (precision, 0.95);
+  EXPECT_EQ (elsewhere, 0u);
+}
+
+TEST (ApplicationTools, BadInputIsExit2WithoutOutput)
+{
+  ScratchDir dir ("apps_bad");
+  const synth::Scene scene = facadeScene (0.0, 1);
+  pcl::PointCloud<pcl::PointNormal> small;
+  for (std::size_t i = 0; i < 2000; ++i)
+    small.push_back (scene.cloud[i * 40]);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("in.pcd"), small), 0);
+  // A result directory of another cloud (a different row count).
+  std::filesystem::create_directories (dir.file ("other"));
+  pcl::PointCloud<PointInstanceLabel> other (100, 1);
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("other/labels.pcd"), other), 0);
+  {
+    std::ofstream (dir.file ("other/report.json")) << "{\"groups\": []}\n";
+  }
+  std::filesystem::create_directories (dir.file ("nolabels"));
+  const std::string in = quote (dir.file ("in.pcd"));
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("missing")), "missing: no such directory"},
+      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("nolabels")), "labels.pcd: missing"},
+      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("other")), "has 100 rows but"},
+      {"-o " + quote (dir.file ("o.xyz")) + " --result " + quote (dir.file ("other")), "must be a .pcd or .ply"},
+      {"--result " + quote (dir.file ("other")), "missing -o"},
+      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("other")) + " --poisson", "not with --result"},
+  };
+  for (const std::string tool : {"pcl_subsym_denoise", "pcl_subsym_complete"})
+    for (const auto& c : cases) {
+      SCOPED_TRACE (tool + " " + c.second);
+      const RunResult r = runTool (tool, in + " " + c.first);
+      EXPECT_EQ (r.exit_code, 2) << r.err;
+      EXPECT_EQ (r.err.rfind ("error: ", 0), 0u) << r.err;
+      EXPECT_NE (r.err.find (c.second), std::string::npos) << r.err;
+      EXPECT_FALSE (std::filesystem::exists (dir.file ("o.pcd")));
+      EXPECT_FALSE (std::filesystem::exists (dir.file ("o.xyz")));
+    }
+  const RunResult missing = runTool ("pcl_subsym_denoise", quote (dir.file ("nope.pcd")) + " -o " + quote (dir.file ("o.pcd")));
+  EXPECT_EQ (missing.exit_code, 2);
+  EXPECT_NE (missing.err.find ("nope.pcd: no such file"), std::string::npos) << missing.err;
 }
