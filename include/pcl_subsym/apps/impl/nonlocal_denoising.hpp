@@ -20,8 +20,6 @@
 #include <Eigen/LU>
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <vector>
 
 namespace pcl_subsym
@@ -168,6 +166,8 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
         const std::size_t js = static_cast<std::size_t> (j);
         pcl::PointXYZ q;
         q.getVector3fMap () = R[js].transpose () * (to.col (j) - t[js]);
+        if (!q.getVector3fMap ().allFinite ())
+          continue; // PCL's searches assert on non-finite points
         pooled->push_back (q);
         owner.push_back (inst.indices[j]);
         jacobian.push_back (R[js]);
