@@ -590,26 +590,6 @@ TEST (TransferTool, PatternOnOneWindowReappearsAtTheOthersTemplateCoordinates)
   }
 }
 
-TEST (TransferTool, DISABLED_PatternAgreementOnOtherScenes)
-{
-  // Measurement only (prints the figures): the facade over seeds, keyboard and mullions,
-  // from the reference and from another window. Measured at this revision (checker
-  // agreement; smooth median error k = 1 / k = 4):
-  //   facade 100k random seed 1: reference 0.887 (0.78 % / 0.62 %), label 1 0.889 (0.74 % / 0.57 %)
-  //   facade 100k random seed 2: reference 0.857 (0.92 % / 0.75 %), label 1 0.873 (0.80 % / 0.62 %)
-  //   keyboard 400k seed 1:      reference 0.929 (0.42 % / 0.30 %), label 1 0.930 (0.40 % / 0.27 %)
-  //   mullions 200k seed 1: 0.57 / 0.64; its detection is one group of 3 regions, two of
-  //   them on the same window, so there is little to transfer to.
-  for (const std::uint64_t seed : {1u, 2u}) {
-    paintAndTransfer ("facade", 100000, seed, "random", true);
-    paintAndTransfer ("facade", 100000, seed, "random", false);
-  }
-  paintAndTransfer ("keyboard", 400000, 1, "random", true);
-  paintAndTransfer ("keyboard", 400000, 1, "random", false);
-  paintAndTransfer ("mullions", 200000, 1, "random", true);
-  paintAndTransfer ("mullions", 200000, 1, "random", false);
-}
-
 namespace
 {
 
