@@ -255,6 +255,38 @@ TEST (NonLocalDenoising, PoolingTheInstancesBeatsLocalMlsAtTheSameRadius)
   EXPECT_GE (denoiser.getStatistics ().points_local, 0.98 * 2500 * K / 2);
 }
 
+TEST (NonLocalDenoising, AnInstanceOffThePooledSurfaceIsSmoothedLocally)
+{
+  // Instance 5's correspondences are wrong (shifted by 0.3 along u, so its bump lands off
+  // the others'): with the noise level given it must be left out of the pool (and
+  // smoothed by plain MLS), and the others denoised as well as without it.
+  const double sigma = 0.01;
+  PatchScene s = makePatchScene (9, 2500, sigma, 11);
+  for (std::size_t i = 0; i < s.labels->size (); ++i)
+    if ((*s.labels)[i].label == 5) {
+      const Eigen::Vector3f w = patchPoint (0, std::fmod (s.uv[i].x () + 0.3, 1.0), s.uv[i].y ());
+      (*s.labels)[i].u = w.x ();
+      (*s.labels)[i].v = w.y ();
+      (*s.labels)[i].w = w.z ();
+    }
+  NonLocalDenoising<pcl::PointXYZRGBNormal> denoiser;
+  denoiser.setInputCloud (s.cloud);
+  denoiser.setLabels (s.labels);
+  denoiser.setSearchRadius (0.06);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> pooled_all, screened;
+  denoiser.process (pooled_all);
+  EXPECT_EQ (denoiser.getStatistics ().instances_rejected, 0);
+  denoiser.setNoiseLevel (sigma);
+  denoiser.process (screened);
+  EXPECT_EQ (denoiser.getStatistics ().instances_rejected, 1);
+  EXPECT_EQ (denoiser.getStatistics ().instances, 8);
+  EXPECT_EQ (denoiser.getStatistics ().points_local, 2500u);
+  const double all = instanceRms (s, pooled_all), kept = instanceRms (s, screened);
+  std::cout << "[ denoise ] one instance with wrong correspondences: RMS pooling all " << all << ", screened " << kept
+            << std::endl;
+  EXPECT_LT (kept, 0.8 * all);
+}
+
 TEST (NonLocalDenoising, BadInputClearsTheOutput)
 {
   const PatchScene s = makePatchScene (2, 200, 0.0, 1);

@@ -83,6 +83,8 @@ main (int argc, char** argv)
     denoiser.setPolynomialOrder (params.denoise.polynomial_order);
     denoiser.setSmoothOutsideInstances (params.denoise.local);
     denoiser.setMapNeighbours (params.denoise.map_neighbours);
+    denoiser.setNoiseLevel (noise);
+    denoiser.setMaxResidualRatio (params.denoise.max_residual_ratio);
     denoiser.setNumberOfThreads (static_cast<unsigned int> (std::max (0, params.general.threads)));
     pcl::PointCloud<pcl::PointNormal> denoised;
     denoiser.process (denoised);
@@ -104,7 +106,9 @@ main (int argc, char** argv)
               << " groups, " << s.instances << " instances pooled (" << s.points_pooled << " points), "
               << s.points_moved << " points moved (RMS " << s.rms_displacement << ")";
     if (s.points_local)
-      std::cout << ", " << s.points_local << " outside points smoothed locally";
+      std::cout << ", " << s.points_local << " points smoothed by plain MLS";
+    if (s.instances_rejected)
+      std::cout << ", " << s.instances_rejected << " instances off the pooled surface smoothed locally";
     if (s.instances_failed)
       std::cout << ", " << s.instances_failed << " instances without a map left as they were";
     std::cout << "\nMLS radius " << radius << " (noise sigma " << noise << ", spacing " << in.scale.spacing

@@ -238,6 +238,10 @@ table ()
       make ("denoise", "map_neighbours", K::Int, 3, 100000,
             "neighbours of each point's local rigid map between its instance and the reference",
             [] (Parameters& p) -> int& { return p.denoise.map_neighbours; }),
+      make ("denoise", "max_residual_ratio", K::Double, 0, 1000,
+            "an instance farther (RMS) from the pooled surface than this many noise sigma is smoothed by plain MLS; "
+            "0 = pool every instance",
+            [] (Parameters& p) -> double& { return p.denoise.max_residual_ratio; }),
       make ("denoise", "local", K::Bool, 0, 1, "also smooth the points outside the instances by plain MLS",
             [] (Parameters& p) -> bool& { return p.denoise.local; }),
       make ("complete", "hole_spacing", K::Double, 0.1, 1000,

@@ -29,12 +29,16 @@ struct DenoisingStatistics
   int instances = 0;
   /** \brief Instances whose map could not be fitted (left as they were). */
   int instances_failed = 0;
+  /** \brief Instances not pooled (off the pooled surface, see setNoiseLevel, or alone
+    * in their group): smoothed by plain MLS. */
+  int instances_rejected = 0;
   /** \brief Instance points moved by the pooled fit, points in the pooled clouds, and
     * instance points the fit could not reach (too few pooled neighbours). */
   std::size_t points_moved = 0;
   std::size_t points_pooled = 0;
   std::size_t points_unfitted = 0;
-  /** \brief Points outside the instances smoothed locally (setSmoothOutsideInstances). */
+  /** \brief Points smoothed by plain MLS: of rejected instances, and outside the
+    * instances with setSmoothOutsideInstances. */
   std::size_t points_local = 0;
   /** \brief Mean number of instances pooled per group (the k-fold density that makes
     * the fit non-local). */
@@ -157,6 +161,33 @@ public:
     return (map_neighbours_);
   }
 
+  /** \brief Noise σ of the input (absolute; 0 = unknown, default): with it, an instance
+    * whose pulled-back points lie farther from the pooled surface (RMS) than
+    * setMaxResidualRatio () × σ does not correspond well enough to be pooled; the pool
+    * is fitted again without such instances, and they are smoothed by plain MLS. */
+  void
+  setNoiseLevel (double sigma)
+  {
+    noise_ = sigma;
+  }
+  double
+  getNoiseLevel () const
+  {
+    return (noise_);
+  }
+
+  /** \brief See setNoiseLevel (default 1.2). */
+  void
+  setMaxResidualRatio (double ratio)
+  {
+    max_residual_ratio_ = ratio;
+  }
+  double
+  getMaxResidualRatio () const
+  {
+    return (max_residual_ratio_);
+  }
+
   /** \brief Worker threads of the MLS fits and the maps (0 = all cores). */
   void
   setNumberOfThreads (unsigned int threads)
@@ -183,6 +214,8 @@ private:
   int order_;
   bool smooth_outside_;
   int map_neighbours_;
+  double noise_;
+  double max_residual_ratio_;
   unsigned int threads_;
   DenoisingStatistics stats_;
 };

@@ -321,6 +321,9 @@ struct Parameters
     /** \brief Neighbours of each point's local rigid map between its instance and the
       * group's reference (the map averages the noise of this many correspondences). */
     int map_neighbours = 64;
+    /** \brief An instance whose pulled-back points lie farther (RMS) from the pooled
+      * surface than this many noise σ is not pooled but smoothed by plain MLS. */
+    double max_residual_ratio = 1.2;
     /** \brief Also smooth the points outside the instances by plain MLS (--local). */
     bool local = false;
   } denoise;

@@ -19,6 +19,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -103,6 +104,51 @@ localRigidMaps (const Eigen::Matrix3Xf& from, const Eigen::Matrix3Xf& to, int k,
   return true;
 }
 
+/** One instance pulled back into the reference domain: per point, its input index, its
+  * position q there and the rotation of its local map. */
+struct PulledBack
+{
+  std::vector<pcl::index_t> owner;
+  std::vector<Eigen::Vector3f> q;
+  std::vector<Eigen::Matrix3f> rotation;
+};
+
+/** The MLS projection of the active instances' pooled points; projected[c] per instance
+  * (empty for inactive ones). */
+inline void
+projectPool (const std::vector<PulledBack>& pulled, const std::vector<bool>& active, double radius, int order,
+             unsigned int threads, std::vector<std::vector<Eigen::Vector3f>>& projected)
+{
+  auto pool = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+  for (std::size_t c = 0; c < pulled.size (); ++c)
+    if (active[c])
+      for (const auto& q : pulled[c].q)
+        pool->push_back (pcl::PointXYZ (q.x (), q.y (), q.z ()));
+  std::vector<Eigen::Vector3f> all;
+  mlsProject (pool, pcl::Indices (), radius, order, threads, all);
+  projected.assign (pulled.size (), {});
+  std::size_t k = 0;
+  for (std::size_t c = 0; c < pulled.size (); ++c)
+    if (active[c]) {
+      projected[c].assign (all.begin () + static_cast<long> (k), all.begin () + static_cast<long> (k + pulled[c].q.size ()));
+      k += pulled[c].q.size ();
+    }
+}
+
+/** RMS distance of an instance's pulled-back points to their projections. */
+inline double
+poolResidual (const PulledBack& pulled, const std::vector<Eigen::Vector3f>& projected)
+{
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < pulled.q.size (); ++k)
+    if (projected[k].allFinite ()) {
+      sum += (projected[k] - pulled.q[k]).squaredNorm ();
+      ++n;
+    }
+  return n ? std::sqrt (sum / static_cast<double> (n)) : 0.0;
+}
+
 } // namespace detail
 
 template <typename PointT>
@@ -112,6 +158,8 @@ NonLocalDenoising<PointT>::NonLocalDenoising ()
   , order_ (2)
   , smooth_outside_ (false)
   , map_neighbours_ (64)
+  , noise_ (0.0)
+  , max_residual_ratio_ (1.2)
   , threads_ (0)
 {
 }
@@ -136,17 +184,14 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
   output = *input_;
   const auto& labels = *labels_;
   std::vector<bool> in_group (input_->size (), false);
+  pcl::Indices rejected;
   double sum_d2 = 0.0;
 
   for (const LabelledGroup& group : groupInstances (labels, references_)) {
     if (group.instances.size () < 2)
       continue;
-    auto pooled = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
-    std::vector<pcl::index_t> owner;       // input index of each pooled point
-    std::vector<Eigen::Matrix3f> jacobian; // rotation of its local map
-    std::vector<Eigen::Vector3f> projected;
-    int instances = 0;
     // Steps 1–2: every instance pulled back into the reference domain.
+    std::vector<detail::PulledBack> pulled;
     for (const LabelledInstance& inst : group.instances) {
       const Eigen::Index n = static_cast<Eigen::Index> (inst.indices.size ());
       Eigen::Matrix3Xf from (3, n), to (3, n);
@@ -155,44 +200,83 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
         from.col (j) = Eigen::Vector3f (l.u, l.v, l.w);
         to.col (j) = (*input_)[static_cast<std::size_t> (inst.indices[j])].getVector3fMap ();
       }
+      for (const auto i : inst.indices)
+        in_group[static_cast<std::size_t> (i)] = true;
       std::vector<Eigen::Matrix3f> R;
       std::vector<Eigen::Vector3f> t;
       if (!to.allFinite () || !detail::localRigidMaps (from, to, map_neighbours_, R, t)) {
         ++stats_.instances_failed;
         continue;
       }
-      ++instances;
+      detail::PulledBack pb;
       for (Eigen::Index j = 0; j < n; ++j) {
         const std::size_t js = static_cast<std::size_t> (j);
-        pcl::PointXYZ q;
-        q.getVector3fMap () = R[js].transpose () * (to.col (j) - t[js]);
-        if (!q.getVector3fMap ().allFinite ())
+        const Eigen::Vector3f q = R[js].transpose () * (to.col (j) - t[js]);
+        if (!q.allFinite ())
           continue; // PCL's searches assert on non-finite points
-        pooled->push_back (q);
-        owner.push_back (inst.indices[j]);
-        jacobian.push_back (R[js]);
+        pb.owner.push_back (inst.indices[j]);
+        pb.q.push_back (q);
+        pb.rotation.push_back (R[js]);
       }
+      pulled.push_back (std::move (pb));
     }
-    if (instances < 2)
-      continue;
-    // Step 3: one MLS surface of the pool.
-    detail::mlsProject (pooled, pcl::Indices (), radius_, order_, threads_, projected);
-    ++stats_.groups;
-    stats_.instances += instances;
-    stats_.points_pooled += pooled->size ();
-    // Step 4: the correction mapped back onto each instance.
-    for (std::size_t k = 0; k < pooled->size (); ++k) {
-      const std::size_t i = static_cast<std::size_t> (owner[k]);
-      in_group[i] = true;
-      if (!projected[k].allFinite ()) {
-        ++stats_.points_unfitted;
+    // Step 3: one MLS surface of the pool; instances that lie off it by more than the
+    // noise explains are dropped (once) and the pool is fitted again without them.
+    std::vector<bool> active (pulled.size (), true);
+    std::vector<std::vector<Eigen::Vector3f>> projected;
+    for (int round = 0; round < 2; ++round) {
+      if (std::count (active.begin (), active.end (), true) < 2)
+        break;
+      detail::projectPool (pulled, active, radius_, order_, threads_, projected);
+      if (round > 0 || !(noise_ > 0.0) || !(max_residual_ratio_ > 0.0))
+        break;
+      bool dropped = false;
+      for (std::size_t c = 0; c < pulled.size (); ++c)
+        if (active[c] && detail::poolResidual (pulled[c], projected[c]) > max_residual_ratio_ * noise_) {
+          active[c] = false;
+          dropped = true;
+        }
+      if (!dropped)
+        break;
+    }
+    const int pooled_instances = static_cast<int> (std::count (active.begin (), active.end (), true));
+    if (pooled_instances < 2)
+      std::fill (active.begin (), active.end (), false);
+    for (std::size_t c = 0; c < pulled.size (); ++c) {
+      if (!active[c]) {
+        // Not pooled: smoothed like the points outside the instances.
+        ++stats_.instances_rejected;
+        rejected.insert (rejected.end (), pulled[c].owner.begin (), pulled[c].owner.end ());
         continue;
       }
-      const Eigen::Vector3f delta = jacobian[k] * (projected[k] - (*pooled)[k].getVector3fMap ());
-      output[i].getVector3fMap () += delta;
-      sum_d2 += delta.squaredNorm ();
-      ++stats_.points_moved;
+      ++stats_.instances;
+      stats_.points_pooled += pulled[c].q.size ();
+      // Step 4: the correction mapped back onto each instance.
+      for (std::size_t k = 0; k < pulled[c].q.size (); ++k) {
+        const std::size_t i = static_cast<std::size_t> (pulled[c].owner[k]);
+        if (!projected[c][k].allFinite ()) {
+          ++stats_.points_unfitted;
+          continue;
+        }
+        const Eigen::Vector3f delta = pulled[c].rotation[k] * (projected[c][k] - pulled[c].q[k]);
+        output[i].getVector3fMap () += delta;
+        sum_d2 += delta.squaredNorm ();
+        ++stats_.points_moved;
+      }
     }
+    stats_.groups += pooled_instances >= 2;
+  }
+  // Instances that could not be pooled: plain MLS of the input at the same radius.
+  if (!rejected.empty ()) {
+    auto xyz = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+    pcl::copyPointCloud (*input_, *xyz);
+    std::vector<Eigen::Vector3f> local;
+    detail::mlsProject (xyz, rejected, radius_, order_, threads_, local);
+    for (std::size_t k = 0; k < rejected.size (); ++k)
+      if (local[k].allFinite ()) {
+        output[static_cast<std::size_t> (rejected[k])].getVector3fMap () = local[k];
+        ++stats_.points_local;
+      }
   }
   if (stats_.groups > 0)
     stats_.mean_instances_per_group = static_cast<double> (stats_.instances) / stats_.groups;
