@@ -18,14 +18,33 @@ dimension against the scene's latent count; the run's entry gets them under "sco
 Noisy scenes (--noise-levels, at --noise-points points, facade) are detected and scored
 too (entries with "noise" > 0; timings recorded, features not benchmarked).
 
+With --apps (the default), the applications are benchmarked too and the JSON gains an
+"applications" object (bench/bench_apply.cpp, pcl_subsym_bench_apply, scores them):
+ - "denoise": facade 100k (seeds 1, 2; noise 0.002, 0.005) and keyboard 400k (seed 1,
+   noise 0.002): synth -> pcl_subsym_detect (automatic, and "seeded" with
+   scripts/seeds_from_truth.py's clicks) -> pcl_subsym_denoise --result -> bench_apply
+   denoise at the radius denoise printed; the RMS point-to-clean-surface distance of the
+   instance points before, after ours and after pcl::MovingLeastSquares (at R, and the
+   best of R, 1.5 R, 2 R), ratios, and the denoise run's wall time and peak RSS;
+ - "complete": facade 100k (seeds 1..3; --hole 0.2, 0.4) and keyboard 400k (seed 1,
+   --hole 0.4): synth -> detect -> pcl_subsym_complete --result -> bench_apply complete
+   (Poisson depth 9); coverage / precision / elsewhere / added of ours and of pcl::Poisson,
+   whether the holed instance was detected (the label of the majority of its truth points
+   in labels.pcd is nonzero), and the complete run's wall time and peak RSS.
+--only-apps runs only the applications and merges "applications" into the existing --out
+file (its other content is kept) instead of overwriting it.
+
 usage: bench/run_bench.py [--build build] [--sizes 25000,100000,400000]
                           [--scenes facade] [--out bench/results.json]
                           [--noise-levels 0.002,0.005] [--noise-points 100000]
+                          [--apps | --no-apps] [--only-apps]
 """
 import argparse
 import json
 import os
 import platform
+import re
+import struct
 import subprocess
 import sys
 import tempfile
@@ -96,6 +115,217 @@ def score_line(score):
         score["predicted_instances"], score["mean_best_iou"], "n/a" if err is None else "%.4f" % err)
 
 
+def wait_for_tool(path, tries=10, pause=30.0):
+    """Wait (up to tries x pause s) while PATH is missing or not executable: a concurrent
+    rebuild relinks the tools one by one."""
+    for _ in range(tries):
+        if os.access(path, os.X_OK):
+            return
+        print("waiting for %s (missing or not executable)" % path, flush=True)
+        time.sleep(pause)
+    raise RuntimeError("%s is missing or not executable" % path)
+
+
+def run_app(cmd, measured=True):
+    """run / run_measured once the tool exists, retried once when the exec itself failed
+    (a tool being relinked at that moment)."""
+    for attempt in range(2):
+        wait_for_tool(cmd[0])
+        try:
+            return run_measured(cmd) if measured else run(cmd)
+        except OSError:  # run's exec failed
+            if attempt:
+                raise
+        except RuntimeError as e:  # run_measured's child could not exec (127), or the tool failed
+            if attempt or " failed (127)" not in str(e):
+                raise
+        time.sleep(30.0)
+
+
+def read_pcd_columns(path, names):
+    """The named fields of a binary or ascii PCD file as lists (first element of each)."""
+    with open(path, "rb") as f:
+        header = {}
+        while True:
+            raw = f.readline()
+            if not raw:
+                raise RuntimeError("%s: truncated PCD header" % path)
+            line = raw.decode("ascii", "replace").strip()
+            if not line or line.startswith("#"):
+                continue
+            key, _, value = line.partition(" ")
+            header[key] = value.split()
+            if key == "DATA":
+                break
+        fields = header["FIELDS"]
+        sizes = [int(x) for x in header["SIZE"]]
+        types = header["TYPE"]
+        counts = [int(c) for c in header.get("COUNT", ["1"] * len(fields))]
+        n = int(header["POINTS"][0])
+        codes = {("F", 4): "f", ("F", 8): "d", ("I", 4): "i", ("U", 4): "I", ("I", 2): "h",
+                 ("U", 2): "H", ("I", 1): "b", ("U", 1): "B", ("I", 8): "q", ("U", 8): "Q"}
+        offsets = [sum(counts[:i]) for i in range(len(fields))]
+        want = [(name, offsets[fields.index(name)]) for name in names]
+        columns = {name: [] for name in names}
+        if header["DATA"][0] == "binary":
+            fmt = "<" + "".join(codes[(types[i], sizes[i])] * counts[i] for i in range(len(fields)))
+            size = struct.calcsize(fmt)
+            blob = f.read(n * size)
+            if len(blob) < n * size:
+                raise RuntimeError("%s: truncated PCD data" % path)
+            for row in struct.iter_unpack(fmt, blob):
+                for name, c in want:
+                    columns[name].append(row[c])
+        elif header["DATA"][0] == "ascii":
+            for raw in f:
+                vals = raw.split()
+                if len(vals) < len(fields):
+                    continue
+                for name, c in want:
+                    columns[name].append(float(vals[c]))
+        else:
+            raise RuntimeError("%s: PCD DATA %s is not handled here" % (path, header["DATA"][0]))
+    return columns
+
+
+def hole_detection(truth_prefix, labels_pcd):
+    """For a holed synth scene: the holed truth instance, its (remaining) point count, the label
+    of the majority of its points in labels.pcd and whether that label is nonzero."""
+    with open(truth_prefix + ".json") as f:
+        inst = json.load(f)["hole"]["instance"]
+    truth = read_pcd_columns(truth_prefix + ".pcd", ["instance"])["instance"]
+    labels = read_pcd_columns(labels_pcd, ["label"])["label"]
+    if len(truth) != len(labels):
+        raise RuntimeError("%s has %d rows, %s %d" % (labels_pcd, len(labels), truth_prefix + ".pcd", len(truth)))
+    votes = {}
+    for t, l in zip(truth, labels):
+        if int(t) == inst:
+            votes[int(l)] = votes.get(int(l), 0) + 1
+    label = max(votes, key=votes.get) if votes else 0
+    return {"instance": inst, "points": sum(votes.values()), "majority_label": label,
+            "majority_fraction": round(votes.get(label, 0) / max(1, sum(votes.values())), 4),
+            "detected": label != 0}
+
+
+def detected_instances(outdir):
+    """(groups, instances) of a pcl_subsym_detect OUTDIR, from labels.pcd's distinct labels."""
+    cols = read_pcd_columns(os.path.join(outdir, "labels.pcd"), ["label", "group"])
+    labels = {int(l) for l in cols["label"] if int(l) != 0}
+    groups = {int(g) for g, l in zip(cols["group"], cols["label"]) if int(l) != 0}
+    return len(groups), len(labels)
+
+
+def rms_summary(d):
+    return {k: round(d[k], 6) for k in ("instances", "instances_flat", "instances_feature", "background")
+            if isinstance(d.get(k), (int, float))}
+
+
+def ratio(a, b):
+    return round(a / b, 4) if b else None
+
+
+APPS_DENOISE = [("facade", 100000, seed, noise) for seed in (1, 2) for noise in (0.002, 0.005)] + \
+               [("keyboard", 400000, 1, 0.002)]
+APPS_COMPLETE = [("facade", 100000, seed, hole) for seed in (1, 2, 3) for hole in (0.2, 0.4)] + \
+                [("keyboard", 400000, 1, 0.4)]
+
+
+def run_apps(bindir, tmp, seeds_script, depth=9):
+    """The "applications" object: denoise and complete on synth scenes, scored by bench_apply."""
+    synth = os.path.join(bindir, "pcl_subsym_synth")
+    detect = os.path.join(bindir, "pcl_subsym_detect")
+    denoise = os.path.join(bindir, "pcl_subsym_denoise")
+    complete = os.path.join(bindir, "pcl_subsym_complete")
+    apply_ = os.path.join(bindir, "pcl_subsym_bench_apply")
+    apps = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "denoise": [], "complete": []}
+    start = time.monotonic()
+    for scene, n, seed, noise in APPS_DENOISE:
+        base = os.path.join(tmp, "apps_denoise_%s_%d_s%d_n%g" % (scene, n, seed, noise))
+        truth = base + "_truth"
+        run_app([synth, "--scene", scene, "-o", base + ".pcd", "--truth", truth, "--points", str(n),
+                 "--seed", str(seed), "--noise", repr(noise)], measured=False)
+        seeds = base + "_seeds.txt"
+        run([sys.executable, seeds_script, truth + ".pcd", "-o", seeds])
+        for mode, extra in (("auto", []), ("seeded", ["--seeds", seeds])):
+            det = base + "_detect_" + mode
+            dwall, drss, _ = run_app([detect, base + ".pcd", "-o", det] + extra)
+            groups, instances = detected_instances(det)
+            out_pcd = det + "_denoised.pcd"
+            wall, rss, out = run_app([denoise, base + ".pcd", "-o", out_pcd, "--result", det])
+            m = re.search(r"MLS radius ([-+0-9.eE]+)", out)
+            if not m:
+                raise RuntimeError("no 'MLS radius' in pcl_subsym_denoise's output: %s" % out)
+            radius = float(m.group(1))
+            awall, _, _ = run_app([apply_, "denoise", base + ".pcd", out_pcd, truth,
+                                        "--radius", repr(radius), "-o", det + "_apply.json"])
+            with open(det + "_apply.json") as f:  # not stdout: PCL may print there too
+                score = json.load(f)
+            mls = score["pcl_mls"]
+            mls1 = next(x for x in mls if x.get("radius_factor") == 1)
+            best = min(mls, key=lambda x: x["instances"])
+            best_mls = rms_summary(best)
+            best_mls["radius_factor"] = best.get("radius_factor")
+            entry = {"scene": scene, "points": n, "seed": seed, "noise": noise, "mode": mode,
+                     "radius": radius, "detected_groups": groups, "detected_instances": instances,
+                     "truth_instances": len(score["before"].get("per_instance", [])),
+                     "rms": {"before": rms_summary(score["before"]), "ours": rms_summary(score["ours"]),
+                             "pcl_mls_r1": rms_summary(mls1), "pcl_mls_best": best_mls},
+                     "ratio_ours_before": ratio(score["ours"]["instances"], score["before"]["instances"]),
+                     "ratio_ours_best_mls": ratio(score["ours"]["instances"], best["instances"]),
+                     "ratio_ours_mls_r1": ratio(score["ours"]["instances"], mls1["instances"]),
+                     "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1),
+                     "detect_wall_s": round(dwall, 4), "detect_peak_rss_mib": round(drss, 1),
+                     "bench_apply_wall_s": round(awall, 4)}
+            apps["denoise"].append(entry)
+            r = entry["rms"]
+            print("%-10s %-8s %6d pts s%d ~%-5g %-6s R %.4f  %2d inst  RMS inst before %.4f ours %.4f "
+                  "mls(R) %.4f best mls %.4f (x%g)  ours/before %.3f ours/best %.3f  %.2f s %.1f MiB (detect %.1f s, score %.1f s)" % (
+                      "denoise", scene, n, seed, noise, mode, radius, instances, r["before"]["instances"],
+                      r["ours"]["instances"], r["pcl_mls_r1"]["instances"], r["pcl_mls_best"]["instances"],
+                      best_mls["radius_factor"], entry["ratio_ours_before"], entry["ratio_ours_best_mls"],
+                      wall, rss, dwall, awall), flush=True)
+    for scene, n, seed, hole in APPS_COMPLETE:
+        base = os.path.join(tmp, "apps_complete_%s_%d_s%d_h%g" % (scene, n, seed, hole))
+        truth = base + "_truth"
+        run_app([synth, "--scene", scene, "-o", base + ".pcd", "--truth", truth, "--points", str(n),
+                 "--seed", str(seed), "--hole", repr(hole)], measured=False)
+        det = base + "_detect"
+        dwall, drss, _ = run_app([detect, base + ".pcd", "-o", det])
+        groups, instances = detected_instances(det)
+        holed = hole_detection(truth, os.path.join(det, "labels.pcd"))
+        out_pcd = base + "_completed.pcd"
+        wall, rss, out = run_app([complete, base + ".pcd", "-o", out_pcd, "--result", det])
+        m = re.search(r"(\d+) completed, (\d+) points added", out)
+        awall, _, _ = run_app([apply_, "complete", base + ".pcd", out_pcd, truth,
+                                    "--depth", str(depth), "-o", base + "_apply.json"])
+        with open(base + "_apply.json") as f:  # not stdout: pcl::Poisson prints there too
+            score = json.load(f)
+        keys = ("added", "coverage", "precision", "elsewhere")
+        entry = {"scene": scene, "points": n, "seed": seed, "hole": hole, "removed": score.get("removed"),
+                 "tolerance": score.get("tolerance"), "hole_instance": holed,
+                 "detected_groups": groups, "detected_instances": instances,
+                 "instances_completed": int(m.group(1)) if m else None,
+                 "ours": {k: score["ours"].get(k) for k in keys},
+                 "pcl_poisson": {k: score["pcl_poisson"].get(k) for k in keys + ("depth", "vertices")},
+                 "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1),
+                 "detect_wall_s": round(dwall, 4), "detect_peak_rss_mib": round(drss, 1),
+                 "bench_apply_wall_s": round(awall, 4)}
+        for k in ("coverage", "precision"):
+            for side in ("ours", "pcl_poisson"):
+                if isinstance(entry[side].get(k), float):
+                    entry[side][k] = round(entry[side][k], 6)
+        apps["complete"].append(entry)
+        o, p = entry["ours"], entry["pcl_poisson"]
+        print("%-10s %-8s %6d pts s%d hole %-4g holed inst %d %s  ours +%d cov %.3f prec %.3f else %d | "
+              "poisson +%d cov %.3f prec %.3f else %d  %.2f s %.1f MiB (detect %.1f s, score %.1f s)" % (
+                  "complete", scene, n, seed, hole, holed["instance"],
+                  "detected" if holed["detected"] else "NOT detected", o["added"], o["coverage"], o["precision"],
+                  o["elsewhere"], p["added"], p["coverage"], p["precision"], p["elsewhere"], wall, rss, dwall, awall), flush=True)
+    apps["total_wall_s"] = round(time.monotonic() - start, 1)
+    print("applications: %.1f s" % apps["total_wall_s"], flush=True)
+    return apps
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build", default="build")
@@ -106,7 +336,13 @@ def main():
     ap.add_argument("--noise-levels", default="0.002,0.005",
                     help="noise of the extra scored facade runs (fractions of the longest side); '' for none")
     ap.add_argument("--noise-points", type=int, default=100000)
+    ap.add_argument("--apps", action=argparse.BooleanOptionalAction, default=True,
+                    help="also benchmark pcl_subsym_denoise and pcl_subsym_complete (\"applications\")")
+    ap.add_argument("--only-apps", action="store_true",
+                    help="run only the applications and merge them into the existing --out file")
     args = ap.parse_args()
+    if args.only_apps:
+        args.apps = True
 
     bindir = os.path.join(args.build, "bin")
     synth = os.path.join(bindir, "pcl_subsym_synth")
@@ -120,75 +356,97 @@ def main():
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "runs": [],
     }
+    apps_tools = [os.path.join(bindir, t) for t in ("pcl_subsym_denoise", "pcl_subsym_complete",
+                                                     "pcl_subsym_bench_apply")]
+    seeds_script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts", "seeds_from_truth.py")
+    if args.apps and not all(os.path.exists(t) for t in apps_tools):
+        missing = [t for t in apps_tools if not os.path.exists(t)]
+        if args.only_apps:
+            sys.exit("error: --only-apps: missing %s" % ", ".join(missing))
+        print("applications skipped: missing %s" % ", ".join(missing), flush=True)
+        args.apps = False
     with tempfile.TemporaryDirectory(prefix="pcl_subsym_bench_") as tmp:
-        for scene in args.scenes.split(","):
-            for n in [int(s) for s in args.sizes.split(",")]:
-                cloud = os.path.join(tmp, "%s_%d.pcd" % (scene, n))
-                run([synth, "--scene", scene, "-o", cloud, "--truth", cloud[:-4] + "_truth",
-                     "--points", str(n), "--seed", args.seed])
-                for tool in tools:
-                    outdir = os.path.join(tmp, "%s_%s_%d" % (tool, scene, n))
-                    wall, rss, _ = run_measured([os.path.join(bindir, tool), cloud, "-o", outdir])
-                    entry = {"tool": tool, "scene": scene, "points": n, "wall_s": round(wall, 4),
-                             "peak_rss_mib": round(rss, 1)}
-                    report = os.path.join(outdir, "report.json")
-                    if os.path.exists(report):
-                        with open(report) as f:
-                            entry["timings_s"] = json.load(f).get("timings_s", {})
-                    if tool == "pcl_subsym_detect":
-                        entry["noise"] = 0.0
-                        if scorer:
-                            entry["score"] = score_run(scorer, outdir, cloud[:-4] + "_truth")
-                    result["runs"].append(entry)
-                    print("%-22s %-9s %7d pts  %7.2f s  %7.1f MiB  %s" % (
-                        tool, scene, n, wall, rss, json.dumps(entry.get("timings_s", {}))), flush=True)
-                    if "score" in entry:
-                        print("%-22s %-9s %7d pts  %s" % ("  score", scene, n, score_line(entry["score"])),
-                              flush=True)
-                feat = os.path.join(bindir, "pcl_subsym_bench_features")
-                if os.path.exists(feat):
-                    wall, rss, out = run_measured([feat, cloud])
-                    entry = {"tool": "pcl_subsym_bench_features", "scene": scene, "points": n,
-                             "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
-                    entry.update(json.loads(out))
-                    result["runs"].append(entry)
-                    print("%-22s %-9s %7d pts  %s" % ("bench_features", scene, n, out.strip()), flush=True)
-        # Noisy facades, detected and scored (the SPEC's F1 >= 0.9 at 0.2 % and 0.5 % noise).
-        levels = [float(x) for x in args.noise_levels.split(",") if x.strip()]
-        if os.path.exists(detect) and levels:
-            n = args.noise_points
-            for noise in levels:
-                cloud = os.path.join(tmp, "facade_%d_noise%g.pcd" % (n, noise))
-                run([synth, "--scene", "facade", "-o", cloud, "--truth", cloud[:-4] + "_truth",
-                     "--points", str(n), "--seed", args.seed, "--noise", repr(noise)])
-                outdir = cloud[:-4] + "_detect"
-                wall, rss, _ = run_measured([detect, cloud, "-o", outdir])
-                entry = {"tool": "pcl_subsym_detect", "scene": "facade", "points": n, "noise": noise,
-                         "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
-                with open(os.path.join(outdir, "report.json")) as f:
-                    entry["timings_s"] = json.load(f).get("timings_s", {})
-                if scorer:
-                    entry["score"] = score_run(scorer, outdir, cloud[:-4] + "_truth")
-                result["runs"].append(entry)
-                label = "facade~%g" % noise
-                print("%-22s %-9s %7d pts  %7.2f s  %7.1f MiB" % ("pcl_subsym_detect", label, n, wall, rss),
-                      flush=True)
-                if "score" in entry:
-                    print("%-22s %-9s %7d pts  %s" % ("  score", label, n, score_line(entry["score"])), flush=True)
-        # The Poisson stage (detect's resampling of noisy input) against pcl::Poisson's own
-        # work on the same cloud and depth (bench/bench_poisson.cpp).
-        poisson = os.path.join(bindir, "pcl_subsym_bench_poisson")
-        if os.path.exists(poisson):
-            wall, rss, out = run_measured([poisson])
-            entry = {"tool": "pcl_subsym_bench_poisson", "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
-            entry.update(json.loads(out))
-            result["runs"].append(entry)
-            print("%-22s %s" % ("bench_poisson", out.strip()), flush=True)
+        if not args.only_apps:
+            bench_sections(args, bindir, synth, tools, detect, scorer, result, tmp)
+        if args.apps:
+            result["applications"] = run_apps(bindir, tmp, seeds_script)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    if args.only_apps and os.path.exists(args.out):
+        with open(args.out) as f:
+            merged = json.load(f)
+        merged["applications"] = result["applications"]
+        result = merged
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
         f.write("\n")
     print("wrote", args.out)
+
+
+def bench_sections(args, bindir, synth, tools, detect, scorer, result, tmp):
+    """The scene-size runs, the noisy facades and the Poisson stage (appends to result["runs"])."""
+    for scene in args.scenes.split(","):
+        for n in [int(s) for s in args.sizes.split(",")]:
+            cloud = os.path.join(tmp, "%s_%d.pcd" % (scene, n))
+            run([synth, "--scene", scene, "-o", cloud, "--truth", cloud[:-4] + "_truth",
+                 "--points", str(n), "--seed", args.seed])
+            for tool in tools:
+                outdir = os.path.join(tmp, "%s_%s_%d" % (tool, scene, n))
+                wall, rss, _ = run_measured([os.path.join(bindir, tool), cloud, "-o", outdir])
+                entry = {"tool": tool, "scene": scene, "points": n, "wall_s": round(wall, 4),
+                         "peak_rss_mib": round(rss, 1)}
+                report = os.path.join(outdir, "report.json")
+                if os.path.exists(report):
+                    with open(report) as f:
+                        entry["timings_s"] = json.load(f).get("timings_s", {})
+                if tool == "pcl_subsym_detect":
+                    entry["noise"] = 0.0
+                    if scorer:
+                        entry["score"] = score_run(scorer, outdir, cloud[:-4] + "_truth")
+                result["runs"].append(entry)
+                print("%-22s %-9s %7d pts  %7.2f s  %7.1f MiB  %s" % (
+                    tool, scene, n, wall, rss, json.dumps(entry.get("timings_s", {}))), flush=True)
+                if "score" in entry:
+                    print("%-22s %-9s %7d pts  %s" % ("  score", scene, n, score_line(entry["score"])),
+                          flush=True)
+            feat = os.path.join(bindir, "pcl_subsym_bench_features")
+            if os.path.exists(feat):
+                wall, rss, out = run_measured([feat, cloud])
+                entry = {"tool": "pcl_subsym_bench_features", "scene": scene, "points": n,
+                         "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
+                entry.update(json.loads(out))
+                result["runs"].append(entry)
+                print("%-22s %-9s %7d pts  %s" % ("bench_features", scene, n, out.strip()), flush=True)
+    # Noisy facades, detected and scored (the SPEC's F1 >= 0.9 at 0.2 % and 0.5 % noise).
+    levels = [float(x) for x in args.noise_levels.split(",") if x.strip()]
+    if os.path.exists(detect) and levels:
+        n = args.noise_points
+        for noise in levels:
+            cloud = os.path.join(tmp, "facade_%d_noise%g.pcd" % (n, noise))
+            run([synth, "--scene", "facade", "-o", cloud, "--truth", cloud[:-4] + "_truth",
+                 "--points", str(n), "--seed", args.seed, "--noise", repr(noise)])
+            outdir = cloud[:-4] + "_detect"
+            wall, rss, _ = run_measured([detect, cloud, "-o", outdir])
+            entry = {"tool": "pcl_subsym_detect", "scene": "facade", "points": n, "noise": noise,
+                     "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
+            with open(os.path.join(outdir, "report.json")) as f:
+                entry["timings_s"] = json.load(f).get("timings_s", {})
+            if scorer:
+                entry["score"] = score_run(scorer, outdir, cloud[:-4] + "_truth")
+            result["runs"].append(entry)
+            label = "facade~%g" % noise
+            print("%-22s %-9s %7d pts  %7.2f s  %7.1f MiB" % ("pcl_subsym_detect", label, n, wall, rss),
+                  flush=True)
+            if "score" in entry:
+                print("%-22s %-9s %7d pts  %s" % ("  score", label, n, score_line(entry["score"])), flush=True)
+    # The Poisson stage (detect's resampling of noisy input) against pcl::Poisson's own
+    # work on the same cloud and depth (bench/bench_poisson.cpp).
+    poisson = os.path.join(bindir, "pcl_subsym_bench_poisson")
+    if os.path.exists(poisson):
+        wall, rss, out = run_measured([poisson])
+        entry = {"tool": "pcl_subsym_bench_poisson", "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
+        entry.update(json.loads(out))
+        result["runs"].append(entry)
+        print("%-22s %s" % ("bench_poisson", out.strip()), flush=True)
 
 
 if __name__ == "__main__":
