@@ -683,7 +683,7 @@ TEST (TransferTool, BadInputIsExit2WithoutOutput)
       {in + det + " --from 1 --field curvature", dir.file ("in.pcd") + ": has no field 'curvature'"},
       {in + " --result " + quote (dir.file ("missing")) + " --from 1", dir.file ("missing") + ": no such directory"},
       {in + " --result " + quote (dir.file ("empty")) + " --from 1", dir.file ("empty/labels.pcd") + ": missing"},
-      {quote (dir.file ("short.pcd")) + " --field x --from 1" + det, "--field x"},
+      {in + " --field x --from 1" + det, "--field x"},
       {quote (dir.file ("short.pcd")) + det + " --from 1", dir.file ("det") + "/labels.pcd: has 202 rows but"},
       {in + det + " --from 7", dir.file ("det") + "/labels.pcd: --from 7: no instance has this label (present: 1-3)"},
       {in + det + " --from 0", dir.file ("det") + "/labels.pcd: --from 0: label 0 marks points in no instance"},

@@ -1,4 +1,5 @@
 #include "detection_run.h"
+#include "output_rows.h"
 
 #include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/io/input_error.h>
@@ -402,6 +403,32 @@ addApplicationOptions (ArgParser& args)
                   "an earlier pcl_subsym_detect output of INPUT (labels.pcd, report.json); without it the detection "
                   "runs here");
   addDetectOptions (args);
+}
+
+bool
+parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& output_value,
+                     const std::string& output_help, ApplicationRun& run)
+{
+  args.addOption ("-o,--output", output_value, output_help);
+  addApplicationOptions (args);
+  addConfigOptions (args);
+  args.addFlag ("-v,--verbose", "progress on stderr");
+  args.setPositionals ("INPUT", 0, 1);
+  if (!args.parse (argc, argv))
+    return false;
+  bool print_only = false;
+  run.params = readParameters (args, print_only);
+  if (print_only)
+    return false;
+  if (args.positionals ().empty ())
+    throw UsageError ("missing INPUT (see --help)");
+  if (!args.has ("output"))
+    throw UsageError ("missing -o " + output_value + " (see --help)");
+  run.input = args.positionals ()[0];
+  run.output = args.get ("output");
+  checkCloudOutputPath (run.output);
+  run.verbose = args.has ("verbose");
+  return true;
 }
 
 ApplicationInput

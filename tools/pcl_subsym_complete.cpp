@@ -34,25 +34,13 @@ main (int argc, char** argv)
         "rows) and 'completed_label' (the instance an added point completes, 0 for input rows); added points\n"
         "carry the model's normal where INPUT has normals, 0 in the other fields.\n"
         "Without --result the detection runs first (with --seeds / --poisson as pcl_subsym_detect).");
-    args.addOption ("-o,--output", "OUTPUT", "completed cloud, .pcd or .ply (required)");
-    tools::addApplicationOptions (args);
-    tools::addConfigOptions (args);
-    args.addFlag ("-v,--verbose", "progress on stderr");
-    args.setPositionals ("INPUT", 0, 1);
-    if (!args.parse (argc, argv))
+    tools::ApplicationRun run;
+    if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT", "completed cloud, .pcd or .ply (required)", run))
       return 0;
-    bool print_only = false;
-    const Parameters params = tools::readParameters (args, print_only);
-    if (print_only)
-      return 0;
-    if (args.positionals ().empty ())
-      throw tools::UsageError ("missing INPUT (see --help)");
-    if (!args.has ("output"))
-      throw tools::UsageError ("missing -o OUTPUT (see --help)");
-    const std::string input = args.positionals ()[0];
-    const std::string output = args.get ("output");
-    tools::checkCloudOutputPath (output);
-    const bool verbose = args.has ("verbose");
+    const Parameters& params = run.params;
+    const std::string& input = run.input;
+    const std::string& output = run.output;
+    const bool verbose = run.verbose;
 
     pcl::console::TicToc total, stage;
     total.tic ();

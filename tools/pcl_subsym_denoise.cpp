@@ -34,27 +34,15 @@ main (int argc, char** argv)
         "(--local: smoothed by plain MLS at the same radius). The MLS radius is\n"
         "max(denoise.radius_spacing x spacing, denoise.radius_noise x estimated noise sigma).\n"
         "Without --result the detection runs first (with --seeds / --poisson as pcl_subsym_detect).");
-    args.addOption ("-o,--output", "OUTPUT", "denoised cloud, .pcd or .ply (required)");
-    tools::addApplicationOptions (args);
     args.addFlag ("--local", "also smooth the points outside the instances (plain MLS; denoise.local)");
     args.addOption ("--radius", "R", "MLS radius (absolute, file units), instead of the derived one");
-    tools::addConfigOptions (args);
-    args.addFlag ("-v,--verbose", "progress on stderr");
-    args.setPositionals ("INPUT", 0, 1);
-    if (!args.parse (argc, argv))
+    tools::ApplicationRun run;
+    if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT", "denoised cloud, .pcd or .ply (required)", run))
       return 0;
-    bool print_only = false;
-    Parameters params = tools::readParameters (args, print_only);
-    if (print_only)
-      return 0;
-    if (args.positionals ().empty ())
-      throw tools::UsageError ("missing INPUT (see --help)");
-    if (!args.has ("output"))
-      throw tools::UsageError ("missing -o OUTPUT (see --help)");
-    const std::string input = args.positionals ()[0];
-    const std::string output = args.get ("output");
-    tools::checkCloudOutputPath (output);
-    const bool verbose = args.has ("verbose");
+    Parameters& params = run.params;
+    const std::string& input = run.input;
+    const std::string& output = run.output;
+    const bool verbose = run.verbose;
     if (args.has ("local"))
       params.denoise.local = true;
     const double given_radius = args.getDouble ("radius", 0.0);

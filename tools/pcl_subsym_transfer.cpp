@@ -308,10 +308,7 @@ main (int argc, char** argv)
         "INPUT is a PCD or PLY file; OUTPUT (.ply, or .pcd) has every input row in order: x y z (in\n"
         "the input's precision), the field (rgb as uchar red green blue in a PLY; a scalar in its own\n"
         "type and name) and label (the row's instance label, 0 for none).");
-    args.addOption ("-o,--output", "OUTPUT.ply", "output cloud (.ply binary, or .pcd)");
     args.addOption ("--from", "LABEL", "instance label (labels.pcd / report.json) whose values are copied");
-    args.addOption ("--result", "OUTDIR", "an earlier pcl_subsym_detect output directory of INPUT",
-                    "none: run the detection");
     args.addOption ("--field", "NAME", "field to transfer: rgb, rgba, intensity or any single-valued field",
                     "rgb if present, else intensity");
     args.addOption ("--neighbours", "K", "source points per target (1..64): 1 = the nearest, K > 1 = see --combine",
@@ -323,25 +320,15 @@ main (int argc, char** argv)
     args.addOption ("--max-distance", "S",
                     "targets farther than S source point spacings (in u v w) from every source point keep their value; 0 = no limit",
                     "3");
-    tools::addConfigOptions (args);
-    tools::addDetectOptions (args);
-    args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
-    args.setPositionals ("INPUT", 0, 1);
-    if (!args.parse (argc, argv))
+    tools::ApplicationRun run;
+    if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT.ply", "output cloud (.ply binary, or .pcd)", run))
       return 0;
-    bool print_only = false;
-    const Parameters params = tools::readParameters (args, print_only);
-    if (print_only)
-      return 0;
-    if (args.positionals ().empty ())
-      throw tools::UsageError ("missing INPUT (see --help)");
-    if (!args.has ("output"))
-      throw tools::UsageError ("missing -o OUTPUT.ply");
+    const Parameters& params = run.params;
+    const std::string& input = run.input;
+    const std::string& output = run.output;
+    const bool verbose = run.verbose;
     if (!args.has ("from"))
       throw tools::UsageError ("missing --from LABEL (the instance whose values are copied)");
-    const std::string input = args.positionals ()[0];
-    const std::string output = args.get ("output");
-    const bool verbose = args.has ("verbose");
     const long long from = args.getInt ("from", 0);
     if (from < 0 || from > static_cast<long long> (UINT32_MAX))
       throw tools::UsageError ("option '--from': " + std::to_string (from) + " is not an instance label (1 or more)");
@@ -355,41 +342,20 @@ main (int argc, char** argv)
     const double max_spacings = args.getDouble ("max-distance", kDefaultMaxDistanceSpacings);
     if (!(max_spacings >= 0.0) || !std::isfinite (max_spacings))
       throw tools::UsageError ("option '--max-distance': must be a number of spacings >= 0 (0 = no limit)");
-    {
-      std::string ext = std::filesystem::path (output).extension ().string ();
-      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-      if (ext != ".ply" && ext != ".pcd")
-        throw tools::UsageError (output + ": the output must be a .ply or .pcd file");
-    }
     tools::OutputFiles out;
     const std::string tmp = out.path (output); // fails now on a missing output directory
 
     pcl::console::TicToc total, stage;
     total.tic ();
     stage.tic ();
-    const LoadedCloud in = tools::loadInput (input, params, verbose);
+    tools::ApplicationInput app = tools::loadApplicationInput (input, params, args, verbose);
+    const LoadedCloud& in = app.input;
     const pcl::PCLPointCloud2 blob = readFields (input);
     FieldValues field = readField (blob, input, args.get ("field"));
     if (verbose)
       std::cerr << "load: field '" << field.name << "', " << stage.toc () / 1000.0 << " s" << std::endl;
-
-    pcl::PointCloud<PointInstanceLabel>::Ptr labels (new pcl::PointCloud<PointInstanceLabel>);
-    std::string labels_file = input;
-    if (args.has ("result")) {
-      if (args.has ("seeds") || args.has ("poisson"))
-        std::cerr << "warning: --seeds and --poisson are for the detection, which --result replaces: ignored"
-                  << std::endl;
-      stage.tic ();
-      *labels = tools::loadDetectionFiles (args.get ("result"), in.num_input_points, input).labels;
-      labels_file = args.get ("result") + "/labels.pcd";
-      if (verbose)
-        std::cerr << "result: " << labels_file << ", " << stage.toc () / 1000.0 << " s" << std::endl;
-    }
-    else {
-      tools::DetectionRun det = tools::runDetection (input, in, params, tools::readDetectOptions (args, verbose));
-      tools::printDetectionSummary ("pcl_subsym_transfer", input, det);
-      *labels = std::move (det.labels);
-    }
+    pcl::PointCloud<PointInstanceLabel>::Ptr labels (new pcl::PointCloud<PointInstanceLabel> (std::move (app.rows)));
+    const std::string labels_file = args.has ("result") ? args.get ("result") + "/labels.pcd" : input;
     if (labels->size () != static_cast<std::size_t> (field.values.rows ()))
       throw InputError (labels_file, "has " + std::to_string (labels->size ()) + " rows but " + input + " has " +
                                          std::to_string (field.values.rows ()));
