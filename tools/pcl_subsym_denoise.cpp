@@ -102,7 +102,10 @@ main (int argc, char** argv)
     std::cout << "\nMLS radius " << radius << " (noise sigma " << noise << ", spacing " << in.scale.spacing
               << "); detection " << app.detect_s << " s, denoising " << denoise_s << " s\n"
               << "wrote " << output << " in " << total.toc () / 1000.0 << " s" << std::endl;
-    if (s.groups == 0)
+    if (s.groups == 0 && s.instances_rejected > 0)
+      std::cout << "no two instances of a group agree on a pooled surface: all " << s.instances_rejected
+                << " instances smoothed by plain MLS" << std::endl;
+    else if (s.groups == 0)
       std::cout << "no symmetry group with two instances: instance points left as they were" << std::endl;
     return 0;
   });
