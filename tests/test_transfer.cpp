@@ -566,8 +566,8 @@ TEST (TransferTool, PatternOnOneWindowReappearsAtTheOthersTemplateCoordinates)
   // Measured at this revision: 0.889 / 0.909 of the targets get the checker cell of
   // their own template coordinates (rgb the same); the smooth pattern's error is
   // median 0.74 % / 0.69 %, p90 1.9 % / 1.7 % of its range with the nearest source point,
-  // and median 0.57 % / 0.42 %, p90 1.8 % / 1.6 % with the mean of 4 (DISABLED_ below:
-  // 0.86-0.89 over seeds 1, 2 from either window). The limit is the correspondences, not
+  // and median 0.57 % / 0.42 %, p90 1.8 % / 1.6 % with the mean of 4 (measured
+  // once more over seeds 1, 2 from either window: 0.86-0.89; the README's table). The limit is the correspondences, not
   // the lookup: a target's u v w is off its true correspondent by ~1 % of a window's
   // diagonal here (Detection.RandomlySampledFacadeAt100kOverSeeds), about 0.015 of a
   // window's width in template units, and a cell is 0.2 wide, so the targets within

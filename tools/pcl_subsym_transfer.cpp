@@ -67,26 +67,16 @@ fieldList (const pcl::PCLPointCloud2& blob)
   return s.empty () ? "none" : s;
 }
 
-/** The input file's rows with all their fields. loadInput has checked the file (format,
-  * header, truncation), so PCL's readers are safe on it. */
+/** The input file's rows with all their fields (loadFileRows: the checked readers of
+  * loadCloud); only PCD and PLY files have named fields. */
 pcl::PCLPointCloud2
 readFields (const std::string& path)
 {
   std::string ext = std::filesystem::path (path).extension ().string ();
   std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  pcl::PCLPointCloud2 blob;
-  if (ext == ".pcd") {
-    if (pcl::io::loadPCDFile (path, blob) < 0)
-      throw InputError (path, "unreadable PCD file");
-  }
-  else if (ext == ".ply") {
-    pcl::PLYReader reader;
-    if (reader.read (path, blob) < 0)
-      throw InputError (path, "unreadable PLY file");
-  }
-  else
+  if (ext != ".pcd" && ext != ".ply")
     throw InputError (path, "has no named fields to transfer (only PCD and PLY files carry rgb, intensity, ...)");
-  return blob;
+  return loadFileRows (path);
 }
 
 /** The field to transfer: --field, else rgb (or rgba), else intensity. */

@@ -8,10 +8,10 @@
  */
 #pragma once
 
+#include <pcl_subsym/apps/instance_processing.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
-#include <pcl/surface/processing.h>
 
 #include <cstdint>
 #include <map>
@@ -73,44 +73,20 @@ struct DenoisingStatistics
   * \note Berner et al. 2011, §5 ("Non-local denoising")
   */
 template <typename PointT>
-class NonLocalDenoising : public pcl::CloudSurfaceProcessing<PointT, PointT>
+class NonLocalDenoising : public InstanceProcessing<PointT>
 {
 public:
   using Ptr = std::shared_ptr<NonLocalDenoising<PointT>>;
   using ConstPtr = std::shared_ptr<const NonLocalDenoising<PointT>>;
   using PointCloud = pcl::PointCloud<PointT>;
-  using LabelCloud = pcl::PointCloud<PointInstanceLabel>;
-  using pcl::CloudSurfaceProcessing<PointT, PointT>::input_;
+  using Base = InstanceProcessing<PointT>;
+  using typename Base::LabelCloud;
+  using Base::input_;
+  using Base::labels_;
+  using Base::references_;
+  using Base::threads_;
 
   NonLocalDenoising ();
-
-  /** \brief Class name, for messages. */
-  const std::string&
-  getClassName () const
-  {
-    return (name_);
-  }
-
-  /** \brief The detection: one row per input point, same order, u v w in the input's
-    * frame. */
-  void
-  setLabels (const LabelCloud::ConstPtr& labels)
-  {
-    labels_ = labels;
-  }
-  const LabelCloud::ConstPtr&
-  getLabels () const
-  {
-    return (labels_);
-  }
-
-  /** \brief The label of each group's reference instance (group id → label); groups not
-    * listed find theirs from the labels (see groupInstances). */
-  void
-  setReferenceLabels (const std::map<int, std::uint32_t>& references)
-  {
-    references_ = references;
-  }
 
   /** \brief MLS search radius (absolute, > 0), of the pooled and the local fits. */
   void
@@ -188,13 +164,6 @@ public:
     return (max_residual_ratio_);
   }
 
-  /** \brief Worker threads of the MLS fits and the maps (0 = all cores). */
-  void
-  setNumberOfThreads (unsigned int threads)
-  {
-    threads_ = threads;
-  }
-
   /** \brief What the last process () did. */
   const DenoisingStatistics&
   getStatistics () const
@@ -207,16 +176,12 @@ protected:
   performProcessing (PointCloud& output) override;
 
 private:
-  std::string name_;
-  LabelCloud::ConstPtr labels_;
-  std::map<int, std::uint32_t> references_;
   double radius_;
   int order_;
   bool smooth_outside_;
   int map_neighbours_;
   double noise_;
   double max_residual_ratio_;
-  unsigned int threads_;
   DenoisingStatistics stats_;
 };
 

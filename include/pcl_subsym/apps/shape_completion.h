@@ -8,10 +8,10 @@
 #pragma once
 
 #include <pcl_subsym/apps/instance_map.h>
+#include <pcl_subsym/apps/instance_processing.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
-#include <pcl/surface/processing.h>
 
 #include <cstdint>
 #include <map>
@@ -73,39 +73,20 @@ struct CompletionStatistics
   * \note Berner et al. 2011, §5 ("Shape completion")
   */
 template <typename PointT>
-class ShapeCompletion : public pcl::CloudSurfaceProcessing<PointT, PointT>
+class ShapeCompletion : public InstanceProcessing<PointT>
 {
 public:
   using Ptr = std::shared_ptr<ShapeCompletion<PointT>>;
   using ConstPtr = std::shared_ptr<const ShapeCompletion<PointT>>;
   using PointCloud = pcl::PointCloud<PointT>;
-  using LabelCloud = pcl::PointCloud<PointInstanceLabel>;
-  using pcl::CloudSurfaceProcessing<PointT, PointT>::input_;
+  using Base = InstanceProcessing<PointT>;
+  using typename Base::LabelCloud;
+  using Base::input_;
+  using Base::labels_;
+  using Base::references_;
+  using Base::threads_;
 
   ShapeCompletion ();
-
-  /** \brief Class name, for messages. */
-  const std::string&
-  getClassName () const
-  {
-    return (name_);
-  }
-
-  /** \brief The detection: one row per input point, same order, u v w in the input's
-    * frame. */
-  void
-  setLabels (const LabelCloud::ConstPtr& labels)
-  {
-    labels_ = labels;
-  }
-
-  /** \brief The label of each group's reference instance (group id → label); groups not
-    * listed find theirs from the labels (see groupInstances). */
-  void
-  setReferenceLabels (const std::map<int, std::uint32_t>& references)
-  {
-    references_ = references;
-  }
 
   /** \brief A model point is missing when no input point is within this distance
     * (absolute, > 0; the tool uses 2 mean spacings). */
@@ -148,13 +129,6 @@ public:
     map_options_ = options;
   }
 
-  /** \brief Worker threads (0 = all cores). */
-  void
-  setNumberOfThreads (unsigned int threads)
-  {
-    threads_ = threads;
-  }
-
   /** \brief Instance label of each added point (output rows after the input's). */
   const std::vector<std::uint32_t>&
   getAddedLabels () const
@@ -174,14 +148,10 @@ protected:
   performProcessing (PointCloud& output) override;
 
 private:
-  std::string name_;
-  LabelCloud::ConstPtr labels_;
-  std::map<int, std::uint32_t> references_;
   double hole_distance_;
   double min_missing_;
   std::size_t max_base_;
   InstanceMapOptions map_options_;
-  unsigned int threads_;
   std::vector<std::uint32_t> added_labels_;
   CompletionStatistics stats_;
 };

@@ -153,14 +153,13 @@ poolResidual (const PulledBack& pulled, const std::vector<Eigen::Vector3f>& proj
 
 template <typename PointT>
 NonLocalDenoising<PointT>::NonLocalDenoising ()
-  : name_ ("NonLocalDenoising")
+  : Base ("NonLocalDenoising")
   , radius_ (0.0)
   , order_ (2)
   , smooth_outside_ (false)
   , map_neighbours_ (64)
   , noise_ (0.0)
   , max_residual_ratio_ (1.2)
-  , threads_ (0)
 {
 }
 
@@ -169,10 +168,8 @@ void
 NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
 {
   stats_ = DenoisingStatistics ();
-  const char* cls = getClassName ().c_str ();
-  if (!labels_ || labels_->size () != input_->size ()) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The labels (%zu) must have one row per input point (%zu).\n", cls,
-               labels_ ? labels_->size () : std::size_t (0), input_->size ());
+  const char* cls = this->getClassName ().c_str ();
+  if (!this->labelsMatchInput ()) {
     output.clear ();
     return;
   }
@@ -266,35 +263,26 @@ NonLocalDenoising<PointT>::performProcessing (PointCloud& output)
     }
     stats_.groups += pooled_instances >= 2;
   }
-  // Instances that could not be pooled: plain MLS of the input at the same radius.
-  if (!rejected.empty ()) {
-    auto xyz = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
-    pcl::copyPointCloud (*input_, *xyz);
-    std::vector<Eigen::Vector3f> local;
-    detail::mlsProject (xyz, rejected, radius_, order_, threads_, local);
-    for (std::size_t k = 0; k < rejected.size (); ++k)
-      if (local[k].allFinite ()) {
-        output[static_cast<std::size_t> (rejected[k])].getVector3fMap () = local[k];
-        ++stats_.points_local;
-      }
-  }
   if (stats_.groups > 0)
     stats_.mean_instances_per_group = static_cast<double> (stats_.instances) / stats_.groups;
   if (stats_.points_moved > 0)
     stats_.rms_displacement = std::sqrt (sum_d2 / static_cast<double> (stats_.points_moved));
 
-  if (smooth_outside_) {
-    auto xyz = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
-    pcl::copyPointCloud (*input_, *xyz);
-    pcl::Indices outside;
+  // Plain MLS of the input at the same radius, in one pass: the instances that could not
+  // be pooled and, with setSmoothOutsideInstances, the points outside every instance.
+  pcl::Indices local = std::move (rejected);
+  if (smooth_outside_)
     for (std::size_t i = 0; i < input_->size (); ++i)
       if (!in_group[i] && pcl::isFinite ((*input_)[i]))
-        outside.push_back (static_cast<pcl::index_t> (i));
+        local.push_back (static_cast<pcl::index_t> (i));
+  if (!local.empty ()) {
+    auto xyz = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> ();
+    pcl::copyPointCloud (*input_, *xyz);
     std::vector<Eigen::Vector3f> projected;
-    detail::mlsProject (xyz, outside, radius_, order_, threads_, projected);
-    for (std::size_t k = 0; k < outside.size (); ++k)
+    detail::mlsProject (xyz, local, radius_, order_, threads_, projected);
+    for (std::size_t k = 0; k < local.size (); ++k)
       if (projected[k].allFinite ()) {
-        output[static_cast<std::size_t> (outside[k])].getVector3fMap () = projected[k];
+        output[static_cast<std::size_t> (local[k])].getVector3fMap () = projected[k];
         ++stats_.points_local;
       }
   }

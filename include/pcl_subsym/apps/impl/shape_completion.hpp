@@ -23,11 +23,10 @@ namespace pcl_subsym
 
 template <typename PointT>
 ShapeCompletion<PointT>::ShapeCompletion ()
-  : name_ ("ShapeCompletion")
+  : Base ("ShapeCompletion")
   , hole_distance_ (0.0)
   , min_missing_ (0.05)
   , max_base_ (20000)
-  , threads_ (0)
 {
 }
 
@@ -37,10 +36,8 @@ ShapeCompletion<PointT>::performProcessing (PointCloud& output)
 {
   stats_ = CompletionStatistics ();
   added_labels_.clear ();
-  const char* cls = getClassName ().c_str ();
-  if (!labels_ || labels_->size () != input_->size ()) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The labels (%zu) must have one row per input point (%zu).\n", cls,
-               labels_ ? labels_->size () : std::size_t (0), input_->size ());
+  const char* cls = this->getClassName ().c_str ();
+  if (!this->labelsMatchInput ()) {
     output.clear ();
     return;
   }
