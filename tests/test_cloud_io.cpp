@@ -80,10 +80,16 @@ TEST (LoadCloud, PcdWithNormalsKeepsThemAndTheOrder)
   EXPECT_TRUE (in.normals_from_file);
   EXPECT_EQ (in.num_input_points, 500u);
   EXPECT_EQ (in.num_dropped, 0u);
+  // The points come in the canonical (Z-order) order; input_index is a permutation that
+  // names each one's row.
+  std::vector<std::size_t> rows = in.input_index;
+  std::sort (rows.begin (), rows.end ());
+  for (std::size_t i = 0; i < 500; ++i)
+    ASSERT_EQ (rows[i], i);
   for (std::size_t i = 0; i < 500; ++i) {
-    EXPECT_EQ (in.input_index[i], i);
-    EXPECT_EQ ((*in.cloud)[i].x, s[i].x);
-    EXPECT_NEAR ((*in.cloud)[i].getNormalVector3fMap ().dot (s[i].getNormalVector3fMap ()), 1.0f, 1e-6f);
+    const std::size_t r = in.input_index[i];
+    EXPECT_EQ ((*in.cloud)[i].x, s[r].x);
+    EXPECT_NEAR ((*in.cloud)[i].getNormalVector3fMap ().dot (s[r].getNormalVector3fMap ()), 1.0f, 1e-6f);
   }
   EXPECT_NEAR (in.scale.diagonal, 4.0 * std::sqrt (3.0), 0.05);
   EXPECT_NEAR (in.scale.longest_side, 4.0, 0.02);
@@ -333,9 +339,10 @@ TEST (CloudIo, XyzTextLoadsInOrderWithCommentsHeadersAndSeparators)
     EXPECT_FALSE (in.normals_from_file) << name;
     EXPECT_TRUE (in.offset.isZero ()) << name;
     for (std::size_t i = 0; i < sheet.size (); ++i) {
-      ASSERT_EQ (in.input_index[i], i);
-      ASSERT_NEAR ((*in.cloud)[i].x, sheet[i].x, 1e-6f) << name << " " << i;
-      ASSERT_NEAR ((*in.cloud)[i].z, sheet[i].z, 1e-6f) << name << " " << i;
+      const std::size_t r = in.input_index[i];
+      ASSERT_LT (r, sheet.size ());
+      ASSERT_NEAR ((*in.cloud)[i].x, sheet[r].x, 1e-6f) << name << " " << i;
+      ASSERT_NEAR ((*in.cloud)[i].z, sheet[r].z, 1e-6f) << name << " " << i;
     }
   }
 }
@@ -354,7 +361,7 @@ TEST (CloudIo, XyzTextSixColumnsAreNormalsOnlyWhenUnit)
   const LoadedCloud n = loadCloud (dir.file ("n.xyz"));
   EXPECT_TRUE (n.normals_from_file);
   for (std::size_t i = 0; i < s.size (); ++i)
-    ASSERT_GT ((*n.cloud)[i].getNormalVector3fMap ().dot (s[i].getNormalVector3fMap ()), 0.999f);
+    ASSERT_GT ((*n.cloud)[i].getNormalVector3fMap ().dot (s[n.input_index[i]].getNormalVector3fMap ()), 0.999f);
   const LoadedCloud c = loadCloud (dir.file ("rgb.xyz"));
   EXPECT_FALSE (c.normals_from_file);
   ASSERT_EQ (c.cloud->size (), s.size ());
@@ -415,12 +422,17 @@ TEST (CloudIo, GeoreferencedCoordinatesKeepMillimetres)
     // The offset is the bounding-box centre; file position = cloud position + offset.
     EXPECT_NEAR (in.offset.x (), x0 + 0.001 * (n - 1) / 2, 1e-6) << name;
     EXPECT_NEAR (in.offset.y (), y0 + 0.001 * (n - 1) / 2, 1e-6) << name;
+    // The cloud is in the canonical order: at[r] is the point of file row r.
+    std::vector<std::size_t> at (pts.size ());
+    for (std::size_t i = 0; i < pts.size (); ++i)
+      at[in.input_index[i]] = i;
     double worst_step = 0.0, worst_abs = 0.0;
     for (std::size_t k = 0; k < pts.size (); ++k) {
-      const Eigen::Vector3d back = (*in.cloud)[k].getVector3fMap ().cast<double> () + in.offset;
+      const Eigen::Vector3d back = (*in.cloud)[at[k]].getVector3fMap ().cast<double> () + in.offset;
       worst_abs = std::max (worst_abs, (back - pts[k]).norm ());
       if (k + 1 < pts.size () && (k + 1) % n != 0) {
-        const double step = ((*in.cloud)[k + 1].getVector3fMap () - (*in.cloud)[k].getVector3fMap ()).cast<double> ().norm ();
+        const double step =
+            ((*in.cloud)[at[k + 1]].getVector3fMap () - (*in.cloud)[at[k]].getVector3fMap ()).cast<double> ().norm ();
         worst_step = std::max (worst_step, std::abs (step - std::hypot (0.001, pts[k + 1].z () - pts[k].z ())));
       }
     }
@@ -443,7 +455,7 @@ TEST (CloudIo, OffsetOnlyForFarCoordinates)
   const LoadedCloud in = loadCloud (dir.file ("far.pcd"));
   EXPECT_NEAR (in.offset.x (), 2e4, 0.01);
   for (std::size_t i = 0; i < far.size (); ++i)
-    ASSERT_NEAR ((*in.cloud)[i].x + in.offset.x (), far[i].x, 1e-3);
+    ASSERT_NEAR ((*in.cloud)[i].x + in.offset.x (), far[in.input_index[i]].x, 1e-3);
   // Tiny extent far away relative to it (1 mm object at 5 m): recentred (> 1e3 × extent).
   auto tiny = positions (sphere (400, 0.0005f, Eigen::Vector3f (5, 0, 0)));
   pcl::io::savePCDFileBinary (dir.file ("tiny.pcd"), tiny);
@@ -496,10 +508,11 @@ TEST (CloudIo, PlyWithColoursAndExtraPropertiesAndPcdWithIntensityOrRgbaLoad)
     const bool with_normals = std::string (name).find ("rgbn") == 0 || std::string (name) == "extra.ply";
     EXPECT_EQ (in.normals_from_file, with_normals);
     for (std::size_t i = 0; i < s.size (); ++i) {
-      ASSERT_NEAR ((*in.cloud)[i].x, s[i].x, 1e-4f);
-      ASSERT_NEAR ((*in.cloud)[i].y, s[i].y, 1e-4f);
-      ASSERT_NEAR ((*in.cloud)[i].z, s[i].z, 1e-4f);
-      ASSERT_GT ((*in.cloud)[i].getNormalVector3fMap ().dot (s[i].getNormalVector3fMap ()), 0.99f);
+      const auto& q = s[in.input_index[i]];
+      ASSERT_NEAR ((*in.cloud)[i].x, q.x, 1e-4f);
+      ASSERT_NEAR ((*in.cloud)[i].y, q.y, 1e-4f);
+      ASSERT_NEAR ((*in.cloud)[i].z, q.z, 1e-4f);
+      ASSERT_GT ((*in.cloud)[i].getNormalVector3fMap ().dot (q.getNormalVector3fMap ()), 0.99f);
     }
   }
 }

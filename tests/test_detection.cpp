@@ -738,30 +738,40 @@ TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
       xyz << p.x + offset.x () << ' ' << p.y + offset.y () << ' ' << p.z + offset.z () << ' ' << p.normal_x << ' '
           << p.normal_y << ' ' << p.normal_z << '\n';
   }
+  // The same cloud at its own coordinates through the same tool: both are loaded in the
+  // canonical point order, which the library run of the scene (in the synthesiser's
+  // order) is not.
+  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), r.scene.cloud), 0);
+  const RunResult plain_run =
+      runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("plain")));
+  ASSERT_EQ (plain_run.exit_code, 0) << plain_run.err;
   const RunResult run = runTool ("pcl_subsym_detect", quote (dir.file ("facade.xyz")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (run.exit_code, 0) << run.err;
   const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  const json::Value plain_report = json::parseFile (dir.file ("plain/report.json"));
   const json::Value& groups = report.at ("groups");
-  ASSERT_EQ (groups.size (), r.detection.groups.size ());
+  ASSERT_EQ (groups.size (), plain_report.at ("groups").size ());
+  ASSERT_GT (groups.size (), 0u);
   // The recentred points round differently in float than the original ones, so the
   // detection is the same up to which window is the reference and the order: compare
   // labels through the majority map, transforms and u v w by where they lie.
   const json::Value& instances = groups[0].at ("instances");
-  ASSERT_EQ (instances.size (), r.detection.groups[0].instances.size ());
+  ASSERT_EQ (instances.size (), plain_report.at ("groups")[0].at ("instances").size ());
   for (std::size_t i = 0; i < instances.size (); ++i)
     for (int a = 0; a < 3; ++a) {
       const double t = instances[i].at ("transform")[static_cast<std::size_t> (a)][3].asNumber () - offset[a];
       EXPECT_TRUE (t > -1.0 && t < 23.0) << "instance " << i << " axis " << a << ": " << t;
     }
-  pcl::PointCloud<PointInstanceLabel> labels;
+  pcl::PointCloud<PointInstanceLabel> labels, plain;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
-  ASSERT_EQ (labels.size (), r.labels.size ());
+  ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("plain/labels.pcd"), plain), 0);
+  ASSERT_EQ (labels.size (), plain.size ());
   std::map<std::uint32_t, std::map<std::uint32_t, std::size_t>> votes;
   for (std::size_t i = 0; i < labels.size (); ++i) {
     // float32 at 4e6 m keeps 0.25 m steps: compare in the file's frame at that precision.
     ASSERT_NEAR (labels[i].y, r.scene.cloud[i].y + offset.y (), 0.5) << i;
     ASSERT_NEAR (labels[i].x, r.scene.cloud[i].x + offset.x (), 0.1) << i;
-    ++votes[r.labels[i].label][labels[i].label];
+    ++votes[plain[i].label][labels[i].label];
     if (labels[i].label) {
       const Eigen::Vector3d uvw = Eigen::Vector3d (labels[i].u, labels[i].v, labels[i].w) - offset;
       EXPECT_TRUE (uvw.x () > -1.0 && uvw.x () < 23.0 && uvw.y () > -1.0 && uvw.y () < 14.0) << i;

@@ -1,4 +1,5 @@
 #include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/io/las_io.h>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/PolygonMesh.h>
@@ -8,13 +9,13 @@
 #include <pcl/conversions.h>
 #include <pcl/features/normal_3d.h>
 #include <pcl/features/normal_3d_omp.h>
-#include <pcl/io/obj_io.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -41,38 +42,106 @@ lowerExtension (const std::string& path)
   return ext;
 }
 
+/** a × b, or an InputError when the product does not fit (sizes announced by a header
+  * are multiplied before anything is allocated, and a wrapped product would pass every
+  * later check). */
+std::size_t
+checkedProduct (std::size_t a, std::size_t b, const std::string& path, const std::string& what)
+{
+  std::size_t r = 0;
+  if (__builtin_mul_overflow (a, b, &r))
+    throw InputError (path, what + " overflows (" + std::to_string (a) + " x " + std::to_string (b) + ")");
+  return r;
+}
+
+std::size_t
+checkedSum (std::size_t a, std::size_t b, const std::string& path, const std::string& what)
+{
+  std::size_t r = 0;
+  if (__builtin_add_overflow (a, b, &r))
+    throw InputError (path, what + " overflows");
+  return r;
+}
+
+/** A header count: decimal digits only, at most 2^63. */
+std::size_t
+headerNumber (const std::string& v, const std::string& path, const std::string& where)
+{
+  if (v.empty () || v.find_first_not_of ("0123456789") != std::string::npos)
+    throw InputError (path, "bad number '" + v.substr (0, 40) + "' " + where);
+  if (v.size () > 18 && (v.size () > 19 || v > "9223372036854775807"))
+    throw InputError (path, "number " + v.substr (0, 40) + (v.size () > 40 ? "..." : "") + " " + where +
+                                " is too large");
+  return static_cast<std::size_t> (std::stoull (v));
+}
+
+/** Every token of an ASCII body row is a number (strtod's syntax, nan and inf
+  * included); the count is returned, or −1 at the first token that is not. */
+long
+countNumbers (const std::string& line, std::string& bad)
+{
+  long n = 0;
+  const char* p = line.c_str ();
+  const char* end = p + line.size ();
+  while (p < end) {
+    while (p < end && (*p == ' ' || *p == '\t' || *p == '\r'))
+      ++p;
+    if (p >= end)
+      break;
+    const char* q = p;
+    while (q < end && *q != ' ' && *q != '\t' && *q != '\r')
+      ++q;
+    const std::string tok (p, q);
+    char* e = nullptr;
+    std::strtod (tok.c_str (), &e);
+    if (tok.empty () || e != tok.c_str () + tok.size ()) {
+      bad = tok.substr (0, 40);
+      return -1;
+    }
+    ++n;
+    p = q;
+  }
+  return n;
+}
+
 /** PCL's readers trust their headers: a garbage or truncated file can crash them
-  * (pcl::PCDReader::read segfaults on a file whose "header" is prose). So we check the
-  * header and the body size ourselves before handing the file to PCL. */
+  * (pcl::PCDReader::read segfaults on a file whose "header" is prose), a count of
+  * 10^23 throws from std::stoull, and a count whose product with the point size wraps
+  * past 2^64 passes a naive size check. So we read the header and check the body against
+  * it ourselves, with checked arithmetic, before PCL reads the file:
+  *  - header lines are the keywords of the PCD format only (any number of comment lines);
+  *  - a binary body is at least POINTS × point size long;
+  *  - an ASCII body has exactly POINTS non-empty rows, each of as many numbers as the
+  *    fields' element counts add up to (PCL would read a word as 0 and ignore extra
+  *    rows without a word). */
 void
 checkPcdFile (const std::string& path)
 {
   std::ifstream in (path, std::ios::binary);
   std::string line;
   std::size_t nfields = 0, nsize = 0, ntype = 0, ncount = 0, points = 0, width = 0, height = 1;
-  std::size_t point_bytes = 0;
+  std::size_t point_bytes = 0, point_values = 0;
   std::vector<std::size_t> sizes, counts;
   std::string data;
   bool have_points = false, have_width = false;
-  for (int lineno = 1; std::getline (in, line); ++lineno) {
-    if (lineno > 200)
-      throw InputError (path, "not a valid PCD file (no DATA line in the header)");
+  int keyword_lines = 0;
+  for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
     if (!line.empty () && line.back () == '\r')
       line.pop_back ();
     if (line.empty () || line[0] == '#')
       continue;
+    if (++keyword_lines > 20)
+      throw InputError (path, "not a valid PCD file (no DATA line after the header's keywords)");
+    if (line.find ('\0') != std::string::npos)
+      throw InputError (path, "not a valid PCD file (a NUL byte on header line " + std::to_string (lineno) + ")");
     std::istringstream ls (line);
     std::string key;
     ls >> key;
     std::vector<std::string> vals;
     for (std::string v; ls >> v;)
       vals.push_back (v);
-    auto number = [&] (const std::string& v) -> std::size_t {
-      if (v.empty () || v.find_first_not_of ("0123456789") != std::string::npos)
-        throw InputError (path, "not a valid PCD file (bad number '" + v + "' on header line " +
-                                    std::to_string (lineno) + ")");
-      return static_cast<std::size_t> (std::stoull (v));
-    };
+    const std::string where = "on header line " + std::to_string (lineno);
+    const auto number = [&] (const std::string& v) { return headerNumber (v, path, where); };
     if (key == "VERSION" || key == "VIEWPOINT")
       continue;
     if (key == "FIELDS")
@@ -89,7 +158,7 @@ checkPcdFile (const std::string& path)
       ntype = vals.size ();
       for (const auto& v : vals)
         if (v != "I" && v != "U" && v != "F")
-          throw InputError (path, "not a valid PCD file (field type '" + v + "')");
+          throw InputError (path, "not a valid PCD file (field type '" + v.substr (0, 40) + "')");
     }
     else if (key == "COUNT") {
       ncount = vals.size ();
@@ -119,19 +188,27 @@ checkPcdFile (const std::string& path)
     throw InputError (path, "not a valid PCD file (FIELDS, SIZE, TYPE and COUNT disagree)");
   if (!have_points && !have_width)
     throw InputError (path, "not a valid PCD file (no POINTS or WIDTH)");
+  const std::size_t grid = checkedProduct (width, height, path, "WIDTH x HEIGHT");
   if (!have_points)
-    points = width * height;
-  if (have_width && width * height != points)
+    points = grid;
+  if (have_width && grid != points)
     throw InputError (path, "not a valid PCD file (WIDTH x HEIGHT differs from POINTS)");
-  for (std::size_t f = 0; f < nfields; ++f)
-    point_bytes += sizes[f] * (ncount ? counts[f] : 1);
+  for (std::size_t f = 0; f < nfields; ++f) {
+    const std::size_t count = ncount ? counts[f] : 1;
+    point_values = checkedSum (point_values, count, path, "the point's element count");
+    point_bytes = checkedSum (point_bytes, checkedProduct (sizes[f], count, path, "the point size"), path,
+                              "the point size");
+  }
+  if (point_bytes == 0)
+    throw InputError (path, "not a valid PCD file (every field has COUNT 0)");
 
   const std::streamoff body = in.tellg ();
   in.seekg (0, std::ios::end);
-  const std::streamoff remaining = in.tellg () - body;
+  const std::size_t remaining = static_cast<std::size_t> (std::max<std::streamoff> (in.tellg () - body, 0));
   const std::string truncated = "truncated PCD data (the header announces " + std::to_string (points) + " points)";
   if (data == "binary") {
-    if (static_cast<std::size_t> (remaining) < points * point_bytes)
+    // Division, not multiplication: POINTS x point size may wrap.
+    if (points > remaining / point_bytes)
       throw InputError (path, truncated);
   }
   else if (data == "binary_compressed") {
@@ -140,25 +217,54 @@ checkPcdFile (const std::string& path)
     in.seekg (body);
     std::uint32_t sizes2[2] = {0, 0};
     in.read (reinterpret_cast<char*> (sizes2), sizeof sizes2);
-    if (!in || static_cast<std::size_t> (remaining) < 8 + sizes2[0])
+    if (!in || remaining < 8 + static_cast<std::size_t> (sizes2[0]))
       throw InputError (path, truncated);
-    if (sizes2[1] != points * point_bytes)
+    std::size_t expected = 0;
+    if (__builtin_mul_overflow (points, point_bytes, &expected) || sizes2[1] != expected)
       throw InputError (path, "corrupt compressed PCD data (size disagrees with the header)");
   }
   else if (data == "ascii") {
+    in.clear ();
     in.seekg (body);
     std::size_t rows = 0;
-    while (std::getline (in, line))
-      rows += line.find_first_not_of (" \t\r") != std::string::npos;
+    std::string bad;
+    // The header's line count, for messages that name the file's line.
+    std::size_t lineno = 0;
+    {
+      std::ifstream head (path, std::ios::binary);
+      std::string l;
+      while (head.tellg () < body && std::getline (head, l))
+        ++lineno;
+    }
+    while (std::getline (in, line)) {
+      ++lineno;
+      const long n = countNumbers (line, bad);
+      if (n == 0)
+        continue;
+      if (n < 0)
+        throw InputError (path, "line " + std::to_string (lineno) + ": '" + bad + "' is not a number");
+      if (static_cast<std::size_t> (n) < point_values && in.peek () == std::ifstream::traits_type::eof ())
+        throw InputError (path, truncated + " (the last row, line " + std::to_string (lineno) + ", is cut short)");
+      if (static_cast<std::size_t> (n) != point_values)
+        throw InputError (path, "line " + std::to_string (lineno) + ": " + std::to_string (n) +
+                                    " values, the header's fields take " + std::to_string (point_values));
+      if (++rows > points)
+        throw InputError (path, "line " + std::to_string (lineno) + ": more rows than the header's POINTS " +
+                                    std::to_string (points));
+    }
     if (rows < points)
       throw InputError (path, truncated + ", found " + std::to_string (rows));
   }
   else
-    throw InputError (path, "not a valid PCD file (DATA " + data + ")");
+    throw InputError (path, "not a valid PCD file (DATA " + data.substr (0, 40) + ")");
 }
 
-/** The same for PLY: a well-formed header, and a body at least as long as the vertices
-  * (and, for ASCII, as many rows as vertices and faces) it announces. */
+/** The same for PLY: a well-formed header, and a body that fits what it announces,
+  * with checked arithmetic (PCL's PLYReader asserts on a vertex count whose product with
+  * the vertex size wraps to 0). A binary body is at least as long as every element's
+  * smallest record (list properties at their count field alone) and, when all elements
+  * are of fixed size, not longer by a whole vertex; an ASCII body has exactly as many
+  * rows as elements, vertex rows of numbers only. */
 void
 checkPlyFile (const std::string& path)
 {
@@ -167,8 +273,14 @@ checkPlyFile (const std::string& path)
   if (!std::getline (in, line) || (line != "ply" && line != "ply\r"))
     throw InputError (path, "not a valid PLY file (no 'ply' magic line)");
   std::string format;
-  std::size_t rows = 0, vertex_bytes = 0, vertices = 0;
-  bool in_vertex = false, vertex_fixed = true, ended = false;
+  struct Element
+  {
+    std::string name;
+    std::size_t count = 0, min_bytes = 0, properties = 0;
+    bool fixed = true;
+  };
+  std::vector<Element> elements;
+  bool ended = false;
   const auto type_size = [] (const std::string& t) -> std::size_t {
     if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
       return 1;
@@ -180,40 +292,54 @@ checkPlyFile (const std::string& path)
       return 8;
     return 0;
   };
-  for (int lineno = 2; std::getline (in, line); ++lineno) {
-    if (lineno > 1000)
-      break;
+  std::size_t lineno = 1;
+  for (int keyword_lines = 0; std::getline (in, line);) {
+    ++lineno;
     if (!line.empty () && line.back () == '\r')
       line.pop_back ();
+    if (line.find ('\0') != std::string::npos)
+      throw InputError (path, "not a valid PLY file (a NUL byte on header line " + std::to_string (lineno) + ")");
     std::istringstream ls (line);
     std::string key;
     ls >> key;
+    if (key == "comment" || key == "obj_info" || key.empty ())
+      continue;
+    if (++keyword_lines > 10000)
+      break;
+    const std::string where = "on header line " + std::to_string (lineno);
     if (key == "format")
       ls >> format;
-    else if (key == "comment" || key == "obj_info" || key.empty ())
-      continue;
     else if (key == "element") {
-      std::string name;
-      long long count = -1;
+      std::string name, count;
       ls >> name >> count;
-      if (!ls || count < 0)
+      if (name.empty () || count.empty ())
         throw InputError (path, "not a valid PLY file (bad element line " + std::to_string (lineno) + ")");
-      in_vertex = name == "vertex";
-      if (in_vertex)
-        vertices = static_cast<std::size_t> (count);
-      rows += static_cast<std::size_t> (count);
+      Element e;
+      e.name = name;
+      e.count = headerNumber (count, path, where);
+      elements.push_back (e);
     }
     else if (key == "property") {
+      if (elements.empty ())
+        throw InputError (path, "not a valid PLY file (a property before any element, line " +
+                                    std::to_string (lineno) + ")");
+      Element& e = elements.back ();
       std::string type;
       ls >> type;
+      std::size_t size = 0;
       if (type == "list") {
-        if (in_vertex)
-          vertex_fixed = false;
+        std::string count_type, item_type;
+        ls >> count_type >> item_type;
+        size = type_size (count_type);
+        if (size == 0 || type_size (item_type) == 0 || count_type == "float" || count_type == "double" ||
+            count_type == "float32" || count_type == "float64")
+          throw InputError (path, "not a valid PLY file (bad list property on line " + std::to_string (lineno) + ")");
+        e.fixed = false;
       }
-      else if (type_size (type) == 0)
-        throw InputError (path, "not a valid PLY file (unknown property type '" + type + "')");
-      else if (in_vertex)
-        vertex_bytes += type_size (type);
+      else if ((size = type_size (type)) == 0)
+        throw InputError (path, "not a valid PLY file (unknown property type '" + type.substr (0, 40) + "')");
+      e.min_bytes += size;
+      ++e.properties;
     }
     else if (key == "end_header") {
       ended = true;
@@ -225,21 +351,71 @@ checkPlyFile (const std::string& path)
   if (!ended)
     throw InputError (path, "not a valid PLY file (no end_header)");
   if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
-    throw InputError (path, "not a valid PLY file (format '" + format + "')");
+    throw InputError (path, "not a valid PLY file (format '" + format.substr (0, 40) + "')");
+  std::size_t vertices = 0;
+  for (const auto& e : elements)
+    if (e.name == "vertex")
+      vertices = e.count;
   const std::streamoff body = in.tellg ();
   in.seekg (0, std::ios::end);
-  const std::streamoff remaining = in.tellg () - body;
+  const std::size_t remaining = static_cast<std::size_t> (std::max<std::streamoff> (in.tellg () - body, 0));
   const std::string truncated = "truncated PLY data (the header announces " + std::to_string (vertices) + " vertices)";
   if (format == "ascii") {
+    in.clear ();
     in.seekg (body);
-    std::size_t found = 0;
-    while (std::getline (in, line))
-      found += line.find_first_not_of (" \t\r") != std::string::npos;
-    if (found < rows)
-      throw InputError (path, truncated);
+    std::size_t element = 0, row = 0;
+    std::string bad;
+    while (std::getline (in, line)) {
+      ++lineno;
+      const long n = countNumbers (line, bad);
+      if (n == 0)
+        continue;
+      while (element < elements.size () && row == elements[element].count) {
+        ++element;
+        row = 0;
+      }
+      if (element == elements.size ())
+        throw InputError (path, "line " + std::to_string (lineno) + ": more rows than the header's elements announce (" +
+                                    std::to_string (vertices) + " vertices)");
+      const Element& e = elements[element];
+      if (n < 0)
+        throw InputError (path, "line " + std::to_string (lineno) + ": '" + bad + "' is not a number");
+      if (static_cast<std::size_t> (n) < e.properties)
+        throw InputError (path, "line " + std::to_string (lineno) + ": " + std::to_string (n) + " values for the " +
+                                    std::to_string (e.properties) + " properties of a " + e.name);
+      ++row;
+    }
+    while (element < elements.size () && row == elements[element].count) {
+      ++element;
+      row = 0;
+    }
+    if (element < elements.size ())
+      throw InputError (path, elements[element].name == "vertex"
+                                  ? truncated
+                                  : "truncated PLY data (fewer " + elements[element].name + " rows than announced)");
+    return;
   }
-  else if (vertex_fixed && static_cast<std::size_t> (remaining) < vertices * vertex_bytes)
-    throw InputError (path, truncated);
+  // Binary: every element at least count × its smallest record, summed without wrapping.
+  std::size_t least = 0;
+  bool all_fixed = true;
+  for (const auto& e : elements) {
+    if (e.count == 0)
+      continue;
+    if (e.min_bytes == 0)
+      throw InputError (path, "not a valid PLY file (element '" + e.name + "' has no properties)");
+    // least <= remaining holds here; division, not multiplication: count x size may wrap.
+    if (e.count > (remaining - least) / e.min_bytes)
+      throw InputError (path, e.name == "vertex" ? truncated
+                                                 : "truncated PLY data (the header announces " + std::to_string (e.count) +
+                                                       " " + e.name + " records)");
+    least += e.count * e.min_bytes;
+    all_fixed = all_fixed && e.fixed;
+  }
+  for (const auto& e : elements)
+    if (all_fixed && e.name == "vertex" && e.min_bytes && remaining - least >= e.min_bytes)
+      throw InputError (path, "the PLY body holds " + std::to_string (remaining - least) +
+                                  " bytes more than the header's elements (" + std::to_string (vertices) +
+                                  " vertices): a wrong element count?");
 }
 
 /** Reads the file into a blob (+ faces). PCL's readers report problems on the console
@@ -264,25 +440,24 @@ readBlob (const std::string& path, const std::string& ext, pcl::PCLPointCloud2& 
       throw InputError (path, "truncated PCD data (fewer points than the header announces)");
     return;
   }
-  if (ext == ".ply" || ext == ".obj") {
+  if (ext == ".ply") {
+    checkPlyFile (path);
     pcl::PolygonMesh mesh;
-    int rc = -1;
-    if (ext == ".ply") {
-      checkPlyFile (path);
-      pcl::PLYReader reader;
-      rc = reader.read (path, mesh);
-    }
-    else {
-      pcl::OBJReader reader;
-      rc = reader.read (path, mesh);
-    }
-    if (rc < 0)
-      throw InputError (path, std::string ("unreadable or truncated ") + (ext == ".ply" ? "PLY" : "OBJ") + " file");
+    pcl::PLYReader reader;
+    if (reader.read (path, mesh) < 0)
+      throw InputError (path, "unreadable or truncated PLY file");
     blob = mesh.cloud;
     polygons = mesh.polygons;
     return;
   }
-  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply, .obj, .xyz, .txt, .pts or .asc)");
+  if (ext == ".las") {
+    blob = readLas (path);
+    return;
+  }
+  if (ext == ".laz")
+    throw InputError (path, "LAZ (compressed LAS) is not supported; decompress it first (laszip -i FILE -o FILE.las, "
+                            "or pdal translate FILE FILE.las)");
+  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply, .obj, .las, .xyz, .txt, .pts or .asc)");
 }
 } // namespace
 
@@ -294,28 +469,94 @@ checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::stri
   if (cloud.size () < min_points)
     throw InputError (path, "only " + std::to_string (cloud.size ()) + " finite points; at least " +
                                 std::to_string (min_points) + " are needed");
-  // Spread by principal components, in double precision about the centroid.
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
-  for (const auto& p : cloud)
-    mean += p.getVector3fMap ().cast<double> ();
-  mean /= static_cast<double> (cloud.size ());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-  double max_abs = 0.0;
-  for (const auto& p : cloud) {
-    const Eigen::Vector3d d = p.getVector3fMap ().cast<double> () - mean;
-    cov += d * d.transpose ();
-    max_abs = std::max (max_abs, p.getVector3fMap ().cast<double> ().cwiseAbs ().maxCoeff ());
+  // Spread by principal components, in double precision about the centroid. 0 = a
+  // surface, 1 = a line, 2 = a point.
+  const auto degeneracy = [&] (const std::vector<std::size_t>* subset) {
+    const std::size_t n = subset ? subset->size () : cloud.size ();
+    const auto at = [&] (std::size_t i) { return cloud[subset ? (*subset)[i] : i].getVector3fMap ().cast<double> (); };
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+    for (std::size_t i = 0; i < n; ++i)
+      mean += at (i);
+    mean /= static_cast<double> (n);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+    double max_abs = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d d = at (i) - mean;
+      cov += d * d.transpose ();
+      max_abs = std::max (max_abs, at (i).cwiseAbs ().maxCoeff ());
+    }
+    cov /= static_cast<double> (n);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
+    const Eigen::Vector3d ev = es.eigenvalues ().cwiseMax (0.0); // ascending
+    // Float coordinates carry ~6e-8 relative rounding; anything within a few hundred ulps
+    // of a single point (or of a line) is that point (or that line).
+    const double eps = 1e-5 * std::max (max_abs, 1e-30);
+    if (std::sqrt (ev[2]) <= eps)
+      return 2;
+    return std::sqrt (ev[1]) <= std::max (eps, 1e-5 * std::sqrt (ev[2])) ? 1 : 0;
+  };
+  // A few far outliers dominate the second moments (a facade with one point 10^9 away
+  // is a "line" to them, a line with one far point a "surface"): the verdict is the one
+  // of the 98 % of points nearest the coordinate-wise median.
+  std::vector<double> coord (cloud.size ());
+  Eigen::Vector3d median;
+  for (int d = 0; d < 3; ++d) {
+    for (std::size_t i = 0; i < cloud.size (); ++i)
+      coord[i] = cloud[i].getVector3fMap ().cast<double> ()[d];
+    std::nth_element (coord.begin (), coord.begin () + coord.size () / 2, coord.end ());
+    median[d] = coord[coord.size () / 2];
   }
-  cov /= static_cast<double> (cloud.size ());
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
-  const Eigen::Vector3d ev = es.eigenvalues ().cwiseMax (0.0); // ascending
-  // Float coordinates carry ~6e-8 relative rounding; anything within a few hundred ulps
-  // of a single point (or of a line) is that point (or that line).
-  const double eps = 1e-5 * std::max (max_abs, 1e-30);
-  if (std::sqrt (ev[2]) <= eps)
-    throw InputError (path, "all " + std::to_string (cloud.size ()) + " points coincide");
-  if (std::sqrt (ev[1]) <= std::max (eps, 1e-5 * std::sqrt (ev[2])))
-    throw InputError (path, "all points lie on one line (no surface to analyse)");
+  for (std::size_t i = 0; i < cloud.size (); ++i)
+    coord[i] = (cloud[i].getVector3fMap ().cast<double> () - median).squaredNorm ();
+  std::vector<double> sorted = coord;
+  const std::size_t keep = std::max<std::size_t> (min_points, cloud.size () - cloud.size () / 50);
+  std::nth_element (sorted.begin (), sorted.begin () + (keep - 1), sorted.end ());
+  const double limit = sorted[keep - 1];
+  std::vector<std::size_t> inner;
+  for (std::size_t i = 0; i < cloud.size (); ++i)
+    if (coord[i] <= limit)
+      inner.push_back (i);
+  const int verdict = degeneracy (&inner);
+  const std::string all = inner.size () == cloud.size () ? "all " : "nearly all ";
+  if (verdict == 2)
+    throw InputError (path, all + std::to_string (inner.size ()) + " points coincide");
+  if (verdict == 1)
+    throw InputError (path, all + "points lie on one line (no surface to analyse)");
+}
+
+double
+medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, std::size_t samples)
+{
+  if (cloud.size () < 4 || k < 4 || samples == 0)
+    return 0.0;
+  const auto shared = cloud.makeShared ();
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (shared);
+  const std::size_t n = std::min (samples, cloud.size ());
+  const int kk = static_cast<int> (std::min<std::size_t> (cloud.size (), static_cast<std::size_t> (k)));
+  std::vector<double> variation (n, 0.0);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t s = 0; s < static_cast<std::ptrdiff_t> (n); ++s) {
+    std::vector<int> idx;
+    std::vector<float> d2;
+    const std::size_t p = static_cast<std::size_t> (s) * cloud.size () / n;
+    tree.nearestKSearch (cloud[p], kk, idx, d2);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+    for (const int j : idx)
+      mean += cloud[j].getVector3fMap ().cast<double> ();
+    mean /= static_cast<double> (idx.size ());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+    for (const int j : idx) {
+      const Eigen::Vector3d d = cloud[j].getVector3fMap ().cast<double> () - mean;
+      cov += d * d.transpose ();
+    }
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> (cov, Eigen::EigenvaluesOnly)
+                                   .eigenvalues ()
+                                   .cwiseMax (0.0);
+    variation[s] = ev.sum () > 0.0 ? ev[0] / ev.sum () : 0.0;
+  }
+  std::nth_element (variation.begin (), variation.begin () + variation.size () / 2, variation.end ());
+  return variation[variation.size () / 2];
 }
 
 ScaleInfo
@@ -508,6 +749,149 @@ parseNumber (const std::string& tok, double& value)
   return e == b + tok.size ();
 }
 
+/** Split an XYZ text row: runs of blanks separate, and so does one ',' or ';' with
+  * blanks around it. Two ',' / ';' with nothing between them (x,,y) are an empty field:
+  * false. One trailing separator (a habit of spreadsheet exports) is allowed. */
+bool
+splitXyzRow (const std::string& line, std::vector<std::string>& toks)
+{
+  toks.clear ();
+  std::string cur;
+  bool pending_separator = false; // a ',' or ';' seen since the last token
+  bool any = false;
+  for (const char c : line) {
+    const bool blank = c == ' ' || c == '\t';
+    const bool separator = c == ',' || c == ';';
+    if (blank || separator) {
+      if (!cur.empty ()) {
+        toks.push_back (cur);
+        cur.clear ();
+        pending_separator = false;
+      }
+      if (separator) {
+        if (pending_separator || !any)
+          return false;
+        pending_separator = true;
+      }
+    }
+    else {
+      cur += c;
+      any = true;
+    }
+  }
+  if (!cur.empty ())
+    toks.push_back (cur);
+  return true;
+}
+
+/** A Wavefront OBJ file's vertices (v x y z [w], further numbers such as colours
+  * ignored), vertex normals and faces (f v, v/vt, v//vn, v/vt/vn; negative indices count
+  * back from the last vertex so far). Our own reader, because pcl::OBJReader accepts a
+  * face `f a b c` with an uninitialised index and a `v` line with two coordinates. Lines
+  * of other kinds (vt, g, o, s, usemtl, mtllib, l, p) are skipped. A vertex gets the
+  * normal its first face corner names; when no face names normals and there are as many
+  * vn as v lines, they pair in order (point clouds saved as OBJ). */
+void
+readObjText (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>& polygons)
+{
+  std::ifstream in (path, std::ios::binary);
+  if (!in)
+    throw InputError (path, "cannot open the file for reading");
+  std::vector<Eigen::Vector3f> vn;
+  std::vector<long long> vertex_normal; // index into vn per vertex, -1 none
+  std::string line, tok;
+  for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
+    if (!line.empty () && line.back () == '\r')
+      line.pop_back ();
+    std::istringstream ls (line);
+    std::string key;
+    if (!(ls >> key) || key[0] == '#')
+      continue;
+    const auto where = [&] () { return "line " + std::to_string (lineno) + ": "; };
+    if (key == "v" || key == "vn") {
+      double c[3];
+      int n = 0;
+      for (; ls >> tok; ++n) {
+        double v = 0.0;
+        if (!parseNumber (tok, v))
+          throw InputError (path, where () + "'" + tok.substr (0, 40) + "' is not a number");
+        if (n < 3)
+          c[n] = v;
+      }
+      if (n < 3)
+        throw InputError (path, where () + "a '" + key + "' line needs 3 coordinates, found " + std::to_string (n));
+      if (key == "v") {
+        raw.positions.emplace_back (c[0], c[1], c[2]);
+        vertex_normal.push_back (-1);
+      }
+      else
+        vn.emplace_back (Eigen::Vector3d (c[0], c[1], c[2]).cast<float> ());
+    }
+    else if (key == "f") {
+      pcl::Vertices face;
+      while (ls >> tok) {
+        long long idx[3] = {0, 0, 0};
+        std::size_t part = 0, start = 0;
+        for (std::size_t i = 0; i <= tok.size () && part < 3; ++i)
+          if (i == tok.size () || tok[i] == '/') {
+            const std::string field = tok.substr (start, i - start);
+            start = i + 1;
+            if (!field.empty ()) {
+              char* e = nullptr;
+              errno = 0;
+              const long long v = std::strtoll (field.c_str (), &e, 10);
+              if (e != field.c_str () + field.size () || errno == ERANGE || v == 0)
+                throw InputError (path, where () + "'" + tok.substr (0, 40) + "' is not a face corner (v, v/vt, v//vn)");
+              idx[part] = v;
+            }
+            else if (part == 0)
+              throw InputError (path, where () + "'" + tok.substr (0, 40) + "' is not a face corner (v, v/vt, v//vn)");
+            ++part;
+          }
+        const auto resolve = [&] (long long v, std::size_t count, const char* what) -> long long {
+          const long long r = v < 0 ? static_cast<long long> (count) + v : v - 1;
+          if (r < 0 || (v < 0 && r >= static_cast<long long> (count)) || r > std::numeric_limits<int>::max ())
+            throw InputError (path, where () + std::string (what) + " index " + std::to_string (v) + " is out of range");
+          return r;
+        };
+        const long long v = resolve (idx[0], raw.positions.size (), "vertex");
+        face.vertices.push_back (static_cast<std::uint32_t> (v));
+        if (idx[2] != 0) {
+          const long long n = resolve (idx[2], vn.size (), "normal");
+          if (n >= static_cast<long long> (vn.size ()))
+            throw InputError (path, where () + "normal index " + std::to_string (idx[2]) + " is out of range (" +
+                                        std::to_string (vn.size ()) + " normals so far)");
+          if (static_cast<std::size_t> (v) < vertex_normal.size () && vertex_normal[v] < 0)
+            vertex_normal[v] = n;
+        }
+      }
+      if (face.vertices.size () < 3)
+        throw InputError (path, where () + "a face needs at least 3 corners");
+      polygons.push_back (face);
+    }
+  }
+  if (in.bad ())
+    throw InputError (path, "read error");
+  // Positive indices may name vertices defined later in the file: checked at the end.
+  for (const auto& f : polygons)
+    for (const auto v : f.vertices)
+      if (v >= raw.positions.size ())
+        throw InputError (path, "a face refers to vertex " + std::to_string (v + 1) + " beyond the " +
+                                    std::to_string (raw.positions.size ()) + " vertices");
+  const bool all_named = !raw.positions.empty () &&
+                         std::all_of (vertex_normal.begin (), vertex_normal.end (), [] (long long n) { return n >= 0; });
+  if (all_named) {
+    raw.normals.resize (raw.positions.size ());
+    for (std::size_t i = 0; i < raw.positions.size (); ++i)
+      raw.normals[i] = vn[vertex_normal[i]];
+  }
+  else if (!vn.empty () && vn.size () == raw.positions.size () &&
+           std::none_of (vertex_normal.begin (), vertex_normal.end (), [] (long long n) { return n >= 0; }))
+    raw.normals = vn;
+  raw.width = static_cast<std::uint32_t> (raw.positions.size ());
+  raw.height = 1;
+}
+
 void
 readXyzText (const std::string& path, RawPoints& raw)
 {
@@ -525,19 +909,8 @@ readXyzText (const std::string& path, RawPoints& raw)
     const std::size_t b = line.find_first_not_of (" \t");
     if (b == std::string::npos || line[b] == '#' || line.compare (b, 2, "//") == 0)
       continue;
-    toks.clear ();
-    std::string cur;
-    for (const char c : line) {
-      if (c == ' ' || c == '\t' || c == ',' || c == ';') {
-        if (!cur.empty ())
-          toks.push_back (cur);
-        cur.clear ();
-      }
-      else
-        cur += c;
-    }
-    if (!cur.empty ())
-      toks.push_back (cur);
+    if (!splitXyzRow (line, toks))
+      throw InputError (path, "line " + std::to_string (lineno) + ": an empty field (two separators in a row)");
     if (toks.empty ())
       continue;
     vals.assign (toks.size (), 0.0);
@@ -613,21 +986,42 @@ blobToRaw (const std::string& path, const pcl::PCLPointCloud2& blob, RawPoints& 
   raw.height = blob.height;
 }
 
-/** The recentring rule of LoadedCloud::offset. */
+/** The recentring rule of LoadedCloud::offset, on the bounding box of the bulk of the
+  * points: those within 10 times the 98th-percentile distance of the coordinate-wise
+  * median. A single far outlier (a facade with one point 10^9 away) must not move the
+  * offset to the middle of nowhere, where float cannot tell the facade's points apart;
+  * without such outliers this is the whole cloud's bounding box. */
 Eigen::Vector3d
 recentringOffset (const std::vector<Eigen::Vector3d>& positions)
 {
+  std::vector<std::size_t> finite;
+  finite.reserve (positions.size ());
+  for (std::size_t i = 0; i < positions.size (); ++i)
+    if (positions[i].allFinite ())
+      finite.push_back (i);
+  if (finite.empty ())
+    return Eigen::Vector3d::Zero ();
+  std::vector<double> v (finite.size ());
+  Eigen::Vector3d median;
+  for (int d = 0; d < 3; ++d) {
+    for (std::size_t i = 0; i < finite.size (); ++i)
+      v[i] = positions[finite[i]][d];
+    std::nth_element (v.begin (), v.begin () + v.size () / 2, v.end ());
+    median[d] = v[v.size () / 2];
+  }
+  for (std::size_t i = 0; i < finite.size (); ++i)
+    v[i] = (positions[finite[i]] - median).norm ();
+  std::vector<double> sorted = v;
+  const std::size_t q = std::min (sorted.size () - 1, sorted.size () * 98 / 100);
+  std::nth_element (sorted.begin (), sorted.begin () + q, sorted.end ());
+  const double limit = 10.0 * sorted[q];
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
   Eigen::Vector3d hi = -lo;
-  bool any = false;
-  for (const auto& p : positions)
-    if (p.allFinite ()) {
-      lo = lo.cwiseMin (p);
-      hi = hi.cwiseMax (p);
-      any = true;
+  for (std::size_t i = 0; i < finite.size (); ++i)
+    if (v[i] <= limit) {
+      lo = lo.cwiseMin (positions[finite[i]]);
+      hi = hi.cwiseMax (positions[finite[i]]);
     }
-  if (!any)
-    return Eigen::Vector3d::Zero ();
   const Eigen::Vector3d centre = 0.5 * (lo + hi);
   const double extent = (hi - lo).maxCoeff ();
   const double far = centre.cwiseAbs ().maxCoeff ();
@@ -664,55 +1058,183 @@ blobField (const pcl::PCLPointCloud2& blob, const std::string& name)
   return nullptr;
 }
 
+namespace
+{
+/** Refuse what is not a regular file before opening it: a FIFO without a writer would
+  * block forever and a device (/dev/zero) never ends. Symlinks are followed. */
+void
+checkInputFile (const std::string& path)
+{
+  if (path.empty ())
+    throw InputError ("''", "an empty file name");
+  std::error_code ec;
+  const fs::file_status st = fs::status (path, ec);
+  if (st.type () == fs::file_type::not_found || st.type () == fs::file_type::none) {
+    if (fs::is_symlink (fs::symlink_status (path, ec)))
+      throw InputError (path, "a dangling or looping symbolic link");
+    throw InputError (path, "no such file");
+  }
+  if (st.type () == fs::file_type::directory)
+    throw InputError (path, "is a directory, not a point cloud file");
+  if (st.type () != fs::file_type::regular) {
+    const char* kind = st.type () == fs::file_type::fifo        ? "a FIFO"
+                       : st.type () == fs::file_type::character ? "a character device"
+                       : st.type () == fs::file_type::block     ? "a block device"
+                       : st.type () == fs::file_type::socket    ? "a socket"
+                                                                : "not a regular file";
+    throw InputError (path, std::string ("not a regular file (") + kind + ")");
+  }
+  std::ifstream probe (path, std::ios::binary);
+  if (!probe)
+    throw InputError (path, "cannot open the file for reading");
+  if (probe.peek () == std::ifstream::traits_type::eof ())
+    throw InputError (path, "the file is empty (0 bytes)");
+}
+
+/** A file's points in double, by its extension (faces for meshes). */
+void
+readRaw (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>& polygons)
+{
+  checkInputFile (path);
+  const std::string ext = lowerExtension (path);
+  if (isXyzExtension (ext))
+    readXyzText (path, raw);
+  else if (ext == ".obj")
+    readObjText (path, raw, polygons);
+  else {
+    pcl::PCLPointCloud2 blob;
+    readBlob (path, ext, blob, polygons, raw.origin);
+    blobToRaw (path, blob, raw);
+  }
+}
+
+/** Outputs hold single-precision coordinates and the analysis works in float: a finite
+  * file coordinate beyond float's range would be written back as inf, and an extent
+  * whose square overflows float makes every distance infinite (a cloud scaled by 1e30
+  * found nothing at all). Both are errors that say what to do, not silent garbage. The
+  * smallest extent needs no bound of its own: checkDegenerate refuses a cloud that
+  * collapses in float. */
+void
+checkCoordinateRange (const std::string& path, const std::vector<Eigen::Vector3d>& positions,
+                      const Eigen::Vector3d& offset)
+{
+  constexpr double kFloatMax = static_cast<double> (std::numeric_limits<float>::max ());
+  constexpr double kMaxExtent = 1e15;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ()), hi = -lo;
+  for (std::size_t i = 0; i < positions.size (); ++i) {
+    const Eigen::Vector3d& p = positions[i];
+    if (!p.allFinite ())
+      continue;
+    if (p.cwiseAbs ().maxCoeff () > kFloatMax) {
+      std::ostringstream msg;
+      msg << "point " << i + 1 << " has a coordinate of " << p.cwiseAbs ().maxCoeff ()
+          << ", beyond single precision (3.4e38), in which outputs are written";
+      throw InputError (path, msg.str ());
+    }
+    lo = lo.cwiseMin (p - offset);
+    hi = hi.cwiseMax (p - offset);
+  }
+  if (lo.allFinite () && (hi - lo).maxCoeff () > kMaxExtent) {
+    std::ostringstream msg;
+    msg << "the points span " << (hi - lo).maxCoeff () << " units, more than the " << kMaxExtent
+        << " that single-precision analysis can measure distances over; rescale the coordinates";
+    throw InputError (path, msg.str ());
+  }
+}
+
+/** Spread the bits of a 21-bit integer three apart (for a 63-bit Morton code). */
+std::uint64_t
+spreadBits (std::uint64_t v)
+{
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+/** The file rows of the finite points in a canonical order that depends on the
+  * positions alone: Morton (Z-order) code on a 2^21 grid over the bounding box, then the
+  * exact coordinates, then the row for exact duplicates. Every stage's greedy choices
+  * (region growing, tie breaks between equal distances, seeds) follow point order, so a
+  * permuted file gave different groups on noisy scans; in this order a permutation of
+  * the file changes nothing but the order of duplicate points. Z-order also keeps
+  * neighbours close in memory, which the k-d tree searches of every stage profit from. */
+std::vector<std::size_t>
+canonicalOrder (const std::vector<Eigen::Vector3d>& positions, const std::vector<std::size_t>& rows)
+{
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ()), hi = -lo;
+  for (const std::size_t r : rows) {
+    lo = lo.cwiseMin (positions[r]);
+    hi = hi.cwiseMax (positions[r]);
+  }
+  const double extent = std::max ((hi - lo).maxCoeff (), std::numeric_limits<double>::min ());
+  const double cells = static_cast<double> ((1u << 21) - 1);
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed (rows.size ());
+  for (std::size_t i = 0; i < rows.size (); ++i) {
+    const Eigen::Vector3d q = ((positions[rows[i]] - lo) / extent * cells).cwiseMax (0.0).cwiseMin (cells);
+    keyed[i] = {spreadBits (static_cast<std::uint64_t> (q[0])) | spreadBits (static_cast<std::uint64_t> (q[1])) << 1 |
+                    spreadBits (static_cast<std::uint64_t> (q[2])) << 2,
+                rows[i]};
+  }
+  std::sort (keyed.begin (), keyed.end (), [&] (const auto& a, const auto& b) {
+    if (a.first != b.first)
+      return a.first < b.first;
+    const Eigen::Vector3d &pa = positions[a.second], &pb = positions[b.second];
+    for (int d = 0; d < 3; ++d)
+      if (pa[d] != pb[d])
+        return pa[d] < pb[d];
+    return a.second < b.second;
+  });
+  std::vector<std::size_t> order (rows.size ());
+  for (std::size_t i = 0; i < rows.size (); ++i)
+    order[i] = keyed[i].second;
+  return order;
+}
+} // namespace
+
 LoadedCloud
 loadCloud (const std::string& path, const LoadOptions& options)
 {
-  std::error_code ec;
-  if (!fs::exists (path, ec))
-    throw InputError (path, "no such file");
-  if (fs::is_directory (path, ec))
-    throw InputError (path, "is a directory, not a point cloud file");
-  {
-    std::ifstream probe (path, std::ios::binary);
-    if (!probe)
-      throw InputError (path, "cannot open the file for reading");
-    if (probe.peek () == std::ifstream::traits_type::eof ())
-      throw InputError (path, "the file is empty (0 bytes)");
-  }
-  const std::string ext = lowerExtension (path);
-
   LoadedCloud out;
   RawPoints raw;
-  if (isXyzExtension (ext))
-    readXyzText (path, raw);
-  else {
-    pcl::PCLPointCloud2 blob;
-    readBlob (path, ext, blob, out.polygons, raw.origin);
-    blobToRaw (path, blob, raw);
-  }
+  readRaw (path, raw, out.polygons);
   const bool file_normals = !raw.normals.empty ();
   const bool organized = raw.height > 1;
   out.num_input_points = raw.positions.size ();
 
   // Recentre georeferenced coordinates, in double, before the cast to float.
   out.offset = recentringOffset (raw.positions);
+  checkCoordinateRange (path, raw.positions, out.offset);
   Eigen::Vector4f origin = raw.origin;
   origin.head<3> () = (raw.origin.head<3> ().cast<double> () - out.offset).cast<float> ();
 
   // Keep finite points, remembering where each came from.
-  out.cloud.reset (new pcl::PointCloud<pcl::PointNormal>);
-  out.cloud->reserve (raw.positions.size ());
-  out.input_index.reserve (raw.positions.size ());
-  std::vector<int> new_index (raw.positions.size (), -1);
-  bool normals_ok = file_normals;
+  std::vector<std::size_t> kept_rows;
+  kept_rows.reserve (raw.positions.size ());
   for (std::size_t i = 0; i < raw.positions.size (); ++i) {
     const Eigen::Vector3f pos = (raw.positions[i] - out.offset).cast<float> ();
-    if (!raw.positions[i].allFinite () || !pos.allFinite ())
-      continue;
+    if (raw.positions[i].allFinite () && pos.allFinite ())
+      kept_rows.push_back (i);
+  }
+  out.num_dropped = raw.positions.size () - kept_rows.size ();
+  // An organized cloud (a range image) keeps its grid order, which is its meaning; any
+  // other cloud is put in the canonical order so results do not depend on the file's.
+  const bool keep_grid = out.num_dropped == 0 && organized;
+  if (!keep_grid)
+    kept_rows = canonicalOrder (raw.positions, kept_rows);
+
+  out.cloud.reset (new pcl::PointCloud<pcl::PointNormal>);
+  out.cloud->reserve (kept_rows.size ());
+  out.input_index = kept_rows;
+  std::vector<int> new_index (raw.positions.size (), -1);
+  bool normals_ok = file_normals;
+  for (const std::size_t i : kept_rows) {
     new_index[i] = static_cast<int> (out.cloud->size ());
-    out.input_index.push_back (i);
     pcl::PointNormal q;
-    q.getVector3fMap () = pos;
+    q.getVector3fMap () = (raw.positions[i] - out.offset).cast<float> ();
     q.normal_x = q.normal_y = q.normal_z = q.curvature = 0.0f;
     if (file_normals) {
       const Eigen::Vector3f nn = raw.normals[i];
@@ -724,23 +1246,25 @@ loadCloud (const std::string& path, const LoadOptions& options)
     }
     out.cloud->push_back (q);
   }
-  out.num_dropped = raw.positions.size () - out.cloud->size ();
   // An organized cloud stays organized only without drops; the analysis needs no grid.
-  if (out.num_dropped == 0 && organized) {
+  if (keep_grid) {
     out.cloud->width = raw.width;
     out.cloud->height = raw.height;
   }
   out.cloud->is_dense = true;
 
   // Faces on dropped points are removed; the rest are renumbered.
-  if (out.num_dropped && !out.polygons.empty ()) {
+  if (!out.polygons.empty ()) {
     std::vector<pcl::Vertices> kept;
     kept.reserve (out.polygons.size ());
     for (const auto& f : out.polygons) {
       pcl::Vertices g;
       bool ok = true;
       for (const auto v : f.vertices) {
-        if (v < 0 || static_cast<std::size_t> (v) >= new_index.size () || new_index[v] < 0) {
+        if (static_cast<std::size_t> (v) >= new_index.size ())
+          throw InputError (path, "a face refers to vertex " + std::to_string (v) + " beyond the " +
+                                      std::to_string (new_index.size ()) + " vertices");
+        if (new_index[v] < 0) {
           ok = false;
           break;
         }
@@ -751,11 +1275,6 @@ loadCloud (const std::string& path, const LoadOptions& options)
     }
     out.polygons.swap (kept);
   }
-  for (const auto& f : out.polygons)
-    for (const auto v : f.vertices)
-      if (v < 0 || static_cast<std::size_t> (v) >= out.cloud->size ())
-        throw InputError (path, "a face refers to vertex " + std::to_string (v) + " beyond the " +
-                                    std::to_string (out.cloud->size ()) + " vertices");
 
   checkDegenerate (*out.cloud, path, std::max<std::size_t> (options.min_points, options.normal_k + 1));
 
@@ -779,33 +1298,45 @@ namespace pcl_subsym
 pcl::PCLPointCloud2
 loadFileRows (const std::string& path)
 {
-  std::error_code ec;
-  if (!fs::exists (path, ec))
-    throw InputError (path, "no such file");
+  checkInputFile (path);
   const std::string ext = lowerExtension (path);
   pcl::PCLPointCloud2 blob;
-  if (!isXyzExtension (ext)) {
+  if (!isXyzExtension (ext) && ext != ".obj") {
     std::vector<pcl::Vertices> polygons;
     Eigen::Vector4f origin;
     readBlob (path, ext, blob, polygons, origin);
     return blob;
   }
+  // Text formats: x y z in double, so georeferenced coordinates keep their digits in
+  // the outputs that carry the rows through, and normals when loadCloud takes them.
   RawPoints raw;
-  readXyzText (path, raw);
+  std::vector<pcl::Vertices> polygons;
+  if (ext == ".obj")
+    readObjText (path, raw, polygons);
+  else
+    readXyzText (path, raw);
+  checkCoordinateRange (path, raw.positions, recentringOffset (raw.positions));
   const bool normals = !raw.normals.empty ();
-  pcl::PointCloud<pcl::PointNormal> rows;
-  rows.resize (raw.positions.size ());
-  for (std::size_t i = 0; i < rows.size (); ++i) {
-    rows[i].getVector3fMap () = raw.positions[i].cast<float> ();
-    if (normals)
-      rows[i].getNormalVector3fMap () = raw.normals[i];
+  const char* names[] = {"x", "y", "z", "normal_x", "normal_y", "normal_z"};
+  for (int f = 0; f < (normals ? 6 : 3); ++f) {
+    pcl::PCLPointField field;
+    field.name = names[f];
+    field.offset = f < 3 ? 8 * f : 24 + 4 * (f - 3);
+    field.datatype = f < 3 ? pcl::PCLPointField::FLOAT64 : pcl::PCLPointField::FLOAT32;
+    field.count = 1;
+    blob.fields.push_back (field);
   }
-  if (normals)
-    pcl::toPCLPointCloud2 (rows, blob);
-  else {
-    pcl::PointCloud<pcl::PointXYZ> xyz;
-    pcl::copyPointCloud (rows, xyz);
-    pcl::toPCLPointCloud2 (xyz, blob);
+  blob.point_step = normals ? 36 : 24;
+  blob.width = static_cast<std::uint32_t> (raw.positions.size ());
+  blob.height = 1;
+  blob.row_step = blob.point_step * blob.width;
+  blob.is_dense = false;
+  blob.data.resize (static_cast<std::size_t> (blob.row_step));
+  for (std::size_t i = 0; i < raw.positions.size (); ++i) {
+    std::uint8_t* row = blob.data.data () + i * blob.point_step;
+    std::memcpy (row, raw.positions[i].data (), 24);
+    if (normals)
+      std::memcpy (row + 24, raw.normals[i].data (), 12);
   }
   return blob;
 }

@@ -1,7 +1,7 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
- * Stage 0 of the pipeline: load a PCD, PLY (cloud or mesh), OBJ or XYZ text file into a
+ * Stage 0 of the pipeline: load a PCD, PLY (cloud or mesh), OBJ, LAS or XYZ text file into a
  * pcl::PointCloud<pcl::PointNormal>, check that it is something the pipeline can work
  * with, estimate normals when the file has none, and measure its scale. Georeferenced
  * coordinates are recentred (LoadedCloud::offset) so float keeps their precision.
@@ -45,7 +45,10 @@ struct LoadOptions
 /** \brief What loadCloud returns: the analysis cloud and how it maps to the file. */
 struct LoadedCloud
 {
-  /** \brief Finite points with unit normals, in file order (non-finite points dropped). */
+  /** \brief Finite points with unit normals (non-finite points dropped), in a canonical
+    * order that depends on the positions alone (Z-order, see loadCloud), so that results
+    * do not depend on the order of the file's rows; input_index maps them back. An
+    * organized cloud (a range image) without dropped points keeps its grid order. */
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud;
   /** \brief Faces of a mesh file, indexing `cloud` (faces on dropped points removed). */
   std::vector<pcl::Vertices> polygons;
@@ -73,7 +76,9 @@ struct LoadedCloud
     * the cast to float): file position = cloud position + offset. Zero unless the
     * coordinates are georeferenced — the bounding-box centre c and longest side L of the
     * finite points satisfy max|c_i| > 1e4 (file units) or max|c_i| > 1e3 · L — in which
-    * case it is c itself. Writers of outputs "in input coordinates" must add it back
+    * case it is c itself. The box is that of the bulk of the points (within 10 times the
+    * 98th-percentile distance of the coordinate-wise median), so that a far outlier does
+    * not move the offset away from the data. Writers of outputs "in input coordinates" must add it back
     * (in double). Also subtracted from an organized cloud's sensor origin. */
   Eigen::Vector3d offset = Eigen::Vector3d::Zero ();
   /** \brief The cloud this one was resampled from (set by poissonResample; null for a
@@ -85,9 +90,16 @@ struct LoadedCloud
 /** \brief Load and check a point cloud or mesh file.
   *
   * Formats by extension (case-insensitive): `.pcd`, `.ply` (vertices and, if present,
-  * faces), `.obj`, and XYZ text `.xyz`, `.txt`, `.pts`, `.asc`. Fields other than
-  * x y z and normal_x/y/z (colours, intensity, labels, …) are ignored; coordinates of any
+  * faces), `.obj` (v, vn and f lines; our own reader), `.las` (LAS 1.0–1.4, point formats
+  * 0–10, see readLas; `.laz` is refused with a hint to decompress it), and XYZ text
+  * `.xyz`, `.txt`, `.pts`, `.asc`. Fields other than x y z and normal_x/y/z (colours,
+  * intensity, labels, …) are ignored here (loadFileRows keeps them); coordinates of any
   * numeric type (float, double, integers) are read in double.
+  *
+  * The file must be a regular file (symlinks followed): a FIFO or a device is refused
+  * before it is opened. Every size a header announces is checked, without overflow,
+  * against the file's length before anything is allocated; an ASCII body must hold
+  * exactly the rows its header announces, each of numbers only.
   *
   * XYZ text: one point per line, numbers separated by spaces, tabs, commas or
   * semicolons; the first three are x y z, further columns are ignored, except that when
@@ -103,11 +115,18 @@ struct LoadedCloud
   * non-zero normal (they are normalised); otherwise (or with recompute_normals) they are
   * estimated and oriented consistently (see estimateNormals).
   *
-  * Huge coordinates (georeferenced scans) are recentred: see LoadedCloud::offset.
+  * Huge coordinates (georeferenced scans) are recentred: see LoadedCloud::offset. A
+  * coordinate beyond float's range (outputs are single precision) or an extent beyond
+  * 1e15 units (squared distances would overflow float) is an InputError.
+  *
+  * The kept points are sorted by their Morton (Z-order) code on a 2^21 grid over the
+  * bounding box, ties by exact position, then by row: every later stage makes greedy
+  * choices in point order, and in this order a permuted file gives the same result.
   *
   * \throws InputError("FILE: problem") when the file is missing, unreadable, truncated,
-  * of an unknown format, has no x/y/z, has a malformed text row, has too few finite points, or all its points
-  * coincide or lie on one line.
+  * of an unknown format, not a regular file, has no x/y/z, has a malformed text row, has
+  * too few finite points, or all its points (but for 2 % of outliers) coincide or lie on
+  * one line.
   */
 LoadedCloud
 loadCloud (const std::string& path, const LoadOptions& options = LoadOptions ());
@@ -141,16 +160,29 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads = 
 ScaleInfo
 computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud);
 
+/** \brief How far a cloud is from sampling a surface: the median, over at most `samples`
+  * points spread evenly over the cloud (deterministic), of the surface variation
+  * λ0 / (λ0 + λ1 + λ2) of the covariance of each one's k nearest neighbours (λ0 the
+  * smallest eigenvalue). 0 on a plane; about 0.27 at k = 256 for points filling a volume
+  * (uniform in a cube); measured at k = 256 on our scenes and scans: clean synthetic
+  * scenes 0.02, 0.5 % noise 0.04–0.15, real facades and streets 0.01–0.05, a statue
+  * 0.11. */
+double
+medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k = 256, std::size_t samples = 2000);
+
 /** \brief Throw InputError(path, …) when the points are too few, all coincide, or all
-  * lie on one line (no surface to analyse). */
+  * lie on one line (no surface to analyse). The verdict is that of the 98 % of the
+  * points nearest the coordinate-wise median, so that a few far outliers neither make a
+  * facade with one point 10^9 away a "line" nor a line with one far point a surface. */
 void
 checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path,
                  std::size_t min_points);
 
 /** \brief The rows of a point cloud file as a blob, every field kept (for outputs that
-  * must carry the input's colours, intensities and labels through): PCD, PLY and OBJ
-  * as PCL reads them (a mesh's vertices; its faces are not kept), XYZ text as float
-  * x y z (and normal_x/y/z when loadCloud would take the columns as normals).
+  * must carry the input's colours, intensities and labels through): PCD and PLY as
+  * PCL reads them (a mesh's vertices; its faces are not kept), LAS as readLas does
+  * (intensity, classification, returns, … as fields), OBJ and XYZ text as double x y z
+  * (and float normal_x/y/z when loadCloud would take the normals).
   * Rows are in file order, one per point loadCloud counted (num_input_points).
   * \throws InputError as loadCloud does */
 pcl::PCLPointCloud2
