@@ -127,3 +127,14 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/pcl_subsymConfigVersion.c
   COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/pcl_subsymConfig.cmake
   ${PROJECT_BINARY_DIR}/pcl_subsymConfigVersion.cmake DESTINATION ${PCL_SUBSYM_CMAKE_DIR})
+
+# ---------------------------------------------------------------- fuzzing
+option(PCL_SUBSYM_FUZZ "Build the libFuzzer harnesses of the file loaders (fuzz/, clang only)" OFF)
+if(PCL_SUBSYM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PCL_SUBSYM_FUZZ=ON needs clang (libFuzzer is part of clang), but the C++ "
+      "compiler is ${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}): configure with "
+      "-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang in a fresh build directory")
+  endif()
+  add_subdirectory(fuzz)
+endif()

@@ -414,3 +414,111 @@ TEST (HostileInput, SurfaceVariationTellsAVolumeFromASurface)
   EXPECT_LT (medianSurfaceVariation (sphere), 0.1);
   EXPECT_GT (medianSurfaceVariation (cube), 0.24);
 }
+
+TEST (HostileInput, PlyVertexListsOfDifferentLengthsAreRefused)
+{
+  // PCL's PLYReader sizes a vertex list by the first vertex and aborts on a longer one
+  // (found by the fuzzer: 3 vertices, lists of 0, 0 and 1 items).
+  ScratchDir dir ("hostile");
+  const auto pts = sheet (30);
+  const auto body = [&] (std::uint32_t last_count) {
+    std::string out;
+    for (std::size_t i = 0; i < pts.size (); ++i) {
+      out += floats ({pts[i]});
+      const std::uint32_t n = i + 1 == pts.size () ? last_count : 1;
+      out.append (reinterpret_cast<const char*> (&n), 4);
+      for (std::uint32_t k = 0; k < n; ++k) {
+        const float f = 0.5f;
+        out.append (reinterpret_cast<const char*> (&f), 4);
+      }
+    }
+    return out;
+  };
+  const std::string header = plyHeader ("binary_little_endian", std::to_string (pts.size ()),
+                                        "property list uint float extra\n");
+  write (dir.file ("same.ply"), header + body (1));
+  EXPECT_EQ (problem (dir.file ("same.ply")), "");
+  write (dir.file ("grows.ply"), header + body (2));
+  EXPECT_EQ (problem (dir.file ("grows.ply")),
+             "vertex 899 has a list of 2 items where the first vertex has 1 (lists in vertices must all have one length)");
+  write (dir.file ("huge.ply"), header + body (1).substr (0, 100) + std::string ("\xf0\xff\xff\xff", 4));
+  EXPECT_FALSE (problem (dir.file ("huge.ply")).empty ());
+}
+
+TEST (HostileInput, HeaderKeywordsTwiceAreRefused)
+{
+  // Found by the fuzzer: a second COUNT line was read one way here and another by PCL,
+  // whose reader then looped for minutes over a point of 9 GB.
+  ScratchDir dir ("hostile");
+  const auto pts = sheet (30);
+  write (dir.file ("count2.pcd"), "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nCOUNT 1 1 4611686010\n"
+                                  "WIDTH 900\nHEIGHT 1\nPOINTS 900\nDATA binary\n" + floats (pts));
+  EXPECT_EQ (problem (dir.file ("count2.pcd")), "not a valid PCD file (a second COUNT line, line 6)");
+  write (dir.file ("view.pcd"), "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 900\nHEIGHT 1\n"
+                                "VIEWPOINT 0 0 0 1 0 0  CE F F [\nPOINTS 900\nDATA binary\n" + floats (pts));
+  EXPECT_EQ (problem (dir.file ("view.pcd")), "not a valid PCD file (VIEWPOINT needs 7 finite numbers, line 8)");
+  write (dir.file ("big.pcd"), "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 2000000000\nWIDTH 1\nPOINTS 1\n"
+                               "DATA binary\n" + floats (pts));
+  EXPECT_TRUE (contains (problem (dir.file ("big.pcd")), "a point of 8000000008 bytes")) << problem (dir.file ("big.pcd"));
+  write (dir.file ("two.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 900\nproperty float x\n"
+                               "property float y\nproperty float z\nelement vertex 10\nproperty float x\nend_header\n" +
+                                   floats (pts));
+  EXPECT_EQ (problem (dir.file ("two.ply")), "not a valid PLY file (a second element 'vertex', line 7)");
+}
+
+TEST (HostileInput, OurPcdReaderReadsWhatPclWritesInEveryEncoding)
+{
+  // Our own reader replaced pcl::PCDReader (which read freed memory when a binary body
+  // began with the word COLUMNS): the three encodings PCL writes read back the same.
+  ScratchDir dir ("hostile");
+  pcl::PointCloud<pcl::PointXYZRGBNormal> cloud;
+  std::mt19937 rng (2);
+  std::uniform_real_distribution<float> u (-1.0f, 1.0f);
+  for (int i = 0; i < 500; ++i) {
+    pcl::PointXYZRGBNormal p;
+    p.x = u (rng);
+    p.y = u (rng);
+    p.z = 0.1f * u (rng);
+    p.r = static_cast<std::uint8_t> (i % 256);
+    p.g = 7;
+    p.b = 200;
+    p.normal_x = 0.0f;
+    p.normal_y = 0.0f;
+    p.normal_z = 1.0f;
+    p.curvature = 0.25f * u (rng);
+    cloud.push_back (p);
+  }
+  pcl::io::savePCDFileBinary (dir.file ("b.pcd"), cloud);
+  pcl::io::savePCDFileBinaryCompressed (dir.file ("c.pcd"), cloud);
+  pcl::io::savePCDFileASCII (dir.file ("a.pcd"), cloud);
+  for (const char* name : {"b.pcd", "c.pcd", "a.pcd"}) {
+    SCOPED_TRACE (name);
+    const pcl::PCLPointCloud2 blob = loadFileRows (dir.file (name));
+    ASSERT_EQ (blob.width, 500u);
+    for (const char* field : {"x", "y", "z", "rgb", "normal_z", "curvature"})
+      ASSERT_NE (blobField (blob, field), nullptr) << field;
+    for (std::size_t i = 0; i < 500; ++i) {
+      ASSERT_NEAR (blobFieldValue (blob, *blobField (blob, "x"), i), cloud[i].x, 1e-6);
+      ASSERT_NEAR (blobFieldValue (blob, *blobField (blob, "curvature"), i), cloud[i].curvature, 1e-6);
+      ASSERT_EQ (blobFieldValue (blob, *blobField (blob, "normal_z"), i), 1.0);
+      std::uint32_t rgb = 0;
+      const auto* f = blobField (blob, "rgb");
+      std::memcpy (&rgb, blob.data.data () + i * blob.point_step + f->offset, 4);
+      ASSERT_EQ ((rgb >> 16) & 0xff, static_cast<std::uint32_t> (i % 256));
+    }
+  }
+  // A binary body that starts with a header keyword is data like any other.
+  std::string text = binaryPcdHeader ("900");
+  std::string body = floats (sheet (30));
+  body.replace (0, 8, "COLUMNS ");
+  write (dir.file ("columns.pcd"), text + body);
+  const std::string p = problem (dir.file ("columns.pcd"));
+  EXPECT_TRUE (p.empty () || p.find ("rescale") != std::string::npos) << p;
+  // A corrupt LZF stream is an error, not a crash.
+  std::string compressed = test::readAll (dir.file ("c.pcd"));
+  const std::size_t data = compressed.find ("DATA binary_compressed\n") + 23;
+  for (std::size_t k = data + 8; k < compressed.size (); k += 13)
+    compressed[k] = static_cast<char> (compressed[k] ^ 0x5a);
+  write (dir.file ("bad_lzf.pcd"), compressed);
+  EXPECT_TRUE (contains (problem (dir.file ("bad_lzf.pcd")), "corrupt compressed PCD data")) << problem (dir.file ("bad_lzf.pcd"));
+}

@@ -3,6 +3,7 @@
 
 #include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/io/las_io.h>
 #include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 
@@ -11,9 +12,11 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -24,6 +27,60 @@ namespace tools
 
 namespace
 {
+
+/** Above this median surface variation (medianSurfaceVariation, 256 neighbours) the
+  * points fill a volume rather than sample a surface, and the automatic mode reports
+  * nothing found without running the stages. Points uniform in a cube measure 0.27, every
+  * surface we have (synthetic scenes up to 0.5 % noise, real facades, streets, statues)
+  * at most 0.15: on noise the stages found "groups" of chance coincidences (20k points in
+  * a cube: 16 groups in 35 s). */
+constexpr double kMaxSurfaceVariation = 0.22;
+
+/** The point format and minor version of a LAS file that readLas accepted. */
+std::pair<int, int>
+lasFormat (const std::string& path)
+{
+  std::ifstream in (path, std::ios::binary);
+  unsigned char minor = 4, format = 6;
+  in.seekg (25);
+  in.read (reinterpret_cast<char*> (&minor), 1);
+  in.seekg (104);
+  in.read (reinterpret_cast<char*> (&format), 1);
+  if (!in)
+    throw InputError (path, "cannot read the LAS header again");
+  return {format & 0x3f, minor};
+}
+
+/** labels.las: the input's LAS records with every field kept (intensity, returns,
+  * classification, GPS time, colours, extra bytes) and the labels as Extra Bytes
+  * dimensions label (uint32), group (int32), u v w (float32, as in labels.pcd), in the
+  * input's point format and version. */
+void
+saveLabelsLas (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& input, const std::string& path)
+{
+  pcl::PCLPointCloud2 rows = loadFileRows (input);
+  if (static_cast<std::size_t> (rows.width) * rows.height != labels.size ())
+    throw std::runtime_error ("labels.las: the input's rows changed while it was analysed");
+  std::vector<std::string> extra;
+  for (const auto& f : rows.fields)
+    extra.push_back (f.name);
+  const std::pair<const char*, std::uint8_t> added[] = {{"label", pcl::PCLPointField::UINT32},
+                                                         {"group", pcl::PCLPointField::INT32},
+                                                         {"u", pcl::PCLPointField::FLOAT32},
+                                                         {"v", pcl::PCLPointField::FLOAT32},
+                                                         {"w", pcl::PCLPointField::FLOAT32}};
+  for (const auto& a : added)
+    addField (rows, a.first, a.second);
+  for (std::size_t i = 0; i < labels.size (); ++i) {
+    setRowValue (rows, "label", i, labels[i].label);
+    setRowValue (rows, "group", i, labels[i].group);
+    setRowValue (rows, "u", i, labels[i].u);
+    setRowValue (rows, "v", i, labels[i].v);
+    setRowValue (rows, "w", i, labels[i].w);
+  }
+  const auto [format, minor] = lasFormat (input);
+  writeLas (path, rows, format, minor);
+}
 
 /** Neighbours of the noise estimate's plane fits: with noise near the spacing, 16
   * nearest neighbours prefer the points displaced toward the query and measure σ low
@@ -57,7 +114,7 @@ labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t
   b = static_cast<std::uint8_t> (std::lround (255 * rgb[2]));
 }
 
-void
+bool
 saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& path)
 {
   pcl::PointCloud<pcl::PointXYZRGB> coloured;
@@ -72,8 +129,7 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   coloured.width = static_cast<std::uint32_t> (coloured.size ());
   coloured.height = 1;
   coloured.is_dense = labels.is_dense;
-  if (pcl::io::savePLYFileBinary (path, coloured) < 0)
-    throw std::runtime_error ("cannot write " + path);
+  return pcl::io::savePLYFileBinary (path, coloured) >= 0;
 }
 
 json::Value
@@ -180,9 +236,20 @@ readDetectOptions (const ArgParser& args, bool verbose)
 {
   DetectOptions o;
   o.seeds = args.get ("seeds");
+  if (!o.seeds.empty ())
+    checkInputFile (o.seeds, kMaxSmallInputBytes, "a seeds file");
   o.poisson = args.has ("poisson");
   o.verbose = verbose;
   return o;
+}
+
+bool
+isLasFile (const std::string& path)
+{
+  std::string ext = std::filesystem::path (path).extension ().string ();
+  for (auto& c : ext)
+    c = static_cast<char> (std::tolower (static_cast<unsigned char> (c)));
+  return ext == ".las";
 }
 
 DetectionRun
@@ -202,6 +269,18 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
       std::cerr << "seeds: " << seeds.numExamples () << " examples of " << seeds.pointsPerExample ()
                 << " points from " << seeds.file << std::endl;
   }
+  // Points that fill a volume have no surface whose parts could repeat: nothing found,
+  // without running the stages (the seeded mode trusts the user's examples). Measured on
+  // the input, before any resampling turns the volume into a mesh.
+  stage.tic ();
+  run.surface_variation = medianSurfaceVariation (*in.cloud);
+  run.timings["surface"] = stage.toc () / 1000.0;
+  run.volume = !run.seeded && run.surface_variation > kMaxSurfaceVariation;
+  if (verbose)
+    std::cerr << "surface: median surface variation " << run.surface_variation << " at 256 neighbours"
+              << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "")
+              << ", " << run.timings["surface"].asNumber () << " s" << std::endl;
+
   // Noise level: decides the automatic resampling and the Poisson cell size.
   stage.tic ();
   const double noise = estimateNoise (*in.cloud, kNoiseNeighbours, 20000, params.general.threads);
@@ -210,8 +289,8 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   // over balls and cells, and the resampling's cell (about 3 σ) is coarse enough at
   // 0.5 % noise to erase the parts (measured on the 100k facade, σ = 1.1 spacings:
   // 6 of 15 windows after resampling, 14 of 15 without).
-  const bool resample = options.poisson || (!run.seeded && params.poisson.auto_noise_spacing > 0.0 &&
-                                            noise > params.poisson.auto_noise_spacing * in.scale.spacing);
+  const bool resample = !run.volume && (options.poisson || (!run.seeded && params.poisson.auto_noise_spacing > 0.0 &&
+                                            noise > params.poisson.auto_noise_spacing * in.scale.spacing));
   if (verbose)
     std::cerr << "noise: estimated sigma " << noise << " (" << noise / in.scale.spacing << " spacings), "
               << (options.poisson ? "resampling (--poisson)"
@@ -245,9 +324,12 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
       std::cerr << name << ": " << msg << std::endl;
     });
-  run.features = pipeline.computeFeatures (in);
   json::Value seeded_report = json::Value::object ();
-  if (run.seeded) {
+  if (run.volume) {
+    // No stage runs; the labels say "no instance" for every row.
+  }
+  else if (run.seeded) {
+    run.features = pipeline.computeFeatures (in);
     const SeededFeatures s = pipeline.computeSeeded (in, run.features, snapSeeds (seeds, in, false));
     if (s.matches.groups.empty ())
       throw InputError (seeds.file, "the first example's clicks are not connected on the surface");
@@ -262,8 +344,12 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     seeded_report["pattern_edges"] = s.pattern.size ();
     seeded_report["matches"] = s.matches_found;
     seeded_report["sigma_descr"] = json::Value::numbers (s.sigma);
-  } else
+  }
+  else {
+    run.features = pipeline.computeFeatures (in);
     run.detection = pipeline.detectSymmetries (in, run.features);
+  }
+  // (On a volume the detection is empty: the dense stage has nothing to do.)
   pipeline.computeDense (in, run.features, run.detection);
   pipeline.labelPoints (in, run.detection, run.labels);
   for (const auto& t : pipeline.timings ())
@@ -274,6 +360,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   report["num_points"] = in.num_input_points;
   report["noise_estimate"] = noise;
   report["resampled"] = resample;
+  report["surface_variation"] = run.surface_variation;
   report["mode"] = run.seeded ? "seeded" : "automatic";
   if (run.seeded)
     report["seeded"] = seeded_report;
@@ -284,17 +371,44 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
 }
 
 void
+prepareDetectionFiles (const std::string& outdir, const std::string& input_path, const DetectOptions& options,
+                       OutputFiles& out)
+{
+  out.makeDirectory (outdir);
+  out.path (outdir + "/labels.pcd");
+  out.path (outdir + "/labels.ply");
+  if (isLasFile (input_path))
+    out.path (outdir + "/labels.las");
+  else
+    out.removeOnCommit (outdir + "/labels.las"); // an earlier LAS input's
+  if (!options.seeds.empty ())
+    out.path (outdir + "/seeded_graph.json");
+  else
+    out.removeOnCommit (outdir + "/seeded_graph.json"); // an earlier seeded run's
+  out.path (outdir + "/report.json", true);
+}
+
+void
 writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputFiles& out)
 {
-  if (pcl::io::savePCDFileBinary (out.path (outdir + "/labels.pcd"), run.labels) < 0)
-    throw std::runtime_error ("cannot write labels.pcd");
-  saveLabelsPly (run.labels, out.path (outdir + "/labels.ply"));
-  if (run.seeded) {
+  const std::uintmax_t bytes = run.labels.size () * sizeof (PointInstanceLabel) + 4096;
+  out.write (
+      outdir + "/labels.pcd",
+      [&run] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, run.labels) >= 0; }, bytes);
+  out.write (outdir + "/labels.ply", [&run] (const std::string& tmp) { return saveLabelsPly (run.labels, tmp); },
+             bytes);
+  const std::string input = run.report.at ("input").asString ();
+  if (isLasFile (input))
+    out.write (
+        outdir + "/labels.las",
+        [&run, &input] (const std::string& tmp) {
+          saveLabelsLas (run.labels, input, tmp);
+          return true;
+        },
+        bytes);
+  if (run.seeded)
     // The seeded feature graph (feature points and their dual edges), for inspection.
-    std::string error;
-    if (!saveGraphJson (out.path (outdir + "/seeded_graph.json"), run.features.graph, &error))
-      throw std::runtime_error ("cannot write seeded_graph.json: " + error);
-  }
+    out.writeText (outdir + "/seeded_graph.json", graphToJson (run.features.graph).dump (2) + "\n");
 }
 
 void
@@ -306,6 +420,10 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
     std::cout << " (" << in.num_dropped << " non-finite dropped)";
   std::cout << ", feature graph " << run.features.graph.nodes.size () << " nodes, " << run.features.graph.edges.size ()
             << " edges\n";
+  if (run.volume)
+    std::cout << "the points fill a volume rather than sample a surface (median surface variation "
+              << run.surface_variation << " at 256 neighbours, above " << kMaxSurfaceVariation
+              << "): nothing to detect\n";
   if (run.detection.groups.empty ())
     std::cout << "no symmetry groups found\n";
   for (const auto& g : run.detection.groups) {
@@ -321,19 +439,29 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
   }
 }
 
+void
+checkDetectionDirectory (const std::string& outdir)
+{
+  if (!std::filesystem::is_directory (outdir))
+    throw InputError (outdir, "no such directory (--result wants a pcl_subsym_detect output directory)");
+  // report.json is written last: without it the run that wrote OUTDIR did not finish.
+  for (const char* name : {"/labels.pcd", "/report.json"}) {
+    const std::string path = outdir + name;
+    checkInputFile (path);
+    if (!std::filesystem::is_regular_file (path))
+      throw InputError (path, "missing (--result wants the directory of a finished pcl_subsym_detect run)");
+  }
+}
+
 DetectionFiles
 loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::string& input_path)
 {
   DetectionFiles files;
   const std::string labels_path = outdir + "/labels.pcd";
   const std::string report_path = outdir + "/report.json";
-  if (!std::filesystem::is_directory (outdir))
-    throw InputError (outdir, "no such directory (--result wants a pcl_subsym_detect output directory)");
-  if (!std::filesystem::is_regular_file (labels_path))
-    throw InputError (labels_path, "missing (--result wants a pcl_subsym_detect output directory)");
-  pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPCDFile (labels_path, blob) < 0)
-    throw InputError (labels_path, "unreadable PCD file");
+  checkDetectionDirectory (outdir);
+  // The checked reader: labels.pcd may be damaged like any input.
+  const pcl::PCLPointCloud2 blob = loadFileRows (labels_path);
   for (const char* f : {"x", "y", "z", "label", "group", "u", "v", "w"})
     if (!blobField (blob, f))
       throw InputError (labels_path, std::string ("has no field '") + f + "' (not a pcl_subsym_detect labels.pcd)");
@@ -342,10 +470,7 @@ loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::
     throw InputError (labels_path, "has " + std::to_string (files.labels.size ()) + " rows but " + input_path +
                                        " has " + std::to_string (num_rows) +
                                        " points (a detection of another file?)");
-  if (std::filesystem::is_regular_file (report_path))
-    files.report = json::parseFile (report_path);
-  else
-    throw InputError (report_path, "missing (--result wants a pcl_subsym_detect output directory)");
+  files.report = json::parseFile (report_path);
   return files;
 }
 
@@ -428,6 +553,10 @@ parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& 
   run.output = args.get ("output");
   checkCloudOutputPath (run.output);
   run.verbose = args.has ("verbose");
+  checkInputFile (run.input);
+  readDetectOptions (args, run.verbose); // checks --seeds
+  if (args.has ("result"))
+    checkDetectionDirectory (args.get ("result"));
   return true;
 }
 

@@ -38,7 +38,8 @@ struct DetectOptions
 void
 addDetectOptions (ArgParser& args);
 
-/** \brief The options addDetectOptions declared, with -v. */
+/** \brief The options addDetectOptions declared, with -v.
+  * \throws InputError when --seeds is not a regular file of at most kMaxSmallInputBytes */
 DetectOptions
 readDetectOptions (const ArgParser& args, bool verbose);
 
@@ -56,7 +57,15 @@ struct DetectionRun
   /** \brief Stage times in run order ("noise", "poisson", the pipeline's stages). */
   json::Value timings = json::Value::object ();
   bool seeded = false;
+  /** \brief medianSurfaceVariation of the analysis cloud. */
+  double surface_variation = 0.0;
+  /** \brief The points fill a volume (automatic mode): no stage ran, nothing found. */
+  bool volume = false;
 };
+
+/** \brief The file has the extension .las (any case): its labels are also written as LAS. */
+bool
+isLasFile (const std::string& path);
 
 /** \brief Run the detection (noise estimate, optional resampling, features, automatic or
   * seeded matching, model, refinement, dense stages, labels) on a loaded input.
@@ -65,8 +74,17 @@ DetectionRun
 runDetection (const std::string& input_path, const LoadedCloud& input, const Parameters& params,
               const DetectOptions& options);
 
-/** \brief Register and write labels.pcd, labels.ply (and seeded_graph.json in the seeded
-  * mode) of a run under outdir. */
+/** \brief Before the run: create and lock outdir and register its files — labels.pcd,
+  * labels.ply, labels.las for a LAS input, seeded_graph.json in the seeded mode (old
+  * ones of these two are removed at commit otherwise) and report.json, the completion
+  * marker (OutputFiles).
+  * \throws UsageError when outdir or one of its files cannot be written */
+void
+prepareDetectionFiles (const std::string& outdir, const std::string& input_path, const DetectOptions& options,
+                       OutputFiles& out);
+
+/** \brief Write labels.pcd, labels.ply (and seeded_graph.json in the seeded mode) of a run
+  * under outdir; report.json is the caller's (it adds the timings), then out.commit (). */
 void
 writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputFiles& out);
 
@@ -83,8 +101,14 @@ struct DetectionFiles
   json::Value report;
 };
 
-/** \brief Read OUTDIR/labels.pcd and OUTDIR/report.json, checking that labels.pcd has
-  * the fields of the contract and num_rows rows (the input's).
+/** \brief Refuse --result OUTDIR unless it is a directory holding report.json (the mark
+  * of a complete result) and labels.pcd as regular files; cheap, to fail before loading.
+  * \throws InputError naming the directory or the file */
+void
+checkDetectionDirectory (const std::string& outdir);
+
+/** \brief Read OUTDIR/labels.pcd and OUTDIR/report.json (checkDetectionDirectory first),
+  * checking that labels.pcd has the fields of the contract and num_rows rows (the input's).
   * \throws InputError naming the file and the problem */
 DetectionFiles
 loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::string& input_path);
@@ -137,9 +161,11 @@ struct ApplicationRun
 
 /** \brief Declare -o/--output (output_value, output_help), the application options, --config,
   * --print-config, -v/--verbose and INPUT on args (after the tool's own options), parse, read
-  * the parameters, and check INPUT, -o and the output's extension (.pcd or .ply). Returns
-  * false when the tool has nothing more to do (--help or --print-config printed).
-  * \throws UsageError on a missing INPUT or -o, or another output extension */
+  * the parameters, and check INPUT, -o and the output's extension (.pcd or .ply), and that
+  * INPUT, --seeds and --result are regular files (checkInputFile, checkDetectionDirectory).
+  * Returns false when the tool has nothing more to do (--help or --print-config printed).
+  * \throws UsageError on a missing INPUT or -o, or another output extension; InputError on
+  * an input that is not a regular file */
 bool
 parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& output_value,
                      const std::string& output_help, ApplicationRun& run);

@@ -158,6 +158,8 @@ saveRows (const pcl::PCLPointCloud2& blob, const std::string& path)
 void
 checkCloudOutputPath (const std::string& path)
 {
+  if (path.empty ())
+    throw UsageError ("'': not a valid output file (an empty name after -o)");
   const std::string ext = lowerExtension (path);
   if (ext != ".pcd" && ext != ".ply")
     throw UsageError (path + ": the output must be a .pcd or .ply file");

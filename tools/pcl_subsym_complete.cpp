@@ -42,6 +42,9 @@ main (int argc, char** argv)
     const std::string& output = run.output;
     const bool verbose = run.verbose;
 
+    tools::OutputFiles out;
+    out.path (output); // fails now, before the work, when OUTPUT cannot be written
+
     pcl::console::TicToc total, stage;
     total.tic ();
     tools::ApplicationInput app = tools::loadApplicationInput (input, params, args, verbose);
@@ -85,8 +88,13 @@ main (int argc, char** argv)
       tools::setRowValue (rows, "added", row, 1.0);
       tools::setRowValue (rows, "completed_label", row, added_labels[k]);
     }
-    tools::OutputFiles out;
-    tools::saveRows (rows, out.path (output));
+    out.write (
+        output,
+        [&rows] (const std::string& tmp) {
+          tools::saveRows (rows, tmp);
+          return true;
+        },
+        rows.data.size () + 65536);
     out.commit ();
 
     const CompletionStatistics& s = completion.getStatistics ();

@@ -49,6 +49,9 @@ main (int argc, char** argv)
     if (args.has ("radius") && !(given_radius > 0.0))
       throw tools::UsageError ("--radius must be positive");
 
+    tools::OutputFiles out;
+    out.path (output); // fails now, before the work, when OUTPUT cannot be written
+
     pcl::console::TicToc total, stage;
     total.tic ();
     tools::ApplicationInput app = tools::loadApplicationInput (input, params, args, verbose);
@@ -85,8 +88,13 @@ main (int argc, char** argv)
       throw std::runtime_error ("the file's rows changed while reading");
     for (std::size_t i = 0; i < denoised.size (); ++i)
       tools::setRowPosition (rows, in.input_index[i], denoised[i].getVector3fMap ().cast<double> () + in.offset);
-    tools::OutputFiles out;
-    tools::saveRows (rows, out.path (output));
+    out.write (
+        output,
+        [&rows] (const std::string& tmp) {
+          tools::saveRows (rows, tmp);
+          return true;
+        },
+        rows.data.size () + 65536);
     out.commit ();
 
     const DenoisingStatistics& s = denoiser.getStatistics ();

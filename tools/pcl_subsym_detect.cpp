@@ -13,6 +13,11 @@
  * pattern encloses), the thin-plate warp of the reference region onto every other
  * instance, and the dense subspace model; labels.pcd gives every region point its
  * instance and, as u v w, the reference point it corresponds to.
+ *
+ * OUTDIR is written as one transaction (tools::OutputFiles): report.json is removed first
+ * and written last, so report.json present means the result is complete and the labels
+ * beside it come from the same run; a failed or killed run leaves the previous result.
+ * OUTDIR is locked for the run: a second run into it fails at once.
  */
 #include "detection_run.h"
 #include "tool_common.h"
@@ -41,7 +46,8 @@ main (int argc, char** argv)
         "correspondences, u v w in labels.pcd) and the dense subspace model.\n"
         "With --seeds, the semi-supervised mode: the clicked examples' descriptors find the feature\n"
         "points, their geodesic Voronoi graph carries the clicked pattern, and its matches form the group.\n"
-        "No group found is a success (exit 0).\n"
+        "No group found is a success (exit 0). report.json is written last: OUTDIR holds a complete result\n"
+        "exactly when it has a report.json; a failed run leaves the previous result as it was.\n"
         "Parameters (--print-config lists them with their values): general, normals,\n"
         "poisson, curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
     tools::addDetectOptions (args);
@@ -52,6 +58,11 @@ main (int argc, char** argv)
     const std::string& input = run.input;
     const std::string& outdir = run.outdir;
     const bool verbose = run.verbose;
+    const tools::DetectOptions options = tools::readDetectOptions (args, verbose);
+    // Lock OUTDIR and create the temporaries before the work: a directory we cannot
+    // write into, or another run writing there, fails now.
+    tools::OutputFiles out;
+    tools::prepareDetectionFiles (outdir, input, options, out);
 
     pcl::console::TicToc total, stage;
     total.tic ();
@@ -60,25 +71,25 @@ main (int argc, char** argv)
     const double load_s = stage.toc () / 1000.0;
     if (verbose)
       std::cerr << "load: " << load_s << " s" << std::endl;
-    tools::DetectionRun det = tools::runDetection (input, in, params, tools::readDetectOptions (args, verbose));
+    tools::DetectionRun det = tools::runDetection (input, in, params, options);
     json::Value timings = json::Value::object ();
     timings["load"] = load_s;
     for (const auto& t : det.timings.members ())
       timings[t.first] = t.second;
 
-    tools::OutputFiles out;
-    out.makeDirectory (outdir);
     stage.tic ();
     tools::writeDetectionFiles (det, outdir, out);
     timings["write"] = stage.toc () / 1000.0;
     timings["total"] = total.toc () / 1000.0;
     json::Value report = det.report;
     report["timings_s"] = timings;
-    tools::writeTextFile (out.path (outdir + "/report.json"), report.dump () + "\n");
+    out.writeText (outdir + "/report.json", report.dump () + "\n");
     out.commit ();
 
     tools::printDetectionSummary ("pcl_subsym_detect", input, det);
-    std::cout << "wrote " << outdir << "/report.json, labels.pcd, labels.ply in " << timings["total"].asNumber ()
+    std::cout << "wrote " << outdir << "/report.json, labels.pcd, labels.ply"
+              << (tools::isLasFile (input) ? ", labels.las" : "")
+              << " in " << timings["total"].asNumber ()
               << " s" << std::endl;
     return 0;
   });

@@ -3,7 +3,8 @@
  *
  * Stages 2–4 alone (signed curvature, crease lines, feature graph), for inspection and
  * for PCL users who want only the crease graph. Writes curvature.pcd, creases.pcd,
- * graph.json and graph.ply (SPEC.md).
+ * graph.json and graph.ply (SPEC.md). graph.json is written last: present, it marks a
+ * complete result (tools::OutputFiles).
  */
 #include "tool_common.h"
 
@@ -65,6 +66,13 @@ main (int argc, char** argv)
     const std::string& input = run.input;
     const std::string& outdir = run.outdir;
     const bool verbose = run.verbose;
+    // Lock OUTDIR and create the temporaries before the work; graph.json, written last,
+    // marks a complete result (OutputFiles).
+    tools::OutputFiles out;
+    out.makeDirectory (outdir);
+    for (const char* name : {"/curvature.pcd", "/creases.pcd", "/graph.ply"})
+      out.path (outdir + name);
+    out.path (outdir + "/graph.json", true);
 
     pcl::console::TicToc total;
     total.tic ();
@@ -90,19 +98,21 @@ main (int argc, char** argv)
     pcl::PointCloud<CreasePoint> creases;
     graphToCreaseCloud (graph, creases);
 
-    tools::OutputFiles out;
-    out.makeDirectory (outdir);
-    if (pcl::io::savePCDFileBinary (out.path (outdir + "/curvature.pcd"), curvatureRows (in, *features.curvature)) < 0)
-      throw std::runtime_error ("cannot write curvature.pcd");
-    if (creases.empty ()) {
-      // PCL refuses to write an empty binary PCD; an empty ASCII one is valid.
-      if (pcl::io::savePCDFileASCII (out.path (outdir + "/creases.pcd"), creases) < 0)
-        throw std::runtime_error ("cannot write creases.pcd");
-    }
-    else if (pcl::io::savePCDFileBinary (out.path (outdir + "/creases.pcd"), creases) < 0)
-      throw std::runtime_error ("cannot write creases.pcd");
-    tools::writeTextFile (out.path (outdir + "/graph.json"), graphToJson (graph).dump () + "\n");
-    tools::writeTextFile (out.path (outdir + "/graph.ply"), graphToPly (graph));
+    const pcl::PointCloud<PointSignedCurvature> rows = curvatureRows (in, *features.curvature);
+    out.write (
+        outdir + "/curvature.pcd",
+        [&rows] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, rows) >= 0; },
+        rows.size () * sizeof (PointSignedCurvature) + 4096);
+    out.write (
+        outdir + "/creases.pcd",
+        [&creases] (const std::string& tmp) {
+          // PCL refuses to write an empty binary PCD; an empty ASCII one is valid.
+          return (creases.empty () ? pcl::io::savePCDFileASCII (tmp, creases)
+                                   : pcl::io::savePCDFileBinary (tmp, creases)) >= 0;
+        },
+        creases.size () * sizeof (CreasePoint) + 4096);
+    out.writeText (outdir + "/graph.ply", graphToPly (graph));
+    out.writeText (outdir + "/graph.json", graphToJson (graph).dump () + "\n");
     out.commit ();
 
     std::size_t ridges = 0;

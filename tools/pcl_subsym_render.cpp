@@ -13,21 +13,21 @@
 #include <pcl_subsym/io/json.h>
 
 #include <pcl/PCLPointCloud2.h>
-#include <pcl/PolygonMesh.h>
 #include <pcl/common/io.h>
-#include <pcl/conversions.h>
-#include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 
 #include <vtkImageData.h>
+#include <vtkLogger.h>
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
+#include <vtkUnsignedCharArray.h>
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -38,6 +38,11 @@ namespace
 {
 
 using Rgb = std::array<unsigned char, 3>;
+
+/** Bounds of --size and --point-size: the work is about points x (2 r + 1)^2 pixels and
+  * the canvas 7 bytes a pixel. */
+constexpr int kMinSize = 16, kMaxSize = 8192;
+constexpr int kMaxPointSize = 64;
 
 /** A categorical palette that keeps neighbouring ids apart (golden-angle hues). */
 Rgb
@@ -93,23 +98,10 @@ fieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, std::s
 Scene
 loadScene (const std::string& path, const std::string& colour_by)
 {
-  std::error_code ec;
-  if (!std::filesystem::exists (path, ec))
-    throw InputError (path, "no such file");
-  pcl::PCLPointCloud2 blob;
-  const std::string ext = std::filesystem::path (path).extension ().string ();
-  int rc = -1;
-  if (ext == ".pcd")
-    rc = pcl::io::loadPCDFile (path, blob);
-  else if (ext == ".ply") {
-    pcl::PolygonMesh mesh;
-    rc = pcl::io::loadPLYFile (path, mesh);
-    blob = mesh.cloud;
-  }
-  else
-    throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd or .ply)");
-  if (rc < 0)
-    throw InputError (path, "unreadable point cloud file");
+  // The checked readers of loadCloud: PCL's own trust the header (a damaged file crashes
+  // them or makes them allocate what the header claims).
+  tools::checkInputFile (path);
+  const pcl::PCLPointCloud2 blob = loadFileRows (path);
   const auto *fx = blobField (blob, "x"), *fy = blobField (blob, "y"), *fz = blobField (blob, "z");
   if (!fx || !fy || !fz)
     throw InputError (path, "the file has no x, y, z point fields");
@@ -159,7 +151,7 @@ loadScene (const std::string& path, const std::string& colour_by)
     if (nx && ny && nz)
       s.normals.emplace_back (fieldValue (blob, *nx, i), fieldValue (blob, *ny, i), fieldValue (blob, *nz, i));
     values.push_back (cf ? fieldValue (blob, *cf, i) : 0.0f);
-    if (cf && (mode == "rgb" || mode == "rgba")) {
+    if (cf && (mode == "rgb" || mode == "rgba") && pcl::getFieldSize (cf->datatype) == 4) {
       std::uint32_t packed;
       std::memcpy (&packed, blob.data.data () + i * blob.point_step + cf->offset, 4);
       s.colours.push_back ({static_cast<unsigned char> ((packed >> 16) & 255),
@@ -213,7 +205,9 @@ loadScene (const std::string& path, const std::string& colour_by)
   }
   if (mode == "label" || mode == "instance" || mode == "edge" || mode == "group") {
     for (const float v : values)
-      s.colours.push_back (categorical (std::isfinite (v) ? static_cast<long> (v) + (mode == "group" || mode == "edge" ? 1 : 0) : 0));
+      s.colours.push_back (categorical (std::isfinite (v) && std::abs (v) < 1e9f
+                                            ? static_cast<long> (v) + (mode == "group" || mode == "edge" ? 1 : 0)
+                                            : 0));
     return s;
   }
   // Signed scalar: scale by the 95th percentile of |value|.
@@ -281,23 +275,78 @@ struct Canvas
   }
 };
 
-void
-writePng (const Canvas& c, const std::string& path)
+/** The canvas as PNG bytes (VTK writes to memory; the file is ours to write, checked). */
+std::string
+encodePng (const Canvas& c)
 {
   vtkNew<vtkImageData> image;
   image->SetDimensions (c.w, c.h, 1);
   image->AllocateScalars (VTK_UNSIGNED_CHAR, 3);
   auto* dst = static_cast<unsigned char*> (image->GetScalarPointer ());
+  if (!dst)
+    throw std::bad_alloc (); // VTK reports a failed allocation only by a null pointer
   // VTK images start at the bottom row.
   for (int y = 0; y < c.h; ++y)
     std::copy (c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - 1 - y) * c.w,
                c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - y) * c.w, dst + 3 * static_cast<std::size_t> (y) * c.w);
   vtkNew<vtkPNGWriter> writer;
-  writer->SetFileName (path.c_str ());
+  writer->WriteToMemoryOn ();
   writer->SetInputData (image);
   writer->Write ();
-  if (writer->GetErrorCode () != 0)
-    throw std::runtime_error ("cannot write " + path);
+  vtkUnsignedCharArray* png = writer->GetResult ();
+  if (writer->GetErrorCode () != 0 || !png || png->GetNumberOfValues () == 0)
+    throw std::runtime_error ("the PNG encoder failed");
+  const auto* bytes = reinterpret_cast<const char*> (png->GetPointer (0));
+  return std::string (bytes, bytes + png->GetNumberOfValues ());
+}
+
+/** Clip the segment a–b (canvas pixels) to the canvas grown by a pixel; false when it
+  * misses it (Liang–Barsky). Keeps a far-off graph point from costing a step per pixel
+  * of its distance. */
+bool
+clipToCanvas (Eigen::Vector3f& a, Eigen::Vector3f& b, int w, int h)
+{
+  if (!a.allFinite () || !b.allFinite ())
+    return false;
+  float t0 = 0.0f, t1 = 1.0f;
+  const Eigen::Vector3f d = b - a;
+  const float lo[2] = {-2.0f, -2.0f}, hi[2] = {w + 1.0f, h + 1.0f};
+  for (int k = 0; k < 2; ++k) {
+    if (d[k] == 0.0f) {
+      if (a[k] < lo[k] || a[k] > hi[k])
+        return false;
+      continue;
+    }
+    float ta = (lo[k] - a[k]) / d[k], tb = (hi[k] - a[k]) / d[k];
+    if (ta > tb)
+      std::swap (ta, tb);
+    t0 = std::max (t0, ta);
+    t1 = std::min (t1, tb);
+    if (t0 > t1)
+      return false;
+  }
+  const Eigen::Vector3f a0 = a;
+  a = a0 + t0 * d;
+  b = a0 + t1 * d;
+  return true;
+}
+
+/** Image size of --size WxH: two integers of [16, 8192] (a 8192x8192 canvas takes about
+  * 470 MB). */
+void
+parseSize (const std::string& text, int& w, int& h)
+{
+  const auto x = text.find ('x');
+  const auto digits = [] (const std::string& t) {
+    return !t.empty () && t.size () <= 5 && std::all_of (t.begin (), t.end (), [] (unsigned char c) { return std::isdigit (c); });
+  };
+  if (x == std::string::npos || !digits (text.substr (0, x)) || !digits (text.substr (x + 1)))
+    throw tools::UsageError ("--size " + text + ": expected WxH (pixels)");
+  w = std::stoi (text.substr (0, x));
+  h = std::stoi (text.substr (x + 1));
+  if (w < kMinSize || h < kMinSize || w > kMaxSize || h > kMaxSize)
+    throw tools::UsageError ("--size " + text + ": width and height must be in [" + std::to_string (kMinSize) + ", " +
+                             std::to_string (kMaxSize) + "]");
 }
 
 } // namespace
@@ -305,6 +354,10 @@ writePng (const Canvas& c, const std::string& path)
 int
 main (int argc, char** argv)
 {
+  // VTK's own messages (e.g. on a failed allocation) would add lines to the one-line
+  // `error: …` of the tool contract; failures come back as return values instead.
+  vtkObject::GlobalWarningDisplayOff ();
+  vtkLogger::SetStderrVerbosity (vtkLogger::VERBOSITY_OFF);
   return tools::runTool ([&] {
     tools::ArgParser args ("pcl_subsym_render", "INPUT -o OUT.png [options]",
                            "Render a point cloud (PCD or PLY) to a PNG, headless: orthographic, z-buffered splats,\n"
@@ -317,8 +370,8 @@ main (int argc, char** argv)
     args.addOption ("--color-by", "FIELD", "field that colours the points", "auto: label, instance, kind, kmax, rgb, else shade");
     args.addOption ("--graph", "graph.json", "feature graph to draw on top (edges as lines, nodes as dots)");
     args.addOption ("--view", "V", "view direction: x, -x, y, -y, z, -z, iso", "z");
-    args.addOption ("--size", "WxH", "image size in pixels", "1200x900");
-    args.addOption ("--point-size", "PX", "splat radius in pixels", "auto");
+    args.addOption ("--size", "WxH", "image size in pixels, each in [16, 8192]", "1200x900");
+    args.addOption ("--point-size", "PX", "splat radius in pixels, 1..64", "auto");
     args.setPositionals ("INPUT", 1, 1);
     if (!args.parse (argc, argv))
       return 0;
@@ -328,16 +381,23 @@ main (int argc, char** argv)
     if (std::filesystem::path (output).extension () != ".png")
       throw tools::UsageError (output + ": the output must end in .png");
     int w = 1200, h = 900;
-    if (args.has ("size") && std::sscanf (args.get ("size").c_str (), "%dx%d", &w, &h) != 2)
-      throw tools::UsageError ("--size " + args.get ("size") + ": expected WxH");
-    if (w < 16 || h < 16 || w > 8192 || h > 8192)
-      throw tools::UsageError ("--size: width and height must be in [16, 8192]");
+    if (args.has ("size"))
+      parseSize (args.get ("size"), w, h);
+    const long long point_size = args.getInt ("point-size", 0);
+    if (args.has ("point-size") && (point_size < 1 || point_size > kMaxPointSize))
+      throw tools::UsageError ("option '--point-size': " + args.get ("point-size") + " must be in 1.." +
+                               std::to_string (kMaxPointSize) + " pixels");
+    const Eigen::Matrix3f rot = viewRotation (args.get ("view", "z"));
+    tools::OutputFiles out;
+    out.path (output); // fails now, before the work, when OUTPUT cannot be written
+    const std::string graph_path = args.get ("graph");
+    if (!graph_path.empty ())
+      tools::checkInputFile (graph_path);
 
     const Scene scene = loadScene (input, args.get ("color-by", "auto"));
-    const Eigen::Matrix3f rot = viewRotation (args.get ("view", "z"));
     json::Value graph;
-    if (args.has ("graph"))
-      graph = json::parseFile (args.get ("graph"));
+    if (!graph_path.empty ())
+      graph = json::parseFile (graph_path);
 
     // Fit the projected bounding box into the canvas with a margin.
     Eigen::Vector3f lo = Eigen::Vector3f::Constant (std::numeric_limits<float>::infinity ()), hi = -lo;
@@ -359,7 +419,7 @@ main (int argc, char** argv)
     int radius = static_cast<int> (std::lround (0.8 * std::sqrt (area_px / scene.points.size ())));
     radius = std::max (1, std::min (radius, 6));
     if (args.has ("point-size"))
-      radius = static_cast<int> (args.getInt ("point-size", radius));
+      radius = static_cast<int> (point_size);
 
     Canvas canvas (w, h);
     const Eigen::Vector3f light = Eigen::Vector3f (0.3f, 0.5f, 1.0f).normalized ();
@@ -379,10 +439,12 @@ main (int argc, char** argv)
           if (dx * dx + dy * dy <= radius * radius)
             canvas.put (cx + dx, cy + dy, q.z (), c);
     }
-    if (!graph.isNull ()) {
+    if (!graph.isNull ()) try {
       // Edges: ridges dark red, valleys dark blue, borders dark green (by "kind", else by
       // the sign of the mean curvature); nodes: black dots.
       const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
+        if (!clipToCanvas (a, b, w, h))
+          return;
         const int steps = static_cast<int> (std::ceil ((b - a).head<2> ().norm ())) + 1;
         for (int s = 0; s <= steps; ++s) {
           const Eigen::Vector3f p = a + (b - a) * (static_cast<float> (s) / steps);
@@ -407,6 +469,8 @@ main (int argc, char** argv)
       for (const auto& nd : graph.at ("nodes").elements ()) {
         const auto& pos = nd.at ("position");
         const Eigen::Vector3f q = project (Eigen::Vector3f (pos[0].asNumber (), pos[1].asNumber (), pos[2].asNumber ()));
+        if (!q.allFinite () || std::abs (q.x ()) > 4.0f * w || std::abs (q.y ()) > 4.0f * h)
+          continue;
         for (int dy = -3; dy <= 3; ++dy)
           for (int dx = -3; dx <= 3; ++dx)
             if (dx * dx + dy * dy <= 9)
@@ -414,9 +478,11 @@ main (int argc, char** argv)
                           {0, 0, 0}, true);
       }
     }
+    catch (const json::Error& e) {
+      throw InputError (graph_path, std::string ("not a feature graph: ") + e.what ());
+    }
 
-    tools::OutputFiles out;
-    writePng (canvas, out.path (output));
+    out.writeText (output, encodePng (canvas));
     out.commit ();
     std::cout << "pcl_subsym_render: wrote " << output << " (" << w << "x" << h << ", " << scene.points.size ()
               << " points" << (graph.isNull () ? "" : ", graph") << ")" << std::endl;

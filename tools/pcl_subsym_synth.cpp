@@ -69,11 +69,15 @@ sameFile (const std::string& a, const std::string& b)
 }
 
 template <typename PointT> void
-savePcd (const std::string& path, const pcl::PointCloud<PointT>& cloud, const std::string& final_name)
+savePcd (tools::OutputFiles& out, const std::string& final_path, const pcl::PointCloud<PointT>& cloud)
 {
-  pcl::PCDWriter writer;
-  if (writer.writeBinary (path, cloud) < 0)
-    throw std::runtime_error ("cannot write " + final_name);
+  out.write (
+      final_path,
+      [&cloud] (const std::string& tmp) {
+        pcl::PCDWriter writer;
+        return writer.writeBinary (tmp, cloud) >= 0;
+      },
+      cloud.size () * sizeof (PointT) + 4096);
 }
 
 } // namespace
@@ -147,21 +151,23 @@ main (int argc, char** argv)
 
     // Register the outputs first: a missing output directory fails before any work.
     tools::OutputFiles out;
-    const std::string tmp_cloud = out.path (out_path);
-    const std::string tmp_truth = out.path (truth_pcd);
-    const std::string tmp_json = out.path (truth_json);
-    const std::string tmp_hole = options.hole > 0.0 ? out.path (hole_pcd) : std::string ();
+    out.path (out_path);
+    out.path (truth_pcd);
+    out.path (truth_json);
+    const bool with_hole = options.hole > 0.0;
+    if (with_hole)
+      out.path (hole_pcd);
 
     pcl::console::TicToc timer;
     timer.tic ();
     const synth::Scene scene = synth::generateScene (options);
     const double t_generate = timer.toc () / 1000.0;
 
-    savePcd (tmp_cloud, scene.cloud, out_path);
-    savePcd (tmp_truth, scene.truth, truth_pcd);
-    if (!tmp_hole.empty ())
-      savePcd (tmp_hole, scene.hole, hole_pcd);
-    tools::writeTextFile (tmp_json, scene.toJson ().dump () + "\n");
+    savePcd (out, out_path, scene.cloud);
+    savePcd (out, truth_pcd, scene.truth);
+    if (with_hole)
+      savePcd (out, hole_pcd, scene.hole);
+    out.writeText (truth_json, scene.toJson ().dump () + "\n");
     out.commit ();
 
     if (args.has ("verbose"))
@@ -186,7 +192,7 @@ main (int argc, char** argv)
     if (scene.hole_instance > 0)
       std::cout << ", hole of " << scene.hole.size () << " points in instance " << scene.hole_instance;
     std::cout << "\nwrote " << out_path << ", " << truth_pcd << ", " << truth_json
-              << (tmp_hole.empty () ? "" : ", " + hole_pcd) << " (generated in " << t_generate << " s)" << std::endl;
+              << (with_hole ? ", " + hole_pcd : "") << " (generated in " << t_generate << " s)" << std::endl;
     return 0;
   });
 }

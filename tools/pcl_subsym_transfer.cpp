@@ -263,7 +263,7 @@ outputBlob (const pcl::PCLPointCloud2& input, const FieldValues& field, const Ei
 }
 
 /** Write the output by its extension (.ply binary: rgb as uchar red green blue; .pcd binary). */
-void
+bool
 writeOutput (const pcl::PCLPointCloud2& blob, const std::string& path)
 {
   std::string ext = std::filesystem::path (path).extension ().string ();
@@ -273,8 +273,7 @@ writeOutput (const pcl::PCLPointCloud2& blob, const std::string& path)
     rc = pcl::io::savePLYFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true, false);
   else
     rc = pcl::io::savePCDFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true);
-  if (rc < 0)
-    throw std::runtime_error ("cannot write " + path);
+  return rc >= 0;
 }
 
 } // namespace
@@ -333,7 +332,7 @@ main (int argc, char** argv)
     if (!(max_spacings >= 0.0) || !std::isfinite (max_spacings))
       throw tools::UsageError ("option '--max-distance': must be a number of spacings >= 0 (0 = no limit)");
     tools::OutputFiles out;
-    const std::string tmp = out.path (output); // fails now on a missing output directory
+    out.path (output); // fails now, before the work, when OUTPUT cannot be written
 
     pcl::console::TicToc total, stage;
     total.tic ();
@@ -374,7 +373,9 @@ main (int argc, char** argv)
                 << (neighbours > 1 ? (transfer.getAverage () ? " (mean)" : " (vote)") : "") << ", " << transfer_s << " s"
                 << std::endl;
 
-    writeOutput (outputBlob (blob, field, values, *labels), tmp);
+    const pcl::PCLPointCloud2 result = outputBlob (blob, field, values, *labels);
+    out.write (
+        output, [&result] (const std::string& tmp) { return writeOutput (result, tmp); }, result.data.size () + 65536);
     out.commit ();
     std::cout << "pcl_subsym_transfer: " << input << ": " << field.name << " of label " << source << " (group "
               << r.group << ", " << r.source_points << " points) onto " << r.changed << " points of "

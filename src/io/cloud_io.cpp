@@ -23,6 +23,8 @@
 #include <filesystem>
 #include <fstream>
 #include <queue>
+#include <type_traits>
+#include <set>
 #include <sstream>
 
 #include <omp.h>
@@ -41,6 +43,9 @@ lowerExtension (const std::string& path)
   std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
   return ext;
 }
+
+bool
+parseNumber (const std::string& tok, double& value);
 
 /** a × b, or an InputError when the product does not fit (sizes announced by a header
   * are multiplied before anything is allocated, and a wrapped product would pass every
@@ -104,27 +109,71 @@ countNumbers (const std::string& line, std::string& bad)
   return n;
 }
 
-/** PCL's readers trust their headers: a garbage or truncated file can crash them
-  * (pcl::PCDReader::read segfaults on a file whose "header" is prose), a count of
-  * 10^23 throws from std::stoull, and a count whose product with the point size wraps
-  * past 2^64 passes a naive size check. So we read the header and check the body against
-  * it ourselves, with checked arithmetic, before PCL reads the file:
+/** LZF decompression (the format of PCD's binary_compressed bodies), every copy checked
+  * against both buffers. Returns the bytes written, or 0 on a corrupt stream. */
+std::size_t
+lzfDecompress (const std::uint8_t* in, std::size_t in_len, std::uint8_t* out, std::size_t out_len)
+{
+  const std::uint8_t* ip = in;
+  const std::uint8_t* const in_end = in + in_len;
+  std::uint8_t* op = out;
+  std::uint8_t* const out_end = out + out_len;
+  while (ip < in_end) {
+    const unsigned ctrl = *ip++;
+    if (ctrl < 32) { // a literal run of ctrl + 1 bytes
+      const std::size_t len = ctrl + 1;
+      if (static_cast<std::size_t> (out_end - op) < len || static_cast<std::size_t> (in_end - ip) < len)
+        return 0;
+      std::memcpy (op, ip, len);
+      op += len;
+      ip += len;
+      continue;
+    }
+    std::size_t len = ctrl >> 5; // a back reference
+    if (len == 7) {
+      if (ip >= in_end)
+        return 0;
+      len += *ip++;
+    }
+    if (ip >= in_end)
+      return 0;
+    const std::size_t back = ((ctrl & 0x1f) << 8) + *ip++ + 1;
+    len += 2;
+    if (back > static_cast<std::size_t> (op - out) || static_cast<std::size_t> (out_end - op) < len)
+      return 0;
+    const std::uint8_t* ref = op - back;
+    for (std::size_t k = 0; k < len; ++k) // overlapping copies repeat the pattern
+      *op++ = *ref++;
+  }
+  return static_cast<std::size_t> (op - out);
+}
+
+/** Our own PCD reader. pcl::PCDReader trusts its header: a garbage or truncated file
+  * crashes it (it segfaults on a file whose "header" is prose, and reads freed memory
+  * when the body starts with the word COLUMNS), a count of 10^23 throws from
+  * std::stoull, and a count whose product with the point size wraps past 2^64 passes a
+  * naive size check. So we read the header and the body ourselves, with checked
+  * arithmetic, and fill the blob as PCL would (fields packed in header order, viewpoint
+  * translation as the sensor origin):
   *  - header lines are the keywords of the PCD format only (any number of comment lines);
   *  - a binary body is at least POINTS × point size long;
   *  - an ASCII body has exactly POINTS non-empty rows, each of as many numbers as the
   *    fields' element counts add up to (PCL would read a word as 0 and ignore extra
   *    rows without a word). */
 void
-checkPcdFile (const std::string& path)
+readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f& origin)
 {
   std::ifstream in (path, std::ios::binary);
   std::string line;
   std::size_t nfields = 0, nsize = 0, ntype = 0, ncount = 0, points = 0, width = 0, height = 1;
   std::size_t point_bytes = 0, point_values = 0;
   std::vector<std::size_t> sizes, counts;
+  std::vector<std::string> names, types;
+  std::vector<double> viewpoint = {0, 0, 0, 1, 0, 0, 0};
   std::string data;
   bool have_points = false, have_width = false;
   int keyword_lines = 0;
+  std::set<std::string> seen;
   for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
     if (!line.empty () && line.back () == '\r')
       line.pop_back ();
@@ -142,10 +191,27 @@ checkPcdFile (const std::string& path)
       vals.push_back (v);
     const std::string where = "on header line " + std::to_string (lineno);
     const auto number = [&] (const std::string& v) { return headerNumber (v, path, where); };
-    if (key == "VERSION" || key == "VIEWPOINT")
+    // A keyword twice would be read one way here and another way by PCL.
+    if (!seen.insert (key).second)
+      throw InputError (path, "not a valid PCD file (a second " + key.substr (0, 40) + " line, line " +
+                                  std::to_string (lineno) + ")");
+    if (key == "VERSION")
       continue;
-    if (key == "FIELDS")
+    if (key == "VIEWPOINT") {
+      double v = 0.0;
+      if (vals.size () != 7 || !std::all_of (vals.begin (), vals.end (), [&] (const std::string& t) {
+            return parseNumber (t, v) && std::isfinite (v);
+          }))
+        throw InputError (path, "not a valid PCD file (VIEWPOINT needs 7 finite numbers, line " +
+                                    std::to_string (lineno) + ")");
+      for (int k = 0; k < 7; ++k)
+        parseNumber (vals[k], viewpoint[k]);
+      continue;
+    }
+    if (key == "FIELDS") {
       nfields = vals.size ();
+      names = vals;
+    }
     else if (key == "SIZE") {
       nsize = vals.size ();
       for (const auto& v : vals) {
@@ -156,6 +222,7 @@ checkPcdFile (const std::string& path)
     }
     else if (key == "TYPE") {
       ntype = vals.size ();
+      types = vals;
       for (const auto& v : vals)
         if (v != "I" && v != "U" && v != "F")
           throw InputError (path, "not a valid PCD file (field type '" + v.substr (0, 40) + "')");
@@ -201,6 +268,45 @@ checkPcdFile (const std::string& path)
   }
   if (point_bytes == 0)
     throw InputError (path, "not a valid PCD file (every field has COUNT 0)");
+  // PCL keeps the point size and the counts in 32 bits.
+  if (point_bytes > std::numeric_limits<std::uint32_t>::max ())
+    throw InputError (path, "not a valid PCD file (a point of " + std::to_string (point_bytes) + " bytes)");
+
+  // The blob's fields, packed in header order, as PCL lays them out.
+  blob = pcl::PCLPointCloud2 ();
+  std::uint32_t offset = 0;
+  for (std::size_t f = 0; f < nfields; ++f) {
+    pcl::PCLPointField field;
+    field.name = names[f];
+    field.offset = offset;
+    field.count = static_cast<std::uint32_t> (ncount ? counts[f] : 1);
+    const char t = types[f][0];
+    const std::size_t size = sizes[f];
+    field.datatype = t == 'F' && size == 4   ? pcl::PCLPointField::FLOAT32
+                     : t == 'F' && size == 8 ? pcl::PCLPointField::FLOAT64
+                     : t == 'I' && size == 1 ? pcl::PCLPointField::INT8
+                     : t == 'I' && size == 2 ? pcl::PCLPointField::INT16
+                     : t == 'I' && size == 4 ? pcl::PCLPointField::INT32
+                     : t == 'U' && size == 1 ? pcl::PCLPointField::UINT8
+                     : t == 'U' && size == 2 ? pcl::PCLPointField::UINT16
+                     : t == 'U' && size == 4 ? pcl::PCLPointField::UINT32
+                                             : 0;
+    if (field.datatype == 0)
+      throw InputError (path, "not a valid PCD file (field '" + names[f].substr (0, 40) + "' of type " + types[f] +
+                                  " and size " + std::to_string (size) + ")");
+    offset += static_cast<std::uint32_t> (size * field.count);
+    blob.fields.push_back (field);
+  }
+  blob.point_step = static_cast<std::uint32_t> (point_bytes);
+  blob.width = static_cast<std::uint32_t> (have_width ? width : points);
+  blob.height = static_cast<std::uint32_t> (have_width ? height : 1);
+  const std::string too_many = "too many points for one cloud (4 GiB of point data)";
+  const bool fits = static_cast<std::size_t> (blob.width) * blob.height == points &&
+                    points <= std::numeric_limits<std::uint32_t>::max () / point_bytes;
+  blob.row_step = blob.point_step * blob.width; // fits: checked against 4 GiB below before any data
+  blob.is_dense = false;
+  origin = Eigen::Vector4f (static_cast<float> (viewpoint[0]), static_cast<float> (viewpoint[1]),
+                            static_cast<float> (viewpoint[2]), 0.0f);
 
   const std::streamoff body = in.tellg ();
   in.seekg (0, std::ios::end);
@@ -210,10 +316,19 @@ checkPcdFile (const std::string& path)
     // Division, not multiplication: POINTS x point size may wrap.
     if (points > remaining / point_bytes)
       throw InputError (path, truncated);
+    if (!fits)
+      throw InputError (path, too_many);
+    blob.data.resize (points * point_bytes);
+    in.clear ();
+    in.seekg (body);
+    in.read (reinterpret_cast<char*> (blob.data.data ()), static_cast<std::streamsize> (blob.data.size ()));
+    if (!in)
+      throw InputError (path, "read error in the PCD data");
   }
   else if (data == "binary_compressed") {
     if (points == 0)
       return;
+    in.clear ();
     in.seekg (body);
     std::uint32_t sizes2[2] = {0, 0};
     in.read (reinterpret_cast<char*> (sizes2), sizeof sizes2);
@@ -222,11 +337,33 @@ checkPcdFile (const std::string& path)
     std::size_t expected = 0;
     if (__builtin_mul_overflow (points, point_bytes, &expected) || sizes2[1] != expected)
       throw InputError (path, "corrupt compressed PCD data (size disagrees with the header)");
+    if (!fits)
+      throw InputError (path, too_many);
+    std::vector<std::uint8_t> packed (sizes2[0]), columns (expected);
+    in.read (reinterpret_cast<char*> (packed.data ()), static_cast<std::streamsize> (packed.size ()));
+    if (!in || lzfDecompress (packed.data (), packed.size (), columns.data (), columns.size ()) != expected)
+      throw InputError (path, "corrupt compressed PCD data (the LZF stream does not decode to the header's size)");
+    // The compressed body stores each field for all points in turn (structure of
+    // arrays); the blob wants the points one after the other.
+    blob.data.resize (expected);
+    std::size_t column = 0;
+    for (const auto& f : blob.fields) {
+      const std::size_t bytes = pcl::getFieldSize (f.datatype) * f.count;
+      for (std::size_t i = 0; i < points; ++i)
+        std::memcpy (blob.data.data () + i * point_bytes + f.offset, columns.data () + column + i * bytes, bytes);
+      column += points * bytes;
+    }
   }
   else if (data == "ascii") {
     in.clear ();
     in.seekg (body);
     std::size_t rows = 0;
+    // Every row is at least its numbers, one character each, and their separators: a
+    // count of rows the file cannot hold is refused before the points are allocated.
+    if (points > remaining / (2 * point_values))
+      throw InputError (path, truncated);
+    if (!fits)
+      throw InputError (path, too_many);
     std::string bad;
     // The header's line count, for messages that name the file's line.
     std::size_t lineno = 0;
@@ -251,6 +388,39 @@ checkPcdFile (const std::string& path)
       if (++rows > points)
         throw InputError (path, "line " + std::to_string (lineno) + ": more rows than the header's POINTS " +
                                     std::to_string (points));
+      // The row's numbers into the point's fields, converted to each field's type.
+      if (blob.data.empty ())
+        blob.data.resize (points * point_bytes); // points rows of point_values numbers fit the file: no wrap
+      std::istringstream row (line);
+      std::uint8_t* at = blob.data.data () + (rows - 1) * point_bytes;
+      for (const auto& f : blob.fields)
+        for (std::uint32_t c = 0; c < f.count; ++c) {
+          std::string tok;
+          row >> tok;
+          const double v = std::strtod (tok.c_str (), nullptr);
+          std::uint8_t* q = at + f.offset + c * pcl::getFieldSize (f.datatype);
+          const auto store = [&] (auto typed) {
+            using T = decltype (typed);
+            T x;
+            if constexpr (std::is_floating_point_v<T>)
+              x = static_cast<T> (v);
+            else
+              x = std::isfinite (v) ? static_cast<T> (std::clamp (v, static_cast<double> (std::numeric_limits<T>::min ()),
+                                                                 static_cast<double> (std::numeric_limits<T>::max ())))
+                                    : T (0);
+            std::memcpy (q, &x, sizeof x);
+          };
+          switch (f.datatype) {
+          case pcl::PCLPointField::INT8: store (std::int8_t ()); break;
+          case pcl::PCLPointField::UINT8: store (std::uint8_t ()); break;
+          case pcl::PCLPointField::INT16: store (std::int16_t ()); break;
+          case pcl::PCLPointField::UINT16: store (std::uint16_t ()); break;
+          case pcl::PCLPointField::INT32: store (std::int32_t ()); break;
+          case pcl::PCLPointField::UINT32: store (std::uint32_t ()); break;
+          case pcl::PCLPointField::FLOAT32: store (float ()); break;
+          default: store (double ()); break;
+          }
+        }
     }
     if (rows < points)
       throw InputError (path, truncated + ", found " + std::to_string (rows));
@@ -265,6 +435,81 @@ checkPcdFile (const std::string& path)
   * smallest record (list properties at their count field alone) and, when all elements
   * are of fixed size, not longer by a whole vertex; an ASCII body has exactly as many
   * rows as elements, vertex rows of numbers only. */
+struct PlyElement
+{
+  std::string name;
+  std::size_t count = 0, min_bytes = 0, properties = 0;
+  bool fixed = true;
+  // Per property: its size (fixed) or its count's size and item size (list).
+  std::vector<std::pair<std::size_t, std::size_t>> layout;
+  std::vector<bool> is_list;
+};
+
+/** PCL's PLYReader sizes a vertex list property by the first vertex's list and asserts
+  * (aborting the process: Debian builds PCL with assertions) when a later vertex's list
+  * is longer. In a binary body every vertex's lists must therefore have the first
+  * vertex's lengths; we walk the vertex records to check, after the elements before
+  * them (which must then be of fixed size). */
+void
+checkPlyVertexLists (const std::string& path, const std::vector<PlyElement>& elements, bool big_endian,
+                     std::streamoff body, std::size_t remaining)
+{
+  std::size_t skip = 0;
+  for (const auto& e : elements) {
+    if (e.name != "vertex") {
+      if (!e.fixed)
+        return; // a variable element before the vertices: PCL has no vertex lists to size
+      skip += e.count * e.min_bytes; // fits: checked against the body before
+      continue;
+    }
+    if (e.fixed || e.count == 0)
+      return;
+    std::ifstream in (path, std::ios::binary);
+    // pos counts the bytes of the body the records claim; a seek past the end of the
+    // file does not fail, so the claim is compared with the body's length itself.
+    std::size_t pos = skip;
+    const std::string short_body = "truncated PLY data (the vertex lists run past the end of the file)";
+    in.seekg (body + static_cast<std::streamoff> (skip));
+    std::vector<std::uint64_t> first;
+    for (std::size_t v = 0; v < e.count; ++v) {
+      std::size_t list = 0;
+      for (std::size_t p = 0; p < e.layout.size (); ++p) {
+        const std::size_t size = e.layout[p].first;
+        pos += size;
+        if (pos > remaining)
+          throw InputError (path, short_body);
+        if (!e.is_list[p]) {
+          in.seekg (static_cast<std::streamoff> (size), std::ios::cur);
+          continue;
+        }
+        in.seekg (static_cast<std::streamoff> (pos - size) + body);
+        unsigned char c[4] = {0, 0, 0, 0};
+        in.read (reinterpret_cast<char*> (c), static_cast<std::streamsize> (size));
+        if (!in)
+          throw InputError (path, "truncated PLY data (in the lists of vertex " + std::to_string (v) + ")");
+        std::uint64_t n = 0;
+        for (std::size_t b = 0; b < size; ++b)
+          n |= static_cast<std::uint64_t> (c[big_endian ? size - 1 - b : b]) << (8 * b);
+        if (v == 0)
+          first.push_back (n);
+        else if (n != first[list])
+          throw InputError (path, "vertex " + std::to_string (v) + " has a list of " + std::to_string (n) +
+                                      " items where the first vertex has " + std::to_string (first[list]) +
+                                      " (lists in vertices must all have one length)");
+        ++list;
+        const std::size_t items = static_cast<std::size_t> (n) * e.layout[p].second; // n < 2^32, item <= 8
+        if (items > remaining - pos)
+          throw InputError (path, short_body);
+        pos += items;
+        in.seekg (static_cast<std::streamoff> (items), std::ios::cur);
+      }
+    }
+    if (!in)
+      throw InputError (path, "truncated PLY data (in the vertex lists)");
+    return;
+  }
+}
+
 void
 checkPlyFile (const std::string& path)
 {
@@ -273,12 +518,7 @@ checkPlyFile (const std::string& path)
   if (!std::getline (in, line) || (line != "ply" && line != "ply\r"))
     throw InputError (path, "not a valid PLY file (no 'ply' magic line)");
   std::string format;
-  struct Element
-  {
-    std::string name;
-    std::size_t count = 0, min_bytes = 0, properties = 0;
-    bool fixed = true;
-  };
+  using Element = PlyElement;
   std::vector<Element> elements;
   bool ended = false;
   const auto type_size = [] (const std::string& t) -> std::size_t {
@@ -307,13 +547,19 @@ checkPlyFile (const std::string& path)
     if (++keyword_lines > 10000)
       break;
     const std::string where = "on header line " + std::to_string (lineno);
-    if (key == "format")
+    if (key == "format") {
+      if (!format.empty ())
+        throw InputError (path, "not a valid PLY file (a second format line, line " + std::to_string (lineno) + ")");
       ls >> format;
+    }
     else if (key == "element") {
       std::string name, count;
       ls >> name >> count;
       if (name.empty () || count.empty ())
         throw InputError (path, "not a valid PLY file (bad element line " + std::to_string (lineno) + ")");
+      if (std::any_of (elements.begin (), elements.end (), [&] (const Element& x) { return x.name == name; }))
+        throw InputError (path, "not a valid PLY file (a second element '" + name.substr (0, 40) + "', line " +
+                                    std::to_string (lineno) + ")");
       Element e;
       e.name = name;
       e.count = headerNumber (count, path, where);
@@ -335,9 +581,15 @@ checkPlyFile (const std::string& path)
             count_type == "float32" || count_type == "float64")
           throw InputError (path, "not a valid PLY file (bad list property on line " + std::to_string (lineno) + ")");
         e.fixed = false;
+        e.layout.emplace_back (size, type_size (item_type));
+        e.is_list.push_back (true);
       }
       else if ((size = type_size (type)) == 0)
         throw InputError (path, "not a valid PLY file (unknown property type '" + type.substr (0, 40) + "')");
+      else {
+        e.layout.emplace_back (size, 0);
+        e.is_list.push_back (false);
+      }
       e.min_bytes += size;
       ++e.properties;
     }
@@ -411,6 +663,7 @@ checkPlyFile (const std::string& path)
     least += e.count * e.min_bytes;
     all_fixed = all_fixed && e.fixed;
   }
+  checkPlyVertexLists (path, elements, format == "binary_big_endian", body, remaining);
   for (const auto& e : elements)
     if (all_fixed && e.name == "vertex" && e.min_bytes && remaining - least >= e.min_bytes)
       throw InputError (path, "the PLY body holds " + std::to_string (remaining - least) +
@@ -426,18 +679,7 @@ readBlob (const std::string& path, const std::string& ext, pcl::PCLPointCloud2& 
 {
   origin = Eigen::Vector4f::Zero ();
   if (ext == ".pcd") {
-    checkPcdFile (path);
-    pcl::PCDReader reader;
-    Eigen::Quaternionf orientation;
-    int version = 0;
-    // Reading the header alone first tells a truncated or malformed file apart.
-    if (reader.readHeader (path, blob) < 0)
-      throw InputError (path, "not a valid PCD file (unreadable header)");
-    if (reader.read (path, blob, origin, orientation, version) < 0)
-      throw InputError (path, "unreadable or truncated PCD data");
-    // PCL accepts an ASCII body with fewer rows than the header announces.
-    if (static_cast<std::size_t> (blob.width) * blob.height * blob.point_step != blob.data.size ())
-      throw InputError (path, "truncated PCD data (fewer points than the header announces)");
+    readPcdFile (path, blob, origin);
     return;
   }
   if (ext == ".ply") {
@@ -875,7 +1117,7 @@ readObjText (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>
   // Positive indices may name vertices defined later in the file: checked at the end.
   for (const auto& f : polygons)
     for (const auto v : f.vertices)
-      if (v >= raw.positions.size ())
+      if (static_cast<std::size_t> (v) >= raw.positions.size ())
         throw InputError (path, "a face refers to vertex " + std::to_string (v + 1) + " beyond the " +
                                     std::to_string (raw.positions.size ()) + " vertices");
   const bool all_named = !raw.positions.empty () &&
@@ -1156,7 +1398,7 @@ spreadBits (std::uint64_t v)
 }
 
 /** The file rows of the finite points in a canonical order that depends on the
-  * positions alone: Morton (Z-order) code on a 2^21 grid over the bounding box, then the
+  * positions alone: Morton (Z-order) code on a 2^10 grid over the bounding box, then the
   * exact coordinates, then the row for exact duplicates. Every stage's greedy choices
   * (region growing, tie breaks between equal distances, seeds) follow point order, so a
   * permuted file gave different groups on noisy scans; in this order a permutation of
@@ -1171,7 +1413,10 @@ canonicalOrder (const std::vector<Eigen::Vector3d>& positions, const std::vector
     hi = hi.cwiseMax (positions[r]);
   }
   const double extent = std::max ((hi - lo).maxCoeff (), std::numeric_limits<double>::min ());
-  const double cells = static_cast<double> ((1u << 21) - 1);
+  // 2^10 cells a side: fine enough that a cell holds few points (locality), coarse
+  // enough that the rounding of a recentred or re-exported copy of the file (1e-6 of the
+  // extent) rarely moves a point to another cell, so the copy gets nearly the same order.
+  const double cells = static_cast<double> ((1u << 10) - 1);
   std::vector<std::pair<std::uint64_t, std::size_t>> keyed (rows.size ());
   for (std::size_t i = 0; i < rows.size (); ++i) {
     const Eigen::Vector3d q = ((positions[rows[i]] - lo) / extent * cells).cwiseMax (0.0).cwiseMin (cells);

@@ -8,16 +8,18 @@
 
 #include <pcl/point_cloud.h>
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
 #include <iomanip>
 #include <limits>
 #include <locale>
 #include <sstream>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace pcl_subsym
@@ -196,32 +198,43 @@ bool
 writeAtomically (const std::string& path, const std::string& text, std::string* error)
 {
   const std::string tmp = path + ".tmp." + std::to_string (static_cast<long> (::getpid ()));
-  {
-    std::ofstream out (tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-    {
-      if (error)
-        *error = path + ": cannot open for writing";
-      return (false);
-    }
-    out << text;
-    out.flush ();
-    if (!out)
-    {
-      if (error)
-        *error = path + ": write failed";
-      out.close ();
-      std::remove (tmp.c_str ());
-      return (false);
-    }
-  }
-  if (std::rename (tmp.c_str (), path.c_str ()) != 0)
-  {
+  const auto fail = [&] (const std::string& what, int e) {
     if (error)
-      *error = path + ": cannot rename the temporary file into place";
-    std::remove (tmp.c_str ());
+      *error = path + ": " + what + " (" + std::strerror (e) + ")";
+    ::unlink (tmp.c_str ());
     return (false);
+  };
+  const int fd = ::open (tmp.c_str (), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0)
+    return (fail ("cannot open for writing", errno));
+  // Every write, the flush to the disk and the close can fail (a full disk, a file size
+  // limit); each is checked so that a cut file never replaces a good one.
+  const char* data = text.data ();
+  std::size_t left = text.size ();
+  while (left > 0)
+  {
+    const ssize_t n = ::write (fd, data, left);
+    if (n < 0 && errno == EINTR)
+      continue;
+    if (n < 0)
+    {
+      const int e = errno;
+      ::close (fd);
+      return (fail ("cannot write", e));
+    }
+    data += n;
+    left -= static_cast<std::size_t> (n);
   }
+  if (::fsync (fd) != 0 && errno != EINVAL)
+  {
+    const int e = errno;
+    ::close (fd);
+    return (fail ("cannot write", e));
+  }
+  if (::close (fd) != 0)
+    return (fail ("cannot write", errno));
+  if (std::rename (tmp.c_str (), path.c_str ()) != 0)
+    return (fail ("cannot rename the temporary file into place", errno));
   return (true);
 }
 

@@ -119,7 +119,7 @@ struct LoadedCloud
   * coordinate beyond float's range (outputs are single precision) or an extent beyond
   * 1e15 units (squared distances would overflow float) is an InputError.
   *
-  * The kept points are sorted by their Morton (Z-order) code on a 2^21 grid over the
+  * The kept points are sorted by their Morton (Z-order) code on a 2^10 grid over the
   * bounding box, ties by exact position, then by row: every later stage makes greedy
   * choices in point order, and in this order a permuted file gives the same result.
   *
