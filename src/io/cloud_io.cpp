@@ -81,10 +81,13 @@ headerNumber (const std::string& v, const std::string& path, const std::string& 
 }
 
 /** Every token of an ASCII body row is a number (strtod's syntax, nan and inf
-  * included); the count is returned, or −1 at the first token that is not. */
+  * included); the count is returned, or −1 at the first token that is not. The values
+  * go to `values` when it is given. */
 long
-countNumbers (const std::string& line, std::string& bad)
+countNumbers (const std::string& line, std::string& bad, std::vector<double>* values = nullptr)
 {
+  if (values)
+    values->clear ();
   long n = 0;
   const char* p = line.c_str ();
   const char* end = p + line.size ();
@@ -98,11 +101,13 @@ countNumbers (const std::string& line, std::string& bad)
       ++q;
     const std::string tok (p, q);
     char* e = nullptr;
-    std::strtod (tok.c_str (), &e);
+    const double v = std::strtod (tok.c_str (), &e);
     if (tok.empty () || e != tok.c_str () + tok.size ()) {
       bad = tok.substr (0, 40);
       return -1;
     }
+    if (values)
+      values->push_back (v);
     ++n;
     p = q;
   }
@@ -174,7 +179,9 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
   bool have_points = false, have_width = false;
   int keyword_lines = 0;
   std::set<std::string> seen;
+  std::size_t header_lines = 0; // for messages that name a body row's line in the file
   for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
+    header_lines = lineno;
     if (!line.empty () && line.back () == '\r')
       line.pop_back ();
     if (line.empty () || line[0] == '#')
@@ -365,17 +372,11 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
     if (!fits)
       throw InputError (path, too_many);
     std::string bad;
-    // The header's line count, for messages that name the file's line.
-    std::size_t lineno = 0;
-    {
-      std::ifstream head (path, std::ios::binary);
-      std::string l;
-      while (head.tellg () < body && std::getline (head, l))
-        ++lineno;
-    }
+    std::size_t lineno = header_lines;
+    std::vector<double> values;
     while (std::getline (in, line)) {
       ++lineno;
-      const long n = countNumbers (line, bad);
+      const long n = countNumbers (line, bad, &values);
       if (n == 0)
         continue;
       if (n < 0)
@@ -391,13 +392,11 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
       // The row's numbers into the point's fields, converted to each field's type.
       if (blob.data.empty ())
         blob.data.resize (points * point_bytes); // points rows of point_values numbers fit the file: no wrap
-      std::istringstream row (line);
       std::uint8_t* at = blob.data.data () + (rows - 1) * point_bytes;
+      std::size_t next = 0;
       for (const auto& f : blob.fields)
         for (std::uint32_t c = 0; c < f.count; ++c) {
-          std::string tok;
-          row >> tok;
-          const double v = std::strtod (tok.c_str (), nullptr);
+          const double v = values[next++];
           std::uint8_t* q = at + f.offset + c * pcl::getFieldSize (f.datatype);
           const auto store = [&] (auto typed) {
             using T = decltype (typed);
@@ -465,11 +464,11 @@ checkPlyVertexLists (const std::string& path, const std::vector<PlyElement>& ele
     if (e.fixed || e.count == 0)
       return;
     std::ifstream in (path, std::ios::binary);
-    // pos counts the bytes of the body the records claim; a seek past the end of the
-    // file does not fail, so the claim is compared with the body's length itself.
+    // pos counts the bytes of the body the records claim (a seek past the end of the
+    // file does not fail, so the claim is compared with the body's length itself); only
+    // the list counts are read, at their positions.
     std::size_t pos = skip;
     const std::string short_body = "truncated PLY data (the vertex lists run past the end of the file)";
-    in.seekg (body + static_cast<std::streamoff> (skip));
     std::vector<std::uint64_t> first;
     for (std::size_t v = 0; v < e.count; ++v) {
       std::size_t list = 0;
@@ -478,11 +477,9 @@ checkPlyVertexLists (const std::string& path, const std::vector<PlyElement>& ele
         pos += size;
         if (pos > remaining)
           throw InputError (path, short_body);
-        if (!e.is_list[p]) {
-          in.seekg (static_cast<std::streamoff> (size), std::ios::cur);
+        if (!e.is_list[p])
           continue;
-        }
-        in.seekg (static_cast<std::streamoff> (pos - size) + body);
+        in.seekg (body + static_cast<std::streamoff> (pos - size));
         unsigned char c[4] = {0, 0, 0, 0};
         in.read (reinterpret_cast<char*> (c), static_cast<std::streamsize> (size));
         if (!in)
@@ -501,7 +498,6 @@ checkPlyVertexLists (const std::string& path, const std::vector<PlyElement>& ele
         if (items > remaining - pos)
           throw InputError (path, short_body);
         pos += items;
-        in.seekg (static_cast<std::streamoff> (items), std::ios::cur);
       }
     }
     if (!in)
@@ -713,9 +709,9 @@ checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::stri
                                 std::to_string (min_points) + " are needed");
   // Spread by principal components, in double precision about the centroid. 0 = a
   // surface, 1 = a line, 2 = a point.
-  const auto degeneracy = [&] (const std::vector<std::size_t>* subset) {
-    const std::size_t n = subset ? subset->size () : cloud.size ();
-    const auto at = [&] (std::size_t i) { return cloud[subset ? (*subset)[i] : i].getVector3fMap ().cast<double> (); };
+  const auto degeneracy = [&] (const std::vector<std::size_t>& subset) {
+    const std::size_t n = subset.size ();
+    const auto at = [&] (std::size_t i) { return cloud[subset[i]].getVector3fMap ().cast<double> (); };
     Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
     for (std::size_t i = 0; i < n; ++i)
       mean += at (i);
@@ -758,7 +754,7 @@ checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::stri
   for (std::size_t i = 0; i < cloud.size (); ++i)
     if (coord[i] <= limit)
       inner.push_back (i);
-  const int verdict = degeneracy (&inner);
+  const int verdict = degeneracy (inner);
   const std::string all = inner.size () == cloud.size () ? "all " : "nearly all ";
   if (verdict == 2)
     throw InputError (path, all + std::to_string (inner.size ()) + " points coincide");
