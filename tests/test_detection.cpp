@@ -831,10 +831,10 @@ TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
 {
   // Real laser scans of facades with their authors' window and door labels
   // (../shared/real, see SOURCES.md there; skipped where absent). The floors sit just
-  // under this revision's F1 at IoU >= 0.25 (area 6: 0.269, 26 of 96; street 3: 0.115,
-  // 3 of 9; before the analysis points were put in a canonical order, in file order:
-  // 0.29, 27 and 0.09, 2), far below what a user needs (0.5): they catch a regression,
-  // not a success.
+  // under this revision's F1 at IoU >= 0.25 (in the canonical point order, bench/real.json:
+  // area 6: 0.356, 34 of 96; street 3: 0.15, 3 of 9; a finer order grid measured 0.269,
+  // 26 and 0.115, 3; in file order: 0.29, 27 and 0.09, 2), far below what a user needs
+  // (0.5): they catch a regression, not a success.
   const char* env = std::getenv ("PCL_SUBSYM_REAL_DIR");
   const std::filesystem::path real (env && *env ? env : PCL_SUBSYM_REAL_DIR);
   if (!std::filesystem::exists (real / "nuist_street_3.pcd"))
