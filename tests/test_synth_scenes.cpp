@@ -2,7 +2,8 @@
  * Synthetic scenes (pcl_subsym::synth): exact surfaces, normals and template
  * coordinates, counts, density, determinism, noise and holes, checked against formulas
  * written out here independently of the generator, on every scene and every sampling
- * (random, grid, scanline); the scanline's rows, shadows and fall-off with range.
+ * (random, grid, scanline); the scanline's rows, shadows and fall-off with range; the
+ * street's facades, their placement and its 180 windows.
  */
 #include <gtest/gtest.h>
 
@@ -315,7 +316,10 @@ countInStrip (const Scene& s, const Strip& r)
   return n;
 }
 
+/** The scenes the generic tests run on; the street (the facade repeated: 180 windows, too
+  * few points on each at these sizes) has its own tests below. */
 const std::vector<std::string> kScenes = {"facade", "keyboard", "mullions", "ornaments"};
+const std::vector<std::string> kAllScenes = {"facade", "keyboard", "mullions", "ornaments", "street"};
 const std::vector<std::string> kSamplings = {"random", "grid", "scanline"};
 
 class SynthScenes : public ::testing::TestWithParam<std::string>
@@ -1236,6 +1240,251 @@ TEST (SynthScenesOrnaments, TilesAreRigidCopiesWhateverTheirTurnAndPlace)
   }
 }
 
+// ------------------------------------------------------------------ street
+
+namespace
+{
+
+// The facade's layout, written out: columns at x = 2.2 + 4.4 c, floors at y = 1.2, 5, 8.8,
+// a 22 × 12.2 wall, the door (1.4 × 2.6, 0.4 deep) at x = 8.8.
+const double kStreetColumnX[5] = {2.2, 6.6, 11.0, 15.4, 19.8};
+const double kStreetFloorY[3] = {1.2, 5.0, 8.8};
+
+/** Area of facade k's wall front (z = 0): 22 × 12.2 minus its door and its openings. */
+double
+streetWallArea (const Scene& s, int k)
+{
+  double a = 22.0 * 12.2 - 1.4 * 2.6;
+  for (const auto& w : s.instances)
+    if (w.facade == k) {
+      const double r = 0.5 * w.window.width;
+      a -= w.window.width * (w.window.height - r) + 0.5 * kPi * r * r;
+    }
+  return a;
+}
+
+} // namespace
+
+TEST (SynthScenesStreet, TwelveFacadesOfFifteenWindowsSideBySide)
+{
+  const Scene s = make ("street", 20000);
+  ASSERT_EQ (s.instances.size (), 180u);
+  EXPECT_EQ (s.bbox_min, Eigen::Vector3d (0.0, 0.0, -0.4));
+  EXPECT_EQ (s.bbox_max, Eigen::Vector3d (264.0, 13.0, 0.55));
+  std::set<std::vector<double>> latents;
+  for (int i = 0; i < 180; ++i) {
+    const Instance& w = s.instances[i];
+    const int k = i / 15, f = (i % 15) / 5, c = i % 5;
+    SCOPED_TRACE ("instance " + std::to_string (i + 1));
+    ASSERT_EQ (w.id, i + 1);
+    EXPECT_EQ (w.kind, InstanceKind::Window);
+    EXPECT_EQ (w.class_name, "window");
+    EXPECT_EQ (w.group, 0);
+    EXPECT_EQ (w.facade, k);
+    EXPECT_EQ (w.row, f);
+    EXPECT_EQ (w.column, 5 * k + c);
+    // Window (f, c) of facade k sits where the facade has it, moved by 22 k.
+    EXPECT_NEAR (w.origin.x (), 22.0 * k + kStreetColumnX[c], 1e-12);
+    const double local_x = std::fmod (w.origin.x (), 22.0);
+    EXPECT_TRUE (std::any_of (std::begin (kStreetColumnX), std::end (kStreetColumnX),
+                              [local_x] (double x) { return std::abs (local_x - x) < 1e-12; }))
+        << local_x;
+    EXPECT_EQ (w.origin.y (), kStreetFloorY[f]);
+    EXPECT_EQ (w.origin.z (), 0.0);
+    EXPECT_EQ (w.axes, Eigen::Matrix3d::Identity ());
+    ASSERT_EQ (w.latent.size (), 2u);
+    EXPECT_EQ (w.latent[0], w.window.width);
+    EXPECT_EQ (w.latent[1], w.window.height);
+    EXPECT_GE (w.latent[0], 1.2);
+    EXPECT_LE (w.latent[0], 1.8);
+    EXPECT_GE (w.latent[1], 2.0);
+    EXPECT_LE (w.latent[1], 3.0);
+    EXPECT_EQ (w.window.depth, 0.3);
+    EXPECT_NEAR ((w.bbox_min - (w.origin + Eigen::Vector3d (-0.5 * w.latent[0], 0.0, -0.3))).norm (), 0.0, 1e-12);
+    EXPECT_NEAR ((w.bbox_max - (w.origin + Eigen::Vector3d (0.5 * w.latent[0], w.latent[1], 0.0))).norm (), 0.0,
+                 1e-12);
+    latents.insert (w.latent);
+  }
+  // Each facade draws its own windows: no two windows of the street are alike.
+  EXPECT_EQ (latents.size (), 180u);
+
+  const json::Value j = s.toJson ();
+  EXPECT_EQ (j.at ("scene").asString (), "street");
+  EXPECT_EQ (j.at ("groups")[0].at ("class").asString (), "window");
+  EXPECT_EQ (j.at ("groups")[0].at ("num_instances").asInt (), 180);
+  ASSERT_EQ (j.at ("instances").size (), 180u);
+  for (int i = 0; i < 180; ++i) {
+    const json::Value& w = j.at ("instances")[i];
+    EXPECT_EQ (w.at ("id").asInt (), i + 1);
+    EXPECT_EQ (w.at ("facade").asInt (), i / 15);
+    EXPECT_EQ (w.at ("floor").asInt (), (i % 15) / 5);
+    EXPECT_EQ (w.at ("column").asInt (), 5 * (i / 15) + i % 5);
+  }
+  EXPECT_FALSE (make ("facade", 1000).toJson ().at ("instances")[0].contains ("facade"));
+}
+
+TEST (SynthScenesStreet, TemplatesAreExactOnEveryWindow)
+{
+  // In double precision: template points of every face map onto their window and back.
+  const Scene s = make ("street", 1000, 0.0, 0.0, 2);
+  std::vector<Eigen::Vector3d> ts = {{0.2, 0.7, 1.0}, {-0.35, 1.3, 1.0}, {0.1, 0.0, 0.6}, {0.5, 0.5, 0.2},
+                                     {-0.5, 0.9, 0.8}};
+  for (double th = 0.0; th <= kPi + 1e-12; th += kPi / 8)
+    ts.emplace_back (0.5 * std::cos (th), 1.0 + 0.5 * std::sin (th), 0.4);
+  for (const auto& w : s.instances)
+    for (const auto& t : ts) {
+      const Eigen::Vector3d p = w.templateToWorld (t);
+      EXPECT_LE (w.distanceToSurface (p), 1e-9) << w.id << ": " << t.transpose ();
+      EXPECT_LE ((w.worldToTemplate (p) - t).norm (), 1e-9) << w.id << ": " << t.transpose ();
+      EXPECT_GE (p.x (), 22.0 * w.facade);
+      EXPECT_LE (p.x (), 22.0 * (w.facade + 1));
+    }
+}
+
+TEST (SynthScenesStreet, PointsCoverTheWholeStreetByAreaOnTheExactSurface)
+{
+  const Scene s = make ("street", 120000);
+  ASSERT_EQ (s.cloud.size (), 120000u);
+  const double tol = floatTolerance (s);
+  std::vector<std::size_t> wall (12, 0), door (12, 0);
+  std::size_t cap_left = 0, cap_right = 0;
+  for (std::size_t i = 0; i < s.truth.size (); ++i) {
+    const auto& t = s.truth[i];
+    const Eigen::Vector3d p = pos (t);
+    const Eigen::Vector3d n (s.cloud[i].normal_x, s.cloud[i].normal_y, s.cloud[i].normal_z);
+    ASSERT_GE (t.x, 0.0f);
+    ASSERT_LE (t.x, 264.0f);
+    const int k = std::min (11, static_cast<int> (std::floor (t.x / 22.0)));
+    if (t.instance > 0) {
+      const Instance& w = s.instances[t.instance - 1];
+      ASSERT_GE (t.x, 22.0 * w.facade - 1e-5);
+      ASSERT_LE (t.x, 22.0 * (w.facade + 1) + 1e-5);
+      EXPECT_LE (w.distanceToSurface (p), tol) << "point " << i;
+      EXPECT_LE ((w.templateToWorld (tmpl (t)) - p).norm (), tol + 1e-6 * w.diagonal) << "point " << i;
+      EXPECT_LE ((w.worldToTemplate (p) - tmpl (t)).norm (), 1e-4) << "point " << i;
+      continue;
+    }
+    if (std::abs (t.z) < 1e-6) { // the wall front: outside the door and every opening
+      ++wall[k];
+      const double dx = t.x - (22.0 * k + 8.8);
+      EXPECT_FALSE (std::abs (dx) < 0.7 - 1e-5 && t.y < 2.6 - 1e-5) << "wall point in the door of facade " << k;
+      for (const auto& w : s.instances) {
+        const double r = 0.5 * w.window.width, hs = w.window.height - r;
+        const double x = t.x - w.origin.x (), y = t.y - w.origin.y ();
+        EXPECT_FALSE (std::abs (x) < r - 1e-5 && y > 1e-5 && (y < hs || std::hypot (x, y - hs) < r - 1e-5))
+            << "wall point (" << t.x << ", " << t.y << ") inside window " << w.id;
+      }
+    }
+    else if (std::abs (t.z + 0.4) < 1e-5) { // a door leaf, in a door of the street
+      ++door[k];
+      EXPECT_LE (std::abs (t.x - (22.0 * k + 8.8)), 0.7 + 1e-5);
+      EXPECT_LE (t.y, 2.6 + 1e-5);
+    }
+    else if (t.y > 12.2 + 1e-4 && std::abs (std::abs (n.x ()) - 1.0) < 1e-12) { // a cornice end cap
+      EXPECT_TRUE (t.x == 0.0f || t.x == 264.0f) << "an end cap inside the street at x = " << t.x;
+      cap_left += t.x == 0.0f && n.x () < 0.0;
+      cap_right += t.x == 264.0f && n.x () > 0.0;
+    }
+  }
+  EXPECT_GT (cap_left, 0u);
+  EXPECT_GT (cap_right, 0u);
+  // Uniform by area over the whole street (see RandomDensityIsUniformByArea): every window
+  // and every facade's wall gets λ × its area, λ estimated from all windows together.
+  double area = 0.0;
+  std::size_t points = 0;
+  for (const auto& w : s.instances) {
+    area += instanceArea (w);
+    points += w.num_points;
+  }
+  const double lambda = points / area;
+  const auto tolerance = [lambda, area] (double a) { return 4.0 * std::sqrt (lambda * a * (1.0 + a / area)) + 1.0; };
+  for (const auto& w : s.instances)
+    EXPECT_NEAR (static_cast<double> (w.num_points), lambda * instanceArea (w), tolerance (instanceArea (w)))
+        << "instance " << w.id;
+  for (int k = 0; k < 12; ++k) {
+    const double a = streetWallArea (s, k);
+    EXPECT_NEAR (static_cast<double> (wall[k]), lambda * a, tolerance (a)) << "wall of facade " << k;
+    EXPECT_NEAR (static_cast<double> (door[k]), lambda * 1.4 * 2.6, tolerance (1.4 * 2.6)) << "door of facade " << k;
+  }
+}
+
+TEST (SynthScenesStreet, SameSeedSameBytesAndTheGeometryDependsOnTheSeedOnly)
+{
+  for (const auto& sampling : samplingNames ()) {
+    SCOPED_TRACE (sampling);
+    const Scene a = make ("street", 20000, 0.002, 0.2, 7, sampling);
+    const Scene b = make ("street", 20000, 0.002, 0.2, 7, sampling);
+    EXPECT_TRUE (sameCloud (a.cloud, b.cloud));
+    EXPECT_TRUE (sameCloud (a.truth, b.truth));
+    EXPECT_TRUE (sameCloud (a.hole, b.hole));
+    EXPECT_EQ (a.toJson ().dump (), b.toJson ().dump ());
+    const Scene c = make ("street", 20000, 0.002, 0.2, 8, sampling);
+    EXPECT_FALSE (sameCloud (a.truth, c.truth));
+    // N, noise, hole and sampling do not move a window.
+    const Scene d = make ("street", 3000, 0.0, 0.0, 7, sampling == "random" ? "grid" : "random");
+    for (std::size_t i = 0; i < a.instances.size (); ++i) {
+      EXPECT_EQ (a.instances[i].latent, d.instances[i].latent);
+      EXPECT_EQ (a.instances[i].origin, d.instances[i].origin);
+      EXPECT_NE (a.instances[i].latent, c.instances[i].latent);
+    }
+  }
+}
+
+TEST (SynthScenesStreet, HoleOnAnyOfThe180Windows)
+{
+  SceneOptions o;
+  o.scene = "street";
+  o.num_points = 40000;
+  o.hole = 0.3;
+  o.seed = 3;
+  EXPECT_EQ (o.check (), "");
+  o.hole_instance = 180;
+  EXPECT_EQ (o.check (), "");
+  const Scene holed = generateScene (o);
+  o.hole = 0.0;
+  o.hole_instance = 0;
+  const Scene full = generateScene (o);
+  ASSERT_EQ (holed.hole_instance, 180);
+  const Instance& last = holed.instances[179];
+  EXPECT_EQ (last.facade, 11);
+  EXPECT_EQ (last.num_points + last.num_hole_points, full.instances[179].num_points);
+  EXPECT_EQ (last.num_hole_points, static_cast<std::size_t> (std::llround (0.3 * full.instances[179].num_points)));
+  EXPECT_EQ (holed.hole.size (), last.num_hole_points);
+  for (const auto& p : holed.hole) {
+    EXPECT_EQ (p.instance, 180);
+    EXPECT_GE (p.x, 242.0f);
+  }
+  o.hole = 0.3;
+  o.hole_instance = 181;
+  EXPECT_NE (o.check ().find ("[1, 180]"), std::string::npos) << o.check ();
+  EXPECT_THROW (generateScene (o), std::invalid_argument);
+  // A hole chosen from the seed is on one of the 180.
+  o.hole_instance = 0;
+  const Scene any = generateScene (o);
+  EXPECT_GE (any.hole_instance, 1);
+  EXPECT_LE (any.hole_instance, 180);
+  EXPECT_GT (any.hole.size (), 0u);
+}
+
+TEST (SynthScenesStreet, ScanlineStationInFrontOfTheMiddleSeesTheWholeStreet)
+{
+  const Scene s = make ("street", 100000, 0.0, 0.0, 1, "scanline");
+  EXPECT_EQ (s.scanner.position, Eigen::Vector3d (132.0, 1.6, 150.0));
+  EXPECT_EQ (s.scanner.up, Eigen::Vector3d::UnitY ());
+  EXPECT_NEAR ((s.scanner.forward + Eigen::Vector3d::UnitZ ()).norm (), 0.0, 1e-12);
+  float x0 = 264.0f, x1 = 0.0f;
+  for (std::size_t i = 0; i < s.truth.size (); ++i) {
+    const Eigen::Vector3d n (s.cloud[i].normal_x, s.cloud[i].normal_y, s.cloud[i].normal_z);
+    ASSERT_GT (n.dot (s.scanner.position - pos (s.truth[i])), 0.0) << "point " << i << " faces away";
+    x0 = std::min (x0, s.truth[i].x);
+    x1 = std::max (x1, s.truth[i].x);
+  }
+  EXPECT_LT (x0, 1.0f);
+  EXPECT_GT (x1, 263.0f);
+  for (const auto& w : s.instances)
+    EXPECT_GT (w.num_points, 0u) << "instance " << w.id;
+}
+
 TEST (SynthScenesOptions, BadOptionsAreRejected)
 {
   SceneOptions o;
@@ -1262,7 +1511,8 @@ TEST (SynthScenesOptions, BadOptionsAreRejected)
     x.scene = "ornaments";
     x.hole_instance = 12;
   });
-  EXPECT_NE (SceneOptions{"cathedral"}.check ().find ("facade, keyboard, mullions, ornaments"), std::string::npos);
+  EXPECT_NE (SceneOptions{"cathedral"}.check ().find ("facade, keyboard, mullions, ornaments, street"),
+             std::string::npos);
   SceneOptions b;
   b.sampling = "bogus";
   EXPECT_NE (b.check ().find ("random, grid, scanline"), std::string::npos);
@@ -1283,12 +1533,13 @@ TEST (SynthScenesOptions, TinyScenesWork)
 
 TEST (SynthScenesOptions, NamesCountsAndDescriptions)
 {
-  EXPECT_EQ (sceneNames (), kScenes);
+  EXPECT_EQ (sceneNames (), kAllScenes);
   EXPECT_EQ (samplingNames (), kSamplings);
   EXPECT_EQ (sceneInstanceCount ("facade"), 15);
   EXPECT_EQ (sceneInstanceCount ("keyboard"), 62);
   EXPECT_EQ (sceneInstanceCount ("mullions"), 10);
   EXPECT_EQ (sceneInstanceCount ("ornaments"), 11);
+  EXPECT_EQ (sceneInstanceCount ("street"), 180);
   EXPECT_EQ (sceneInstanceCount ("cathedral"), 0);
   for (const auto& name : sceneNames ()) {
     EXPECT_FALSE (sceneDescription (name).empty ());

@@ -7,7 +7,7 @@
  * exact normals (PointNormal, binary), PREFIX.pcd one truth row per output point in the
  * same order (x y z clean position, instance, tu tv tw), PREFIX.json the scene, its
  * options and its instances, and, with --hole, PREFIX_hole.pcd the removed points.
- * Scenes: facade, keyboard, mullions, ornaments; samplings: random (default), grid,
+ * Scenes: facade, keyboard, mullions, ornaments, street; samplings: random (default), grid,
  * scanline (see include/pcl_subsym/synth/scenes.h). Same options, same bytes.
  */
 #include "tool_common.h"
@@ -94,13 +94,14 @@ main (int argc, char** argv)
         "noisy positions), PREFIX.pcd (one row per OUT point, same order: clean x y z, instance (0 =\n"
         "background), template coordinates tu tv tw), PREFIX.json (scene, options, bounding box, per\n"
         "instance id, latent parameters, diagonal, placement) and with --hole PREFIX_hole.pcd (the removed\n"
-        "points). Same options, same bytes. Scenes: facade, keyboard, mullions, ornaments (see --list).\n"
+        "points). Same options, same bytes. Scenes: facade, keyboard, mullions, ornaments and street (12\n"
+        "facades side by side, 180 windows, for tiling; see --list).\n"
         "Samplings: random (N i.i.d. points uniform by area), grid (a half-jittered grid per surface piece,\n"
         "in proportion to area) and scanline (a terrestrial laser station in front of the scene: a regular\n"
         "azimuth x elevation grid of rays, each keeping the first surface it hits, so density falls with\n"
         "range and shadowed parts are missing; exactly N of the hits are kept; the station is in\n"
         "PREFIX.json \"scanner\").");
-    args.addOption ("--scene", "NAME", "scene to generate: facade, keyboard, mullions or ornaments");
+    args.addOption ("--scene", "NAME", "scene to generate: facade, keyboard, mullions, ornaments or street");
     args.addOption ("-o,--output", "OUT.pcd", "output cloud (.pcd)");
     args.addOption ("--truth", "PREFIX", "ground-truth prefix: writes PREFIX.json, PREFIX.pcd [, PREFIX_hole.pcd]");
     args.addOption ("--points", "N", "number of surface samples before the hole", "100000");

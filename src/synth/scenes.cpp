@@ -473,8 +473,10 @@ constexpr int kFloors = 3, kColumns = 5;
 constexpr double kColumnX0 = 2.2, kColumnStep = 4.4;
 const double kFloorY[kFloors] = {1.2, 5.0, 8.8};
 
+/** The facade; without the cornice's left / right end cap when `left_cap` / `right_cap`
+  * is false (inside a street, where the next facade's cornice continues it). */
 Geometry
-buildFacade (std::uint64_t seed)
+buildFacade (std::uint64_t seed, bool left_cap = true, bool right_cap = true)
 {
   Geometry g;
   Random latent (streamSeed (seed, kLatentStream));
@@ -580,13 +582,72 @@ buildFacade (std::uint64_t seed)
       return u <= kCoveRadius - std::sqrt (std::max (0.0, kCoveRadius * kCoveRadius - v * v));
     };
     for (int side = 0; side < 2; ++side)
-      g.patches.push_back (makePlanar (Eigen::Vector3d (side ? kWallWidth : 0.0, kWallTop, 0.0), kZ, kY,
-                                       side ? kX : Eigen::Vector3d (-kX), kFasciaZ, kCorniceTop - kWallTop, cap_area,
-                                       0, cap_inside, nullptr));
+      if (side ? right_cap : left_cap)
+        g.patches.push_back (makePlanar (Eigen::Vector3d (side ? kWallWidth : 0.0, kWallTop, 0.0), kZ, kY,
+                                         side ? kX : Eigen::Vector3d (-kX), kFasciaZ, kCorniceTop - kWallTop,
+                                         cap_area, 0, cap_inside, nullptr));
   }
   g.bbox_min = Eigen::Vector3d (0.0, 0.0, -std::max (kDoorDepth, kWindowDepth));
   g.bbox_max = Eigen::Vector3d (kWallWidth, kCorniceTop, kFasciaZ);
   g.station = Eigen::Vector3d (9.9, 1.6, 27.5);
+  g.up = kY;
+  return g;
+}
+
+// Street layout: kFacades facades side by side along +x, kWallWidth apart (no gap).
+constexpr int kFacades = 12;
+constexpr int kFacadeWindows = kFloors * kColumns;
+
+/** The facade seed of facade k of a street: a pure function of the street's seed, drawn
+  * from its latent stream (so the sampling, noise and hole streams stay the street's). */
+std::uint64_t
+streetFacadeSeed (std::uint64_t seed, int k)
+{
+  return splitmix64 (streamSeed (seed, kLatentStream) + static_cast<std::uint64_t> (k));
+}
+
+/** A patch of a facade moved by `offset`, its instance ids raised by `shift`. Domain,
+  * area, density and knots are in the patch's own parameters and stay as they are. */
+Patch
+translatedPatch (const Patch& p, const Eigen::Vector3d& offset, int shift)
+{
+  Patch q = p;
+  q.instance = p.instance > 0 ? p.instance + shift : 0;
+  q.eval = [eval = p.eval, offset, shift] (double u, double v, Sample& s) {
+    eval (u, v, s);
+    s.p += offset;
+    if (s.instance > 0)
+      s.instance += shift;
+  };
+  return q;
+}
+
+/** The street: kFacades facades, facade k from streetFacadeSeed (seed, k), moved by
+  * (k · kWallWidth, 0, 0), its instances renumbered 15 k + 1 .. 15 k + 15. */
+Geometry
+buildStreet (std::uint64_t seed)
+{
+  Geometry g;
+  for (int k = 0; k < kFacades; ++k) {
+    const Geometry f = buildFacade (streetFacadeSeed (seed, k), k == 0, k == kFacades - 1);
+    const Eigen::Vector3d offset (kWallWidth * k, 0.0, 0.0);
+    const int shift = kFacadeWindows * k;
+    for (Instance inst : f.instances) {
+      inst.id += shift;
+      inst.origin += offset;
+      inst.bbox_min += offset;
+      inst.bbox_max += offset;
+      inst.column += kColumns * k;
+      inst.facade = k;
+      g.instances.push_back (inst);
+    }
+    for (const auto& p : f.patches)
+      g.patches.push_back (translatedPatch (p, offset, shift));
+    if (k == 0)
+      g.bbox_min = f.bbox_min;
+    g.bbox_max = f.bbox_max + offset;
+  }
+  g.station = Eigen::Vector3d (0.5 * kFacades * kWallWidth, 1.6, 150.0);
   g.up = kY;
   return g;
 }
@@ -1325,6 +1386,8 @@ buildGeometry (const std::string& name, std::uint64_t seed)
     return buildMullions (seed);
   if (name == "ornaments")
     return buildOrnaments (seed);
+  if (name == "street")
+    return buildStreet (seed);
   throw std::invalid_argument ("unknown scene '" + name + "'");
 }
 
@@ -2085,6 +2148,8 @@ Instance::toJson () const
     v["shape"] = shape;
     v["floor"] = row;
     v["column"] = column;
+    if (facade >= 0)
+      v["facade"] = facade;
   }
   else if (kind == InstanceKind::Key) {
     shape["width"] = key.width;
@@ -2135,7 +2200,7 @@ samplingNames ()
 std::vector<std::string>
 sceneNames ()
 {
-  return {"facade", "keyboard", "mullions", "ornaments"};
+  return {"facade", "keyboard", "mullions", "ornaments", "street"};
 }
 
 std::string
@@ -2151,6 +2216,9 @@ sceneDescription (const std::string& name)
   if (name == "ornaments")
     return "apse (drum, band, semi-dome of radius 4) against a 13 x 8.5 wall, 11 bevelled rhombus tiles bent onto "
            "the dome, each turned its own way (latent: half-diagonals a, b)";
+  if (name == "street")
+    return "264 x 13 street of 12 facades side by side, each with its own 3 x 5 recessed arched windows (latent: "
+           "width, height), door and cornice";
   return "";
 }
 
@@ -2173,6 +2241,8 @@ sceneInstanceCount (const std::string& name)
       n += static_cast<int> (r.second.size ());
     return n;
   }
+  if (name == "street")
+    return kFacades * kFacadeWindows;
   return 0;
 }
 
@@ -2355,7 +2425,7 @@ Scene::toJson () const
   json::Value group = json::Value::object ();
   group["id"] = 0;
   json::Value names = json::Value::array ();
-  if (options.scene == "facade") {
+  if (options.scene == "facade" || options.scene == "street") {
     group["class"] = "window";
     names.push_back ("width");
     names.push_back ("height");

@@ -6,8 +6,9 @@
  * with exact normals, with per-point instance labels and template coordinates, optional
  * Gaussian noise and an optional hole in one instance.
  *
- * Four scenes (the crease graphs of their instances differ: one closed loop with an arch,
- * a tapered box, a loop with interior T and X junctions, a bevelled rhombus on a sphere):
+ * Five scenes (the crease graphs of their instances differ: one closed loop with an arch,
+ * a tapered box, a loop with interior T and X junctions, a bevelled rhombus on a sphere;
+ * the fifth is the first one repeated along a street, for tiling):
  *
  *  - "facade": a 22 × 13 wall (front face z = 0, x ∈ [0, 22], y ∈ [0, 12.2] up to the
  *    cornice) with 3 floors × 5 columns of recessed ARCHED windows (instances 1..15,
@@ -55,6 +56,17 @@
  *    dome exactly (see SphereBend), and since every rotation about a dome normal and
  *    every move along the sphere is a symmetry of the sphere, tiles with equal latents are
  *    rigid copies whatever their place and turn.
+ *
+ *  - "street": 12 facades of the "facade" scene side by side along +x with no gap (a
+ *    264 × 13 front, z = 0, x ∈ [0, 264], y up): facade k (k = 0..11, from x = 0) is the
+ *    facade generated from its own seed s_k = splitmix64 (latent stream of the seed + k),
+ *    translated by (22 k, 0, 0). So every facade has its 15 arched windows, its door and
+ *    its cornice, and each draws its windows' latents [w, h] from s_k: they vary along the
+ *    whole street. The cornices run on into each other: only the street's two ends
+ *    (x = 0 and x = 264) have end caps. Instances 1..180, facade by facade, each in the
+ *    facade's floor-major order (instance 15 k + 5 f + c + 1 is window (f, c) of facade
+ *    k; its "column" is the street's column 5 k + c, its "facade" k). All windows are one
+ *    group with the facade's window template and latent [w, h].
  *
  * Template coordinates (tu, tv, tw) — equal template coordinates on two instances of a
  * group are corresponding points under the scene's known deformation, which maps
@@ -126,7 +138,10 @@
  *                  at ≈ 30° onto its centre;
  *        mullions  (7.2, 1.6, 20), up +y: 1.25 wall widths in front;
  *        ornaments (1.2, 1.6, 20), up +y: 1.25 wall widths in front of the wall, 16 in
- *                  front of the apse.
+ *                  front of the apse;
+ *        street    (132, 1.6, 150), up +y: in front of the street's middle, far enough
+ *                  that it sees the whole street (±41° of azimuth; the end facades at
+ *                  ≈ 200, obliquely).
  *    Rays are cast exactly against a fine triangle tessellation of every piece in its
  *    parameterisation (a bounding volume hierarchy); the hit's parameters, found by
  *    barycentric interpolation and checked against the piece's exact domain, are moved
@@ -142,9 +157,10 @@
  * seed with and without noise gives the same clean points.
  *
  * Point order (random and grid): piece by piece (facade: wall, then each window's reveal
- * and glass, door, cornice; keyboard: plate, plate sides, then each key's top and sides;
- * mullions: wall, plinth, sign, then each window's faces; ornaments: wall, drum, band,
- * dome, then each tile's top and bevels), not shuffled. Scanline: scan order.
+ * and glass, door, cornice; street: facade by facade from x = 0, each in that order;
+ * keyboard: plate, plate sides, then each key's top and sides; mullions: wall, plinth,
+ * sign, then each window's faces; ornaments: wall, drum, band, dome, then each tile's
+ * top and bevels), not shuffled. Scanline: scan order.
  *
  * Determinism: std::mt19937_64 (bit-exact by the standard) with our own uniform and
  * Box–Muller transforms; same options → same points, bit for bit.
@@ -197,8 +213,8 @@ struct SceneOptions
   static constexpr long long kMaxPoints = 50000000;
 
   /** \return an empty string when the options are valid, else what is wrong
-    * (e.g. "unknown scene 'x' (known: facade, keyboard, mullions, ornaments)"). hole_instance is checked
-    * against the scene's number of instances. */
+    * (e.g. "unknown scene 'x' (known: facade, keyboard, mullions, ornaments, street)").
+    * hole_instance is checked against the scene's number of instances (180 on the street). */
   std::string
   check () const;
 };
@@ -345,8 +361,9 @@ struct Instance
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero (); ///< world bounding box of the surface
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero ();
   double diagonal = 0.0;         ///< bounding-box diagonal of the instance
-  int row = 0;                   ///< facade, mullions: floor (0 = ground); keyboard: row (0 = front); ornaments: ring (0 = lowest)
-  int column = 0;                ///< facade, mullions: column; keyboard, ornaments: position in the row / ring
+  int row = 0;                   ///< facade, mullions, street: floor (0 = ground); keyboard: row (0 = front); ornaments: ring (0 = lowest)
+  int column = 0;                ///< facade, mullions: column; street: the street's column 5 k + c; keyboard, ornaments: position in the row / ring
+  int facade = -1;               ///< street: the facade k (0..11 from x = 0) the window is on; −1 in the other scenes
   double width_units = 0.0;      ///< keyboard: key width in units (1, 1.25, …); 0 otherwise
   double turn = 0.0;             ///< ornaments: the tile's turn ρ in the tangent plane (radians)
   double latitude = 0.0;         ///< ornaments: latitude of the tile centre on the dome (radians)
@@ -425,13 +442,14 @@ struct Scene
     *    "instances": [ { "id", "class", "group", "latent", "diagonal", "num_points",
     *                     "num_hole_points", "transform" (4×4 row-major, local → world),
     *                     "bbox_min", "bbox_max", "shape": {…}, "floor"|"row", "column",
-    *                     ["width_units"] } ],
+    *                     ["width_units"], ["facade"] } ],
     *    "hole": null | { "instance", "fraction", "num_points", "seed_point" },
     *    ["scanner": { "position", "up", "forward", "right", "step", "azimuth0", "elevation0",
     *                  "jitter", "columns", "rows", "num_hits" }] }`
     * (options also hold "sampling"; "scanner" only with the scanline sampling; ornaments'
     * instances add "ring", "column", "turn", "latitude", "longitude" and their transform
-    * is the tangent frame at the tile centre, the rigid part of the bend). */
+    * is the tangent frame at the tile centre, the rigid part of the bend; street instances
+    * add "facade", the facade k they are on). */
   json::Value
   toJson () const;
 };
@@ -440,7 +458,7 @@ struct Scene
 std::vector<std::string>
 samplingNames ();
 
-/** \return the names of the scenes: {"facade", "keyboard", "mullions", "ornaments"}. */
+/** \return the names of the scenes: {"facade", "keyboard", "mullions", "ornaments", "street"}. */
 std::vector<std::string>
 sceneNames ();
 
@@ -449,7 +467,7 @@ std::string
 sceneDescription (const std::string& name);
 
 /** \return the number of instances a scene has (15 facade, 62 keyboard, 10 mullions,
-  * 11 ornaments), 0 if unknown. */
+  * 11 ornaments, 180 street), 0 if unknown. */
 int
 sceneInstanceCount (const std::string& name);
 
