@@ -1,6 +1,8 @@
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/las_io.h>
 
+#include "format_detail.h"
+
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/PolygonMesh.h>
 #include <pcl/common/common.h>
@@ -34,19 +36,8 @@ namespace fs = std::filesystem;
 namespace pcl_subsym
 {
 
-namespace
+namespace detail
 {
-std::string
-lowerExtension (const std::string& path)
-{
-  std::string ext = fs::path (path).extension ().string ();
-  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  return ext;
-}
-
-bool
-parseNumber (const std::string& tok, double& value);
-
 /** a × b, or an InputError when the product does not fit (sizes announced by a header
   * are multiplied before anything is allocated, and a wrapped product would pass every
   * later check). */
@@ -84,7 +75,7 @@ headerNumber (const std::string& v, const std::string& path, const std::string& 
   * included); the count is returned, or −1 at the first token that is not. The values
   * go to `values` when it is given. */
 long
-countNumbers (const std::string& line, std::string& bad, std::vector<double>* values = nullptr)
+countNumbers (const std::string& line, std::string& bad, std::vector<double>* values)
 {
   if (values)
     values->clear ();
@@ -114,61 +105,56 @@ countNumbers (const std::string& line, std::string& bad, std::vector<double>* va
   return n;
 }
 
-/** LZF decompression (the format of PCD's binary_compressed bodies), every copy checked
-  * against both buffers. Returns the bytes written, or 0 on a corrupt stream. */
-std::size_t
-lzfDecompress (const std::uint8_t* in, std::size_t in_len, std::uint8_t* out, std::size_t out_len)
+/** Parse one number token entirely (strtod: accepts nan/inf and exponents). */
+bool
+parseNumber (const std::string& tok, double& value)
 {
-  const std::uint8_t* ip = in;
-  const std::uint8_t* const in_end = in + in_len;
-  std::uint8_t* op = out;
-  std::uint8_t* const out_end = out + out_len;
-  while (ip < in_end) {
-    const unsigned ctrl = *ip++;
-    if (ctrl < 32) { // a literal run of ctrl + 1 bytes
-      const std::size_t len = ctrl + 1;
-      if (static_cast<std::size_t> (out_end - op) < len || static_cast<std::size_t> (in_end - ip) < len)
-        return 0;
-      std::memcpy (op, ip, len);
-      op += len;
-      ip += len;
-      continue;
-    }
-    std::size_t len = ctrl >> 5; // a back reference
-    if (len == 7) {
-      if (ip >= in_end)
-        return 0;
-      len += *ip++;
-    }
-    if (ip >= in_end)
-      return 0;
-    const std::size_t back = ((ctrl & 0x1f) << 8) + *ip++ + 1;
-    len += 2;
-    if (back > static_cast<std::size_t> (op - out) || static_cast<std::size_t> (out_end - op) < len)
-      return 0;
-    const std::uint8_t* ref = op - back;
-    for (std::size_t k = 0; k < len; ++k) // overlapping copies repeat the pattern
-      *op++ = *ref++;
-  }
-  return static_cast<std::size_t> (op - out);
+  if (tok.empty ())
+    return false;
+  const char* b = tok.c_str ();
+  char* e = nullptr;
+  value = std::strtod (b, &e);
+  return e == b + tok.size ();
 }
 
-/** Our own PCD reader. pcl::PCDReader trusts its header: a garbage or truncated file
-  * crashes it (it segfaults on a file whose "header" is prose, and reads freed memory
-  * when the body starts with the word COLUMNS), a count of 10^23 throws from
-  * std::stoull, and a count whose product with the point size wraps past 2^64 passes a
-  * naive size check. So we read the header and the body ourselves, with checked
-  * arithmetic, and fill the blob as PCL would (fields packed in header order, viewpoint
-  * translation as the sensor origin):
-  *  - header lines are the keywords of the PCD format only (any number of comment lines);
-  *  - a binary body is at least POINTS × point size long;
-  *  - an ASCII body has exactly POINTS non-empty rows, each of as many numbers as the
-  *    fields' element counts add up to (PCL would read a word as 0 and ignore extra
-  *    rows without a word). */
-void
-readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f& origin)
+/** Split an XYZ text row: runs of blanks separate, and so does one ',' or ';' with
+  * blanks around it. Two ',' / ';' with nothing between them (x,,y) are an empty field:
+  * false. One trailing separator (a habit of spreadsheet exports) is allowed. */
+bool
+splitXyzRow (const std::string& line, std::vector<std::string>& toks)
 {
-  std::ifstream in (path, std::ios::binary);
+  toks.clear ();
+  std::string cur;
+  bool pending_separator = false; // a ',' or ';' seen since the last token
+  bool any = false;
+  for (const char c : line) {
+    const bool blank = c == ' ' || c == '\t';
+    const bool separator = c == ',' || c == ';';
+    if (blank || separator) {
+      if (!cur.empty ()) {
+        toks.push_back (cur);
+        cur.clear ();
+        pending_separator = false;
+      }
+      if (separator) {
+        if (pending_separator || !any)
+          return false;
+        pending_separator = true;
+      }
+    }
+    else {
+      cur += c;
+      any = true;
+    }
+  }
+  if (!cur.empty ())
+    toks.push_back (cur);
+  return true;
+}
+
+PcdHeader
+readPcdHeader (std::istream& in, const std::string& path)
+{
   std::string line;
   std::size_t nfields = 0, nsize = 0, ntype = 0, ncount = 0, points = 0, width = 0, height = 1;
   std::size_t point_bytes = 0, point_values = 0;
@@ -278,17 +264,218 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
   // PCL keeps the point size and the counts in 32 bits.
   if (point_bytes > std::numeric_limits<std::uint32_t>::max ())
     throw InputError (path, "not a valid PCD file (a point of " + std::to_string (point_bytes) + " bytes)");
+  PcdHeader h;
+  h.names = names;
+  h.types = types;
+  h.sizes = sizes;
+  h.counts.resize (nfields, 1);
+  if (ncount)
+    h.counts = counts;
+  h.width = have_width ? width : points;
+  h.height = have_width ? height : 1;
+  h.points = points;
+  h.viewpoint = viewpoint;
+  h.data = data;
+  h.header_lines = header_lines;
+  h.point_bytes = point_bytes;
+  h.point_values = point_values;
+  h.body = in.tellg ();
+  return h;
+}
 
+PlyHeader
+readPlyHeader (std::istream& in, const std::string& path)
+{
+  std::string line;
+  if (!std::getline (in, line) || (line != "ply" && line != "ply\r"))
+    throw InputError (path, "not a valid PLY file (no 'ply' magic line)");
+  std::string format;
+  std::vector<PlyElement> elements;
+  bool ended = false;
+  const auto type_size = [] (const std::string& t) -> std::size_t {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
+      return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16")
+      return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32")
+      return 4;
+    if (t == "double" || t == "float64")
+      return 8;
+    return 0;
+  };
+  std::size_t lineno = 1;
+  for (int keyword_lines = 0; std::getline (in, line);) {
+    ++lineno;
+    if (!line.empty () && line.back () == '\r')
+      line.pop_back ();
+    if (line.find ('\0') != std::string::npos)
+      throw InputError (path, "not a valid PLY file (a NUL byte on header line " + std::to_string (lineno) + ")");
+    std::istringstream ls (line);
+    std::string key;
+    ls >> key;
+    if (key == "comment" || key == "obj_info" || key.empty ())
+      continue;
+    if (++keyword_lines > 10000)
+      break;
+    const std::string where = "on header line " + std::to_string (lineno);
+    if (key == "format") {
+      if (!format.empty ())
+        throw InputError (path, "not a valid PLY file (a second format line, line " + std::to_string (lineno) + ")");
+      ls >> format;
+    }
+    else if (key == "element") {
+      std::string name, count;
+      ls >> name >> count;
+      if (name.empty () || count.empty ())
+        throw InputError (path, "not a valid PLY file (bad element line " + std::to_string (lineno) + ")");
+      if (std::any_of (elements.begin (), elements.end (), [&] (const PlyElement& x) { return x.name == name; }))
+        throw InputError (path, "not a valid PLY file (a second element '" + name.substr (0, 40) + "', line " +
+                                    std::to_string (lineno) + ")");
+      PlyElement e;
+      e.name = name;
+      e.count = headerNumber (count, path, where);
+      elements.push_back (e);
+    }
+    else if (key == "property") {
+      if (elements.empty ())
+        throw InputError (path, "not a valid PLY file (a property before any element, line " +
+                                    std::to_string (lineno) + ")");
+      PlyElement& e = elements.back ();
+      std::string type;
+      ls >> type;
+      std::size_t size = 0;
+      if (type == "list") {
+        std::string count_type, item_type;
+        ls >> count_type >> item_type;
+        size = type_size (count_type);
+        if (size == 0 || type_size (item_type) == 0 || count_type == "float" || count_type == "double" ||
+            count_type == "float32" || count_type == "float64")
+          throw InputError (path, "not a valid PLY file (bad list property on line " + std::to_string (lineno) + ")");
+        e.fixed = false;
+        e.layout.emplace_back (size, type_size (item_type));
+        std::string name;
+        ls >> name;
+        e.names.push_back (name);
+        e.types.push_back (item_type);
+        e.is_list.push_back (true);
+      }
+      else if ((size = type_size (type)) == 0)
+        throw InputError (path, "not a valid PLY file (unknown property type '" + type.substr (0, 40) + "')");
+      else {
+        std::string name;
+        ls >> name;
+        e.names.push_back (name);
+        e.types.push_back (type);
+        e.layout.emplace_back (size, 0);
+        e.is_list.push_back (false);
+      }
+      e.lines.push_back (line);
+      e.min_bytes += size;
+      ++e.properties;
+    }
+    else if (key == "end_header") {
+      ended = true;
+      break;
+    }
+    else
+      throw InputError (path, "not a valid PLY file (unexpected header line " + std::to_string (lineno) + ")");
+  }
+  if (!ended)
+    throw InputError (path, "not a valid PLY file (no end_header)");
+  if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+    throw InputError (path, "not a valid PLY file (format '" + format.substr (0, 40) + "')");
+  PlyHeader h;
+  h.format = format;
+  h.elements = std::move (elements);
+  h.lines = lineno;
+  h.body = in.tellg ();
+  return h;
+}
+
+} // namespace detail
+
+using namespace detail;
+
+namespace
+{
+std::string
+lowerExtension (const std::string& path)
+{
+  std::string ext = fs::path (path).extension ().string ();
+  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+  return ext;
+}
+
+/** LZF decompression (the format of PCD's binary_compressed bodies), every copy checked
+  * against both buffers. Returns the bytes written, or 0 on a corrupt stream. */
+std::size_t
+lzfDecompress (const std::uint8_t* in, std::size_t in_len, std::uint8_t* out, std::size_t out_len)
+{
+  const std::uint8_t* ip = in;
+  const std::uint8_t* const in_end = in + in_len;
+  std::uint8_t* op = out;
+  std::uint8_t* const out_end = out + out_len;
+  while (ip < in_end) {
+    const unsigned ctrl = *ip++;
+    if (ctrl < 32) { // a literal run of ctrl + 1 bytes
+      const std::size_t len = ctrl + 1;
+      if (static_cast<std::size_t> (out_end - op) < len || static_cast<std::size_t> (in_end - ip) < len)
+        return 0;
+      std::memcpy (op, ip, len);
+      op += len;
+      ip += len;
+      continue;
+    }
+    std::size_t len = ctrl >> 5; // a back reference
+    if (len == 7) {
+      if (ip >= in_end)
+        return 0;
+      len += *ip++;
+    }
+    if (ip >= in_end)
+      return 0;
+    const std::size_t back = ((ctrl & 0x1f) << 8) + *ip++ + 1;
+    len += 2;
+    if (back > static_cast<std::size_t> (op - out) || static_cast<std::size_t> (out_end - op) < len)
+      return 0;
+    const std::uint8_t* ref = op - back;
+    for (std::size_t k = 0; k < len; ++k) // overlapping copies repeat the pattern
+      *op++ = *ref++;
+  }
+  return static_cast<std::size_t> (op - out);
+}
+
+/** Our own PCD reader. pcl::PCDReader trusts its header: a garbage or truncated file
+  * crashes it (it segfaults on a file whose "header" is prose, and reads freed memory
+  * when the body starts with the word COLUMNS), a count of 10^23 throws from
+  * std::stoull, and a count whose product with the point size wraps past 2^64 passes a
+  * naive size check. So we read the header and the body ourselves, with checked
+  * arithmetic, and fill the blob as PCL would (fields packed in header order, viewpoint
+  * translation as the sensor origin):
+  *  - header lines are the keywords of the PCD format only (any number of comment lines);
+  *  - a binary body is at least POINTS × point size long;
+  *  - an ASCII body has exactly POINTS non-empty rows, each of as many numbers as the
+  *    fields' element counts add up to (PCL would read a word as 0 and ignore extra
+  *    rows without a word). */
+void
+readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f& origin)
+{
+  std::ifstream in (path, std::ios::binary);
+  const PcdHeader h = readPcdHeader (in, path);
+  const std::size_t nfields = h.names.size (), points = h.points, point_bytes = h.point_bytes,
+                    point_values = h.point_values;
+  const std::string& data = h.data;
+  std::string line;
   // The blob's fields, packed in header order, as PCL lays them out.
   blob = pcl::PCLPointCloud2 ();
   std::uint32_t offset = 0;
   for (std::size_t f = 0; f < nfields; ++f) {
     pcl::PCLPointField field;
-    field.name = names[f];
+    field.name = h.names[f];
     field.offset = offset;
-    field.count = static_cast<std::uint32_t> (ncount ? counts[f] : 1);
-    const char t = types[f][0];
-    const std::size_t size = sizes[f];
+    field.count = static_cast<std::uint32_t> (h.counts[f]);
+    const char t = h.types[f][0];
+    const std::size_t size = h.sizes[f];
     field.datatype = t == 'F' && size == 4   ? pcl::PCLPointField::FLOAT32
                      : t == 'F' && size == 8 ? pcl::PCLPointField::FLOAT64
                      : t == 'I' && size == 1 ? pcl::PCLPointField::INT8
@@ -299,23 +486,23 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
                      : t == 'U' && size == 4 ? pcl::PCLPointField::UINT32
                                              : 0;
     if (field.datatype == 0)
-      throw InputError (path, "not a valid PCD file (field '" + names[f].substr (0, 40) + "' of type " + types[f] +
+      throw InputError (path, "not a valid PCD file (field '" + h.names[f].substr (0, 40) + "' of type " + h.types[f] +
                                   " and size " + std::to_string (size) + ")");
     offset += static_cast<std::uint32_t> (size * field.count);
     blob.fields.push_back (field);
   }
   blob.point_step = static_cast<std::uint32_t> (point_bytes);
-  blob.width = static_cast<std::uint32_t> (have_width ? width : points);
-  blob.height = static_cast<std::uint32_t> (have_width ? height : 1);
+  blob.width = static_cast<std::uint32_t> (h.width);
+  blob.height = static_cast<std::uint32_t> (h.height);
   const std::string too_many = "too many points for one cloud (4 GiB of point data)";
   const bool fits = static_cast<std::size_t> (blob.width) * blob.height == points &&
                     points <= std::numeric_limits<std::uint32_t>::max () / point_bytes;
   blob.row_step = blob.point_step * blob.width; // fits: checked against 4 GiB below before any data
   blob.is_dense = false;
-  origin = Eigen::Vector4f (static_cast<float> (viewpoint[0]), static_cast<float> (viewpoint[1]),
-                            static_cast<float> (viewpoint[2]), 0.0f);
+  origin = Eigen::Vector4f (static_cast<float> (h.viewpoint[0]), static_cast<float> (h.viewpoint[1]),
+                            static_cast<float> (h.viewpoint[2]), 0.0f);
 
-  const std::streamoff body = in.tellg ();
+  const std::streamoff body = h.body;
   in.seekg (0, std::ios::end);
   const std::size_t remaining = static_cast<std::size_t> (std::max<std::streamoff> (in.tellg () - body, 0));
   const std::string truncated = "truncated PCD data (the header announces " + std::to_string (points) + " points)";
@@ -372,7 +559,7 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
     if (!fits)
       throw InputError (path, too_many);
     std::string bad;
-    std::size_t lineno = header_lines;
+    std::size_t lineno = h.header_lines;
     std::vector<double> values;
     while (std::getline (in, line)) {
       ++lineno;
@@ -434,15 +621,6 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
   * smallest record (list properties at their count field alone) and, when all elements
   * are of fixed size, not longer by a whole vertex; an ASCII body has exactly as many
   * rows as elements, vertex rows of numbers only. */
-struct PlyElement
-{
-  std::string name;
-  std::size_t count = 0, min_bytes = 0, properties = 0;
-  bool fixed = true;
-  // Per property: its size (fixed) or its count's size and item size (list).
-  std::vector<std::pair<std::size_t, std::size_t>> layout;
-  std::vector<bool> is_list;
-};
 
 /** PCL's PLYReader sizes a vertex list property by the first vertex's list and asserts
   * (aborting the process: Debian builds PCL with assertions) when a later vertex's list
@@ -510,96 +688,12 @@ void
 checkPlyFile (const std::string& path)
 {
   std::ifstream in (path, std::ios::binary);
-  std::string line;
-  if (!std::getline (in, line) || (line != "ply" && line != "ply\r"))
-    throw InputError (path, "not a valid PLY file (no 'ply' magic line)");
-  std::string format;
+  PlyHeader header = readPlyHeader (in, path);
+  const std::string& format = header.format;
+  const std::vector<PlyElement>& elements = header.elements;
   using Element = PlyElement;
-  std::vector<Element> elements;
-  bool ended = false;
-  const auto type_size = [] (const std::string& t) -> std::size_t {
-    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
-      return 1;
-    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16")
-      return 2;
-    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32")
-      return 4;
-    if (t == "double" || t == "float64")
-      return 8;
-    return 0;
-  };
-  std::size_t lineno = 1;
-  for (int keyword_lines = 0; std::getline (in, line);) {
-    ++lineno;
-    if (!line.empty () && line.back () == '\r')
-      line.pop_back ();
-    if (line.find ('\0') != std::string::npos)
-      throw InputError (path, "not a valid PLY file (a NUL byte on header line " + std::to_string (lineno) + ")");
-    std::istringstream ls (line);
-    std::string key;
-    ls >> key;
-    if (key == "comment" || key == "obj_info" || key.empty ())
-      continue;
-    if (++keyword_lines > 10000)
-      break;
-    const std::string where = "on header line " + std::to_string (lineno);
-    if (key == "format") {
-      if (!format.empty ())
-        throw InputError (path, "not a valid PLY file (a second format line, line " + std::to_string (lineno) + ")");
-      ls >> format;
-    }
-    else if (key == "element") {
-      std::string name, count;
-      ls >> name >> count;
-      if (name.empty () || count.empty ())
-        throw InputError (path, "not a valid PLY file (bad element line " + std::to_string (lineno) + ")");
-      if (std::any_of (elements.begin (), elements.end (), [&] (const Element& x) { return x.name == name; }))
-        throw InputError (path, "not a valid PLY file (a second element '" + name.substr (0, 40) + "', line " +
-                                    std::to_string (lineno) + ")");
-      Element e;
-      e.name = name;
-      e.count = headerNumber (count, path, where);
-      elements.push_back (e);
-    }
-    else if (key == "property") {
-      if (elements.empty ())
-        throw InputError (path, "not a valid PLY file (a property before any element, line " +
-                                    std::to_string (lineno) + ")");
-      Element& e = elements.back ();
-      std::string type;
-      ls >> type;
-      std::size_t size = 0;
-      if (type == "list") {
-        std::string count_type, item_type;
-        ls >> count_type >> item_type;
-        size = type_size (count_type);
-        if (size == 0 || type_size (item_type) == 0 || count_type == "float" || count_type == "double" ||
-            count_type == "float32" || count_type == "float64")
-          throw InputError (path, "not a valid PLY file (bad list property on line " + std::to_string (lineno) + ")");
-        e.fixed = false;
-        e.layout.emplace_back (size, type_size (item_type));
-        e.is_list.push_back (true);
-      }
-      else if ((size = type_size (type)) == 0)
-        throw InputError (path, "not a valid PLY file (unknown property type '" + type.substr (0, 40) + "')");
-      else {
-        e.layout.emplace_back (size, 0);
-        e.is_list.push_back (false);
-      }
-      e.min_bytes += size;
-      ++e.properties;
-    }
-    else if (key == "end_header") {
-      ended = true;
-      break;
-    }
-    else
-      throw InputError (path, "not a valid PLY file (unexpected header line " + std::to_string (lineno) + ")");
-  }
-  if (!ended)
-    throw InputError (path, "not a valid PLY file (no end_header)");
-  if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
-    throw InputError (path, "not a valid PLY file (format '" + format.substr (0, 40) + "')");
+  std::size_t lineno = header.lines;
+  std::string line;
   std::size_t vertices = 0;
   for (const auto& e : elements)
     if (e.name == "vertex")
@@ -973,53 +1067,6 @@ bool
 isXyzExtension (const std::string& ext)
 {
   return ext == ".xyz" || ext == ".txt" || ext == ".pts" || ext == ".asc";
-}
-
-/** Parse one number token entirely (strtod: accepts nan/inf and exponents). */
-bool
-parseNumber (const std::string& tok, double& value)
-{
-  if (tok.empty ())
-    return false;
-  const char* b = tok.c_str ();
-  char* e = nullptr;
-  value = std::strtod (b, &e);
-  return e == b + tok.size ();
-}
-
-/** Split an XYZ text row: runs of blanks separate, and so does one ',' or ';' with
-  * blanks around it. Two ',' / ';' with nothing between them (x,,y) are an empty field:
-  * false. One trailing separator (a habit of spreadsheet exports) is allowed. */
-bool
-splitXyzRow (const std::string& line, std::vector<std::string>& toks)
-{
-  toks.clear ();
-  std::string cur;
-  bool pending_separator = false; // a ',' or ';' seen since the last token
-  bool any = false;
-  for (const char c : line) {
-    const bool blank = c == ' ' || c == '\t';
-    const bool separator = c == ',' || c == ';';
-    if (blank || separator) {
-      if (!cur.empty ()) {
-        toks.push_back (cur);
-        cur.clear ();
-        pending_separator = false;
-      }
-      if (separator) {
-        if (pending_separator || !any)
-          return false;
-        pending_separator = true;
-      }
-    }
-    else {
-      cur += c;
-      any = true;
-    }
-  }
-  if (!cur.empty ())
-    toks.push_back (cur);
-  return true;
 }
 
 /** A Wavefront OBJ file's vertices (v x y z [w], further numbers such as colours

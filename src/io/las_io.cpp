@@ -5,6 +5,8 @@
 
 #include <pcl_subsym/io/cloud_io.h>
 
+#include "format_detail.h"
+
 #include <pcl/PCLPointField.h>
 
 #include <algorithm>
@@ -523,8 +525,10 @@ extraDimensions (const std::string& path, const std::vector<std::uint8_t>& body,
 }
 } // namespace
 
-pcl::PCLPointCloud2
-readLas (const std::string& path)
+namespace detail
+{
+LasHeader
+readLasHeader (std::ifstream& in, const std::string& path)
 {
   if (lowerExtension (path) == ".laz")
     throw InputError (path, kLazMessage);
@@ -533,7 +537,7 @@ readLas (const std::string& path)
     throw InputError (path, "no such file");
   if (fs::is_directory (path, ec))
     throw InputError (path, "is a directory, not a LAS file");
-  std::ifstream in (path, std::ios::binary);
+  in.open (path, std::ios::binary);
   if (!in)
     throw InputError (path, "cannot open the file for reading");
   in.seekg (0, std::ios::end);
@@ -616,9 +620,41 @@ readLas (const std::string& path)
     throw InputError (path, "truncated LAS data (the header announces " + std::to_string (count) +
                                 " points, the file holds " + std::to_string (available) + ")");
 
+  LasHeader l;
+  l.minor = minor;
+  l.header_size = header_size;
+  l.offset_to_points = offset_to_points;
+  l.num_vlrs = getU32 (&h[kNumVlrs]);
+  l.format = format;
+  l.record_length = record_length;
+  l.count = count;
+  for (int a = 0; a < 3; ++a) {
+    l.scale[a] = scale[a];
+    l.offset[a] = offset[a];
+  }
+  l.file_size = file_size;
+  return l;
+}
+
+} // namespace detail
+
+using detail::LasHeader;
+using detail::readLasHeader;
+
+pcl::PCLPointCloud2
+readLas (const std::string& path)
+{
+  std::ifstream in;
+  const LasHeader lh = readLasHeader (in, path);
+  const std::uint64_t count = lh.count;
+  const std::uint32_t header_size = lh.header_size, offset_to_points = lh.offset_to_points;
+  const std::uint16_t record_length = lh.record_length;
+  const RecordLayout rec = recordLayout (lh.format);
+  const double* scale = lh.scale;
+  const double* offset = lh.offset;
   bool has_extra_bytes = false;
   const std::vector<std::uint8_t> extra_bytes =
-      readExtraBytesRecord (in, path, header_size, offset_to_points, getU32 (&h[kNumVlrs]), has_extra_bytes);
+      readExtraBytesRecord (in, path, header_size, offset_to_points, lh.num_vlrs, has_extra_bytes);
 
   pcl::PCLPointCloud2 blob;
   const BlobLayout l = makeBlobFields (rec, blob);
