@@ -171,6 +171,44 @@ TEST (GraphMatching, TwelveWindowsOneCompleteGroup)
   EXPECT_FALSE (r.statistics.budget_exhausted);
 }
 
+/** A moulding: two rails 0.05 apart, 10 long, broken every 0.5 and tied by rungs (the
+  * ladder a wide band of constant curvature thins into). Every piece of it matches every
+  * other, so without the slice test the matching reports pieces of it as a group. */
+TEST (GraphMatching, SlicesOfAnExtrusionAreNotAGroup)
+{
+  GraphBuilder b;
+  std::vector<int> low, high;
+  for (int k = 0; k <= 20; ++k)
+  {
+    low.push_back (b.addNode (Eigen::Vector3f (0.5f * k, 0.0f, 0.0f)));
+    high.push_back (b.addNode (Eigen::Vector3f (0.5f * k, 0.05f, 0.0f)));
+  }
+  const Eigen::Affine3f I = Eigen::Affine3f::Identity ();
+  for (int k = 0; k <= 20; ++k)
+  {
+    b.addEdge (low[k], high[k], -1, -3.0f,
+               segmentPoints (b.graph.nodes[low[k]].position, b.graph.nodes[high[k]].position, I, 0.01f));
+    if (k < 20)
+      for (const auto* rail : {&low, &high})
+        b.addEdge ((*rail)[k], (*rail)[k + 1], -1, -3.0f,
+                   segmentPoints (b.graph.nodes[(*rail)[k]].position, b.graph.nodes[(*rail)[k + 1]].position, I,
+                                  0.01f));
+  }
+  b.finish ();
+  const GraphMatchingResult r = runMatching (b.graph);
+  EXPECT_TRUE (r.groups.empty ()) << r.groups.size () << " groups";
+  EXPECT_GE (r.statistics.rejected_slices, 1);
+
+  // Twelve equal windows in rows at a regular pitch are bounded parts: a shift by a whole
+  // number of pitches may put a pattern onto its neighbours, but not both shifts, and
+  // their sides move off; they stay one group.
+  const Facade f = makeFacade (12, 4, [] (int) { return (WindowOptions ()); },
+                               [] (int) { return (identity3 ()); });
+  const GraphMatchingResult w = runMatching (f.builder.graph);
+  ASSERT_EQ (w.groups.size (), 1u);
+  EXPECT_EQ (w.statistics.rejected_slices, 0);
+}
+
 TEST (GraphMatching, MissingEdgeGivesOneIncompleteInstance)
 {
   const int missing = 5;

@@ -20,6 +20,8 @@
 #include <pcl_subsym/matching/graph_matching.h>
 
 #include <pcl/console/print.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_types.h>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -861,6 +863,105 @@ private:
 ////////////////////////////////////////////////////////////////////////////////////////
 /** \brief The tie-break cost of a node map: RMS residual of the best rigid fit relative
   * to the target spread, plus weight × rotation angle / π. */
+/** \brief The crease points of every edge, for the slice test. */
+struct CreasePoints
+{
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  float radius = 0.0f; // four median steps between consecutive polyline points
+
+  explicit CreasePoints (const FeatureGraph& g) : cloud (new pcl::PointCloud<pcl::PointXYZ>)
+  {
+    std::vector<float> steps;
+    for (const auto& e : g.edges)
+      for (std::size_t k = 0; k < e.polyline.size (); ++k)
+      {
+        cloud->push_back (pcl::PointXYZ (e.polyline[k].x (), e.polyline[k].y (), e.polyline[k].z ()));
+        if (k > 0)
+          steps.push_back ((e.polyline[k] - e.polyline[k - 1]).norm ());
+      }
+    if (!cloud->empty ())
+      tree.setInputCloud (cloud);
+    if (!steps.empty ())
+    {
+      std::nth_element (steps.begin (), steps.begin () + steps.size () / 2, steps.end ());
+      radius = 4.0f * steps[steps.size () / 2];
+    }
+  }
+};
+
+/** \brief True when a group's pattern is a slice of an extrusion: moved along its own
+  * longest axis by half and by 0.31 of its extent, one way or the other, nine tenths of its crease points or more
+  * still lie on creases of the graph (within four polyline steps, about four point
+  * spacings: the scale at which the graph bridges gaps). The creases of a cornice, a
+  * moulding or a fillet continue beyond any piece of them (a wide band of constant
+  * curvature thins into a ladder of broken parallel lines), so every piece matches every
+  * other, and the matching would report arbitrary slices of one long part as repeated
+  * parts. A repeated part is bounded by its own features: moved by half its length, the
+  * lines across it (the sill and arch of a window, the ends of a groove, the sides of a
+  * key) land on its faces, and half of every line along it runs past its end; even where
+  * the neighbours' lines continue those (a row of keys), the lines across stay off, at
+  * least a third of the pattern for a key twice as wide as deep. Patterns whose 0.31
+  * shift is shorter than two radii are not tested. */
+bool
+isExtrusionSlice (const FeatureGraph& g, const std::vector<int>& edges, const CreasePoints& creases)
+{
+  if (creases.cloud->empty () || !(creases.radius > 0.0f))
+    return false;
+  std::vector<Eigen::Vector3f> pts;
+  for (const int e : edges)
+    pts.insert (pts.end (), g.edges[e].polyline.begin (), g.edges[e].polyline.end ());
+  if (pts.size () < 3)
+    return false;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+  for (const auto& p : pts)
+    mean += p.cast<double> ();
+  mean /= static_cast<double> (pts.size ());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+  for (const auto& p : pts)
+  {
+    const Eigen::Vector3d d = p.cast<double> () - mean;
+    cov += d * d.transpose ();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
+  const Eigen::Vector3f axis = eig.eigenvectors ().col (2).cast<float> ();
+  float lo = std::numeric_limits<float>::infinity (), hi = -lo;
+  for (const auto& p : pts)
+  {
+    const float t = axis.dot (p);
+    lo = std::min (lo, t);
+    hi = std::max (hi, t);
+  }
+  // Two shifts whose ratio is far from any small fraction: a row of equal parts (windows
+  // at a regular pitch) maps onto itself under a whole number of pitches, which one shift
+  // can hit by chance but not both; an extrusion maps onto itself under every shift.
+  if (!(0.31f * (hi - lo) >= 2.0f * creases.radius))
+    return false; // too short to tell
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  const float r2 = creases.radius * creases.radius;
+  // Either way suffices (a slice at the end of its moulding slides one way only).
+  for (const float fraction : {0.5f, 0.31f})
+  {
+    bool slides = false;
+    for (const float sign : {1.0f, -1.0f})
+    {
+      const float shift = sign * fraction * (hi - lo);
+      std::size_t on = 0;
+      for (const auto& p : pts)
+      {
+        const Eigen::Vector3f q = p + shift * axis;
+        if (creases.tree.nearestKSearch (pcl::PointXYZ (q.x (), q.y (), q.z ()), 1, nn, d2) > 0 && d2[0] <= r2)
+          ++on;
+      }
+      slides = slides || static_cast<double> (on) >= 0.9 * static_cast<double> (pts.size ());
+    }
+    if (!slides)
+      return false;
+  }
+  return true;
+}
+
 double
 nodeMapCost (const FeatureGraph& g, const std::pair<int, int>* nodes, int m, double weight)
 {
@@ -1411,6 +1512,7 @@ GraphMatching::compute (GraphMatchingResult& result)
   const int total_rounds = p.rounds * p.outer_iterations;
 
   double total_work = 0.0;
+  const CreasePoints creases (g);
   for (int group = 0; p.max_groups == 0 || group < p.max_groups; ++group)
   {
     // This search's budget: max_work, capped by what is left of max_total_work.
@@ -1588,6 +1690,18 @@ GraphMatching::compute (GraphMatchingResult& result)
       break;
 
     RoundSolution& sol = solutions[first[round_seed[best_round]]];
+    if (isExtrusionSlice (g, sol.source_edges, creases))
+    {
+      // Not a group; its edges take no part in the later searches.
+      ++result.statistics.rejected_slices;
+      --group;
+      for (const int e : sol.source_edges)
+        ctx.available[e] = 0;
+      for (const auto& inst : sol.instances)
+        for (const int e : inst.edges)
+          ctx.available[e] = 0;
+      continue;
+    }
     GraphMatchGroup out;
     out.source_edges = sol.source_edges;
     out.source_nodes = sol.source_nodes;

@@ -210,6 +210,8 @@ struct GraphMatchingStatistics
   /** \brief Statically compatible (seed, candidate, orientation) pairs of the
     * evaluated seeds, summed over the searches. */
   long long candidate_pairs = 0;
+  /** \brief Best groups turned down as slices of an extrusion (see GraphMatching). */
+  int rejected_slices = 0;
 };
 
 /** \brief The output of GraphMatching::compute. */
