@@ -107,6 +107,12 @@ if(PCL_SUBSYM_BUILD_TESTS)
   endif()
   gtest_discover_tests(pcl_subsym_tests DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  # The tile runner on Dask (Debian's python3-distributed is a /usr/bin/python3 package;
+  # another python3 first on PATH would not see it, hence the absolute path).
+  add_test(NAME RunTiles.Dask
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/test_run_tiles.py ${PROJECT_BINARY_DIR}/bin)
+  set_tests_properties(RunTiles.Dask PROPERTIES TIMEOUT 180
+    SKIP_REGULAR_EXPRESSION "skipped: python3-distributed is not installed")
   # find_package(pcl_subsym) from a downstream project against an install prefix.
   add_test(NAME Downstream.FindPackageAndLink
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/downstream/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

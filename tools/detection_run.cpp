@@ -114,6 +114,8 @@ labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t
   b = static_cast<std::uint8_t> (std::lround (255 * rgb[2]));
 }
 
+} // namespace
+
 bool
 saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& path)
 {
@@ -131,6 +133,9 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   coloured.is_dense = labels.is_dense;
   return pcl::io::savePLYFileBinary (path, coloured) >= 0;
 }
+
+namespace
+{
 
 json::Value
 matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset)

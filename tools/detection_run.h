@@ -88,6 +88,11 @@ prepareDetectionFiles (const std::string& outdir, const std::string& input_path,
 void
 writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputFiles& out);
 
+/** \brief Write labels as a binary PLY of their points coloured by instance (grey outside
+  * instances), the labels.ply of a detection. \return false when PCL's writer fails */
+bool
+saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& path);
+
 /** \brief Print the one-line-per-group summary of a run to stdout. */
 void
 printDetectionSummary (const std::string& tool, const std::string& input, const DetectionRun& run);

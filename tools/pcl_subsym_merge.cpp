@@ -1,0 +1,830 @@
+/*
+ * pcl_subsym_merge TILEDIR -o OUTDIR [--max-mahalanobis D] [--min-iou F] [-v]
+ *
+ * Join the per-tile detections of a tiled scan (pcl_subsym_tile, then
+ * scripts/run_tiles.py) into one result for the whole scan, under the contract of a
+ * single pcl_subsym_detect: OUTDIR/report.json, OUTDIR/labels.pcd (one row per input
+ * row, in input order) and OUTDIR/labels.ply.
+ *
+ *  1. Instances. An instance is kept from the tile whose core cell holds its centroid
+ *     (in the tiling plane): a part no larger than the overlap is whole there, and its
+ *     cut copies in the neighbours' margins are dropped. Of the kept ones, an instance
+ *     that covers the same input rows as a larger kept one (IoU ≥ --min-iou, 0.5) is the
+ *     same instance found twice and is dropped too; a row claimed by two kept instances
+ *     stays with the larger.
+ *  2. Groups. Every tile group gets a subspace model of its own instances: the points
+ *     of each instance that correspond (nearest u v w) to a sample of the reference's
+ *     points, Procrustes and PCA (SubspaceModel), σ the sampling's own uncertainty (one
+ *     mean spacing of the tile's points per point). Two groups of different tiles are one shape space when
+ *     the reference of one, registered rigidly onto the other's mean shape (ICP from four
+ *     turns about the plane's normal), projects onto the other's subspace within
+ *     Mahalanobis --max-mahalanobis (3, the paper's rejection threshold), in both
+ *     directions. Groups, largest first, join the set whose first (largest) group they
+ *     agree with best, or start their own.
+ *  3. Each merged group keeps the reference of its largest member;
+ *     the other members' u v w are carried onto it through the registration, and the
+ *     group's model (dimension, eigenvalues, every instance's transform, coefficients
+ *     and Mahalanobis distance) is built again from all its kept instances. Labels are
+ *     numbered over the whole scan.
+ */
+#include "detection_run.h"
+#include "tool_common.h"
+
+#include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/point_stream.h>
+#include <pcl_subsym/subspace/subspace_model.h>
+
+#include <pcl/common/io.h>
+#include <pcl/console/time.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <map>
+
+using namespace pcl_subsym;
+namespace fs = std::filesystem;
+
+namespace
+{
+
+/** Reference points sampled for a group's model: enough for the shape, few enough that
+  * the pairwise registrations stay cheap. */
+constexpr std::size_t kModelColumns = 256;
+/** Groups whose references differ in size by more than this factor are not compared
+  * (the paper's length ratio for matching edges is 3; whole parts are much closer). */
+constexpr double kMaxSizeRatio = 1.5;
+constexpr int kIcpIterations = 40;
+/** Rounds of the subspace registration after the rigid one. */
+constexpr int kSubspaceIterations = 20;
+/** Samples whose displacements (inverse squared distance weights) carry a point's u v w
+  * from its group's reference onto the merged group's: a smooth map between the samples. */
+constexpr int kDisplacementNeighbours = 6;
+/** Points whose nearest-neighbour distance estimates a tile's spacing. */
+constexpr std::size_t kSpacingSamples = 4000;
+
+const float kNaNf = std::numeric_limits<float>::quiet_NaN ();
+
+struct Candidate
+{
+  std::size_t tile = 0;
+  std::size_t group = 0; // index into the groups vector
+  int id = 0;            // the instance's id in its tile group
+  bool complete = true;
+  std::vector<std::uint64_t> rows;
+  std::vector<Eigen::Vector3f> uvw; // per row, on the tile group's reference
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero ();
+  bool owned = false;
+  bool kept = false;
+};
+
+struct TileGroup
+{
+  std::size_t tile = 0;
+  int id = 0;
+  int reference = -1;                // candidate index of the reference instance
+  std::vector<std::size_t> members;  // candidate indices, all instances of the group
+  std::vector<std::size_t> kept;     // the kept ones
+  Eigen::Matrix3Xd columns;          // sampled reference points (model columns)
+  SubspaceModel model;
+  bool has_model = false;
+  double diagonal = 0.0;
+  double spacing = 0.0;
+  Eigen::Matrix3Xd reference_points;                           // every finite point
+  std::shared_ptr<pcl::KdTreeFLANN<pcl::PointXYZ>> reference_tree; // over them
+};
+
+struct TileInfo
+{
+  std::string name, file, rows_file;
+  std::uint64_t num_points = 0;
+  double core_min[2] = {0, 0}, core_max[2] = {0, 0};
+  bool skipped = false;
+  std::string skip_reason;
+  double spacing = 0.0; // mean nearest-neighbour distance of the tile's points
+  double detect_s = 0.0;
+};
+
+std::vector<double>
+numbers (const json::Value& v, std::size_t n, const std::string& path, const std::string& what)
+{
+  if (!v.isArray () || v.size () != n)
+    throw InputError (path, what + " is not an array of " + std::to_string (n) + " numbers");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n; ++i)
+    out.push_back (v[i].asNumber ());
+  return out;
+}
+
+/** The points of a candidate whose u v w are nearest to each query position. */
+Eigen::Matrix3Xd
+correspondingPoints (const Candidate& c, const std::vector<Eigen::Vector3f>& xyz, const Eigen::Matrix3Xd& queries)
+{
+  pcl::PointCloud<pcl::PointXYZ>::Ptr uvw (new pcl::PointCloud<pcl::PointXYZ>);
+  std::vector<std::size_t> index;
+  for (std::size_t k = 0; k < c.rows.size (); ++k)
+    if (c.uvw[k].allFinite ()) {
+      uvw->push_back (pcl::PointXYZ (c.uvw[k].x (), c.uvw[k].y (), c.uvw[k].z ()));
+      index.push_back (k);
+    }
+  Eigen::Matrix3Xd out (3, queries.cols ());
+  if (uvw->empty ()) {
+    out.setConstant (std::numeric_limits<double>::quiet_NaN ());
+    return out;
+  }
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud (uvw);
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  for (Eigen::Index j = 0; j < queries.cols (); ++j) {
+    const pcl::PointXYZ q (static_cast<float> (queries (0, j)), static_cast<float> (queries (1, j)),
+                           static_cast<float> (queries (2, j)));
+    tree.nearestKSearch (q, 1, nn, d2);
+    out.col (j) = xyz[c.rows[index[nn[0]]]].cast<double> ();
+  }
+  return out;
+}
+
+/** Rigid registration of a model's mean shape onto a point set (ICP, point to point,
+  * Eigen::umeyama without scale), from four turns about `up` around the centroids.
+  * tree is a kd-tree over target. The other turns are not tried once an RMS distance of
+  * good_rms is reached. Returns, per mean-shape column, the matched point of the set. */
+Eigen::Matrix3Xd
+registerMean (const Eigen::Matrix3Xd& mean, const Eigen::Matrix3Xd& target, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree,
+              const Eigen::Vector3d& up, double good_rms, double& rms_out)
+{
+  const Eigen::Vector3d mc = mean.rowwise ().mean (), tc = target.rowwise ().mean ();
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  Eigen::Matrix3Xd best;
+  double best_rms = std::numeric_limits<double>::infinity ();
+  for (int turn = 0; turn < 4; ++turn) {
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity ();
+    const Eigen::Matrix3d R = Eigen::AngleAxisd (0.5 * M_PI * turn, up).toRotationMatrix ();
+    T.topLeftCorner<3, 3> () = R;
+    T.topRightCorner<3, 1> () = tc - R * mc;
+    Eigen::Matrix3Xd matched (3, mean.cols ());
+    double rms = std::numeric_limits<double>::infinity ();
+    for (int it = 0; it < kIcpIterations; ++it) {
+      double sum = 0.0;
+      for (Eigen::Index j = 0; j < mean.cols (); ++j) {
+        const Eigen::Vector3d p = T.topLeftCorner<3, 3> () * mean.col (j) + T.topRightCorner<3, 1> ();
+        tree.nearestKSearch (pcl::PointXYZ (static_cast<float> (p.x ()), static_cast<float> (p.y ()),
+                                            static_cast<float> (p.z ())),
+                             1, nn, d2);
+        matched.col (j) = target.col (nn[0]);
+        sum += (matched.col (j) - p).squaredNorm ();
+      }
+      const double now = std::sqrt (sum / static_cast<double> (mean.cols ()));
+      const Eigen::Matrix4d next = Eigen::umeyama (mean, matched, false);
+      const bool settled = std::abs (rms - now) <= 1e-4 * now;
+      rms = now;
+      T = next;
+      if (settled)
+        break;
+    }
+    if (rms < best_rms) {
+      best_rms = rms;
+      best = matched;
+    }
+    if (best_rms <= good_rms)
+      break;
+  }
+  rms_out = best_rms;
+  return best;
+}
+
+/** Mean distance of points to their nearest neighbour (the sampling's spacing), over
+  * at most `samples` points spread evenly through the list. */
+double
+meanSpacing (const Eigen::Matrix3Xd& pts, std::size_t samples)
+{
+  if (pts.cols () < 2)
+    return 0.0;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud (new pcl::PointCloud<pcl::PointXYZ>);
+  for (Eigen::Index k = 0; k < pts.cols (); ++k)
+    cloud->push_back (pcl::PointXYZ (static_cast<float> (pts (0, k)), static_cast<float> (pts (1, k)),
+                                     static_cast<float> (pts (2, k))));
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud (cloud);
+  pcl::Indices nn (2);
+  std::vector<float> d2 (2);
+  double sum = 0.0;
+  const std::size_t n = std::min (samples, cloud->size ());
+  for (std::size_t s = 0; s < n; ++s) {
+    tree.nearestKSearch ((*cloud)[s * cloud->size () / n], 2, nn, d2);
+    sum += std::sqrt (d2[1]);
+  }
+  return sum / static_cast<double> (n);
+}
+
+json::Value
+matrixRows (const Eigen::Matrix4d& m)
+{
+  json::Value rows = json::Value::array ();
+  for (int r = 0; r < 4; ++r) {
+    json::Value row = json::Value::array ();
+    for (int c = 0; c < 4; ++c)
+      row.push_back (m (r, c));
+    rows.push_back (row);
+  }
+  return rows;
+}
+
+} // namespace
+
+int
+main (int argc, char** argv)
+{
+  return tools::runTool ([&] {
+    tools::ArgParser args (
+        "pcl_subsym_merge", "TILEDIR -o OUTDIR [--max-mahalanobis D] [--min-iou F] [-v]",
+        "Join the per-tile detections of a tiled scan (pcl_subsym_tile, then scripts/run_tiles.py) into one\n"
+        "result for the whole scan: OUTDIR/report.json, labels.pcd (one row per input row, in input order)\n"
+        "and labels.ply, as pcl_subsym_detect writes them. Each instance is kept from the tile whose core\n"
+        "holds its centroid; one found twice (IoU >= --min-iou) is kept once; groups of different tiles whose\n"
+        "shape spaces agree (the reference of one within Mahalanobis D of the other's subspace) become one\n"
+        "group, with its model built again from all its instances. Every tile must be done (report.json or\n"
+        "skipped.json in TILEDIR/results/NAME).");
+    args.addOption ("-o,--output", "OUTDIR", "output directory (created)");
+    args.addOption ("--max-mahalanobis", "D", "largest Mahalanobis distance of one group's reference to another's "
+                                              "subspace for the two to be one group", "3");
+    args.addOption ("--min-iou", "F", "two kept instances sharing this fraction of their rows are one", "0.5");
+    args.addFlag ("-v,--verbose", "progress on stderr");
+    args.setPositionals ("TILEDIR", 1, 1);
+    if (!args.parse (argc, argv))
+      return 0;
+    if (!args.has ("output"))
+      throw tools::UsageError ("missing -o OUTDIR");
+    const std::string tiledir = args.positionals ()[0];
+    const std::string outdir = args.get ("output");
+    const bool verbose = args.has ("verbose");
+    const double max_d = args.getDouble ("max-mahalanobis", 3.0);
+    const double min_iou = args.getDouble ("min-iou", 0.5);
+    if (!(max_d > 0.0))
+      throw tools::UsageError ("--max-mahalanobis: a positive number");
+    if (!(min_iou > 0.0 && min_iou <= 1.0))
+      throw tools::UsageError ("--min-iou: a fraction in (0, 1]");
+    pcl::console::TicToc clock;
+    clock.tic ();
+
+    // ---------------------------------------------------------------- the manifest
+    const std::string manifest_path = tiledir + "/manifest.json";
+    if (!fs::is_directory (tiledir))
+      throw InputError (tiledir, "no such directory (a pcl_subsym_tile output directory)");
+    tools::checkInputFile (manifest_path, tools::kMaxSmallInputBytes * 16, "a tile manifest");
+    if (!fs::exists (manifest_path))
+      throw InputError (manifest_path, "missing (TILEDIR is not a finished pcl_subsym_tile output)");
+    const json::Value manifest = json::parseFile (manifest_path);
+    const json::Value* fmt = manifest.find ("format");
+    if (!fmt || fmt->asString () != "pcl_subsym_tiles")
+      throw InputError (manifest_path, "not a pcl_subsym_tile manifest (no \"format\": \"pcl_subsym_tiles\")");
+    const std::uint64_t num_rows = static_cast<std::uint64_t> (manifest.at ("num_points").asInt ());
+    const std::vector<double> axes = numbers (manifest.at ("axes"), 2, manifest_path, "\"axes\"");
+    const int ax0 = static_cast<int> (axes[0]), ax1 = static_cast<int> (axes[1]);
+    if (ax0 < 0 || ax0 > 2 || ax1 < 0 || ax1 > 2 || ax0 == ax1)
+      throw InputError (manifest_path, "\"axes\" must name two different axes 0..2");
+    Eigen::Vector3d up = Eigen::Vector3d::Zero ();
+    up[3 - ax0 - ax1] = 1.0;
+    const json::Value& jtiles = manifest.at ("tiles");
+    if (!jtiles.isArray ())
+      throw InputError (manifest_path, "\"tiles\" is not an array");
+    std::vector<TileInfo> tiles;
+    std::vector<std::string> missing;
+    for (std::size_t t = 0; t < jtiles.size (); ++t) {
+      const json::Value& jt = jtiles[t];
+      TileInfo info;
+      info.name = jt.at ("name").asString ();
+      info.file = jt.at ("file").asString ();
+      info.rows_file = jt.at ("rows_file").asString ();
+      if (info.name.find ('/') != std::string::npos || info.file.find ('/') != std::string::npos ||
+          info.rows_file.find ('/') != std::string::npos)
+        throw InputError (manifest_path, "tile " + info.name + ": names must be plain file names");
+      info.num_points = static_cast<std::uint64_t> (jt.at ("num_points").asInt ());
+      const std::vector<double> lo = numbers (jt.at ("core_min"), 2, manifest_path, "\"core_min\"");
+      const std::vector<double> hi = numbers (jt.at ("core_max"), 2, manifest_path, "\"core_max\"");
+      info.core_min[0] = lo[0], info.core_min[1] = lo[1], info.core_max[0] = hi[0], info.core_max[1] = hi[1];
+      const std::string result = tiledir + "/results/" + info.name;
+      if (fs::is_regular_file (result + "/report.json")) {
+      }
+      else if (fs::is_regular_file (result + "/skipped.json")) {
+        info.skipped = true;
+        const json::Value s = json::parseFile (result + "/skipped.json");
+        if (const json::Value* e = s.find ("error"))
+          info.skip_reason = e->asString ();
+      }
+      else
+        missing.push_back (info.name);
+      tiles.push_back (info);
+    }
+    if (!missing.empty ()) {
+      std::string list;
+      for (std::size_t k = 0; k < std::min<std::size_t> (missing.size (), 5); ++k)
+        list += (k ? ", " : "") + missing[k];
+      if (missing.size () > 5)
+        list += ", …";
+      throw InputError (tiledir, std::to_string (missing.size ()) + " of " + std::to_string (tiles.size ()) +
+                                     " tiles have no result (" + list +
+                                     "): run scripts/run_tiles.py " + tiledir + " first");
+    }
+
+    tools::OutputFiles out;
+    out.makeDirectory (outdir);
+    out.path (outdir + "/labels.pcd");
+    out.path (outdir + "/labels.ply");
+    out.path (outdir + "/report.json", true);
+
+    // ---------------------------------------------------------------- tiles
+    std::vector<Eigen::Vector3f> xyz (num_rows, Eigen::Vector3f::Constant (kNaNf));
+    std::vector<Candidate> cands;
+    std::vector<TileGroup> groups;
+    json::Value parameters = json::Value::object ();
+    bool have_parameters = false;
+    double detect_total = 0.0;
+    for (std::size_t t = 0; t < tiles.size (); ++t) {
+      TileInfo& info = tiles[t];
+      const std::string rows_path = tiledir + "/" + info.rows_file;
+      std::vector<std::uint64_t> rows (info.num_points);
+      {
+        std::ifstream f (rows_path, std::ios::binary);
+        if (!f)
+          throw InputError (rows_path, "cannot open the file for reading");
+        f.read (reinterpret_cast<char*> (rows.data ()), static_cast<std::streamsize> (rows.size () * 8));
+        if (!f || f.peek () != std::ifstream::traits_type::eof ())
+          throw InputError (rows_path, "does not hold " + std::to_string (info.num_points) +
+                                           " rows (the manifest's count for the tile)");
+        for (std::uint64_t r : rows)
+          if (r >= num_rows)
+            throw InputError (rows_path, "row " + std::to_string (r) + " beyond the input's " + std::to_string (num_rows));
+      }
+      {
+        PointRecordStream stream (tiledir + "/" + info.file);
+        Eigen::Vector3d p;
+        std::string_view record;
+        std::size_t k = 0;
+        while (stream.next (p, record)) {
+          if (k >= rows.size ())
+            throw InputError (tiledir + "/" + info.file, "holds more points than its rows file");
+          xyz[rows[k++]] = p.cast<float> ();
+        }
+        if (k != rows.size ())
+          throw InputError (tiledir + "/" + info.file, "holds fewer points than its rows file");
+      }
+      {
+        Eigen::Matrix3Xd pts (3, static_cast<Eigen::Index> (rows.size ()));
+        Eigen::Index n = 0;
+        for (std::uint64_t r : rows)
+          if (xyz[r].allFinite ())
+            pts.col (n++) = xyz[r].cast<double> ();
+        pts.conservativeResize (3, n);
+        info.spacing = meanSpacing (pts, kSpacingSamples);
+      }
+      if (info.skipped)
+        continue;
+      const std::string result = tiledir + "/results/" + info.name;
+      const tools::DetectionFiles files = tools::loadDetectionFiles (result, rows.size (), tiledir + "/" + info.file);
+      const json::Value& report = files.report;
+      if (!have_parameters) {
+        if (const json::Value* p = report.find ("parameters"))
+          parameters = *p;
+        have_parameters = true;
+      }
+      if (const json::Value* tm = report.find ("timings_s"))
+        if (const json::Value* tot = tm->find ("total"))
+          info.detect_s = tot->asNumber ();
+      detect_total += info.detect_s;
+      // Instances by label, their rows and u v w.
+      std::map<std::uint32_t, std::size_t> by_label;
+      const json::Value& jgroups = report.at ("groups");
+      for (std::size_t g = 0; g < jgroups.size (); ++g) {
+        const json::Value& jg = jgroups[g];
+        TileGroup tg;
+        tg.tile = t;
+        tg.id = static_cast<int> (jg.at ("id").asInt ());
+        const int reference = static_cast<int> (jg.at ("reference_instance").asInt ());
+        const json::Value& insts = jg.at ("instances");
+        for (std::size_t i = 0; i < insts.size (); ++i) {
+          Candidate c;
+          c.tile = t;
+          c.group = groups.size ();
+          c.id = static_cast<int> (insts[i].at ("id").asInt ());
+          if (const json::Value* cp = insts[i].find ("complete"))
+            c.complete = cp->asBool ();
+          const std::uint32_t label = static_cast<std::uint32_t> (insts[i].at ("label").asInt ());
+          by_label[label] = cands.size ();
+          if (c.id == reference)
+            tg.reference = static_cast<int> (cands.size ());
+          tg.members.push_back (cands.size ());
+          cands.push_back (std::move (c));
+        }
+        groups.push_back (std::move (tg));
+      }
+      for (std::size_t k = 0; k < rows.size (); ++k) {
+        const PointInstanceLabel& l = files.labels[k];
+        if (l.label == 0)
+          continue;
+        const auto it = by_label.find (l.label);
+        if (it == by_label.end ())
+          continue;
+        Candidate& c = cands[it->second];
+        c.rows.push_back (rows[k]);
+        c.uvw.emplace_back (l.u, l.v, l.w);
+      }
+    }
+    if (verbose)
+      std::cerr << "read " << tiles.size () << " tiles: " << cands.size () << " instances in " << groups.size ()
+                << " groups (" << clock.toc () / 1000.0 << " s)\n";
+
+    // ---------------------------------------------------------------- 1. instances
+    for (Candidate& c : cands) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero ();
+      std::size_t n = 0;
+      for (std::uint64_t r : c.rows)
+        if (xyz[r].allFinite ()) {
+          sum += xyz[r].cast<double> ();
+          ++n;
+        }
+      c.centroid = n ? Eigen::Vector3d (sum / static_cast<double> (n)) : Eigen::Vector3d::Zero ();
+      const TileInfo& info = tiles[c.tile];
+      const double u = c.centroid[ax0], v = c.centroid[ax1];
+      c.owned = n > 0 && u >= info.core_min[0] && u < info.core_max[0] && v >= info.core_min[1] && v < info.core_max[1];
+    }
+    std::vector<std::size_t> order;
+    for (std::size_t k = 0; k < cands.size (); ++k)
+      if (cands[k].owned)
+        order.push_back (k);
+    std::stable_sort (order.begin (), order.end (),
+                      [&] (std::size_t a, std::size_t b) { return cands[a].rows.size () > cands[b].rows.size (); });
+    std::vector<std::int64_t> owner (num_rows, -1); // kept candidate per row
+    std::size_t duplicates = 0;
+    for (std::size_t k : order) {
+      Candidate& c = cands[k];
+      std::map<std::int64_t, std::size_t> shared;
+      for (std::uint64_t r : c.rows)
+        if (owner[r] >= 0)
+          ++shared[owner[r]];
+      bool duplicate = false;
+      for (const auto& [other, n] : shared) {
+        const double uni = static_cast<double> (c.rows.size () + cands[other].rows.size () - n);
+        if (static_cast<double> (n) / uni >= min_iou)
+          duplicate = true;
+      }
+      if (duplicate) {
+        ++duplicates;
+        continue;
+      }
+      c.kept = true;
+      groups[c.group].kept.push_back (k);
+      for (std::uint64_t r : c.rows)
+        if (owner[r] < 0)
+          owner[r] = static_cast<std::int64_t> (k);
+    }
+    std::size_t owned = order.size (), kept = 0;
+    for (const Candidate& c : cands)
+      kept += c.kept;
+
+    // ---------------------------------------------------------------- 2. group models
+    for (TileGroup& g : groups) {
+      if (g.reference < 0 || g.members.size () < 2)
+        continue;
+      const Candidate& ref = cands[g.reference];
+      Eigen::Matrix3Xd pts (3, ref.rows.size ());
+      Eigen::Index n = 0;
+      for (std::uint64_t r : ref.rows)
+        if (xyz[r].allFinite ())
+          pts.col (n++) = xyz[r].cast<double> ();
+      pts.conservativeResize (3, n);
+      if (n < 8)
+        continue;
+      {
+        pcl::PointCloud<pcl::PointXYZ>::Ptr cloud (new pcl::PointCloud<pcl::PointXYZ>);
+        for (Eigen::Index k = 0; k < n; ++k)
+          cloud->push_back (pcl::PointXYZ (static_cast<float> (pts (0, k)), static_cast<float> (pts (1, k)),
+                                           static_cast<float> (pts (2, k))));
+        g.reference_tree = std::make_shared<pcl::KdTreeFLANN<pcl::PointXYZ>> ();
+        g.reference_tree->setInputCloud (cloud);
+        g.reference_points = pts;
+      }
+      const std::size_t m = std::min<std::size_t> (kModelColumns, static_cast<std::size_t> (n));
+      g.columns.resize (3, static_cast<Eigen::Index> (m));
+      for (std::size_t j = 0; j < m; ++j)
+        g.columns.col (j) = pts.col (static_cast<Eigen::Index> (j * static_cast<std::size_t> (n) / m));
+      g.diagonal = (pts.rowwise ().maxCoeff () - pts.rowwise ().minCoeff ()).norm ();
+      g.spacing = tiles[g.tile].spacing;
+      SubspaceModel::ShapeList shapes;
+      for (std::size_t k : g.members)
+        shapes.push_back (k == static_cast<std::size_t> (g.reference) ? g.columns
+                                                                       : correspondingPoints (cands[k], xyz, g.columns));
+      shapes.erase (std::remove_if (shapes.begin (), shapes.end (), [] (const Eigen::Matrix3Xd& s) { return !s.allFinite (); }),
+                    shapes.end ());
+      g.model.setSigma (std::sqrt (static_cast<double> (m)) * std::max (g.spacing, 1e-12));
+      g.has_model = shapes.size () >= 2 && g.model.build (shapes);
+    }
+
+    if (verbose)
+      std::cerr << "kept " << kept << " instances; group models built (" << clock.toc () / 1000.0 << " s)\n";
+
+    // ---------------------------------------------------------------- same shape space?
+    // Groups in order of their kept instances (most first) join the set whose base (its
+    // first, largest group) they agree with best, or start a set of their own; so every
+    // group is tested against the group it will be mapped onto.
+    const std::size_t G = groups.size ();
+    std::size_t comparisons = 0, joined = 0;
+    // D of a's reference against b's model, and the points of a's reference matched to
+    // b's mean-shape columns.
+    const auto distance = [&] (const TileGroup& a, const TileGroup& b, Eigen::Matrix3Xd* matched) {
+      double rms = 0.0;
+      Eigen::Matrix3Xd y =
+          registerMean (b.model.getMean (), a.reference_points, *a.reference_tree, up, 2.0 * a.spacing, rms);
+      // Then the subspace registration (Eq. 2, point to point): the model's shape
+      // b0 + Bβ placed by T is matched to its nearest points of a's reference, and β and
+      // T are fitted to them again, so the matches follow the shape's variation (a wider
+      // window) and not only its pose.
+      SubspaceModel::Projection fit = b.model.project (y);
+      pcl::Indices nn (1);
+      std::vector<float> d2 (1);
+      for (int it = 0; it < kSubspaceIterations; ++it) {
+        const Eigen::Matrix3Xd shape = b.model.reconstruct (fit.coefficients, fit.transformation);
+        if (shape.cols () != y.cols ())
+          break;
+        Eigen::Matrix3Xd next (3, y.cols ());
+        for (Eigen::Index j = 0; j < shape.cols (); ++j) {
+          a.reference_tree->nearestKSearch (pcl::PointXYZ (static_cast<float> (shape (0, j)),
+                                                           static_cast<float> (shape (1, j)),
+                                                           static_cast<float> (shape (2, j))),
+                                            1, nn, d2);
+          next.col (j) = a.reference_points.col (nn[0]);
+        }
+        const bool same = next == y;
+        y = next;
+        fit = b.model.project (y);
+        if (same)
+          break;
+      }
+      if (matched)
+        *matched = y;
+      return fit.mahalanobis;
+    };
+    std::vector<std::size_t> by_size;
+    for (std::size_t g = 0; g < G; ++g)
+      if (!groups[g].kept.empty ())
+        by_size.push_back (g);
+    std::stable_sort (by_size.begin (), by_size.end (),
+                      [&] (std::size_t a, std::size_t b) { return groups[a].kept.size () > groups[b].kept.size (); });
+    std::vector<std::vector<std::size_t>> sets; // first = base
+    std::map<std::size_t, Eigen::Matrix3Xd> to_base; // a member's reference matched to its base's columns
+    for (std::size_t g : by_size) {
+      const TileGroup& ga = groups[g];
+      std::size_t best = sets.size ();
+      double best_d = std::numeric_limits<double>::infinity ();
+      Eigen::Matrix3Xd best_y;
+      for (std::size_t k = 0; k < sets.size () && ga.has_model; ++k) {
+        const TileGroup& gb = groups[sets[k].front ()];
+        if (!gb.has_model || gb.tile == ga.tile)
+          continue;
+        const double ratio = std::max (ga.diagonal, gb.diagonal) / std::max (1e-12, std::min (ga.diagonal, gb.diagonal));
+        if (ratio > kMaxSizeRatio)
+          continue;
+        ++comparisons;
+        // Both ways: a part of a shape (a fragment group) registers onto the whole with a
+        // small residual, but the whole does not project onto the part's space.
+        Eigen::Matrix3Xd y;
+        const double d = std::max (distance (ga, gb, &y), distance (gb, ga, nullptr));
+        if (verbose)
+          std::cerr << "  " << tiles[ga.tile].name << "/" << ga.id << " against " << tiles[gb.tile].name << "/"
+                    << gb.id << ": D = " << d << "\n";
+        if (d <= max_d && d < best_d) {
+          best = k;
+          best_d = d;
+          best_y = y;
+        }
+      }
+      if (best == sets.size ())
+        sets.push_back ({g});
+      else {
+        sets[best].push_back (g);
+        to_base[g] = best_y;
+        ++joined;
+      }
+    }
+    if (verbose)
+      std::cerr << comparisons << " group pairs compared, " << joined << " joined (" << clock.toc () / 1000.0 << " s)\n";
+
+    // ---------------------------------------------------------------- 3. merged groups
+    pcl::PointCloud<PointInstanceLabel> labels;
+    labels.resize (num_rows);
+    for (std::uint64_t r = 0; r < num_rows; ++r) {
+      PointInstanceLabel& l = labels[r];
+      l.x = xyz[r].x ();
+      l.y = xyz[r].y ();
+      l.z = xyz[r].z ();
+      l.label = 0;
+      l.group = -1;
+      l.u = l.v = l.w = kNaNf;
+    }
+    labels.width = static_cast<std::uint32_t> (num_rows);
+    labels.height = 1;
+    labels.is_dense = false;
+
+    json::Value jgroups = json::Value::array ();
+    std::uint32_t next_label = 1;
+    int next_group = 0;
+    for (const std::vector<std::size_t>& members : sets) {
+      // The base is the set's first (largest) group. A member's to_base is its
+      // reference's points matched to the base's mean-shape columns; the base reference's
+      // own shape in those columns is B.columns (the model's columns are its samples).
+      const std::size_t base = members.front ();
+      const TileGroup& B = groups[base];
+      std::vector<std::size_t> all; // kept candidates of the merged group
+      for (std::size_t g : members)
+        for (std::size_t k : groups[g].kept)
+          all.push_back (k);
+      const int gid = next_group++;
+      // The instance shapes in the base's columns, for the merged model.
+      SubspaceModel::ShapeList shapes;
+      std::vector<std::size_t> shaped;
+      for (std::size_t k : all) {
+        const Candidate& c = cands[k];
+        Eigen::Matrix3Xd s;
+        if (c.group == base)
+          s = static_cast<int> (k) == B.reference ? B.columns : correspondingPoints (c, xyz, B.columns);
+        else if (to_base.count (c.group))
+          s = correspondingPoints (c, xyz, to_base[c.group]);
+        if (s.size () && s.allFinite ()) {
+          shapes.push_back (s);
+          shaped.push_back (k);
+        }
+      }
+      SubspaceModel model;
+      if (B.has_model)
+        model.setSigma (std::sqrt (static_cast<double> (B.columns.cols ())) * std::max (B.spacing, 1e-12));
+      const bool built = shapes.size () >= 2 && model.build (shapes);
+
+      // The reference: the base's own when it was kept, else its largest kept instance.
+      std::size_t reference = B.kept.front ();
+      for (std::size_t k : B.kept)
+        if (static_cast<int> (k) == B.reference)
+          reference = k;
+      json::Value jg = json::Value::object ();
+      jg["id"] = gid;
+      jg["dimension"] = built ? model.getDimension () : 0;
+      const Eigen::VectorXd ev = built ? model.getEigenvalues () : Eigen::VectorXd ();
+      jg["eigenvalues"] = json::Value::numbers (std::vector<double> (ev.data (), ev.data () + ev.size ()));
+      json::Value from = json::Value::array ();
+      for (std::size_t g : members) {
+        json::Value f = json::Value::object ();
+        f["tile"] = tiles[groups[g].tile].name;
+        f["group"] = groups[g].id;
+        f["kept_instances"] = groups[g].kept.size ();
+        from.push_back (f);
+      }
+      jg["merged_from"] = from;
+      json::Value insts = json::Value::array ();
+      // Reference first, so that it has id 0 as in a single detection.
+      // The merged reference's points at the base's samples: the samples themselves when
+      // the base's reference is kept, else the corresponding points of the new reference.
+      const bool base_reference_kept = static_cast<int> (reference) == B.reference;
+      const Eigen::Matrix3Xd target_columns =
+          base_reference_kept ? B.columns : correspondingPoints (cands[reference], xyz, B.columns);
+      std::vector<std::size_t> ordered{reference};
+      for (std::size_t k : all)
+        if (k != reference)
+          ordered.push_back (k);
+      int next_id = 0;
+      for (std::size_t k : ordered) {
+        const Candidate& c = cands[k];
+        const std::uint32_t label = next_label++;
+        const int id = next_id++;
+        if (k == reference)
+          jg["reference_instance"] = id;
+        // u v w onto the merged group's reference: a point whose u v w is on its own
+        // group's reference moves by the displacement of the nearest sample, from that
+        // reference's samples (src) to the merged reference's (target_columns).
+        const Eigen::Matrix3Xd* src = nullptr;
+        if (c.group == base)
+          src = base_reference_kept ? nullptr : &B.columns;
+        else if (to_base.count (c.group))
+          src = &to_base[c.group];
+        const bool moved = src && src->cols () > 0 && src->cols () == target_columns.cols () && target_columns.allFinite ();
+        pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+        if (moved) {
+          pcl::PointCloud<pcl::PointXYZ>::Ptr ys (new pcl::PointCloud<pcl::PointXYZ>);
+          for (Eigen::Index j = 0; j < src->cols (); ++j)
+            ys->push_back (pcl::PointXYZ (static_cast<float> ((*src) (0, j)), static_cast<float> ((*src) (1, j)),
+                                          static_cast<float> ((*src) (2, j))));
+          tree.setInputCloud (ys);
+        }
+        pcl::Indices nn (kDisplacementNeighbours);
+        std::vector<float> d2 (kDisplacementNeighbours);
+        std::size_t labelled = 0;
+        for (std::size_t q = 0; q < c.rows.size (); ++q) {
+          const std::uint64_t r = c.rows[q];
+          if (owner[r] != static_cast<std::int64_t> (k))
+            continue;
+          PointInstanceLabel& l = labels[r];
+          l.label = label;
+          l.group = gid;
+          Eigen::Vector3f u = c.uvw[q];
+          if (k == reference)
+            u = xyz[r]; // the reference's own position
+          else if (moved && u.allFinite ()) {
+            const int k_found = tree.nearestKSearch (pcl::PointXYZ (u.x (), u.y (), u.z ()), kDisplacementNeighbours, nn, d2);
+            Eigen::Vector3d shift = Eigen::Vector3d::Zero ();
+            double weights = 0.0;
+            for (int j = 0; j < k_found; ++j) {
+              const double wgt = 1.0 / (d2[j] + 1e-12 * (1.0 + B.diagonal * B.diagonal));
+              shift += wgt * (target_columns.col (nn[j]) - src->col (nn[j]));
+              weights += wgt;
+            }
+            if (weights > 0.0)
+              u += (shift / weights).cast<float> ();
+          }
+          l.u = u.x ();
+          l.v = u.y ();
+          l.w = u.z ();
+          ++labelled;
+        }
+        json::Value ji = json::Value::object ();
+        ji["id"] = id;
+        ji["label"] = label;
+        ji["num_points"] = labelled;
+        const auto at = std::find (shaped.begin (), shaped.end (), k);
+        if (built && at != shaped.end ()) {
+          const std::size_t e = static_cast<std::size_t> (at - shaped.begin ());
+          ji["transform"] = matrixRows (model.getExampleTransforms ()[e]);
+          const Eigen::VectorXd beta = model.getExampleCoefficients ().col (static_cast<Eigen::Index> (e));
+          ji["coefficients"] = json::Value::numbers (std::vector<double> (beta.data (), beta.data () + beta.size ()));
+          ji["mahalanobis"] = model.project (shapes[e]).mahalanobis;
+        }
+        else {
+          ji["transform"] = matrixRows (Eigen::Matrix4d::Identity ());
+          ji["coefficients"] = json::Value::array ();
+          ji["mahalanobis"] = 0.0;
+        }
+        ji["complete"] = c.complete;
+        ji["tile"] = tiles[c.tile].name;
+        insts.push_back (ji);
+      }
+      jg["instances"] = insts;
+      jgroups.push_back (jg);
+    }
+
+    // ---------------------------------------------------------------- outputs
+    json::Value report = json::Value::object ();
+    report["input"] = manifest.at ("input").asString ();
+    report["num_points"] = num_rows;
+    report["mode"] = "tiled";
+    report["parameters"] = parameters;
+    json::Value jm = json::Value::object ();
+    std::size_t skipped = 0;
+    for (const TileInfo& info : tiles)
+      skipped += info.skipped;
+    jm["tiles"] = tiles.size ();
+    jm["tiles_skipped"] = skipped;
+    jm["tile_instances"] = cands.size ();
+    jm["owned_instances"] = owned;
+    jm["duplicates_dropped"] = duplicates;
+    jm["instances"] = kept;
+    jm["tile_groups"] = G;
+    jm["group_comparisons"] = comparisons;
+    jm["groups"] = sets.size ();
+    jm["max_mahalanobis"] = max_d;
+    jm["min_iou"] = min_iou;
+    report["merge"] = jm;
+    report["groups"] = jgroups;
+    json::Value timings = json::Value::object ();
+    timings["tiles_detect"] = detect_total;
+    timings["merge"] = clock.toc () / 1000.0;
+    timings["total"] = detect_total + clock.toc () / 1000.0;
+    report["timings_s"] = timings;
+
+    const std::uintmax_t bytes = labels.size () * sizeof (PointInstanceLabel) + 4096;
+    out.write (
+        outdir + "/labels.pcd", [&] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, labels) >= 0; },
+        bytes);
+    out.write (outdir + "/labels.ply", [&] (const std::string& tmp) { return tools::saveLabelsPly (labels, tmp); },
+               bytes);
+    out.writeText (outdir + "/report.json", report.dump (2) + "\n");
+    out.commit ();
+
+    std::cout << "pcl_subsym_merge: " << tiledir << ": " << tiles.size () << " tiles (" << skipped << " skipped), "
+              << cands.size () << " tile instances -> " << kept << " instances (" << cands.size () - owned
+              << " outside their tile's core, " << duplicates << " duplicates), " << G << " tile groups -> "
+              << sets.size () << " groups; " << std::fixed << std::setprecision (2) << clock.toc () / 1000.0
+              << " s\n";
+    if (sets.empty ())
+      std::cout << "no symmetry groups found\n";
+    return 0;
+  });
+}
