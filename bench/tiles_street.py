@@ -129,6 +129,14 @@ def main():
                         "detect_s_per_tile": {"min": round(min(detect_s), 2), "max": round(max(detect_s), 2),
                                               "sum": round(sum(detect_s), 2)}}
 
+    # One tile's cost, measured alone: the largest tile.
+    largest = max(manifest["tiles"], key=lambda t: t["num_points"])
+    wall, rss = peak_of([tool("pcl_subsym_detect"), w("T", largest["file"]), "-o", w("one_tile")])
+    res["one_tile"] = {"name": largest["name"], "points": largest["num_points"], "wall_s": round(wall, 2),
+                       "peak_rss_mib": round(rss, 1),
+                       "s_per_million": round(wall / largest["num_points"] * 1e6, 2),
+                       "mib_per_million": round(rss / largest["num_points"] * 1e6, 1)}
+
     print("bench: merge", file=sys.stderr)
     wall, rss = peak_of([tool("pcl_subsym_merge"), w("T"), "-o", w("merged")])
     report = json.load(open(w("merged", "report.json")))

@@ -831,17 +831,18 @@ TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
 {
   // Real laser scans of facades with their authors' window and door labels
   // (../shared/real, see SOURCES.md there; skipped where absent). The floors sit just
-  // under this revision's F1 at IoU >= 0.25 (in the canonical point order, bench/real.json:
-  // area 6: 0.356, 34 of 96; street 3: 0.15, 3 of 9; a finer order grid measured 0.269,
-  // 26 and 0.115, 3; in file order: 0.29, 27 and 0.09, 2), far below what a user needs
-  // (0.5): they catch a regression, not a success.
+  // under this revision's F1 at IoU >= 0.25 (bench/real.json: area 6: 0.335, 32 of 96;
+  // street 3: 0.118, 2 of 9, 25 predicted; before groups that are slices of an extrusion
+  // were turned down: 0.356, 34 and 0.15, 3 of 9 with 31 predicted; at IoU >= 0.5
+  // street 3 went from 0 to 1 found), far below what a user needs (0.5): they catch a
+  // regression, not a success.
   const char* env = std::getenv ("PCL_SUBSYM_REAL_DIR");
   const std::filesystem::path real (env && *env ? env : PCL_SUBSYM_REAL_DIR);
   if (!std::filesystem::exists (real / "nuist_street_3.pcd"))
     GTEST_SKIP () << "no " << real;
   ScratchDir dir ("nuist_floors");
   for (const auto& [name, floor, found] :
-       {std::tuple<std::string, double, int> ("nuist_street_3", 0.10, 3), {"nuist_facade_area6", 0.26, 25}}) {
+       {std::tuple<std::string, double, int> ("nuist_street_3", 0.10, 2), {"nuist_facade_area6", 0.26, 25}}) {
     SCOPED_TRACE (name);
     const RunResult r = runTool ("pcl_subsym_detect", quote ((real / (name + ".pcd")).string ()) + " -o " +
                                                           quote (dir.file (name)));
