@@ -116,6 +116,20 @@ labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t
 
 } // namespace
 
+json::Value
+matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset)
+{
+  m.topRightCorner<3, 1> () += offset; // model frame → the file's frame
+  json::Value rows = json::Value::array ();
+  for (int r = 0; r < 4; ++r) {
+    json::Value row = json::Value::array ();
+    for (int c = 0; c < 4; ++c)
+      row.push_back (m (r, c));
+    rows.push_back (row);
+  }
+  return rows;
+}
+
 bool
 saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::string& path)
 {
@@ -137,19 +151,6 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
 namespace
 {
 
-json::Value
-matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset)
-{
-  m.topRightCorner<3, 1> () += offset; // model frame → the file's frame
-  json::Value rows = json::Value::array ();
-  for (int r = 0; r < 4; ++r) {
-    json::Value row = json::Value::array ();
-    for (int c = 0; c < 4; ++c)
-      row.push_back (m (r, c));
-    rows.push_back (row);
-  }
-  return rows;
-}
 
 /** The "groups" array of report.json (SPEC.md). */
 json::Value

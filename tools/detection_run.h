@@ -88,6 +88,11 @@ prepareDetectionFiles (const std::string& outdir, const std::string& input_path,
 void
 writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputFiles& out);
 
+/** \brief A 4×4 transform as report.json writes it (rows of 4 numbers), its translation
+  * moved by offset (the analysis frame's offset back to the file's frame). */
+json::Value
+matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset);
+
 /** \brief Write labels as a binary PLY of their points coloured by instance (grey outside
   * instances), the labels.ply of a detection. \return false when PCL's writer fails */
 bool

@@ -229,18 +229,6 @@ meanSpacing (const Eigen::Matrix3Xd& pts, std::size_t samples)
   return sum / static_cast<double> (n);
 }
 
-json::Value
-matrixRows (const Eigen::Matrix4d& m)
-{
-  json::Value rows = json::Value::array ();
-  for (int r = 0; r < 4; ++r) {
-    json::Value row = json::Value::array ();
-    for (int c = 0; c < 4; ++c)
-      row.push_back (m (r, c));
-    rows.push_back (row);
-  }
-  return rows;
-}
 
 } // namespace
 
@@ -762,13 +750,13 @@ main (int argc, char** argv)
         const auto at = std::find (shaped.begin (), shaped.end (), k);
         if (built && at != shaped.end ()) {
           const std::size_t e = static_cast<std::size_t> (at - shaped.begin ());
-          ji["transform"] = matrixRows (model.getExampleTransforms ()[e]);
+          ji["transform"] = tools::matrixJson (model.getExampleTransforms ()[e], Eigen::Vector3d::Zero ());
           const Eigen::VectorXd beta = model.getExampleCoefficients ().col (static_cast<Eigen::Index> (e));
           ji["coefficients"] = json::Value::numbers (std::vector<double> (beta.data (), beta.data () + beta.size ()));
           ji["mahalanobis"] = model.project (shapes[e]).mahalanobis;
         }
         else {
-          ji["transform"] = matrixRows (Eigen::Matrix4d::Identity ());
+          ji["transform"] = tools::matrixJson (Eigen::Matrix4d::Identity (), Eigen::Vector3d::Zero ());
           ji["coefficients"] = json::Value::array ();
           ji["mahalanobis"] = 0.0;
         }

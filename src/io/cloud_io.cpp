@@ -392,6 +392,42 @@ readPlyHeader (std::istream& in, const std::string& path)
   return h;
 }
 
+XyzLine
+parseXyzLine (std::string& line, bool& first, std::vector<std::string>& toks, std::vector<double>& values,
+              const std::string& path, std::size_t lineno)
+{
+  if (!line.empty () && line.back () == '\r')
+    line.pop_back ();
+  const std::size_t b = line.find_first_not_of (" \t");
+  if (b == std::string::npos || line[b] == '#' || line.compare (b, 2, "//") == 0)
+    return XyzLine::Skip;
+  if (!splitXyzRow (line, toks))
+    throw InputError (path, "line " + std::to_string (lineno) + ": an empty field (two separators in a row)");
+  if (toks.empty ())
+    return XyzLine::Skip;
+  values.assign (toks.size (), 0.0);
+  std::size_t bad = toks.size (), numeric = 0;
+  for (std::size_t t = 0; t < toks.size (); ++t) {
+    if (parseNumber (toks[t], values[t]))
+      ++numeric;
+    else if (bad == toks.size ())
+      bad = t;
+  }
+  if (first) {
+    first = false;
+    // Column names ("x y z nx ny nz"), or the point count of a .pts file.
+    if (numeric == 0 || (toks.size () == 1 && toks[0].find_first_not_of ("0123456789") == std::string::npos))
+      return XyzLine::Header;
+  }
+  if (bad != toks.size ())
+    throw InputError (path, "line " + std::to_string (lineno) + ": '" + toks[bad] +
+                                "' is not a number (expected x y z [more columns])");
+  if (toks.size () < 3)
+    throw InputError (path, "line " + std::to_string (lineno) + ": expected at least 3 numbers (x y z), found " +
+                                std::to_string (toks.size ()));
+  return XyzLine::Point;
+}
+
 } // namespace detail
 
 using namespace detail;
@@ -1189,37 +1225,8 @@ readXyzText (const std::string& path, RawPoints& raw)
   bool first = true, six_all = true, unit_all = true;
   std::vector<Eigen::Vector3f> normals;
   for (std::size_t lineno = 1; std::getline (in, line); ++lineno) {
-    if (!line.empty () && line.back () == '\r')
-      line.pop_back ();
-    const std::size_t b = line.find_first_not_of (" \t");
-    if (b == std::string::npos || line[b] == '#' || line.compare (b, 2, "//") == 0)
+    if (parseXyzLine (line, first, toks, vals, path, lineno) != XyzLine::Point)
       continue;
-    if (!splitXyzRow (line, toks))
-      throw InputError (path, "line " + std::to_string (lineno) + ": an empty field (two separators in a row)");
-    if (toks.empty ())
-      continue;
-    vals.assign (toks.size (), 0.0);
-    std::size_t bad = toks.size (), numeric = 0;
-    for (std::size_t t = 0; t < toks.size (); ++t) {
-      if (parseNumber (toks[t], vals[t]))
-        ++numeric;
-      else if (bad == toks.size ())
-        bad = t;
-    }
-    if (first) {
-      first = false;
-      // Column names ("x y z nx ny nz"), or the point count of a .pts file.
-      if (numeric == 0)
-        continue;
-      if (toks.size () == 1 && toks[0].find_first_not_of ("0123456789") == std::string::npos)
-        continue;
-    }
-    if (bad != toks.size ())
-      throw InputError (path, "line " + std::to_string (lineno) + ": '" + toks[bad] +
-                                  "' is not a number (expected x y z [more columns])");
-    if (toks.size () < 3)
-      throw InputError (path, "line " + std::to_string (lineno) + ": expected at least 3 numbers (x y z), found " +
-                                  std::to_string (toks.size ()));
     raw.positions.emplace_back (vals[0], vals[1], vals[2]);
     if (toks.size () != 6)
       six_all = false;

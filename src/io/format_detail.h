@@ -50,6 +50,22 @@ parseNumber (const std::string& tok, double& value);
 bool
 splitXyzRow (const std::string& line, std::vector<std::string>& toks);
 
+/** What one line of an XYZ text file is. */
+enum class XyzLine
+{
+  Skip,   ///< blank, or a comment ('#' or "//")
+  Header, ///< the first other line, when it is words only (column names) or one integer (a .pts count)
+  Point   ///< at least 3 numbers, all numbers: values holds them
+};
+
+/** Classify and parse one XYZ text line (a trailing '\r' is dropped from line). first is
+  * true until the first line that is not skipped, and is cleared by this call.
+  * \throws InputError naming path and lineno for an empty field, a word in a row of
+  * numbers, or fewer than 3 numbers */
+XyzLine
+parseXyzLine (std::string& line, bool& first, std::vector<std::string>& toks, std::vector<double>& values,
+              const std::string& path, std::size_t lineno);
+
 /** A checked PCD header (every keyword of the format, in any order, each once; comment
   * lines skipped). counts has one entry per field (1 where the header has no COUNT). */
 struct PcdHeader

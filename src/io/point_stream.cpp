@@ -339,36 +339,11 @@ PointRecordStream::nextText (Eigen::Vector3d& xyz, std::string_view& record)
     if (!line_.empty () && line_.back () == '\r')
       line_.pop_back ();
     if (format_ == "xyz") {
-      const std::size_t b = line_.find_first_not_of (" \t");
-      if (b == std::string::npos || line_[b] == '#' || line_.compare (b, 2, "//") == 0)
+      const XyzLine kind = parseXyzLine (line_, xyz_first_, toks, values, path_, lineno_);
+      if (kind == XyzLine::Header)
+        xyz_header_ = line_ + "\n"; // the header of every file of these records
+      if (kind != XyzLine::Point)
         continue;
-      if (!splitXyzRow (line_, toks))
-        throw InputError (path_, "line " + std::to_string (lineno_) + ": an empty field (two separators in a row)");
-      if (toks.empty ())
-        continue;
-      values.assign (toks.size (), 0.0);
-      std::size_t bad = toks.size (), numeric = 0;
-      for (std::size_t t = 0; t < toks.size (); ++t) {
-        if (parseNumber (toks[t], values[t]))
-          ++numeric;
-        else if (bad == toks.size ())
-          bad = t;
-      }
-      if (xyz_first_) {
-        xyz_first_ = false;
-        // Column names, or the point count of a .pts file: the header of every tile.
-        if (numeric == 0 ||
-            (toks.size () == 1 && toks[0].find_first_not_of ("0123456789") == std::string::npos)) {
-          xyz_header_ = line_ + "\n";
-          continue;
-        }
-      }
-      if (bad != toks.size ())
-        throw InputError (path_, "line " + std::to_string (lineno_) + ": '" + toks[bad].substr (0, 40) +
-                                     "' is not a number (expected x y z [more columns])");
-      if (toks.size () < 3)
-        throw InputError (path_, "line " + std::to_string (lineno_) + ": expected at least 3 numbers (x y z), found " +
-                                     std::to_string (toks.size ()));
       xyz = Eigen::Vector3d (values[0], values[1], values[2]);
     }
     else {
