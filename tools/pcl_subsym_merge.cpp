@@ -21,7 +21,9 @@
  *     Mahalanobis --max-mahalanobis (3, the paper's rejection threshold), in both
  *     directions. Groups, largest first, join the set whose first (largest) group they
  *     agree with best, or start their own.
- *  3. Each merged group keeps the reference of its largest member;
+ *  3. A merged group needs as many complete kept instances as the detection asks of a
+ *     group (matching.min_complete_instances in the tiles' reports, 3); fewer are left
+ *     unlabelled. Each merged group keeps the reference of its largest member;
  *     the other members' u v w are carried onto it through the registration, and the
  *     group's model (dimension, eigenvalues, every instance's transform, coefficients
  *     and Mahalanobis distance) is built again from all its kept instances. Labels are
@@ -71,6 +73,9 @@ constexpr int kSubspaceIterations = 20;
 /** Samples whose displacements (inverse squared distance weights) carry a point's u v w
   * from its group's reference onto the merged group's: a smooth map between the samples. */
 constexpr int kDisplacementNeighbours = 6;
+/** Complete instances a group needs when the tiles' reports do not say (the pipeline's
+  * matching.min_complete_instances). */
+constexpr int kDefaultMinComplete = 3;
 /** Points whose nearest-neighbour distance estimates a tile's spacing. */
 constexpr std::size_t kSpacingSamples = 4000;
 
@@ -625,6 +630,11 @@ main (int argc, char** argv)
     labels.height = 1;
     labels.is_dense = false;
 
+    int min_complete = kDefaultMinComplete;
+    if (const json::Value* m = parameters.find ("matching"))
+      if (const json::Value* v = m->find ("min_complete_instances"))
+        min_complete = static_cast<int> (v->asInt ());
+    std::size_t small_groups = 0;
     json::Value jgroups = json::Value::array ();
     std::uint32_t next_label = 1;
     int next_group = 0;
@@ -635,9 +645,19 @@ main (int argc, char** argv)
       const std::size_t base = members.front ();
       const TileGroup& B = groups[base];
       std::vector<std::size_t> all; // kept candidates of the merged group
+      int complete = 0;
       for (std::size_t g : members)
-        for (std::size_t k : groups[g].kept)
+        for (std::size_t k : groups[g].kept) {
           all.push_back (k);
+          complete += cands[k].complete;
+        }
+      // The detection's own rule: a group needs min_complete_instances complete
+      // instances. A tile group most of whose instances were other tiles' to keep (its
+      // copies in the margins) can fall below it; what is left is not a group.
+      if (complete < min_complete) {
+        ++small_groups;
+        continue;
+      }
       const int gid = next_group++;
       // The instance shapes in the base's columns, for the merged model.
       SubspaceModel::ShapeList shapes;
@@ -783,10 +803,15 @@ main (int argc, char** argv)
     jm["tile_instances"] = cands.size ();
     jm["owned_instances"] = owned;
     jm["duplicates_dropped"] = duplicates;
-    jm["instances"] = kept;
+    std::size_t output_instances = 0;
+    for (std::size_t g = 0; g < jgroups.size (); ++g)
+      output_instances += jgroups[g].at ("instances").size ();
+    jm["kept_instances"] = kept;
+    jm["instances"] = output_instances;
     jm["tile_groups"] = G;
     jm["group_comparisons"] = comparisons;
-    jm["groups"] = sets.size ();
+    jm["groups_below_min_complete"] = small_groups;
+    jm["groups"] = jgroups.size ();
     jm["max_mahalanobis"] = max_d;
     jm["min_iou"] = min_iou;
     report["merge"] = jm;
@@ -807,11 +832,12 @@ main (int argc, char** argv)
     out.commit ();
 
     std::cout << "pcl_subsym_merge: " << tiledir << ": " << tiles.size () << " tiles (" << skipped << " skipped), "
-              << cands.size () << " tile instances -> " << kept << " instances (" << cands.size () - owned
+              << cands.size () << " tile instances -> " << output_instances << " instances (" << cands.size () - owned
               << " outside their tile's core, " << duplicates << " duplicates), " << G << " tile groups -> "
-              << sets.size () << " groups; " << std::fixed << std::setprecision (2) << clock.toc () / 1000.0
+              << jgroups.size () << " groups (" << small_groups << " below " << min_complete
+              << " complete instances dropped); " << std::fixed << std::setprecision (2) << clock.toc () / 1000.0
               << " s\n";
-    if (sets.empty ())
+    if (jgroups.size () == 0)
       std::cout << "no symmetry groups found\n";
     return 0;
   });
