@@ -20,6 +20,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <set>
@@ -219,6 +220,14 @@ TEST (PointRecordStream, RefusesWhatCannotBeStreamedWithAClearError)
     f << "v 0 0 0\n";
   }
   EXPECT_NE (message (dir.file ("m.obj")).find ("unknown or unstreamable"), std::string::npos);
+  {
+    // A 64-bit integer field: refused as the whole-file reader refuses it.
+    std::ofstream f (dir.file ("u8.pcd"), std::ios::binary);
+    f << "VERSION 0.7\nFIELDS x y z t\nSIZE 4 4 4 8\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
+         "DATA binary\n";
+    f << std::string (20, '\0');
+  }
+  EXPECT_NE (message (dir.file ("u8.pcd")).find ("of type U and size 8"), std::string::npos) << message (dir.file ("u8.pcd"));
 }
 
 namespace
@@ -322,10 +331,18 @@ TEST (TileTool, BadUsageIsExitTwoWithNothingWritten)
   EXPECT_EQ (r.exit_code, 2);
   EXPECT_NE (r.err.find ("error: "), std::string::npos);
   EXPECT_FALSE (std::filesystem::exists (f.path ("T2")));
-  r = runTool ("pcl_subsym_tile", f.path ("facade.pcd") + " -o " + f.path ("T3") + " --tile-size 1e-6");
-  EXPECT_EQ (r.exit_code, 2);
-  EXPECT_NE (r.err.find ("tiles (at most"), std::string::npos) << r.err;
-  EXPECT_FALSE (std::filesystem::exists (f.path ("T3")));
+  for (const char* size : {"1e-6", "1e-17"}) { // the second would overflow an integer grid size
+    r = runTool ("pcl_subsym_tile", f.path ("facade.pcd") + " -o " + f.path ("T3") + " --tile-size " + size);
+    EXPECT_EQ (r.exit_code, 2) << size;
+    EXPECT_NE (r.err.find ("tiles (at most"), std::string::npos) << r.err;
+    EXPECT_FALSE (std::filesystem::exists (f.path ("T3")));
+  }
+  // What a killed run leaves (its staging folder) does not make TILEDIR "not empty".
+  std::filesystem::create_directories (f.path ("T4/.pcl_subsym_staging.99999"));
+  std::ofstream (f.path ("T4/.pcl_subsym_staging.99999/tile_0000_0000.pcd")) << "partial";
+  r = runTool ("pcl_subsym_tile", f.path ("facade.pcd") + " -o " + f.path ("T4") + " --tile-size 11");
+  EXPECT_EQ (r.exit_code, 0) << r.err;
+  EXPECT_FALSE (std::filesystem::exists (f.path ("T4/.pcl_subsym_staging.99999")));
 }
 
 TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
@@ -375,4 +392,57 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M2"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_EQ (json::parseFile (f.path ("M2/report.json")).at ("merge").at ("tiles_skipped").asInt (), 1);
+}
+
+TEST (MergeTool, GeoreferencedLasTilesMergeIntoOneGroup)
+{
+  // A facade at UTM-like coordinates: in float, 5e5 is resolved to 0.03, about the point
+  // spacing; the merge must keep the precision the tiles' records have.
+  TiledFacade f;
+  pcl::PCLPointCloud2 blob;
+  pcl::PointCloud<pcl::PointXYZ> shifted;
+  for (const auto& p : f.scene.cloud)
+    shifted.push_back (pcl::PointXYZ (p.x, p.y, p.z));
+  pcl::toPCLPointCloud2 (shifted, blob);
+  // x y z as doubles with the offset added exactly.
+  pcl::PCLPointCloud2 geo;
+  geo.height = 1;
+  geo.width = blob.width;
+  for (const char* name : {"x", "y", "z"}) {
+    pcl::PCLPointField fld;
+    fld.name = name;
+    fld.offset = static_cast<std::uint32_t> (8 * geo.fields.size ());
+    fld.datatype = pcl::PCLPointField::FLOAT64;
+    fld.count = 1;
+    geo.fields.push_back (fld);
+  }
+  geo.point_step = 24;
+  geo.row_step = geo.point_step * geo.width;
+  geo.data.resize (geo.row_step);
+  const double offset[3] = {500000.0, 4000000.0, 100.0};
+  for (std::size_t i = 0; i < shifted.size (); ++i) {
+    const double v[3] = {shifted[i].x + offset[0], shifted[i].y + offset[1], shifted[i].z + offset[2]};
+    std::memcpy (&geo.data[i * 24], v, 24);
+  }
+  writeLas (f.path ("geo.las"), geo, 6, 4);
+  auto r = runTool ("pcl_subsym_tile", f.path ("geo.las") + " -o " + f.path ("T") + " --tile-size 11");
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  const json::Value m = json::parseFile (f.path ("T/manifest.json"));
+  for (std::size_t t = 0; t < m.at ("tiles").size (); ++t) {
+    const std::string name = m.at ("tiles")[t].at ("name").asString ();
+    EXPECT_EQ (m.at ("tiles")[t].at ("file").asString (), name + ".las");
+    r = runTool ("pcl_subsym_detect",
+                 f.path ("T/" + m.at ("tiles")[t].at ("file").asString ()) + " -o " + f.path ("T/results/" + name));
+    ASSERT_EQ (r.exit_code, 0) << r.err;
+  }
+  r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
+  ASSERT_EQ (r.exit_code, 0) << r.err;
+  const json::Value report = json::parseFile (f.path ("M/report.json"));
+  EXPECT_EQ (report.at ("groups").size (), 1u) << report.at ("merge").dump ();
+  pcl::PointCloud<PointInstanceLabel> labels;
+  ASSERT_EQ (pcl::io::loadPCDFile (f.path ("M/labels.pcd"), labels), 0);
+  ASSERT_EQ (labels.size (), f.scene.cloud.size ());
+  EXPECT_NEAR (labels[0].x, shifted[0].x + offset[0], 0.07);
+  const auto s = scoring::scoreDetection (labels, f.scene.truth, scoring::sceneDiagonals (f.scene));
+  EXPECT_EQ (s.true_positives, 15);
 }

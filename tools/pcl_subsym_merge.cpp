@@ -14,7 +14,7 @@
  *     stays with the larger.
  *  2. Groups. Every tile group gets a subspace model of its own instances: the points
  *     of each instance that correspond (nearest u v w) to a sample of the reference's
- *     points, Procrustes and PCA (SubspaceModel), σ the sampling's own uncertainty (one
+ *     points, Procrustes and PCA with every mode the instances show (SubspaceModel), σ the sampling's own uncertainty (one
  *     mean spacing of the tile's points per point). Two groups of different tiles are one shape space when
  *     the reference of one, registered rigidly onto the other's mean shape (ICP from four
  *     turns about the plane's normal), projects onto the other's subspace within
@@ -76,6 +76,9 @@ constexpr int kDisplacementNeighbours = 6;
 /** Complete instances a group needs when the tiles' reports do not say (the pipeline's
   * matching.min_complete_instances). */
 constexpr int kDefaultMinComplete = 3;
+/** An instance outside its tile's core that shares this fraction of its rows with kept
+  * instances is a copy of them. */
+constexpr double kSpareOverlap = 0.1;
 /** Points whose nearest-neighbour distance estimates a tile's spacing. */
 constexpr std::size_t kSpacingSamples = 4000;
 
@@ -90,7 +93,9 @@ struct Candidate
   std::vector<std::uint64_t> rows;
   std::vector<Eigen::Vector3f> uvw; // per row, on the tile group's reference
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero ();
+  Eigen::Vector3d box_min = Eigen::Vector3d::Zero (), box_max = Eigen::Vector3d::Zero (); // file frame
   bool owned = false;
+  bool cut = false; // reaches the side of its tile where the tile was cut from a neighbour
   bool kept = false;
 };
 
@@ -118,6 +123,7 @@ struct TileInfo
   bool skipped = false;
   std::string skip_reason;
   double spacing = 0.0; // mean nearest-neighbour distance of the tile's points
+  Eigen::Vector3d bounds_min = Eigen::Vector3d::Zero (), bounds_max = Eigen::Vector3d::Zero (); // of its points
   double detect_s = 0.0;
 };
 
@@ -283,11 +289,24 @@ main (int argc, char** argv)
     const json::Value* fmt = manifest.find ("format");
     if (!fmt || fmt->asString () != "pcl_subsym_tiles")
       throw InputError (manifest_path, "not a pcl_subsym_tile manifest (no \"format\": \"pcl_subsym_tiles\")");
-    const std::uint64_t num_rows = static_cast<std::uint64_t> (manifest.at ("num_points").asInt ());
+    const long long announced_rows = manifest.at ("num_points").asInt ();
+    if (announced_rows < 0 || announced_rows > (1LL << 32) - 1)
+      throw InputError (manifest_path, "\"num_points\" " + std::to_string (announced_rows) +
+                                           " is not a row count a labels.pcd can hold (0 to 2^32 - 1)");
+    const std::uint64_t num_rows = static_cast<std::uint64_t> (announced_rows);
     const std::vector<double> axes = numbers (manifest.at ("axes"), 2, manifest_path, "\"axes\"");
     const int ax0 = static_cast<int> (axes[0]), ax1 = static_cast<int> (axes[1]);
     if (ax0 < 0 || ax0 > 2 || ax1 < 0 || ax1 > 2 || ax0 == ax1)
       throw InputError (manifest_path, "\"axes\" must name two different axes 0..2");
+    // Positions are kept relative to the scan's lower bound (in double, then float), so
+    // that georeferenced coordinates (10^5–10^7) keep the spacing's precision in every
+    // registration and test; outputs add it back.
+    const std::vector<double> lower = numbers (manifest.at ("bounds_min"), 3, manifest_path, "\"bounds_min\"");
+    const Eigen::Vector3d origin (std::floor (lower[0]), std::floor (lower[1]), std::floor (lower[2]));
+    if (!origin.allFinite ())
+      throw InputError (manifest_path, "\"bounds_min\" is not finite");
+    const std::vector<double> upper = numbers (manifest.at ("bounds_max"), 3, manifest_path, "\"bounds_max\"");
+    const Eigen::Vector3d scan_min (lower[0], lower[1], lower[2]), scan_max (upper[0], upper[1], upper[2]);
     Eigen::Vector3d up = Eigen::Vector3d::Zero ();
     up[3 - ax0 - ax1] = 1.0;
     const json::Value& jtiles = manifest.at ("tiles");
@@ -304,10 +323,18 @@ main (int argc, char** argv)
       if (info.name.find ('/') != std::string::npos || info.file.find ('/') != std::string::npos ||
           info.rows_file.find ('/') != std::string::npos)
         throw InputError (manifest_path, "tile " + info.name + ": names must be plain file names");
-      info.num_points = static_cast<std::uint64_t> (jt.at ("num_points").asInt ());
+      const long long tile_rows = jt.at ("num_points").asInt ();
+      if (tile_rows < 0 || static_cast<std::uint64_t> (tile_rows) > num_rows)
+        throw InputError (manifest_path, "tile " + info.name + ": \"num_points\" " + std::to_string (tile_rows) +
+                                             " is not between 0 and the input's " + std::to_string (num_rows));
+      info.num_points = static_cast<std::uint64_t> (tile_rows);
       const std::vector<double> lo = numbers (jt.at ("core_min"), 2, manifest_path, "\"core_min\"");
       const std::vector<double> hi = numbers (jt.at ("core_max"), 2, manifest_path, "\"core_max\"");
       info.core_min[0] = lo[0], info.core_min[1] = lo[1], info.core_max[0] = hi[0], info.core_max[1] = hi[1];
+      const std::vector<double> blo = numbers (jt.at ("bounds_min"), 3, manifest_path, "\"bounds_min\"");
+      const std::vector<double> bhi = numbers (jt.at ("bounds_max"), 3, manifest_path, "\"bounds_max\"");
+      info.bounds_min = Eigen::Vector3d (blo[0], blo[1], blo[2]);
+      info.bounds_max = Eigen::Vector3d (bhi[0], bhi[1], bhi[2]);
       const std::string result = tiledir + "/results/" + info.name;
       if (fs::is_regular_file (result + "/report.json")) {
       }
@@ -369,7 +396,7 @@ main (int argc, char** argv)
         while (stream.next (p, record)) {
           if (k >= rows.size ())
             throw InputError (tiledir + "/" + info.file, "holds more points than its rows file");
-          xyz[rows[k++]] = p.cast<float> ();
+          xyz[rows[k++]] = (p - origin).cast<float> ();
         }
         if (k != rows.size ())
           throw InputError (tiledir + "/" + info.file, "holds fewer points than its rows file");
@@ -432,7 +459,7 @@ main (int argc, char** argv)
           continue;
         Candidate& c = cands[it->second];
         c.rows.push_back (rows[k]);
-        c.uvw.emplace_back (l.u, l.v, l.w);
+        c.uvw.push_back ((Eigen::Vector3d (l.u, l.v, l.w) - origin).cast<float> ());
       }
     }
     if (verbose)
@@ -450,15 +477,40 @@ main (int argc, char** argv)
         }
       c.centroid = n ? Eigen::Vector3d (sum / static_cast<double> (n)) : Eigen::Vector3d::Zero ();
       const TileInfo& info = tiles[c.tile];
-      const double u = c.centroid[ax0], v = c.centroid[ax1];
+      c.box_min = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
+      c.box_max = -c.box_min;
+      for (std::uint64_t r : c.rows)
+        if (xyz[r].allFinite ()) {
+          const Eigen::Vector3d p = xyz[r].cast<double> () + origin;
+          c.box_min = c.box_min.cwiseMin (p);
+          c.box_max = c.box_max.cwiseMax (p);
+        }
+      // Cut: within two spacings of a side of the tile's points that is not the scan's.
+      const double margin = 2.0 * info.spacing;
+      for (const int a : {ax0, ax1}) {
+        const bool inner_lo = info.bounds_min[a] > scan_min[a] + margin, inner_hi = info.bounds_max[a] < scan_max[a] - margin;
+        c.cut = c.cut || (inner_lo && c.box_min[a] < info.bounds_min[a] + margin) ||
+                (inner_hi && c.box_max[a] > info.bounds_max[a] - margin);
+      }
+      const double u = c.centroid[ax0] + origin[ax0], v = c.centroid[ax1] + origin[ax1];
       c.owned = n > 0 && u >= info.core_min[0] && u < info.core_max[0] && v >= info.core_min[1] && v < info.core_max[1];
     }
-    std::vector<std::size_t> order;
+    // The owned instances first, largest first; then those outside their tile's core
+    // that are whole in it (not cut at its side): an instance whose centroid is on the
+    // line between two cores may be found by one tile only, the one that does not own it.
+    // Such a one is kept unless it shares a tenth of its rows with a kept one (then it is
+    // a copy of it).
+    std::vector<std::size_t> order, spare;
     for (std::size_t k = 0; k < cands.size (); ++k)
       if (cands[k].owned)
         order.push_back (k);
-    std::stable_sort (order.begin (), order.end (),
-                      [&] (std::size_t a, std::size_t b) { return cands[a].rows.size () > cands[b].rows.size (); });
+      else if (!cands[k].cut && !cands[k].rows.empty ())
+        spare.push_back (k);
+    const auto larger = [&] (std::size_t a, std::size_t b) { return cands[a].rows.size () > cands[b].rows.size (); };
+    std::stable_sort (order.begin (), order.end (), larger);
+    std::stable_sort (spare.begin (), spare.end (), larger);
+    const std::size_t owned = order.size ();
+    order.insert (order.end (), spare.begin (), spare.end ());
     std::vector<std::int64_t> owner (num_rows, -1); // kept candidate per row
     std::size_t duplicates = 0;
     for (std::size_t k : order) {
@@ -468,11 +520,15 @@ main (int argc, char** argv)
         if (owner[r] >= 0)
           ++shared[owner[r]];
       bool duplicate = false;
+      std::size_t taken = 0;
       for (const auto& [other, n] : shared) {
         const double uni = static_cast<double> (c.rows.size () + cands[other].rows.size () - n);
         if (static_cast<double> (n) / uni >= min_iou)
           duplicate = true;
+        taken += n;
       }
+      if (!c.owned && static_cast<double> (taken) >= kSpareOverlap * static_cast<double> (c.rows.size ()))
+        duplicate = true;
       if (duplicate) {
         ++duplicates;
         continue;
@@ -483,7 +539,9 @@ main (int argc, char** argv)
         if (owner[r] < 0)
           owner[r] = static_cast<std::int64_t> (k);
     }
-    std::size_t owned = order.size (), kept = 0;
+    std::size_t kept = 0, kept_spare = 0;
+    for (const Candidate& c : cands)
+      kept_spare += c.kept && !c.owned;
     for (const Candidate& c : cands)
       kept += c.kept;
 
@@ -516,12 +574,20 @@ main (int argc, char** argv)
       g.diagonal = (pts.rowwise ().maxCoeff () - pts.rowwise ().minCoeff ()).norm ();
       g.spacing = tiles[g.tile].spacing;
       SubspaceModel::ShapeList shapes;
+      // Whole instances only: a copy cut at the tile's side would fold its missing part
+      // onto the cut and widen the model's variation.
       for (std::size_t k : g.members)
-        shapes.push_back (k == static_cast<std::size_t> (g.reference) ? g.columns
-                                                                       : correspondingPoints (cands[k], xyz, g.columns));
+        if (k == static_cast<std::size_t> (g.reference))
+          shapes.push_back (g.columns);
+        else if (cands[k].complete && (cands[k].owned || !cands[k].cut))
+          shapes.push_back (correspondingPoints (cands[k], xyz, g.columns));
       shapes.erase (std::remove_if (shapes.begin (), shapes.end (), [] (const Eigen::Matrix3Xd& s) { return !s.allFinite (); }),
                     shapes.end ());
       g.model.setSigma (std::sqrt (static_cast<double> (m)) * std::max (g.spacing, 1e-12));
+      // Every mode the instances show, not only those of 10 % of the largest: the test is
+      // whether another reference lies in this group's variation, and a tile of a few
+      // windows can put one of the family's two latent directions under 10 % (the merged
+      // group's model below keeps the paper's rule).
       g.has_model = shapes.size () >= 2 && g.model.build (shapes);
     }
 
@@ -567,6 +633,10 @@ main (int argc, char** argv)
       }
       if (matched)
         *matched = y;
+      // Distance to the subspace (its affine span), in σ: how far the best shape of b's
+      // space is from a's reference. Where along the span it lies (the coefficients) is
+      // not asked: a tile sees only part of a family's variation, and a window wider than
+      // any of b's few is still of b's space.
       return fit.mahalanobis;
     };
     std::vector<std::size_t> by_size;
@@ -593,10 +663,11 @@ main (int argc, char** argv)
         // Both ways: a part of a shape (a fragment group) registers onto the whole with a
         // small residual, but the whole does not project onto the part's space.
         Eigen::Matrix3Xd y;
-        const double d = std::max (distance (ga, gb, &y), distance (gb, ga, nullptr));
+        const double d_ab = distance (ga, gb, &y), d_ba = distance (gb, ga, nullptr);
+        const double d = std::max (d_ab, d_ba);
         if (verbose)
           std::cerr << "  " << tiles[ga.tile].name << "/" << ga.id << " against " << tiles[gb.tile].name << "/"
-                    << gb.id << ": D = " << d << "\n";
+                    << gb.id << ": D = " << d_ab << " and " << d_ba << "\n";
         if (d <= max_d && d < best_d) {
           best = k;
           best_d = d;
@@ -619,9 +690,10 @@ main (int argc, char** argv)
     labels.resize (num_rows);
     for (std::uint64_t r = 0; r < num_rows; ++r) {
       PointInstanceLabel& l = labels[r];
-      l.x = xyz[r].x ();
-      l.y = xyz[r].y ();
-      l.z = xyz[r].z ();
+      const Eigen::Vector3d p = xyz[r].cast<double> () + origin;
+      l.x = static_cast<float> (p.x ());
+      l.y = static_cast<float> (p.y ());
+      l.z = static_cast<float> (p.z ());
       l.label = 0;
       l.group = -1;
       l.u = l.v = l.w = kNaNf;
@@ -746,6 +818,8 @@ main (int argc, char** argv)
           Eigen::Vector3f u = c.uvw[q];
           if (k == reference)
             u = xyz[r]; // the reference's own position
+          else if (!moved && !(c.group == base && base_reference_kept))
+            u = Eigen::Vector3f::Constant (kNaNf); // no map onto the merged reference
           else if (moved && u.allFinite ()) {
             const int k_found = tree.nearestKSearch (pcl::PointXYZ (u.x (), u.y (), u.z ()), kDisplacementNeighbours, nn, d2);
             Eigen::Vector3d shift = Eigen::Vector3d::Zero ();
@@ -758,9 +832,10 @@ main (int argc, char** argv)
             if (weights > 0.0)
               u += (shift / weights).cast<float> ();
           }
-          l.u = u.x ();
-          l.v = u.y ();
-          l.w = u.z ();
+          const Eigen::Vector3d uw = u.cast<double> () + origin;
+          l.u = static_cast<float> (uw.x ());
+          l.v = static_cast<float> (uw.y ());
+          l.w = static_cast<float> (uw.z ());
           ++labelled;
         }
         json::Value ji = json::Value::object ();
@@ -802,6 +877,7 @@ main (int argc, char** argv)
     jm["tiles_skipped"] = skipped;
     jm["tile_instances"] = cands.size ();
     jm["owned_instances"] = owned;
+    jm["kept_from_outside_the_core"] = kept_spare;
     jm["duplicates_dropped"] = duplicates;
     std::size_t output_instances = 0;
     for (std::size_t g = 0; g < jgroups.size (); ++g)

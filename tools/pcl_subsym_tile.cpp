@@ -202,6 +202,27 @@ main (int argc, char** argv)
     pcl::console::TicToc total;
     total.tic ();
 
+    // The output directory, before any work: locked, empty (but for what our own killed
+    // runs left: their staging folders and manifest temporaries, removed here), tiles
+    // staged in a hidden folder and moved beside the manifest at the end.
+    tools::OutputFiles out;
+    out.makeDirectory (tiledir);
+    const std::string manifest_path = tiledir + "/manifest.json";
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator (tiledir, ec))
+      if (e.path ().filename ().string ().rfind (".pcl_subsym_staging.", 0) == 0)
+        fs::remove_all (e.path (), ec);
+    out.path (manifest_path, true);
+    for (const auto& e : fs::directory_iterator (tiledir, ec)) {
+      const std::string name = e.path ().filename ().string ();
+      if (name.rfind (".pcl_subsym", 0) != 0 && name.rfind ("manifest.tmp.", 0) != 0)
+        throw tools::UsageError (tiledir + ": not empty (an earlier tiling? remove it or choose another TILEDIR)");
+    }
+    StagingDirectory staging;
+    staging.path = tiledir + "/.pcl_subsym_staging." + std::to_string (::getpid ());
+    if (!fs::create_directories (staging.path, ec) || ec)
+      throw tools::UsageError (staging.path + ": cannot create (" + ec.message () + ")");
+
     PointRecordStream stream (input);
     Eigen::Vector3d xyz;
     std::string_view record;
@@ -258,12 +279,15 @@ main (int argc, char** argv)
     if (overlap >= tile_size)
       throw tools::UsageError ("--overlap " + std::to_string (overlap) + " is not less than the tile size " +
                                std::to_string (tile_size));
-    const long long g0 = std::max (1LL, static_cast<long long> (std::ceil (ext0 / tile_size)));
-    const long long g1 = std::max (1LL, static_cast<long long> (std::ceil (ext1 / tile_size)));
-    if (g0 > kMaxTiles || g1 > kMaxTiles || g0 * g1 > kMaxTiles)
-      throw tools::UsageError ("--tile-size " + std::to_string (tile_size) + " makes a grid of " + std::to_string (g0) +
-                               " x " + std::to_string (g1) + " tiles (at most " + std::to_string (kMaxTiles) +
-                               "); a larger tile size, or the file's units?");
+    if (!std::isfinite (ext0) || !std::isfinite (ext1))
+      throw InputError (input, "the points' extent is not finite");
+    // In double first: a tiny tile size would overflow the integer grid size.
+    const double d0 = std::max (1.0, std::ceil (ext0 / tile_size)), d1 = std::max (1.0, std::ceil (ext1 / tile_size));
+    if (!(d0 * d1 <= static_cast<double> (kMaxTiles)))
+      throw tools::UsageError ("--tile-size " + std::to_string (tile_size) + " makes a grid of " +
+                               std::to_string (d0) + " x " + std::to_string (d1) + " tiles (at most " +
+                               std::to_string (kMaxTiles) + "); a larger tile size, or the file's units?");
+    const long long g0 = static_cast<long long> (d0), g1 = static_cast<long long> (d1);
     const double o0 = all.min[ax[0]], o1 = all.min[ax[1]];
     const double half = 0.5 * overlap;
 
@@ -322,17 +346,6 @@ main (int argc, char** argv)
       std::cerr << "pass 2: grid " << g0 << " x " << g1 << " of " << tile_size << " (overlap " << overlap << "), "
                 << used.size () << " tiles with points (" << total.toc () / 1000.0 << " s)\n";
 
-    // The output directory: locked, empty, tiles staged in a hidden folder beside the manifest.
-    tools::OutputFiles out;
-    out.makeDirectory (tiledir);
-    for (const auto& e : fs::directory_iterator (tiledir))
-      if (e.path ().filename ().string ().rfind (".pcl_subsym", 0) != 0)
-        throw tools::UsageError (tiledir + ": not empty (an earlier tiling? remove it or choose another TILEDIR)");
-    const std::string manifest_path = tiledir + "/manifest.json";
-    out.path (manifest_path, true);
-    StagingDirectory staging;
-    staging.path = tiledir + "/.pcl_subsym_staging." + std::to_string (::getpid ());
-    fs::create_directories (staging.path);
 
     std::vector<std::string> paths;
     std::vector<long long> slot (grid.size (), -1);
@@ -348,6 +361,7 @@ main (int argc, char** argv)
         const std::string h = stream.header (grid[used[u]].stats);
         std::ofstream f (paths[2 * u], std::ios::binary);
         f.write (h.data (), static_cast<std::streamsize> (h.size ()));
+        f.close ();
         if (!f)
           throw tools::UsageError (paths[2 * u] + ": cannot write");
       }

@@ -151,6 +151,12 @@ PointRecordStream::PointRecordStream (const std::string& path) : path_ (path)
     bool found[3] = {false, false, false};
     std::size_t byte = 0, value = 0;
     for (std::size_t f = 0; f < h.names.size (); ++f) {
+      // The types the whole-file reader takes (PCL's: no 64-bit integers, no 1- or 2-byte floats).
+      const char t = h.types[f][0];
+      const std::size_t z = h.sizes[f];
+      if (!((t == 'F' && (z == 4 || z == 8)) || ((t == 'I' || t == 'U') && (z == 1 || z == 2 || z == 4))))
+        throw InputError (path, "not a valid PCD file (field '" + h.names[f].substr (0, 40) + "' of type " + h.types[f] +
+                                    " and size " + std::to_string (z) + ")");
       for (int a = 0; a < 3; ++a)
         if (h.names[f] == std::string (1, "xyz"[a])) {
           if (h.counts[f] != 1)
@@ -431,6 +437,9 @@ PointRecordStream::header (const RecordStats& stats) const
     }
     return h;
   }
+  // A header of one integer is a .pts point count: the subset's own.
+  if (!xyz_header_.empty () && xyz_header_.find_first_not_of ("0123456789 \t\r\n") == std::string::npos)
+    return n + "\n";
   return xyz_header_;
 }
 
