@@ -248,6 +248,21 @@ struct TiledFacade
   std::string path (const std::string& name) const { return dir.file (name); }
 };
 
+/** pcl_subsym_detect on every tile of TILEDIR f.path ("T") into its results folder, as
+  * scripts/run_tiles.py runs it; the first failure's stderr, or empty. */
+std::string
+detectEveryTile (const TiledFacade& f, const json::Value& manifest)
+{
+  for (std::size_t t = 0; t < manifest.at ("tiles").size (); ++t) {
+    const json::Value& jt = manifest.at ("tiles")[t];
+    const auto r = runTool ("pcl_subsym_detect", f.path ("T/" + jt.at ("file").asString ()) + " -o " +
+                                                     f.path ("T/results/" + jt.at ("name").asString ()));
+    if (r.exit_code != 0)
+      return jt.at ("name").asString () + ": " + r.err;
+  }
+  return "";
+}
+
 std::vector<std::uint64_t>
 readRows (const std::string& path)
 {
@@ -357,12 +372,7 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   EXPECT_EQ (r.exit_code, 2);
   EXPECT_NE (r.err.find ("4 of 4 tiles have no result (tile_0000_0000"), std::string::npos) << r.err;
   EXPECT_FALSE (std::filesystem::exists (f.path ("M")));
-  for (std::size_t t = 0; t < m.at ("tiles").size (); ++t) {
-    const std::string name = m.at ("tiles")[t].at ("name").asString ();
-    r = runTool ("pcl_subsym_detect",
-                 f.path ("T/" + m.at ("tiles")[t].at ("file").asString ()) + " -o " + f.path ("T/results/" + name));
-    ASSERT_EQ (r.exit_code, 0) << r.err;
-  }
+  ASSERT_EQ (detectEveryTile (f, m), "");
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   const json::Value report = json::parseFile (f.path ("M/report.json"));
@@ -428,13 +438,9 @@ TEST (MergeTool, GeoreferencedLasTilesMergeIntoOneGroup)
   auto r = runTool ("pcl_subsym_tile", f.path ("geo.las") + " -o " + f.path ("T") + " --tile-size 11");
   ASSERT_EQ (r.exit_code, 0) << r.err;
   const json::Value m = json::parseFile (f.path ("T/manifest.json"));
-  for (std::size_t t = 0; t < m.at ("tiles").size (); ++t) {
-    const std::string name = m.at ("tiles")[t].at ("name").asString ();
-    EXPECT_EQ (m.at ("tiles")[t].at ("file").asString (), name + ".las");
-    r = runTool ("pcl_subsym_detect",
-                 f.path ("T/" + m.at ("tiles")[t].at ("file").asString ()) + " -o " + f.path ("T/results/" + name));
-    ASSERT_EQ (r.exit_code, 0) << r.err;
-  }
+  for (std::size_t t = 0; t < m.at ("tiles").size (); ++t)
+    EXPECT_EQ (m.at ("tiles")[t].at ("file").asString (), m.at ("tiles")[t].at ("name").asString () + ".las");
+  ASSERT_EQ (detectEveryTile (f, m), "");
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   const json::Value report = json::parseFile (f.path ("M/report.json"));

@@ -38,6 +38,14 @@ namespace pcl_subsym
 
 namespace detail
 {
+std::string
+lowerExtension (const std::string& path)
+{
+  std::string ext = fs::path (path).extension ().string ();
+  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+  return ext;
+}
+
 /** a × b, or an InputError when the product does not fit (sizes announced by a header
   * are multiplied before anything is allocated, and a wrapped product would pass every
   * later check). */
@@ -434,13 +442,6 @@ using namespace detail;
 
 namespace
 {
-std::string
-lowerExtension (const std::string& path)
-{
-  std::string ext = fs::path (path).extension ().string ();
-  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  return ext;
-}
 
 /** LZF decompression (the format of PCD's binary_compressed bodies), every copy checked
   * against both buffers. Returns the bytes written, or 0 on a corrupt stream. */

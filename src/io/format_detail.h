@@ -20,6 +20,10 @@ namespace pcl_subsym
 namespace detail
 {
 
+/** The extension of path with its dot, lower case ("" when it has none). */
+std::string
+lowerExtension (const std::string& path);
+
 /** a × b, or an InputError when the product does not fit (sizes a header announces are
   * multiplied before anything is allocated, and a wrapped product would pass every later
   * check). */

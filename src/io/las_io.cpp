@@ -190,14 +190,6 @@ store (std::uint8_t* row, std::uint32_t off, T v)
 }
 
 std::string
-lowerExtension (const std::string& path)
-{
-  std::string ext = fs::path (path).extension ().string ();
-  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  return ext;
-}
-
-std::string
 versionString (int major, int minor)
 {
   return std::to_string (major) + "." + std::to_string (minor);
@@ -530,7 +522,7 @@ namespace detail
 LasHeader
 readLasHeader (std::ifstream& in, const std::string& path)
 {
-  if (lowerExtension (path) == ".laz")
+  if (detail::lowerExtension (path) == ".laz")
     throw InputError (path, kLazMessage);
   std::error_code ec;
   if (!fs::exists (path, ec))

@@ -20,14 +20,6 @@ namespace
 {
 constexpr std::size_t kBufferBytes = std::size_t (4) << 20;
 
-std::string
-lowerExtension (const std::string& path)
-{
-  std::string ext = fs::path (path).extension ().string ();
-  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  return ext;
-}
-
 /** A binary value of type (F|I|U, size) at p as a double; swapped when big_endian. */
 double
 decodeValue (const char* p, char type, std::size_t size, bool big_endian)
