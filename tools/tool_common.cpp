@@ -6,6 +6,8 @@
 
 #include <pcl/console/print.h>
 
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -72,124 +74,129 @@ runTool (const std::function<int ()>& body)
 
 // ------------------------------------------------------------------ ArgParser
 
-ArgParser::ArgParser (std::string tool, std::string synopsis, std::string description)
-  : tool_ (std::move (tool)), synopsis_ (std::move (synopsis)), description_ (std::move (description))
-{
-  addFlag ("-h,--help", "print this help and exit");
-}
-
 namespace
 {
-std::vector<std::string>
-splitNames (const std::string& names)
+/** CLI11's help, opened by our usage line ("usage: TOOL SYNOPSIS", the synopsis as written
+  * by the tool, which says more than CLI11's generated "[OPTIONS] INPUT") and then the
+  * description. */
+class UsageFormatter : public CLI::Formatter
 {
-  std::vector<std::string> out;
+public:
+  UsageFormatter (const std::string& tool, const std::string& synopsis, const std::string& description)
+    : head_ ("usage: " + tool + " " + synopsis + "\n\n" + description + "\n")
+  {
+  }
+  std::string
+  make_description (const CLI::App*) const override
+  {
+    return "";
+  }
+  std::string
+  make_usage (const CLI::App*, std::string) const override
+  {
+    return head_;
+  }
+
+private:
+  std::string head_;
+};
+
+std::string
+keyOf (const std::string& names)
+{
+  std::vector<std::string> parts;
   std::stringstream ss (names);
   std::string item;
   while (std::getline (ss, item, ','))
-    out.push_back (item);
-  return out;
-}
-
-std::string
-keyOf (const std::vector<std::string>& names)
-{
-  for (const auto& n : names)
+    parts.push_back (item);
+  for (const auto& n : parts)
     if (n.rfind ("--", 0) == 0)
       return n.substr (2);
-  return names.front ().substr (1);
+  return parts.front ().substr (1);
 }
 } // namespace
+
+struct ArgParser::Impl
+{
+  CLI::App app;
+  std::string tool, synopsis, positional_name;
+  std::size_t min_pos = 0, max_pos = 0;
+  std::map<std::string, CLI::Option*> options;
+  std::map<std::string, std::string> values;
+  std::vector<std::string> positionals;
+
+  Impl (const std::string& t, const std::string& s, const std::string& description)
+    : app ("", t), tool (t), synopsis (s)
+  {
+    app.formatter (std::make_shared<UsageFormatter> (t, s, description));
+    app.get_formatter ()->column_width (28);
+    app.set_help_flag ("-h,--help", "print this help and exit");
+    // Unknown arguments are collected and reported in our words ("unknown option '--x'"),
+    // a repeated option keeps its last value, as scripts that append an override expect.
+    app.allow_extras ();
+    app.option_defaults ()->multi_option_policy (CLI::MultiOptionPolicy::TakeLast);
+  }
+};
+
+ArgParser::ArgParser (std::string tool, std::string synopsis, std::string description)
+  : impl_ (std::make_unique<Impl> (tool, synopsis, description))
+{
+}
+
+ArgParser::~ArgParser () = default;
 
 void
 ArgParser::addOption (const std::string& names, const std::string& value_name, const std::string& help,
                       const std::string& default_text)
 {
-  Spec s;
-  s.names = splitNames (names);
-  s.key = keyOf (s.names);
-  s.value_name = value_name;
-  s.help = help;
-  s.default_text = default_text;
-  specs_.push_back (s);
+  const std::string key = keyOf (names);
+  CLI::Option* o = impl_->app.add_option (names, impl_->values[key],
+                                          default_text.empty () ? help : help + " (default: " + default_text + ")");
+  o->type_name (value_name);
+  impl_->options[key] = o;
 }
 
 void
 ArgParser::addFlag (const std::string& names, const std::string& help)
 {
-  Spec s;
-  s.names = splitNames (names);
-  s.key = keyOf (s.names);
-  s.help = help;
-  s.flag = true;
-  specs_.push_back (s);
+  impl_->options[keyOf (names)] = impl_->app.add_flag (names, help);
 }
 
 void
 ArgParser::setPositionals (const std::string& name, std::size_t min_count, std::size_t max_count)
 {
-  positional_name_ = name;
-  min_pos_ = min_count;
-  max_pos_ = max_count;
-}
-
-const ArgParser::Spec*
-ArgParser::lookup (const std::string& arg) const
-{
-  for (const auto& s : specs_)
-    for (const auto& n : s.names)
-      if (n == arg)
-        return &s;
-  return nullptr;
+  impl_->positional_name = name;
+  impl_->min_pos = min_count;
+  impl_->max_pos = max_count;
+  // Every positional is taken here, and the count checked after parsing, so that the
+  // messages name the tool's synopsis (which the help shows instead of a list of one).
+  impl_->app.add_option (name, impl_->positionals, name)->expected (0, 1 << 20)->group ("");
 }
 
 bool
 ArgParser::parse (int argc, char** argv)
 {
-  bool only_positionals = false;
-  for (int i = 1; i < argc; ++i) {
-    std::string arg = argv[i];
-    if (only_positionals || arg.size () < 2 || arg[0] != '-' ) {
-      positionals_.push_back (arg);
-      continue;
-    }
-    if (arg == "--") {
-      only_positionals = true;
-      continue;
-    }
-    std::string inline_value;
-    bool has_inline = false;
-    const auto eq = arg.find ('=');
-    if (arg.rfind ("--", 0) == 0 && eq != std::string::npos) {
-      inline_value = arg.substr (eq + 1);
-      arg = arg.substr (0, eq);
-      has_inline = true;
-    }
-    const Spec* s = lookup (arg);
-    if (!s)
-      throw UsageError ("unknown option '" + arg + "' (see " + tool_ + " --help)");
-    if (s->flag) {
-      if (has_inline)
-        throw UsageError ("option '" + arg + "' takes no value");
-      values_[s->key] = "1";
-      if (s->key == "help") {
-        std::cout << help ();
-        return false;
-      }
-      continue;
-    }
-    if (has_inline)
-      values_[s->key] = inline_value;
-    else {
-      if (i + 1 >= argc)
-        throw UsageError ("option '" + arg + "' needs a value (" + s->value_name + ")");
-      values_[s->key] = argv[++i];
-    }
+  Impl& m = *impl_;
+  try {
+    m.app.parse (argc, argv);
   }
-  if (positionals_.size () < min_pos_)
-    throw UsageError ("missing " + positional_name_ + " (usage: " + tool_ + " " + synopsis_ + ")");
-  if (positionals_.size () > max_pos_)
-    throw UsageError ("unexpected argument '" + positionals_[max_pos_] + "' (usage: " + tool_ + " " + synopsis_ +
+  catch (const CLI::CallForHelp&) {
+    std::cout << help ();
+    return false;
+  }
+  catch (const CLI::ParseError& e) {
+    throw UsageError (std::string (e.what ()) + " (see " + m.tool + " --help)");
+  }
+  for (const auto& extra : m.app.remaining ()) {
+    if (extra.size () > 1 && extra[0] == '-')
+      throw UsageError ("unknown option '" + extra.substr (0, extra.find ('=')) + "' (see " + m.tool + " --help)");
+    m.positionals.push_back (extra);
+  }
+  positionals_ = m.positionals;
+  if (positionals_.size () < m.min_pos)
+    throw UsageError ("missing " + m.positional_name + " (usage: " + m.tool + " " + m.synopsis + ")");
+  if (positionals_.size () > m.max_pos)
+    throw UsageError ("unexpected argument '" + positionals_[m.max_pos] + "' (usage: " + m.tool + " " + m.synopsis +
                       ")");
   return true;
 }
@@ -197,14 +204,17 @@ ArgParser::parse (int argc, char** argv)
 bool
 ArgParser::has (const std::string& name) const
 {
-  return values_.count (name) > 0;
+  const auto it = impl_->options.find (name);
+  return it != impl_->options.end () && it->second->count () > 0;
 }
 
 std::string
 ArgParser::get (const std::string& name, const std::string& fallback) const
 {
-  const auto it = values_.find (name);
-  return it == values_.end () ? fallback : it->second;
+  if (!has (name))
+    return fallback;
+  const auto it = impl_->values.find (name);
+  return it == impl_->values.end () ? "1" : it->second;
 }
 
 double
@@ -238,25 +248,7 @@ ArgParser::getInt (const std::string& name, long long fallback) const
 std::string
 ArgParser::help () const
 {
-  std::ostringstream out;
-  out << "usage: " << tool_ << " " << synopsis_ << "\n\n" << description_ << "\n\noptions:\n";
-  for (const auto& s : specs_) {
-    std::string left = "  ";
-    for (std::size_t i = 0; i < s.names.size (); ++i)
-      left += (i ? ", " : "") + s.names[i];
-    if (!s.flag)
-      left += " " + s.value_name;
-    out << left;
-    if (left.size () < 28)
-      out << std::string (28 - left.size (), ' ');
-    else
-      out << "\n" << std::string (28, ' ');
-    out << s.help;
-    if (!s.default_text.empty ())
-      out << " (default: " << s.default_text << ")";
-    out << "\n";
-  }
-  return out.str ();
+  return impl_->app.help ();
 }
 
 // ------------------------------------------------------------------ OutputFiles

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -39,13 +40,18 @@ public:
 int
 runTool (const std::function<int ()>& body);
 
-/** \brief A small strict command-line parser: unknown options and missing values are
-  * UsageErrors, so a typo never passes silently. Options are `--name VALUE`,
-  * `--name=VALUE` or flags; short aliases like `-o` and `-v` are allowed. */
+/** \brief The tools' command lines, parsed by CLI11 and kept strict: unknown options and
+  * missing values are UsageErrors, so a typo never passes silently. Options are
+  * `--name VALUE`, `--name=VALUE` or flags; short aliases like `-o` and `-v` are allowed; a
+  * repeated option takes its last value. Values are kept as text and converted on request,
+  * so that a bad number is reported with the option's name. */
 class ArgParser
 {
 public:
   ArgParser (std::string tool, std::string synopsis, std::string description);
+  ~ArgParser ();
+  ArgParser (const ArgParser&) = delete;
+  ArgParser& operator= (const ArgParser&) = delete;
 
   /** \brief Declare an option taking a value. names: "-o,--output". */
   void addOption (const std::string& names, const std::string& value_name, const std::string& help,
@@ -70,18 +76,8 @@ public:
   std::string help () const;
 
 private:
-  struct Spec
-  {
-    std::vector<std::string> names;
-    std::string key, value_name, help, default_text;
-    bool flag = false;
-  };
-  const Spec* lookup (const std::string& arg) const;
-
-  std::string tool_, synopsis_, description_, positional_name_;
-  std::size_t min_pos_ = 0, max_pos_ = 0;
-  std::vector<Spec> specs_;
-  std::map<std::string, std::string> values_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
   std::vector<std::string> positionals_;
 };
 
