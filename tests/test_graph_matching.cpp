@@ -8,6 +8,7 @@
  * correspondences that must follow the known affine maps between the instances.
  */
 #include <pcl_subsym/matching/graph_matching.h>
+#include <pcl_subsym/subspace/discrete_samples.h>
 
 #include "graph_fixtures.h"
 
@@ -195,7 +196,9 @@ TEST (GraphMatching, SlicesOfAnExtrusionAreNotAGroup)
                                   0.01f));
   }
   b.finish ();
-  const GraphMatchingResult r = runMatching (b.graph);
+  GraphMatchingParameters p;
+  p.min_complete_instances = 2; // the matcher's minimum: any two slices would do
+  const GraphMatchingResult r = runMatching (b.graph, p);
   EXPECT_TRUE (r.groups.empty ()) << r.groups.size () << " groups";
   EXPECT_GE (r.statistics.rejected_slices, 1);
 
@@ -728,7 +731,9 @@ TEST (GraphMatching, NodeCorrespondences)
 {
   const Facade f = makeFacade (2, 2, [] (int) { return (WindowOptions ()); },
                                [] (int) { return (identity3 ()); }, false);
-  const GraphMatchingResult r = runMatching (f.builder.graph);
+  GraphMatchingParameters p;
+  p.min_complete_instances = 2; // two windows: a group of one copy
+  const GraphMatchingResult r = runMatching (f.builder.graph, p);
   ASSERT_EQ (r.groups.size (), 1u);
   ASSERT_EQ (r.groups[0].instances.size (), 1u);
   pcl::Correspondences c;
@@ -741,6 +746,7 @@ TEST (GraphMatching, NodeCorrespondences)
 TEST (GraphMatching, InvalidInput)
 {
   GraphMatching gm;
+  gm.setMinCompleteInstances (2); // the two-window facade below is one group of one copy
   GraphMatchingResult r;
   EXPECT_FALSE (gm.compute (r)); // no graph
   // Empty graph: success, nothing found.

@@ -2,6 +2,7 @@
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/subspace/discrete_samples.h>
 #include <pcl_subsym/subspace/subspace_registration.h>
 
 #include "pipeline_detail.h"
@@ -240,156 +241,6 @@ initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std
   }
 }
 
-/** Symmetries of a group's reference subgraph, as permutations of its arc-length sample
-  * columns: every bijection of the source edges onto themselves (with a consistent,
-  * injective node map) that keeps each edge's kind and its length within the matching's
-  * ratio. perm[c] is the column that takes the place of column c. The identity comes
-  * first. At most max_count permutations, max_steps backtracking steps. */
-std::vector<std::vector<int>>
-referenceSymmetries (const FeatureGraph& g, const GraphMatchGroup& group, const ArcLengthSamples& samples,
-                     double max_length_ratio, std::size_t max_count = 64, long max_steps = 200000)
-{
-  const int cols = static_cast<int> (samples.column_edge.size ());
-  std::vector<int> identity (cols);
-  for (int c = 0; c < cols; ++c)
-    identity[c] = c;
-  std::vector<std::vector<int>> perms{identity};
-  const std::vector<int>& edges = group.source_edges;
-  const int k = static_cast<int> (edges.size ());
-  if (k == 0)
-    return perms;
-  // Columns of every source node and of every source edge (in parameter order).
-  std::vector<int> node_column (g.nodes.size (), -1);
-  std::vector<std::vector<int>> edge_columns (k);
-  std::vector<int> local (g.edges.size (), -1);
-  for (int i = 0; i < k; ++i)
-    local[edges[i]] = i;
-  for (int c = 0; c < cols; ++c) {
-    if (samples.column_node[c] >= 0)
-      node_column[samples.column_node[c]] = c;
-    else if (samples.column_edge[c] >= 0 && local[samples.column_edge[c]] >= 0)
-      edge_columns[local[samples.column_edge[c]]].push_back (c);
-  }
-  // Edge order: breadth first over shared nodes, so the node map constrains early.
-  std::vector<int> order;
-  std::vector<char> seen (k, 0);
-  for (int start = 0; start < k; ++start) {
-    if (seen[start])
-      continue;
-    seen[start] = 1;
-    order.push_back (start);
-    for (std::size_t q = order.size () - 1; q < order.size (); ++q) {
-      const auto& e = g.edges[edges[order[q]]];
-      for (int j = 0; j < k; ++j) {
-        const auto& f = g.edges[edges[j]];
-        if (!seen[j] && (f.source == e.source || f.source == e.target || f.target == e.source || f.target == e.target)) {
-          seen[j] = 1;
-          order.push_back (j);
-        }
-      }
-    }
-  }
-  std::vector<int> node_map (g.nodes.size (), -1), node_inv (g.nodes.size (), -1);
-  std::vector<int> edge_map (k, -1);
-  std::vector<char> edge_rev (k, 0), used (k, 0);
-  long steps = 0;
-  const double bound = max_length_ratio * (1.0 + 1e-9);
-  std::function<void (int)> assign = [&] (int idx) {
-    if (perms.size () >= max_count || ++steps > max_steps)
-      return;
-    if (idx == k) {
-      std::vector<int> perm (identity);
-      bool is_identity = true;
-      for (int i = 0; i < k; ++i) {
-        const auto& from = edge_columns[i];
-        const auto& to = edge_columns[edge_map[i]];
-        if (from.size () != to.size ())
-          return;
-        for (std::size_t j = 0; j < from.size (); ++j)
-          perm[from[j]] = to[edge_rev[i] ? to.size () - 1 - j : j];
-        is_identity = is_identity && edge_map[i] == i && !edge_rev[i];
-      }
-      for (const int v : group.source_nodes)
-        if (node_column[v] >= 0 && node_map[v] >= 0 && node_column[node_map[v]] >= 0)
-          perm[node_column[v]] = node_column[node_map[v]];
-      if (!is_identity)
-        perms.push_back (std::move (perm));
-      return;
-    }
-    const int i = order[idx];
-    const auto& e = g.edges[edges[i]];
-    for (int j = 0; j < k; ++j) {
-      if (used[j])
-        continue;
-      const auto& f = g.edges[edges[j]];
-      if (f.kind != e.kind || (e.source == e.target) != (f.source == f.target) ||
-          !(std::max (e.length, f.length) <= bound * std::min (e.length, f.length)))
-        continue;
-      for (int rev = 0; rev < 2; ++rev) {
-        const int a = e.source, b = e.target;
-        const int a2 = rev ? f.target : f.source, b2 = rev ? f.source : f.target;
-        if ((node_map[a] >= 0 && node_map[a] != a2) || (node_inv[a2] >= 0 && node_inv[a2] != a) ||
-            (node_map[b] >= 0 && node_map[b] != b2) || (node_inv[b2] >= 0 && node_inv[b2] != b))
-          continue;
-        const bool new_a = node_map[a] < 0, new_b = node_map[b] < 0 && b != a;
-        node_map[a] = a2;
-        node_inv[a2] = a;
-        node_map[b] = b2;
-        node_inv[b2] = b;
-        used[j] = 1;
-        edge_map[i] = j;
-        edge_rev[i] = static_cast<char> (rev);
-        assign (idx + 1);
-        used[j] = 0;
-        if (new_a) {
-          node_map[a] = -1;
-          node_inv[a2] = -1;
-        }
-        if (new_b) {
-          node_map[b] = -1;
-          node_inv[b2] = -1;
-        }
-      }
-    }
-  };
-  assign (0);
-  return perms;
-}
-
-/** RMS residual of the rigid fit of `reference` onto `shape` over the columns finite in
-  * both (+inf with fewer than 3), and the rotation angle of that fit (radians). */
-double
-rigidResidual (const Eigen::Matrix3Xd& reference, const Eigen::Matrix3Xd& shape, double* angle = nullptr)
-{
-  std::vector<int> valid;
-  for (Eigen::Index c = 0; c < shape.cols (); ++c)
-    if (shape.col (c).allFinite () && reference.col (c).allFinite ())
-      valid.push_back (static_cast<int> (c));
-  if (angle)
-    *angle = 0.0;
-  if (valid.size () < 3)
-    return std::numeric_limits<double>::infinity ();
-  Eigen::Matrix3Xd a (3, valid.size ()), b (3, valid.size ());
-  for (std::size_t j = 0; j < valid.size (); ++j) {
-    a.col (j) = reference.col (valid[j]);
-    b.col (j) = shape.col (valid[j]);
-  }
-  const Eigen::Matrix4d t = estimateRigidTransform (a, b);
-  if (angle)
-    *angle = std::acos (std::clamp ((t.topLeftCorner<3, 3> ().trace () - 1.0) / 2.0, -1.0, 1.0));
-  const Eigen::Matrix3Xd moved = (t.topLeftCorner<3, 3> () * a).colwise () + t.topRightCorner<3, 1> ();
-  return std::sqrt ((moved - b).squaredNorm () / static_cast<double> (valid.size ()));
-}
-
-/** Among the reference subgraph's symmetries, those whose rigid residual is within this
-  * factor of the best are equally good fits (an exact symmetry of the shape — a key's
-  * 180° turn, a near-square key's 90° turn — fits as well as the identity, up to the
-  * instances' own variation); of those the one with the smallest rotation relative to
-  * the reference is taken, so repeated parts placed in one orientation (windows, keys)
-  * correspond in that orientation instead of in whichever turn the matcher happened to
-  * find. */
-constexpr double kSymmetryResidualSlack = 1.5;
-
 using detail::seconds;
 
 } // namespace
@@ -455,38 +306,10 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     Pending p;
     if (!computeArcLengthSamples (graph, match, arc, p.samples))
       throw std::runtime_error ("arc-length sampling failed on a graph-matching group");
-    // A graph match is unique only up to the symmetries of the reference subgraph (a
-    // window's left-right mirror maps its crease graph onto itself): compose every
-    // instance's match with the symmetry whose samples fit the reference best rigidly.
-    const auto symmetries = referenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
-    for (std::size_t s = 1; s < p.samples.shapes.size (); ++s) {
-      Eigen::Matrix3Xd& shape = p.samples.shapes[s];
-      std::vector<double> residual (symmetries.size ()), angle (symmetries.size ());
-      residual[0] = rigidResidual (p.samples.shapes[0], shape, &angle[0]);
-      for (std::size_t k = 1; k < symmetries.size (); ++k) {
-        Eigen::Matrix3Xd permuted (3, shape.cols ());
-        for (Eigen::Index c = 0; c < shape.cols (); ++c)
-          permuted.col (c) = shape.col (symmetries[k][c]);
-        residual[k] = rigidResidual (p.samples.shapes[0], permuted, &angle[k]);
-      }
-      const double fit = *std::min_element (residual.begin (), residual.end ());
-      std::size_t best_k = 0;
-      for (std::size_t k = 0; k < symmetries.size (); ++k) {
-        const bool good = residual[k] <= kSymmetryResidualSlack * fit;
-        const bool best_good = residual[best_k] <= kSymmetryResidualSlack * fit;
-        if (good && (!best_good || angle[k] < angle[best_k] - 1e-6 ||
-                     (std::abs (angle[k] - angle[best_k]) <= 1e-6 && residual[k] < residual[best_k])))
-          best_k = k;
-      }
-      if (best_k > 0) {
-        Eigen::Matrix3Xd permuted (3, shape.cols ());
-        for (Eigen::Index c = 0; c < shape.cols (); ++c)
-          permuted.col (c) = shape.col (symmetries[best_k][c]);
-        shape = permuted;
-        ++p.group.rematched;
-      }
-    }
-    p.group.symmetries = static_cast<int> (symmetries.size ());
+    const ReferenceSymmetryAlignment aligned =
+        alignToReferenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
+    p.group.rematched = aligned.rematched;
+    p.group.symmetries = aligned.symmetries;
     SubspaceModel::ShapeList complete;
     std::vector<std::size_t> complete_shapes;
     for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {

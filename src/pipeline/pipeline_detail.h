@@ -30,10 +30,9 @@ seconds (double s)
   return o.str ();
 }
 
-/** σ of a group's model: the floor subspace.sigma × |b0| and the estimate, the examples'
-  * RMS residual outside the kept modes (which the discarded eigenvalues measure:
-  * Σ_discarded λ = Σ_i |r_i|² / (k − 1)); σ is the larger ("σ corresponds to the noise
-  * level in the data", few examples leave no residual to measure). */
+/** σ of a group's model (SubspaceModel's automatic σ): the floor subspace.sigma × |b0|,
+  * the estimate (the examples' residual outside the kept modes), and the value in use,
+  * the larger of the two. */
 struct ModelSigma
 {
   double floor = 0.0;
@@ -42,7 +41,7 @@ struct ModelSigma
 };
 
 /** Build a group's subspace model (Eq. 1) from k ≥ 2 example shapes with the subspace
-  * parameters, and set its σ.
+  * parameters; its σ is automatic (SubspaceModel::getEffectiveSigma).
   * \throws std::runtime_error when the build fails (what names the model). */
 inline SubspaceModel::Ptr
 buildGroupModel (const SubspaceModel::ShapeList& shapes, const Parameters::Subspace& params, const std::string& what,
@@ -51,17 +50,12 @@ buildGroupModel (const SubspaceModel::ShapeList& shapes, const Parameters::Subsp
   auto model = std::make_shared<SubspaceModel> ();
   model->setRelativeEigenvalueThreshold (params.eigenvalue_threshold);
   model->setMaxDimension (params.max_dimension);
+  model->setRelativeSigmaFloor (params.sigma);
   if (!model->build (shapes))
     throw std::runtime_error ("building the " + what + " of a group failed");
-  const Eigen::VectorXd& all = model->getAllEigenvalues ();
-  double discarded = 0.0;
-  for (Eigen::Index j = model->getDimension (); j < all.size (); ++j)
-    discarded += std::max (all[j], 0.0);
-  const double k = static_cast<double> (shapes.size ());
   sigma.floor = params.sigma * model->getMean ().norm ();
-  sigma.estimate = std::sqrt (discarded * (k - 1.0) / k);
-  sigma.value = std::max (sigma.floor, sigma.estimate);
-  model->setSigma (sigma.value);
+  sigma.estimate = model->getResidualSigma ();
+  sigma.value = model->getEffectiveSigma ();
   return model;
 }
 

@@ -74,6 +74,7 @@ SubspaceModel::SubspaceModel ()
   : relative_eigenvalue_threshold_ (0.1)
   , max_dimension_ (-1)
   , sigma_ (0.0)
+  , relative_sigma_floor_ (kDefaultRelativeSigma)
   , pca_method_ (PcaMethod::Automatic)
   , max_procrustes_iterations_ (100)
   , procrustes_tolerance_ (1e-12)
@@ -91,8 +92,28 @@ SubspaceModel::getEffectiveSigma () const
     return (sigma_);
   if (empty ())
     return (0.0);
-  const Eigen::Vector3d c = mean_.rowwise ().mean ();
-  return (kDefaultRelativeSigma * (mean_.colwise () - c).norm ());
+  // b0 of a model built from examples is centred by construction (generalized
+  // Procrustes); a mean given to setFromBasis may not be.
+  double size = mean_.norm ();
+  if (aligned_examples_.empty ())
+  {
+    const Eigen::Vector3d c = mean_.rowwise ().mean ();
+    size = (mean_.colwise () - c).norm ();
+  }
+  return (std::max (relative_sigma_floor_ * size, getResidualSigma ()));
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+double
+SubspaceModel::getResidualSigma () const
+{
+  const double k = static_cast<double> (aligned_examples_.size ());
+  if (k < 2.0)
+    return (0.0);
+  double discarded = 0.0;
+  for (Eigen::Index j = getDimension (); j < all_eigenvalues_.size (); ++j)
+    discarded += std::max (all_eigenvalues_[j], 0.0);
+  return (std::sqrt (discarded * (k - 1.0) / k));
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -122,6 +143,12 @@ SubspaceModel::validateParameters () const
   if (!std::isfinite (sigma_) || sigma_ < 0.0)
   {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Sigma must be finite and >= 0 (is %g).\n", sigma_);
+    return (false);
+  }
+  if (!std::isfinite (relative_sigma_floor_) || relative_sigma_floor_ < 0.0)
+  {
+    PCL_ERROR ("[pcl_subsym::SubspaceModel::build] The relative sigma floor must be finite and >= 0 (is %g).\n",
+               relative_sigma_floor_);
     return (false);
   }
   if (max_procrustes_iterations_ < 1)

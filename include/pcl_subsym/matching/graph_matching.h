@@ -1,7 +1,7 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
- * Stage 5 of the pipeline and the start of stage 6 (Berner et al. 2011, §4.1):
+ * Stage 5 of the pipeline (Berner et al. 2011, §4.1):
  *
  *   GraphMatching            the graph correspondence estimator: randomized greedy
  *                            subgraph matching of a FeatureGraph with itself, from random
@@ -10,11 +10,10 @@
  *   GraphMatchingResult      its output: groups of instances of one source subgraph, each
  *                            instance an edge map (with over-segmented chains) and a node
  *                            map;
- *   computeArcLengthSamples  "Building a discrete subspace model": corresponding points
- *                            on every instance of a group by normalised arc length, as
- *                            3×n matrices (the input of SubspaceModel::build) and as
- *                            pcl::Correspondences between crease points;
  *   edgePairs / nodeCorrespondences   flat views of an instance.
+ *
+ * The corresponding points of a group's instances (the input of its subspace model) are
+ * computed from this result by subspace/discrete_samples.h.
  *
  * Only the FeatureGraph struct is used (not how it was extracted).
  */
@@ -86,8 +85,10 @@ struct GraphMatchingParameters
     * GraphMatching). */
   float min_overlap = 0.6f;
   /** \brief A solution (group) is accepted only with at least this many complete
-    * instances, the source counted (2 = at least one complete copy). */
-  int min_complete_instances = 2;
+    * instances, the source counted (2 = at least one complete copy). Default 3: a shape
+    * space from two examples is the line through them, so any two similar pieces would
+    * qualify (the two end caps of a cornice), and they are rarely a repeated part. */
+  int min_complete_instances = 3;
   /** \brief At most this many groups; after each accepted group its edges are removed
     * and the search repeated. 0 = no cap. */
   int max_groups = 16;
@@ -403,128 +404,6 @@ private:
   GraphMatchingParameters params_;
   std::string name_;
 };
-
-/** \brief Options of alignChainsByTurning. */
-struct TurningAlignment
-{
-  /** \brief Samples of the source chain the map is computed at (the target chain gets
-    * resolution times as many, so the map's resolution is 1/((source_samples - 1) ·
-    * resolution) of the target's length). */
-  int source_samples = 65;
-  int resolution = 8;
-  /** \brief Tangents are chords over ± this fraction of the chain's length. */
-  double smoothing = 0.03;
-  /** \brief Length at each end of a chain whose turning is ignored (crease polylines
-    * hook into their nodes' corners over about the curvature fit radius); at least two
-    * smoothing widths, at most a quarter of the chain. Absolute units; 0 = two smoothing
-    * widths only. */
-  double end_margin = 0.0;
-  /** \brief Chains whose tangent turns less than this (degrees, net or over its range,
-    * either of the two) keep arc length. */
-  double min_turning_deg = 20.0;
-  /** \brief Weight of the squared deviation of the local stretch from the uniform one,
-    * against the L1 difference of the tangent angles (radians). */
-  double stretch_weight = 0.3;
-  /** \brief Largest local stretch, as a multiple of the uniform one. */
-  double max_stretch = 3.0;
-};
-
-/** \brief A monotone map of normalised chain parameters, source → target, piecewise
-  * linear through (source[k], target[k]); empty = the identity. */
-struct ChainParameterMap
-{
-  std::vector<double> source;
-  std::vector<double> target;
-  double operator() (double sigma) const;
-};
-
-/** \brief Where a point of one chain lies on a matched chain, by the turning of the
-  * curves instead of by arc length alone.
-  *
-  * Normalised arc length puts corresponding points in the wrong place when the parts of
-  * a chain stretch differently: an arched window's outline is one chain (the straight
-  * sides are tangent to the arch), and on a taller window of the same width the spring
-  * points are not at the same fraction of the length. Each chain's turning function
-  * θ(σ) (the tangent's angle against the chain's end-to-end chord, in its least-squares
-  * plane; see TurningAlignment for the smoothing and the ends) is the same at the same
-  * place on both curves wherever they turn (the spring points, equal angles along the
-  * arch); where they run straight it is constant and the map stretches uniformly. The
-  * monotone map m, chain ends fixed, minimises Σ |θs(σ) − θt(m(σ))| + stretch_weight ·
-  * Σ (m'(σ) / m̄' − 1)² by dynamic programming: the elastic curve matching of
-  * Sebastian, Klein and Kimia (2003) with the tangent angle as the only attribute (L1,
-  * so that a turning feature is aligned fully rather than in part). On straight chains,
-  * or on chains that are similar copies (arcs, circles, scaled outlines), it reduces to
-  * the paper's arc length (§4.1). Cost O(source_samples² · resolution² · max_stretch).
-  * \return the map, or the identity (empty) when either chain turns less than
-  * params.min_turning_deg, or turns both ways with no net turning to orient it by. */
-ChainParameterMap
-alignChainsByTurning (const FeatureGraph& graph, const std::vector<OrientedEdge>& source,
-                      const std::vector<OrientedEdge>& target, const TurningAlignment& params = {});
-
-/** \brief Options of computeArcLengthSamples. */
-struct ArcLengthParameters
-{
-  /** \brief Place points along matched chains by alignChainsByTurning instead of by
-    * normalised arc length alone (false = the paper's plain arc length). */
-  bool align_turning = true;
-  TurningAlignment turning;
-  /** \brief Samples per reference edge (interior points at arc length j/(n+1),
-    * j = 1…n, of the normalised parameter). */
-  int samples_per_edge = 16;
-  /** \brief When > 0, a reference edge of length l gets max(min_samples,
-    * round(l / sample_spacing)) samples instead (absolute units). */
-  float sample_spacing = 0.0f;
-  /** \brief Lower bound of samples per edge when sample_spacing is used. */
-  int min_samples = 2;
-  /** \brief Also one column per source node (its image in each instance). */
-  bool include_nodes = true;
-  /** \brief Include partial instances; their uncovered columns are NaN. */
-  bool include_partial = false;
-};
-
-/** \brief Corresponding points of every instance of a group, by normalised arc length.
-  *
-  * Columns are aligned across shapes: first the source nodes (sorted, if include_nodes),
-  * then for every source edge (sorted) its samples from its source node to its target
-  * node. */
-struct ArcLengthSamples
-{
-  /** \brief Which instance each shape is: -1 the reference, i ≥ 0 group.instances[i]. */
-  std::vector<int> instances;
-  /** \brief One 3×n shape per instance (reference first): column j of every shape are
-    * corresponding points. Input for SubspaceModel::build. */
-  std::vector<Eigen::Matrix3Xd> shapes;
-  /** \brief Per column: the source edge and normalised parameter in (0, 1) along it
-    * (source → target), or -1 / node columns. */
-  std::vector<int> column_edge;
-  std::vector<float> column_parameter;
-  /** \brief Per column: the source node, or -1 for edge samples. */
-  std::vector<int> column_node;
-  /** \brief Per shape: (reference crease point index → instance crease point index,
-    * Euclidean distance of the two) for every polyline point of the source edges
-    * (interior points, then the nodes), the instance point being the polyline point
-    * nearest to the arc-length image. Points with index -1 are left out. The reference's
-    * list is the identity. */
-  std::vector<pcl::Correspondences> correspondences;
-};
-
-/** \brief Sample corresponding points on the instances of a group by arc length:
-  * every element's source and target chains are parametrised by arc length normalised
-  * to unit total length (respecting the walking direction, so reversed edges and
-  * concatenated over-segmented chains are handled); points at equal parameter
-  * correspond.
-  * \param[in] graph the graph the group was computed on
-  * \param[in] group the group
-  * \param[in] params sampling options
-  * \param[out] samples the shapes and correspondences (cleared on failure)
-  * \return false when the group does not fit the graph (ids out of range) or params are
-  * invalid.
-  * \note Berner et al. 2011, §4.1 ("Building a discrete subspace model": "a simple
-  * arclength parametrization ... normalized to overall unit length").
-  */
-bool
-computeArcLengthSamples (const FeatureGraph& graph, const GraphMatchGroup& group,
-                         const ArcLengthParameters& params, ArcLengthSamples& samples);
 
 /** \brief One (source edge, target edge) pair of an instance, with their relative
   * direction; for chains, every source/target pair whose parameter ranges overlap. */

@@ -91,8 +91,9 @@ estimateRigidTransform (const Eigen::Matrix3Xd &from, const Eigen::Matrix3Xd &to
   * per-coordinate deviation): an out-of-space perturbation of norm s alone gives D = s/σ,
   * and per-coordinate noise of deviation ε contributes about ε sqrt(3n − d)/σ. The paper
   * (§4.1) rejects matches with D > 3; choose σ as the tolerated residual norm. The default
-  * σ (setSigma (0)) is 1 % of the norm |b0| of the centred mean shape, so the distance
-  * does not depend on the units. A shape in an arbitrary pose is first rigidly aligned
+  * σ (setSigma (0)) is at least 1 % of the norm |b0| of the centred mean shape, so the distance
+  * does not depend on the units; when the examples' residual outside the kept modes is
+  * larger (getResidualSigma ()), that residual is σ. A shape in an arbitrary pose is first rigidly aligned
   * to b0 (estimateRigidTransform, as the examples were).
   *
   * Owns all its data (no references to the inputs are kept). const member functions
@@ -184,8 +185,8 @@ public:
   /** \brief Set σ, the standard deviation of the isotropic covariance σ²I added to the
     * PCA covariance in the Mahalanobis distance. A length in R^{3n}: the norm of a
     * residual vector that counts as one standard deviation.
-    * \param[in] sigma σ > 0; 0 (the default) selects 1 % of the norm of the centred
-    * mean shape (see getEffectiveSigma ())
+    * \param[in] sigma σ > 0; 0 (the default) selects it from the data (see
+    * getEffectiveSigma ())
     * \note Berner et al. 2011, §4.1 ("σ corresponds to the noise level in the data")
     */
   void
@@ -201,8 +202,32 @@ public:
     return (sigma_);
   }
 
-  /** \brief \return the σ in use: getSigma () if positive, else 0.01 |b0 − centroid(b0)|
-    * (0 for an empty model).
+  /** \brief The floor of the automatic σ, relative to the norm of the centred mean shape
+    * |b0| (default 0.01: a residual of 1 % of the shape's size is one standard deviation,
+    * whatever the units). */
+  void
+  setRelativeSigmaFloor (double fraction)
+  {
+    relative_sigma_floor_ = fraction;
+  }
+
+  /** \brief \return the floor of the automatic σ, relative to |b0|. */
+  double
+  getRelativeSigmaFloor () const
+  {
+    return (relative_sigma_floor_);
+  }
+
+  /** \brief \return the examples' RMS residual outside the kept modes, the noise the
+    * discarded eigenvalues measure: sqrt (Σ_discarded λ (k − 1) / k) for k examples
+    * (Σ_discarded λ = Σ_i |r_i|² / (k − 1)); 0 for a model without examples. */
+  double
+  getResidualSigma () const;
+
+  /** \brief \return the σ in use: getSigma () if positive, else the larger of
+    * getRelativeSigmaFloor () × |b0 − centroid(b0)| and getResidualSigma () (0 for an
+    * empty model). A few examples leave little residual to measure, hence the floor; many
+    * noisy ones measure their noise, which is what σ stands for.
     * \note Berner et al. 2011, §4.1
     */
   double
@@ -502,6 +527,7 @@ private:
   double relative_eigenvalue_threshold_;
   int max_dimension_;
   double sigma_;
+  double relative_sigma_floor_;
   PcaMethod pca_method_;
   int max_procrustes_iterations_;
   double procrustes_tolerance_;
