@@ -1,4 +1,5 @@
 #include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/features/normal_orientation.h>
 #include <pcl_subsym/io/las_io.h>
 
 #include "format_detail.h"
@@ -1008,56 +1009,7 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, c
                                          cloud[i].normal_x, cloud[i].normal_y, cloud[i].normal_z);
   }
   else {
-    // Sign propagation along a minimum spanning tree of the kNN graph (Hoppe et al.
-    // 1992). Our own Prim over the kd-tree's neighbour lists: PCL has no consistent
-    // orientation for unorganized clouds, and this avoids copying the graph into Boost.
-    std::vector<std::vector<int>> nbrs (n);
-    {
-      std::vector<float> d2;
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads > 0 ? threads : omp_get_num_procs ()) private(d2)
-      for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t> (n); ++i)
-        tree->nearestKSearch (static_cast<int> (i), k, nbrs[i], d2);
-    }
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero ();
-    for (const auto& p : cloud)
-      centroid += p.getVector3fMap ().cast<double> ();
-    centroid /= static_cast<double> (n);
-
-    std::vector<char> done (n, 0);
-    using Item = std::pair<float, std::pair<int, int>>; // (weight, (node, parent))
-    std::vector<int> component;
-    for (std::size_t seed = 0; seed < n; ++seed) {
-      if (done[seed] || !valid[seed])
-        continue;
-      component.clear ();
-      std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
-      queue.push ({0.0f, {static_cast<int> (seed), -1}});
-      while (!queue.empty ()) {
-        const auto [w, np] = queue.top ();
-        queue.pop ();
-        const int node = np.first, parent = np.second;
-        if (done[node])
-          continue;
-        done[node] = 1;
-        component.push_back (node);
-        if (parent >= 0 && cloud[node].getNormalVector3fMap ().dot (cloud[parent].getNormalVector3fMap ()) < 0.0f)
-          cloud[node].getNormalVector3fMap () *= -1.0f;
-        const Eigen::Vector3f nn = cloud[node].getNormalVector3fMap ();
-        for (const int j : nbrs[node])
-          if (!done[j] && valid[j])
-            queue.push ({1.0f - std::abs (nn.dot (cloud[j].getNormalVector3fMap ())), {j, node}});
-        (void) w;
-      }
-      long vote = 0;
-      for (const int i : component) {
-        const Eigen::Vector3d d = cloud[i].getVector3fMap ().cast<double> () - centroid;
-        const double s = d.dot (cloud[i].getNormalVector3fMap ().cast<double> ());
-        vote += s > 0 ? 1 : (s < 0 ? -1 : 0);
-      }
-      if (vote < 0)
-        for (const int i : component)
-          cloud[i].getNormalVector3fMap () *= -1.0f;
-    }
+    orientNormalsConsistently (cloud, k, threads);
   }
 
   // Points without an estimate (degenerate neighbourhoods) borrow the nearest valid one.

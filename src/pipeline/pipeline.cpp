@@ -2,6 +2,7 @@
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/features/normal_orientation.h>
 #include <pcl_subsym/subspace/discrete_samples.h>
 #include <pcl_subsym/subspace/subspace_registration.h>
 
@@ -49,6 +50,20 @@ Pipeline::computeFeatures (const LoadedCloud& input)
   clock.tic ();
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree (new pcl::search::KdTree<pcl::PointNormal>);
   tree->setInputCloud (cloud);
+  // Crease signs come from the normals' orientation (a ridge seen with flipped normals is a
+  // valley): say so when they look unoriented, which no stage can detect by itself.
+  // (Consistent normals give about 0 — only thin double-sided parts disagree —, random
+  // signs about 0.5.)
+  r.normal_sign_disagreement = normalSignDisagreement (*cloud, 16, 2000, tree);
+  if (r.normalsLookUnoriented ()) {
+    PCL_WARN ("[pcl_subsym::Pipeline] The normals look unoriented: %.0f %% of near-parallel neighbours have "
+              "opposite signs. Orient them (pcl_subsym::orientNormalsConsistently) or set normals.recompute.\n",
+              100.0 * r.normal_sign_disagreement);
+    std::ostringstream msg;
+    msg << "the normals look unoriented (" << r.normal_sign_disagreement
+        << " of near-parallel neighbour pairs disagree in sign)";
+    report ("normals", msg.str ());
+  }
   r.curvature_radius = params_.curvature.radius_spacing * spacing;
   SignedCurvatureEstimation<pcl::PointNormal, pcl::PointNormal> curvature (threads);
   curvature.setInputCloud (cloud);

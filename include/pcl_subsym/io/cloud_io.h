@@ -136,11 +136,8 @@ loadCloud (const std::string& path, const LoadOptions& options = LoadOptions ())
   *
   * Orientation: when sensor_origin is finite (loadCloud passes it for organized clouds,
   * i.e. range images) every normal is turned toward it (pcl::flipNormalTowardsViewpoint).
-  * Otherwise the sign is propagated over the k-nearest
-  * neighbour graph along a minimum spanning tree with weights 1 − |n_i·n_j| (Hoppe et al.
-  * 1992), so it flips only across smooth regions; each connected part then gets the sign
-  * under which most of its points have their normal pointing away from the cloud's
-  * centroid (outward on closed shapes; toward the open side on scans of one side).
+  * Otherwise orientNormalsConsistently (features/normal_orientation.h) propagates the
+  * sign along a minimum spanning tree of the k-nearest-neighbour graph.
   * Points whose normal cannot be estimated get the normal of their nearest valid
   * neighbour.
   */

@@ -52,6 +52,16 @@ struct FeatureResult
   double crease_threshold = 0.0;
   double neighbour_radius = 0.0;
   double min_edge_length = 0.0;
+  /** \brief How unoriented the input normals look (normalSignDisagreement: about 0 when
+    * consistent, 0.5 for random signs); above unoriented_normals_threshold the crease
+    * signs, and so the groups, are unreliable. */
+  double normal_sign_disagreement = 0.0;
+  static constexpr double unoriented_normals_threshold = 0.2;
+  bool
+  normalsLookUnoriented () const
+  {
+    return (normal_sign_disagreement > unoriented_normals_threshold);
+  }
 };
 
 /** \brief One detected instance of a group (stages 5–7). */
