@@ -25,6 +25,9 @@ find_package(PCL 1.13 REQUIRED COMPONENTS ${PCL_SUBSYM_PCL_COMPONENTS})
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# JSON (configuration files, reports, ground truth): header-only, Debian's
+# nlohmann-json3-dev. ordered_json keeps the members in the order they were written.
+find_package(nlohmann_json 3.11 REQUIRED)
 
 # ---------------------------------------------------------------- library
 file(GLOB_RECURSE PCL_SUBSYM_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
@@ -37,7 +40,7 @@ target_include_directories(pcl_subsym PUBLIC
 # PCL 1.13 exports plain variables, not targets: forward them as usage requirements.
 target_include_directories(pcl_subsym SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pcl_subsym PUBLIC ${PCL_DEFINITIONS})
-target_link_libraries(pcl_subsym PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX)
+target_link_libraries(pcl_subsym PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 target_compile_options(pcl_subsym PRIVATE -Wall -Wextra -Wno-unknown-pragmas)
 set_target_properties(pcl_subsym PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

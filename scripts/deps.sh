@@ -3,7 +3,7 @@
 # (apt-get update runs once, and only when something has to be installed).
 set -euo pipefail
 packages=(cmake make g++ pkg-config libpcl-dev libeigen3-dev libflann-dev libboost-dev
-          libgtest-dev python3 python3-distributed clang libclang-rt-14-dev)
+          nlohmann-json3-dev libgtest-dev python3 python3-distributed clang libclang-rt-14-dev)
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
