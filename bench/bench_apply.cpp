@@ -19,7 +19,9 @@
  */
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
@@ -120,7 +122,7 @@ struct CleanSurface
   }
 };
 
-json::Value
+nlohmann::ordered_json
 rmsOf (const CleanSurface& clean, const pcl::PointCloud<pcl::PointXYZ>& cloud, const std::vector<double>& instance)
 {
   double s_in = 0, s_out = 0, s_flat = 0;
@@ -146,19 +148,19 @@ rmsOf (const CleanSurface& clean, const pcl::PointCloud<pcl::PointXYZ>& cloud, c
       ++n_out;
     }
   }
-  json::Value v = json::Value::object ();
+  nlohmann::ordered_json v = nlohmann::ordered_json::object ();
   v["instances"] = n_in ? std::sqrt (s_in / n_in) : 0.0;
   v["background"] = n_out ? std::sqrt (s_out / n_out) : 0.0;
   v["instances_flat"] = n_flat ? std::sqrt (s_flat / n_flat) : 0.0;
   v["instances_feature"] = n_in > n_flat ? std::sqrt ((s_in - s_flat) / (n_in - n_flat)) : 0.0;
-  json::Value pi = json::Value::array ();
+  nlohmann::ordered_json pi = nlohmann::ordered_json::array ();
   for (const auto& e : per)
     pi.push_back (std::sqrt (e.second.first / e.second.second));
   v["per_instance"] = pi;
   return v;
 }
 
-json::Value
+nlohmann::ordered_json
 denoise (const std::vector<std::string>& pos, double radius)
 {
   const std::string &noisy_path = pos[0], &out_path = pos[1], &prefix = pos[2];
@@ -178,11 +180,11 @@ denoise (const std::vector<std::string>& pos, double radius)
   clean.tree.setInputCloud (clean.points);
   clean.markFlat ();
 
-  json::Value result = json::Value::object ();
+  nlohmann::ordered_json result = nlohmann::ordered_json::object ();
   result["radius"] = radius;
   result["before"] = rmsOf (clean, *noisy, instance);
   result["ours"] = rmsOf (clean, *denoised, instance);
-  json::Value mls_runs = json::Value::array ();
+  nlohmann::ordered_json mls_runs = nlohmann::ordered_json::array ();
   for (const double f : {1.0, 1.5, 2.0}) {
     pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
     mls.setInputCloud (noisy);
@@ -197,7 +199,7 @@ denoise (const std::vector<std::string>& pos, double radius)
     const auto corr = mls.getCorrespondingIndices ();
     for (std::size_t o = 0; o < out.size (); ++o)
       moved[static_cast<std::size_t> (corr->indices[o])] = out[o];
-    json::Value r = rmsOf (clean, moved, instance);
+    nlohmann::ordered_json r = rmsOf (clean, moved, instance);
     r["radius_factor"] = f;
     mls_runs.push_back (r);
   }
@@ -205,7 +207,7 @@ denoise (const std::vector<std::string>& pos, double radius)
   return result;
 }
 
-json::Value
+nlohmann::ordered_json
 complete (const std::vector<std::string>& pos, int depth)
 {
   const std::string &input_path = pos[0], &out_path = pos[1], &prefix = pos[2];
@@ -216,8 +218,8 @@ complete (const std::vector<std::string>& pos, int depth)
     throw InputError (out_path, "has fewer rows than " + input_path);
   const auto truth = positions (readBlob (prefix + ".pcd"), prefix + ".pcd");
   const auto hole = positions (readBlob (prefix + "_hole.pcd"), prefix + "_hole.pcd");
-  const json::Value scene = json::parseFile (prefix + ".json");
-  const double diagonal = scene.at ("bbox_diagonal").asNumber ();
+  const nlohmann::ordered_json scene = json::parseFile (prefix + ".json");
+  const double diagonal = json::asNumber (json::at (scene, "bbox_diagonal"));
   const double tol = 0.01 * diagonal;
 
   auto surface = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>> (*truth);
@@ -232,7 +234,7 @@ complete (const std::vector<std::string>& pos, int depth)
     return tree.nearestKSearch (p, 1, nn, d2) > 0 && d2[0] <= r * r;
   };
   auto score = [&] (const pcl::PointCloud<pcl::PointXYZ>::Ptr& added) {
-    json::Value s = json::Value::object ();
+    nlohmann::ordered_json s = nlohmann::ordered_json::object ();
     s["added"] = added->size ();
     std::size_t precise = 0, elsewhere = 0, covered = 0;
     for (const auto& p : *added) {
@@ -269,12 +271,12 @@ complete (const std::vector<std::string>& pos, int depth)
     if (!within (input_tree, v, 2.0 * scale.spacing))
       poisson_added->push_back (v);
 
-  json::Value result = json::Value::object ();
+  nlohmann::ordered_json result = nlohmann::ordered_json::object ();
   result["diagonal"] = diagonal;
   result["tolerance"] = tol;
   result["removed"] = hole->size ();
   result["ours"] = score (ours);
-  json::Value p = score (poisson_added);
+  nlohmann::ordered_json p = score (poisson_added);
   p["depth"] = depth;
   p["vertices"] = vertices.size ();
   result["pcl_poisson"] = p;
@@ -315,7 +317,7 @@ main (int argc, char** argv)
     }
     if (pos.size () != 3)
       throw Usage ("expected three files");
-    json::Value result;
+    nlohmann::ordered_json result;
     if (command == "denoise") {
       if (!(radius > 0.0))
         throw Usage ("denoise needs --radius R > 0");
@@ -325,7 +327,7 @@ main (int argc, char** argv)
       result = complete (pos, depth);
     else
       throw Usage ("unknown command " + command);
-    const std::string text = result.dump () + "\n";
+    const std::string text = json::dump (result) + "\n";
     std::cout << text;
     if (!out.empty ())
       std::ofstream (out) << text;

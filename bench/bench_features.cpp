@@ -11,7 +11,9 @@
  */
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/pipeline/pipeline.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
@@ -91,7 +93,7 @@ main (int argc, char** argv)
       pc.compute (pout);
       principal = std::min (principal, t.toc () / 1000.0);
     }
-    pcl_subsym::json::Value out = pcl_subsym::json::Value::object ();
+    nlohmann::ordered_json out = nlohmann::ordered_json::object ();
     out["points"] = in.cloud->size ();
     out["radius"] = radius;
     out["graph_edges"] = edges;
@@ -105,7 +107,7 @@ main (int argc, char** argv)
     out["ratio_features_to_pcl_principal_curvatures"] = ours / principal;
     out["ratio_features_1thread_to_pcl_principal_curvatures"] = ours1 / principal;
     out["ratio_features_to_pcl_normals_omp"] = ours / normals;
-    std::cout << out.dump (-1) << std::endl;
+    std::cout << pcl_subsym::json::dump (out, -1) << std::endl;
   }
   catch (const std::exception& e) {
     std::cerr << "error: " << e.what () << std::endl;

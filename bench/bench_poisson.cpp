@@ -12,9 +12,11 @@
  * for both; the library's default runs pcl::Poisson on one thread).
  * Prints one JSON object; times are best-of-R wall seconds.
  */
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/PolygonMesh.h>
 #include <pcl/console/print.h>
@@ -125,7 +127,7 @@ main (int argc, char** argv)
     const pcl::PointCloud<pcl::PointNormal>::ConstPtr clean (new pcl::PointCloud<pcl::PointNormal> (dense.cloud));
     const double input_rms = rmsTo (*cloud, clean), mesh_rms = rmsTo (vertices, clean);
 
-    pcl_subsym::json::Value out = pcl_subsym::json::Value::object ();
+    nlohmann::ordered_json out = nlohmann::ordered_json::object ();
     out["scene"] = "facade";
     out["points"] = cloud->size ();
     out["noise"] = noise;
@@ -147,7 +149,7 @@ main (int argc, char** argv)
     out["input_rms_to_clean"] = input_rms;
     out["mesh_rms_to_clean"] = mesh_rms;
     out["ratio_mesh_rms_to_input_rms"] = mesh_rms / input_rms;
-    std::cout << out.dump (-1) << std::endl;
+    std::cout << pcl_subsym::json::dump (out, -1) << std::endl;
   }
   catch (const std::exception& e) {
     std::cerr << "error: " << e.what () << std::endl;

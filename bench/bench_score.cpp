@@ -16,7 +16,9 @@
 #include "scoring/scorer.h"
 
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/console/print.h>
 
@@ -77,18 +79,18 @@ count (const std::string& option, const std::string& text)
 
 /** Adds the dimensions of the report's groups and the scene's latent count. */
 void
-addDimensions (json::Value& out, const scoring::DetectionScore& score, const std::string& report_path,
+addDimensions (nlohmann::ordered_json& out, const scoring::DetectionScore& score, const std::string& report_path,
                const std::string& truth_json_path)
 {
-  const json::Value report = scoring::readJsonFile (report_path);
-  const json::Value truth = scoring::readJsonFile (truth_json_path);
+  const nlohmann::ordered_json report = scoring::readJsonFile (report_path);
+  const nlohmann::ordered_json truth = scoring::readJsonFile (truth_json_path);
   std::map<long long, long long> truth_group_dim;  // truth group id → latent dimension
   std::map<long long, long long> instance_group;   // truth instance id → truth group id
   try {
-    for (const auto& g : truth.at ("groups").elements ())
-      truth_group_dim[g.at ("id").asInt ()] = g.at ("dimension").asInt ();
-    for (const auto& i : truth.at ("instances").elements ())
-      instance_group[i.at ("id").asInt ()] = i.at ("group").asInt ();
+    for (const auto& g : json::array (json::at (truth, "groups")))
+      truth_group_dim[json::asInt (json::at (g, "id"))] = json::asInt (json::at (g, "dimension"));
+    for (const auto& i : json::array (json::at (truth, "instances")))
+      instance_group[json::asInt (json::at (i, "id"))] = json::asInt (json::at (i, "group"));
   }
   catch (const json::Error& e) {
     throw InputError (truth_json_path, std::string ("not a pcl_subsym_synth truth file: ") + e.what ());
@@ -100,15 +102,15 @@ addDimensions (json::Value& out, const scoring::DetectionScore& score, const std
     ++tp[m.group];
     ++tp_truth_groups[m.group][instance_group.count (m.truth_instance) ? instance_group[m.truth_instance] : -1];
   }
-  json::Value groups = json::Value::array ();
+  nlohmann::ordered_json groups = nlohmann::ordered_json::array ();
   bool all_ok = true, any = false;
   try {
-    for (const auto& g : report.at ("groups").elements ()) {
-      const long long id = g.at ("id").asInt ();
-      json::Value e = json::Value::object ();
+    for (const auto& g : json::array (json::at (report, "groups"))) {
+      const long long id = json::asInt (json::at (g, "id"));
+      nlohmann::ordered_json e = nlohmann::ordered_json::object ();
       e["id"] = id;
-      e["dimension"] = g.at ("dimension").asInt ();
-      e["num_instances"] = g.at ("instances").size ();
+      e["dimension"] = json::asInt (json::at (g, "dimension"));
+      e["num_instances"] = json::at (g, "instances").size ();
       e["true_positives"] = tp.count (id) ? tp[id] : 0;
       if (tp.count (id)) {
         long long truth_group = -1;
@@ -120,7 +122,7 @@ addDimensions (json::Value& out, const scoring::DetectionScore& score, const std
           }
         if (truth_group_dim.count (truth_group)) {
           const long long latent = truth_group_dim[truth_group];
-          const bool ok = latent == g.at ("dimension").asInt ();
+          const bool ok = latent == json::asInt (json::at (g, "dimension"));
           e["latent_dimension"] = latent;
           e["dimension_correct"] = ok;
           all_ok = all_ok && ok;
@@ -134,8 +136,9 @@ addDimensions (json::Value& out, const scoring::DetectionScore& score, const std
     throw InputError (report_path, std::string ("not a pcl_subsym_detect report: ") + e.what ());
   }
   out["groups"] = groups;
-  out["latent_dimension"] = truth_group_dim.empty () ? json::Value () : json::Value (truth_group_dim.begin ()->second);
-  out["dimension_correct"] = any ? json::Value (all_ok) : json::Value ();
+  out["latent_dimension"] =
+      truth_group_dim.empty () ? nlohmann::ordered_json () : nlohmann::ordered_json (truth_group_dim.begin ()->second);
+  out["dimension_correct"] = any ? nlohmann::ordered_json (all_ok) : nlohmann::ordered_json ();
 }
 
 int
@@ -181,22 +184,22 @@ run (int argc, char** argv)
   const std::string& prefix = positional[1];
 
   const scoring::DetectionScore score = scoring::scoreFiles (labels, prefix, options);
-  json::Value out = json::Value::object ();
+  nlohmann::ordered_json out = nlohmann::ordered_json::object ();
   out["labels"] = labels;
   out["truth"] = prefix;
-  json::Value opts = json::Value::object ();
+  nlohmann::ordered_json opts = nlohmann::ordered_json::object ();
   opts["iou_threshold"] = options.iou_threshold;
   opts["max_points_per_instance"] = options.max_points_per_instance;
   opts["max_pairs_per_group"] = options.max_pairs_per_group;
   opts["seed"] = static_cast<unsigned long long> (options.seed);
   out["options"] = opts;
-  const json::Value score_json = scoring::toJson (score);
-  for (const auto& m : score_json.members ())
-    out[m.first] = m.second;
+  const nlohmann::ordered_json score_json = scoring::toJson (score);
+  for (const auto& m : score_json.items ())
+    out[m.key ()] = m.value ();
   if (!report.empty ())
     addDimensions (out, score, report, prefix + ".json");
 
-  const std::string text = out.dump (2) + "\n";
+  const std::string text = json::dump (out, 2) + "\n";
   if (!output.empty ()) {
     const std::string tmp = output + ".tmp." + std::to_string (::getpid ());
     {

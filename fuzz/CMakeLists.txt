@@ -2,7 +2,7 @@
 # with scripts/fuzz.sh.
 #
 # Only the sources the loaders need are compiled again, instrumented, into one static
-# library: cloud_io (PCD, PLY, OBJ, XYZ), json and parameters (the --config reader),
+# library: cloud_io (PCD, PLY, OBJ, XYZ), json_util and parameters (the --config reader),
 # seeds_io and, once it exists, las_io. graph_io stays out: it pulls in the feature
 # graph and reads no user file.
 
@@ -19,7 +19,7 @@ set(PCL_SUBSYM_FUZZ_LINK_OPTIONS -fsanitize=fuzzer,${PCL_SUBSYM_FUZZ_SANITIZERS}
 
 set(PCL_SUBSYM_FUZZ_LIB_SOURCES
   ${PROJECT_SOURCE_DIR}/src/io/cloud_io.cpp
-  ${PROJECT_SOURCE_DIR}/src/io/json.cpp
+  ${PROJECT_SOURCE_DIR}/src/io/json_util.cpp
   ${PROJECT_SOURCE_DIR}/src/io/seeds_io.cpp
   ${PROJECT_SOURCE_DIR}/src/pipeline/parameters.cpp)
 set(PCL_SUBSYM_FUZZ_HAVE_LAS OFF)
@@ -41,7 +41,7 @@ target_compile_definitions(pcl_subsym_fuzz_io PUBLIC ${PCL_DEFINITIONS})
 # every input (a third of the speed) and the RSS grows. With -fopenmp=libgomp clang
 # generates no OpenMP code (our parallel loops run on one thread, as a fuzzer wants)
 # and links only libgomp, the runtime of the release build.
-target_link_libraries(pcl_subsym_fuzz_io PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen)
+target_link_libraries(pcl_subsym_fuzz_io PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_compile_options(pcl_subsym_fuzz_io PUBLIC -fopenmp=libgomp)
 target_link_options(pcl_subsym_fuzz_io PUBLIC -fopenmp=libgomp)
 target_compile_options(pcl_subsym_fuzz_io PUBLIC ${PCL_SUBSYM_FUZZ_COMPILE_OPTIONS})

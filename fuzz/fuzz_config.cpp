@@ -1,16 +1,19 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
- * libFuzzer harness of the configuration reader: the input is parsed by
- * json::Value::parse and, through a scratch .json file, by Parameters::loadFile followed
- * by validate (what the tools do with --config). json::Error and ParameterError are the
- * documented rejections. A document that parses must also survive a round trip through
- * dump, in both layouts: the tools write what they read.
+ * libFuzzer harness of the configuration reader: the input is parsed by json::parse
+ * (nlohmann's parser with our checks) and, through a scratch .json file, by
+ * Parameters::loadFile followed by validate (what the tools do with --config).
+ * json::Error and ParameterError are the documented rejections. A document that parses
+ * must also survive a round trip through json::dump, in both layouts: the tools write
+ * what they read.
  */
 #include "fuzz_common.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/parameters.h>
+
+#include <nlohmann/json.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -36,24 +39,23 @@ LLVMFuzzerInitialize (int*, char***)
 extern "C" int
 LLVMFuzzerTestOneInput (const std::uint8_t* data, std::size_t size)
 {
-  using pcl_subsym::json::Value;
+  namespace json = pcl_subsym::json;
   const std::string text (reinterpret_cast<const char*> (data), size);
 
-  Value v;
-  const bool parsed =
-      pcl_subsym_fuzz::expect<pcl_subsym::json::Error> ("json::Value::parse", [&] { v = Value::parse (text); });
+  nlohmann::ordered_json v;
+  const bool parsed = pcl_subsym_fuzz::expect<json::Error> ("json::parse", [&] { v = json::parse (text); });
   if (parsed) {
     // Nothing may throw here: the text was valid, so its dump must be too.
-    pcl_subsym_fuzz::expect<> ("json round trip (one line)", [&] { Value::parse (v.dump (-1)); });
-    pcl_subsym_fuzz::expect<> ("json round trip (indented)", [&] { Value::parse (v.dump (2)); });
+    pcl_subsym_fuzz::expect<> ("json round trip (one line)", [&] { json::parse (json::dump (v, -1)); });
+    pcl_subsym_fuzz::expect<> ("json round trip (indented)", [&] { json::parse (json::dump (v, 2)); });
   }
 
   const std::string& path = scratch ().write (data, size);
-  pcl_subsym_fuzz::expect<pcl_subsym::json::Error, pcl_subsym::ParameterError> ("Parameters::loadFile", [&] {
+  pcl_subsym_fuzz::expect<json::Error, pcl_subsym::ParameterError> ("Parameters::loadFile", [&] {
     pcl_subsym::Parameters params;
     params.loadFile (path);
     params.validate ();
-    Value::parse (params.toJson ().dump ());
+    json::parse (json::dump (params.toJson ()));
   });
   scratch ().remove ();
   return 0;

@@ -14,10 +14,12 @@
 #include <pcl_subsym/apps/labelled_instances.h>
 #include <pcl_subsym/apps/nonlocal_denoising.h>
 #include <pcl_subsym/apps/shape_completion.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -494,12 +496,13 @@ TEST (CompleteTool, FillsAHoleCutFromADetectedWindowAndNothingElse)
 
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("det/labels.pcd"), labels), 0);
-  const json::Value report = json::parseFile (dir.file ("det/report.json"));
-  const json::Value& group = report.at ("groups")[0];
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("det/report.json"));
+  const nlohmann::ordered_json& group = report.at ("groups").at (0);
   std::uint32_t label = 0; // a window other than the reference
-  for (const auto& inst : group.at ("instances").elements ())
-    if (inst.at ("id").asInt () != group.at ("reference_instance").asInt () && inst.at ("complete").asBool ())
-      label = static_cast<std::uint32_t> (inst.at ("label").asInt ());
+  for (const auto& inst : json::array (group.at ("instances")))
+    if (json::asInt (inst.at ("id")) != json::asInt (group.at ("reference_instance")) &&
+        json::asBool (inst.at ("complete")))
+      label = static_cast<std::uint32_t> (json::asInt (inst.at ("label")));
   ASSERT_NE (label, 0u);
   std::vector<std::size_t> rows;
   for (std::size_t i = 0; i < labels.size (); ++i)

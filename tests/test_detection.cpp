@@ -19,10 +19,12 @@
 #include "scoring/scorer.h"
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -589,13 +591,13 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
 
 namespace
 {
-json::Value
-withoutTimings (const json::Value& report)
+nlohmann::ordered_json
+withoutTimings (const nlohmann::ordered_json& report)
 {
-  json::Value out = json::Value::object ();
-  for (const auto& m : report.members ())
-    if (m.first != "timings_s")
-      out[m.first] = m.second;
+  nlohmann::ordered_json out = nlohmann::ordered_json::object ();
+  for (const auto& m : json::object (report).items ())
+    if (m.key () != "timings_s")
+      out[m.key ()] = m.value ();
   return out;
 }
 } // namespace
@@ -615,51 +617,51 @@ TEST (DetectTool, ReportAndLabelsFollowTheContract)
     EXPECT_NE (r.err.find (std::string ("\n") + stage), std::string::npos) << stage << " missing in -v output:\n" << r.err;
   EXPECT_NE (r.out.find ("group 0:"), std::string::npos) << r.out;
 
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  EXPECT_EQ (report.at ("input").asString (), dir.file ("facade.pcd"));
-  EXPECT_EQ (report.at ("num_points").asInt (), 100000);
-  EXPECT_TRUE (report.at ("parameters").at ("matching").isObject ());
-  EXPECT_EQ (report.at ("parameters").at ("subspace").at ("max_mahalanobis").asNumber (), 3.0);
-  const json::Value& timings = report.at ("timings_s");
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_EQ (json::asString (report.at ("input")), dir.file ("facade.pcd"));
+  EXPECT_EQ (json::asInt (report.at ("num_points")), 100000);
+  EXPECT_TRUE (report.at ("parameters").at ("matching").is_object ());
+  EXPECT_EQ (json::asNumber (report.at ("parameters").at ("subspace").at ("max_mahalanobis")), 3.0);
+  const nlohmann::ordered_json& timings = report.at ("timings_s");
   for (const char* stage :
        {"load", "curvature", "creases", "graph", "matching", "discrete_model", "refinement", "total"})
-    EXPECT_TRUE (timings.contains (stage) && timings.at (stage).isNumber ()) << stage;
-  const json::Value& groups = report.at ("groups");
-  ASSERT_TRUE (groups.isArray ());
+    EXPECT_TRUE (timings.contains (stage) && timings.at (stage).is_number ()) << stage;
+  const nlohmann::ordered_json& groups = report.at ("groups");
+  ASSERT_TRUE (groups.is_array ());
   ASSERT_GT (groups.size (), 0u) << "the 100k facade has groups (window fragments, cornice caps)";
 
   std::map<long long, std::pair<long long, long long>> label_info; // label → (group, num_points)
   long long next_label = 1;
   for (std::size_t gi = 0; gi < groups.size (); ++gi) {
-    const json::Value& g = groups[gi];
-    EXPECT_EQ (g.at ("id").asInt (), static_cast<long long> (gi));
-    const long long d = g.at ("dimension").asInt ();
+    const nlohmann::ordered_json& g = groups[gi];
+    EXPECT_EQ (json::asInt (g.at ("id")), static_cast<long long> (gi));
+    const long long d = json::asInt (g.at ("dimension"));
     EXPECT_EQ (g.at ("eigenvalues").size (), static_cast<std::size_t> (d));
-    const json::Value& instances = g.at ("instances");
+    const nlohmann::ordered_json& instances = g.at ("instances");
     ASSERT_GE (instances.size (), 2u);
-    const long long ref = g.at ("reference_instance").asInt ();
+    const long long ref = json::asInt (g.at ("reference_instance"));
     EXPECT_TRUE (ref >= 0 && ref < static_cast<long long> (instances.size ()));
-    EXPECT_TRUE (instances[static_cast<std::size_t> (ref)].at ("complete").asBool ());
+    EXPECT_TRUE (json::asBool (instances.at (static_cast<std::size_t> (ref)).at ("complete")));
     for (std::size_t i = 0; i < instances.size (); ++i) {
-      const json::Value& inst = instances[i];
-      EXPECT_EQ (inst.at ("id").asInt (), static_cast<long long> (i));
-      EXPECT_EQ (inst.at ("label").asInt (), next_label++) << "labels run 1, 2, … over the file";
+      const nlohmann::ordered_json& inst = instances[i];
+      EXPECT_EQ (json::asInt (inst.at ("id")), static_cast<long long> (i));
+      EXPECT_EQ (json::asInt (inst.at ("label")), next_label++) << "labels run 1, 2, … over the file";
       EXPECT_EQ (inst.at ("coefficients").size (), static_cast<std::size_t> (d));
-      EXPECT_TRUE (inst.at ("mahalanobis").isNumber ());
-      EXPECT_TRUE (inst.at ("complete").isBool ());
-      const json::Value& t = inst.at ("transform");
+      EXPECT_TRUE (inst.at ("mahalanobis").is_number ());
+      EXPECT_TRUE (inst.at ("complete").is_boolean ());
+      const nlohmann::ordered_json& t = inst.at ("transform");
       ASSERT_EQ (t.size (), 4u);
       Eigen::Matrix4d m;
       for (int a = 0; a < 4; ++a) {
-        ASSERT_EQ (t[a].size (), 4u);
+        ASSERT_EQ (t.at (a).size (), 4u);
         for (int b = 0; b < 4; ++b)
-          m (a, b) = t[a][b].asNumber ();
+          m (a, b) = json::asNumber (t.at (a).at (b));
       }
       EXPECT_TRUE (m.row (3).isApprox (Eigen::RowVector4d (0, 0, 0, 1)));
       const Eigen::Matrix3d rot = m.topLeftCorner<3, 3> ();
       EXPECT_TRUE ((rot * rot.transpose ()).isApprox (Eigen::Matrix3d::Identity (), 1e-5));
       EXPECT_NEAR (rot.determinant (), 1.0, 1e-5);
-      label_info[inst.at ("label").asInt ()] = {static_cast<long long> (gi), inst.at ("num_points").asInt ()};
+      label_info[json::asInt (inst.at ("label"))] = {static_cast<long long> (gi), json::asInt (inst.at ("num_points"))};
     }
   }
 
@@ -705,9 +707,9 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
   const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("noisy.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.err.find ("resampling (above poisson.auto_noise_spacing)"), std::string::npos) << r.err;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  EXPECT_TRUE (report.at ("resampled").asBool ());
-  EXPECT_NEAR (report.at ("noise_estimate").asNumber (), 0.044, 0.01);
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_TRUE (json::asBool (report.at ("resampled")));
+  EXPECT_NEAR (json::asNumber (report.at ("noise_estimate")), 0.044, 0.01);
   EXPECT_TRUE (report.at ("timings_s").contains ("poisson"));
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
@@ -760,19 +762,20 @@ TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
   ASSERT_EQ (plain_run.exit_code, 0) << plain_run.err;
   const RunResult run = runTool ("pcl_subsym_detect", quote (dir.file ("facade.xyz")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (run.exit_code, 0) << run.err;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  const json::Value plain_report = json::parseFile (dir.file ("plain/report.json"));
-  const json::Value& groups = report.at ("groups");
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  const nlohmann::ordered_json plain_report = json::parseFile (dir.file ("plain/report.json"));
+  const nlohmann::ordered_json& groups = report.at ("groups");
   ASSERT_EQ (groups.size (), plain_report.at ("groups").size ());
   ASSERT_GT (groups.size (), 0u);
   // The recentred points round differently in float than the original ones, so the
   // detection is the same up to which window is the reference and the order: compare
   // labels through the majority map, transforms and u v w by where they lie.
-  const json::Value& instances = groups[0].at ("instances");
-  ASSERT_EQ (instances.size (), plain_report.at ("groups")[0].at ("instances").size ());
+  const nlohmann::ordered_json& instances = groups[0].at ("instances");
+  ASSERT_EQ (instances.size (), plain_report.at ("groups").at (0).at ("instances").size ());
   for (std::size_t i = 0; i < instances.size (); ++i)
     for (int a = 0; a < 3; ++a) {
-      const double t = instances[i].at ("transform")[static_cast<std::size_t> (a)][3].asNumber () - offset[a];
+      const double t =
+          json::asNumber (instances[i].at ("transform").at (static_cast<std::size_t> (a)).at (3)) - offset[a];
       EXPECT_TRUE (t > -1.0 && t < 23.0) << "instance " << i << " axis " << a << ": " << t;
     }
   pcl::PointCloud<PointInstanceLabel> labels, plain;
@@ -816,14 +819,14 @@ TEST (DetectTool, SameSeedSameReport)
                                                quote (dir.file ("one_thread.json")))
                  .exit_code,
              0);
-  const json::Value a = json::parseFile (dir.file ("a/report.json"));
-  const json::Value b = json::parseFile (dir.file ("b/report.json"));
-  const json::Value c = json::parseFile (dir.file ("c/report.json"));
+  const nlohmann::ordered_json a = json::parseFile (dir.file ("a/report.json"));
+  const nlohmann::ordered_json b = json::parseFile (dir.file ("b/report.json"));
+  const nlohmann::ordered_json c = json::parseFile (dir.file ("c/report.json"));
   ASSERT_GT (a.at ("groups").size (), 0u);
-  EXPECT_EQ (withoutTimings (a).dump (), withoutTimings (b).dump ());
+  EXPECT_EQ (json::dump (withoutTimings (a)), json::dump (withoutTimings (b)));
   EXPECT_EQ (readAll (dir.file ("a/labels.pcd")), readAll (dir.file ("b/labels.pcd")));
   // One thread or all: the same groups and labels.
-  EXPECT_EQ (a.at ("groups").dump (), c.at ("groups").dump ());
+  EXPECT_EQ (json::dump (a.at ("groups")), json::dump (c.at ("groups")));
   EXPECT_EQ (readAll (dir.file ("a/labels.pcd")), readAll (dir.file ("c/labels.pcd")));
 }
 
@@ -869,8 +872,8 @@ TEST (DetectTool, NoGroupIsASuccess)
   const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("sheet.pcd")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.out.find ("no symmetry groups found"), std::string::npos) << r.out;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  ASSERT_TRUE (report.at ("groups").isArray ());
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  ASSERT_TRUE (report.at ("groups").is_array ());
   EXPECT_EQ (report.at ("groups").size (), 0u);
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);

@@ -7,9 +7,11 @@
 
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -30,12 +32,12 @@ namespace
 std::string
 stableReport (const std::string& path)
 {
-  const json::Value report = json::parseFile (path);
-  json::Value out = json::Value::object ();
-  for (const auto& m : report.members ())
-    if (m.first != "timings_s" && m.first != "input")
-      out[m.first] = m.second;
-  return out.dump ();
+  const nlohmann::ordered_json report = json::parseFile (path);
+  nlohmann::ordered_json out = nlohmann::ordered_json::object ();
+  for (const auto& m : json::object (report).items ())
+    if (m.key () != "timings_s" && m.key () != "input")
+      out[m.key ()] = m.value ();
+  return json::dump (out);
 }
 
 /** A noisy facade: the order dependence showed on noise (6 groups became 4 on a
@@ -75,14 +77,15 @@ TEST (Determinism, SameInputSameBytesAtOneTwoAndFourThreads)
   detect (dir.file ("noisy.pcd"), dir.file ("again2"), " --config " + quote (dir.file ("t2.json")));
   const std::string labels = readAll (dir.file ("out1/labels.pcd"));
   ASSERT_FALSE (labels.empty ());
-  const json::Value report = json::parseFile (dir.file ("out1/report.json"));
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out1/report.json"));
   ASSERT_GT (report.at ("groups").size (), 0u) << "a scene without groups proves nothing";
   for (const char* other : {"out2", "out4", "again2"}) {
     SCOPED_TRACE (other);
     EXPECT_EQ (readAll (dir.file (std::string (other) + "/labels.pcd")), labels);
     // The parameters echo general.threads; everything else must agree.
-    json::Value a = json::parseFile (dir.file ("out1/report.json")), b = json::parseFile (dir.file (std::string (other) + "/report.json"));
-    EXPECT_EQ (a.at ("groups").dump (), b.at ("groups").dump ());
+    nlohmann::ordered_json a = json::parseFile (dir.file ("out1/report.json")),
+                           b = json::parseFile (dir.file (std::string (other) + "/report.json"));
+    EXPECT_EQ (json::dump (a.at ("groups")), json::dump (b.at ("groups")));
     EXPECT_EQ (readAll (dir.file (std::string (other) + "/labels.ply")), readAll (dir.file ("out1/labels.ply")));
   }
   EXPECT_EQ (stableReport (dir.file ("out2/report.json")), stableReport (dir.file ("again2/report.json")));

@@ -11,7 +11,9 @@
 
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -234,12 +236,12 @@ readState (const std::string& outdir)
     return s;
   s.report = readAll (outdir + "/report.json");
   try {
-    const json::Value v = json::Value::parse (s.report);
-    json::Value core = json::Value::object ();
-    for (const auto& m : v.members ())
-      if (m.first != "timings_s")
-        core[m.first] = m.second;
-    s.report_core = core.dump (-1);
+    const nlohmann::ordered_json v = json::parse (s.report);
+    nlohmann::ordered_json core = nlohmann::ordered_json::object ();
+    for (const auto& m : json::object (v).items ())
+      if (m.key () != "timings_s")
+        core[m.key ()] = m.value ();
+    s.report_core = json::dump (core, -1);
   }
   catch (const json::Error&) {
     s.report_core = "unparsable";

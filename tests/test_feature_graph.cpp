@@ -16,9 +16,11 @@
 #include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/features/signed_curvature.h>
 #include <pcl_subsym/io/cloud_io.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -965,24 +967,24 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
   const Features f = features (slab, 0.025);
   const FeatureGraph& g = f.graph;
   ASSERT_FALSE (g.edges.empty ());
-  const pcl_subsym::json::Value json = pcl_subsym::graphToJson (g);
+  const nlohmann::ordered_json doc = pcl_subsym::graphToJson (g);
   // The SPEC's fields.
-  ASSERT_TRUE (json.isObject ());
-  const auto& jn = json.at ("nodes");
-  const auto& je = json.at ("edges");
+  ASSERT_TRUE (doc.is_object ());
+  const auto& jn = doc.at ("nodes");
+  const auto& je = doc.at ("edges");
   ASSERT_EQ (jn.size (), g.nodes.size ());
   ASSERT_EQ (je.size (), g.edges.size ());
   for (const char* key : {"id", "position", "degree"})
-    EXPECT_TRUE (jn[0].contains (key)) << key;
+    EXPECT_TRUE (jn.at (0).contains (key)) << key;
   for (const char* key : {"id", "source", "target", "length", "curvature", "polyline"})
-    EXPECT_TRUE (je[0].contains (key)) << key;
-  EXPECT_EQ (jn[1].at ("id").asInt (), 1);
-  EXPECT_EQ (jn[1].at ("position").size (), 3u);
-  EXPECT_EQ (je[0].at ("polyline")[0].size (), 3u);
+    EXPECT_TRUE (je.at (0).contains (key)) << key;
+  EXPECT_EQ (pcl_subsym::json::asInt (jn.at (1).at ("id")), 1);
+  EXPECT_EQ (jn.at (1).at ("position").size (), 3u);
+  EXPECT_EQ (je.at (0).at ("polyline").at (0).size (), 3u);
 
   for (const int indent : {-1, 2})
   {
-    const FeatureGraph back = pcl_subsym::graphFromJson (pcl_subsym::json::Value::parse (json.dump (indent)),
+    const FeatureGraph back = pcl_subsym::graphFromJson (pcl_subsym::json::parse (pcl_subsym::json::dump (doc, indent)),
                                                          f.tangent_length);
     expectConsistent (back);
     ASSERT_EQ (back.nodes.size (), g.nodes.size ());
@@ -1034,7 +1036,7 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
 
 TEST (FeatureGraph, MalformedJsonIsRejected)
 {
-  using pcl_subsym::json::Value;
+  using Value = nlohmann::ordered_json;
   Sketch sk;
   sk.add ({{-1, 0, 0}, {1, 0, 0}}, 1, 0);
   sk.add ({{0, kStep, 0}, {0, 1, 0}}, 1, 0);

@@ -5,8 +5,10 @@
 
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
@@ -61,34 +63,36 @@ TEST (FeaturesTool, WritesTheSpecFilesOnTheFacadeSample)
   EXPECT_GT (valid, in.size () * 99 / 100);
 
   // graph.json: degrees count edge ends, lengths are polyline lengths.
-  const json::Value graph = json::parseFile (out + "/graph.json");
-  const auto& nodes = graph.at ("nodes").elements ();
-  const auto& edges = graph.at ("edges").elements ();
+  const nlohmann::ordered_json graph = json::parseFile (out + "/graph.json");
+  const auto& nodes = json::array (graph.at ("nodes"));
+  const auto& edges = json::array (graph.at ("edges"));
   ASSERT_GT (edges.size (), 15u); // at least one crease loop per window
   std::vector<int> ends (nodes.size (), 0);
   for (std::size_t e = 0; e < edges.size (); ++e) {
     const auto& edge = edges[e];
-    EXPECT_EQ (edge.at ("id").asInt (), static_cast<long long> (e));
-    const auto s = edge.at ("source").asInt (), t = edge.at ("target").asInt ();
+    EXPECT_EQ (json::asInt (edge.at ("id")), static_cast<long long> (e));
+    const auto s = json::asInt (edge.at ("source")), t = json::asInt (edge.at ("target"));
     ASSERT_GE (s, 0);
     ASSERT_LT (s, static_cast<long long> (nodes.size ()));
     ASSERT_GE (t, 0);
     ASSERT_LT (t, static_cast<long long> (nodes.size ()));
     ++ends[s];
     ++ends[t];
-    const auto& poly = edge.at ("polyline").elements ();
+    const auto& poly = json::array (edge.at ("polyline"));
     ASSERT_GE (poly.size (), 2u);
     double length = 0.0;
     for (std::size_t k = 1; k < poly.size (); ++k) {
-      const Eigen::Vector3d a (poly[k - 1][0].asNumber (), poly[k - 1][1].asNumber (), poly[k - 1][2].asNumber ());
-      const Eigen::Vector3d b (poly[k][0].asNumber (), poly[k][1].asNumber (), poly[k][2].asNumber ());
+      const Eigen::Vector3d a (json::asNumber (poly[k - 1].at (0)), json::asNumber (poly[k - 1].at (1)),
+                               json::asNumber (poly[k - 1].at (2)));
+      const Eigen::Vector3d b (json::asNumber (poly[k].at (0)), json::asNumber (poly[k].at (1)),
+                               json::asNumber (poly[k].at (2)));
       length += (b - a).norm ();
     }
-    EXPECT_NEAR (edge.at ("length").asNumber (), length, 1e-3 * length + 1e-6);
-    EXPECT_TRUE (edge.at ("curvature").isNumber ());
+    EXPECT_NEAR (json::asNumber (edge.at ("length")), length, 1e-3 * length + 1e-6);
+    EXPECT_TRUE (edge.at ("curvature").is_number ());
   }
   for (std::size_t n = 0; n < nodes.size (); ++n) {
-    EXPECT_EQ (nodes[n].at ("degree").asInt (), ends[n]);
+    EXPECT_EQ (json::asInt (nodes[n].at ("degree")), ends[n]);
     EXPECT_EQ (nodes[n].at ("position").size (), 3u);
   }
 

@@ -7,10 +7,12 @@
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/cloud_io.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/io/las_io.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -78,7 +80,7 @@ TEST (LasDetect, GeoreferencedLasGivesLabelsLasWithItsFieldsKept)
   const auto r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.las")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.out.find ("labels.las"), std::string::npos) << r.out;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
   ASSERT_GT (report.at ("groups").size (), 0u);
 
   pcl::PointCloud<PointInstanceLabel> labels;
@@ -135,9 +137,9 @@ TEST (NoSurface, PointsFillingAVolumeGiveNothingFoundWithoutTheStages)
   const auto r = runTool ("pcl_subsym_detect", quote (dir.file ("cube.pcd")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.out.find ("fill a volume"), std::string::npos) << r.out;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
   EXPECT_EQ (report.at ("groups").size (), 0u);
-  EXPECT_GT (report.at ("surface_variation").asNumber (), 0.22);
+  EXPECT_GT (json::asNumber (report.at ("surface_variation")), 0.22);
   EXPECT_FALSE (report.at ("timings_s").contains ("curvature")) << "the stages ran";
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
@@ -153,7 +155,7 @@ TEST (NoSurface, PointsFillingAVolumeGiveNothingFoundWithoutTheStages)
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), synth::generateScene (o).cloud), 0);
   const auto f = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("facade")));
   ASSERT_EQ (f.exit_code, 0) << f.err;
-  const json::Value fr = json::parseFile (dir.file ("facade/report.json"));
-  EXPECT_LT (fr.at ("surface_variation").asNumber (), 0.15);
+  const nlohmann::ordered_json fr = json::parseFile (dir.file ("facade/report.json"));
+  EXPECT_LT (json::asNumber (fr.at ("surface_variation")), 0.15);
   EXPECT_TRUE (fr.at ("timings_s").contains ("curvature"));
 }

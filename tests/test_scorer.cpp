@@ -10,7 +10,10 @@
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -214,7 +217,7 @@ TEST (Scorer, SubsetsOfPointsAndPairsAreCappedAndDeterministic)
   EXPECT_EQ (a.correspondence_pairs, 4);
   EXPECT_EQ (a.correspondence_samples, 4u * 7u);
   EXPECT_EQ (a.median_correspondence_error, 0.0);
-  EXPECT_EQ (toJson (a).dump (), toJson (b).dump ());
+  EXPECT_EQ (json::dump (toJson (a)), json::dump (toJson (b)));
   o.max_points_per_instance = 0; // all
   o.max_pairs_per_group = 0;
   EXPECT_EQ (g.score (o).correspondence_samples, 6u * 20u);
@@ -303,7 +306,7 @@ TEST (Scorer, NothingPredictedAndNothingToFind)
   EXPECT_TRUE (std::isnan (s.median_correspondence_error));
   EXPECT_TRUE (std::isnan (s.p90_correspondence_error));
   EXPECT_EQ (s.correspondence_samples, 0u);
-  EXPECT_TRUE (toJson (s).at ("median_correspondence_error").isNull ());
+  EXPECT_TRUE (toJson (s).at ("median_correspondence_error").is_null ());
 
   const Grid empty ({}, {}, 5);
   s = empty.score ();
@@ -440,7 +443,7 @@ struct Files
   {
     EXPECT_EQ (pcl::io::savePCDFileBinary (labels_pcd, labels), 0);
     EXPECT_EQ (pcl::io::savePCDFileBinary (prefix + ".pcd", scene.truth), 0);
-    std::ofstream (prefix + ".json") << scene.toJson ().dump ();
+    std::ofstream (prefix + ".json") << json::dump (scene.toJson ());
   }
 };
 } // namespace
@@ -450,7 +453,7 @@ TEST (Scorer, FilesScoreAsTheClouds)
   Files f;
   const DetectionScore a = scoreFiles (f.labels_pcd, f.prefix);
   const DetectionScore b = scoreDetection (f.labels, f.scene.truth, sceneDiagonals (f.scene));
-  EXPECT_EQ (toJson (a).dump (), toJson (b).dump ());
+  EXPECT_EQ (json::dump (toJson (a)), json::dump (toJson (b)));
   EXPECT_EQ (a.f1, 1.0);
   const std::vector<double> diagonals = readTruthDiagonals (f.prefix + ".json"), expected = sceneDiagonals (f.scene);
   ASSERT_EQ (diagonals.size (), expected.size ());
@@ -490,34 +493,34 @@ TEST (Scorer, BenchScoreToolPrintsTheScoreAndTheDimensions)
     GTEST_SKIP () << "pcl_subsym_bench_score not built";
   Files f;
   // A report as pcl_subsym_detect writes it: one group of the 15 windows, dimension 2.
-  json::Value report = json::Value::object ();
-  json::Value group = json::Value::object ();
+  nlohmann::ordered_json report = nlohmann::ordered_json::object ();
+  nlohmann::ordered_json group = nlohmann::ordered_json::object ();
   group["id"] = 0;
   group["dimension"] = 2;
-  json::Value instances = json::Value::array ();
+  nlohmann::ordered_json instances = nlohmann::ordered_json::array ();
   for (int i = 0; i < 15; ++i) {
-    json::Value inst = json::Value::object ();
+    nlohmann::ordered_json inst = nlohmann::ordered_json::object ();
     inst["id"] = i;
     inst["label"] = i + 1;
     instances.push_back (inst);
   }
   group["instances"] = instances;
-  report["groups"] = json::Value::array ();
+  report["groups"] = nlohmann::ordered_json::array ();
   report["groups"].push_back (group);
-  std::ofstream (f.dir.file ("report.json")) << report.dump ();
+  std::ofstream (f.dir.file ("report.json")) << json::dump (report);
 
   const RunResult r = runTool ("pcl_subsym_bench_score", quote (f.labels_pcd) + " " + quote (f.prefix) + " --report " +
                                                              quote (f.dir.file ("report.json")) + " -o " +
                                                              quote (f.dir.file ("score.json")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value out = json::Value::parse (r.out);
-  EXPECT_EQ (json::parseFile (f.dir.file ("score.json")).dump (), out.dump ());
-  EXPECT_EQ (out.at ("f1").asNumber (), 1.0);
-  EXPECT_EQ (out.at ("true_positives").asInt (), 15);
-  EXPECT_EQ (out.at ("latent_dimension").asInt (), 2);
-  EXPECT_TRUE (out.at ("dimension_correct").asBool ());
-  EXPECT_EQ (out.at ("groups")[0].at ("true_positives").asInt (), 15);
-  EXPECT_TRUE (out.at ("median_correspondence_error").isNumber ());
+  const nlohmann::ordered_json out = json::parse (r.out);
+  EXPECT_EQ (json::dump (json::parseFile (f.dir.file ("score.json"))), json::dump (out));
+  EXPECT_EQ (json::asNumber (out.at ("f1")), 1.0);
+  EXPECT_EQ (json::asInt (out.at ("true_positives")), 15);
+  EXPECT_EQ (json::asInt (out.at ("latent_dimension")), 2);
+  EXPECT_TRUE (json::asBool (out.at ("dimension_correct")));
+  EXPECT_EQ (json::asInt (out.at ("groups").at (0).at ("true_positives")), 15);
+  EXPECT_TRUE (out.at ("median_correspondence_error").is_number ());
 }
 
 TEST (Scorer, BenchScoreToolBadInputExitsTwo)

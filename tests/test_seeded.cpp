@@ -11,11 +11,13 @@
 
 #include <pcl_subsym/features/intrinsic_descriptor.h>
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 #include <pcl/search/kdtree.h>
@@ -381,10 +383,10 @@ seededFacade (double noise, const std::string& tag)
   const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) +
                                                         " --seeds " + quote (dir.file ("seeds.txt")));
   EXPECT_EQ (r.exit_code, 0) << r.err;
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  EXPECT_EQ (report.at ("mode").asString (), "seeded");
-  EXPECT_FALSE (report.at ("resampled").asBool ());
-  EXPECT_GT (report.at ("seeded").at ("feature_points").asNumber (), 8);
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_EQ (json::asString (report.at ("mode")), "seeded");
+  EXPECT_FALSE (json::asBool (report.at ("resampled")));
+  EXPECT_GT (json::asNumber (report.at ("seeded").at ("feature_points")), 8);
   pcl::PointCloud<PointInstanceLabel> labels;
   EXPECT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
   const auto s = scoring::scoreDetection (labels, scene.truth, scoring::sceneDiagonals (scene));

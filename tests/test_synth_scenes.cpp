@@ -7,7 +7,10 @@
  */
 #include <gtest/gtest.h>
 
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/kdtree/kdtree_flann.h>
 
@@ -434,7 +437,7 @@ TEST_P (SynthSampling, SameSeedSameScene)
   EXPECT_TRUE (sameCloud (a.cloud, b.cloud));
   EXPECT_TRUE (sameCloud (a.truth, b.truth));
   EXPECT_TRUE (sameCloud (a.hole, b.hole));
-  EXPECT_EQ (a.toJson ().dump (), b.toJson ().dump ());
+  EXPECT_EQ (json::dump (a.toJson ()), json::dump (b.toJson ()));
   // Another seed samples elsewhere.
   const Scene c = make (scene (), 5000, 0.002, 0.2, 8, sampling ());
   EXPECT_FALSE (sameCloud (a.truth, c.truth));
@@ -1308,19 +1311,19 @@ TEST (SynthScenesStreet, TwelveFacadesOfFifteenWindowsSideBySide)
   // Each facade draws its own windows: no two windows of the street are alike.
   EXPECT_EQ (latents.size (), 180u);
 
-  const json::Value j = s.toJson ();
-  EXPECT_EQ (j.at ("scene").asString (), "street");
-  EXPECT_EQ (j.at ("groups")[0].at ("class").asString (), "window");
-  EXPECT_EQ (j.at ("groups")[0].at ("num_instances").asInt (), 180);
+  const nlohmann::ordered_json j = s.toJson ();
+  EXPECT_EQ (json::asString (j.at ("scene")), "street");
+  EXPECT_EQ (json::asString (j.at ("groups").at (0).at ("class")), "window");
+  EXPECT_EQ (json::asInt (j.at ("groups").at (0).at ("num_instances")), 180);
   ASSERT_EQ (j.at ("instances").size (), 180u);
   for (int i = 0; i < 180; ++i) {
-    const json::Value& w = j.at ("instances")[i];
-    EXPECT_EQ (w.at ("id").asInt (), i + 1);
-    EXPECT_EQ (w.at ("facade").asInt (), i / 15);
-    EXPECT_EQ (w.at ("floor").asInt (), (i % 15) / 5);
-    EXPECT_EQ (w.at ("column").asInt (), 5 * (i / 15) + i % 5);
+    const nlohmann::ordered_json& w = j.at ("instances").at (i);
+    EXPECT_EQ (json::asInt (w.at ("id")), i + 1);
+    EXPECT_EQ (json::asInt (w.at ("facade")), i / 15);
+    EXPECT_EQ (json::asInt (w.at ("floor")), (i % 15) / 5);
+    EXPECT_EQ (json::asInt (w.at ("column")), 5 * (i / 15) + i % 5);
   }
-  EXPECT_FALSE (make ("facade", 1000).toJson ().at ("instances")[0].contains ("facade"));
+  EXPECT_FALSE (make ("facade", 1000).toJson ().at ("instances").at (0).contains ("facade"));
 }
 
 TEST (SynthScenesStreet, TemplatesAreExactOnEveryWindow)
@@ -1417,7 +1420,7 @@ TEST (SynthScenesStreet, SameSeedSameBytesAndTheGeometryDependsOnTheSeedOnly)
     EXPECT_TRUE (sameCloud (a.cloud, b.cloud));
     EXPECT_TRUE (sameCloud (a.truth, b.truth));
     EXPECT_TRUE (sameCloud (a.hole, b.hole));
-    EXPECT_EQ (a.toJson ().dump (), b.toJson ().dump ());
+    EXPECT_EQ (json::dump (a.toJson ()), json::dump (b.toJson ()));
     const Scene c = make ("street", 20000, 0.002, 0.2, 8, sampling);
     EXPECT_FALSE (sameCloud (a.truth, c.truth));
     // N, noise, hole and sampling do not move a window.
@@ -1544,12 +1547,12 @@ TEST (SynthScenesOptions, NamesCountsAndDescriptions)
   for (const auto& name : sceneNames ()) {
     EXPECT_FALSE (sceneDescription (name).empty ());
     const Scene s = make (name, 3000);
-    const json::Value j = s.toJson ();
+    const nlohmann::ordered_json j = s.toJson ();
     EXPECT_EQ (j.at ("groups").size (), 1u);
-    EXPECT_EQ (j.at ("groups")[0].at ("dimension").asInt (), 2);
-    EXPECT_EQ (j.at ("groups")[0].at ("latent_names").size (), 2u);
-    EXPECT_EQ (j.at ("groups")[0].at ("class").asString (), s.instances[0].class_name);
-    EXPECT_EQ (j.at ("options").at ("sampling").asString (), "random");
+    EXPECT_EQ (json::asInt (j.at ("groups").at (0).at ("dimension")), 2);
+    EXPECT_EQ (j.at ("groups").at (0).at ("latent_names").size (), 2u);
+    EXPECT_EQ (json::asString (j.at ("groups").at (0).at ("class")), s.instances[0].class_name);
+    EXPECT_EQ (json::asString (j.at ("options").at ("sampling")), "random");
     EXPECT_FALSE (j.contains ("scanner"));
     EXPECT_TRUE (make (name, 3000, 0.0, 0.0, 1, "scanline").toJson ().contains ("scanner"));
   }

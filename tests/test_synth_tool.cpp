@@ -7,9 +7,11 @@
 
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -96,32 +98,32 @@ TEST (SynthTool, WritesTheContractFilesFromTheLibrary)
     ASSERT_EQ (std::memcmp (&truth[i].tu, &scene.truth[i].tu, 3 * sizeof (float)), 0) << i;
   }
 
-  const json::Value j = json::parseFile (dir.file ("truth.json"));
-  EXPECT_EQ (j.at ("scene").asString (), "facade");
-  EXPECT_EQ (j.at ("options").at ("points").asInt (), 20000);
-  EXPECT_EQ (j.at ("options").at ("noise").asNumber (), 0.002);
-  EXPECT_EQ (j.at ("options").at ("hole").asNumber (), 0.0);
-  EXPECT_EQ (j.at ("options").at ("seed").asInt (), 4);
-  EXPECT_EQ (j.at ("options").at ("sampling").asString (), "random");
+  const nlohmann::ordered_json j = json::parseFile (dir.file ("truth.json"));
+  EXPECT_EQ (json::asString (j.at ("scene")), "facade");
+  EXPECT_EQ (json::asInt (j.at ("options").at ("points")), 20000);
+  EXPECT_EQ (json::asNumber (j.at ("options").at ("noise")), 0.002);
+  EXPECT_EQ (json::asNumber (j.at ("options").at ("hole")), 0.0);
+  EXPECT_EQ (json::asInt (j.at ("options").at ("seed")), 4);
+  EXPECT_EQ (json::asString (j.at ("options").at ("sampling")), "random");
   EXPECT_FALSE (j.contains ("scanner"));
-  EXPECT_EQ (j.at ("num_points").asInt (), 20000);
-  EXPECT_EQ (j.at ("bbox_diagonal").asNumber (), scene.bbox_diagonal);
-  EXPECT_EQ (j.at ("noise_sigma").asNumber (), 0.002 * 22.0);
-  EXPECT_TRUE (j.at ("hole").isNull ());
-  EXPECT_EQ (j.at ("groups")[0].at ("dimension").asInt (), 2);
-  const json::Value& insts = j.at ("instances");
+  EXPECT_EQ (json::asInt (j.at ("num_points")), 20000);
+  EXPECT_EQ (json::asNumber (j.at ("bbox_diagonal")), scene.bbox_diagonal);
+  EXPECT_EQ (json::asNumber (j.at ("noise_sigma")), 0.002 * 22.0);
+  EXPECT_TRUE (j.at ("hole").is_null ());
+  EXPECT_EQ (json::asInt (j.at ("groups").at (0).at ("dimension")), 2);
+  const nlohmann::ordered_json& insts = j.at ("instances");
   ASSERT_EQ (insts.size (), 15u);
-  long long total = j.at ("num_background_points").asInt ();
+  long long total = json::asInt (j.at ("num_background_points"));
   for (std::size_t i = 0; i < insts.size (); ++i) {
-    const json::Value& inst = insts[i];
-    EXPECT_EQ (inst.at ("id").asInt (), static_cast<long long> (i + 1));
-    EXPECT_EQ (inst.at ("class").asString (), "window");
+    const nlohmann::ordered_json& inst = insts[i];
+    EXPECT_EQ (json::asInt (inst.at ("id")), static_cast<long long> (i + 1));
+    EXPECT_EQ (json::asString (inst.at ("class")), "window");
     EXPECT_EQ (inst.at ("latent").size (), 2u);
-    EXPECT_EQ (inst.at ("latent")[0].asNumber (), scene.instances[i].latent[0]);
-    EXPECT_EQ (inst.at ("latent")[1].asNumber (), scene.instances[i].latent[1]);
-    EXPECT_EQ (inst.at ("diagonal").asNumber (), scene.instances[i].diagonal);
-    EXPECT_EQ (inst.at ("transform")[0][3].asNumber (), scene.instances[i].origin.x ());
-    total += inst.at ("num_points").asInt ();
+    EXPECT_EQ (json::asNumber (inst.at ("latent").at (0)), scene.instances[i].latent[0]);
+    EXPECT_EQ (json::asNumber (inst.at ("latent").at (1)), scene.instances[i].latent[1]);
+    EXPECT_EQ (json::asNumber (inst.at ("diagonal")), scene.instances[i].diagonal);
+    EXPECT_EQ (json::asNumber (inst.at ("transform").at (0).at (3)), scene.instances[i].origin.x ());
+    total += json::asInt (inst.at ("num_points"));
   }
   EXPECT_EQ (total, 20000);
 }
@@ -140,11 +142,13 @@ TEST (SynthTool, SameSeedSameBytesOtherSeedOtherLatents)
                       synthArgs (c, "--scene keyboard --points 20000 --noise 0.005 --hole 0.3 --seed 12"))
                 .exit_code,
             0);
-  const json::Value ja = json::parseFile (a.file ("truth.json")), jc = json::parseFile (c.file ("truth.json"));
+  const nlohmann::ordered_json ja = json::parseFile (a.file ("truth.json")),
+                               jc = json::parseFile (c.file ("truth.json"));
   ASSERT_EQ (ja.at ("instances").size (), jc.at ("instances").size ());
   std::size_t differ = 0;
   for (std::size_t i = 0; i < ja.at ("instances").size (); ++i)
-    differ += ja.at ("instances")[i].at ("latent")[1].asNumber () != jc.at ("instances")[i].at ("latent")[1].asNumber ();
+    differ += json::asNumber (ja.at ("instances").at (i).at ("latent").at (1)) !=
+              json::asNumber (jc.at ("instances").at (i).at ("latent").at (1));
   EXPECT_EQ (differ, ja.at ("instances").size ());
 }
 
@@ -175,21 +179,21 @@ TEST (SynthTool, EverySceneAndSamplingMatchesTheLibraryAndRerunsToTheSameBytes)
         ASSERT_EQ (std::memcmp (truth[i].data, lib.truth[i].data, 3 * sizeof (float)), 0) << i;
         ASSERT_EQ (truth[i].instance, lib.truth[i].instance) << i;
       }
-      const json::Value j = json::parseFile (a.file ("truth.json"));
-      EXPECT_EQ (j.at ("scene").asString (), scene);
-      EXPECT_EQ (j.at ("options").at ("sampling").asString (), sampling);
+      const nlohmann::ordered_json j = json::parseFile (a.file ("truth.json"));
+      EXPECT_EQ (json::asString (j.at ("scene")), scene);
+      EXPECT_EQ (json::asString (j.at ("options").at ("sampling")), sampling);
       EXPECT_EQ (j.at ("instances").size (), static_cast<std::size_t> (synth::sceneInstanceCount (scene)));
-      EXPECT_EQ (j.at ("groups")[0].at ("class").asString (), lib.instances[0].class_name);
-      EXPECT_EQ (j.at ("groups")[0].at ("latent_names").size (), 2u);
-      EXPECT_EQ (j.at ("instances")[0].at ("transform").size (), 4u);
+      EXPECT_EQ (json::asString (j.at ("groups").at (0).at ("class")), lib.instances[0].class_name);
+      EXPECT_EQ (j.at ("groups").at (0).at ("latent_names").size (), 2u);
+      EXPECT_EQ (j.at ("instances").at (0).at ("transform").size (), 4u);
       EXPECT_EQ (j.contains ("scanner"), sampling == "scanline");
       if (sampling == "scanline") {
-        const json::Value& st = j.at ("scanner");
-        EXPECT_EQ (st.at ("step").asNumber (), lib.scanner.step);
-        EXPECT_EQ (st.at ("elevation0").asNumber (), lib.scanner.elevation0);
-        EXPECT_EQ (st.at ("position")[2].asNumber (), lib.scanner.position.z ());
-        EXPECT_GE (st.at ("num_hits").asInt (), 8000);
-        EXPECT_EQ (st.at ("rows").asInt (), lib.scanner.rows);
+        const nlohmann::ordered_json& st = j.at ("scanner");
+        EXPECT_EQ (json::asNumber (st.at ("step")), lib.scanner.step);
+        EXPECT_EQ (json::asNumber (st.at ("elevation0")), lib.scanner.elevation0);
+        EXPECT_EQ (json::asNumber (st.at ("position").at (2)), lib.scanner.position.z ());
+        EXPECT_GE (json::asInt (st.at ("num_hits")), 8000);
+        EXPECT_EQ (json::asInt (st.at ("rows")), lib.scanner.rows);
       }
     }
 }
@@ -213,11 +217,11 @@ TEST (SynthTool, HolePointsGoToTheirOwnFile)
   for (const auto& p : hole)
     EXPECT_EQ (p.instance, 7);
   EXPECT_EQ (hole.size (), static_cast<std::size_t> (std::llround (0.4 * (kept + hole.size ()))));
-  const json::Value j = json::parseFile (dir.file ("truth.json"));
-  EXPECT_EQ (j.at ("hole").at ("instance").asInt (), 7);
-  EXPECT_EQ (j.at ("hole").at ("num_points").asInt (), static_cast<long long> (hole.size ()));
-  EXPECT_EQ (j.at ("instances")[6].at ("num_points").asInt (), static_cast<long long> (kept));
-  EXPECT_EQ (j.at ("instances")[6].at ("num_hole_points").asInt (), static_cast<long long> (hole.size ()));
+  const nlohmann::ordered_json j = json::parseFile (dir.file ("truth.json"));
+  EXPECT_EQ (json::asInt (j.at ("hole").at ("instance")), 7);
+  EXPECT_EQ (json::asInt (j.at ("hole").at ("num_points")), static_cast<long long> (hole.size ()));
+  EXPECT_EQ (json::asInt (j.at ("instances").at (6).at ("num_points")), static_cast<long long> (kept));
+  EXPECT_EQ (json::asInt (j.at ("instances").at (6).at ("num_hole_points")), static_cast<long long> (hole.size ()));
 }
 
 TEST (SynthTool, BadOptionsExitTwoAndWriteNothing)

@@ -7,10 +7,12 @@
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/cloud_io.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/io/las_io.h>
 #include <pcl_subsym/io/point_stream.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
@@ -251,14 +253,14 @@ struct TiledFacade
 /** pcl_subsym_detect on every tile of TILEDIR f.path ("T") into its results folder, as
   * scripts/run_tiles.py runs it; the first failure's stderr, or empty. */
 std::string
-detectEveryTile (const TiledFacade& f, const json::Value& manifest)
+detectEveryTile (const TiledFacade& f, const nlohmann::ordered_json& manifest)
 {
   for (std::size_t t = 0; t < manifest.at ("tiles").size (); ++t) {
-    const json::Value& jt = manifest.at ("tiles")[t];
-    const auto r = runTool ("pcl_subsym_detect", f.path ("T/" + jt.at ("file").asString ()) + " -o " +
-                                                     f.path ("T/results/" + jt.at ("name").asString ()));
+    const nlohmann::ordered_json& jt = manifest.at ("tiles").at (t);
+    const auto r = runTool ("pcl_subsym_detect", f.path ("T/" + json::asString (jt.at ("file"))) + " -o " +
+                                                     f.path ("T/results/" + json::asString (jt.at ("name"))));
     if (r.exit_code != 0)
-      return jt.at ("name").asString () + ": " + r.err;
+      return json::asString (jt.at ("name")) + ": " + r.err;
   }
   return "";
 }
@@ -280,24 +282,24 @@ TEST (TileTool, EveryRowIsInItsCoreTileAndInExactlyTheNeighboursItsOverlapReache
   TiledFacade f;
   const auto run = runTool ("pcl_subsym_tile", f.path ("facade.pcd") + " -o " + f.path ("T") + " --tile-size 8");
   ASSERT_EQ (run.exit_code, 0) << run.err;
-  const json::Value m = json::parseFile (f.path ("T/manifest.json"));
-  EXPECT_EQ (m.at ("num_points").asInt (), 100000);
-  EXPECT_EQ (m.at ("plane").asString (), "xy"); // the facade's wall: 22 x 13, 0.95 deep
-  EXPECT_DOUBLE_EQ (m.at ("overlap").asNumber (), 2.0); // a quarter of the tile
+  const nlohmann::ordered_json m = json::parseFile (f.path ("T/manifest.json"));
+  EXPECT_EQ (json::asInt (m.at ("num_points")), 100000);
+  EXPECT_EQ (json::asString (m.at ("plane")), "xy"); // the facade's wall: 22 x 13, 0.95 deep
+  EXPECT_DOUBLE_EQ (json::asNumber (m.at ("overlap")), 2.0); // a quarter of the tile
   const double half = 1.0;
   std::vector<int> core_count (100000, 0);
   std::size_t stored = 0;
-  const json::Value& tiles = m.at ("tiles");
+  const nlohmann::ordered_json& tiles = m.at ("tiles");
   ASSERT_EQ (tiles.size (), 6u); // 3 x 2 cells of 8 over 22 x 13
   for (std::size_t t = 0; t < tiles.size (); ++t) {
-    const json::Value& jt = tiles[t];
-    const std::vector<std::uint64_t> rows = readRows (f.path ("T/" + jt.at ("rows_file").asString ()));
-    ASSERT_EQ (rows.size (), static_cast<std::size_t> (jt.at ("num_points").asInt ()));
+    const nlohmann::ordered_json& jt = tiles[t];
+    const std::vector<std::uint64_t> rows = readRows (f.path ("T/" + json::asString (jt.at ("rows_file"))));
+    ASSERT_EQ (rows.size (), static_cast<std::size_t> (json::asInt (jt.at ("num_points"))));
     ASSERT_TRUE (std::is_sorted (rows.begin (), rows.end ()));
-    const double lo0 = jt.at ("core_min")[0].asNumber (), lo1 = jt.at ("core_min")[1].asNumber ();
-    const double hi0 = jt.at ("core_max")[0].asNumber (), hi1 = jt.at ("core_max")[1].asNumber ();
+    const double lo0 = json::asNumber (jt.at ("core_min").at (0)), lo1 = json::asNumber (jt.at ("core_min").at (1));
+    const double hi0 = json::asNumber (jt.at ("core_max").at (0)), hi1 = json::asNumber (jt.at ("core_max").at (1));
     // The tile file holds exactly the input's records of those rows.
-    const pcl::PCLPointCloud2 blob = loadFileRows (f.path ("T/" + jt.at ("file").asString ()));
+    const pcl::PCLPointCloud2 blob = loadFileRows (f.path ("T/" + json::asString (jt.at ("file"))));
     ASSERT_EQ (blob.width, rows.size ());
     pcl::PointCloud<pcl::PointNormal> tile;
     pcl::fromPCLPointCloud2 (blob, tile);
@@ -309,8 +311,8 @@ TEST (TileTool, EveryRowIsInItsCoreTileAndInExactlyTheNeighboursItsOverlapReache
     }
     // Membership is exactly "inside the core cell grown by half the overlap", with the
     // grid's outer cells reaching to the data's bounds.
-    const bool first0 = jt.at ("cell")[0].asInt () == 0, first1 = jt.at ("cell")[1].asInt () == 0;
-    const bool last0 = jt.at ("cell")[0].asInt () == 2, last1 = jt.at ("cell")[1].asInt () == 1;
+    const bool first0 = json::asInt (jt.at ("cell").at (0)) == 0, first1 = json::asInt (jt.at ("cell").at (1)) == 0;
+    const bool last0 = json::asInt (jt.at ("cell").at (0)) == 2, last1 = json::asInt (jt.at ("cell").at (1)) == 1;
     for (std::size_t r = 0; r < f.scene.cloud.size (); ++r) {
       const double u = f.scene.cloud[r].x, v = f.scene.cloud[r].y;
       const bool inside = (first0 || u >= lo0 - half) && (last0 || u < hi0 + half) && (first1 || v >= lo1 - half) &&
@@ -320,7 +322,7 @@ TEST (TileTool, EveryRowIsInItsCoreTileAndInExactlyTheNeighboursItsOverlapReache
       core_count[r] += core;
     }
     stored += rows.size ();
-    EXPECT_EQ (jt.at ("num_core_points").asInt (),
+    EXPECT_EQ (json::asInt (jt.at ("num_core_points")),
                static_cast<long long> (std::count_if (rows.begin (), rows.end (), [&] (std::uint64_t r) {
                  const double u = f.scene.cloud[r].x, v = f.scene.cloud[r].y;
                  return (first0 || u >= lo0) && (last0 || u < hi0) && (first1 || v >= lo1) && (last1 || v < hi1);
@@ -365,7 +367,7 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   TiledFacade f;
   auto r = runTool ("pcl_subsym_tile", f.path ("facade.pcd") + " -o " + f.path ("T") + " --tile-size 11");
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value m = json::parseFile (f.path ("T/manifest.json"));
+  const nlohmann::ordered_json m = json::parseFile (f.path ("T/manifest.json"));
   ASSERT_EQ (m.at ("tiles").size (), 4u);
   // Without results the merge refuses, naming the tiles.
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
@@ -375,8 +377,8 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   ASSERT_EQ (detectEveryTile (f, m), "");
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value report = json::parseFile (f.path ("M/report.json"));
-  EXPECT_EQ (report.at ("num_points").asInt (), 100000);
+  const nlohmann::ordered_json report = json::parseFile (f.path ("M/report.json"));
+  EXPECT_EQ (json::asInt (report.at ("num_points")), 100000);
   ASSERT_EQ (report.at ("groups").size (), 1u);
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (f.path ("M/labels.pcd"), labels), 0);
@@ -384,9 +386,9 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   for (std::size_t i = 0; i < labels.size (); ++i)
     ASSERT_TRUE (labels[i].x == f.scene.cloud[i].x && labels[i].y == f.scene.cloud[i].y);
   std::set<std::uint32_t> ids;
-  const json::Value& insts = report.at ("groups")[0].at ("instances");
+  const nlohmann::ordered_json& insts = report.at ("groups").at (0).at ("instances");
   for (std::size_t k = 0; k < insts.size (); ++k)
-    EXPECT_TRUE (ids.insert (static_cast<std::uint32_t> (insts[k].at ("label").asInt ())).second);
+    EXPECT_TRUE (ids.insert (static_cast<std::uint32_t> (json::asInt (insts[k].at ("label")))).second);
   const auto s = scoring::scoreDetection (labels, f.scene.truth, scoring::sceneDiagonals (f.scene));
   // The untiled run finds all 15 windows (F1 1); cut into 4 tiles, each window is kept
   // once from the tile that holds its centre.
@@ -395,13 +397,13 @@ TEST (MergeTool, TiledFacadeGivesTheWindowsOnceInOneGroup)
   EXPECT_LE (s.median_correspondence_error, 0.05);
 
   // A tile whose detection was skipped (exit 2) leaves its rows unlabelled.
-  const std::string skipped = m.at ("tiles")[3].at ("name").asString ();
+  const std::string skipped = json::asString (m.at ("tiles").at (3).at ("name"));
   std::filesystem::remove_all (f.path ("T/results/" + skipped));
   std::filesystem::create_directories (f.path ("T/results/" + skipped));
   std::ofstream (f.path ("T/results/" + skipped + "/skipped.json")) << "{\"exit_code\": 2, \"error\": \"x\"}\n";
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M2"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  EXPECT_EQ (json::parseFile (f.path ("M2/report.json")).at ("merge").at ("tiles_skipped").asInt (), 1);
+  EXPECT_EQ (json::asInt (json::parseFile (f.path ("M2/report.json")).at ("merge").at ("tiles_skipped")), 1);
 }
 
 TEST (MergeTool, GeoreferencedLasTilesMergeIntoOneGroup)
@@ -437,14 +439,15 @@ TEST (MergeTool, GeoreferencedLasTilesMergeIntoOneGroup)
   writeLas (f.path ("geo.las"), geo, 6, 4);
   auto r = runTool ("pcl_subsym_tile", f.path ("geo.las") + " -o " + f.path ("T") + " --tile-size 11");
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value m = json::parseFile (f.path ("T/manifest.json"));
+  const nlohmann::ordered_json m = json::parseFile (f.path ("T/manifest.json"));
   for (std::size_t t = 0; t < m.at ("tiles").size (); ++t)
-    EXPECT_EQ (m.at ("tiles")[t].at ("file").asString (), m.at ("tiles")[t].at ("name").asString () + ".las");
+    EXPECT_EQ (json::asString (m.at ("tiles").at (t).at ("file")),
+               json::asString (m.at ("tiles").at (t).at ("name")) + ".las");
   ASSERT_EQ (detectEveryTile (f, m), "");
   r = runTool ("pcl_subsym_merge", f.path ("T") + " -o " + f.path ("M"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value report = json::parseFile (f.path ("M/report.json"));
-  EXPECT_EQ (report.at ("groups").size (), 1u) << report.at ("merge").dump ();
+  const nlohmann::ordered_json report = json::parseFile (f.path ("M/report.json"));
+  EXPECT_EQ (report.at ("groups").size (), 1u) << json::dump (report.at ("merge"));
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (f.path ("M/labels.pcd"), labels), 0);
   ASSERT_EQ (labels.size (), f.scene.cloud.size ());

@@ -6,8 +6,10 @@
 
 #include "tool_runner.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/io/pcd_io.h>
 
@@ -123,10 +125,10 @@ TEST (ToolContract, PrintConfigShowsOverridesInForce)
   std::ofstream (dir.file ("c.json")) << R"({"curvature": {"radius_spacing": 5.5}, "general": {"seed": 7}})";
   const RunResult r = runTool ("pcl_subsym_detect", "--config " + quote (dir.file ("c.json")) + " --print-config");
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  const json::Value v = json::Value::parse (r.out);
-  EXPECT_EQ (v.at ("curvature").at ("radius_spacing").asNumber (), 5.5);
-  EXPECT_EQ (v.at ("general").at ("seed").asInt (), 7);
-  EXPECT_EQ (v.at ("normals").at ("k").asInt (), 16); // untouched default
+  const nlohmann::ordered_json v = json::parse (r.out);
+  EXPECT_EQ (json::asNumber (v.at ("curvature").at ("radius_spacing")), 5.5);
+  EXPECT_EQ (json::asInt (v.at ("general").at ("seed")), 7);
+  EXPECT_EQ (json::asInt (v.at ("normals").at ("k")), 16); // untouched default
 }
 
 TEST (ToolContract, LabelsKeepInputCountAndOrderDespiteNaN)
@@ -153,9 +155,9 @@ TEST (ToolContract, LabelsKeepInputCountAndOrderDespiteNaN)
     }
     EXPECT_EQ (labels[i].group, -1);
   }
-  const json::Value report = json::parseFile (dir.file ("out/report.json"));
-  EXPECT_EQ (report.at ("num_points").asInt (), 900);
-  EXPECT_TRUE (report.at ("groups").isArray ());
-  EXPECT_TRUE (report.at ("timings_s").at ("total").isNumber ());
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
+  EXPECT_EQ (json::asInt (report.at ("num_points")), 900);
+  EXPECT_TRUE (report.at ("groups").is_array ());
+  EXPECT_TRUE (report.at ("timings_s").at ("total").is_number ());
   EXPECT_TRUE (std::filesystem::exists (dir.file ("out/labels.ply")));
 }

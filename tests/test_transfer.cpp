@@ -12,9 +12,11 @@
 
 #include <pcl_subsym/apps/attribute_transfer.h>
 #include <pcl_subsym/io/cloud_io.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json.hpp>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
@@ -429,25 +431,25 @@ paintAndTransfer (const std::string& scene_name, long long points, std::uint64_t
   EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("scene.pcd"), scene.cloud), 0);
   const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("scene.pcd")) + " -o " + quote (dir.file ("det")));
   EXPECT_EQ (det.exit_code, 0) << det.err;
-  const json::Value report = json::parseFile (dir.file ("det/report.json"));
+  const nlohmann::ordered_json report = json::parseFile (dir.file ("det/report.json"));
   Agreement a;
-  if (report.at ("groups").elements ().empty ()) {
+  if (json::array (report.at ("groups")).empty ()) {
     ADD_FAILURE () << "no group detected";
     return a;
   }
-  const json::Value& g = report.at ("groups").elements ().front ();
-  const long long ref = g.at ("reference_instance").asInt ();
+  const nlohmann::ordered_json& g = json::array (report.at ("groups")).front ();
+  const long long ref = json::asInt (g.at ("reference_instance"));
   std::uint32_t source = 0;
-  for (const auto& inst : g.at ("instances").elements ()) {
-    const bool is_ref = inst.at ("id").asInt () == ref;
-    if (is_ref == from_reference && (is_ref || inst.at ("complete").asBool ()) && source == 0)
-      source = static_cast<std::uint32_t> (inst.at ("label").asInt ());
+  for (const auto& inst : json::array (g.at ("instances"))) {
+    const bool is_ref = json::asInt (inst.at ("id")) == ref;
+    if (is_ref == from_reference && (is_ref || json::asBool (inst.at ("complete"))) && source == 0)
+      source = static_cast<std::uint32_t> (json::asInt (inst.at ("label")));
   }
   EXPECT_NE (source, 0u);
   pcl::PointCloud<PointInstanceLabel> labels;
   EXPECT_EQ (pcl::io::loadPCDFile (dir.file ("det/labels.pcd"), labels), 0);
   EXPECT_EQ (labels.size (), scene.cloud.size ());
-  const int group = static_cast<int> (g.at ("id").asInt ());
+  const int group = static_cast<int> (json::asInt (g.at ("id")));
 
   // The source's window: the truth instance most of its rows are on.
   std::map<int, std::size_t> votes;

@@ -116,13 +116,13 @@ labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t
 
 } // namespace
 
-json::Value
+nlohmann::ordered_json
 matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset)
 {
   m.topRightCorner<3, 1> () += offset; // model frame → the file's frame
-  json::Value rows = json::Value::array ();
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array ();
   for (int r = 0; r < 4; ++r) {
-    json::Value row = json::Value::array ();
+    nlohmann::ordered_json row = nlohmann::ordered_json::array ();
     for (int c = 0; c < 4; ++c)
       row.push_back (m (r, c));
     rows.push_back (row);
@@ -153,26 +153,26 @@ namespace
 
 
 /** The "groups" array of report.json (SPEC.md). */
-json::Value
+nlohmann::ordered_json
 groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
 {
-  json::Value groups = json::Value::array ();
+  nlohmann::ordered_json groups = nlohmann::ordered_json::array ();
   for (const auto& g : detection.groups) {
-    json::Value jg = json::Value::object ();
+    nlohmann::ordered_json jg = nlohmann::ordered_json::object ();
     jg["id"] = g.id;
     jg["dimension"] = g.dimension;
     jg["discrete_dimension"] = g.discrete_dimension;
-    jg["eigenvalues"] = json::Value::numbers (std::vector<double> (g.eigenvalues.data (), g.eigenvalues.data () + g.eigenvalues.size ()));
+    jg["eigenvalues"] = std::vector<double> (g.eigenvalues.data (), g.eigenvalues.data () + g.eigenvalues.size ());
     jg["reference_instance"] = g.reference_instance;
-    json::Value instances = json::Value::array ();
+    nlohmann::ordered_json instances = nlohmann::ordered_json::array ();
     for (const auto& inst : g.instances) {
-      json::Value ji = json::Value::object ();
+      nlohmann::ordered_json ji = nlohmann::ordered_json::object ();
       ji["id"] = inst.id;
       ji["label"] = inst.label;
       ji["num_points"] = inst.num_points;
       ji["transform"] = matrixJson (inst.transform, offset);
       ji["coefficients"] =
-          json::Value::numbers (std::vector<double> (inst.coefficients.data (), inst.coefficients.data () + inst.coefficients.size ()));
+          std::vector<double> (inst.coefficients.data (), inst.coefficients.data () + inst.coefficients.size ());
       ji["mahalanobis"] = inst.mahalanobis;
       ji["complete"] = inst.complete;
       instances.push_back (ji);
@@ -285,7 +285,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   if (verbose)
     std::cerr << "surface: median surface variation " << run.surface_variation << " at 256 neighbours"
               << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "")
-              << ", " << run.timings["surface"].asNumber () << " s" << std::endl;
+              << ", " << run.timings["surface"].get<double> () << " s" << std::endl;
 
   // Noise level: decides the automatic resampling and the Poisson cell size.
   stage.tic ();
@@ -303,7 +303,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
                   : resample      ? "resampling (above poisson.auto_noise_spacing)"
                   : run.seeded    ? "no resampling (seeded: only with --poisson)"
                                   : "no resampling")
-              << ", " << run.timings["noise"].asNumber () << " s" << std::endl;
+              << ", " << run.timings["noise"].get<double> () << " s" << std::endl;
   if (resample) {
     stage.tic ();
     PoissonOptions po;
@@ -322,7 +322,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     if (verbose)
       std::cerr << "poisson: " << before << " points resampled to " << in.cloud->size () << " mesh vertices, "
                 << in.polygons.size () << " faces, mean spacing " << in.scale.spacing << ", "
-                << run.timings["poisson"].asNumber () << " s" << std::endl;
+                << run.timings["poisson"].get<double> () << " s" << std::endl;
   }
 
   Pipeline pipeline (params);
@@ -330,7 +330,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
       std::cerr << name << ": " << msg << std::endl;
     });
-  json::Value seeded_report = json::Value::object ();
+  nlohmann::ordered_json seeded_report = nlohmann::ordered_json::object ();
   if (run.volume) {
     // No stage runs; the labels say "no instance" for every row.
   }
@@ -349,7 +349,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     seeded_report["feature_points"] = s.feature_points;
     seeded_report["pattern_edges"] = s.pattern.size ();
     seeded_report["matches"] = s.matches_found;
-    seeded_report["sigma_descr"] = json::Value::numbers (s.sigma);
+    seeded_report["sigma_descr"] = s.sigma;
   }
   else {
     run.features = pipeline.computeFeatures (in);
@@ -361,7 +361,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   for (const auto& t : pipeline.timings ())
     run.timings[t.first] = t.second;
 
-  json::Value& report = run.report;
+  nlohmann::ordered_json& report = run.report;
   report["input"] = input_path;
   report["num_points"] = in.num_input_points;
   report["noise_estimate"] = noise;
@@ -403,7 +403,7 @@ writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputF
       [&run] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, run.labels) >= 0; }, bytes);
   out.write (outdir + "/labels.ply", [&run] (const std::string& tmp) { return saveLabelsPly (run.labels, tmp); },
              bytes);
-  const std::string input = run.report.at ("input").asString ();
+  const std::string input = json::asString (json::at (run.report, "input"));
   if (isLasFile (input))
     out.write (
         outdir + "/labels.las",
@@ -414,7 +414,7 @@ writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputF
         bytes);
   if (run.seeded)
     // The seeded feature graph (feature points and their dual edges), for inspection.
-    out.writeText (outdir + "/seeded_graph.json", graphToJson (run.features.graph).dump (2) + "\n");
+    out.writeText (outdir + "/seeded_graph.json", json::dump (graphToJson (run.features.graph), 2) + "\n");
 }
 
 void
@@ -481,19 +481,20 @@ loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::
 }
 
 std::map<int, std::uint32_t>
-referenceLabels (const json::Value& report)
+referenceLabels (const nlohmann::ordered_json& report)
 {
   std::map<int, std::uint32_t> refs;
-  const json::Value* groups = report.find ("groups");
-  if (!groups || !groups->isArray ())
+  const nlohmann::ordered_json* groups = json::find (report, "groups");
+  if (!groups || !groups->is_array ())
     return refs;
-  for (const auto& g : groups->elements ()) {
-    if (!g.contains ("id") || !g.contains ("reference_instance") || !g.contains ("instances"))
+  for (const auto& g : *groups) {
+    if (!json::find (g, "id") || !json::find (g, "reference_instance") || !json::find (g, "instances"))
       continue;
-    const long long ref = g.at ("reference_instance").asInt ();
-    for (const auto& inst : g.at ("instances").elements ())
-      if (inst.contains ("id") && inst.at ("id").asInt () == ref && inst.contains ("label"))
-        refs[static_cast<int> (g.at ("id").asInt ())] = static_cast<std::uint32_t> (inst.at ("label").asInt ());
+    const long long ref = json::asInt (json::at (g, "reference_instance"));
+    for (const auto& inst : json::array (json::at (g, "instances")))
+      if (json::find (inst, "id") && json::asInt (json::at (inst, "id")) == ref && json::find (inst, "label"))
+        refs[static_cast<int> (json::asInt (json::at (g, "id")))] =
+            static_cast<std::uint32_t> (json::asUnsigned (json::at (inst, "label")));
   }
   return refs;
 }

@@ -9,12 +9,14 @@
 #include "tool_common.h"
 
 #include <pcl_subsym/io/cloud_io.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/parameters.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
+
+#include <nlohmann/json.hpp>
 
 #include <cstdint>
 #include <map>
@@ -53,9 +55,9 @@ struct DetectionRun
   /** \brief One row per input file row (labels.pcd). */
   pcl::PointCloud<PointInstanceLabel> labels;
   /** \brief report.json without "timings_s". */
-  json::Value report = json::Value::object ();
+  nlohmann::ordered_json report = nlohmann::ordered_json::object ();
   /** \brief Stage times in run order ("noise", "poisson", the pipeline's stages). */
-  json::Value timings = json::Value::object ();
+  nlohmann::ordered_json timings = nlohmann::ordered_json::object ();
   bool seeded = false;
   /** \brief medianSurfaceVariation of the analysis cloud. */
   double surface_variation = 0.0;
@@ -90,7 +92,7 @@ writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputF
 
 /** \brief A 4×4 transform as report.json writes it (rows of 4 numbers), its translation
   * moved by offset (the analysis frame's offset back to the file's frame). */
-json::Value
+nlohmann::ordered_json
 matrixJson (Eigen::Matrix4d m, const Eigen::Vector3d& offset);
 
 /** \brief Write labels as a binary PLY of their points coloured by instance (grey outside
@@ -108,7 +110,7 @@ struct DetectionFiles
   /** \brief OUTDIR/labels.pcd: one row per input row. */
   pcl::PointCloud<PointInstanceLabel> labels;
   /** \brief OUTDIR/report.json (its "groups" give each group's reference label). */
-  json::Value report;
+  nlohmann::ordered_json report;
 };
 
 /** \brief Refuse --result OUTDIR unless it is a directory holding report.json (the mark
@@ -126,7 +128,7 @@ loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::
 /** \brief The label of each group's reference instance from a report ("groups" → id,
   * reference_instance → that instance's label); groups without one are left out. */
 std::map<int, std::uint32_t>
-referenceLabels (const json::Value& report);
+referenceLabels (const nlohmann::ordered_json& report);
 
 /** \brief Labels of an analysis cloud from the rows of labels.pcd: row input_index[i]
   * for point i, u v w moved into the analysis frame (offset subtracted). */
@@ -145,7 +147,7 @@ struct ApplicationInput
   /** \brief Group id → label of its reference instance. */
   std::map<int, std::uint32_t> references;
   /** \brief The detection's report.json. */
-  json::Value report;
+  nlohmann::ordered_json report;
   /** \brief Seconds spent loading and detecting (or reading --result). */
   double load_s = 0.0;
   double detect_s = 0.0;

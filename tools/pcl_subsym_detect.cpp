@@ -22,7 +22,7 @@
 #include "detection_run.h"
 #include "tool_common.h"
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 
 #include <pcl/console/time.h>
 
@@ -72,24 +72,24 @@ main (int argc, char** argv)
     if (verbose)
       std::cerr << "load: " << load_s << " s" << std::endl;
     tools::DetectionRun det = tools::runDetection (input, in, params, options);
-    json::Value timings = json::Value::object ();
+    nlohmann::ordered_json timings = nlohmann::ordered_json::object ();
     timings["load"] = load_s;
-    for (const auto& t : det.timings.members ())
-      timings[t.first] = t.second;
+    for (const auto& t : det.timings.items ())
+      timings[t.key ()] = t.value ();
 
     stage.tic ();
     tools::writeDetectionFiles (det, outdir, out);
     timings["write"] = stage.toc () / 1000.0;
     timings["total"] = total.toc () / 1000.0;
-    json::Value report = det.report;
+    nlohmann::ordered_json report = det.report;
     report["timings_s"] = timings;
-    out.writeText (outdir + "/report.json", report.dump () + "\n");
+    out.writeText (outdir + "/report.json", json::dump (report) + "\n");
     out.commit ();
 
     tools::printDetectionSummary ("pcl_subsym_detect", input, det);
     std::cout << "wrote " << outdir << "/report.json, labels.pcd, labels.ply"
               << (tools::isLasFile (input) ? ", labels.las" : "")
-              << " in " << timings["total"].asNumber ()
+              << " in " << timings["total"].get<double> ()
               << " s" << std::endl;
     return 0;
   });

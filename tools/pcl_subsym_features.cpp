@@ -9,10 +9,13 @@
 #include "tool_common.h"
 
 #include <pcl_subsym/io/graph_io.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 
 #include <pcl/console/time.h>
 #include <pcl/io/pcd_io.h>
+
+#include <nlohmann/json.hpp>
 
 #include <iostream>
 #include <limits>
@@ -112,7 +115,7 @@ main (int argc, char** argv)
         },
         creases.size () * sizeof (CreasePoint) + 4096);
     out.writeText (outdir + "/graph.ply", graphToPly (graph));
-    out.writeText (outdir + "/graph.json", graphToJson (graph).dump () + "\n");
+    out.writeText (outdir + "/graph.json", json::dump (graphToJson (graph)) + "\n");
     out.commit ();
 
     std::size_t ridges = 0;

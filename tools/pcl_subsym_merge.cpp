@@ -34,7 +34,7 @@
 
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/io/point_stream.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 
@@ -128,13 +128,13 @@ struct TileInfo
 };
 
 std::vector<double>
-numbers (const json::Value& v, std::size_t n, const std::string& path, const std::string& what)
+numbers (const nlohmann::ordered_json& v, std::size_t n, const std::string& path, const std::string& what)
 {
-  if (!v.isArray () || v.size () != n)
+  if (!v.is_array () || v.size () != n)
     throw InputError (path, what + " is not an array of " + std::to_string (n) + " numbers");
   std::vector<double> out;
   for (std::size_t i = 0; i < n; ++i)
-    out.push_back (v[i].asNumber ());
+    out.push_back (json::asNumber (v[i]));
   return out;
 }
 
@@ -285,54 +285,54 @@ main (int argc, char** argv)
     tools::checkInputFile (manifest_path, tools::kMaxSmallInputBytes * 16, "a tile manifest");
     if (!fs::exists (manifest_path))
       throw InputError (manifest_path, "missing (TILEDIR is not a finished pcl_subsym_tile output)");
-    const json::Value manifest = json::parseFile (manifest_path);
-    const json::Value* fmt = manifest.find ("format");
-    if (!fmt || fmt->asString () != "pcl_subsym_tiles")
+    const nlohmann::ordered_json manifest = json::parseFile (manifest_path);
+    const nlohmann::ordered_json* fmt = json::find (manifest, "format");
+    if (!fmt || json::asString (*fmt) != "pcl_subsym_tiles")
       throw InputError (manifest_path, "not a pcl_subsym_tile manifest (no \"format\": \"pcl_subsym_tiles\")");
-    const long long announced_rows = manifest.at ("num_points").asInt ();
+    const long long announced_rows = json::asInt (json::at (manifest, "num_points"));
     if (announced_rows < 0 || announced_rows > (1LL << 32) - 1)
       throw InputError (manifest_path, "\"num_points\" " + std::to_string (announced_rows) +
                                            " is not a row count a labels.pcd can hold (0 to 2^32 - 1)");
     const std::uint64_t num_rows = static_cast<std::uint64_t> (announced_rows);
-    const std::vector<double> axes = numbers (manifest.at ("axes"), 2, manifest_path, "\"axes\"");
+    const std::vector<double> axes = numbers (json::at (manifest, "axes"), 2, manifest_path, "\"axes\"");
     const int ax0 = static_cast<int> (axes[0]), ax1 = static_cast<int> (axes[1]);
     if (ax0 < 0 || ax0 > 2 || ax1 < 0 || ax1 > 2 || ax0 == ax1)
       throw InputError (manifest_path, "\"axes\" must name two different axes 0..2");
     // Positions are kept relative to the scan's lower bound (in double, then float), so
     // that georeferenced coordinates (10^5–10^7) keep the spacing's precision in every
     // registration and test; outputs add it back.
-    const std::vector<double> lower = numbers (manifest.at ("bounds_min"), 3, manifest_path, "\"bounds_min\"");
+    const std::vector<double> lower = numbers (json::at (manifest, "bounds_min"), 3, manifest_path, "\"bounds_min\"");
     const Eigen::Vector3d origin (std::floor (lower[0]), std::floor (lower[1]), std::floor (lower[2]));
     if (!origin.allFinite ())
       throw InputError (manifest_path, "\"bounds_min\" is not finite");
-    const std::vector<double> upper = numbers (manifest.at ("bounds_max"), 3, manifest_path, "\"bounds_max\"");
+    const std::vector<double> upper = numbers (json::at (manifest, "bounds_max"), 3, manifest_path, "\"bounds_max\"");
     const Eigen::Vector3d scan_min (lower[0], lower[1], lower[2]), scan_max (upper[0], upper[1], upper[2]);
     Eigen::Vector3d up = Eigen::Vector3d::Zero ();
     up[3 - ax0 - ax1] = 1.0;
-    const json::Value& jtiles = manifest.at ("tiles");
-    if (!jtiles.isArray ())
+    const nlohmann::ordered_json& jtiles = json::at (manifest, "tiles");
+    if (!jtiles.is_array ())
       throw InputError (manifest_path, "\"tiles\" is not an array");
     std::vector<TileInfo> tiles;
     std::vector<std::string> missing;
     for (std::size_t t = 0; t < jtiles.size (); ++t) {
-      const json::Value& jt = jtiles[t];
+      const nlohmann::ordered_json& jt = jtiles[t];
       TileInfo info;
-      info.name = jt.at ("name").asString ();
-      info.file = jt.at ("file").asString ();
-      info.rows_file = jt.at ("rows_file").asString ();
+      info.name = json::asString (json::at (jt, "name"));
+      info.file = json::asString (json::at (jt, "file"));
+      info.rows_file = json::asString (json::at (jt, "rows_file"));
       if (info.name.find ('/') != std::string::npos || info.file.find ('/') != std::string::npos ||
           info.rows_file.find ('/') != std::string::npos)
         throw InputError (manifest_path, "tile " + info.name + ": names must be plain file names");
-      const long long tile_rows = jt.at ("num_points").asInt ();
+      const long long tile_rows = json::asInt (json::at (jt, "num_points"));
       if (tile_rows < 0 || static_cast<std::uint64_t> (tile_rows) > num_rows)
         throw InputError (manifest_path, "tile " + info.name + ": \"num_points\" " + std::to_string (tile_rows) +
                                              " is not between 0 and the input's " + std::to_string (num_rows));
       info.num_points = static_cast<std::uint64_t> (tile_rows);
-      const std::vector<double> lo = numbers (jt.at ("core_min"), 2, manifest_path, "\"core_min\"");
-      const std::vector<double> hi = numbers (jt.at ("core_max"), 2, manifest_path, "\"core_max\"");
+      const std::vector<double> lo = numbers (json::at (jt, "core_min"), 2, manifest_path, "\"core_min\"");
+      const std::vector<double> hi = numbers (json::at (jt, "core_max"), 2, manifest_path, "\"core_max\"");
       info.core_min[0] = lo[0], info.core_min[1] = lo[1], info.core_max[0] = hi[0], info.core_max[1] = hi[1];
-      const std::vector<double> blo = numbers (jt.at ("bounds_min"), 3, manifest_path, "\"bounds_min\"");
-      const std::vector<double> bhi = numbers (jt.at ("bounds_max"), 3, manifest_path, "\"bounds_max\"");
+      const std::vector<double> blo = numbers (json::at (jt, "bounds_min"), 3, manifest_path, "\"bounds_min\"");
+      const std::vector<double> bhi = numbers (json::at (jt, "bounds_max"), 3, manifest_path, "\"bounds_max\"");
       info.bounds_min = Eigen::Vector3d (blo[0], blo[1], blo[2]);
       info.bounds_max = Eigen::Vector3d (bhi[0], bhi[1], bhi[2]);
       const std::string result = tiledir + "/results/" + info.name;
@@ -340,9 +340,9 @@ main (int argc, char** argv)
       }
       else if (fs::is_regular_file (result + "/skipped.json")) {
         info.skipped = true;
-        const json::Value s = json::parseFile (result + "/skipped.json");
-        if (const json::Value* e = s.find ("error"))
-          info.skip_reason = e->asString ();
+        const nlohmann::ordered_json s = json::parseFile (result + "/skipped.json");
+        if (const nlohmann::ordered_json* e = json::find (s, "error"))
+          info.skip_reason = json::asString (*e);
       }
       else
         missing.push_back (info.name);
@@ -369,7 +369,7 @@ main (int argc, char** argv)
     std::vector<Eigen::Vector3f> xyz (num_rows, Eigen::Vector3f::Constant (kNaNf));
     std::vector<Candidate> cands;
     std::vector<TileGroup> groups;
-    json::Value parameters = json::Value::object ();
+    nlohmann::ordered_json parameters = nlohmann::ordered_json::object ();
     bool have_parameters = false;
     double detect_total = 0.0;
     for (std::size_t t = 0; t < tiles.size (); ++t) {
@@ -414,34 +414,34 @@ main (int argc, char** argv)
         continue;
       const std::string result = tiledir + "/results/" + info.name;
       const tools::DetectionFiles files = tools::loadDetectionFiles (result, rows.size (), tiledir + "/" + info.file);
-      const json::Value& report = files.report;
+      const nlohmann::ordered_json& report = files.report;
       if (!have_parameters) {
-        if (const json::Value* p = report.find ("parameters"))
+        if (const nlohmann::ordered_json* p = json::find (report, "parameters"))
           parameters = *p;
         have_parameters = true;
       }
-      if (const json::Value* tm = report.find ("timings_s"))
-        if (const json::Value* tot = tm->find ("total"))
-          info.detect_s = tot->asNumber ();
+      if (const nlohmann::ordered_json* tm = json::find (report, "timings_s"))
+        if (const nlohmann::ordered_json* tot = json::find (*tm, "total"))
+          info.detect_s = json::asNumber (*tot);
       detect_total += info.detect_s;
       // Instances by label, their rows and u v w.
       std::map<std::uint32_t, std::size_t> by_label;
-      const json::Value& jgroups = report.at ("groups");
+      const nlohmann::ordered_json& jgroups = json::array (json::at (report, "groups"));
       for (std::size_t g = 0; g < jgroups.size (); ++g) {
-        const json::Value& jg = jgroups[g];
+        const nlohmann::ordered_json& jg = jgroups[g];
         TileGroup tg;
         tg.tile = t;
-        tg.id = static_cast<int> (jg.at ("id").asInt ());
-        const int reference = static_cast<int> (jg.at ("reference_instance").asInt ());
-        const json::Value& insts = jg.at ("instances");
+        tg.id = static_cast<int> (json::asInt (json::at (jg, "id")));
+        const int reference = static_cast<int> (json::asInt (json::at (jg, "reference_instance")));
+        const nlohmann::ordered_json& insts = json::array (json::at (jg, "instances"));
         for (std::size_t i = 0; i < insts.size (); ++i) {
           Candidate c;
           c.tile = t;
           c.group = groups.size ();
-          c.id = static_cast<int> (insts[i].at ("id").asInt ());
-          if (const json::Value* cp = insts[i].find ("complete"))
-            c.complete = cp->asBool ();
-          const std::uint32_t label = static_cast<std::uint32_t> (insts[i].at ("label").asInt ());
+          c.id = static_cast<int> (json::asInt (json::at (insts[i], "id")));
+          if (const nlohmann::ordered_json* cp = json::find (insts[i], "complete"))
+            c.complete = json::asBool (*cp);
+          const std::uint32_t label = static_cast<std::uint32_t> (json::asUnsigned (json::at (insts[i], "label")));
           by_label[label] = cands.size ();
           if (c.id == reference)
             tg.reference = static_cast<int> (cands.size ());
@@ -703,11 +703,11 @@ main (int argc, char** argv)
     labels.is_dense = false;
 
     int min_complete = kDefaultMinComplete;
-    if (const json::Value* m = parameters.find ("matching"))
-      if (const json::Value* v = m->find ("min_complete_instances"))
-        min_complete = static_cast<int> (v->asInt ());
+    if (const nlohmann::ordered_json* m = json::find (parameters, "matching"))
+      if (const nlohmann::ordered_json* v = json::find (*m, "min_complete_instances"))
+        min_complete = static_cast<int> (json::asInt (*v));
     std::size_t small_groups = 0;
-    json::Value jgroups = json::Value::array ();
+    nlohmann::ordered_json jgroups = nlohmann::ordered_json::array ();
     std::uint32_t next_label = 1;
     int next_group = 0;
     for (const std::vector<std::size_t>& members : sets) {
@@ -756,21 +756,21 @@ main (int argc, char** argv)
       for (std::size_t k : B.kept)
         if (static_cast<int> (k) == B.reference)
           reference = k;
-      json::Value jg = json::Value::object ();
+      nlohmann::ordered_json jg = nlohmann::ordered_json::object ();
       jg["id"] = gid;
       jg["dimension"] = built ? model.getDimension () : 0;
       const Eigen::VectorXd ev = built ? model.getEigenvalues () : Eigen::VectorXd ();
-      jg["eigenvalues"] = json::Value::numbers (std::vector<double> (ev.data (), ev.data () + ev.size ()));
-      json::Value from = json::Value::array ();
+      jg["eigenvalues"] = std::vector<double> (ev.data (), ev.data () + ev.size ());
+      nlohmann::ordered_json from = nlohmann::ordered_json::array ();
       for (std::size_t g : members) {
-        json::Value f = json::Value::object ();
+        nlohmann::ordered_json f = nlohmann::ordered_json::object ();
         f["tile"] = tiles[groups[g].tile].name;
         f["group"] = groups[g].id;
         f["kept_instances"] = groups[g].kept.size ();
         from.push_back (f);
       }
       jg["merged_from"] = from;
-      json::Value insts = json::Value::array ();
+      nlohmann::ordered_json insts = nlohmann::ordered_json::array ();
       // Reference first, so that it has id 0 as in a single detection.
       // The merged reference's points at the base's samples: the samples themselves when
       // the base's reference is kept, else the corresponding points of the new reference.
@@ -838,7 +838,7 @@ main (int argc, char** argv)
           l.w = static_cast<float> (uw.z ());
           ++labelled;
         }
-        json::Value ji = json::Value::object ();
+        nlohmann::ordered_json ji = nlohmann::ordered_json::object ();
         ji["id"] = id;
         ji["label"] = label;
         ji["num_points"] = labelled;
@@ -847,12 +847,12 @@ main (int argc, char** argv)
           const std::size_t e = static_cast<std::size_t> (at - shaped.begin ());
           ji["transform"] = tools::matrixJson (model.getExampleTransforms ()[e], Eigen::Vector3d::Zero ());
           const Eigen::VectorXd beta = model.getExampleCoefficients ().col (static_cast<Eigen::Index> (e));
-          ji["coefficients"] = json::Value::numbers (std::vector<double> (beta.data (), beta.data () + beta.size ()));
+          ji["coefficients"] = std::vector<double> (beta.data (), beta.data () + beta.size ());
           ji["mahalanobis"] = model.project (shapes[e]).mahalanobis;
         }
         else {
           ji["transform"] = tools::matrixJson (Eigen::Matrix4d::Identity (), Eigen::Vector3d::Zero ());
-          ji["coefficients"] = json::Value::array ();
+          ji["coefficients"] = nlohmann::ordered_json::array ();
           ji["mahalanobis"] = 0.0;
         }
         ji["complete"] = c.complete;
@@ -864,12 +864,12 @@ main (int argc, char** argv)
     }
 
     // ---------------------------------------------------------------- outputs
-    json::Value report = json::Value::object ();
-    report["input"] = manifest.at ("input").asString ();
+    nlohmann::ordered_json report = nlohmann::ordered_json::object ();
+    report["input"] = json::asString (json::at (manifest, "input"));
     report["num_points"] = num_rows;
     report["mode"] = "tiled";
     report["parameters"] = parameters;
-    json::Value jm = json::Value::object ();
+    nlohmann::ordered_json jm = nlohmann::ordered_json::object ();
     std::size_t skipped = 0;
     for (const TileInfo& info : tiles)
       skipped += info.skipped;
@@ -881,7 +881,7 @@ main (int argc, char** argv)
     jm["duplicates_dropped"] = duplicates;
     std::size_t output_instances = 0;
     for (std::size_t g = 0; g < jgroups.size (); ++g)
-      output_instances += jgroups[g].at ("instances").size ();
+      output_instances += jgroups[g]["instances"].size ();
     jm["kept_instances"] = kept;
     jm["instances"] = output_instances;
     jm["tile_groups"] = G;
@@ -892,7 +892,7 @@ main (int argc, char** argv)
     jm["min_iou"] = min_iou;
     report["merge"] = jm;
     report["groups"] = jgroups;
-    json::Value timings = json::Value::object ();
+    nlohmann::ordered_json timings = nlohmann::ordered_json::object ();
     timings["tiles_detect"] = detect_total;
     timings["merge"] = clock.toc () / 1000.0;
     timings["total"] = detect_total + clock.toc () / 1000.0;
@@ -904,7 +904,7 @@ main (int argc, char** argv)
         bytes);
     out.write (outdir + "/labels.ply", [&] (const std::string& tmp) { return tools::saveLabelsPly (labels, tmp); },
                bytes);
-    out.writeText (outdir + "/report.json", report.dump (2) + "\n");
+    out.writeText (outdir + "/report.json", json::dump (report, 2) + "\n");
     out.commit ();
 
     std::cout << "pcl_subsym_merge: " << tiledir << ": " << tiles.size () << " tiles (" << skipped << " skipped), "

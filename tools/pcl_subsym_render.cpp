@@ -10,7 +10,7 @@
 
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
@@ -22,6 +22,8 @@
 #include <vtkUnsignedCharArray.h>
 
 #include <Eigen/Geometry>
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
@@ -395,7 +397,7 @@ main (int argc, char** argv)
       tools::checkInputFile (graph_path);
 
     const Scene scene = loadScene (input, args.get ("color-by", "auto"));
-    json::Value graph;
+    nlohmann::ordered_json graph;
     if (!graph_path.empty ())
       graph = json::parseFile (graph_path);
 
@@ -439,7 +441,7 @@ main (int argc, char** argv)
           if (dx * dx + dy * dy <= radius * radius)
             canvas.put (cx + dx, cy + dy, q.z (), c);
     }
-    if (!graph.isNull ()) try {
+    if (!graph.is_null ()) try {
       // Edges: ridges dark red, valleys dark blue, borders dark green (by "kind", else by
       // the sign of the mean curvature); nodes: black dots.
       const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
@@ -454,21 +456,24 @@ main (int argc, char** argv)
           }
         }
       };
-      for (const auto& e : graph.at ("edges").elements ()) {
-        const json::Value* kind = e.find ("kind");
-        const double sign = kind && kind->isNumber () ? kind->asNumber ()
-                            : (e.at ("curvature").isNumber () && e.at ("curvature").asNumber () < 0 ? -1.0 : 1.0);
+      // A point of the file: [x, y, z].
+      const auto point = [] (const nlohmann::ordered_json& p) {
+        return Eigen::Vector3f (json::asNumber (json::at (p, 0)), json::asNumber (json::at (p, 1)),
+                                json::asNumber (json::at (p, 2)));
+      };
+      for (const auto& e : json::array (json::at (graph, "edges"))) {
+        const nlohmann::ordered_json* kind = json::find (e, "kind");
+        const double sign = kind && kind->is_number () ? kind->get<double> ()
+                            : (json::at (e, "curvature").is_number () && json::at (e, "curvature").get<double> () < 0
+                                   ? -1.0
+                                   : 1.0);
         const Rgb c = sign < 0 ? Rgb {20, 40, 160} : (sign > 0 ? Rgb {170, 20, 20} : Rgb {10, 130, 30});
-        const auto& poly = e.at ("polyline").elements ();
-        for (std::size_t k = 1; k < poly.size (); ++k) {
-          const Eigen::Vector3f a (poly[k - 1][0].asNumber (), poly[k - 1][1].asNumber (), poly[k - 1][2].asNumber ());
-          const Eigen::Vector3f b (poly[k][0].asNumber (), poly[k][1].asNumber (), poly[k][2].asNumber ());
-          line (project (a), project (b), c);
-        }
+        const auto& poly = json::array (json::at (e, "polyline"));
+        for (std::size_t k = 1; k < poly.size (); ++k)
+          line (project (point (poly[k - 1])), project (point (poly[k])), c);
       }
-      for (const auto& nd : graph.at ("nodes").elements ()) {
-        const auto& pos = nd.at ("position");
-        const Eigen::Vector3f q = project (Eigen::Vector3f (pos[0].asNumber (), pos[1].asNumber (), pos[2].asNumber ()));
+      for (const auto& nd : json::array (json::at (graph, "nodes"))) {
+        const Eigen::Vector3f q = project (point (json::at (nd, "position")));
         if (!q.allFinite () || std::abs (q.x ()) > 4.0f * w || std::abs (q.y ()) > 4.0f * h)
           continue;
         for (int dy = -3; dy <= 3; ++dy)
@@ -485,7 +490,7 @@ main (int argc, char** argv)
     out.writeText (output, encodePng (canvas));
     out.commit ();
     std::cout << "pcl_subsym_render: wrote " << output << " (" << w << "x" << h << ", " << scene.points.size ()
-              << " points" << (graph.isNull () ? "" : ", graph") << ")" << std::endl;
+              << " points" << (graph.is_null () ? "" : ", graph") << ")" << std::endl;
     return 0;
   });
 }

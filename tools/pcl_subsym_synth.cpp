@@ -12,11 +12,14 @@
  */
 #include "tool_common.h"
 
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/synth/scenes.h>
 
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
 #include <pcl/io/pcd_io.h>
+
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <iostream>
@@ -168,7 +171,7 @@ main (int argc, char** argv)
     savePcd (out, truth_pcd, scene.truth);
     if (with_hole)
       savePcd (out, hole_pcd, scene.hole);
-    out.writeText (truth_json, scene.toJson ().dump () + "\n");
+    out.writeText (truth_json, json::dump (scene.toJson ()) + "\n");
     out.commit ();
 
     if (args.has ("verbose"))

@@ -19,10 +19,12 @@
 #include "tool_common.h"
 
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/io/point_stream.h>
 
 #include <pcl/console/time.h>
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cerrno>
@@ -143,10 +145,10 @@ tileName (int i, int j)
   return s.str ();
 }
 
-json::Value
+nlohmann::ordered_json
 vec (const Eigen::Vector3d& v)
 {
-  return json::Value::numbers (std::vector<double>{v.x (), v.y (), v.z ()});
+  return nlohmann::ordered_json (std::vector<double>{v.x (), v.y (), v.z ()});
 }
 
 } // namespace
@@ -389,7 +391,7 @@ main (int argc, char** argv)
     if (verbose)
       std::cerr << "pass 3: " << used.size () << " tiles written (" << total.toc () / 1000.0 << " s)\n";
 
-    json::Value manifest = json::Value::object ();
+    nlohmann::ordered_json manifest = nlohmann::ordered_json::object ();
     manifest["format"] = "pcl_subsym_tiles";
     manifest["version"] = 1;
     manifest["input"] = input_abs;
@@ -397,25 +399,25 @@ main (int argc, char** argv)
     manifest["num_points"] = rows;
     manifest["num_finite_points"] = finite;
     manifest["plane"] = plane;
-    manifest["axes"] = json::Value::numbers (std::vector<double>{double (ax[0]), double (ax[1])});
+    manifest["axes"] = std::vector<int>{ax[0], ax[1]};
     manifest["tile_size"] = tile_size;
     manifest["overlap"] = overlap;
-    manifest["origin"] = json::Value::numbers (std::vector<double>{o0, o1});
-    manifest["grid"] = json::Value::numbers (std::vector<double>{double (g0), double (g1)});
+    manifest["origin"] = std::vector<double>{o0, o1};
+    manifest["grid"] = std::vector<long long>{g0, g1};
     manifest["bounds_min"] = vec (all.min);
     manifest["bounds_max"] = vec (all.max);
-    json::Value tiles = json::Value::array ();
+    nlohmann::ordered_json tiles = nlohmann::ordered_json::array ();
     for (std::size_t u = 0; u < used.size (); ++u) {
       const Tile& t = grid[used[u]];
-      json::Value jt = json::Value::object ();
+      nlohmann::ordered_json jt = nlohmann::ordered_json::object ();
       jt["name"] = t.name;
-      jt["cell"] = json::Value::numbers (std::vector<double>{double (t.i), double (t.j)});
+      jt["cell"] = std::vector<int>{t.i, t.j};
       jt["file"] = t.name + stream.getExtension ();
       jt["rows_file"] = t.name + ".rows";
       jt["num_points"] = t.stats.count;
       jt["num_core_points"] = t.core;
-      jt["core_min"] = json::Value::numbers (std::vector<double>{t.core_min[0], t.core_min[1]});
-      jt["core_max"] = json::Value::numbers (std::vector<double>{t.core_max[0], t.core_max[1]});
+      jt["core_min"] = std::vector<double>{t.core_min[0], t.core_min[1]};
+      jt["core_max"] = std::vector<double>{t.core_max[0], t.core_max[1]};
       jt["bounds_min"] = vec (t.stats.min);
       jt["bounds_max"] = vec (t.stats.max);
       tiles.push_back (jt);
@@ -431,7 +433,7 @@ main (int argc, char** argv)
           throw tools::UsageError (final_path + ": cannot write (" + std::strerror (errno) + ")");
         placed.push_back (final_path);
       }
-      out.writeText (manifest_path, manifest.dump (2) + "\n");
+      out.writeText (manifest_path, json::dump (manifest, 2) + "\n");
       out.commit ();
     }
     catch (...) {

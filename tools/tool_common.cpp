@@ -1,10 +1,12 @@
 #include "tool_common.h"
 
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/pipeline/parameters.h>
 
 #include <pcl/console/print.h>
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -864,7 +866,7 @@ readParameters (const ArgParser& args, bool& print_only)
   params.validate ();
   print_only = args.has ("print-config");
   if (print_only)
-    std::cout << params.toJson ().dump () << std::endl;
+    std::cout << json::dump (params.toJson ()) << std::endl;
   return params;
 }
 

@@ -8,6 +8,8 @@
 
 #include <pcl/point_cloud.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -24,6 +26,8 @@
 
 namespace pcl_subsym
 {
+
+using nlohmann::ordered_json;
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
@@ -61,51 +65,51 @@ namespace
 
 /** \brief The double with the fewest significant digits that reads back as f (so the
   * JSON says 0.1, not 0.100000001490116); locale independent (std::to_chars). */
-json::Value
+ordered_json
 shortFloat (float f)
 {
   if (!std::isfinite (f))
-    return (json::Value (static_cast<double> (f)));
+    return (ordered_json (static_cast<double> (f)));
   char buffer[64];
   const auto written = std::to_chars (buffer, buffer + sizeof (buffer), f);
   double d = static_cast<double> (f);
   std::from_chars (buffer, written.ptr, d);
-  return (json::Value (d));
+  return (ordered_json (d));
 }
 
 } // namespace
 
-json::Value
+ordered_json
 graphToJson (const FeatureGraph& graph)
 {
   auto point = [] (const Eigen::Vector3f& p) {
-    json::Value v = json::Value::array ();
+    ordered_json v = ordered_json::array ();
     for (int k = 0; k < 3; ++k)
       v.push_back (shortFloat (p[k]));
     return (v);
   };
-  json::Value root = json::Value::object ();
-  json::Value nodes = json::Value::array ();
+  ordered_json root = ordered_json::object ();
+  ordered_json nodes = ordered_json::array ();
   for (std::size_t v = 0; v < graph.nodes.size (); ++v)
   {
-    json::Value node = json::Value::object ();
-    node["id"] = json::Value (static_cast<long long> (v));
+    ordered_json node = ordered_json::object ();
+    node["id"] = static_cast<long long> (v);
     node["position"] = point (graph.nodes[v].position);
-    node["degree"] = json::Value (graph.nodes[v].degree);
+    node["degree"] = graph.nodes[v].degree;
     nodes.push_back (std::move (node));
   }
-  json::Value edges = json::Value::array ();
+  ordered_json edges = ordered_json::array ();
   for (std::size_t e = 0; e < graph.edges.size (); ++e)
   {
     const auto& edge = graph.edges[e];
-    json::Value out = json::Value::object ();
-    out["id"] = json::Value (static_cast<long long> (e));
-    out["source"] = json::Value (edge.source);
-    out["target"] = json::Value (edge.target);
-    out["kind"] = json::Value (edge.kind);
+    ordered_json out = ordered_json::object ();
+    out["id"] = static_cast<long long> (e);
+    out["source"] = edge.source;
+    out["target"] = edge.target;
+    out["kind"] = edge.kind;
     out["length"] = shortFloat (edge.length);
     out["curvature"] = shortFloat (edge.curvature);
-    json::Value polyline = json::Value::array ();
+    ordered_json polyline = ordered_json::array ();
     for (const auto& p : edge.polyline)
       polyline.push_back (point (p));
     out["polyline"] = std::move (polyline);
@@ -118,27 +122,27 @@ graphToJson (const FeatureGraph& graph)
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 FeatureGraph
-graphFromJson (const json::Value& value, float tangent_length)
+graphFromJson (const ordered_json& value, float tangent_length)
 {
-  auto vec3 = [] (const json::Value& v, const std::string& what) {
-    if (!v.isArray () || v.size () != 3)
+  auto vec3 = [] (const ordered_json& v, const std::string& what) {
+    if (!v.is_array () || v.size () != 3)
       throw json::Error (what + ": expected an array of 3 numbers");
-    return Eigen::Vector3f (static_cast<float> (v[0].asNumber ()), static_cast<float> (v[1].asNumber ()),
-                            static_cast<float> (v[2].asNumber ()));
+    return Eigen::Vector3f (static_cast<float> (json::asNumber (v[0])), static_cast<float> (json::asNumber (v[1])),
+                            static_cast<float> (json::asNumber (v[2])));
   };
   FeatureGraph graph;
-  const json::Value& nodes = value.at ("nodes");
-  const json::Value& edges = value.at ("edges");
-  if (!nodes.isArray () || !edges.isArray ())
+  const ordered_json& nodes = json::at (value, "nodes");
+  const ordered_json& edges = json::at (value, "edges");
+  if (!nodes.is_array () || !edges.is_array ())
     throw json::Error ("graph: \"nodes\" and \"edges\" must be arrays");
   for (std::size_t v = 0; v < nodes.size (); ++v)
   {
-    const json::Value& n = nodes[v];
-    if (n.at ("id").asInt () != static_cast<long long> (v))
-      throw json::Error ("graph: node " + std::to_string (v) + " has id " +
-                         std::to_string (n.at ("id").asInt ()));
+    const ordered_json& n = nodes[v];
+    const long long id = json::asInt (json::at (n, "id"));
+    if (id != static_cast<long long> (v))
+      throw json::Error ("graph: node " + std::to_string (v) + " has id " + std::to_string (id));
     FeatureGraph::Node node;
-    node.position = vec3 (n.at ("position"), "node " + std::to_string (v) + " position");
+    node.position = vec3 (json::at (n, "position"), "node " + std::to_string (v) + " position");
     graph.nodes.push_back (node);
   }
   std::vector<float> lengths, curvatures;
@@ -146,26 +150,30 @@ graphFromJson (const json::Value& value, float tangent_length)
   std::size_t segments = 0;
   for (std::size_t e = 0; e < edges.size (); ++e)
   {
-    const json::Value& j = edges[e];
+    const ordered_json& j = edges[e];
     const std::string name = "edge " + std::to_string (e);
-    if (j.at ("id").asInt () != static_cast<long long> (e))
-      throw json::Error ("graph: " + name + " has id " + std::to_string (j.at ("id").asInt ()));
+    const long long id = json::asInt (json::at (j, "id"));
+    if (id != static_cast<long long> (e))
+      throw json::Error ("graph: " + name + " has id " + std::to_string (id));
     FeatureGraph::Edge edge;
-    const long long source = j.at ("source").asInt (), target = j.at ("target").asInt ();
+    const long long source = json::asInt (json::at (j, "source")), target = json::asInt (json::at (j, "target"));
     if (source < 0 || target < 0 || source >= static_cast<long long> (graph.nodes.size ()) ||
         target >= static_cast<long long> (graph.nodes.size ()))
       throw json::Error ("graph: " + name + " refers to a missing node");
     edge.source = static_cast<int> (source);
     edge.target = static_cast<int> (target);
-    lengths.push_back (static_cast<float> (j.at ("length").asNumber ()));
-    curvatures.push_back (static_cast<float> (j.at ("curvature").asNumber ()));
+    lengths.push_back (static_cast<float> (json::asNumber (json::at (j, "length"))));
+    curvatures.push_back (static_cast<float> (json::asNumber (json::at (j, "curvature"))));
     edge.curvature = curvatures.back ();
-    if (const json::Value* kind = j.find ("kind"))
-      edge.kind = kind->asInt () > 0 ? 1 : (kind->asInt () < 0 ? -1 : 0);
+    if (const ordered_json* kind = json::find (j, "kind"))
+    {
+      const long long k = json::asInt (*kind);
+      edge.kind = k > 0 ? 1 : (k < 0 ? -1 : 0);
+    }
     else
       edge.kind = edge.curvature >= 0.0f ? 1 : -1;
-    const json::Value& polyline = j.at ("polyline");
-    if (!polyline.isArray ())
+    const ordered_json& polyline = json::at (j, "polyline");
+    if (!polyline.is_array ())
       throw json::Error ("graph: " + name + " polyline must be an array");
     for (std::size_t k = 0; k < polyline.size (); ++k)
       edge.polyline.push_back (vec3 (polyline[k], name + " polyline point"));
@@ -244,7 +252,7 @@ writeAtomically (const std::string& path, const std::string& text, std::string* 
 bool
 saveGraphJson (const std::string& path, const FeatureGraph& graph, std::string* error)
 {
-  return (writeAtomically (path, graphToJson (graph).dump (2) + "\n", error));
+  return (writeAtomically (path, json::dump (graphToJson (graph), 2) + "\n", error));
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////

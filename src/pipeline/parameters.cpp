@@ -1,5 +1,7 @@
 #include <pcl_subsym/pipeline/parameters.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -257,16 +259,16 @@ table ()
   return t;
 }
 
-json::Value
+nlohmann::ordered_json
 valueOf (const Descriptor& d, const Parameters& p)
 {
   void* ref = d.ref (const_cast<Parameters&> (p));
   switch (d.kind) {
-  case Descriptor::Kind::Int: return json::Value (*static_cast<int*> (ref));
-  case Descriptor::Kind::Double: return json::Value (*static_cast<double*> (ref));
-  case Descriptor::Kind::Bool: return json::Value (*static_cast<bool*> (ref));
+  case Descriptor::Kind::Int: return nlohmann::ordered_json (*static_cast<int*> (ref));
+  case Descriptor::Kind::Double: return nlohmann::ordered_json (*static_cast<double*> (ref));
+  case Descriptor::Kind::Bool: return nlohmann::ordered_json (*static_cast<bool*> (ref));
   }
-  return json::Value ();
+  return nlohmann::ordered_json ();
 }
 
 std::string
@@ -285,46 +287,51 @@ checkRange (const Descriptor& d, double v)
 } // namespace
 
 void
-Parameters::apply (const json::Value& config)
+Parameters::apply (const nlohmann::ordered_json& config)
 {
-  if (!config.isObject ())
+  if (!config.is_object ())
     throw ParameterError ("the configuration must be a JSON object of groups");
   const auto& t = table ();
-  for (const auto& group : config.members ()) {
+  for (const auto& group : config.items ()) {
+    const std::string& group_name = group.key ();
     bool group_known = false;
     for (const auto& d : t)
-      group_known = group_known || d.group == group.first;
+      group_known = group_known || d.group == group_name;
     if (!group_known)
-      throw ParameterError ("unknown parameter group '" + group.first + "'");
-    if (!group.second.isObject ())
-      throw ParameterError (group.first + ": expected an object of parameters");
-    for (const auto& item : group.second.members ()) {
+      throw ParameterError ("unknown parameter group '" + group_name + "'");
+    if (!group.value ().is_object ())
+      throw ParameterError (group_name + ": expected an object of parameters");
+    for (const auto& item : group.value ().items ()) {
       const Descriptor* found = nullptr;
       for (const auto& d : t)
-        if (d.group == group.first && d.key == item.first)
+        if (d.group == group_name && d.key == item.key ())
           found = &d;
       if (!found)
-        throw ParameterError ("unknown parameter '" + group.first + "." + item.first + "'");
+        throw ParameterError ("unknown parameter '" + group_name + "." + item.key () + "'");
       const Descriptor& d = *found;
-      const json::Value& v = item.second;
+      const nlohmann::ordered_json& v = item.value ();
       void* ref = d.ref (*this);
       switch (d.kind) {
       case Descriptor::Kind::Bool:
-        if (!v.isBool ())
+        if (!v.is_boolean ())
           throw ParameterError (d.name () + ": expected true or false");
-        *static_cast<bool*> (ref) = v.asBool ();
+        *static_cast<bool*> (ref) = v.get<bool> ();
         break;
-      case Descriptor::Kind::Int:
-        if (!v.isNumber () || std::floor (v.asNumber ()) != v.asNumber ())
+      case Descriptor::Kind::Int: {
+        // An integer, or a double with an integral value (3.0, 1e2); the range check
+        // and the conversion go through the double as they always did.
+        const double number = v.is_number () ? v.get<double> () : 0.0;
+        if (!v.is_number () || std::floor (number) != number)
           throw ParameterError (d.name () + ": expected an integer");
-        checkRange (d, v.asNumber ());
-        *static_cast<int*> (ref) = static_cast<int> (v.asNumber ());
+        checkRange (d, number);
+        *static_cast<int*> (ref) = static_cast<int> (number);
         break;
+      }
       case Descriptor::Kind::Double:
-        if (!v.isNumber ())
+        if (!v.is_number ())
           throw ParameterError (d.name () + ": expected a number");
-        checkRange (d, v.asNumber ());
-        *static_cast<double*> (ref) = v.asNumber ();
+        checkRange (d, v.get<double> ());
+        *static_cast<double*> (ref) = v.get<double> ();
         break;
       }
     }
@@ -334,7 +341,7 @@ Parameters::apply (const json::Value& config)
 void
 Parameters::loadFile (const std::string& path)
 {
-  const json::Value v = json::parseFile (path);
+  const nlohmann::ordered_json v = json::parseFile (path);
   try {
     apply (v);
   }
@@ -343,10 +350,10 @@ Parameters::loadFile (const std::string& path)
   }
 }
 
-json::Value
+nlohmann::ordered_json
 Parameters::toJson () const
 {
-  json::Value out = json::Value::object ();
+  nlohmann::ordered_json out = nlohmann::ordered_json::object ();
   for (const auto& d : table ())
     out[d.group][d.key] = valueOf (d, *this);
   return out;
@@ -357,12 +364,12 @@ Parameters::validate () const
 {
   for (const auto& d : table ())
     if (d.kind != Descriptor::Kind::Bool)
-      checkRange (d, valueOf (d, *this).asNumber ());
+      checkRange (d, valueOf (d, *this).get<double> ());
 }
 
 void
 Parameters::describe (
-    const std::function<void (const std::string&, const std::string&, const json::Value&)>& visit) const
+    const std::function<void (const std::string&, const std::string&, const nlohmann::ordered_json&)>& visit) const
 {
   for (const auto& d : table ())
     visit (d.name (), d.doc + (d.kind == Descriptor::Kind::Bool ? "" : ", range " + rangeText (d)), valueOf (d, *this));

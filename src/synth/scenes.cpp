@@ -2,8 +2,11 @@
  * pcl_subsym — synthetic scenes with ground truth (see include/pcl_subsym/synth/scenes.h).
  */
 #include <pcl_subsym/synth/scenes.h>
+#include <pcl_subsym/io/json_util.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
+
+#include <nlohmann/json.hpp>
 
 #include <Eigen/Geometry>
 
@@ -22,6 +25,8 @@ namespace pcl_subsym
 {
 namespace synth
 {
+
+using nlohmann::ordered_json;
 
 namespace
 {
@@ -1484,10 +1489,10 @@ growHole (const std::vector<Eigen::Vector3d>& points, std::size_t seed, std::siz
   return out;
 }
 
-json::Value
+ordered_json
 vec3 (const Eigen::Vector3d& v)
 {
-  return json::Value::numbers (std::vector<double>{v.x (), v.y (), v.z ()});
+  return ordered_json (std::vector<double>{v.x (), v.y (), v.z ()});
 }
 
 PointSynthTruth
@@ -2113,18 +2118,18 @@ Instance::distanceToSurface (const Eigen::Vector3d& p) const
   return kNaN;
 }
 
-json::Value
+ordered_json
 Instance::toJson () const
 {
-  json::Value v = json::Value::object ();
+  ordered_json v = ordered_json::object ();
   v["id"] = id;
   v["class"] = class_name;
   v["group"] = group;
-  v["latent"] = json::Value::numbers (latent);
+  v["latent"] = ordered_json (latent);
   v["diagonal"] = diagonal;
   v["num_points"] = num_points;
   v["num_hole_points"] = num_hole_points;
-  json::Value T = json::Value::array ();
+  ordered_json T = ordered_json::array ();
   for (int r = 0; r < 4; ++r) {
     std::vector<double> row (4, 0.0);
     if (r < 3) {
@@ -2134,12 +2139,12 @@ Instance::toJson () const
     }
     else
       row[3] = 1.0;
-    T.push_back (json::Value::numbers (row));
+    T.push_back (ordered_json (row));
   }
   v["transform"] = T;
   v["bbox_min"] = vec3 (bbox_min);
   v["bbox_max"] = vec3 (bbox_max);
-  json::Value shape = json::Value::object ();
+  ordered_json shape = ordered_json::object ();
   if (kind == InstanceKind::Window) {
     shape["width"] = window.width;
     shape["height"] = window.height;
@@ -2399,19 +2404,19 @@ generateScene (const SceneOptions& options)
   return scene;
 }
 
-json::Value
+ordered_json
 Scene::toJson () const
 {
-  json::Value v = json::Value::object ();
+  ordered_json v = ordered_json::object ();
   v["scene"] = options.scene;
   v["description"] = sceneDescription (options.scene);
-  json::Value opt = json::Value::object ();
+  ordered_json opt = ordered_json::object ();
   opt["points"] = options.num_points;
   opt["noise"] = options.noise;
   opt["hole"] = options.hole;
   opt["seed"] = static_cast<unsigned long long> (options.seed);
   opt["sampling"] = options.sampling;
-  opt["hole_instance"] = options.hole_instance > 0 ? json::Value (options.hole_instance) : json::Value ();
+  opt["hole_instance"] = options.hole_instance > 0 ? ordered_json (options.hole_instance) : ordered_json ();
   v["options"] = opt;
   v["num_points"] = cloud.size ();
   v["num_background_points"] = num_background_points;
@@ -2422,9 +2427,9 @@ Scene::toJson () const
   v["longest_side"] = longest_side;
   v["noise_sigma"] = noise_sigma;
 
-  json::Value group = json::Value::object ();
+  ordered_json group = ordered_json::object ();
   group["id"] = 0;
-  json::Value names = json::Value::array ();
+  ordered_json names = ordered_json::array ();
   if (options.scene == "facade" || options.scene == "street") {
     group["class"] = "window";
     names.push_back ("width");
@@ -2462,17 +2467,17 @@ Scene::toJson () const
   group["dimension"] = 2;
   group["latent_names"] = names;
   group["num_instances"] = instances.size ();
-  json::Value groups = json::Value::array ();
+  ordered_json groups = ordered_json::array ();
   groups.push_back (group);
   v["groups"] = groups;
 
-  json::Value insts = json::Value::array ();
+  ordered_json insts = ordered_json::array ();
   for (const auto& inst : instances)
     insts.push_back (inst.toJson ());
   v["instances"] = insts;
 
   if (hole_instance > 0) {
-    json::Value h = json::Value::object ();
+    ordered_json h = ordered_json::object ();
     h["instance"] = hole_instance;
     h["fraction"] = options.hole;
     h["num_points"] = hole.size ();
@@ -2480,9 +2485,9 @@ Scene::toJson () const
     v["hole"] = h;
   }
   else
-    v["hole"] = json::Value ();
+    v["hole"] = ordered_json ();
   if (options.sampling == "scanline") {
-    json::Value st = json::Value::object ();
+    ordered_json st = ordered_json::object ();
     st["position"] = vec3 (scanner.position);
     st["up"] = vec3 (scanner.up);
     st["forward"] = vec3 (scanner.forward);

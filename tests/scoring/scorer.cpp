@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -126,10 +128,10 @@ loadRows (const std::string& path, const std::vector<std::pair<std::string, std:
 }
 
 
-json::Value
+nlohmann::ordered_json
 matchJson (const InstanceMatch& m)
 {
-  json::Value v = json::Value::object ();
+  nlohmann::ordered_json v = nlohmann::ordered_json::object ();
   v["truth_instance"] = m.truth_instance;
   v["label"] = m.label;
   v["group"] = m.group;
@@ -329,18 +331,18 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
 std::vector<double>
 readTruthDiagonals (const std::string& truth_json)
 {
-  const json::Value v = readJsonFile (truth_json);
+  const nlohmann::ordered_json v = readJsonFile (truth_json);
   std::vector<double> diagonals;
   try {
-    const json::Value& instances = v.at ("instances");
+    const nlohmann::ordered_json& instances = json::array (json::at (v, "instances"));
     for (std::size_t i = 0; i < instances.size (); ++i) {
-      const long long id = instances[i].at ("id").asInt ();
+      const long long id = json::asInt (json::at (instances[i], "id"));
       if (id < 0 || id > 100000000)
         throw InputError (truth_json, "instance id " + std::to_string (id) + " out of range");
       if (static_cast<std::size_t> (id) >= diagonals.size ())
         diagonals.resize (static_cast<std::size_t> (id) + 1, kNaN);
-      if (instances[i].contains ("diagonal"))
-        diagonals[static_cast<std::size_t> (id)] = instances[i].at ("diagonal").asNumber ();
+      if (json::find (instances[i], "diagonal"))
+        diagonals[static_cast<std::size_t> (id)] = json::asNumber (json::at (instances[i], "diagonal"));
     }
   }
   catch (const json::Error& e) {
@@ -358,7 +360,7 @@ sceneDiagonals (const synth::Scene& scene)
   return d;
 }
 
-json::Value
+nlohmann::ordered_json
 readJsonFile (const std::string& path)
 {
   try {
@@ -424,10 +426,10 @@ scoreFiles (const std::string& labels_pcd, const std::string& truth_prefix, cons
   }
 }
 
-json::Value
+nlohmann::ordered_json
 toJson (const DetectionScore& s)
 {
-  json::Value v = json::Value::object ();
+  nlohmann::ordered_json v = nlohmann::ordered_json::object ();
   v["truth_instances"] = s.truth_instances;
   v["predicted_instances"] = s.predicted_instances;
   v["true_positives"] = s.true_positives;
@@ -435,17 +437,17 @@ toJson (const DetectionScore& s)
   v["recall"] = s.recall;
   v["f1"] = s.f1;
   v["mean_best_iou"] = s.mean_best_iou;
-  auto orNull = [] (double d) { return std::isfinite (d) ? json::Value (d) : json::Value (); };
+  auto orNull = [] (double d) { return std::isfinite (d) ? nlohmann::ordered_json (d) : nlohmann::ordered_json (); };
   v["median_correspondence_error"] = orNull (s.median_correspondence_error);
   v["p90_correspondence_error"] = orNull (s.p90_correspondence_error);
   v["correspondence_samples"] = s.correspondence_samples;
   v["correspondence_pairs"] = s.correspondence_pairs;
   v["non_finite_uvw"] = s.non_finite_uvw;
-  json::Value matches = json::Value::array ();
+  nlohmann::ordered_json matches = nlohmann::ordered_json::array ();
   for (const auto& m : s.matches)
     matches.push_back (matchJson (m));
   v["matches"] = matches;
-  json::Value best = json::Value::array ();
+  nlohmann::ordered_json best = nlohmann::ordered_json::array ();
   for (const auto& m : s.best_per_truth)
     best.push_back (matchJson (m));
   v["best_per_truth"] = best;

@@ -63,9 +63,11 @@
  */
 #pragma once
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/synth/scenes.h>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <pcl/point_cloud.h>
 
@@ -165,7 +167,7 @@ sceneDiagonals (const synth::Scene& scene);
 
 /** \brief Read and parse a JSON file (json::parseFile).
   * \throws pcl_subsym::InputError ("FILE: problem") when it is missing or malformed. */
-json::Value
+nlohmann::ordered_json
 readJsonFile (const std::string& path);
 
 /** \brief Read the per-instance diagonals of PREFIX.json (index = id, NaN where absent).
@@ -178,7 +180,7 @@ readTruthDiagonals (const std::string& truth_json);
   * p90_correspondence_error (null when NaN), correspondence_samples,
   * correspondence_pairs, non_finite_uvw, matches: [ { truth_instance, label, group, iou,
   * truth_points, predicted_points, intersection } ], best_per_truth: [ … ] }. */
-json::Value
+nlohmann::ordered_json
 toJson (const DetectionScore& score);
 
 /** \brief Quantile q ∈ [0, 1] of values with linear interpolation between order

@@ -7,7 +7,9 @@
 #pragma once
 
 #include <pcl_subsym/features/feature_graph.h>
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <string>
 
@@ -22,8 +24,10 @@ graphToCreaseCloud (const FeatureGraph& graph, pcl::PointCloud<CreasePoint>& clo
 
 /** \brief `graph.json`: { "nodes": [ { "id", "position", "degree" } ],
   * "edges": [ { "id", "source", "target", "kind", "length", "curvature", "polyline" } ] }.
-  * ("kind", +1 ridge / -1 valley / 0 border, is an addition to the file contract's fields.) */
-json::Value
+  * ("kind", +1 ridge / -1 valley / 0 border, is an addition to the file contract's fields.)
+  * Ids, degrees, sources, targets and kinds are integers; positions, lengths and
+  * curvatures the shortest doubles that read back as the same floats. */
+nlohmann::ordered_json
 graphToJson (const FeatureGraph& graph);
 
 /** \brief Inverse of graphToJson: nodes, edges, kinds and polylines are read, the rest
@@ -33,7 +37,7 @@ graphToJson (const FeatureGraph& graph);
   * curvatures are kept. Throws json::Error on malformed documents (missing members,
   * ids out of order or out of range). point indices are -1. */
 FeatureGraph
-graphFromJson (const json::Value& value, float tangent_length = 0.0f);
+graphFromJson (const nlohmann::ordered_json& value, float tangent_length = 0.0f);
 
 /** \brief Write graphToJson(graph) to path (through a temporary file renamed at the end).
   * \return false, with the reason in *error when given, on I/O failure. */

@@ -12,7 +12,9 @@
  */
 #pragma once
 
-#include <pcl_subsym/io/json.h>
+#include <pcl_subsym/io/json_util.h>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <functional>
 #include <stdexcept>
@@ -350,10 +352,11 @@ struct Parameters
   /** \brief Apply a JSON object on top of the current values.
     * \throws ParameterError naming the key ("curvature.radius_spacing: …"). */
   void
-  apply (const json::Value& config);
+  apply (const nlohmann::ordered_json& config);
 
-  /** \brief All values, grouped, as JSON (what --print-config prints). */
-  json::Value
+  /** \brief All values, grouped, as JSON (what --print-config prints): integer
+    * parameters as integers, the others as doubles, booleans as booleans. */
+  nlohmann::ordered_json
   toJson () const;
 
   /** \brief Check every value against its range; throws ParameterError. */
@@ -363,7 +366,7 @@ struct Parameters
   /** \brief Visit each parameter: (group.key, doc, value as JSON). For help texts. */
   void
   describe (const std::function<void (const std::string& name, const std::string& doc,
-                                      const json::Value& value)>& visit) const;
+                                      const nlohmann::ordered_json& value)>& visit) const;
 };
 
 } // namespace pcl_subsym

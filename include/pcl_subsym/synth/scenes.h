@@ -167,13 +167,14 @@
  */
 #pragma once
 
-#include <pcl_subsym/io/json.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
 #include <Eigen/Core>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
 #include <string>
@@ -384,7 +385,7 @@ struct Instance
   double
   distanceToSurface (const Eigen::Vector3d& p) const;
   /** \return a JSON description (id, class, group, latent, diagonal, num_points, …). */
-  json::Value
+  nlohmann::ordered_json
   toJson () const;
 };
 
@@ -450,7 +451,7 @@ struct Scene
     * instances add "ring", "column", "turn", "latitude", "longitude" and their transform
     * is the tangent frame at the tile centre, the rigid part of the bend; street instances
     * add "facade", the facade k they are on). */
-  json::Value
+  nlohmann::ordered_json
   toJson () const;
 };
 
