@@ -13,9 +13,10 @@ copy of the 100k facade (labels.las); pcl_subsym_denoise and pcl_subsym_complete
 noisy and holed facades from those results. A restructuring that is meant to change no
 output passes when, for every run:
   - every data file (labels.pcd, labels.las, the applications' clouds) is byte-identical;
-  - report.json is byte-identical once its "timings_s" block is taken out; if only the
-    number formatting differs (the same values, read back as doubles, e.g. "3" against
-    "3.0"), the check says so and still passes, because the contract is the values.
+  - report.json (and every other JSON output, e.g. the seeded mode's graph) is
+    byte-identical once its "timings_s" block is taken out; if only the number formatting
+    differs (the same values, read back as doubles, e.g. "3" against "3.0"), the check
+    says so and still passes, because the contract is the values.
 labels.ply is compared as well, but its difference is reported only as a note: it holds
 colours, which are a matter of display.
 Exit status 0 when everything matches, 1 otherwise.
@@ -186,7 +187,7 @@ def compare(saved, fresh):
                 failures.append("%s: missing in the new run" % what)
                 continue
             da, db = open(a, "rb").read(), open(b, "rb").read()
-            if name == "report.json":
+            if name.endswith(".json"):
                 ta, tb = da.decode(), db.decode()
                 if strip_timings_text(ta) == strip_timings_text(tb):
                     continue
