@@ -28,13 +28,6 @@ namespace tools
 namespace
 {
 
-/** Above this median surface variation (medianSurfaceVariation, 256 neighbours) the
-  * points fill a volume rather than sample a surface, and the automatic mode reports
-  * nothing found without running the stages. Points uniform in a cube measure 0.27, every
-  * surface we have (synthetic scenes up to 0.5 % noise, real facades, streets, statues)
-  * at most 0.15: on noise the stages found "groups" of chance coincidences (20k points in
-  * a cube: 16 groups in 35 s). */
-constexpr double kMaxSurfaceVariation = 0.22;
 
 /** The point format and minor version of a LAS file that readLas accepted. */
 std::pair<int, int>
@@ -82,10 +75,6 @@ saveLabelsLas (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   writeLas (path, rows, format, minor);
 }
 
-/** Neighbours of the noise estimate's plane fits: with noise near the spacing, 16
-  * nearest neighbours prefer the points displaced toward the query and measure σ low
-  * (the 300k facade at σ = 0.044: 0.028); 48 reach far enough to see it. */
-constexpr int kNoiseNeighbours = 48;
 
 /** A distinct, deterministic colour per label (golden-ratio hues); grey for none. */
 void
@@ -183,49 +172,6 @@ groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
   return groups;
 }
 
-/** A click farther than this many mean spacings from every input point is an error. */
-constexpr double kMaxClickDistanceSpacings = 3.0;
-
-/** The clicks as indices of the cloud's points (nearest point; the clicks are in file
-  * coordinates, the cloud in the analysis frame). With check, a click farther than
-  * kMaxClickDistanceSpacings spacings from every point is an InputError naming its
-  * line. */
-std::vector<std::vector<int>>
-snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
-{
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
-  tree.setInputCloud (in.cloud);
-  std::vector<std::vector<int>> clicks (seeds.numExamples ());
-  pcl::Indices nn (1);
-  std::vector<float> d2 (1);
-  for (std::size_t e = 0; e < seeds.numExamples (); ++e)
-    for (std::size_t k = 0; k < seeds.pointsPerExample (); ++k) {
-      const Eigen::Vector3d p = seeds.points[e][k] - in.offset;
-      pcl::PointNormal q;
-      q.x = static_cast<float> (p.x ());
-      q.y = static_cast<float> (p.y ());
-      q.z = static_cast<float> (p.z ());
-      tree.nearestKSearch (q, 1, nn, d2);
-      const double d = std::sqrt (static_cast<double> (d2[0]));
-      if (check && d > kMaxClickDistanceSpacings * in.scale.spacing) {
-        std::ostringstream msg;
-        msg << "line " << seeds.lines[e][k] << ": the point (" << seeds.points[e][k].transpose ()
-            << ") is " << d << " from the nearest input point, more than " << kMaxClickDistanceSpacings
-            << " mean spacings (" << kMaxClickDistanceSpacings * in.scale.spacing << "): not on the surface";
-        throw InputError (seeds.file, msg.str ());
-      }
-      clicks[e].push_back (nn[0]);
-    }
-  for (std::size_t e = 0; e < clicks.size (); ++e)
-    for (std::size_t a = 0; a < clicks[e].size (); ++a)
-      for (std::size_t b = 0; b < a; ++b)
-        if (clicks[e][a] == clicks[e][b])
-          throw InputError (seeds.file, "lines " + std::to_string (seeds.lines[e][b]) + " and " +
-                                            std::to_string (seeds.lines[e][a]) +
-                                            " click the same point of the cloud (example '" + seeds.tags[e] + "')");
-  return clicks;
-}
-
 } // namespace
 
 void
@@ -262,85 +208,34 @@ DetectionRun
 runDetection (const std::string& input_path, const LoadedCloud& input, const Parameters& params,
               const DetectOptions& options)
 {
-  const bool verbose = options.verbose;
-  pcl::console::TicToc stage;
   DetectionRun run;
-  run.seeded = !options.seeds.empty ();
-  LoadedCloud in = input;
   SeedExamples seeds;
+  run.seeded = !options.seeds.empty ();
   if (run.seeded) {
     seeds = loadSeeds (options.seeds);
-    snapSeeds (seeds, in, true);
-    if (verbose)
+    if (options.verbose)
       std::cerr << "seeds: " << seeds.numExamples () << " examples of " << seeds.pointsPerExample ()
                 << " points from " << seeds.file << std::endl;
   }
-  // Points that fill a volume have no surface whose parts could repeat: nothing found,
-  // without running the stages (the seeded mode trusts the user's examples). Measured on
-  // the input, before any resampling turns the volume into a mesh.
-  stage.tic ();
-  run.surface_variation = medianSurfaceVariation (*in.cloud);
-  run.timings["surface"] = stage.toc () / 1000.0;
-  run.volume = !run.seeded && run.surface_variation > kMaxSurfaceVariation;
-  if (verbose)
-    std::cerr << "surface: median surface variation " << run.surface_variation << " at 256 neighbours"
-              << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "")
-              << ", " << run.timings["surface"].get<double> () << " s" << std::endl;
-
-  // Noise level: decides the automatic resampling and the Poisson cell size.
-  stage.tic ();
-  const double noise = estimateNoise (*in.cloud, kNoiseNeighbours, 20000, params.general.threads);
-  run.timings["noise"] = stage.toc () / 1000.0;
-  // The seeded mode resamples only when asked: its descriptors and region images average
-  // over balls and cells, and the resampling's cell (about 3 σ) is coarse enough at
-  // 0.5 % noise to erase the parts (measured on the 100k facade, σ = 1.1 spacings:
-  // 6 of 15 windows after resampling, 14 of 15 without).
-  const bool resample = !run.volume && (options.poisson || (!run.seeded && params.poisson.auto_noise_spacing > 0.0 &&
-                                            noise > params.poisson.auto_noise_spacing * in.scale.spacing));
-  if (verbose)
-    std::cerr << "noise: estimated sigma " << noise << " (" << noise / in.scale.spacing << " spacings), "
-              << (options.poisson ? "resampling (--poisson)"
-                  : resample      ? "resampling (above poisson.auto_noise_spacing)"
-                  : run.seeded    ? "no resampling (seeded: only with --poisson)"
-                                  : "no resampling")
-              << ", " << run.timings["noise"].get<double> () << " s" << std::endl;
-  if (resample) {
-    stage.tic ();
-    PoissonOptions po;
-    po.noise = noise;
-    po.noise_cells = params.poisson.noise_cells;
-    po.depth = params.poisson.depth;
-    po.cell_spacing = params.poisson.cell_spacing;
-    po.samples_per_node = static_cast<float> (params.poisson.samples_per_node);
-    po.point_weight = static_cast<float> (params.poisson.point_weight);
-    po.trim_spacing = params.poisson.trim_spacing;
-    po.threads = params.general.threads;
-    std::vector<int> row_to_analysis;
-    const std::size_t before = in.cloud->size ();
-    in = poissonResample (in, po, row_to_analysis);
-    run.timings["poisson"] = stage.toc () / 1000.0;
-    if (verbose)
-      std::cerr << "poisson: " << before << " points resampled to " << in.cloud->size () << " mesh vertices, "
-                << in.polygons.size () << " faces, mean spacing " << in.scale.spacing << ", "
-                << run.timings["poisson"].get<double> () << " s" << std::endl;
-  }
-
   Pipeline pipeline (params);
-  if (verbose)
+  if (options.verbose)
     pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
       std::cerr << name << ": " << msg << std::endl;
     });
+  PipelineRun result = pipeline.run (input, run.seeded ? &seeds : nullptr, options.poisson);
+  for (const auto& t : pipeline.timings ())
+    run.timings[t.first] = t.second;
+  run.surface_variation = result.surface_variation;
+  run.volume = result.volume;
+  run.features = std::move (result.features);
+  run.detection = std::move (result.detection);
+  run.labels = std::move (result.labels);
+  LoadedCloud& in = result.analysis;
+  const double noise = result.noise;
+  const bool resample = result.resampled;
   nlohmann::ordered_json seeded_report = nlohmann::ordered_json::object ();
-  if (run.volume) {
-    // No stage runs; the labels say "no instance" for every row.
-  }
-  else if (run.seeded) {
-    run.features = pipeline.computeFeatures (in);
-    const SeededFeatures s = pipeline.computeSeeded (in, run.features, snapSeeds (seeds, in, false));
-    if (s.matches.groups.empty ())
-      throw InputError (seeds.file, "the first example's clicks are not connected on the surface");
-    run.features = s.features;
-    run.detection = pipeline.detectSymmetries (in, run.features, s.matches);
+  if (run.seeded) {
+    const SeededFeatures& s = result.seeded_features;
     seeded_report["examples"] = seeds.numExamples ();
     seeded_report["points_per_example"] = seeds.pointsPerExample ();
     seeded_report["descriptor_radius"] = s.descriptor_radius;
@@ -351,15 +246,6 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     seeded_report["matches"] = s.matches_found;
     seeded_report["sigma_descr"] = s.sigma;
   }
-  else {
-    run.features = pipeline.computeFeatures (in);
-    run.detection = pipeline.detectSymmetries (in, run.features);
-  }
-  // (On a volume the detection is empty: the dense stage has nothing to do.)
-  pipeline.computeDense (in, run.features, run.detection);
-  pipeline.labelPoints (in, run.detection, run.labels);
-  for (const auto& t : pipeline.timings ())
-    run.timings[t.first] = t.second;
 
   nlohmann::ordered_json& report = run.report;
   report["input"] = input_path;
@@ -428,7 +314,7 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
             << " edges\n";
   if (run.volume)
     std::cout << "the points fill a volume rather than sample a surface (median surface variation "
-              << run.surface_variation << " at 256 neighbours, above " << kMaxSurfaceVariation
+              << run.surface_variation << " at 256 neighbours, above " << Pipeline::kMaxSurfaceVariation
               << "): nothing to detect\n";
   if (run.detection.groups.empty ())
     std::cout << "no symmetry groups found\n";
@@ -525,7 +411,7 @@ analysisLabels (const LoadedCloud& input, const pcl::PointCloud<PointInstanceLab
 double
 estimateInputNoise (const LoadedCloud& input, const Parameters& params)
 {
-  return estimateNoise (*input.cloud, kNoiseNeighbours, 20000, params.general.threads);
+  return estimateNoise (*input.cloud, Pipeline::kNoiseNeighbours, 20000, params.general.threads);
 }
 
 void

@@ -3,6 +3,9 @@
  */
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/seeds_io.h>
+#include <pcl_subsym/io/cloud_io.h>
+
+#include <pcl/kdtree/kdtree_flann.h>
 
 #include <cerrno>
 #include <cmath>
@@ -96,5 +99,49 @@ loadSeeds (const std::string& path)
     throw InputError (path, "cannot read the seeds file");
   return parseSeeds (text.str (), path);
 }
+
+namespace
+{
+/** A click farther than this many mean spacings from every input point is an error. */
+constexpr double kMaxClickDistanceSpacings = 3.0;
+} // namespace
+
+////////////////////////////////////////////////////////////////////////////////////////
+std::vector<std::vector<int>>
+snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
+{
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (in.cloud);
+  std::vector<std::vector<int>> clicks (seeds.numExamples ());
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  for (std::size_t e = 0; e < seeds.numExamples (); ++e)
+    for (std::size_t k = 0; k < seeds.pointsPerExample (); ++k) {
+      const Eigen::Vector3d p = seeds.points[e][k] - in.offset;
+      pcl::PointNormal q;
+      q.x = static_cast<float> (p.x ());
+      q.y = static_cast<float> (p.y ());
+      q.z = static_cast<float> (p.z ());
+      tree.nearestKSearch (q, 1, nn, d2);
+      const double d = std::sqrt (static_cast<double> (d2[0]));
+      if (check && d > kMaxClickDistanceSpacings * in.scale.spacing) {
+        std::ostringstream msg;
+        msg << "line " << seeds.lines[e][k] << ": the point (" << seeds.points[e][k].transpose ()
+            << ") is " << d << " from the nearest input point, more than " << kMaxClickDistanceSpacings
+            << " mean spacings (" << kMaxClickDistanceSpacings * in.scale.spacing << "): not on the surface";
+        throw InputError (seeds.file, msg.str ());
+      }
+      clicks[e].push_back (nn[0]);
+    }
+  for (std::size_t e = 0; e < clicks.size (); ++e)
+    for (std::size_t a = 0; a < clicks[e].size (); ++a)
+      for (std::size_t b = 0; b < a; ++b)
+        if (clicks[e][a] == clicks[e][b])
+          throw InputError (seeds.file, "lines " + std::to_string (seeds.lines[e][b]) + " and " +
+                                            std::to_string (seeds.lines[e][a]) +
+                                            " click the same point of the cloud (example '" + seeds.tags[e] + "')");
+  return clicks;
+}
+
 
 } // namespace pcl_subsym

@@ -44,6 +44,17 @@ struct SeedExamples
 SeedExamples
 parseSeeds (const std::string& text, const std::string& file);
 
+struct LoadedCloud;
+
+/** \brief The clicks as indices of a cloud's points: each click's nearest point (the clicks
+  * are in file coordinates, the cloud in its analysis frame, LoadedCloud::offset apart).
+  * \param[in] check refuse a click farther than 3 mean spacings from every point (not on
+  * the surface)
+  * \throws InputError ("SEEDS: line N: … not on the surface") when check is set and a
+  * click is off the surface; InputError when two clicks of one example snap to one point */
+std::vector<std::vector<int>>
+snapSeeds (const SeedExamples& seeds, const LoadedCloud& cloud, bool check);
+
 /** \brief Read and parse a SEEDS.txt file (parseSeeds).
   * \throws InputError when the file cannot be read or does not parse. */
 SeedExamples

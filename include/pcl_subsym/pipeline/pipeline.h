@@ -14,6 +14,7 @@
 
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/matching/graph_matching.h>
 #include <pcl_subsym/pipeline/parameters.h>
 #include <pcl_subsym/point_types.h>
@@ -210,6 +211,31 @@ struct SeededFeatures
   std::vector<double> sigma;
 };
 
+/** \brief Everything Pipeline::run produced on one cloud. */
+struct PipelineRun
+{
+  /** \brief The cloud the stages ran on: the loaded input, or its Poisson resampling
+    * (a mesh; LoadedCloud::row_to_analysis maps the file's rows onto it). */
+  LoadedCloud analysis;
+  /** \brief medianSurfaceVariation of the input (256 neighbours). */
+  double surface_variation = 0.0;
+  /** \brief The points fill a volume (surface variation above 0.22, automatic mode): no
+    * stage ran, nothing found. */
+  bool volume = false;
+  /** \brief The noise σ (estimateNoise, 48 neighbours), file units. */
+  double noise = 0.0;
+  /** \brief Poisson-resampled first (asked for, or automatic above
+    * poisson.auto_noise_spacing × spacing in the automatic mode). */
+  bool resampled = false;
+  FeatureResult features;
+  DetectionResult detection;
+  /** \brief One row per input file row (PointInstanceLabel). */
+  pcl::PointCloud<PointInstanceLabel> labels;
+  /** \brief The semi-supervised mode ran (seeds given), and what its stages found. */
+  bool seeded = false;
+  SeededFeatures seeded_features;
+};
+
 /** \brief Runs the pipeline's stages on a loaded cloud.
   *
   * Holds a copy of the parameters; not thread-safe (one run at a time per object).
@@ -219,6 +245,18 @@ struct SeededFeatures
 class Pipeline
 {
 public:
+  /** \brief Above this median surface variation (medianSurfaceVariation, 256 neighbours)
+    * the points fill a volume rather than sample a surface, and run () reports nothing
+    * found without running the stages. Points uniform in a cube measure 0.27, every
+    * surface we have (synthetic scenes up to 0.5 % noise, real facades, streets, statues)
+    * at most 0.15: on noise the stages found "groups" of chance coincidences (20k points
+    * in a cube: 16 groups in 35 s). */
+  static constexpr double kMaxSurfaceVariation = 0.22;
+  /** \brief Neighbours of the noise estimate's plane fits (estimateNoise): with noise near
+    * the spacing, 16 nearest neighbours prefer the points displaced toward the query and
+    * measure σ low (the 300k facade at σ = 0.044: 0.028); 48 reach far enough to see it. */
+  static constexpr int kNoiseNeighbours = 48;
+
   explicit Pipeline (const Parameters& params = Parameters ());
 
   /** \brief Progress callback: (stage, message). */
@@ -227,6 +265,24 @@ public:
   {
     progress_ = std::move (progress);
   }
+
+  /** \brief The whole job on a loaded cloud, as pcl_subsym_detect runs it:
+    *  - "surface": the median surface variation; points that fill a volume (above 0.22;
+    *    uniform in a cube: 0.27, every surface we have: at most 0.15) have no surface
+    *    whose parts could repeat, and no stage runs (the seeded mode trusts its examples);
+    *  - "noise": estimateNoise; above poisson.auto_noise_spacing spacings (automatic mode)
+    *    or with poisson, the cloud is Poisson-resampled ("poisson") and the stages run on
+    *    the mesh (the seeded mode only when asked: its descriptors average over balls,
+    *    and the resampling's cell is coarse enough at 0.5 % noise to erase the parts);
+    *  - computeFeatures, then detectSymmetries (automatic) or computeSeeded and
+    *    detectSymmetries on its graph (seeded: seeds given), computeDense, labelPoints.
+    * \param[in] input the loaded cloud (loadCloud)
+    * \param[in] seeds clicked examples (loadSeeds), or null for the automatic mode
+    * \param[in] poisson resample first whatever the noise
+    * \throws InputError for seeds off the surface, or whose first example's clicks are not
+    * connected on it; std::runtime_error on an internal failure */
+  PipelineRun
+  run (const LoadedCloud& input, const SeedExamples* seeds = nullptr, bool poisson = false);
 
   /** \brief Stages 2–4: signed curvature (radius = curvature.radius_spacing × spacing),
     * crease segmentation (threshold creases.threshold / diagonal, or automatic; graph

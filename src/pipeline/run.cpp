@@ -1,0 +1,111 @@
+/*
+ * pcl_subsym — subspace symmetries on the Point Cloud Library.
+ *
+ * Pipeline::run: the whole job on a loaded cloud (the surface test, the noise estimate and
+ * the Poisson resampling of noisy input, then the stages), as pcl_subsym_detect runs it.
+ */
+#include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/io/seeds_io.h>
+#include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/surface/poisson_resampling.h>
+
+#include "pipeline_detail.h"
+
+#include <pcl/console/time.h>
+
+#include <sstream>
+
+namespace pcl_subsym
+{
+
+
+PipelineRun
+Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson)
+{
+  pcl::console::TicToc stage;
+  PipelineRun run;
+  run.seeded = seeds != nullptr;
+  LoadedCloud in = input;
+  // Clicks off the surface are the user's mistake: refuse them before any work.
+  if (run.seeded)
+    snapSeeds (*seeds, in, true);
+
+  // Points that fill a volume have no surface whose parts could repeat: nothing found,
+  // without running the stages (the seeded mode trusts the user's examples). Measured on
+  // the input, before any resampling turns the volume into a mesh.
+  stage.tic ();
+  run.surface_variation = medianSurfaceVariation (*in.cloud);
+  timings_.emplace_back ("surface", stage.toc () / 1000.0);
+  run.volume = !run.seeded && run.surface_variation > kMaxSurfaceVariation;
+  {
+    std::ostringstream msg;
+    msg << "median surface variation " << run.surface_variation << " at 256 neighbours"
+        << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "")
+        << ", " << timings_.back ().second << " s";
+    report ("surface", msg.str ());
+  }
+
+  // Noise level: decides the automatic resampling and the Poisson cell size.
+  stage.tic ();
+  run.noise = estimateNoise (*in.cloud, kNoiseNeighbours, 20000, params_.general.threads);
+  timings_.emplace_back ("noise", stage.toc () / 1000.0);
+  // The seeded mode resamples only when asked: its descriptors and region images average
+  // over balls and cells, and the resampling's cell (about 3 σ) is coarse enough at
+  // 0.5 % noise to erase the parts (measured on the 100k facade, σ = 1.1 spacings:
+  // 6 of 15 windows after resampling, 14 of 15 without).
+  run.resampled = !run.volume && (poisson || (!run.seeded && params_.poisson.auto_noise_spacing > 0.0 &&
+                                               run.noise > params_.poisson.auto_noise_spacing * in.scale.spacing));
+  {
+    std::ostringstream msg;
+    msg << "estimated sigma " << run.noise << " (" << run.noise / in.scale.spacing << " spacings), "
+        << (poisson         ? "resampling (asked for)"
+            : run.resampled ? "resampling (above poisson.auto_noise_spacing)"
+            : run.seeded    ? "no resampling (seeded: only when asked for)"
+                            : "no resampling")
+        << ", " << timings_.back ().second << " s";
+    report ("noise", msg.str ());
+  }
+  if (run.resampled) {
+    stage.tic ();
+    PoissonOptions po;
+    po.noise = run.noise;
+    po.noise_cells = params_.poisson.noise_cells;
+    po.depth = params_.poisson.depth;
+    po.cell_spacing = params_.poisson.cell_spacing;
+    po.samples_per_node = static_cast<float> (params_.poisson.samples_per_node);
+    po.point_weight = static_cast<float> (params_.poisson.point_weight);
+    po.trim_spacing = params_.poisson.trim_spacing;
+    po.threads = params_.general.threads;
+    std::vector<int> row_to_analysis;
+    const std::size_t before = in.cloud->size ();
+    in = poissonResample (in, po, row_to_analysis);
+    timings_.emplace_back ("poisson", stage.toc () / 1000.0);
+    std::ostringstream msg;
+    msg << before << " points resampled to " << in.cloud->size () << " mesh vertices, " << in.polygons.size ()
+        << " faces, mean spacing " << in.scale.spacing << ", " << timings_.back ().second << " s";
+    report ("poisson", msg.str ());
+  }
+
+  if (run.volume) {
+    // No stage runs; the labels say "no instance" for every row.
+  }
+  else if (run.seeded) {
+    run.features = computeFeatures (in);
+    run.seeded_features = computeSeeded (in, run.features, snapSeeds (*seeds, in, false));
+    if (run.seeded_features.matches.groups.empty ())
+      throw InputError (seeds->file, "the first example's clicks are not connected on the surface");
+    run.features = run.seeded_features.features;
+    run.detection = detectSymmetries (in, run.features, run.seeded_features.matches);
+  }
+  else {
+    run.features = computeFeatures (in);
+    run.detection = detectSymmetries (in, run.features);
+  }
+  // (On a volume the detection is empty: the dense stage has nothing to do.)
+  computeDense (in, run.features, run.detection);
+  labelPoints (in, run.detection, run.labels);
+  run.analysis = std::move (in);
+  return run;
+}
+
+} // namespace pcl_subsym
