@@ -67,7 +67,7 @@ endif()
 
 # ---------------------------------------------------------------- scorer
 option(PCL_SUBSYM_BUILD_BENCH "Build the benchmark programs under bench/" ON)
-# The detection scorer of issue 5 (tests/scoring/), shared by the tests and the bench;
+# The detection scorer (tests/scoring/), shared by the tests and the bench;
 # not installed. It sits in a subfolder so the tests/*.cpp glob below does not take it.
 if(PCL_SUBSYM_BUILD_BENCH OR PCL_SUBSYM_BUILD_TESTS)
   add_library(pcl_subsym_scorer STATIC tests/scoring/scorer.cpp)

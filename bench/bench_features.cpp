@@ -5,7 +5,7 @@
  * it) against PCL's own estimators on the same cloud and neighbourhood radius:
  * pcl::NormalEstimationOMP and pcl::PrincipalCurvaturesEstimation (unsigned curvature
  * from normal variation). Prints one JSON object: best-of-N wall seconds per part and
- * the ratios. Issue 3's target: features / principal_curvatures <= 3. Ours runs on all
+ * the ratios. The target: features / principal_curvatures <= 3. Ours runs on all
  * cores and, for a like-for-like figure against the serial PrincipalCurvaturesEstimation,
  * on one thread too.
  */

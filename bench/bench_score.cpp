@@ -3,7 +3,7 @@
  *                        [--iou T] [--max-points N] [--max-pairs N] [--seed S]
  *
  * Scores a detection (pcl_subsym_detect's labels.pcd) against the ground truth of
- * pcl_subsym_synth (TRUTH_PREFIX.pcd and TRUTH_PREFIX.json) with the scorer of issue 5
+ * pcl_subsym_synth (TRUTH_PREFIX.pcd and TRUTH_PREFIX.json) with the scorer of tests/scoring
  * (tests/scoring/scorer.h, where the definitions are): instance F1 at IoU ≥ T, and the
  * median / 90th-percentile correspondence error as fractions of an instance's diagonal.
  * Prints the score as JSON (and writes it to -o). With --report (the run's report.json)

@@ -416,7 +416,7 @@ def bench_sections(args, bindir, synth, tools, detect, scorer, result, tmp):
                 entry.update(json.loads(out))
                 result["runs"].append(entry)
                 print("%-22s %-9s %7d pts  %s" % ("bench_features", scene, n, out.strip()), flush=True)
-    # Noisy facades, detected and scored (the SPEC's F1 >= 0.9 at 0.2 % and 0.5 % noise).
+    # Noisy facades, detected and scored (the goal: F1 >= 0.9 at 0.2 % and 0.5 % noise).
     levels = [float(x) for x in args.noise_levels.split(",") if x.strip()]
     if os.path.exists(detect) and levels:
         n = args.noise_points

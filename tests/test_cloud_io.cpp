@@ -295,7 +295,7 @@ TEST (LoadCloud, AFlatButTwoDimensionalCloudIsAccepted)
     EXPECT_NEAR (std::abs (p.normal_z), 1.0f, 1e-4f);
 }
 
-// ---------------------------------------------------------------- hardening (issue 6)
+// ---------------------------------------------------------------- hardening
 
 namespace
 {

@@ -272,7 +272,7 @@ TEST (Detection, CleanFacadeOneGroupOfAllWindowsDimensionTwo)
 
 // At 100k points the windows' reveal corners (0.3 deep, 1.6 curvature fit radii) are below
 // the resolution: the feature graph contracts or merges them at every window, so the
-// windows still have one graph and form one group (issue 4; before: 1-5 groups).
+// windows still have one graph and form one group (before the graph rework: 1-5 groups).
 // OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
 // 100k grid, seed 2: all 15 windows in one group (12 complete, 3 refined), but the model
 // keeps one mode: its second eigenvalue is 8.9 % of the first, under the paper's 10 %

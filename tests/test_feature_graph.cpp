@@ -860,7 +860,7 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
   EXPECT_FALSE (pcl_subsym::buildCreaseSkeleton (*cube, *curvature, lines, seg.getLineKinds (), 0.0f, *rebuilt));
 }
 
-// Every window of a noise-free facade gives the same graph (issues 3 and 4), through the
+// Every window of a noise-free facade gives the same graph through the
 // pipeline's feature stage as the tools run it. The reveal's bottom corners (creases 0.3
 // long between the front rim ridge and the back glass valley) are shorter than 3 curvature
 // fit radii at 300k (R = 4 spacings = 0.11) and far below it at 100k (R = 0.19): whether
@@ -868,7 +868,7 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
 // contracts them where they survive and merges the rim's and the glass's corner nodes
 // where they do not. Every window is then the same 4 edges: the rim's bottom and its
 // sides-and-arch (ridges), the glass's bottom and sides-and-arch (valleys), between two
-// degree-4 nodes at the bottom corners. Before (issue 4) the 100k windows had 2-6 edges.
+// degree-4 nodes at the bottom corners. Before the graph rework the 100k windows had 2-6 edges.
 namespace
 {
 
@@ -968,7 +968,7 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
   const FeatureGraph& g = f.graph;
   ASSERT_FALSE (g.edges.empty ());
   const nlohmann::ordered_json doc = pcl_subsym::graphToJson (g);
-  // The SPEC's fields.
+  // The graph file's fields.
   ASSERT_TRUE (doc.is_object ());
   const auto& jn = doc.at ("nodes");
   const auto& je = doc.at ("edges");

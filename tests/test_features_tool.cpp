@@ -1,5 +1,5 @@
 /*
- * pcl_subsym_features: the files of SPEC.md, their fields and their consistency.
+ * pcl_subsym_features: its files, their fields and their consistency.
  */
 #include <gtest/gtest.h>
 
@@ -45,7 +45,7 @@ TEST (FeaturesTool, WritesTheSpecFilesOnTheFacadeSample)
   pcl::PointCloud<pcl::PointXYZ> in;
   ASSERT_EQ (pcl::io::loadPCDFile (input, in), 0);
 
-  // curvature.pcd: one row per input point, in order, the SPEC's fields.
+  // curvature.pcd: one row per input point, in order, the documented fields.
   EXPECT_EQ (fieldNames (out + "/curvature.pcd"),
              (std::vector<std::string>{"x", "y", "z", "kmax", "kmin", "dx", "dy", "dz"}));
   pcl::PointCloud<PointSignedCurvature> curvature;

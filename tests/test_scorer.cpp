@@ -1,5 +1,5 @@
 /*
- * The detection scorer of issue 5 (tests/scoring/scorer.h): exact answers on hand-made
+ * The detection scorer (tests/scoring/scorer.h): exact answers on hand-made
  * grids (instances are axis-aligned scalings of one template grid, so equal template
  * coordinates are exactly representable and every nearest neighbour is known), perfect
  * labels on the synthetic scenes, the file reader and pcl_subsym_bench_score.

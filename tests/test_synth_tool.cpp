@@ -1,5 +1,5 @@
 /*
- * pcl_subsym_synth as a user runs it: the files of the SPEC.md contract, byte-identical
+ * pcl_subsym_synth as a user runs it: the files of its contract, byte-identical
  * reruns, holes, every scene and sampling, and bad options (exit 2, one `error:` line,
  * no files).
  */

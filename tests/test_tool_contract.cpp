@@ -1,5 +1,5 @@
 /*
- * The tools' contract (SPEC.md): bad input → one `error: FILE: problem` line, exit 2,
+ * The tools' contract: bad input → one `error: FILE: problem` line, exit 2,
  * no partial output; --config / --print-config; labels map back to input order.
  */
 #include <gtest/gtest.h>

@@ -141,7 +141,7 @@ namespace
 {
 
 
-/** The "groups" array of report.json (SPEC.md). */
+/** The "groups" array of report.json (the README describes its fields). */
 nlohmann::ordered_json
 groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
 {

@@ -2,7 +2,7 @@
  * pcl_subsym_detect INPUT -o OUTDIR [--config F] [--seeds SEEDS.txt] [--poisson] [-v]
  *
  * The main job: find the subspace symmetries of a scan and write report.json,
- * labels.pcd and labels.ply (SPEC.md). It runs loading and checking, the feature stages
+ * labels.pcd and labels.ply. It runs loading and checking, the feature stages
  * (signed curvature, creases, feature graph), the randomized graph matching, the discrete
  * subspace model of every group (Procrustes + PCA of the complete matches' arc-length
  * samples) and the discrete refinement of the partial matches (Eq. 2 against the crease

@@ -3,7 +3,7 @@
  *
  * Stages 2–4 alone (signed curvature, crease lines, feature graph), for inspection and
  * for PCL users who want only the crease graph. Writes curvature.pcd, creases.pcd,
- * graph.json and graph.ply (SPEC.md). graph.json is written last: present, it marks a
+ * graph.json and graph.ply. graph.json is written last: present, it marks a
  * complete result (tools::OutputFiles).
  */
 #include "tool_common.h"

@@ -3,7 +3,7 @@
  *                  [--hole F] [--seed S] [--hole-instance ID]
  *                  [--sampling random|grid|scanline] [--list] [-v]
  *
- * Synthetic scenes with ground truth (SPEC.md): OUT.pcd holds the (noisy) points with
+ * Synthetic scenes with ground truth: OUT.pcd holds the (noisy) points with
  * exact normals (PointNormal, binary), PREFIX.pcd one truth row per output point in the
  * same order (x y z clean position, instance, tu tv tw), PREFIX.json the scene, its
  * options and its instances, and, with --hole, PREFIX_hole.pcd the removed points.

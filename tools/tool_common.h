@@ -1,6 +1,6 @@
 /*
  * pcl_subsym — the plumbing every command-line tool shares (not installed, not part of
- * the library): strict option parsing, the error/exit-code contract of SPEC.md, and
+ * the library): strict option parsing, the tools' error/exit-code contract, and
  * transactional output files so a failed run leaves nothing behind.
  */
 #pragma once
@@ -28,7 +28,7 @@ public:
   explicit UsageError (const std::string& what) : std::runtime_error (what) {}
 };
 
-/** \brief Run a tool's body under the contract of SPEC.md:
+/** \brief Run a tool's body under the tools' error contract:
   *  - pcl_subsym::InputError, UsageError, json::Error, ParameterError → `error: …` on
   *    stderr, exit 2;
   *  - std::bad_alloc → `error: internal: out of memory`, exit 1;

@@ -4,7 +4,7 @@
  * The custom point types of the library, in PCL's manner (pcl/point_types.h):
  * 16-byte aligned, registered in the global namespace so that pcl::io, pcl::copyPointCloud
  * and the rest of PCL handle them. The field order of each registration is the field
- * order of the files the tools write (see SPEC.md).
+ * order of the files the tools write (see the README's file descriptions).
  */
 #pragma once
 

@@ -44,7 +44,7 @@ namespace pcl_subsym
 namespace
 {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 
 inline int
 packEnd (int edge, int end)

@@ -121,7 +121,7 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     borders.setSearchMethod (tree);
     borders.setNumberOfThreads (threads);
     borders.setRadiusSearch (static_cast<float> (r.curvature_radius));
-    borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * 3.14159265358979323846 / 180.0));
+    borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * M_PI / 180.0));
     CreaseSkeleton lines;
     borders.extract (lines);
     // The border lines' components are numbered 0, 1, ... in order: one line each.
@@ -158,7 +158,7 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     extraction.setBridgeLength (bridge > 0.0 ? static_cast<float> (bridge) : -1.0f);
     const double merge = params_.graph.step_merge_fit_radii * r.curvature_radius;
     extraction.setStepMergeDistance (merge > 0.0 ? static_cast<float> (merge) : -1.0f);
-    extraction.setCornerAngle (static_cast<float> (params_.graph.corner_angle_deg * 3.14159265358979323846 / 180.0));
+    extraction.setCornerAngle (static_cast<float> (params_.graph.corner_angle_deg * M_PI / 180.0));
     extraction.compute (r.graph);
     r.min_edge_length = extraction.getUsedMinEdgeLength ();
   }
@@ -175,7 +175,7 @@ Pipeline::computeFeatures (const LoadedCloud& input)
 namespace
 {
 
-constexpr double kPiDeg = 3.14159265358979323846 / 180.0;
+constexpr double kPiDeg = M_PI / 180.0;
 
 GraphMatchingParameters
 matchingParameters (const Parameters& p)

@@ -31,7 +31,7 @@ using nlohmann::ordered_json;
 namespace
 {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 const double kNaN = std::numeric_limits<double>::quiet_NaN ();
 
 /** Width of the jitter window as a fraction of a grid cell (1 = fully stratified, 0 =
@@ -51,7 +51,7 @@ constexpr double kScanJitter = 0.1;
 constexpr double kScanOversample = 1.03;
 /** Largest angle of an arc's chords in the ray-casting tessellation (chord error
   * r (1 − cos (θ/2)) ≤ 3e-5 r). */
-constexpr double kChordAngle = 3.14159265358979323846 / 128.0;
+constexpr double kChordAngle = M_PI / 128.0;
 
 std::uint64_t
 splitmix64 (std::uint64_t x)

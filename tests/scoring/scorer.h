@@ -1,11 +1,11 @@
 /*
- * pcl_subsym — the detection scorer of issue 5, shared by the test suite
+ * pcl_subsym — the detection scorer, shared by the test suite
  * (tests/test_scorer.cpp) and the benchmarks (bench/bench_score.cpp, bench/run_bench.py).
  * Not part of the installed library.
  *
  * It compares the output of pcl_subsym_detect (labels.pcd: x y z label group u v w) with
  * the ground truth of pcl_subsym_synth (PREFIX.pcd: x y z instance tu tv tw, and
- * PREFIX.json), row by row (SPEC.md: both have one row per input point, in input order).
+ * PREFIX.json), row by row (both have one row per input point, in input order).
  *
  * Definitions
  * -----------

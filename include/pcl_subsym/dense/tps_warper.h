@@ -286,7 +286,6 @@ public:
   /** \brief Set the number of cells along the longest side of the bounding box of the
     * source when the cell size is automatic.
     * \param[in] cells at least 1 (default 16)
-    * \note Berner et al. 2011, §4.2
     */
   void
   setGridResolution (int cells)
@@ -356,7 +355,6 @@ public:
     * to the matches), then λ_d rises linearly to its final value over the first half of
     * the remaining iterations and stays there (early stop on convergence).
     * \param[in] n at least 1 (default 10)
-    * \note Berner et al. 2011, §4.2
     */
   void
   setMaximumIterations (int n)
@@ -411,7 +409,6 @@ public:
 
   /** \brief Set the maximum number of CG iterations per solve.
     * \param[in] n at least 1 (default 2000)
-    * \note Berner et al. 2011, §4.2
     */
   void
   setCgMaxIterations (int n)
@@ -429,7 +426,6 @@ public:
   /** \brief Set the convergence threshold of the outer iterations.
     * \param[in] fraction largest node displacement change, as a fraction of the cell
     * size, below which an iteration at the final λ_d ends the loop (≥ 0, default 1e-2)
-    * \note Berner et al. 2011, §4.2
     */
   void
   setConvergenceThreshold (double fraction)
@@ -446,7 +442,6 @@ public:
 
   /** \brief Set the number of threads of the closest-point queries.
     * \param[in] nr_threads the number of threads (0 = all cores)
-    * \note Berner et al. 2011, §4.2
     */
   void
   setNumberOfThreads (unsigned int nr_threads = 0);

@@ -98,13 +98,11 @@ public:
 
   /** \brief Set the number of threads compute() uses.
     * \param[in] nr_threads the number of threads (0 = all cores, the default)
-    * \note Berner et al. 2011, §4.1
     */
   void
   setNumberOfThreads (unsigned int nr_threads = 0);
 
   /** \brief \return the number of threads compute() uses.
-    * \note Berner et al. 2011, §4.1
     */
   unsigned int
   getNumberOfThreads () const
@@ -125,7 +123,6 @@ public:
   }
 
   /** \brief \return σ / R, the relative width of the Gaussian weights.
-    * \note Berner et al. 2011, §4.1
     */
   float
   getGaussianScale () const
@@ -136,7 +133,6 @@ public:
   /** \brief Refit once in the tangent frame of the first fit's surface normal (twice the
     * cost; helps with poor input normals). Off by default.
     * \param[in] refine true to refine
-    * \note Berner et al. 2011, §4.1
     */
   void
   setRefineNormal (bool refine)
@@ -145,7 +141,6 @@ public:
   }
 
   /** \brief \return whether the fit is repeated in the fitted normal's frame.
-    * \note Berner et al. 2011, §4.1
     */
   bool
   getRefineNormal () const
@@ -156,7 +151,6 @@ public:
   /** \brief Set the minimum number of finite neighbours (the query point included when
     * it is in the search surface) below which the estimate is NaN.
     * \param[in] min_neighbors at least 6, the number of quadric coefficients (default 6)
-    * \note Berner et al. 2011, §4.1
     */
   void
   setMinNumberOfNeighbors (int min_neighbors)
@@ -165,7 +159,6 @@ public:
   }
 
   /** \brief \return the minimum number of finite neighbours of a valid estimate.
-    * \note Berner et al. 2011, §4.1
     */
   int
   getMinNumberOfNeighbors () const

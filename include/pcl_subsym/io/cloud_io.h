@@ -53,7 +53,7 @@ struct LoadedCloud
   /** \brief Faces of a mesh file, indexing `cloud` (faces on dropped points removed). */
   std::vector<pcl::Vertices> polygons;
   /** \brief For each point of `cloud`, its index (row) in the file. Results are mapped
-    * back to the file's order through it (SPEC: one output point per input point).
+    * back to the file's order through it (the tools write one output point per input point).
     * After poissonResample (stage 1) `cloud` is a mesh and this is, for each mesh vertex,
     * the file row of the input point nearest to it: still a row for every analysis
     * point, but no longer one-to-one (use row_to_analysis to map results back). */

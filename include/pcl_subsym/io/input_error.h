@@ -13,7 +13,7 @@ namespace pcl_subsym
   * content no stage can work with (empty, degenerate, too small).
   *
   * what() is "FILE: problem", so the tools print it as `error: FILE: problem` and exit
-  * with code 2 (SPEC.md). Library functions that read files throw it; classes used in a
+  * with code 2 (the tools' error contract). Library functions that read files throw it; classes used in a
   * PCL pipeline report with PCL_ERROR instead, as PCL does.
   */
 class InputError : public std::runtime_error

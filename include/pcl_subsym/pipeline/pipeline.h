@@ -1,7 +1,7 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
- * The orchestrating class: runs the stages of SPEC.md in order with the values of a
+ * The orchestrating class: runs the stages of the paper in order with the values of a
  * Parameters set resolved against the input's scale, timing each stage. Every stage is
  * also usable alone through its own class; this is the one place where the tools'
  * scale-relative parameters become those classes' absolute settings.

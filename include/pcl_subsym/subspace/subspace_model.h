@@ -167,7 +167,6 @@ public:
 
   /** \brief Cap the number of kept modes. Takes effect at the next build ().
     * \param[in] max_dimension the largest dimension d; negative = no cap (the default)
-    * \note Berner et al. 2011, §4.1
     */
   void
   setMaxDimension (int max_dimension)
@@ -228,7 +227,6 @@ public:
     * getRelativeSigmaFloor () × |b0 − centroid(b0)| and getResidualSigma () (0 for an
     * empty model). A few examples leave little residual to measure, hence the floor; many
     * noisy ones measure their noise, which is what σ stands for.
-    * \note Berner et al. 2011, §4.1
     */
   double
   getEffectiveSigma () const;
@@ -252,7 +250,6 @@ public:
 
   /** \brief Set the maximum number of generalized Procrustes rounds.
     * \param[in] iterations ≥ 1 (default 100)
-    * \note Berner et al. 2011, §3
     */
   void
   setMaxProcrustesIterations (int iterations)
@@ -269,7 +266,6 @@ public:
 
   /** \brief Set the relative change of the mean at which Procrustes stops.
     * \param[in] tolerance |Δmean| / |mean| (default 1e-12)
-    * \note Berner et al. 2011, §3
     */
   void
   setProcrustesTolerance (double tolerance)

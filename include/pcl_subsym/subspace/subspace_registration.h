@@ -247,7 +247,6 @@ public:
   /** \brief Use the point-to-plane distance when target normals are available (default
     * true); false forces point-to-point.
     * \param[in] use true for point-to-plane
-    * \note Berner et al. 2011, §3
     */
   void
   setUsePointToPlane (bool use)
@@ -281,7 +280,6 @@ public:
 
   /** \brief Set the convergence threshold on the change of β per iteration.
     * \param[in] epsilon an R^{3n} norm; ≤ 0 (default) = 1e-6 × |b0 − centroid|
-    * \note Berner et al. 2011, §3
     */
   void
   setCoefficientEpsilon (double epsilon)
@@ -318,7 +316,6 @@ public:
 
   /** \brief Choose the update scheme (default Solver::Alternating, the paper's).
     * \param[in] solver Alternating or Joint
-    * \note Berner et al. 2011, §3
     */
   void
   setSolver (Solver solver)
@@ -386,7 +383,6 @@ public:
 
   /** \brief \return the Mahalanobis distance of the fitted shape of the last align ()
     * (SubspaceFitResult::mahalanobis).
-    * \note Berner et al. 2011, §4.1
     */
   double
   getMahalanobisDistance () const
@@ -396,7 +392,6 @@ public:
 
   /** \brief \return the Mahalanobis distance of the observed shape of the last align ()
     * (SubspaceFitResult::observed_mahalanobis).
-    * \note Berner et al. 2011, §4.1
     */
   double
   getObservedMahalanobisDistance () const

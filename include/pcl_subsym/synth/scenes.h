@@ -434,7 +434,7 @@ struct Scene
   /** \brief The station, when options.sampling == "scanline" (else default values). */
   ScanStation scanner;
 
-  /** \return the PREFIX.json contents (SPEC.md, pcl_subsym_synth):
+  /** \return the PREFIX.json contents (pcl_subsym_synth's truth file, see the README):
     * `{ "scene", "description", "options": {points, noise, hole, seed, hole_instance},
     *    "num_points", "num_background_points", "num_hole_points", "bbox_min", "bbox_max",
     *    "bbox_diagonal", "longest_side", "noise_sigma",
