@@ -44,9 +44,8 @@ using namespace pcl_subsym;
 namespace
 {
 
-const char* kUsage =
-    "usage: pcl_subsym_bench_apply denoise NOISY.pcd DENOISED.pcd TRUTH_PREFIX --radius R [-o F]\n"
-    "       pcl_subsym_bench_apply complete INPUT.pcd COMPLETED.pcd TRUTH_PREFIX [--depth D] [-o F]\n";
+const char* kUsage = "usage: pcl_subsym_bench_apply denoise NOISY.pcd DENOISED.pcd TRUTH_PREFIX --radius R [-o F]\n"
+                     "       pcl_subsym_bench_apply complete INPUT.pcd COMPLETED.pcd TRUTH_PREFIX [--depth D] [-o F]\n";
 
 struct Usage : std::runtime_error
 {

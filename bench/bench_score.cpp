@@ -41,17 +41,16 @@ using namespace pcl_subsym;
 namespace
 {
 
-const char* kUsage =
-    "usage: pcl_subsym_bench_score LABELS.pcd TRUTH_PREFIX [--report report.json] [-o score.json]\n"
-    "                              [--iou T] [--max-points N] [--max-pairs N] [--seed S]\n"
-    "  LABELS.pcd      labels.pcd of pcl_subsym_detect (x y z label group u v w)\n"
-    "  TRUTH_PREFIX    the --truth PREFIX of pcl_subsym_synth (PREFIX.pcd, PREFIX.json)\n"
-    "  --report F      the run's report.json: add per-group dimension and the latent count\n"
-    "  -o, --output F  also write the JSON to F\n"
-    "  --iou T         IoU threshold of a match (default 0.5)\n"
-    "  --max-points N  correspondence samples per instance and pair (default 2000; 0 = all)\n"
-    "  --max-pairs N   ordered instance pairs per group (default 1000; 0 = all)\n"
-    "  --seed S        seed of the sample subsets (default 1)\n";
+const char* kUsage = "usage: pcl_subsym_bench_score LABELS.pcd TRUTH_PREFIX [--report report.json] [-o score.json]\n"
+                     "                              [--iou T] [--max-points N] [--max-pairs N] [--seed S]\n"
+                     "  LABELS.pcd      labels.pcd of pcl_subsym_detect (x y z label group u v w)\n"
+                     "  TRUTH_PREFIX    the --truth PREFIX of pcl_subsym_synth (PREFIX.pcd, PREFIX.json)\n"
+                     "  --report F      the run's report.json: add per-group dimension and the latent count\n"
+                     "  -o, --output F  also write the JSON to F\n"
+                     "  --iou T         IoU threshold of a match (default 0.5)\n"
+                     "  --max-points N  correspondence samples per instance and pair (default 2000; 0 = all)\n"
+                     "  --max-pairs N   ordered instance pairs per group (default 1000; 0 = all)\n"
+                     "  --seed S        seed of the sample subsets (default 1)\n";
 
 struct Usage : std::runtime_error
 {
@@ -84,8 +83,8 @@ addDimensions (nlohmann::ordered_json& out, const scoring::DetectionScore& score
 {
   const nlohmann::ordered_json report = scoring::readJsonFile (report_path);
   const nlohmann::ordered_json truth = scoring::readJsonFile (truth_json_path);
-  std::map<long long, long long> truth_group_dim;  // truth group id → latent dimension
-  std::map<long long, long long> instance_group;   // truth instance id → truth group id
+  std::map<long long, long long> truth_group_dim; // truth group id → latent dimension
+  std::map<long long, long long> instance_group;  // truth instance id → truth group id
   try {
     for (const auto& g : json::array (json::at (truth, "groups")))
       truth_group_dim[json::asInt (json::at (g, "id"))] = json::asInt (json::at (g, "dimension"));

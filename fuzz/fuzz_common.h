@@ -70,7 +70,8 @@ message (const std::exception_ptr& p)
 }
 
 /** \brief True when the exception p is an E (or derived from it). */
-template <typename E> bool
+template <typename E>
+bool
 isA (const std::exception_ptr& p)
 {
   try {
@@ -88,7 +89,8 @@ isA (const std::exception_ptr& p)
   * silently, anything else escaping is a finding. std::bad_alloc is always a finding:
   * a loader must check the sizes a file announces before it allocates for them.
   * \param[in] label what f calls, for the report */
-template <typename... Accepted, typename F> bool
+template <typename... Accepted, typename F>
+bool
 expect (const char* label, F&& f)
 {
   try {
@@ -128,12 +130,12 @@ public:
   explicit ScratchFile (const std::string& extension)
   {
     const char* dir = std::getenv ("TMPDIR");
-    path_ = std::string (dir && *dir ? dir : "/tmp") + "/pcl_subsym_fuzz_" + std::to_string (::getpid ()) +
-            extension;
+    path_ = std::string (dir && *dir ? dir : "/tmp") + "/pcl_subsym_fuzz_" + std::to_string (::getpid ()) + extension;
   }
   ~ScratchFile () { std::remove (path_.c_str ()); }
   ScratchFile (const ScratchFile&) = delete;
-  ScratchFile& operator= (const ScratchFile&) = delete;
+  ScratchFile&
+  operator= (const ScratchFile&) = delete;
 
   /** \brief Replace the file's contents with the input; returns the path. */
   const std::string&
@@ -149,9 +151,16 @@ public:
 
   /** \brief Remove the file (between inputs, so none outlives a run). */
   void
-  remove () const { std::remove (path_.c_str ()); }
+  remove () const
+  {
+    std::remove (path_.c_str ());
+  }
 
-  const std::string& path () const { return path_; }
+  const std::string&
+  path () const
+  {
+    return path_;
+  }
 
 private:
   std::string path_;

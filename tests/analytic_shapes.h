@@ -52,8 +52,7 @@ public:
   double
   gaussian ()
   {
-    if (has_spare_)
-    {
+    if (has_spare_) {
       has_spare_ = false;
       return (spare_);
     }
@@ -75,7 +74,7 @@ private:
 
 /** \brief Appends a point with its normal (the normal is normalised). */
 inline void
-addPoint (ShapeCloud &cloud, const Eigen::Vector3d &p, const Eigen::Vector3d &n)
+addPoint (ShapeCloud& cloud, const Eigen::Vector3d& p, const Eigen::Vector3d& n)
 {
   pcl::PointNormal pt;
   pt.getVector3fMap () = p.cast<float> ();
@@ -87,14 +86,12 @@ addPoint (ShapeCloud &cloud, const Eigen::Vector3d &p, const Eigen::Vector3d &n)
 /** \brief Sphere of the given radius and centre, n points by Fibonacci (golden-angle)
   * sampling, exact normals, outward or inward. */
 inline ShapeCloud::Ptr
-makeSphere (std::size_t n, double radius, bool outward = true,
-            const Eigen::Vector3d &center = Eigen::Vector3d::Zero ())
+makeSphere (std::size_t n, double radius, bool outward = true, const Eigen::Vector3d& center = Eigen::Vector3d::Zero ())
 {
   ShapeCloud::Ptr cloud (new ShapeCloud);
   cloud->reserve (n);
   const double golden_angle = kPi * (3.0 - std::sqrt (5.0));
-  for (std::size_t i = 0; i < n; ++i)
-  {
+  for (std::size_t i = 0; i < n; ++i) {
     const double z = 1.0 - (2.0 * static_cast<double> (i) + 1.0) / static_cast<double> (n);
     const double rho = std::sqrt (std::max (0.0, 1.0 - z * z));
     const double phi = golden_angle * static_cast<double> (i);
@@ -113,16 +110,13 @@ makeCylinder (double radius, double height, double spacing, bool outward = true)
   ShapeCloud::Ptr cloud (new ShapeCloud);
   const int rings = std::max (1, static_cast<int> (std::lround (height / spacing))) + 1;
   const int per_ring = std::max (3, static_cast<int> (std::lround (2.0 * kPi * radius / spacing)));
-  for (int i = 0; i < rings; ++i)
-  {
+  for (int i = 0; i < rings; ++i) {
     const double z = -0.5 * height + height * i / (rings - 1);
     const double shift = (i % 2) ? 0.5 : 0.0;
-    for (int j = 0; j < per_ring; ++j)
-    {
+    for (int j = 0; j < per_ring; ++j) {
       const double phi = 2.0 * kPi * (j + shift) / per_ring;
       const Eigen::Vector3d radial (std::cos (phi), std::sin (phi), 0.0);
-      addPoint (*cloud, radius * radial + Eigen::Vector3d (0, 0, z),
-                outward ? radial : Eigen::Vector3d (-radial));
+      addPoint (*cloud, radius * radial + Eigen::Vector3d (0, 0, z), outward ? radial : Eigen::Vector3d (-radial));
     }
   }
   return (cloud);
@@ -136,14 +130,14 @@ struct HeightField
 
 /** \brief Samples z = eval(x, y).f on a regular grid over [-half_extent, half_extent]² with
   * the given spacing (grid point (0, 0) included), upward normals (-fx, -fy, 1). */
-template <typename Eval> inline ShapeCloud::Ptr
-makeHeightField (double half_extent, double spacing, const Eval &eval)
+template <typename Eval>
+inline ShapeCloud::Ptr
+makeHeightField (double half_extent, double spacing, const Eval& eval)
 {
   ShapeCloud::Ptr cloud (new ShapeCloud);
   const int m = static_cast<int> (std::floor (half_extent / spacing + 1e-9));
   for (int i = -m; i <= m; ++i)
-    for (int j = -m; j <= m; ++j)
-    {
+    for (int j = -m; j <= m; ++j) {
       const double x = i * spacing, y = j * spacing;
       const HeightField h = eval (x, y);
       addPoint (*cloud, Eigen::Vector3d (x, y, h.f), Eigen::Vector3d (-h.fx, -h.fy, 1.0));
@@ -177,8 +171,8 @@ struct WavyField
     const double sx = std::sin (k * x), cx = std::cos (k * x);
     const double sy = std::sin (k * y), cy = std::cos (k * y);
     const double a = amplitude;
-    return {a * sx * cy, a * k * cx * cy, -a * k * sx * sy, -a * k * k * sx * cy,
-            -a * k * k * cx * sy, -a * k * k * sx * cy};
+    return {a * sx * cy,          a * k * cx * cy,      -a * k * sx * sy,
+            -a * k * k * sx * cy, -a * k * k * cx * sy, -a * k * k * sx * cy};
   }
 };
 
@@ -187,7 +181,7 @@ struct WavyField
   * normal is positive): kmax of largest magnitude, kmin the other, dir the unit 3D
   * direction of kmax. */
 inline void
-exactHeightFieldCurvature (const HeightField &h, double &kmax, double &kmin, Eigen::Vector3d &dir)
+exactHeightFieldCurvature (const HeightField& h, double& kmax, double& kmin, Eigen::Vector3d& dir)
 {
   const double w = std::sqrt (1.0 + h.fx * h.fx + h.fy * h.fy);
   Eigen::Matrix2d I, II;
@@ -212,14 +206,12 @@ makeCube (double side, double spacing)
   const int m = std::max (1, static_cast<int> (std::lround (side / spacing)));
   const double step = side / m;
   for (int axis = 0; axis < 3; ++axis)
-    for (int sign = -1; sign <= 1; sign += 2)
-    {
+    for (int sign = -1; sign <= 1; sign += 2) {
       Eigen::Vector3d n = Eigen::Vector3d::Zero ();
       n[axis] = sign;
       const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
       for (int i = 0; i < m; ++i)
-        for (int j = 0; j < m; ++j)
-        {
+        for (int j = 0; j < m; ++j) {
           Eigen::Vector3d p;
           p[axis] = 0.5 * side * sign;
           p[a1] = -0.5 * side + (i + 0.5) * step;
@@ -239,8 +231,7 @@ makeRandomCube (double side, std::size_t n, std::uint64_t seed)
 {
   ShapeCloud::Ptr cloud (new ShapeCloud);
   Rng rng (seed);
-  for (std::size_t k = 0; k < n; ++k)
-  {
+  for (std::size_t k = 0; k < n; ++k) {
     const int face = std::min (5, static_cast<int> (6.0 * rng.uniform ()));
     const int axis = face / 2, sign = face % 2 ? 1 : -1;
     Eigen::Vector3d n3 = Eigen::Vector3d::Zero ();
@@ -256,12 +247,11 @@ makeRandomCube (double side, std::size_t n, std::uint64_t seed)
 
 /** \brief Longest side of the axis-aligned bounding box of the finite points. */
 inline double
-bboxLongestSide (const ShapeCloud &cloud)
+bboxLongestSide (const ShapeCloud& cloud)
 {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::max ());
   Eigen::Vector3d hi = -lo;
-  for (const auto &p : cloud)
-  {
+  for (const auto& p : cloud) {
     if (!std::isfinite (p.x) || !std::isfinite (p.y) || !std::isfinite (p.z))
       continue;
     lo = lo.cwiseMin (p.getVector3fMap ().cast<double> ());
@@ -273,11 +263,10 @@ bboxLongestSide (const ShapeCloud &cloud)
 /** \brief Moves every position by isotropic Gaussian noise of standard deviation sigma
   * (normals untouched, i.e. they stay the exact normals of the clean surface). */
 inline void
-addGaussianNoise (ShapeCloud &cloud, double sigma, std::uint64_t seed)
+addGaussianNoise (ShapeCloud& cloud, double sigma, std::uint64_t seed)
 {
   Rng rng (seed);
-  for (auto &p : cloud)
-  {
+  for (auto& p : cloud) {
     p.x += static_cast<float> (sigma * rng.gaussian ());
     p.y += static_cast<float> (sigma * rng.gaussian ());
     p.z += static_cast<float> (sigma * rng.gaussian ());
@@ -286,13 +275,13 @@ addGaussianNoise (ShapeCloud &cloud, double sigma, std::uint64_t seed)
 
 /** \brief Applies a rigid (or similarity) transform to positions and normals. */
 inline ShapeCloud::Ptr
-transformed (const ShapeCloud &cloud, const Eigen::Affine3d &t)
+transformed (const ShapeCloud& cloud, const Eigen::Affine3d& t)
 {
   ShapeCloud::Ptr out (new ShapeCloud);
   pcl::transformPointCloudWithNormals (cloud, *out, t.cast<float> ());
   // transformPointCloudWithNormals rotates normals with the linear part: renormalise so a
   // similarity transform keeps unit normals.
-  for (auto &p : *out)
+  for (auto& p : *out)
     p.getNormalVector3fMap ().normalize ();
   return (out);
 }
@@ -303,8 +292,8 @@ quantile (std::vector<double> values, double q)
 {
   if (values.empty ())
     return (std::numeric_limits<double>::quiet_NaN ());
-  const std::size_t k = std::min (values.size () - 1,
-                                  static_cast<std::size_t> (q * static_cast<double> (values.size () - 1) + 0.5));
+  const std::size_t k =
+      std::min (values.size () - 1, static_cast<std::size_t> (q * static_cast<double> (values.size () - 1) + 0.5));
   std::nth_element (values.begin (), values.begin () + static_cast<std::ptrdiff_t> (k), values.end ());
   return (values[k]);
 }

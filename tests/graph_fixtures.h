@@ -64,8 +64,7 @@ struct GraphBuilder
     e.curvature = curvature;
     e.polyline.push_back (graph.nodes[a].position);
     e.indices.push_back (graph.nodes[a].point_index);
-    for (const auto& p : interior)
-    {
+    for (const auto& p : interior) {
       e.polyline.push_back (p);
       e.indices.push_back (static_cast<int> (points.size ()));
       points.push_back (p);
@@ -85,8 +84,7 @@ struct GraphBuilder
 
 /** \brief Interior points of the straight template segment a → b, mapped by F. */
 inline std::vector<Eigen::Vector3f>
-segmentPoints (const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Affine3f& F,
-               float step)
+segmentPoints (const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Affine3f& F, float step)
 {
   const int n = std::max (1, static_cast<int> (std::ceil ((b - a).norm () / step)));
   std::vector<Eigen::Vector3f> out;
@@ -97,13 +95,11 @@ segmentPoints (const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::
 
 /** \brief Interior points of the template circle arc (centre c, radius r, angles t0→t1). */
 inline std::vector<Eigen::Vector3f>
-arcPoints (const Eigen::Vector3f& c, float r, float t0, float t1, const Eigen::Affine3f& F,
-           float step)
+arcPoints (const Eigen::Vector3f& c, float r, float t0, float t1, const Eigen::Affine3f& F, float step)
 {
   const int n = std::max (2, static_cast<int> (std::ceil (std::abs (t1 - t0) * r / step)));
   std::vector<Eigen::Vector3f> out;
-  for (int k = 1; k < n; ++k)
-  {
+  for (int k = 1; k < n; ++k) {
     const float t = t0 + (t1 - t0) * (static_cast<float> (k) / n);
     out.push_back (F * (c + r * Eigen::Vector3f (std::cos (t), std::sin (t), 0.0f)));
   }
@@ -120,8 +116,7 @@ struct PatternInstance
 };
 
 /** \brief Window roles. */
-enum WindowRole
-{
+enum WindowRole {
   kSill = 0,   // P0 → P1 (valley); the first half when split
   kRight = 1,  // P1 → P2
   kLintel = 2, // P2 → P3
@@ -150,14 +145,12 @@ addWindow (GraphBuilder& b, const Eigen::Affine3f& F, const WindowOptions& opt =
   w.transform = F;
   w.role_edge.assign (kWindowRoles, -1);
   const float s = opt.step;
-  const Eigen::Vector3f p0 (0, 0, 0), p1 (1, 0, 0), p2 (1, 1, 0), p3 (0, 1, 0), k (0.5f, 1.5f, 0),
-      t (0.5f, 1.8f, 0);
-  const int n0 = b.addNode (F * p0), n1 = b.addNode (F * p1), n2 = b.addNode (F * p2),
-            n3 = b.addNode (F * p3), nk = b.addNode (F * k);
+  const Eigen::Vector3f p0 (0, 0, 0), p1 (1, 0, 0), p2 (1, 1, 0), p3 (0, 1, 0), k (0.5f, 1.5f, 0), t (0.5f, 1.8f, 0);
+  const int n0 = b.addNode (F * p0), n1 = b.addNode (F * p1), n2 = b.addNode (F * p2), n3 = b.addNode (F * p3),
+            nk = b.addNode (F * k);
   w.nodes = {n0, n1, n2, n3, nk};
   const float kr = 1.0f * opt.curvature_scale, kv = -1.0f * opt.curvature_scale;
-  if (opt.split_sill)
-  {
+  if (opt.split_sill) {
     const Eigen::Vector3f x (opt.split_at, 0, 0);
     const int nx = b.addNode (F * x);
     w.nodes.push_back (nx);
@@ -170,12 +163,9 @@ addWindow (GraphBuilder& b, const Eigen::Affine3f& F, const WindowOptions& opt =
   w.role_edge[kLintel] = b.addEdge (n2, n3, +1, kr, segmentPoints (p2, p3, F, s));
   w.role_edge[kLeft] = b.addEdge (n3, n0, +1, kr, segmentPoints (p3, p0, F, s));
   const Eigen::Vector3f c (0.5f, 1.0f, 0);
-  w.role_edge[kArch1] = b.addEdge (n2, nk, +1, 0.9f * kr,
-                                   arcPoints (c, 0.5f, 0.0f, 0.5f * kGraphPi, F, s));
-  w.role_edge[kArch2] = b.addEdge (nk, n3, +1, 0.9f * kr,
-                                   arcPoints (c, 0.5f, 0.5f * kGraphPi, kGraphPi, F, s));
-  if (opt.spur)
-  {
+  w.role_edge[kArch1] = b.addEdge (n2, nk, +1, 0.9f * kr, arcPoints (c, 0.5f, 0.0f, 0.5f * kGraphPi, F, s));
+  w.role_edge[kArch2] = b.addEdge (nk, n3, +1, 0.9f * kr, arcPoints (c, 0.5f, 0.5f * kGraphPi, kGraphPi, F, s));
+  if (opt.spur) {
     const int nt = b.addNode (F * t);
     w.nodes.push_back (nt);
     w.role_edge[kSpur] = b.addEdge (nk, nt, -1, 0.7f * kv, segmentPoints (k, t, F, s));
@@ -193,11 +183,10 @@ addPanel (GraphBuilder& b, const Eigen::Affine3f& F, float step = 0.01f)
 {
   PatternInstance w;
   w.transform = F;
-  const Eigen::Vector3f q0 (0, 0, 0), m0 (0.3f, 0, 0), q1 (1, 0, 0), s (1, 0.6f, 0),
-      q2 (1, 1, 0), m1 (0.3f, 1, 0), q3 (0, 1, 0), s2 (1.4f, 0.6f, 0);
-  const int a = b.addNode (F * q0), bm = b.addNode (F * m0), c = b.addNode (F * q1),
-            d = b.addNode (F * s), e = b.addNode (F * q2), f = b.addNode (F * m1),
-            g = b.addNode (F * q3), h = b.addNode (F * s2);
+  const Eigen::Vector3f q0 (0, 0, 0), m0 (0.3f, 0, 0), q1 (1, 0, 0), s (1, 0.6f, 0), q2 (1, 1, 0), m1 (0.3f, 1, 0),
+      q3 (0, 1, 0), s2 (1.4f, 0.6f, 0);
+  const int a = b.addNode (F * q0), bm = b.addNode (F * m0), c = b.addNode (F * q1), d = b.addNode (F * s),
+            e = b.addNode (F * q2), f = b.addNode (F * m1), g = b.addNode (F * q3), h = b.addNode (F * s2);
   w.nodes = {a, bm, c, d, e, f, g, h};
   w.role_edge.push_back (b.addEdge (a, bm, -1, -1.0f, segmentPoints (q0, m0, F, step)));
   w.role_edge.push_back (b.addEdge (bm, c, -1, -1.0f, segmentPoints (m0, q1, F, step)));
@@ -214,12 +203,11 @@ addPanel (GraphBuilder& b, const Eigen::Affine3f& F, float step = 0.01f)
 
 /** \brief A straight line a → b (world coordinates). */
 inline int
-addLine (GraphBuilder& b, const Eigen::Vector3f& p, const Eigen::Vector3f& q, int kind,
-         float curvature, float step = 0.01f)
+addLine (GraphBuilder& b, const Eigen::Vector3f& p, const Eigen::Vector3f& q, int kind, float curvature,
+         float step = 0.01f)
 {
   const int n0 = b.addNode (p), n1 = b.addNode (q);
-  return (b.addEdge (n0, n1, kind, curvature,
-                     segmentPoints (p, q, Eigen::Affine3f::Identity (), step)));
+  return (b.addEdge (n0, n1, kind, curvature, segmentPoints (p, q, Eigen::Affine3f::Identity (), step)));
 }
 
 /** \brief A plain rectangle door (w × h at origin o): valley sill, ridge sides/top. */
@@ -241,8 +229,16 @@ class GraphRng
 {
 public:
   explicit GraphRng (std::uint64_t seed) : engine_ (seed) {}
-  double uniform () { return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53); }
-  double uniform (double a, double b) { return (a + (b - a) * uniform ()); }
+  double
+  uniform ()
+  {
+    return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53);
+  }
+  double
+  uniform (double a, double b)
+  {
+    return (a + (b - a) * uniform ());
+  }
 
 private:
   std::mt19937_64 engine_;
@@ -266,8 +262,8 @@ struct Facade
   GraphBuilder builder;
   std::vector<PatternInstance> windows;
   std::vector<int> distractor_edges;
-  std::vector<int> window_of;  // per edge: window id or -1
-  std::vector<int> role_of;    // per edge: window role or -1
+  std::vector<int> window_of; // per edge: window id or -1
+  std::vector<int> role_of;   // per edge: window role or -1
 };
 
 template <typename OptionsF, typename RotationF>
@@ -275,18 +271,16 @@ Facade
 makeFacade (int count, int columns, OptionsF options, RotationF rotation, bool distractors = true)
 {
   Facade f;
-  for (int i = 0; i < count; ++i)
-  {
+  for (int i = 0; i < count; ++i) {
     const float sx = 0.8f + 0.4f * static_cast<float> ((i * 7) % 12) / 11.0f;
     const float sy = 0.9f + 0.6f * static_cast<float> ((i * 5) % 12) / 11.0f;
     const Eigen::Vector3f t (3.0f * (i % columns), 4.0f * (i / columns), 0.0f);
     f.windows.push_back (addWindow (f.builder, placement (sx, sy, rotation (i), t), options (i)));
   }
-  if (distractors)
-  {
+  if (distractors) {
     const float top = 4.0f * ((count + columns - 1) / columns) + 0.5f;
-    f.distractor_edges.push_back (addLine (f.builder, Eigen::Vector3f (-1.0f, top, 0.0f),
-                                           Eigen::Vector3f (14.0f, top, 0.0f), +1, 1.0f));
+    f.distractor_edges.push_back (
+        addLine (f.builder, Eigen::Vector3f (-1.0f, top, 0.0f), Eigen::Vector3f (14.0f, top, 0.0f), +1, 1.0f));
     for (const int e : addDoor (f.builder, Eigen::Vector3f (-3.0f, 0.0f, 0.0f), 1.0f, 2.6f))
       f.distractor_edges.push_back (e);
   }
@@ -296,8 +290,7 @@ makeFacade (int count, int columns, OptionsF options, RotationF rotation, bool d
   f.role_of.assign (m, -1);
   for (std::size_t w = 0; w < f.windows.size (); ++w)
     for (int r = 0; r < static_cast<int> (f.windows[w].role_edge.size ()); ++r)
-      if (f.windows[w].role_edge[r] >= 0)
-      {
+      if (f.windows[w].role_edge[r] >= 0) {
         f.window_of[f.windows[w].role_edge[r]] = static_cast<int> (w);
         f.role_of[f.windows[w].role_edge[r]] = r;
       }

@@ -83,7 +83,8 @@ makePatchScene (int instances, int per_instance, double sigma, unsigned seed)
   auto add = [&] (const Eigen::Vector3f& c, const Eigen::Vector3f& n, std::uint32_t label, const Eigen::Vector3f& uvw,
                   const Eigen::Vector2f& uv) {
     pcl::PointXYZRGBNormal p;
-    p.getVector3fMap () = c + (sigma > 0 ? Eigen::Vector3f (noise (rng), noise (rng), noise (rng)) : Eigen::Vector3f::Zero ());
+    p.getVector3fMap () =
+        c + (sigma > 0 ? Eigen::Vector3f (noise (rng), noise (rng), noise (rng)) : Eigen::Vector3f::Zero ());
     p.getNormalVector3fMap () = n;
     p.r = static_cast<std::uint8_t> (label * 20);
     p.g = 7;
@@ -114,8 +115,8 @@ makePatchScene (int instances, int per_instance, double sigma, unsigned seed)
           (*s.labels)[i].u = (*s.cloud)[i].x, (*s.labels)[i].v = (*s.cloud)[i].y, (*s.labels)[i].w = (*s.cloud)[i].z;
   // A background strip below the instances, as dense as they are.
   for (int j = 0; j < per_instance * instances / 2; ++j) {
-    const Eigen::Vector3f c (static_cast<float> (unit (rng) * 1.6 * instances), static_cast<float> (-0.6 + 0.5 * unit (rng)),
-                             0.f);
+    const Eigen::Vector3f c (static_cast<float> (unit (rng) * 1.6 * instances),
+                             static_cast<float> (-0.6 + 0.5 * unit (rng)), 0.f);
     add (c, Eigen::Vector3f::UnitZ (), 0, Eigen::Vector3f::Zero (), Eigen::Vector2f::Zero ());
   }
   s.cloud->width = static_cast<std::uint32_t> (s.cloud->size ());
@@ -193,7 +194,8 @@ TEST (SubspaceModel, ProjectPartialRecoversTheMissingHalf)
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity ();
   T.topLeftCorner<3, 3> () = Eigen::AngleAxisd (0.7, Eigen::Vector3d (0.2, 1, 0.3).normalized ()).toRotationMatrix ();
   T.topRightCorner<3, 1> () = Eigen::Vector3d (3, -1, 2);
-  const SubspaceModel::Shape truth = (T.topLeftCorner<3, 3> () * rectangle (1.5)).colwise () + T.topRightCorner<3, 1> ();
+  const SubspaceModel::Shape truth =
+      (T.topLeftCorner<3, 3> () * rectangle (1.5)).colwise () + T.topRightCorner<3, 1> ();
   SubspaceModel::Shape partial = truth;
   for (int j = 0; j < 40; ++j)
     if (rectangle (1.5) (1, j) > 0.5)
@@ -432,8 +434,9 @@ TEST (DenoiseTool, NoisyFacadeHalvesTheErrorAndBeatsLocalMls)
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("in.pcd"), scene.cloud), 0);
   const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("det")));
   ASSERT_EQ (det.exit_code, 0) << det.err;
-  const RunResult r = runTool ("pcl_subsym_denoise", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
-                                                         " --result " + quote (dir.file ("det")));
+  const RunResult r =
+      runTool ("pcl_subsym_denoise", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
+                                         " --result " + quote (dir.file ("det")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   const auto at = r.out.find ("MLS radius ");
   ASSERT_NE (at, std::string::npos) << r.out;
@@ -469,8 +472,8 @@ TEST (DenoiseTool, NoisyFacadeHalvesTheErrorAndBeatsLocalMls)
     local[static_cast<std::size_t> (corr->indices[o])].getVector3fMap () = mls_out[o].getVector3fMap ();
   const double before = truthInstanceRms (scene, scene.cloud), after = truthInstanceRms (scene, out),
                local_rms = truthInstanceRms (scene, local);
-  std::cout << "[ denoise tool ] radius " << radius << ", RMS before " << before << ", after " << after
-            << ", PCL MLS " << local_rms << std::endl;
+  std::cout << "[ denoise tool ] radius " << radius << ", RMS before " << before << ", after " << after << ", PCL MLS "
+            << local_rms << std::endl;
   EXPECT_LT (after, 0.5 * before);
   EXPECT_LT (after, 0.95 * local_rms);
 }
@@ -484,11 +487,13 @@ TEST (CompleteTool, FillsAHoleCutFromADetectedWindowAndNothingElse)
   ScratchDir dir ("complete_facade");
   const synth::Scene scene = facadeScene (0.0, 3);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("full.pcd"), scene.cloud), 0);
-  const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("full.pcd")) + " -o " + quote (dir.file ("det")));
+  const RunResult det =
+      runTool ("pcl_subsym_detect", quote (dir.file ("full.pcd")) + " -o " + quote (dir.file ("det")));
   ASSERT_EQ (det.exit_code, 0) << det.err;
   // The untouched scene: nothing to complete.
-  const RunResult none = runTool ("pcl_subsym_complete", quote (dir.file ("full.pcd")) + " -o " +
-                                                           quote (dir.file ("none.pcd")) + " --result " + quote (dir.file ("det")));
+  const RunResult none =
+      runTool ("pcl_subsym_complete", quote (dir.file ("full.pcd")) + " -o " + quote (dir.file ("none.pcd")) +
+                                          " --result " + quote (dir.file ("det")));
   ASSERT_EQ (none.exit_code, 0) << none.err;
   pcl::PointCloud<pcl::PointNormal> none_out;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("none.pcd"), none_out), 0);
@@ -510,7 +515,8 @@ TEST (CompleteTool, FillsAHoleCutFromADetectedWindowAndNothingElse)
       rows.push_back (i);
   const Eigen::Vector3f seed = scene.cloud[rows[rows.size () / 3]].getVector3fMap ();
   std::sort (rows.begin (), rows.end (), [&] (std::size_t a, std::size_t b) {
-    return (scene.cloud[a].getVector3fMap () - seed).squaredNorm () < (scene.cloud[b].getVector3fMap () - seed).squaredNorm ();
+    return (scene.cloud[a].getVector3fMap () - seed).squaredNorm () <
+           (scene.cloud[b].getVector3fMap () - seed).squaredNorm ();
   });
   std::vector<bool> cut (scene.cloud.size (), false);
   for (std::size_t k = 0; k < rows.size () * 4 / 10; ++k)
@@ -533,8 +539,9 @@ TEST (CompleteTool, FillsAHoleCutFromADetectedWindowAndNothingElse)
   std::filesystem::create_directories (dir.file ("cut_det"));
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("cut_det/labels.pcd"), cut_labels), 0);
   std::filesystem::copy_file (dir.file ("det/report.json"), dir.file ("cut_det/report.json"));
-  const RunResult r = runTool ("pcl_subsym_complete", quote (dir.file ("cut.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
-                                                          " --result " + quote (dir.file ("cut_det")));
+  const RunResult r =
+      runTool ("pcl_subsym_complete", quote (dir.file ("cut.pcd")) + " -o " + quote (dir.file ("out.pcd")) +
+                                          " --result " + quote (dir.file ("cut_det")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   pcl::PCLPointCloud2 blob;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out.pcd"), blob), 0);
@@ -604,7 +611,8 @@ TEST (ApplicationTools, BadInputIsExit2WithoutOutput)
       {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("other")), "has 100 rows but"},
       {"-o " + quote (dir.file ("o.xyz")) + " --result " + quote (dir.file ("other")), "must be a .pcd or .ply"},
       {"--result " + quote (dir.file ("other")), "missing -o"},
-      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("other")) + " --poisson", "not with --result"},
+      {"-o " + quote (dir.file ("o.pcd")) + " --result " + quote (dir.file ("other")) + " --poisson",
+       "not with --result"},
   };
   for (const std::string tool : {"pcl_subsym_denoise", "pcl_subsym_complete"})
     for (const auto& c : cases) {
@@ -616,7 +624,8 @@ TEST (ApplicationTools, BadInputIsExit2WithoutOutput)
       EXPECT_FALSE (std::filesystem::exists (dir.file ("o.pcd")));
       EXPECT_FALSE (std::filesystem::exists (dir.file ("o.xyz")));
     }
-  const RunResult missing = runTool ("pcl_subsym_denoise", quote (dir.file ("nope.pcd")) + " -o " + quote (dir.file ("o.pcd")));
+  const RunResult missing =
+      runTool ("pcl_subsym_denoise", quote (dir.file ("nope.pcd")) + " -o " + quote (dir.file ("o.pcd")));
   EXPECT_EQ (missing.exit_code, 2);
   EXPECT_NE (missing.err.find ("nope.pcd: no such file"), std::string::npos) << missing.err;
 }

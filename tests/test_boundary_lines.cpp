@@ -24,7 +24,7 @@ using pcl_subsym::CreaseSkeleton;
 using pcl_subsym::test::ShapeCloud;
 using Lines = pcl_subsym::BoundaryLines<pcl::PointNormal, pcl::PointNormal>;
 
-constexpr double kSide = 4.0; // sheet [0, 4]^2 in z = 0
+constexpr double kSide = 4.0;                // sheet [0, 4]^2 in z = 0
 constexpr double kHole0 = 1.0, kHole1 = 2.5; // hole [1, 2.5]^2
 
 /** n points uniform by area on the sheet minus the hole (random sampling), normals +z. */
@@ -33,8 +33,7 @@ makeHoledSheet (std::size_t n, std::uint64_t seed)
 {
   ShapeCloud::Ptr cloud (new ShapeCloud);
   pcl_subsym::test::Rng rng (seed);
-  while (cloud->size () < n)
-  {
+  while (cloud->size () < n) {
     const double x = kSide * rng.uniform (), y = kSide * rng.uniform ();
     if (x > kHole0 && x < kHole1 && y > kHole0 && y < kHole1)
       continue;
@@ -81,8 +80,7 @@ bordersOf (const ShapeCloud::Ptr& cloud, double h)
 
 TEST (BoundaryLines, RandomlySampledHoledSheetHasItsTwoBordersAsClosedLines)
 {
-  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
-  {
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u}) {
     const std::size_t n = 40000;
     const double h = spacingOf (n);
     const CreaseSkeleton sk = bordersOf (makeHoledSheet (n, seed), h);
@@ -96,8 +94,7 @@ TEST (BoundaryLines, RandomlySampledHoledSheetHasItsTwoBordersAsClosedLines)
     std::array<double, 2> length{0.0, 0.0};
     std::array<int, 2> on{0, 0};
     std::vector<double> distance;
-    for (std::size_t i = 0; i < sk.size (); ++i)
-    {
+    for (std::size_t i = 0; i < sk.size (); ++i) {
       const double d_outer = outerDistance (sk.positions[i]), d_hole = holeDistance (sk.positions[i]);
       distance.push_back (std::min (d_outer, d_hole));
       EXPECT_EQ (sk.kinds[i], 0);
@@ -141,17 +138,16 @@ TEST (BoundaryLines, HoleBecomesASquareOfFourBorderEdgesInTheGraph)
   ASSERT_EQ (graph.nodes.size (), 8u);
   ASSERT_EQ (graph.edges.size (), 8u);
   int hole_sides = 0;
-  for (const auto& e : graph.edges)
-  {
+  for (const auto& e : graph.edges) {
     EXPECT_EQ (e.kind, 0);
     EXPECT_EQ (e.curvature, 0.0f);
-    const bool hole = holeDistance (e.polyline[e.polyline.size () / 2]) < outerDistance (e.polyline[e.polyline.size () / 2]);
+    const bool hole =
+        holeDistance (e.polyline[e.polyline.size () / 2]) < outerDistance (e.polyline[e.polyline.size () / 2]);
     hole_sides += hole;
     EXPECT_NEAR (e.length, hole ? kHole1 - kHole0 : kSide, 4.0 * h);
   }
   EXPECT_EQ (hole_sides, 4);
-  for (const auto& node : graph.nodes)
-  {
+  for (const auto& node : graph.nodes) {
     EXPECT_EQ (node.degree, 2);
     EXPECT_LE (std::min (outerDistance (node.position), holeDistance (node.position)), 2.0 * h);
   }
@@ -185,8 +181,7 @@ TEST (BoundaryLines, BadInputFailsWithAnEmptyResult)
 TEST (BoundaryLines, MergeSkeletonsOffsetsTheSecondOnesIds)
 {
   CreaseSkeleton a, b;
-  for (int i = 0; i < 3; ++i)
-  {
+  for (int i = 0; i < 3; ++i) {
     a.indices.push_back (i);
     a.positions.emplace_back (static_cast<float> (i), 0.0f, 0.0f);
     a.centres.emplace_back (static_cast<float> (i), 0.5f, 0.0f);

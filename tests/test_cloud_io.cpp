@@ -474,7 +474,9 @@ TEST (CloudIo, PlyWithColoursAndExtraPropertiesAndPcdWithIntensityOrRgbaLoad)
     pcl::PointXYZRGBNormal q;
     q.getVector3fMap () = p.getVector3fMap ();
     q.getNormalVector3fMap () = p.getNormalVector3fMap ();
-    q.r = 10; q.g = 200; q.b = 30;
+    q.r = 10;
+    q.g = 200;
+    q.b = 30;
     rgbn.push_back (q);
     pcl::PointXYZI r;
     r.getVector3fMap () = p.getVector3fMap ();

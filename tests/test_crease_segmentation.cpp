@@ -29,8 +29,8 @@ namespace
 using pcl_subsym::CreaseSegmentation;
 using pcl_subsym::CreaseSkeleton;
 using pcl_subsym::SignedCurvature;
-using pcl_subsym::test::ShapeCloud;
 using pcl_subsym::test::curvatureOf;
+using pcl_subsym::test::ShapeCloud;
 using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
 using Segmenter = CreaseSegmentation<pcl::PointNormal, pcl::PointNormal>;
 
@@ -47,8 +47,8 @@ struct Segmented
 };
 
 Segmented
-segment (const ShapeCloud::ConstPtr& cloud, const CurvatureCloud::ConstPtr& curvature,
-         double radius = 0.0, unsigned int threads = 0, bool tracing = true)
+segment (const ShapeCloud::ConstPtr& cloud, const CurvatureCloud::ConstPtr& curvature, double radius = 0.0,
+         unsigned int threads = 0, bool tracing = true)
 {
   Segmenter seg;
   seg.setTracing (tracing);
@@ -89,19 +89,16 @@ skeletonComponents (const CreaseSkeleton& s)
 {
   std::vector<int> label (s.size (), -1);
   int count = 0;
-  for (std::size_t i = 0; i < s.size (); ++i)
-  {
+  for (std::size_t i = 0; i < s.size (); ++i) {
     if (label[i] >= 0)
       continue;
     std::vector<int> stack (1, static_cast<int> (i));
     label[i] = count;
-    while (!stack.empty ())
-    {
+    while (!stack.empty ()) {
       const int q = stack.back ();
       stack.pop_back ();
       for (const int r : s.neighbours[q])
-        if (label[r] < 0)
-        {
+        if (label[r] < 0) {
           label[r] = count;
           stack.push_back (r);
         }
@@ -114,8 +111,8 @@ skeletonComponents (const CreaseSkeleton& s)
 /** The properties every thinned cube must have: one ridge line, connected, one point
   * wide away from the corners, on the edges. */
 void
-expectThinCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, double side,
-                      double spacing, double max_edge_distance)
+expectThinCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, double side, double spacing,
+                      double max_edge_distance)
 {
   ASSERT_EQ (s.lines.size (), 1u);
   EXPECT_EQ (s.kinds[0], 1);
@@ -126,22 +123,19 @@ expectThinCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, double
   EXPECT_EQ (skeletonComponents (sk), 1);
   const double unit = to_cube.linear ().col (0).norm (); // cloud units -> cube units
   int wide = 0;
-  for (std::size_t i = 0; i < sk.size (); ++i)
-  {
+  for (std::size_t i = 0; i < sk.size (); ++i) {
     const Eigen::Vector3d p = to_cube * sk.positions[i].cast<double> ();
     EXPECT_LE (distanceToCubeEdge (p, side), max_edge_distance * spacing) << "point " << i;
     EXPECT_GE (sk.neighbours[i].size (), 1u);
     EXPECT_EQ (sk.kinds[i], 1);
     EXPECT_GT (sk.kmax[i], 0.0f);
     // One point wide: more than two thinned neighbours only at the crossings.
-    if (sk.neighbours[i].size () > 2)
-    {
+    if (sk.neighbours[i].size () > 2) {
       ++wide;
       EXPECT_LE (distanceToCubeCorner (p, side), 2.0 * s.radius * unit) << "point " << i;
     }
     // The neighbour lists are symmetric.
-    for (const int j : sk.neighbours[i])
-    {
+    for (const int j : sk.neighbours[i]) {
       const auto& back = sk.neighbours[j];
       EXPECT_NE (std::find (back.begin (), back.end (), static_cast<int> (i)), back.end ());
     }
@@ -177,8 +171,7 @@ expectTracedCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, doub
   const double unit = to_cube.linear ().col (0).norm ();
   const double fit_radius = 3.0 * spacing; // the curvature radius the tests use
   int crossings = 0;
-  for (std::size_t i = 0; i < sk.size (); ++i)
-  {
+  for (std::size_t i = 0; i < sk.size (); ++i) {
     const Eigen::Vector3d c = to_cube * sk.centres[i].cast<double> ();
     const Eigen::Vector3d p = to_cube * sk.positions[i].cast<double> ();
     const double corner = distanceToCubeCorner (c, side);
@@ -190,13 +183,11 @@ expectTracedCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, doub
     EXPECT_GE (sk.neighbours[i].size (), 1u);
     EXPECT_EQ (sk.kinds[i], 1);
     EXPECT_GT (sk.kmax[i], 0.0f);
-    if (sk.neighbours[i].size () > 2)
-    {
+    if (sk.neighbours[i].size () > 2) {
       ++crossings;
       EXPECT_TRUE (near_corner) << "point " << i << " at " << c.transpose ();
     }
-    for (const int j : sk.neighbours[i])
-    {
+    for (const int j : sk.neighbours[i]) {
       const auto& back = sk.neighbours[j];
       EXPECT_NE (std::find (back.begin (), back.end (), static_cast<int> (i)), back.end ());
     }
@@ -206,8 +197,7 @@ expectTracedCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, doub
   for (int axis = 0; axis < 3; ++axis)
     for (int sa = -1; sa <= 1; sa += 2)
       for (int sb = -1; sb <= 1; sb += 2)
-        for (const double t : {-1.0, 0.0, 1.0})
-        {
+        for (const double t : {-1.0, 0.0, 1.0}) {
           Eigen::Vector3d q;
           q[axis] = t * (0.5 * side - 2.5 * fit_radius);
           q[(axis + 1) % 3] = 0.5 * sa * side;
@@ -225,8 +215,7 @@ jittered (const ShapeCloud& cube, double side, double spacing, double fraction, 
   ShapeCloud::Ptr out (new ShapeCloud (cube));
   pcl_subsym::test::Rng rng (seed);
   for (auto& p : *out)
-    for (int k = 0; k < 3; ++k)
-    {
+    for (int k = 0; k < 3; ++k) {
       if (std::abs (p.getNormalVector3fMap ()[k]) > 0.5f)
         continue;
       const double v = p.getVector3fMap ()[k] + fraction * spacing * (2.0 * rng.uniform () - 1.0);
@@ -244,8 +233,7 @@ makeGroovePatch (double spacing, double a, double d)
   return (pcl_subsym::test::makeHeightField (1.0, spacing, [&] (double, double y) {
     pcl_subsym::test::HeightField f{0, 0, 0, 0, 0, 0};
     const double t = std::abs (y - y0);
-    if (t < a)
-    {
+    if (t < a) {
       f.f = -d * (1.0 - t / a);
       f.fy = (y > y0 ? 1.0 : -1.0) * d / a;
     }
@@ -267,8 +255,7 @@ TEST (CreaseSegmentation, RandomlySampledCubesTraceAlongTheEdges)
 {
   // i.i.d. points: clumps and gaps of a few spacings, where thinning a thresholded band
   // breaks lines and leaves spurs.
-  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
-  {
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u}) {
     SCOPED_TRACE (seed);
     const auto cube = pcl_subsym::test::makeRandomCube (kSide, 15000, seed);
     const Segmented s = segment (cube, curvatureOf (cube, 3 * kSpacing));
@@ -295,8 +282,7 @@ TEST (CreaseSegmentation, CubeEdgesThinToOnePointWideLinesOnTheEdges)
   for (int axis = 0; axis < 3; ++axis)
     for (int sa = -1; sa <= 1; sa += 2)
       for (int sb = -1; sb <= 1; sb += 2)
-        for (const double t : {-0.4, 0.0, 0.4})
-        {
+        for (const double t : {-0.4, 0.0, 0.4}) {
           Eigen::Vector3d q;
           q[axis] = t * kSide;
           q[(axis + 1) % 3] = 0.5 * sa * kSide;
@@ -311,8 +297,7 @@ TEST (CreaseSegmentation, CubeEdgesThinToOnePointWideLinesOnTheEdges)
 TEST (CreaseSegmentation, RotatedJitteredAndNoisyCubesStayThinAndOnTheEdges)
 {
   const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
-  for (const double angle : {0.3, 1.1})
-  {
+  for (const double angle : {0.3, 1.1}) {
     Eigen::Affine3d t = Eigen::Affine3d::Identity ();
     t.rotate (Eigen::AngleAxisd (angle, Eigen::Vector3d (1, 2, 3).normalized ()));
     const auto rotated = pcl_subsym::test::transformed (*cube, t);
@@ -361,40 +346,36 @@ TEST (CreaseSegmentation, VGrooveGivesOneValleyAndTwoRidgesAcrossThePatch)
   const double spacing = 0.02, a = 0.2, d = 0.2;
   const auto patch = makeGroovePatch (spacing, a, d);
   const auto curvature = curvatureOf (patch, 3 * spacing);
-  for (const bool tracing : {true, false})
-  {
-  SCOPED_TRACE (tracing ? "traced" : "thinned");
-  const Segmented s = segment (patch, curvature, 0.0, 0, tracing);
-  ASSERT_EQ (s.lines.size (), 3u);
-  // Traced lines stand on the input point nearest their crest that no other vertex took;
-  // their centres are the crest.
-  const double tolerance = tracing ? 1.6 * spacing : spacing;
-  if (tracing)
-    for (std::size_t i = 0; i < s.skeleton->size (); ++i)
-    {
-      const double y = s.skeleton->centres[i].y ();
-      const double crease_y = s.skeleton->kinds[i] < 0 ? 0.25 * spacing : 0.25 * spacing + (y < 0 ? -a : a);
-      EXPECT_LE (std::abs (y - crease_y), 0.6 * spacing) << "centre " << i;
+  for (const bool tracing : {true, false}) {
+    SCOPED_TRACE (tracing ? "traced" : "thinned");
+    const Segmented s = segment (patch, curvature, 0.0, 0, tracing);
+    ASSERT_EQ (s.lines.size (), 3u);
+    // Traced lines stand on the input point nearest their crest that no other vertex took;
+    // their centres are the crest.
+    const double tolerance = tracing ? 1.6 * spacing : spacing;
+    if (tracing)
+      for (std::size_t i = 0; i < s.skeleton->size (); ++i) {
+        const double y = s.skeleton->centres[i].y ();
+        const double crease_y = s.skeleton->kinds[i] < 0 ? 0.25 * spacing : 0.25 * spacing + (y < 0 ? -a : a);
+        EXPECT_LE (std::abs (y - crease_y), 0.6 * spacing) << "centre " << i;
+      }
+    int valleys = 0;
+    for (std::size_t l = 0; l < s.lines.size (); ++l) {
+      const double crease_y = s.kinds[l] < 0 ? 0.25 * spacing : 0.25 * spacing + (l == 0 ? -a : a);
+      double xmin = 1e9, xmax = -1e9;
+      for (const int idx : s.lines[l].indices) {
+        const auto& p = (*patch)[idx];
+        EXPECT_LE (std::abs (p.y - crease_y), tolerance) << "line " << l;
+        xmin = std::min<double> (xmin, p.x);
+        xmax = std::max<double> (xmax, p.x);
+      }
+      // The line runs up to the patch's open border on both sides.
+      EXPECT_LE (xmin, -1.0 + 2 * spacing) << "line " << l;
+      EXPECT_GE (xmax, 1.0 - 2 * spacing) << "line " << l;
+      valleys += s.kinds[l] < 0 ? 1 : 0;
     }
-  int valleys = 0;
-  for (std::size_t l = 0; l < s.lines.size (); ++l)
-  {
-    const double crease_y = s.kinds[l] < 0 ? 0.25 * spacing : 0.25 * spacing + (l == 0 ? -a : a);
-    double xmin = 1e9, xmax = -1e9;
-    for (const int idx : s.lines[l].indices)
-    {
-      const auto& p = (*patch)[idx];
-      EXPECT_LE (std::abs (p.y - crease_y), tolerance) << "line " << l;
-      xmin = std::min<double> (xmin, p.x);
-      xmax = std::max<double> (xmax, p.x);
-    }
-    // The line runs up to the patch's open border on both sides.
-    EXPECT_LE (xmin, -1.0 + 2 * spacing) << "line " << l;
-    EXPECT_GE (xmax, 1.0 - 2 * spacing) << "line " << l;
-    valleys += s.kinds[l] < 0 ? 1 : 0;
-  }
-  EXPECT_EQ (valleys, 1);
-  EXPECT_EQ (s.kinds[1], -1) << "lines are ordered by their first point (y ascending)";
+    EXPECT_EQ (valleys, 1);
+    EXPECT_EQ (s.kinds[1], -1) << "lines are ordered by their first point (y ascending)";
   }
 }
 
@@ -470,8 +451,8 @@ TEST (CreaseSegmentation, AutomaticThresholdRule)
   std::vector<float> spread;
   for (int i = 99; i >= 0; --i)
     spread.push_back (static_cast<float> (i));
-  EXPECT_NEAR (pcl_subsym::detail::automaticCreaseThreshold (spread, 3.0f, 0.3f, 0.99f),
-               25.0f + 3.0f * 1.4826f * 13.0f, 1e-3f);
+  EXPECT_NEAR (pcl_subsym::detail::automaticCreaseThreshold (spread, 3.0f, 0.3f, 0.99f), 25.0f + 3.0f * 1.4826f * 13.0f,
+               1e-3f);
   // Mostly crease (30 % flat): the background is the flat part, not the median.
   std::vector<float> creasy (30, 0.0f);
   for (int i = 0; i < 70; ++i)
@@ -514,8 +495,7 @@ TEST (CreaseSegmentation, MeshPolygonsGiveTheSameGrooveLines)
   ASSERT_EQ (static_cast<std::size_t> (side * side), patch->size ());
   std::vector<pcl::Vertices> faces;
   for (int i = 0; i + 1 < side; ++i)
-    for (int j = 0; j + 1 < side; ++j)
-    {
+    for (int j = 0; j + 1 < side; ++j) {
       const int v00 = i * side + j, v01 = v00 + 1, v10 = v00 + side, v11 = v10 + 1;
       pcl::Vertices t1, t2;
       t1.vertices = {v00, v10, v11};
@@ -533,8 +513,7 @@ TEST (CreaseSegmentation, MeshPolygonsGiveTheSameGrooveLines)
   EXPECT_EQ (seg.getLineKinds (), (std::vector<int>{1, -1, 1}));
   std::set<std::pair<int, int>> edges;
   for (const auto& f : faces)
-    for (int k = 0; k < 3; ++k)
-    {
+    for (int k = 0; k < 3; ++k) {
       const int u = static_cast<int> (f.vertices[k]), v = static_cast<int> (f.vertices[(k + 1) % 3]);
       edges.emplace (std::min (u, v), std::max (u, v));
     }
@@ -542,13 +521,10 @@ TEST (CreaseSegmentation, MeshPolygonsGiveTheSameGrooveLines)
   for (const auto& e : edges)
     mean_edge += ((*patch)[e.first].getVector3fMap () - (*patch)[e.second].getVector3fMap ()).norm ();
   mean_edge /= static_cast<double> (edges.size ());
-  EXPECT_NEAR (seg.getUsedRadius (), 2.0 * mean_edge, 1e-4 * mean_edge)
-      << "2 x the mean mesh edge length";
-  for (std::size_t l = 0; l < lines.size (); ++l)
-  {
+  EXPECT_NEAR (seg.getUsedRadius (), 2.0 * mean_edge, 1e-4 * mean_edge) << "2 x the mean mesh edge length";
+  for (std::size_t l = 0; l < lines.size (); ++l) {
     double xmin = 1e9, xmax = -1e9;
-    for (const int idx : lines[l].indices)
-    {
+    for (const int idx : lines[l].indices) {
       xmin = std::min<double> (xmin, (*patch)[idx].x);
       xmax = std::max<double> (xmax, (*patch)[idx].x);
     }
@@ -577,8 +553,7 @@ TEST (CreaseSegmentation, CreaseCloudAndThinnedIndices)
   pcl::PointCloud<pcl_subsym::CreasePoint> creases;
   seg.getCreaseCloud (creases);
   ASSERT_EQ (creases.size (), lines[0].indices.size ());
-  for (std::size_t i = 0; i < creases.size (); ++i)
-  {
+  for (std::size_t i = 0; i < creases.size (); ++i) {
     EXPECT_EQ (creases[i].kind, 1);
     EXPECT_EQ (creases[i].edge, -1);
     EXPECT_EQ (creases[i].getVector3fMap (), (*cube)[lines[0].indices[i]].getVector3fMap ());
@@ -598,13 +573,11 @@ TEST (CreaseSegmentation, NonFiniteInputsAreSkipped)
   ShapeCloud::Ptr normals (new ShapeCloud (*cube));
   const float nan = std::numeric_limits<float>::quiet_NaN ();
   for (std::size_t i = 0; i < cube->size (); ++i)
-    if ((*cube)[i].normal_x > 0.5f)
-    {
+    if ((*cube)[i].normal_x > 0.5f) {
       (*holes)[i].kmax = nan;
       (*normals)[i].normal_y = nan;
     }
-  for (const bool normal_holes : {false, true})
-  {
+  for (const bool normal_holes : {false, true}) {
     Segmenter seg;
     seg.setInputCloud (cube);
     seg.setInputNormals (normal_holes ? normals : cube);
@@ -653,8 +626,7 @@ TEST (CreaseSegmentation, BadInputClearsTheOutput)
   }
   {
     // Bad parameters.
-    for (int bad = 0; bad < 3; ++bad)
-    {
+    for (int bad = 0; bad < 3; ++bad) {
       Segmenter s2;
       s2.setInputCloud (cube);
       s2.setInputCurvature (curvature);

@@ -195,8 +195,8 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   const std::set<int> on_windows = groupsOnInstances (truth);
   ASSERT_EQ (on_windows.size (), 1u) << "the windows must form exactly one group";
   const DetectedGroup& g = r.detection.groups[*on_windows.begin ()];
-  std::cout << "[ detection ] " << name << ": " << r.detection.groups.size () << " groups; window group " << g.id << ": "
-            << g.instances.size () << " instances, dimension " << g.dimension << ", eigenvalues";
+  std::cout << "[ detection ] " << name << ": " << r.detection.groups.size () << " groups; window group " << g.id
+            << ": " << g.instances.size () << " instances, dimension " << g.dimension << ", eigenvalues";
   for (Eigen::Index k = 0; k < g.all_eigenvalues.size () && k < 4; ++k)
     std::cout << " " << g.all_eigenvalues[k];
   std::cout << ", sigma " << g.sigma << std::endl;
@@ -321,8 +321,7 @@ TEST (Detection, RandomlySampledFacadeAt100kOverSeeds)
   // instances). Measured: F1 1.00 on seeds 1-4 (one group of all 15 windows, median
   // correspondence error <= 1.2 %), 0.97 on seed 5 (14 windows: one window's graph
   // differs).
-  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
-  {
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u}) {
     SCOPED_TRACE (seed);
     const auto r = runScene ("facade", 100000, 0.0, seed, "random");
     const auto s = scoreRun (*r);
@@ -346,7 +345,8 @@ TEST (Detection, RandomFacadeInMillimetresAndRotatedGivesTheSameDetection)
   SceneRun copy;
   copy.scene = base->scene;
   const Eigen::Matrix3f rotation =
-      Eigen::AngleAxisf (37.0f * 3.14159265f / 180.0f, Eigen::Vector3f (1.0f, 2.0f, 3.0f).normalized ()).toRotationMatrix ();
+      Eigen::AngleAxisf (37.0f * 3.14159265f / 180.0f, Eigen::Vector3f (1.0f, 2.0f, 3.0f).normalized ())
+          .toRotationMatrix ();
   for (auto& p : copy.scene.cloud) {
     p.getVector3fMap () = rotation * (1000.0f * p.getVector3fMap ());
     p.getNormalVector3fMap () = rotation * p.getNormalVector3fMap ();
@@ -422,8 +422,8 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
     EXPECT_LT (m, 0.5 * mm) << "label " << kv.first << ": closer to the mirrored correspondence";
   }
   std::cout << "[ detection ] u v w error against the template correspondence: median " << overall
-            << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's "
-            << worst_ratio << std::endl;
+            << ", worst instance median " << worst << ", worst ratio to the mirrored correspondence's " << worst_ratio
+            << std::endl;
   // Measured 0.0082 and 0.015 (window diagonals 2.4–3.6), about evenly over glass and
   // reveals, straight parts and arches (0.007–0.012). The template maps the straight
   // part and the arch separately, scaled by (w, h_s) and by w alone; with the outline's
@@ -547,8 +547,9 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
     if (!keys || g.instances.size () > keys->instances.size ())
       keys = &g;
   ASSERT_NE (keys, nullptr);
-  std::cout << "[ detection ] keyboard 400k: " << r->detection.groups.size () << " groups; key group: "
-            << keys->instances.size () << " instances, dimension " << keys->dimension << ", eigenvalues";
+  std::cout << "[ detection ] keyboard 400k: " << r->detection.groups.size ()
+            << " groups; key group: " << keys->instances.size () << " instances, dimension " << keys->dimension
+            << ", eigenvalues";
   for (Eigen::Index k = 0; k < keys->all_eigenvalues.size () && k < 4; ++k)
     std::cout << " " << keys->all_eigenvalues[k];
   std::cout << std::endl;
@@ -610,11 +611,13 @@ TEST (DetectTool, ReportAndLabelsFollowTheContract)
   o.num_points = 100000;
   const auto scene = synth::generateScene (o);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
-  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
+  const RunResult r =
+      runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  for (const char* stage : {"curvature:", "creases:", "graph:", "matching:", "discrete_model:", "refinement:", "regions:",
-                            "dense_correspondence:", "dense_model:", "labels:"})
-    EXPECT_NE (r.err.find (std::string ("\n") + stage), std::string::npos) << stage << " missing in -v output:\n" << r.err;
+  for (const char* stage : {"curvature:", "creases:", "graph:", "matching:", "discrete_model:", "refinement:",
+                            "regions:", "dense_correspondence:", "dense_model:", "labels:"})
+    EXPECT_NE (r.err.find (std::string ("\n") + stage), std::string::npos) << stage << " missing in -v output:\n"
+                                                                           << r.err;
   EXPECT_NE (r.out.find ("group 0:"), std::string::npos) << r.out;
 
   const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
@@ -704,7 +707,8 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
   o.noise = 0.002;
   const auto scene = synth::generateScene (o);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("noisy.pcd"), scene.cloud), 0);
-  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("noisy.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
+  const RunResult r =
+      runTool ("pcl_subsym_detect", quote (dir.file ("noisy.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.err.find ("resampling (above poisson.auto_noise_spacing)"), std::string::npos) << r.err;
   const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
@@ -722,7 +726,8 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
             << s.median_correspondence_error << std::endl;
   EXPECT_GE (s.f1, 0.9);
   EXPECT_GE (s.mean_best_iou, 0.75);
-  EXPECT_LT (s.median_correspondence_error, 0.045); // measured 3.8 % (4.4 % before the turning alignment and the model boundary)
+  EXPECT_LT (s.median_correspondence_error,
+             0.045); // measured 3.8 % (4.4 % before the turning alignment and the model boundary)
 }
 
 TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
@@ -760,7 +765,8 @@ TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
   const RunResult plain_run =
       runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("plain")));
   ASSERT_EQ (plain_run.exit_code, 0) << plain_run.err;
-  const RunResult run = runTool ("pcl_subsym_detect", quote (dir.file ("facade.xyz")) + " -o " + quote (dir.file ("out")));
+  const RunResult run =
+      runTool ("pcl_subsym_detect", quote (dir.file ("facade.xyz")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (run.exit_code, 0) << run.err;
   const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
   const nlohmann::ordered_json plain_report = json::parseFile (dir.file ("plain/report.json"));
@@ -815,8 +821,8 @@ TEST (DetectTool, SameSeedSameReport)
   std::ofstream (dir.file ("one_thread.json")) << R"({"general": {"threads": 1}})";
   ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("a"))).exit_code, 0);
   ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("b"))).exit_code, 0);
-  ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("c")) + " --config " +
-                                               quote (dir.file ("one_thread.json")))
+  ASSERT_EQ (runTool ("pcl_subsym_detect",
+                      in + " -o " + quote (dir.file ("c")) + " --config " + quote (dir.file ("one_thread.json")))
                  .exit_code,
              0);
   const nlohmann::ordered_json a = json::parseFile (dir.file ("a/report.json"));
@@ -847,13 +853,13 @@ TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
   for (const auto& [name, floor, found] :
        {std::tuple<std::string, double, int> ("nuist_street_3", 0.10, 2), {"nuist_facade_area6", 0.26, 25}}) {
     SCOPED_TRACE (name);
-    const RunResult r = runTool ("pcl_subsym_detect", quote ((real / (name + ".pcd")).string ()) + " -o " +
-                                                          quote (dir.file (name)));
+    const RunResult r =
+        runTool ("pcl_subsym_detect", quote ((real / (name + ".pcd")).string ()) + " -o " + quote (dir.file (name)));
     ASSERT_EQ (r.exit_code, 0) << r.err;
     scoring::ScoreOptions options;
     options.iou_threshold = 0.25;
-    const auto s = scoring::scoreFiles (dir.file (name + "/labels.pcd"), (real / "truth" / (name + "_truth")).string (),
-                                        options);
+    const auto s =
+        scoring::scoreFiles (dir.file (name + "/labels.pcd"), (real / "truth" / (name + "_truth")).string (), options);
     std::cout << "[ detection ] " << name << " at IoU >= 0.25: " << s.true_positives << " of " << s.truth_instances
               << ", " << s.predicted_instances << " predicted, F1 " << s.f1 << std::endl;
     EXPECT_GE (s.f1, floor);

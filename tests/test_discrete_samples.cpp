@@ -34,8 +34,10 @@ void
 makeRectangle (float w, float h, Rectangle& r)
 {
   const Eigen::Affine3f I = Eigen::Affine3f::Identity ();
-  const Eigen::Vector3f c[4] = {{-0.5f * w, -0.5f * h, 0.0f}, {0.5f * w, -0.5f * h, 0.0f},
-                                {0.5f * w, 0.5f * h, 0.0f}, {-0.5f * w, 0.5f * h, 0.0f}};
+  const Eigen::Vector3f c[4] = {{-0.5f * w, -0.5f * h, 0.0f},
+                                {0.5f * w, -0.5f * h, 0.0f},
+                                {0.5f * w, 0.5f * h, 0.0f},
+                                {-0.5f * w, 0.5f * h, 0.0f}};
   int n[4];
   for (int i = 0; i < 4; ++i)
     n[i] = r.builder.addNode (c[i]);
@@ -155,7 +157,7 @@ TEST (SubspaceModel, AutomaticSigmaIsTheResidualOutsideTheKeptModes)
     base.col (j) = Eigen::Vector3d (std::cos (0.3 * j) * (1.0 + 0.1 * j), std::sin (0.3 * j), 0.05 * j);
   Eigen::Matrix3Xd strong = Eigen::Matrix3Xd::Zero (3, n), weak = Eigen::Matrix3Xd::Zero (3, n);
   for (int j = 0; j < n; ++j) {
-    strong (0, j) = 0.2 * base (0, j); // a stretch along x
+    strong (0, j) = 0.2 * base (0, j);  // a stretch along x
     weak (2, j) = (j % 2 ? 1.0 : -1.0); // a zigzag in z
   }
   auto examples = [&] (double weak_size) {

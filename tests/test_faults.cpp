@@ -72,13 +72,13 @@ public:
   Child (const std::string& tool, const std::vector<std::string>& args, const Limits& limits = Limits ())
   {
     static int counter = 0;
-    const std::string base = (fs::temp_directory_path () / ("pcl_subsym_faults_" + std::to_string (::getpid ()) +
-                                                            "_" + std::to_string (counter++)))
+    const std::string base = (fs::temp_directory_path () /
+                              ("pcl_subsym_faults_" + std::to_string (::getpid ()) + "_" + std::to_string (counter++)))
                                  .string ();
     out_ = base + ".out";
     err_ = base + ".err";
     const std::string exe = std::string (PCL_SUBSYM_TOOL_DIR) + "/" + tool;
-    std::vector<std::string> words {exe};
+    std::vector<std::string> words{exe};
     words.insert (words.end (), args.begin (), args.end ());
     std::vector<char*> argv;
     for (auto& w : words)
@@ -97,11 +97,11 @@ public:
       // The default SIGXFSZ (kill the process): the tool must ask for EFBIG itself.
       ::signal (SIGXFSZ, SIG_DFL);
       if (limits.file_size != RLIM_INFINITY) {
-        const rlimit r {limits.file_size, limits.file_size};
+        const rlimit r{limits.file_size, limits.file_size};
         ::setrlimit (RLIMIT_FSIZE, &r);
       }
       if (limits.address_space != RLIM_INFINITY) {
-        const rlimit r {limits.address_space, limits.address_space};
+        const rlimit r{limits.address_space, limits.address_space};
         ::setrlimit (RLIMIT_AS, &r);
       }
       if (limits.unprivileged && ::geteuid () == 0 &&
@@ -124,18 +124,26 @@ public:
     fs::remove (err_, ec);
   }
 
-  pid_t pid () const { return pid_; }
+  pid_t
+  pid () const
+  {
+    return pid_;
+  }
 
   /** \brief True while the child has not exited (it is not reaped by this). */
   bool
   running () const
   {
-    siginfo_t info {};
+    siginfo_t info{};
     return !reaped_ && ::waitid (P_PID, static_cast<id_t> (pid_), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
            info.si_pid == 0;
   }
 
-  void kill9 () { ::kill (pid_, SIGKILL); }
+  void
+  kill9 ()
+  {
+    ::kill (pid_, SIGKILL);
+  }
 
   /** \brief Wait for the child (SIGKILL after timeout_s) and read its output. */
   Outcome
@@ -222,7 +230,7 @@ struct DetectState
 {
   bool has_report = false;
   std::string pcd, ply, report; // bytes ("" when missing)
-  std::string report_core;       // report.json without its timings, one line
+  std::string report_core;      // report.json without its timings, one line
 };
 
 DetectState
@@ -297,7 +305,7 @@ protected:
     b_ = dir_->file ("b.pcd");
     for (const auto& [path, seed] : {std::make_pair (a_, "2"), std::make_pair (b_, "1")}) {
       const Outcome o = run ("pcl_subsym_synth", {"--scene", "facade", "--points", "8000", "--seed", seed, "-o", path,
-                                                   "--truth", path.substr (0, path.size () - 4) + "_truth"});
+                                                  "--truth", path.substr (0, path.size () - 4) + "_truth"});
       ASSERT_EQ (o.exit_code, 0) << describe (o);
     }
     const std::string old_dir = dir_->file ("old"), ref_dir = dir_->file ("ref");
@@ -423,8 +431,8 @@ TEST_F (Faults, KilledRunLeavesThePreviousOrTheNewResultAndIsCleanedUp)
     double delay_s;
     std::string file; // kill once this temporary has bytes (the write phase)
   };
-  const std::vector<Moment> moments = {{0.0, ""},          {0.2, ""},          {0.5, ""},          {1.0, ""},
-                                       {1.5, ""},          {0.0, "labels.pcd"}, {0.0, "labels.ply"}, {0.0, "report.json"}};
+  const std::vector<Moment> moments = {{0.0, ""}, {0.2, ""},           {0.5, ""},           {1.0, ""},
+                                       {1.5, ""}, {0.0, "labels.pcd"}, {0.0, "labels.ply"}, {0.0, "report.json"}};
   int previous = 0, fresh = 0, unmarked = 0;
   for (const auto& m : moments) {
     const std::string when = m.file.empty () ? "after " + std::to_string (m.delay_s) + " s" : "writing " + m.file;
@@ -470,7 +478,7 @@ TEST_F (Faults, KilledRunLeavesThePreviousOrTheNewResultAndIsCleanedUp)
   const Outcome o = run ("pcl_subsym_detect", {b_, "-o", out});
   ASSERT_EQ (o.exit_code, 0) << describe (o);
   EXPECT_TRUE (sameResult (readState (out), fresh_));
-  EXPECT_EQ (entries (out), (std::set<std::string> {"labels.pcd", "labels.ply", "report.json"}));
+  EXPECT_EQ (entries (out), (std::set<std::string>{"labels.pcd", "labels.ply", "report.json"}));
 }
 
 TEST_F (Faults, SecondRunIntoOneOutdirRefusesWhileTheFirstFinishes)
@@ -490,7 +498,7 @@ TEST_F (Faults, SecondRunIntoOneOutdirRefusesWhileTheFirstFinishes)
   const Outcome o = first.wait ();
   ASSERT_EQ (o.exit_code, 0) << describe (o);
   EXPECT_TRUE (sameResult (readState (out), fresh_));
-  EXPECT_EQ (entries (out), (std::set<std::string> {"labels.pcd", "labels.ply", "report.json"}));
+  EXPECT_EQ (entries (out), (std::set<std::string>{"labels.pcd", "labels.ply", "report.json"}));
   // The lock went with the first run: a third run succeeds.
   EXPECT_EQ (run ("pcl_subsym_detect", {a_, "-o", out}).exit_code, 0);
 }
@@ -508,7 +516,7 @@ TEST_F (Faults, FullDiskLeavesThePreviousResultAndNoTemporaries)
   EXPECT_EQ (o.err, "error: " + out + "/labels.pcd: cannot write (File too large)\n") << describe (o);
   EXPECT_EQ (o.exit_code, 2);
   EXPECT_TRUE (sameBytes (readState (out), old_));
-  EXPECT_EQ (entries (out), (std::set<std::string> {"labels.pcd", "labels.ply", "report.json"}));
+  EXPECT_EQ (entries (out), (std::set<std::string>{"labels.pcd", "labels.ply", "report.json"}));
 
   // PCL's PLY writer loses the bytes past the limit without saying so.
   o = run ("pcl_subsym_denoise", {b_, "--result", ref_dir_, "-o", dir_->file ("denoised.ply")}, small);
@@ -516,9 +524,10 @@ TEST_F (Faults, FullDiskLeavesThePreviousResultAndNoTemporaries)
   o = run ("pcl_subsym_features", {b_, "-o", dir_->file ("features")}, small);
   expectUserError (o, dir_->file ("features") + "/curvature.pcd", "cannot write (File too large)");
   EXPECT_FALSE (fs::exists (dir_->file ("features")));
-  o = run ("pcl_subsym_synth", {"--scene", "facade", "--points", "8000", "-o", dir_->file ("synth.pcd"), "--truth",
-                                dir_->file ("synth_truth")},
-           small);
+  o = run (
+      "pcl_subsym_synth",
+      {"--scene", "facade", "--points", "8000", "-o", dir_->file ("synth.pcd"), "--truth", dir_->file ("synth_truth")},
+      small);
   expectUserError (o, dir_->file ("synth.pcd"), "cannot write (File too large)");
   small.file_size = 1 << 10;
   o = run ("pcl_subsym_render", {b_, "-o", dir_->file ("picture.png"), "--size", "400x300"}, small);
@@ -541,7 +550,7 @@ TEST_F (Faults, FullDiskLeavesThePreviousResultAndNoTemporaries)
   EXPECT_EQ (o.err, "error: " + mnt + "/labels.pcd: cannot write (No space left on device)\n") << describe (o);
   EXPECT_EQ (o.exit_code, 2);
   EXPECT_TRUE (sameBytes (readState (mnt), old_));
-  EXPECT_EQ (entries (mnt), (std::set<std::string> {"labels.pcd", "labels.ply", "report.json"}));
+  EXPECT_EQ (entries (mnt), (std::set<std::string>{"labels.pcd", "labels.ply", "report.json"}));
   ::umount (mnt.c_str ());
 }
 
@@ -647,8 +656,9 @@ TEST_F (Faults, NonRegularInputsFailFast)
     restoreState (result, fresh_);
     fs::remove (result + "/" + name);
     ASSERT_EQ (::mkfifo ((result + "/" + name).c_str (), 0644), 0);
-    expectUserError (run ("pcl_subsym_denoise", {b_, "--result", result, "-o", dir_->file ("d.ply")}, Limits (), timeout),
-                     result + "/" + name, "not a regular file (a FIFO)");
+    expectUserError (
+        run ("pcl_subsym_denoise", {b_, "--result", result, "-o", dir_->file ("d.ply")}, Limits (), timeout),
+        result + "/" + name, "not a regular file (a FIFO)");
   }
   // A result without report.json is an unfinished one.
   const std::string unfinished = dir_->file ("unfinished");
@@ -696,7 +706,8 @@ TEST_F (Faults, RenderReadsThroughTheCheckedLoadersAndBoundsItsWork)
              R"({"nodes": [{"id": 0, "position": [0, 0, 0]}, {"id": 1, "position": [1e30, 1e30, 0]}],)"
              R"( "edges": [{"id": 0, "source": 0, "target": 1, "kind": 1, "curvature": 1, "length": 1,)"
              R"( "polyline": [[0, 0, 0], [1e30, 1e30, 0]]}]})");
-  o = run ("pcl_subsym_render", {b_, "-o", png, "--size", "400x300", "--graph", dir_->file ("far.json")}, Limits (), 60);
+  o = run ("pcl_subsym_render", {b_, "-o", png, "--size", "400x300", "--graph", dir_->file ("far.json")}, Limits (),
+           60);
   EXPECT_EQ (o.exit_code, 0) << describe (o);
   writeFile (dir_->file ("not_graph.json"), R"({"nodes": 3})");
   o = run ("pcl_subsym_render", {b_, "-o", png, "--graph", dir_->file ("not_graph.json")});

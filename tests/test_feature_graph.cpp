@@ -50,8 +50,8 @@ using pcl_subsym::CreaseSkeleton;
 using pcl_subsym::FeatureGraph;
 using pcl_subsym::FeatureGraphExtraction;
 using pcl_subsym::SignedCurvature;
-using pcl_subsym::test::ShapeCloud;
 using pcl_subsym::test::curvatureOf;
+using pcl_subsym::test::ShapeCloud;
 using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -85,16 +85,13 @@ struct Sketch
     CurvatureCloud curvature;
     std::map<int, pcl::PointIndices> by_component;
     std::map<int, int> kind_of;
-    for (const auto& line : lines)
-    {
+    for (const auto& line : lines) {
       auto& indices = by_component[line.component];
       kind_of[line.component] = line.kind;
-      for (std::size_t c = 0; c + 1 < line.corners.size (); ++c)
-      {
+      for (std::size_t c = 0; c + 1 < line.corners.size (); ++c) {
         const Eigen::Vector3f a = line.corners[c], b = line.corners[c + 1];
         const int n = std::max (1, static_cast<int> (std::lround ((b - a).norm () / step)));
-        for (int k = 0; k <= n; ++k)
-        {
+        for (int k = 0; k <= n; ++k) {
           const Eigen::Vector3f p = a + (b - a) * (static_cast<float> (k) / static_cast<float> (n));
           bool duplicate = false;
           for (const auto idx : indices.indices)
@@ -115,8 +112,7 @@ struct Sketch
     }
     std::vector<pcl::PointIndices> groups;
     std::vector<int> kinds;
-    for (const auto& c : by_component)
-    {
+    for (const auto& c : by_component) {
       groups.push_back (c.second);
       kinds.push_back (kind_of[c.first]);
     }
@@ -155,8 +151,7 @@ void
 expectConsistent (const FeatureGraph& g)
 {
   std::vector<int> ends (g.nodes.size (), 0);
-  for (std::size_t e = 0; e < g.edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < g.edges.size (); ++e) {
     const auto& edge = g.edges[e];
     ASSERT_GE (edge.source, 0);
     ASSERT_LT (edge.source, static_cast<int> (g.nodes.size ()));
@@ -175,22 +170,19 @@ expectConsistent (const FeatureGraph& g)
     EXPECT_NEAR (edge.length, length, 1e-4 * length + 1e-6);
     EXPECT_EQ (edge.ends[0].node, edge.source);
     EXPECT_EQ (edge.ends[1].node, edge.target);
-    for (int k = 0; k < 2; ++k)
-    {
+    for (int k = 0; k < 2; ++k) {
       const auto& end = edge.ends[k];
       EXPECT_EQ (end.degree, g.nodes[end.node].degree);
       EXPECT_NEAR (end.tangent.norm (), 1.0f, 1e-5f);
       EXPECT_EQ (end.adjacent.size () + 1, static_cast<std::size_t> (g.nodes[end.node].degree));
-      for (const auto& a : end.adjacent)
-      {
+      for (const auto& a : end.adjacent) {
         EXPECT_EQ (g.edges[a.edge].ends[a.end].node, end.node);
         EXPECT_GE (a.angle, 0.0f);
         EXPECT_LE (a.angle, static_cast<float> (kPi) + 1e-6f);
       }
     }
   }
-  for (std::size_t v = 0; v < g.nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < g.nodes.size (); ++v) {
     EXPECT_EQ (g.nodes[v].degree, ends[v]) << "node " << v;
     EXPECT_EQ (g.nodes[v].edges.size (), static_cast<std::size_t> (ends[v]));
     EXPECT_GT (g.nodes[v].degree, 0) << "no isolated nodes";
@@ -253,8 +245,7 @@ meanSpacing (const ShapeCloud& cloud)
   std::vector<float> d2;
   double sum = 0.0;
   const std::size_t samples = std::min<std::size_t> (2000, cloud.size ());
-  for (std::size_t s = 0; s < samples; ++s)
-  {
+  for (std::size_t s = 0; s < samples; ++s) {
     tree.nearestKSearch (cloud[s * cloud.size () / samples], 13, nn, d2);
     sum += 0.5 * std::sqrt (static_cast<double> (d2.back ()));
   }
@@ -277,8 +268,7 @@ expectCubeGraph (const FeatureGraph& g, const Eigen::Affine3d& to_cube, double s
   // Node -> corner (bit k = sign of coordinate k).
   std::vector<int> corner (g.nodes.size ());
   std::set<int> corners;
-  for (std::size_t v = 0; v < g.nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < g.nodes.size (); ++v) {
     const Eigen::Vector3d p = to_cube * g.nodes[v].position.cast<double> ();
     corner[v] = (p[0] > 0 ? 1 : 0) | (p[1] > 0 ? 2 : 0) | (p[2] > 0 ? 4 : 0);
     corners.insert (corner[v]);
@@ -287,15 +277,13 @@ expectCubeGraph (const FeatureGraph& g, const Eigen::Affine3d& to_cube, double s
         << "node " << v << " at " << p.transpose ();
   }
   EXPECT_EQ (corners.size (), 8u);
-  for (std::size_t e = 0; e < g.edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < g.edges.size (); ++e) {
     const auto& edge = g.edges[e];
     EXPECT_EQ (edge.kind, 1);
     EXPECT_GT (edge.curvature, 0.0f);
     const int a = corner[edge.source], b = corner[edge.target];
     const int diff = a ^ b;
-    EXPECT_TRUE (diff == 1 || diff == 2 || diff == 4) << "edge " << e << " joins corners " << a
-                                                      << " and " << b;
+    EXPECT_TRUE (diff == 1 || diff == 2 || diff == 4) << "edge " << e << " joins corners " << a << " and " << b;
     EXPECT_NEAR (edge.length * unit, side, 0.05 * side) << "edge " << e;
     lengths[{std::min (a, b), std::max (a, b)}] = edge.length;
     for (const auto& end : edge.ends)
@@ -317,17 +305,14 @@ makeGroovedSlab (double L, double W, double H, double a, double d, double yc, do
   auto cells = [&] (double len) { return std::max (1, static_cast<int> (std::lround (len / spacing))); };
   const std::vector<Eigen::Vector2d> profile = {{-W / 2, 0}, {yc - a, 0}, {yc, -d}, {yc + a, 0}, {W / 2, 0}};
   const int nx = cells (L), ny = cells (W), nz = cells (H);
-  for (std::size_t s = 0; s + 1 < profile.size (); ++s)
-  {
+  for (std::size_t s = 0; s + 1 < profile.size (); ++s) {
     const Eigen::Vector2d p0 = profile[s], p1 = profile[s + 1];
     const Eigen::Vector2d t = (p1 - p0).normalized ();
     const int ns = cells ((p1 - p0).norm ());
     for (int i = 0; i < nx; ++i)
-      for (int j = 0; j < ns; ++j)
-      {
+      for (int j = 0; j < ns; ++j) {
         const Eigen::Vector2d q = p0 + (j + 0.5) / ns * (p1 - p0);
-        addPoint (*cloud, Eigen::Vector3d (-L / 2 + (i + 0.5) * L / nx, q[0], q[1]),
-                  Eigen::Vector3d (0, -t[1], t[0]));
+        addPoint (*cloud, Eigen::Vector3d (-L / 2 + (i + 0.5) * L / nx, q[0], q[1]), Eigen::Vector3d (0, -t[1], t[0]));
       }
   }
   auto top = [&] (double y) {
@@ -338,15 +323,13 @@ makeGroovedSlab (double L, double W, double H, double a, double d, double yc, do
     for (int j = 0; j < ny; ++j)
       addPoint (*cloud, Eigen::Vector3d (-L / 2 + (i + 0.5) * L / nx, -W / 2 + (j + 0.5) * W / ny, -H),
                 Eigen::Vector3d (0, 0, -1));
-  for (int sgn = -1; sgn <= 1; sgn += 2)
-  {
+  for (int sgn = -1; sgn <= 1; sgn += 2) {
     for (int i = 0; i < nx; ++i)
       for (int k = 0; k < nz; ++k)
         addPoint (*cloud, Eigen::Vector3d (-L / 2 + (i + 0.5) * L / nx, sgn * W / 2, -H + (k + 0.5) * H / nz),
                   Eigen::Vector3d (0, sgn, 0));
     for (int j = 0; j < ny; ++j)
-      for (int k = 0; k < nz; ++k)
-      {
+      for (int k = 0; k < nz; ++k) {
         const double y = -W / 2 + (j + 0.5) * W / ny, z = -H + (k + 0.5) * H / nz;
         if (z < top (y))
           addPoint (*cloud, Eigen::Vector3d (sgn * L / 2, y, z), Eigen::Vector3d (sgn, 0, 0));
@@ -378,8 +361,7 @@ std::vector<std::string>
 listDir (const std::string& dir)
 {
   std::vector<std::string> names;
-  if (DIR* d = ::opendir (dir.c_str ()))
-  {
+  if (DIR* d = ::opendir (dir.c_str ())) {
     while (const dirent* e = ::readdir (d))
       if (std::string (e->d_name) != "." && std::string (e->d_name) != "..")
         names.push_back (e->d_name);
@@ -408,8 +390,7 @@ TEST (FeatureGraph, TJunctionHasThreeEdgesWithRightAnglesAtTheCrossing)
       crossing = static_cast<int> (v);
   ASSERT_GE (crossing, 0);
   EXPECT_LT (g.nodes[crossing].position.norm (), 1e-4f) << "least-squares crossing of the arms";
-  for (const auto& e : g.edges)
-  {
+  for (const auto& e : g.edges) {
     EXPECT_NEAR (e.length, 1.0f, 1e-3f);
     EXPECT_EQ (e.kind, 1);
     EXPECT_FLOAT_EQ (e.curvature, 2.0f);
@@ -424,8 +405,7 @@ TEST (FeatureGraph, TJunctionHasThreeEdgesWithRightAnglesAtTheCrossing)
   EXPECT_NEAR (angles[1], 0.5 * kPi, 1e-3);
   EXPECT_NEAR (angles[2], kPi, 1e-3);
   // Tangents point away from the node along the arms.
-  for (const auto& e : g.edges)
-  {
+  for (const auto& e : g.edges) {
     const int end = e.source == crossing ? 0 : 1;
     const Eigen::Vector3f away = (end == 0 ? e.polyline.back () : e.polyline.front ()) - g.nodes[crossing].position;
     EXPECT_GT (e.ends[end].tangent.dot (away.normalized ()), 0.9999f);
@@ -468,8 +448,8 @@ TEST (FeatureGraph, ClosedLoopGetsOneNodeAndASelfLoop)
 TEST (FeatureGraph, CornersOfAnUnresolvedStepAreMergedAcrossKinds)
 {
   auto square = [] (float z) {
-    return (std::vector<Eigen::Vector3f>{{-0.6f, -0.6f, z}, {0.6f, -0.6f, z}, {0.6f, 0.6f, z}, {-0.6f, 0.6f, z},
-                                          {-0.6f, -0.6f, z}});
+    return (std::vector<Eigen::Vector3f>{
+        {-0.6f, -0.6f, z}, {0.6f, -0.6f, z}, {0.6f, 0.6f, z}, {-0.6f, 0.6f, z}, {-0.6f, -0.6f, z}});
   };
   {
     SCOPED_TRACE ("ridge over valley, 0.2 apart");
@@ -481,8 +461,7 @@ TEST (FeatureGraph, CornersOfAnUnresolvedStepAreMergedAcrossKinds)
     EXPECT_EQ (degrees (g), (std::vector<int>{4, 4, 4, 4}));
     ASSERT_EQ (g.edges.size (), 8u);
     int ridges = 0;
-    for (const auto& e : g.edges)
-    {
+    for (const auto& e : g.edges) {
       ridges += e.kind > 0;
       EXPECT_NE (e.source, e.target);
       // The side, plus at most the detours to the merged nodes 0.1 off it.
@@ -490,8 +469,7 @@ TEST (FeatureGraph, CornersOfAnUnresolvedStepAreMergedAcrossKinds)
       EXPECT_LT (e.length, 1.2f + 0.2f);
     }
     EXPECT_EQ (ridges, 4);
-    for (const auto& n : g.nodes)
-    {
+    for (const auto& n : g.nodes) {
       EXPECT_NEAR (std::abs (n.position.x ()), 0.6f, 0.02f);
       EXPECT_NEAR (std::abs (n.position.y ()), 0.6f, 0.02f);
       EXPECT_NEAR (n.position.z (), -0.1f, 0.02f);
@@ -502,8 +480,7 @@ TEST (FeatureGraph, CornersOfAnUnresolvedStepAreMergedAcrossKinds)
         if (g.edges[a.edge].kind == e.kind)
           EXPECT_NEAR (a.angle, 0.5 * kPi, 0.1);
   }
-  for (const auto& c : {std::make_pair (-1, -0.2f), std::make_pair (1, -0.5f)})
-  {
+  for (const auto& c : {std::make_pair (-1, -0.2f), std::make_pair (1, -0.5f)}) {
     SCOPED_TRACE ("second loop of kind " + std::to_string (c.first) + " at z = " + std::to_string (c.second));
     Sketch sk;
     sk.add (square (0.0f), -1, 0);
@@ -611,8 +588,7 @@ TEST (FeatureGraph, RidgeAndValleyMeetAtANode)
   expectConsistent (joined);
   ASSERT_EQ (joined.edges.size (), 3u);
   EXPECT_EQ (degrees (joined), (std::vector<int>{1, 1, 1, 3}));
-  for (const auto& e : joined.edges)
-  {
+  for (const auto& e : joined.edges) {
     EXPECT_NEAR (e.length, 1.0f, 2e-3f);
     if (e.kind < 0)
       EXPECT_FLOAT_EQ (e.curvature, -2.0f);
@@ -665,8 +641,7 @@ TEST (FeatureGraph, CubeHasTwelveRidgeEdgesBetweenEightDegreeThreeNodes)
   expectCubeGraph (f.graph, Eigen::Affine3d::Identity (), kSide, kSpacing);
   // Every polyline lies on its cube edge (within a spacing).
   for (const auto& e : f.graph.edges)
-    for (const auto& p : e.polyline)
-    {
+    for (const auto& p : e.polyline) {
       Eigen::Vector3d a = p.cast<double> ().cwiseAbs ();
       std::sort (a.data (), a.data () + 3);
       EXPECT_LE (std::hypot (0.5 * kSide - a[1], 0.5 * kSide - a[2]), kSpacing);
@@ -679,8 +654,7 @@ TEST (FeatureGraph, RandomlySampledCubesHaveTheCubeGraph)
   // 12 edges of the cube's side, over several seeds, and rotated. Before the crease lines
   // were traced, a random cube lost corners (2 of 8 of degree 3) and a quarter of the
   // edges' length.
-  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u})
-  {
+  for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u}) {
     SCOPED_TRACE (seed);
     const auto cube = pcl_subsym::test::makeRandomCube (kSide, 15000, seed);
     const double h = std::sqrt (6.0 * kSide * kSide / 15000.0);
@@ -699,10 +673,9 @@ TEST (FeatureGraph, RandomlySampledCubesHaveTheCubeGraph)
 TEST (FeatureGraph, RotatedJitteredAndScaledCubesGiveTheSameGraph)
 {
   const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
-  const auto reference = expectCubeGraph (features (cube, kSpacing).graph, Eigen::Affine3d::Identity (),
-                                          kSide, kSpacing);
-  for (const double angle : {0.4, 1.3})
-  {
+  const auto reference =
+      expectCubeGraph (features (cube, kSpacing).graph, Eigen::Affine3d::Identity (), kSide, kSpacing);
+  for (const double angle : {0.4, 1.3}) {
     SCOPED_TRACE (angle);
     Eigen::Affine3d t = Eigen::Affine3d::Identity ();
     t.rotate (Eigen::AngleAxisd (angle, Eigen::Vector3d (1, 2, 3).normalized ()));
@@ -729,8 +702,7 @@ TEST (FeatureGraph, RotatedJitteredAndScaledCubesGiveTheSameGraph)
     const auto lengths = expectCubeGraph (features (big, 1000 * kSpacing).graph, s.inverse (), kSide, kSpacing);
     ASSERT_EQ (lengths.size (), reference.size ());
     double sum = 0.0, sum_big = 0.0;
-    for (const auto& l : reference)
-    {
+    for (const auto& l : reference) {
       ASSERT_TRUE (lengths.count (l.first));
       EXPECT_NEAR (lengths.at (l.first) / 1000.0, l.second, 0.03 * l.second);
       sum += l.second;
@@ -746,8 +718,7 @@ TEST (FeatureGraph, VGroovePatchGivesOneValleyEdgeAcrossThePatch)
   const auto patch = pcl_subsym::test::makeHeightField (1.0, spacing, [&] (double, double y) {
     pcl_subsym::test::HeightField f{0, 0, 0, 0, 0, 0};
     const double t = std::abs (y - y0);
-    if (t < a)
-    {
+    if (t < a) {
       f.f = -d * (1.0 - t / a);
       f.fy = (y > y0 ? 1.0 : -1.0) * d / a;
     }
@@ -758,14 +729,12 @@ TEST (FeatureGraph, VGroovePatchGivesOneValleyEdgeAcrossThePatch)
   ASSERT_EQ (f.graph.edges.size (), 3u);
   EXPECT_EQ (degrees (f.graph), (std::vector<int> (6, 1)));
   int valleys = 0;
-  for (const auto& e : f.graph.edges)
-  {
+  for (const auto& e : f.graph.edges) {
     EXPECT_NEAR (e.length, 2.0f, 0.05f * 2.0f);
     const double y = e.kind < 0 ? y0 : (e.polyline.front ().y () < 0 ? y0 - a : y0 + a);
     for (const auto& p : e.polyline)
       EXPECT_NEAR (p.y (), y, spacing);
-    if (e.kind < 0)
-    {
+    if (e.kind < 0) {
       ++valleys;
       EXPECT_LT (e.curvature, 0.0f);
     }
@@ -788,10 +757,8 @@ TEST (FeatureGraph, GroovedSlabHasOneValleyEdgeOfTheGroovesLength)
   EXPECT_EQ (g.nodes.size (), 14u);
   EXPECT_EQ (degrees (g), (std::vector<int> (14, 3)));
   int valley = -1, ridges = 0;
-  for (std::size_t e = 0; e < g.edges.size (); ++e)
-  {
-    if (g.edges[e].kind < 0)
-    {
+  for (std::size_t e = 0; e < g.edges.size (); ++e) {
+    if (g.edges[e].kind < 0) {
       EXPECT_EQ (valley, -1) << "a single valley edge";
       valley = static_cast<int> (e);
     }
@@ -803,15 +770,13 @@ TEST (FeatureGraph, GroovedSlabHasOneValleyEdgeOfTheGroovesLength)
   const auto& v = g.edges[valley];
   EXPECT_NEAR (v.length, length, 0.05 * length);
   EXPECT_LT (v.curvature, 0.0f);
-  for (const auto& p : v.polyline)
-  {
+  for (const auto& p : v.polyline) {
     EXPECT_NEAR (p.y (), 0.03, 1.5 * spacing);
     EXPECT_NEAR (p.z (), -0.2, 1.5 * spacing);
   }
   // At both ends the valley meets the two ridges that run down the groove's walls on the
   // front (back) face.
-  for (const int node : {v.source, v.target})
-  {
+  for (const int node : {v.source, v.target}) {
     std::multiset<int> kinds;
     for (const int e : g.nodes[node].edges)
       kinds.insert (g.edges[e].kind);
@@ -849,8 +814,7 @@ TEST (FeatureGraph, SkeletonFromLinesGivesTheSegmentersGraph)
   rebuilt->centres = seg.getSkeleton ()->centres;
   const FeatureGraph c = extract (rebuilt);
   ASSERT_EQ (a.edges.size (), c.edges.size ());
-  for (std::size_t e = 0; e < a.edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < a.edges.size (); ++e) {
     EXPECT_EQ (a.edges[e].polyline, c.edges[e].polyline);
     EXPECT_EQ (a.edges[e].indices, c.edges[e].indices);
   }
@@ -906,8 +870,7 @@ expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed, con
   using Signature = std::multiset<std::tuple<int, int, int, bool>>;
   std::map<int, Signature> signature;
   std::map<int, std::set<int>> nodes;
-  for (const auto& e : g.edges)
-  {
+  for (const auto& e : g.edges) {
     const int w = windowOf (g.nodes[e.source].position);
     EXPECT_EQ (w, windowOf (g.nodes[e.target].position)) << "an edge leaves its window";
     if (w == 0)
@@ -919,15 +882,13 @@ expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed, con
   }
   const Signature expected = {{-1, 4, 4, false}, {-1, 4, 4, false}, {1, 4, 4, false}, {1, 4, 4, false}};
   ASSERT_EQ (signature.size (), scene.instances.size ());
-  for (const auto& inst : scene.instances)
-  {
+  for (const auto& inst : scene.instances) {
     SCOPED_TRACE ("window " + std::to_string (inst.id));
     EXPECT_EQ (signature[inst.id], expected);
     EXPECT_EQ (nodes[inst.id].size (), 2u);
     // The two nodes are the bottom corners: at the opening's bottom, half a width either
     // side of its centre, between the wall (z = 0) and the glass (z = -0.3).
-    for (const int v : nodes[inst.id])
-    {
+    for (const int v : nodes[inst.id]) {
       const Eigen::Vector3d local = g.nodes[v].position.cast<double> () - inst.origin;
       EXPECT_NEAR (std::abs (local.x ()), 0.5 * inst.latent[0], 0.05); // measured < 0.025
       EXPECT_NEAR (local.y (), 0.0, 0.05);
@@ -949,7 +910,7 @@ TEST (FeatureGraph, FacadeWindowsAllHaveTheSameGraphAt100k)
   expectFacadeWindowsHaveTheCornerGraph (100000, 2);
 }
 
-// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines): 
+// OPEN REGRESSION since the crease lines are traced (see the README's Crease lines):
 // not every seed of 1-5 gives all 15 windows the corner graph yet.
 TEST (FeatureGraph, DISABLED_RandomlySampledFacadeWindowsAllHaveTheSameGraph)
 {
@@ -982,22 +943,19 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
   EXPECT_EQ (jn.at (1).at ("position").size (), 3u);
   EXPECT_EQ (je.at (0).at ("polyline").at (0).size (), 3u);
 
-  for (const int indent : {-1, 2})
-  {
-    const FeatureGraph back = pcl_subsym::graphFromJson (pcl_subsym::json::parse (pcl_subsym::json::dump (doc, indent)),
-                                                         f.tangent_length);
+  for (const int indent : {-1, 2}) {
+    const FeatureGraph back =
+        pcl_subsym::graphFromJson (pcl_subsym::json::parse (pcl_subsym::json::dump (doc, indent)), f.tangent_length);
     expectConsistent (back);
     ASSERT_EQ (back.nodes.size (), g.nodes.size ());
     ASSERT_EQ (back.edges.size (), g.edges.size ());
-    for (std::size_t v = 0; v < g.nodes.size (); ++v)
-    {
+    for (std::size_t v = 0; v < g.nodes.size (); ++v) {
       EXPECT_EQ (back.nodes[v].position, g.nodes[v].position);
       EXPECT_EQ (back.nodes[v].degree, g.nodes[v].degree);
       EXPECT_EQ (back.nodes[v].edges, g.nodes[v].edges);
       EXPECT_EQ (back.nodes[v].point_index, -1);
     }
-    for (std::size_t e = 0; e < g.edges.size (); ++e)
-    {
+    for (std::size_t e = 0; e < g.edges.size (); ++e) {
       const auto& a = g.edges[e];
       const auto& b = back.edges[e];
       EXPECT_EQ (b.source, a.source);
@@ -1006,12 +964,10 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
       EXPECT_EQ (b.length, a.length);
       EXPECT_EQ (b.curvature, a.curvature);
       EXPECT_EQ (b.polyline, a.polyline);
-      for (int k = 0; k < 2; ++k)
-      {
+      for (int k = 0; k < 2; ++k) {
         EXPECT_EQ (b.ends[k].tangent, a.ends[k].tangent);
         ASSERT_EQ (b.ends[k].adjacent.size (), a.ends[k].adjacent.size ());
-        for (std::size_t j = 0; j < a.ends[k].adjacent.size (); ++j)
-        {
+        for (std::size_t j = 0; j < a.ends[k].adjacent.size (); ++j) {
           EXPECT_EQ (b.ends[k].adjacent[j].edge, a.ends[k].adjacent[j].edge);
           EXPECT_EQ (b.ends[k].adjacent[j].end, a.ends[k].adjacent[j].end);
           EXPECT_EQ (b.ends[k].adjacent[j].angle, a.ends[k].adjacent[j].angle);
@@ -1065,29 +1021,35 @@ TEST (FeatureGraph, PlyHasAWellFormedHeaderAndEdgeElements)
   std::istringstream in (ply);
   std::vector<std::string> header;
   std::string line;
-  while (std::getline (in, line))
-  {
+  while (std::getline (in, line)) {
     header.push_back (line);
     if (line == "end_header")
       break;
   }
   std::size_t vertices = g.nodes.size (), segments = 0;
-  for (const auto& e : g.edges)
-  {
+  for (const auto& e : g.edges) {
     vertices += e.polyline.size () - 2;
     segments += e.polyline.size () - 1;
   }
-  const std::vector<std::string> expected_header = {
-      "ply", "format ascii 1.0", header[2], "element vertex " + std::to_string (vertices),
-      "property float x", "property float y", "property float z", "property uchar red",
-      "property uchar green", "property uchar blue", "element edge " + std::to_string (segments),
-      "property int vertex1", "property int vertex2", "end_header"};
+  const std::vector<std::string> expected_header = {"ply",
+                                                    "format ascii 1.0",
+                                                    header[2],
+                                                    "element vertex " + std::to_string (vertices),
+                                                    "property float x",
+                                                    "property float y",
+                                                    "property float z",
+                                                    "property uchar red",
+                                                    "property uchar green",
+                                                    "property uchar blue",
+                                                    "element edge " + std::to_string (segments),
+                                                    "property int vertex1",
+                                                    "property int vertex2",
+                                                    "end_header"};
   EXPECT_EQ (header, expected_header);
   EXPECT_EQ (header[2].rfind ("comment ", 0), 0u);
   // Body: the vertex rows, then the edge rows with indices in range; every node is used.
   std::vector<int> used (vertices, 0);
-  for (std::size_t v = 0; v < vertices; ++v)
-  {
+  for (std::size_t v = 0; v < vertices; ++v) {
     ASSERT_TRUE (std::getline (in, line));
     std::istringstream row (line);
     float x, y, z;
@@ -1096,8 +1058,7 @@ TEST (FeatureGraph, PlyHasAWellFormedHeaderAndEdgeElements)
     if (v < g.nodes.size ())
       EXPECT_EQ (Eigen::Vector3f (x, y, z), g.nodes[v].position) << "exact float round trip";
   }
-  for (std::size_t s = 0; s < segments; ++s)
-  {
+  for (std::size_t s = 0; s < segments; ++s) {
     ASSERT_TRUE (std::getline (in, line));
     std::istringstream row (line);
     long a, b;
@@ -1136,15 +1097,13 @@ TEST (FeatureGraph, CreaseCloudLabelsEveryGraphPoint)
     expected += e.polyline.size () - 2;
   ASSERT_EQ (cloud.size (), expected);
   EXPECT_EQ (cloud.width, expected);
-  for (std::size_t v = 0; v < g.nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < g.nodes.size (); ++v) {
     EXPECT_EQ (cloud[v].edge, -1);
     EXPECT_EQ (cloud[v].getVector3fMap (), g.nodes[v].position);
   }
   std::size_t row = g.nodes.size ();
   for (std::size_t e = 0; e < g.edges.size (); ++e)
-    for (std::size_t k = 1; k + 1 < g.edges[e].polyline.size (); ++k, ++row)
-    {
+    for (std::size_t k = 1; k + 1 < g.edges[e].polyline.size (); ++k, ++row) {
       EXPECT_EQ (cloud[row].edge, static_cast<int> (e));
       EXPECT_EQ (cloud[row].kind, g.edges[e].kind);
       EXPECT_EQ (cloud[row].getVector3fMap (), g.edges[e].polyline[k]);

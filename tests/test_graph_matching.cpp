@@ -54,10 +54,9 @@ serialize (const GraphMatchingResult& r)
   std::ostringstream s;
   s.precision (17);
   auto inst = [&s] (const GraphInstance& x) {
-    s << " [" << x.covered_edges << ' ' << x.complete << ' ' << x.deviation << ' ' << x.cost
-      << ' ' << x.seed_target_edge << ' ' << x.seed_reversed << " |";
-    for (const auto& el : x.elements)
-    {
+    s << " [" << x.covered_edges << ' ' << x.complete << ' ' << x.deviation << ' ' << x.cost << ' '
+      << x.seed_target_edge << ' ' << x.seed_reversed << " |";
+    for (const auto& el : x.elements) {
       s << " (";
       for (const auto& o : el.source)
         s << o.edge << (o.reversed ? "r" : "f") << ' ';
@@ -71,19 +70,17 @@ serialize (const GraphMatchingResult& r)
       s << ' ' << n.first << ':' << n.second;
     s << ']';
   };
-  for (const auto& g : r.groups)
-  {
-    s << "group " << g.score << ' ' << g.num_complete << ' ' << g.seed_edge << ' '
-      << g.outer_iteration << ' ' << g.round << ' ' << g.seeds_evaluated << ' ' << g.work
-      << '\n';
+  for (const auto& g : r.groups) {
+    s << "group " << g.score << ' ' << g.num_complete << ' ' << g.seed_edge << ' ' << g.outer_iteration << ' '
+      << g.round << ' ' << g.seeds_evaluated << ' ' << g.work << '\n';
     inst (g.reference);
     for (const auto& x : g.instances)
       inst (x);
     s << '\n';
   }
   const auto& st = r.statistics;
-  s << st.searches << ' ' << st.rounds << ' ' << st.seeds_evaluated << ' ' << st.growths
-    << ' ' << st.work << ' ' << st.budget_exhausted << ' ' << st.candidate_pairs;
+  s << st.searches << ' ' << st.rounds << ' ' << st.seeds_evaluated << ' ' << st.growths << ' ' << st.work << ' '
+    << st.budget_exhausted << ' ' << st.candidate_pairs;
   return (s.str ());
 }
 
@@ -99,8 +96,7 @@ int
 windowOfInstance (const Facade& f, const GraphInstance& x)
 {
   int w = -2;
-  for (const int e : x.edges)
-  {
+  for (const int e : x.edges) {
     const int we = f.window_of[e];
     if (w == -2)
       w = we;
@@ -120,18 +116,15 @@ checkFacadeGroup (const Facade& f, const GraphMatchGroup& g, bool check_roles = 
   const int ref_window = windowOfInstance (f, g.reference);
   ASSERT_GE (ref_window, 0);
   used_windows.insert (ref_window);
-  for (const auto& x : g.instances)
-  {
+  for (const auto& x : g.instances) {
     const int w = windowOfInstance (f, x);
     ASSERT_GE (w, 0) << "instance mixes windows or uses a distractor edge";
     EXPECT_TRUE (used_windows.insert (w).second) << "window " << w << " used twice";
     for (const int e : x.edges)
-      EXPECT_TRUE (std::find (f.distractor_edges.begin (), f.distractor_edges.end (), e) ==
-                   f.distractor_edges.end ());
+      EXPECT_TRUE (std::find (f.distractor_edges.begin (), f.distractor_edges.end (), e) == f.distractor_edges.end ());
     if (!check_roles)
       continue;
-    for (const auto& el : x.elements)
-    {
+    for (const auto& el : x.elements) {
       // Single edges: same role; chains: the sill halves ↔ the sill.
       auto role = [&f] (int e) {
         const int r = f.role_of[e];
@@ -147,8 +140,8 @@ checkFacadeGroup (const Facade& f, const GraphMatchGroup& g, bool check_roles = 
 // ------------------------------------------------------------------------------------
 TEST (GraphMatching, TwelveWindowsOneCompleteGroup)
 {
-  const Facade f = makeFacade (12, 4, [] (int) { return (WindowOptions ()); },
-                               [] (int) { return (identity3 ()); });
+  const Facade f = makeFacade (
+      12, 4, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); });
   const GraphMatchingResult r = runMatching (f.builder.graph);
   ASSERT_EQ (r.groups.size (), 1u);
   const GraphMatchGroup& g = r.groups[0];
@@ -156,8 +149,7 @@ TEST (GraphMatching, TwelveWindowsOneCompleteGroup)
   EXPECT_EQ (g.num_complete, 12);
   EXPECT_DOUBLE_EQ (g.score, 12.0 * 7.0);
   ASSERT_EQ (g.instances.size (), 11u);
-  for (const auto& x : g.instances)
-  {
+  for (const auto& x : g.instances) {
     EXPECT_TRUE (x.complete);
     EXPECT_EQ (x.covered_edges, 7);
     EXPECT_EQ (x.edges.size (), 7u);
@@ -179,21 +171,19 @@ TEST (GraphMatching, SlicesOfAnExtrusionAreNotAGroup)
 {
   GraphBuilder b;
   std::vector<int> low, high;
-  for (int k = 0; k <= 20; ++k)
-  {
+  for (int k = 0; k <= 20; ++k) {
     low.push_back (b.addNode (Eigen::Vector3f (0.5f * k, 0.0f, 0.0f)));
     high.push_back (b.addNode (Eigen::Vector3f (0.5f * k, 0.05f, 0.0f)));
   }
   const Eigen::Affine3f I = Eigen::Affine3f::Identity ();
-  for (int k = 0; k <= 20; ++k)
-  {
+  for (int k = 0; k <= 20; ++k) {
     b.addEdge (low[k], high[k], -1, -3.0f,
                segmentPoints (b.graph.nodes[low[k]].position, b.graph.nodes[high[k]].position, I, 0.01f));
     if (k < 20)
       for (const auto* rail : {&low, &high})
-        b.addEdge ((*rail)[k], (*rail)[k + 1], -1, -3.0f,
-                   segmentPoints (b.graph.nodes[(*rail)[k]].position, b.graph.nodes[(*rail)[k + 1]].position, I,
-                                  0.01f));
+        b.addEdge (
+            (*rail)[k], (*rail)[k + 1], -1, -3.0f,
+            segmentPoints (b.graph.nodes[(*rail)[k]].position, b.graph.nodes[(*rail)[k + 1]].position, I, 0.01f));
   }
   b.finish ();
   GraphMatchingParameters p;
@@ -205,8 +195,8 @@ TEST (GraphMatching, SlicesOfAnExtrusionAreNotAGroup)
   // Twelve equal windows in rows at a regular pitch are bounded parts: a shift by a whole
   // number of pitches may put a pattern onto its neighbours, but not both shifts, and
   // their sides move off; they stay one group.
-  const Facade f = makeFacade (12, 4, [] (int) { return (WindowOptions ()); },
-                               [] (int) { return (identity3 ()); });
+  const Facade f = makeFacade (
+      12, 4, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); });
   const GraphMatchingResult w = runMatching (f.builder.graph);
   ASSERT_EQ (w.groups.size (), 1u);
   EXPECT_EQ (w.statistics.rejected_slices, 0);
@@ -215,13 +205,14 @@ TEST (GraphMatching, SlicesOfAnExtrusionAreNotAGroup)
 TEST (GraphMatching, MissingEdgeGivesOneIncompleteInstance)
 {
   const int missing = 5;
-  const Facade f = makeFacade (12, 4,
-                               [missing] (int i) {
-                                 WindowOptions o;
-                                 o.spur = i != missing;
-                                 return (o);
-                               },
-                               [] (int) { return (identity3 ()); });
+  const Facade f = makeFacade (
+      12, 4,
+      [missing] (int i) {
+        WindowOptions o;
+        o.spur = i != missing;
+        return (o);
+      },
+      [] (int) { return (identity3 ()); });
   const GraphMatchingResult r = runMatching (f.builder.graph);
   ASSERT_EQ (r.groups.size (), 1u);
   const GraphMatchGroup& g = r.groups[0];
@@ -230,8 +221,7 @@ TEST (GraphMatching, MissingEdgeGivesOneIncompleteInstance)
   ASSERT_EQ (g.instances.size (), 11u);
   EXPECT_NE (windowOfInstance (f, g.reference), missing);
   int incomplete = 0;
-  for (const auto& x : g.instances)
-  {
+  for (const auto& x : g.instances) {
     if (x.complete)
       continue;
     ++incomplete;
@@ -269,16 +259,12 @@ TEST (GraphMatching, OverSegmentedEdgeStillComplete)
   int chains = 0;
   for (const auto& x : g.instances)
     for (const auto& el : x.elements)
-      if (el.source.size () + el.target.size () == 3)
-      {
+      if (el.source.size () + el.target.size () == 3) {
         ++chains;
         const std::vector<GraphEdgePair> pairs = edgePairs (f.builder.graph, x);
         int from_chain = 0;
         for (const auto& pr : pairs)
-          from_chain += (pr.source == el.source.front ().edge ||
-                         pr.source == el.source.back ().edge)
-                            ? 1
-                            : 0;
+          from_chain += (pr.source == el.source.front ().edge || pr.source == el.source.back ().edge) ? 1 : 0;
         EXPECT_EQ (from_chain, 2);
       }
   // Segment units: the split window scores like the others, as reference or as target.
@@ -295,22 +281,19 @@ TEST (GraphMatching, OverSegmentedEdgeStillComplete)
     ASSERT_EQ (s.shapes.size (), 12u);
     const int ref = windowOfInstance (f, g.reference);
     const Eigen::Affine3d Fref = f.windows[ref].transform.cast<double> ();
-    for (std::size_t i = 0; i < s.shapes.size (); ++i)
-    {
+    for (std::size_t i = 0; i < s.shapes.size (); ++i) {
       EXPECT_TRUE (s.shapes[i].allFinite ());
       const GraphInstance& x = s.instances[i] < 0 ? g.reference : g.instances[s.instances[i]];
       const int w = windowOfInstance (f, x);
       const Eigen::Affine3d M = f.windows[w].transform.cast<double> () * Fref.inverse ();
       double worst = 0.0;
-      for (std::size_t c = 0; c < s.column_edge.size (); ++c)
-      {
+      for (std::size_t c = 0; c < s.column_edge.size (); ++c) {
         const int e = s.column_edge[c];
         const int r = e >= 0 ? f.role_of[e] : -1;
         if (e >= 0 && (r == kArch1 || r == kArch2))
           continue; // arcs under non-uniform scaling are not arc-length preserving
-        worst = std::max (worst, (M * Eigen::Vector3d (s.shapes[0].col (c)) -
-                                  Eigen::Vector3d (s.shapes[i].col (c)))
-                                     .norm ());
+        worst = std::max (worst,
+                          (M * Eigen::Vector3d (s.shapes[0].col (c)) - Eigen::Vector3d (s.shapes[i].col (c))).norm ());
       }
       EXPECT_LT (worst, 1e-4) << "shape " << i;
     }
@@ -322,10 +305,8 @@ TEST (GraphMatching, OverSegmentedEdgeStillComplete)
   const GraphMatchingResult r2 = runMatching (f.builder.graph, p);
   ASSERT_GE (r2.groups.size (), 1u);
   EXPECT_EQ (r2.groups[0].num_complete, 11);
-  for (const auto& x : r2.groups[0].instances)
-  {
-    if (windowOfInstance (f, x) == split)
-    {
+  for (const auto& x : r2.groups[0].instances) {
+    if (windowOfInstance (f, x) == split) {
       EXPECT_FALSE (x.complete);
     }
   }
@@ -340,20 +321,19 @@ TEST (GraphMatching, TargetSideChainInGrowMatch)
     o.split_at = 0.4f;
     return (o);
   };
-  const Facade f = makeFacade (2, 2, options, [] (int) { return (identity3 ()); }, false);
+  const Facade f = makeFacade (
+      2, 2, options, [] (int) { return (identity3 ()); }, false);
   GraphMatching gm;
   gm.setInputGraph (share (f.builder.graph));
   GraphInstance x;
   std::vector<int> src;
-  ASSERT_TRUE (gm.growMatch (f.windows[0].role_edge[kRight], f.windows[1].role_edge[kRight],
-                             false, x, &src));
+  ASSERT_TRUE (gm.growMatch (f.windows[0].role_edge[kRight], f.windows[1].role_edge[kRight], false, x, &src));
   EXPECT_EQ (x.covered_edges, 7);
   EXPECT_EQ (src.size (), 7u);
   EXPECT_EQ (x.edges.size (), 8u);
   bool found = false;
   for (const auto& el : x.elements)
-    if (el.source.front ().edge == f.windows[0].role_edge[kSill])
-    {
+    if (el.source.front ().edge == f.windows[0].role_edge[kSill]) {
       found = true;
       ASSERT_EQ (el.source.size (), 1u);
       ASSERT_EQ (el.target.size (), 2u);
@@ -368,37 +348,31 @@ TEST (GraphMatching, TargetSideChainInGrowMatch)
 
   // Mirrored growth (left → right reversed) is also a valid, complete match.
   GraphInstance y;
-  ASSERT_TRUE (gm.growMatch (f.windows[0].role_edge[kLeft], f.windows[1].role_edge[kRight],
-                             true, y));
+  ASSERT_TRUE (gm.growMatch (f.windows[0].role_edge[kLeft], f.windows[1].role_edge[kRight], true, y));
   EXPECT_EQ (y.covered_edges, 7);
   EXPECT_GT (y.cost, x.cost); // the rotation preference favours the straight match
 
   // Incompatible seed pair (sill valley vs lintel ridge).
   GraphInstance z;
-  EXPECT_FALSE (gm.growMatch (f.windows[0].role_edge[kSill], f.windows[1].role_edge[kLintel],
-                              false, z));
+  EXPECT_FALSE (gm.growMatch (f.windows[0].role_edge[kSill], f.windows[1].role_edge[kLintel], false, z));
 }
 
 TEST (GraphMatching, DeterministicAcrossRunsAndThreads)
 {
-  Facade f = makeFacade (12, 4, [] (int) { return (WindowOptions ()); },
-                         [] (int) { return (identity3 ()); });
+  Facade f = makeFacade (
+      12, 4, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); });
   // Clutter: random short lines and small stars to the right.
   GraphRng rng (7);
-  for (int i = 0; i < 40; ++i)
-  {
+  for (int i = 0; i < 40; ++i) {
     const Eigen::Vector3f c (static_cast<float> (rng.uniform (15.0, 25.0)),
                              static_cast<float> (rng.uniform (0.0, 12.0)), 0.0f);
     const int hub = f.builder.addNode (c);
-    for (int k = 0; k < 3; ++k)
-    {
+    for (int k = 0; k < 3; ++k) {
       const double a = rng.uniform (0.0, 2.0 * kGraphPi);
       const double l = rng.uniform (0.3, 1.5);
-      const Eigen::Vector3f q =
-          c + static_cast<float> (l) * Eigen::Vector3f (std::cos (a), std::sin (a), 0.0f);
+      const Eigen::Vector3f q = c + static_cast<float> (l) * Eigen::Vector3f (std::cos (a), std::sin (a), 0.0f);
       const int n = f.builder.addNode (q);
-      f.builder.addEdge (hub, n, rng.uniform () < 0.5 ? 1 : -1,
-                         rng.uniform () < 0.5 ? 1.0f : -1.0f,
+      f.builder.addEdge (hub, n, rng.uniform () < 0.5 ? 1 : -1, rng.uniform () < 0.5 ? 1.0f : -1.0f,
                          segmentPoints (c, q, Eigen::Affine3f::Identity (), 0.02f));
     }
   }
@@ -448,18 +422,15 @@ TEST (GraphMatching, RotatedCopiesMatch)
 {
   GraphRng rng (3);
   std::vector<Eigen::Matrix3f> rotations;
-  for (int i = 0; i < 12; ++i)
-  {
-    Eigen::Vector3f axis (static_cast<float> (rng.uniform (-1, 1)),
-                          static_cast<float> (rng.uniform (-1, 1)),
+  for (int i = 0; i < 12; ++i) {
+    Eigen::Vector3f axis (static_cast<float> (rng.uniform (-1, 1)), static_cast<float> (rng.uniform (-1, 1)),
                           static_cast<float> (rng.uniform (-1, 1)));
     axis.normalize ();
     rotations.push_back (
-        Eigen::AngleAxisf (static_cast<float> (rng.uniform (-kGraphPi, kGraphPi)), axis)
-            .toRotationMatrix ());
+        Eigen::AngleAxisf (static_cast<float> (rng.uniform (-kGraphPi, kGraphPi)), axis).toRotationMatrix ());
   }
-  const Facade f = makeFacade (12, 4, [] (int) { return (WindowOptions ()); },
-                               [&rotations] (int i) { return (rotations[i]); });
+  const Facade f = makeFacade (
+      12, 4, [] (int) { return (WindowOptions ()); }, [&rotations] (int i) { return (rotations[i]); });
   const GraphMatchingResult r = runMatching (f.builder.graph);
   ASSERT_EQ (r.groups.size (), 1u);
   EXPECT_EQ (r.groups[0].num_complete, 12);
@@ -469,13 +440,12 @@ TEST (GraphMatching, RotatedCopiesMatch)
 
 /** \brief Arc-length samples must map through F_i F_ref^-1. */
 void
-checkArcLength (const GraphBuilder& b, const std::vector<PatternInstance>& patterns,
-                const GraphMatchGroup& g, double tol)
+checkArcLength (const GraphBuilder& b, const std::vector<PatternInstance>& patterns, const GraphMatchGroup& g,
+                double tol)
 {
   auto patternOf = [&patterns] (int edge) {
     for (std::size_t i = 0; i < patterns.size (); ++i)
-      if (std::find (patterns[i].edges.begin (), patterns[i].edges.end (), edge) !=
-          patterns[i].edges.end ())
+      if (std::find (patterns[i].edges.begin (), patterns[i].edges.end (), edge) != patterns[i].edges.end ())
         return (static_cast<int> (i));
     return (-1);
   };
@@ -487,8 +457,7 @@ checkArcLength (const GraphBuilder& b, const std::vector<PatternInstance>& patte
   const int ref = patternOf (g.source_edges.front ());
   ASSERT_GE (ref, 0);
   const Eigen::Affine3d Fref = patterns[ref].transform.cast<double> ();
-  for (std::size_t i = 0; i < s.shapes.size (); ++i)
-  {
+  for (std::size_t i = 0; i < s.shapes.size (); ++i) {
     const auto& shape = s.shapes[i];
     ASSERT_EQ (shape.cols (), cols);
     const GraphInstance& inst = s.instances[i] < 0 ? g.reference : g.instances[s.instances[i]];
@@ -497,16 +466,13 @@ checkArcLength (const GraphBuilder& b, const std::vector<PatternInstance>& patte
     const Eigen::Affine3d M = patterns[w].transform.cast<double> () * Fref.inverse ();
     double worst = 0.0;
     for (int c = 0; c < cols; ++c)
-      worst = std::max (worst, (M * Eigen::Vector3d (s.shapes[0].col (c)) -
-                                Eigen::Vector3d (shape.col (c)))
-                                   .norm ());
+      worst = std::max (worst, (M * Eigen::Vector3d (s.shapes[0].col (c)) - Eigen::Vector3d (shape.col (c))).norm ());
     EXPECT_LT (worst, tol) << "instance " << i;
     // Crease point correspondences: the matched point is the nearest polyline point.
     ASSERT_EQ (s.correspondences.size (), s.shapes.size ());
     EXPECT_GT (s.correspondences[i].size (), 100u);
     double worst_corr = 0.0;
-    for (const auto& c : s.correspondences[i])
-    {
+    for (const auto& c : s.correspondences[i]) {
       const Eigen::Vector3d p = b.points[c.index_query].cast<double> ();
       const Eigen::Vector3d q = b.points[c.index_match].cast<double> ();
       worst_corr = std::max (worst_corr, (M * p - q).norm ());
@@ -520,13 +486,11 @@ TEST (ArcLengthSamples, WindowsUnderSimilarities)
 {
   GraphBuilder b;
   std::vector<PatternInstance> windows;
-  for (int i = 0; i < 6; ++i)
-  {
+  for (int i = 0; i < 6; ++i) {
     const float scale = 0.8f + 0.1f * i;
     const float angle = static_cast<float> ((i - 2.5) * 0.35);
     const Eigen::Matrix3f R = Eigen::AngleAxisf (angle, Eigen::Vector3f::UnitZ ()).toRotationMatrix ();
-    windows.push_back (
-        addWindow (b, placement (scale, scale, R, Eigen::Vector3f (4.0f * i, 0.5f * i, 0.0f))));
+    windows.push_back (addWindow (b, placement (scale, scale, R, Eigen::Vector3f (4.0f * i, 0.5f * i, 0.0f))));
   }
   b.finish ();
   const GraphMatchingResult r = runMatching (b.graph);
@@ -539,15 +503,13 @@ TEST (ArcLengthSamples, StraightPanelsUnderAffineMaps)
 {
   GraphBuilder b;
   std::vector<PatternInstance> panels;
-  for (int i = 0; i < 6; ++i)
-  {
+  for (int i = 0; i < 6; ++i) {
     Eigen::Affine3f F = Eigen::Affine3f::Identity ();
     Eigen::Matrix3f shear = Eigen::Matrix3f::Identity ();
     shear (0, 1) = 0.08f * static_cast<float> (i % 3 - 1);
     const Eigen::Matrix3f R =
         Eigen::AngleAxisf (0.2f * static_cast<float> (i), Eigen::Vector3f::UnitZ ()).toRotationMatrix ();
-    F.linear () = R * shear *
-                  Eigen::Vector3f (0.8f + 0.08f * i, 1.3f - 0.07f * i, 1.0f).asDiagonal ();
+    F.linear () = R * shear * Eigen::Vector3f (0.8f + 0.08f * i, 1.3f - 0.07f * i, 1.0f).asDiagonal ();
     F.translation () = Eigen::Vector3f (3.0f * i, 0.0f, 0.2f * i);
     panels.push_back (addPanel (b, F));
   }
@@ -566,12 +528,10 @@ TEST (ArcLengthSamples, StraightPanelsUnderAffineMaps)
   ASSERT_TRUE (computeArcLengthSamples (b.graph, r.groups[0], ap, s));
   EXPECT_EQ (s.shapes.size (), 6u);
   for (std::size_t c = 0; c < s.column_edge.size (); ++c)
-    if (s.column_edge[c] >= 0)
-    {
+    if (s.column_edge[c] >= 0) {
       const double l = b.graph.edges[s.column_edge[c]].length;
       const int n = std::max (2, static_cast<int> (std::lround (l / 0.1)));
-      EXPECT_NEAR (s.column_parameter[c] * (n + 1), std::round (s.column_parameter[c] * (n + 1)),
-                   1e-4);
+      EXPECT_NEAR (s.column_parameter[c] * (n + 1), std::round (s.column_parameter[c] * (n + 1)), 1e-4);
     }
 }
 
@@ -599,8 +559,7 @@ addArchedOutline (GraphBuilder& b, float r, float hs, const Eigen::Affine3f& F, 
                                    static_cast<float> (rng.uniform () - 0.5));
   const int a = b.addNode (F * Eigen::Vector3f (r, -tail, 0.0f));
   const int c = b.addNode (F * Eigen::Vector3f (-r, 0.0f, 0.0f));
-  if (backwards)
-  {
+  if (backwards) {
     std::reverse (pts.begin (), pts.end ());
     return (b.addEdge (c, a, 1, 1.0f / r, pts));
   }
@@ -675,14 +634,14 @@ TEST (ChainAlignment, ClosedLoopsOfSimilarShapeKeepArcLength)
   // tangent at its node (its end-to-end chord is only rounding noise).
   GraphBuilder b;
   std::vector<int> loops;
-  for (const float r : {0.5f, 0.8f})
-  {
+  for (const float r : {0.5f, 0.8f}) {
     const Eigen::Affine3f F (Eigen::Translation3f (3.0f * r, 0.0f, 0.0f));
     std::vector<Eigen::Vector3f> pts =
         arcPoints ({0.0f, 0.0f, 0.0f}, r, 0.0f, static_cast<float> (2.0 * kGraphPi), F, 0.01f);
     GraphRng rng (static_cast<std::uint64_t> (10.0f * r));
     for (auto& p : pts)
-      p += 0.002f * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5), static_cast<float> (rng.uniform () - 0.5),
+      p += 0.002f * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5),
+                                     static_cast<float> (rng.uniform () - 0.5),
                                      static_cast<float> (rng.uniform () - 0.5));
     const int n = b.addNode (F * Eigen::Vector3f (r, 0.0f, 0.0f));
     loops.push_back (b.addEdge (n, n, 1, 1.0f / r, pts));
@@ -719,8 +678,7 @@ TEST (ChainAlignment, StraightAndReversedChains)
   ASSERT_FALSE (fwd.source.empty ());
   ASSERT_FALSE (rev.source.empty ());
   double differs = 0.0;
-  for (double x = 0.1; x < 0.95; x += 0.1)
-  {
+  for (double x = 0.1; x < 0.95; x += 0.1) {
     EXPECT_NEAR (rev (x), fwd (x), 0.004) << x;
     differs = std::max (differs, std::abs (wrong (x) - fwd (x)));
   }
@@ -729,8 +687,8 @@ TEST (ChainAlignment, StraightAndReversedChains)
 
 TEST (GraphMatching, NodeCorrespondences)
 {
-  const Facade f = makeFacade (2, 2, [] (int) { return (WindowOptions ()); },
-                               [] (int) { return (identity3 ()); }, false);
+  const Facade f = makeFacade (
+      2, 2, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); }, false);
   GraphMatchingParameters p;
   p.min_complete_instances = 2; // two windows: a group of one copy
   const GraphMatchingResult r = runMatching (f.builder.graph, p);
@@ -754,8 +712,8 @@ TEST (GraphMatching, InvalidInput)
   EXPECT_TRUE (gm.compute (r));
   EXPECT_TRUE (r.groups.empty ());
   // Attributes not computed.
-  const Facade f = makeFacade (2, 2, [] (int) { return (WindowOptions ()); },
-                               [] (int) { return (identity3 ()); }, false);
+  const Facade f = makeFacade (
+      2, 2, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); }, false);
   FeatureGraph raw = f.builder.graph;
   for (auto& e : raw.edges)
     e.ends[0].node = e.ends[1].node = -1;
@@ -781,42 +739,35 @@ TEST (GraphMatching, InvalidInput)
   for (const auto& g : r.groups)
     for (const auto& x : g.instances)
       for (const int e : x.edges)
-        EXPECT_NE (std::find (f.windows[0].edges.begin (), f.windows[0].edges.end (), e),
-                   f.windows[0].edges.end ());
+        EXPECT_NE (std::find (f.windows[0].edges.begin (), f.windows[0].edges.end (), e), f.windows[0].edges.end ());
 }
 
 TEST (GraphMatching, LargeFacadeTiming)
 {
   // 100 windows (700 edges) + ~1300 clutter edges; reports the time (no assertion on it).
-  Facade f = makeFacade (100, 10, [] (int) { return (WindowOptions ()); },
-                         [] (int) { return (identity3 ()); }, false);
+  Facade f = makeFacade (
+      100, 10, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); }, false);
   GraphRng rng (11);
   int clutter = 0;
-  while (clutter < 1300)
-  {
+  while (clutter < 1300) {
     // A random walk of 4 edges with random turns, plus a side branch.
-    Eigen::Vector3f p (static_cast<float> (rng.uniform (32.0, 60.0)),
-                       static_cast<float> (rng.uniform (0.0, 40.0)), 0.0f);
+    Eigen::Vector3f p (static_cast<float> (rng.uniform (32.0, 60.0)), static_cast<float> (rng.uniform (0.0, 40.0)),
+                       0.0f);
     int prev = f.builder.addNode (p);
     double heading = rng.uniform (0.0, 2.0 * kGraphPi);
-    for (int k = 0; k < 4; ++k)
-    {
+    for (int k = 0; k < 4; ++k) {
       heading += rng.uniform (-2.0, 2.0);
       const float l = static_cast<float> (rng.uniform (0.3, 2.0));
-      const Eigen::Vector3f q =
-          p + l * Eigen::Vector3f (std::cos (heading), std::sin (heading), 0.0f);
+      const Eigen::Vector3f q = p + l * Eigen::Vector3f (std::cos (heading), std::sin (heading), 0.0f);
       const int n = f.builder.addNode (q);
       const int kind = rng.uniform () < 0.5 ? 1 : -1;
       f.builder.addEdge (prev, n, kind, kind * static_cast<float> (rng.uniform (0.5, 2.0)),
                          segmentPoints (p, q, Eigen::Affine3f::Identity (), 0.05f));
-      if (k == 1)
-      {
+      if (k == 1) {
         const double hb = heading + rng.uniform (1.0, 2.0);
-        const Eigen::Vector3f qb =
-            q + 0.7f * Eigen::Vector3f (std::cos (hb), std::sin (hb), 0.0f);
+        const Eigen::Vector3f qb = q + 0.7f * Eigen::Vector3f (std::cos (hb), std::sin (hb), 0.0f);
         const int nb = f.builder.addNode (qb);
-        f.builder.addEdge (n, nb, -kind, -kind * 1.0f,
-                           segmentPoints (q, qb, Eigen::Affine3f::Identity (), 0.05f));
+        f.builder.addEdge (n, nb, -kind, -kind * 1.0f, segmentPoints (q, qb, Eigen::Affine3f::Identity (), 0.05f));
         ++clutter;
       }
       prev = n;
@@ -833,17 +784,15 @@ TEST (GraphMatching, LargeFacadeTiming)
   GraphMatchingResult r;
   const auto t0 = std::chrono::steady_clock::now ();
   ASSERT_TRUE (gm.compute (r));
-  const double seconds =
-      std::chrono::duration<double> (std::chrono::steady_clock::now () - t0).count ();
+  const double seconds = std::chrono::duration<double> (std::chrono::steady_clock::now () - t0).count ();
   std::printf ("[ timing   ] %d edges: %.3f s, %zu groups, %lld seeds, %lld growths, "
                "work %.3g, budget %s\n",
-               edges, seconds, r.groups.size (), r.statistics.seeds_evaluated,
-               r.statistics.growths, r.statistics.work,
+               edges, seconds, r.groups.size (), r.statistics.seeds_evaluated, r.statistics.growths, r.statistics.work,
                r.statistics.budget_exhausted ? "exhausted" : "not exhausted");
   for (std::size_t i = 0; i < r.groups.size () && i < 6; ++i)
-    std::printf ("[ timing   ]   group %zu: %zu edges, %d complete, %zu instances, %d seeds\n",
-                 i, r.groups[i].source_edges.size (), r.groups[i].num_complete,
-                 r.groups[i].instances.size (), r.groups[i].seeds_evaluated);
+    std::printf ("[ timing   ]   group %zu: %zu edges, %d complete, %zu instances, %d seeds\n", i,
+                 r.groups[i].source_edges.size (), r.groups[i].num_complete, r.groups[i].instances.size (),
+                 r.groups[i].seeds_evaluated);
   ASSERT_GE (r.groups.size (), 1u);
   EXPECT_EQ (r.groups[0].source_edges.size (), 7u);
   EXPECT_GE (r.groups[0].num_complete, 95);

@@ -146,7 +146,8 @@ TEST (HostileInput, PcdSizesBeyondTheFileAreErrorsNotAllocations)
   EXPECT_TRUE (contains (problem (dir.file ("p2e40.pcd")), "truncated"));
   // WIDTH × HEIGHT overflows.
   write (dir.file ("grid.pcd"), "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4294967296\nHEIGHT 4294967296\n"
-                                "DATA binary\n" + floats (pts));
+                                "DATA binary\n" +
+                                    floats (pts));
   EXPECT_TRUE (contains (problem (dir.file ("grid.pcd")), "overflows")) << problem (dir.file ("grid.pcd"));
   // A NUL byte in the header.
   write (dir.file ("nul.pcd"), std::string ("VERSION .7\nFIE\0LDS x y z\n", 25) + "SIZE 4 4 4\n");
@@ -203,14 +204,17 @@ TEST (HostileInput, PlyCountsThatWrapOrExceedTheBodyAreTruncatedErrors)
   // 2^61 vertices of 4 doubles (× 32 wraps to 0).
   write (dir.file ("d2e61.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 2305843009213693952\n"
                                  "property double x\nproperty double y\nproperty double z\nproperty double w\n"
-                                 "end_header\n" + body);
+                                 "end_header\n" +
+                                     body);
   EXPECT_TRUE (contains (problem (dir.file ("d2e61.ply")), "truncated"));
   // A list property in the vertex with 2^40 vertices.
-  write (dir.file ("list.ply"), plyHeader ("binary_little_endian", "1099511627776", "property list uchar int extra\n") + body);
+  write (dir.file ("list.ply"),
+         plyHeader ("binary_little_endian", "1099511627776", "property list uchar int extra\n") + body);
   EXPECT_TRUE (contains (problem (dir.file ("list.ply")), "truncated"));
   // 2^40 faces after the right number of vertices.
   write (dir.file ("f2e40.ply"), plyHeader ("binary_little_endian", std::to_string (pts.size ()),
-                                            "element face 1099511627776\nproperty list uchar int vertex_indices\n") + body);
+                                            "element face 1099511627776\nproperty list uchar int vertex_indices\n") +
+                                     body);
   EXPECT_TRUE (contains (problem (dir.file ("f2e40.ply")), "face")) << problem (dir.file ("f2e40.ply"));
   // Fewer vertices declared than stored.
   write (dir.file ("fewer.ply"), plyHeader ("binary_little_endian", "450") + body);
@@ -232,7 +236,8 @@ TEST (HostileInput, PlyAsciiRowsAreCounted)
   EXPECT_EQ (problem (dir.file ("ok.ply")), "");
   // 7 header lines: vertex row 1 is line 8.
   write (dir.file ("fewer.ply"), plyHeader ("ascii", "450") + rows.str ());
-  EXPECT_EQ (problem (dir.file ("fewer.ply")), "line 458: more rows than the header's elements announce (450 vertices)");
+  EXPECT_EQ (problem (dir.file ("fewer.ply")),
+             "line 458: more rows than the header's elements announce (450 vertices)");
   write (dir.file ("more.ply"), plyHeader ("ascii", "1000") + rows.str ());
   EXPECT_TRUE (contains (problem (dir.file ("more.ply")), "truncated"));
   std::string text = rows.str ();
@@ -307,14 +312,16 @@ TEST (HostileInput, XyzEmptyFieldsAndCoordinatesBeyondFloat)
   EXPECT_EQ (problem (dir.file ("lead.xyz")), "line 1: an empty field (two separators in a row)");
   // 1e300 + small: finite in double, inf when written back in float.
   write (dir.file ("e300.xyz"), rows (" ") + "1e300 1 1\n");
-  EXPECT_TRUE (contains (problem (dir.file ("e300.xyz")), "point 901 has a coordinate of")) << problem (dir.file ("e300.xyz"));
+  EXPECT_TRUE (contains (problem (dir.file ("e300.xyz")), "point 901 has a coordinate of"))
+      << problem (dir.file ("e300.xyz"));
   EXPECT_TRUE (contains (rowsProblem (dir.file ("e300.xyz")), "beyond single precision"));
   // An extent that overflows float's squares (a cloud scaled by 1e30 found nothing).
   std::ostringstream big;
   for (const auto& p : pts)
     big << p.x () * 1.5e38 << " " << p.y () * -1.5e38 << " " << p.z () << "\n";
   write (dir.file ("wide.xyz"), big.str ());
-  EXPECT_TRUE (contains (problem (dir.file ("wide.xyz")), "rescale the coordinates")) << problem (dir.file ("wide.xyz"));
+  EXPECT_TRUE (contains (problem (dir.file ("wide.xyz")), "rescale the coordinates"))
+      << problem (dir.file ("wide.xyz"));
   std::ostringstream scaled;
   for (const auto& p : pts)
     scaled << p.x () * 1e30 << " " << p.y () * 1e30 << " " << p.z () * 1e30 << "\n";
@@ -434,13 +441,14 @@ TEST (HostileInput, PlyVertexListsOfDifferentLengthsAreRefused)
     }
     return out;
   };
-  const std::string header = plyHeader ("binary_little_endian", std::to_string (pts.size ()),
-                                        "property list uint float extra\n");
+  const std::string header =
+      plyHeader ("binary_little_endian", std::to_string (pts.size ()), "property list uint float extra\n");
   write (dir.file ("same.ply"), header + body (1));
   EXPECT_EQ (problem (dir.file ("same.ply")), "");
   write (dir.file ("grows.ply"), header + body (2));
-  EXPECT_EQ (problem (dir.file ("grows.ply")),
-             "vertex 899 has a list of 2 items where the first vertex has 1 (lists in vertices must all have one length)");
+  EXPECT_EQ (
+      problem (dir.file ("grows.ply")),
+      "vertex 899 has a list of 2 items where the first vertex has 1 (lists in vertices must all have one length)");
   write (dir.file ("huge.ply"), header + body (1).substr (0, 100) + std::string ("\xf0\xff\xff\xff", 4));
   EXPECT_FALSE (problem (dir.file ("huge.ply")).empty ());
 }
@@ -451,15 +459,20 @@ TEST (HostileInput, HeaderKeywordsTwiceAreRefused)
   // whose reader then looped for minutes over a point of 9 GB.
   ScratchDir dir ("hostile");
   const auto pts = sheet (30);
-  write (dir.file ("count2.pcd"), "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nCOUNT 1 1 4611686010\n"
-                                  "WIDTH 900\nHEIGHT 1\nPOINTS 900\nDATA binary\n" + floats (pts));
+  write (dir.file ("count2.pcd"),
+         "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nCOUNT 1 1 4611686010\n"
+         "WIDTH 900\nHEIGHT 1\nPOINTS 900\nDATA binary\n" +
+             floats (pts));
   EXPECT_EQ (problem (dir.file ("count2.pcd")), "not a valid PCD file (a second COUNT line, line 6)");
   write (dir.file ("view.pcd"), "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 900\nHEIGHT 1\n"
-                                "VIEWPOINT 0 0 0 1 0 0  CE F F [\nPOINTS 900\nDATA binary\n" + floats (pts));
+                                "VIEWPOINT 0 0 0 1 0 0  CE F F [\nPOINTS 900\nDATA binary\n" +
+                                    floats (pts));
   EXPECT_EQ (problem (dir.file ("view.pcd")), "not a valid PCD file (VIEWPOINT needs 7 finite numbers, line 8)");
   write (dir.file ("big.pcd"), "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 2000000000\nWIDTH 1\nPOINTS 1\n"
-                               "DATA binary\n" + floats (pts));
-  EXPECT_TRUE (contains (problem (dir.file ("big.pcd")), "a point of 8000000008 bytes")) << problem (dir.file ("big.pcd"));
+                               "DATA binary\n" +
+                                   floats (pts));
+  EXPECT_TRUE (contains (problem (dir.file ("big.pcd")), "a point of 8000000008 bytes"))
+      << problem (dir.file ("big.pcd"));
   write (dir.file ("two.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 900\nproperty float x\n"
                                "property float y\nproperty float z\nelement vertex 10\nproperty float x\nend_header\n" +
                                    floats (pts));
@@ -520,5 +533,6 @@ TEST (HostileInput, OurPcdReaderReadsWhatPclWritesInEveryEncoding)
   for (std::size_t k = data + 8; k < compressed.size (); k += 13)
     compressed[k] = static_cast<char> (compressed[k] ^ 0x5a);
   write (dir.file ("bad_lzf.pcd"), compressed);
-  EXPECT_TRUE (contains (problem (dir.file ("bad_lzf.pcd")), "corrupt compressed PCD data")) << problem (dir.file ("bad_lzf.pcd"));
+  EXPECT_TRUE (contains (problem (dir.file ("bad_lzf.pcd")), "corrupt compressed PCD data"))
+      << problem (dir.file ("bad_lzf.pcd"));
 }

@@ -145,10 +145,10 @@ TEST (InstanceRegions, RecessIsExactlyItsPoints)
   // The prism test of a frame (margin 0.02, depth extension max(0.02, 0.25 × 2) = 0.5).
   EXPECT_TRUE (f.contains ({3.0, 3.0, -0.25}, 0.02));
   EXPECT_TRUE (f.contains ({2.0 + 1e-9, 3.0, 0.0}, 0.0));
-  EXPECT_FALSE (f.contains ({1.9, 3.0, 0.0}, 0.02));     // 0.1 outside the hull
-  EXPECT_TRUE (f.contains ({1.9, 3.0, 0.0}, 0.2));       // ... within a 0.2 margin
-  EXPECT_TRUE (f.contains ({3.0, 3.0, 0.45}, 0.02));     // within the depth extension
-  EXPECT_FALSE (f.contains ({3.0, 3.0, 0.55}, 0.02));    // beyond it
+  EXPECT_FALSE (f.contains ({1.9, 3.0, 0.0}, 0.02));              // 0.1 outside the hull
+  EXPECT_TRUE (f.contains ({1.9, 3.0, 0.0}, 0.2));                // ... within a 0.2 margin
+  EXPECT_TRUE (f.contains ({3.0, 3.0, 0.45}, 0.02));              // within the depth extension
+  EXPECT_FALSE (f.contains ({3.0, 3.0, 0.55}, 0.02));             // beyond it
   EXPECT_FALSE (InstanceRegionFrame ().contains (f.centre, 1.0)); // invalid frame
 }
 

@@ -87,9 +87,9 @@ TEST (JsonUtil, IntegersPrintAsIntegersAndDoublesAsDoubles)
 
 TEST (JsonUtil, NonFiniteNumbersBecomeNull)
 {
-  const ordered_json v = std::vector<double>{std::numeric_limits<double>::quiet_NaN (),
-                                             std::numeric_limits<double>::infinity (),
-                                             -std::numeric_limits<double>::infinity ()};
+  const ordered_json v =
+      std::vector<double>{std::numeric_limits<double>::quiet_NaN (), std::numeric_limits<double>::infinity (),
+                          -std::numeric_limits<double>::infinity ()};
   EXPECT_EQ (json::dump (v, -1), "[null,null,null]");
 }
 
@@ -142,9 +142,32 @@ TEST (JsonUtil, MalformedTextNamesLineAndColumn)
 {
   EXPECT_TRUE (contains (errorOf ([] { json::parse ("{\n  \"a\": 1,\n  \"b\" 2\n}"); }), "line 3, column 7: "));
   EXPECT_TRUE (contains (errorOf ([] { json::parse ("{\"normals\": {\"k\": 8,}}"); }), "line 1, column 21: "));
-  for (const char* bad : {"", "{", "[1,]", "{\"a\":1,}", "01", "1.", "tru", "\"abc", "{\"a\":1}x", "[1 2]", "-", "1e",
-                          "[1] [2]", "{'a': 1}", "[NaN]", "[Infinity]", "[+1]", "[.5]", "[0x10]", "\"\\x41\"",
-                          "\"\\u12\"", "\"tab\there\"", "// c\n{}", "\"\\ud800\"", "\"\\udc00x\"", "\"\xff\""})
+  for (const char* bad : {"",
+                          "{",
+                          "[1,]",
+                          "{\"a\":1,}",
+                          "01",
+                          "1.",
+                          "tru",
+                          "\"abc",
+                          "{\"a\":1}x",
+                          "[1 2]",
+                          "-",
+                          "1e",
+                          "[1] [2]",
+                          "{'a': 1}",
+                          "[NaN]",
+                          "[Infinity]",
+                          "[+1]",
+                          "[.5]",
+                          "[0x10]",
+                          "\"\\x41\"",
+                          "\"\\u12\"",
+                          "\"tab\there\"",
+                          "// c\n{}",
+                          "\"\\ud800\"",
+                          "\"\\udc00x\"",
+                          "\"\xff\""})
     EXPECT_TRUE (contains (errorOf ([&] { json::parse (bad); }), "line 1, column ")) << bad;
   // A megabyte of unterminated string does not make a megabyte message.
   EXPECT_LT (errorOf ([] { json::parse ("\"" + std::string (1 << 20, 'x')); }).size (), 200u);

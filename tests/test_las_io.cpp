@@ -43,12 +43,36 @@ struct Bytes
     for (int k = 0; k < n; ++k)
       b[off + k] = static_cast<std::uint8_t> (v >> (8 * k));
   }
-  void u8 (std::size_t off, std::uint8_t v) { put (off, v, 1); }
-  void u16 (std::size_t off, std::uint16_t v) { put (off, v, 2); }
-  void u32 (std::size_t off, std::uint32_t v) { put (off, v, 4); }
-  void u64 (std::size_t off, std::uint64_t v) { put (off, v, 8); }
-  void i16 (std::size_t off, std::int16_t v) { put (off, static_cast<std::uint16_t> (v), 2); }
-  void i32 (std::size_t off, std::int32_t v) { put (off, static_cast<std::uint32_t> (v), 4); }
+  void
+  u8 (std::size_t off, std::uint8_t v)
+  {
+    put (off, v, 1);
+  }
+  void
+  u16 (std::size_t off, std::uint16_t v)
+  {
+    put (off, v, 2);
+  }
+  void
+  u32 (std::size_t off, std::uint32_t v)
+  {
+    put (off, v, 4);
+  }
+  void
+  u64 (std::size_t off, std::uint64_t v)
+  {
+    put (off, v, 8);
+  }
+  void
+  i16 (std::size_t off, std::int16_t v)
+  {
+    put (off, static_cast<std::uint16_t> (v), 2);
+  }
+  void
+  i32 (std::size_t off, std::int32_t v)
+  {
+    put (off, static_cast<std::uint32_t> (v), 4);
+  }
   void
   f64 (std::size_t off, double v)
   {
@@ -56,8 +80,16 @@ struct Bytes
     std::memcpy (&u, &v, 8);
     put (off, u, 8);
   }
-  void append (const Bytes& o) { b.insert (b.end (), o.b.begin (), o.b.end ()); }
-  void append (std::size_t n, std::uint8_t fill) { b.insert (b.end (), n, fill); }
+  void
+  append (const Bytes& o)
+  {
+    b.insert (b.end (), o.b.begin (), o.b.end ());
+  }
+  void
+  append (std::size_t n, std::uint8_t fill)
+  {
+    b.insert (b.end (), n, fill);
+  }
   void
   text (std::size_t off, const std::string& s)
   {
@@ -172,8 +204,16 @@ fieldNames (const pcl::PCLPointCloud2& blob)
 std::vector<std::string>
 expectedNames (int format)
 {
-  std::vector<std::string> n = {"x", "y", "z", "intensity", "return_number", "number_of_returns",
-                                "classification", "scan_angle", "user_data", "point_source_id"};
+  std::vector<std::string> n = {"x",
+                                "y",
+                                "z",
+                                "intensity",
+                                "return_number",
+                                "number_of_returns",
+                                "classification",
+                                "scan_angle",
+                                "user_data",
+                                "point_source_id"};
   if (format != 0 && format != 2)
     n.push_back ("gps_time");
   if (format == 2 || format == 3 || format == 5 || format == 7 || format == 8 || format == 10) {
@@ -208,10 +248,10 @@ expectInputError (Call call, const std::string& needle)
   }
 }
 
-#define EXPECT_LAS_ERROR(path, needle)                                                                         \
-  do {                                                                                                         \
-    SCOPED_TRACE (needle);                                                                                     \
-    expectInputError ([&] { readLas (path); }, needle);                                                        \
+#define EXPECT_LAS_ERROR(path, needle)                                                                                 \
+  do {                                                                                                                 \
+    SCOPED_TRACE (needle);                                                                                             \
+    expectInputError ([&] { readLas (path); }, needle);                                                                \
   } while (false)
 
 /** A valid file to corrupt: LAS 1.2 format 1, scale 0.01, two points. */
@@ -570,9 +610,21 @@ const double kX0 = 500000.1234, kY0 = 4500000.5678, kZ0 = 12.3456;
 pcl::PCLPointCloud2
 richCloud ()
 {
-  const std::vector<std::string> names = {"x", "y", "z", "intensity", "return_number", "number_of_returns",
-                                          "classification", "scan_angle", "user_data", "point_source_id",
-                                          "gps_time", "red", "green", "blue", "nir"};
+  const std::vector<std::string> names = {"x",
+                                          "y",
+                                          "z",
+                                          "intensity",
+                                          "return_number",
+                                          "number_of_returns",
+                                          "classification",
+                                          "scan_angle",
+                                          "user_data",
+                                          "point_source_id",
+                                          "gps_time",
+                                          "red",
+                                          "green",
+                                          "blue",
+                                          "nir"};
   pcl::PCLPointCloud2 blob;
   for (std::size_t k = 0; k < names.size (); ++k) {
     pcl::PCLPointField f;
@@ -588,9 +640,10 @@ richCloud ()
   blob.row_step = blob.point_step * blob.width;
   blob.data.resize (blob.row_step);
   for (std::size_t i = 0; i < 5; ++i) {
-    const double v[] = {kX0 + 1.5 * i, kY0 - 2.25 * i, kZ0 + 0.1 * i, 100.0 * i + 7, (i % 3) + 1.0, 3,
-                        2.0 + i, -10.0 + 5 * i, 1.0 * i, 1000.0 + i, 1.0e5 + 0.123456 * i, 256.0 * i + 1,
-                        65535.0 - i, 3.0 * i, 60000.0 - i};
+    const double v[] = {
+        kX0 + 1.5 * i, kY0 - 2.25 * i, kZ0 + 0.1 * i, 100.0 * i + 7, (i % 3) + 1.0,        3,
+        2.0 + i,       -10.0 + 5 * i,  1.0 * i,       1000.0 + i,    1.0e5 + 0.123456 * i, 256.0 * i + 1,
+        65535.0 - i,   3.0 * i,        60000.0 - i};
     std::memcpy (blob.data.data () + i * blob.point_step, v, sizeof (v));
   }
   return blob;
@@ -672,8 +725,8 @@ TEST (LasWrite, HeaderCountsBoundsAndScale)
     return v;
   };
   auto u32 = [&] (std::size_t off) {
-    return std::uint32_t (raw.b[off]) | (std::uint32_t (raw.b[off + 1]) << 8) |
-           (std::uint32_t (raw.b[off + 2]) << 16) | (std::uint32_t (raw.b[off + 3]) << 24);
+    return std::uint32_t (raw.b[off]) | (std::uint32_t (raw.b[off + 1]) << 8) | (std::uint32_t (raw.b[off + 2]) << 16) |
+           (std::uint32_t (raw.b[off + 3]) << 24);
   };
   for (int a = 0; a < 3; ++a)
     EXPECT_DOUBLE_EQ (f64 (131 + 8 * a), 1e-4);
@@ -773,9 +826,9 @@ TEST (LasRead, BlobSavesAsPcd)
   writeLas (dir.file ("a.las"), richCloud (), 10);
   const pcl::PCLPointCloud2 blob = readLas (dir.file ("a.las"));
   ASSERT_EQ (pcl::io::savePCDFile (dir.file ("a.pcd"), blob), 0);
-  ASSERT_EQ (pcl::io::savePCDFile (dir.file ("b.pcd"), blob, Eigen::Vector4f::Zero (),
-                                   Eigen::Quaternionf::Identity (), true),
-            0);
+  ASSERT_EQ (
+      pcl::io::savePCDFile (dir.file ("b.pcd"), blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true),
+      0);
   pcl::PCLPointCloud2 ascii, binary;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("a.pcd"), ascii), 0);
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("b.pcd"), binary), 0);
@@ -883,7 +936,8 @@ TEST (LasMalformed, HugeLegacyCountWithAShortBody)
   Bytes f = validFormat1 ();
   f.u32 (107, 0xffffffffu);
   writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "truncated LAS data (the header announces 4294967295 points, the file holds 2)");
+  EXPECT_LAS_ERROR (dir.file ("a.las"),
+                    "truncated LAS data (the header announces 4294967295 points, the file holds 2)");
 }
 
 TEST (LasMalformed, Huge64BitCountWithAShortBody)
@@ -1027,11 +1081,15 @@ typeSize (std::uint8_t datatype)
   using F = pcl::PCLPointField;
   switch (datatype) {
   case F::INT8:
-  case F::UINT8: return 1;
+  case F::UINT8:
+    return 1;
   case F::INT16:
-  case F::UINT16: return 2;
-  case F::FLOAT64: return 8;
-  default: return 4;
+  case F::UINT16:
+    return 2;
+  case F::FLOAT64:
+    return 8;
+  default:
+    return 4;
   }
 }
 
@@ -1115,11 +1173,17 @@ pcl::PCLPointCloud2
 extraCloud ()
 {
   using F = pcl::PCLPointField;
-  pcl::PCLPointCloud2 blob =
-      makeBlob ({{"x", F::FLOAT64, 1}, {"y", F::FLOAT64, 1}, {"z", F::FLOAT64, 1}, {"label", F::UINT32, 1},
-                 {"intensity", F::UINT16, 1}, {"group", F::INT32, 1}, {"u", F::FLOAT32, 1},
-                 {"v", F::FLOAT32, 1}, {"w", F::FLOAT32, 1}, {"score", F::FLOAT64, 1}},
-                4);
+  pcl::PCLPointCloud2 blob = makeBlob ({{"x", F::FLOAT64, 1},
+                                        {"y", F::FLOAT64, 1},
+                                        {"z", F::FLOAT64, 1},
+                                        {"label", F::UINT32, 1},
+                                        {"intensity", F::UINT16, 1},
+                                        {"group", F::INT32, 1},
+                                        {"u", F::FLOAT32, 1},
+                                        {"v", F::FLOAT32, 1},
+                                        {"w", F::FLOAT32, 1},
+                                        {"score", F::FLOAT64, 1}},
+                                       4);
   for (std::size_t i = 0; i < 4; ++i) {
     set<double> (blob, "x", i, kX0 + i);
     set<double> (blob, "y", i, kY0 - i);
@@ -1322,9 +1386,15 @@ TEST (LasWrite, ChosenExtraFieldsAndArrays)
 {
   ScratchDir dir ("las");
   using F = pcl::PCLPointField;
-  pcl::PCLPointCloud2 blob = makeBlob ({{"x", F::FLOAT32, 1}, {"y", F::FLOAT32, 1}, {"z", F::FLOAT32, 1},
-                                        {"_", F::UINT8, 4}, {"normal", F::FLOAT32, 3}, {"gps_time", F::FLOAT64, 1},
-                                        {"label", F::UINT16, 1}, {"flag", F::INT8, 1}, {"tag", F::UINT8, 1},
+  pcl::PCLPointCloud2 blob = makeBlob ({{"x", F::FLOAT32, 1},
+                                        {"y", F::FLOAT32, 1},
+                                        {"z", F::FLOAT32, 1},
+                                        {"_", F::UINT8, 4},
+                                        {"normal", F::FLOAT32, 3},
+                                        {"gps_time", F::FLOAT64, 1},
+                                        {"label", F::UINT16, 1},
+                                        {"flag", F::INT8, 1},
+                                        {"tag", F::UINT8, 1},
                                         {"depth", F::INT16, 1}},
                                        3);
   for (std::size_t i = 0; i < 3; ++i) {
@@ -1385,14 +1455,14 @@ TEST (LasWrite, ExtraFieldErrors)
   using F = pcl::PCLPointField;
   const std::string path = dir.file ("a.las");
   const std::string name31 (31, 'n'), name32 (32, 'n');
-  pcl::PCLPointCloud2 blob = makeBlob (
-      {{"x", F::FLOAT64, 1}, {"y", F::FLOAT64, 1}, {"z", F::FLOAT64, 1}, {"label", F::UINT32, 1}}, 2);
+  pcl::PCLPointCloud2 blob =
+      makeBlob ({{"x", F::FLOAT64, 1}, {"y", F::FLOAT64, 1}, {"z", F::FLOAT64, 1}, {"label", F::UINT32, 1}}, 2);
   blob.fields[3].name = name31;
   writeLas (path, blob); // 31 characters fit
   EXPECT_EQ (fieldNames (readLas (path)).back (), name31);
   blob.fields[3].name = name32;
-  expectInputError ([&] { writeLas (path, blob); }, "cannot write LAS: the extra bytes name '" + name32 +
-                                                        "' is longer than 31 characters");
+  expectInputError ([&] { writeLas (path, blob); },
+                    "cannot write LAS: the extra bytes name '" + name32 + "' is longer than 31 characters");
   // Elements of an array are named name_k: 29 characters + "_0" is too long for 31.
   blob.fields[3].name = std::string (30, 'a');
   blob.fields[3].datatype = F::UINT16;

@@ -17,9 +17,9 @@
 #include <limits>
 #include <memory>
 
+using pcl_subsym::loadCloud;
 using pcl_subsym::LoadedCloud;
 using pcl_subsym::PoissonOptions;
-using pcl_subsym::loadCloud;
 using pcl_subsym::poissonResample;
 namespace synth = pcl_subsym::synth;
 using Resampler = pcl_subsym::PoissonResampling;
@@ -112,8 +112,8 @@ TEST_F (PoissonResampling, EveryInputPointMapsToANearbyVertex)
   const double mean = sum / F.nearest.size ();
   std::cout << "[ measured ] spacing " << spacing << ", noise sigma " << F.scene.noise_sigma << ", depth "
             << F.poisson.getUsedDepth () << ", " << F.poisson.getNumPoissonVertices () << " Poisson vertices, "
-            << F.vertices.size () << " kept, " << F.polygons.size () << " faces; input→vertex mean " << mean
-            << ", max " << worst << ", beyond 3 spacings " << beyond3 << std::endl;
+            << F.vertices.size () << " kept, " << F.polygons.size () << " faces; input→vertex mean " << mean << ", max "
+            << worst << ", beyond 3 spacings " << beyond3 << std::endl;
   EXPECT_EQ (F.poisson.getUsedDepth (), 8); // the documented example of depthForSpacing
   // The noise (σ = 0.75 spacing here) dominates: measured mean 0.88, max 3.6 spacings
   // (a 4.8 σ outlier); beyond 3 spacings (4 σ) only a handful.
@@ -128,8 +128,7 @@ TEST_F (PoissonResampling, MeshIsCloserToTheCleanSurfaceThanTheNoisyInput)
   const auto noisy = distanceTo (*F.input, F.clean);
   const auto mesh = distanceTo (F.vertices, F.clean);
   std::cout << "[ measured ] RMS distance to the clean surface: input " << noisy.first << " (noise sigma "
-            << F.scene.noise_sigma << "), mesh vertices " << mesh.first << " (max " << mesh.second << ")"
-            << std::endl;
+            << F.scene.noise_sigma << "), mesh vertices " << mesh.first << " (max " << mesh.second << ")" << std::endl;
   EXPECT_LT (mesh.first, noisy.first);
   // Measured 0.44 × the input's RMS (seed 7); the floor leaves room for other PCL builds.
   EXPECT_LT (mesh.first, 0.55 * noisy.first);
@@ -156,8 +155,8 @@ TEST_F (PoissonResampling, VertexNormalsAreUnitAndAgreeWithTheInput)
   for (const auto& f : F.polygons) {
     ASSERT_EQ (f.vertices.size (), 3u);
     const Eigen::Vector3f a = F.vertices[f.vertices[0]].getVector3fMap ();
-    const Eigen::Vector3f n = (F.vertices[f.vertices[1]].getVector3fMap () - a)
-                                  .cross (F.vertices[f.vertices[2]].getVector3fMap () - a);
+    const Eigen::Vector3f n =
+        (F.vertices[f.vertices[1]].getVector3fMap () - a).cross (F.vertices[f.vertices[2]].getVector3fMap () - a);
     wound += n.dot (F.vertices[f.vertices[0]].getNormalVector3fMap ()) > 0.0f;
   }
   EXPECT_GT (static_cast<double> (wound) / F.polygons.size (), 0.99);
@@ -223,12 +222,14 @@ TEST_F (PoissonResampling, TrimmingRemovesTheClosedSurfaceBehindTheWall)
       z += all[v].z / 3.0f;
     if (z < -1.0f) {
       const Eigen::Vector3f a = all[f.vertices[0]].getVector3fMap ();
-      area_behind += 0.5 * (all[f.vertices[1]].getVector3fMap () - a).cross (all[f.vertices[2]].getVector3fMap () - a).norm ();
+      area_behind +=
+          0.5 * (all[f.vertices[1]].getVector3fMap () - a).cross (all[f.vertices[2]].getVector3fMap () - a).norm ();
     }
   }
   std::cout << "[ measured ] untrimmed: " << all.size () << " vertices, area " << before.second << " of which "
-            << before.first << " farther than 5 spacings and " << area_behind << " more than 1 behind the wall; trimmed: "
-            << kept.size () << " vertices, area " << after.second << ", far " << after.first << std::endl;
+            << before.first << " farther than 5 spacings and " << area_behind
+            << " more than 1 behind the wall; trimmed: " << kept.size () << " vertices, area " << after.second
+            << ", far " << after.first << std::endl;
   // Untrimmed, a large part of the surface is nowhere near the data, most of it behind.
   EXPECT_GT (before.first, 0.3 * before.second);
   EXPECT_GT (area_behind, 0.2 * before.second);
@@ -247,10 +248,10 @@ TEST_F (PoissonResampling, TrimmingRemovesTheClosedSurfaceBehindTheWall)
 TEST_F (PoissonResampling, DepthRuleOnCloudsOfKnownSpacing)
 {
   // The rule itself: smallest d with 1.1 L / 2^d <= factor * spacing, clamped.
-  EXPECT_EQ (Resampler::depthForSpacing (1.0, 1.1 / 256.0, 1.0), 8);  // exactly 256 cells
+  EXPECT_EQ (Resampler::depthForSpacing (1.0, 1.1 / 256.0, 1.0), 8); // exactly 256 cells
   EXPECT_EQ (Resampler::depthForSpacing (1.0, 1.1 / 257.0, 1.0), 9);
   EXPECT_EQ (Resampler::depthForSpacing (1.0, 1.1 / 256.0, 2.0), 7);
-  EXPECT_EQ (Resampler::depthForSpacing (1.0, 1e-9, 2.0), 12);         // clamped
+  EXPECT_EQ (Resampler::depthForSpacing (1.0, 1e-9, 2.0), 12); // clamped
   EXPECT_EQ (Resampler::depthForSpacing (1.0, 0.5, 2.0), 6);
   EXPECT_EQ (Resampler::depthForSpacing (1.0, 0.0, 2.0), 6);
   EXPECT_EQ (Resampler::depthForSpacing (1.0, 1e-9, 2.0, 5, 10), 10);

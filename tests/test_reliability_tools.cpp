@@ -32,11 +32,13 @@ pcl::PCLPointCloud2
 lasBlob (const pcl::PointCloud<pcl::PointNormal>& cloud, const Eigen::Vector3d& offset)
 {
   pcl::PCLPointCloud2 blob;
-  const std::pair<const char*, std::uint8_t> fields[] = {
-      {"x", pcl::PCLPointField::FLOAT64},           {"y", pcl::PCLPointField::FLOAT64},
-      {"z", pcl::PCLPointField::FLOAT64},           {"intensity", pcl::PCLPointField::UINT16},
-      {"classification", pcl::PCLPointField::UINT8}, {"return_number", pcl::PCLPointField::UINT8},
-      {"gps_time", pcl::PCLPointField::FLOAT64}};
+  const std::pair<const char*, std::uint8_t> fields[] = {{"x", pcl::PCLPointField::FLOAT64},
+                                                         {"y", pcl::PCLPointField::FLOAT64},
+                                                         {"z", pcl::PCLPointField::FLOAT64},
+                                                         {"intensity", pcl::PCLPointField::UINT16},
+                                                         {"classification", pcl::PCLPointField::UINT8},
+                                                         {"return_number", pcl::PCLPointField::UINT8},
+                                                         {"gps_time", pcl::PCLPointField::FLOAT64}};
   std::uint32_t offset_bytes = 0;
   for (const auto& f : fields) {
     pcl::PCLPointField field;

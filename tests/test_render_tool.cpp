@@ -67,8 +67,8 @@ TEST (RenderTool, DrawsTheInstancesOfASceneHeadless)
   const PngStats s = stats (dir.file ("f.png"));
   EXPECT_EQ (s.width, 400);
   EXPECT_EQ (s.height, 300);
-  EXPECT_GT (s.non_white, 0.5);  // the wall fills most of the frame
-  EXPECT_GT (s.colours, 15u);    // 15 windows in distinct colours plus the grey wall
+  EXPECT_GT (s.non_white, 0.5); // the wall fills most of the frame
+  EXPECT_GT (s.colours, 15u);   // 15 windows in distinct colours plus the grey wall
 }
 
 TEST (RenderTool, RejectsBadArguments)
@@ -108,8 +108,9 @@ TEST (RenderTool, TextureTravelsThroughTheCorrespondences)
       }
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("labels.pcd"), labels), 0);
   ::unsetenv ("DISPLAY");
-  const RunResult r = runTool ("pcl_subsym_render", "--color-by texture --view z --size 600x200 " +
-                                                        quote (dir.file ("labels.pcd")) + " -o " + quote (dir.file ("t.png")));
+  const RunResult r =
+      runTool ("pcl_subsym_render", "--color-by texture --view z --size 600x200 " + quote (dir.file ("labels.pcd")) +
+                                        " -o " + quote (dir.file ("t.png")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   vtkNew<vtkPNGReader> reader;
   reader->SetFileName (dir.file ("t.png").c_str ());

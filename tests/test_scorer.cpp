@@ -387,8 +387,7 @@ TEST (Scorer, PerfectLabelsOnTheFacadeAndAMirroredInstance)
     EXPECT_LT (s.median_correspondence_error, 0.01) << n;
     EXPECT_LT (s.p90_correspondence_error, 0.05) << n;
     std::cout << "[ scorer ] facade " << n << " perfect labels: median error " << s.median_correspondence_error
-              << ", p90 " << s.p90_correspondence_error << " (" << s.correspondence_samples << " samples)"
-              << std::endl;
+              << ", p90 " << s.p90_correspondence_error << " (" << s.correspondence_samples << " samples)" << std::endl;
   }
   // Only windows 1 and 2 detected, window 2's u v w mirrored in tu (the windows are
   // mirror-symmetric, so a detector can confuse the two): both pairs are off by
@@ -424,8 +423,8 @@ TEST (Scorer, PerfectLabelsOnTheKeyboard)
   EXPECT_EQ (s.f1, 1.0);
   EXPECT_EQ (s.correspondence_pairs, 1000);
   EXPECT_LT (s.median_correspondence_error, 0.01);
-  std::cout << "[ scorer ] keyboard 60000 perfect labels: median error " << s.median_correspondence_error
-            << ", p90 " << s.p90_correspondence_error << std::endl;
+  std::cout << "[ scorer ] keyboard 60000 perfect labels: median error " << s.median_correspondence_error << ", p90 "
+            << s.p90_correspondence_error << std::endl;
 }
 
 // ====================================================================== files and the tool
@@ -435,7 +434,7 @@ namespace
 /** A facade written as pcl_subsym_synth and pcl_subsym_detect would write it. */
 struct Files
 {
-  ScratchDir dir {"scorer"};
+  ScratchDir dir{"scorer"};
   synth::Scene scene = makeScene ("facade", 30000);
   pcl::PointCloud<PointInstanceLabel> labels = perfectLabels (scene);
   std::string labels_pcd = dir.file ("labels.pcd"), prefix = dir.file ("truth");
@@ -539,8 +538,8 @@ TEST (Scorer, BenchScoreToolBadInputExitsTwo)
   r = runTool ("pcl_subsym_bench_score", quote (f.labels_pcd));
   EXPECT_EQ (r.exit_code, 2);
   EXPECT_EQ (r.err.rfind ("error: ", 0), 0u) << r.err;
-  r = runTool ("pcl_subsym_bench_score", quote (f.labels_pcd) + " " + quote (f.prefix) + " -o " +
-                                             quote (f.dir.file ("no/such/dir/score.json")));
+  r = runTool ("pcl_subsym_bench_score",
+               quote (f.labels_pcd) + " " + quote (f.prefix) + " -o " + quote (f.dir.file ("no/such/dir/score.json")));
   EXPECT_EQ (r.exit_code, 2) << r.err;
   EXPECT_FALSE (std::filesystem::exists (f.dir.file ("no/such/dir/score.json")));
 }

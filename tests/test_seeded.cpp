@@ -41,7 +41,8 @@ problemOf (const std::string& text)
 {
   try {
     parseSeeds (text, "SEEDS.txt");
-  } catch (const InputError& e) {
+  }
+  catch (const InputError& e) {
     return e.what ();
   }
   return "";
@@ -172,9 +173,9 @@ TEST (SeedsFile, ParsesExamplesInTheOrderTheirTagsAppear)
 TEST (SeedsFile, RejectsBadFilesNamingTheProblem)
 {
   EXPECT_NE (problemOf ("0 0 0 A\n1 0 0 A\n2 0 0 A\n").find ("at least 2 examples"), std::string::npos);
-  EXPECT_NE (problemOf ("0 0 0 A\n1 0 0 A\n2 0 0 A\n0 0 1 B\n1 0 1 B\n2 0 1 B\n3 0 1 B\n")
-                 .find ("different point counts"),
-             std::string::npos);
+  EXPECT_NE (
+      problemOf ("0 0 0 A\n1 0 0 A\n2 0 0 A\n0 0 1 B\n1 0 1 B\n2 0 1 B\n3 0 1 B\n").find ("different point counts"),
+      std::string::npos);
   EXPECT_NE (problemOf ("0 0 0 A\n1 0 0 A\n0 0 1 B\n1 0 1 B\n").find ("at least 3"), std::string::npos);
   const std::string nan = problemOf ("0 0 0 A\n1 x 0 A\n");
   EXPECT_NE (nan.find ("SEEDS.txt: line 2: field 2 ('x') is not a finite number"), std::string::npos) << nan;
@@ -303,7 +304,8 @@ TEST (SeededDetection, FindsEveryHoleOfAPlateWithItsCornersInOrder)
 
   auto corner = [&] (const Hole& hole, int k) {
     const double sx = (k == 1 || k == 2) ? 0.5 : -0.5, sy = k >= 2 ? 0.5 : -0.5;
-    return Eigen::Vector3f (static_cast<float> (hole.cx + sx * hole.w), static_cast<float> (hole.cy + sy * hole.h), 0.0f);
+    return Eigen::Vector3f (static_cast<float> (hole.cx + sx * hole.w), static_cast<float> (hole.cy + sy * hole.h),
+                            0.0f);
   };
   pcl::search::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (in.cloud);
@@ -380,8 +382,9 @@ seededFacade (double noise, const std::string& tag)
     std::ofstream s (dir.file ("seeds.txt"));
     s << seedsFromTruth (scene.truth);
   }
-  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) +
-                                                        " --seeds " + quote (dir.file ("seeds.txt")));
+  const RunResult r =
+      runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " --seeds " +
+                                        quote (dir.file ("seeds.txt")));
   EXPECT_EQ (r.exit_code, 0) << r.err;
   const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
   EXPECT_EQ (json::asString (report.at ("mode")), "seeded");
@@ -444,16 +447,16 @@ TEST (DetectTool, BadSeedsAreExit2WithoutOutput)
       s << cases[c].first;
     }
     const std::string out = dir.file ("out" + std::to_string (c));
-    const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (out) +
-                                                          " --seeds " + quote (seeds));
+    const RunResult r = runTool ("pcl_subsym_detect",
+                                 quote (dir.file ("facade.pcd")) + " -o " + quote (out) + " --seeds " + quote (seeds));
     EXPECT_EQ (r.exit_code, 2) << r.err;
     EXPECT_NE (r.err.find ("error: " + seeds + ": "), std::string::npos) << r.err;
     EXPECT_NE (r.err.find (cases[c].second), std::string::npos) << r.err;
     EXPECT_FALSE (std::filesystem::exists (out));
   }
-  const RunResult missing = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " +
-                                                              quote (dir.file ("out_missing")) + " --seeds " +
-                                                              quote (dir.file ("nope.txt")));
+  const RunResult missing =
+      runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out_missing")) +
+                                        " --seeds " + quote (dir.file ("nope.txt")));
   EXPECT_EQ (missing.exit_code, 2);
   EXPECT_NE (missing.err.find ("cannot open the seeds file"), std::string::npos) << missing.err;
 }

@@ -34,7 +34,7 @@ struct Options
 };
 
 CurvatureCloud
-estimate (const ShapeCloud::ConstPtr &cloud, const Options &opt)
+estimate (const ShapeCloud::ConstPtr& cloud, const Options& opt)
 {
   Estimator est (opt.threads);
   est.setInputCloud (cloud);
@@ -57,7 +57,7 @@ struct Errors
 };
 
 void
-expectBelow (const std::vector<double> &err, double median, double p95, const char *what)
+expectBelow (const std::vector<double>& err, double median, double p95, const char* what)
 {
   const double m = pcl_subsym::test::quantile (err, 0.5);
   const double h = pcl_subsym::test::quantile (err, 0.95);
@@ -68,10 +68,10 @@ expectBelow (const std::vector<double> &err, double median, double p95, const ch
 }
 
 bool
-allFinite (const SignedCurvature &c)
+allFinite (const SignedCurvature& c)
 {
-  return (std::isfinite (c.kmax) && std::isfinite (c.kmin) && std::isfinite (c.dx) &&
-          std::isfinite (c.dy) && std::isfinite (c.dz));
+  return (std::isfinite (c.kmax) && std::isfinite (c.kmin) && std::isfinite (c.dx) && std::isfinite (c.dy) &&
+          std::isfinite (c.dz));
 }
 
 /** The two principal curvatures ordered by value (hi >= lo): unlike the magnitude order
@@ -94,11 +94,10 @@ constexpr std::size_t kSpherePoints = 2000;
 constexpr double kSphereSearch = 0.25 * kSphereR;
 
 Errors
-sphereErrors (const CurvatureCloud &out, double k_true)
+sphereErrors (const CurvatureCloud& out, double k_true)
 {
   Errors e;
-  for (const auto &c : out)
-  {
+  for (const auto& c : out) {
     e.kmax.push_back (std::abs (c.kmax - k_true) / std::abs (k_true));
     e.kmin.push_back (std::abs (c.kmin - k_true) / std::abs (k_true));
   }
@@ -115,16 +114,15 @@ TEST (SignedCurvature, SphereOutwardNormalsIsPlusOneOverR)
   const CurvatureCloud out = estimate (cloud, opt);
   ASSERT_EQ (out.size (), cloud->size ());
   EXPECT_TRUE (out.is_dense);
-  for (const auto &c : out)
-  {
+  for (const auto& c : out) {
     ASSERT_TRUE (allFinite (c));
     EXPECT_GE (std::abs (c.kmax), std::abs (c.kmin));
     EXPECT_NEAR (Eigen::Vector3f (c.dx, c.dy, c.dz).norm (), 1.0f, 1e-5f);
   }
   // Direction lies in the tangent plane.
   for (std::size_t i = 0; i < out.size (); ++i)
-    EXPECT_NEAR (Eigen::Vector3f (out[i].dx, out[i].dy, out[i].dz).dot ((*cloud)[i].getNormalVector3fMap ()),
-                 0.0f, 1e-5f);
+    EXPECT_NEAR (Eigen::Vector3f (out[i].dx, out[i].dy, out[i].dz).dot ((*cloud)[i].getNormalVector3fMap ()), 0.0f,
+                 1e-5f);
   const Errors e = sphereErrors (out, 1.0 / kSphereR);
   expectBelow (e.kmax, 0.03, 0.03, "sphere outward kmax");
   expectBelow (e.kmin, 0.03, 0.03, "sphere outward kmin");
@@ -160,16 +158,14 @@ TEST (SignedCurvature, SphereKSearchAndRefinedNormal)
     // quadric and the gradient terms of the shape operator absorb the tilt.
     ShapeCloud::Ptr tilted (new ShapeCloud (*cloud));
     pcl_subsym::test::Rng rng (7);
-    for (auto &p : *tilted)
-    {
+    for (auto& p : *tilted) {
       const Eigen::Vector3f n = p.getNormalVector3fMap ();
       const Eigen::Vector3f t = n.unitOrthogonal ();
       const Eigen::AngleAxisf spin (static_cast<float> (2.0 * pcl_subsym::test::kPi * rng.uniform ()), n);
       const Eigen::AngleAxisf tilt (static_cast<float> (15.0 * pcl_subsym::test::kPi / 180.0), spin * t);
       p.getNormalVector3fMap () = tilt * n;
     }
-    for (bool refine : {false, true})
-    {
+    for (bool refine : {false, true}) {
       Options opt;
       opt.radius = kSphereSearch;
       opt.refine = refine;
@@ -191,16 +187,15 @@ TEST (SignedCurvature, CylinderKmaxAroundTheCircle)
   const CurvatureCloud out = estimate (cloud, opt);
   ASSERT_EQ (out.size (), cloud->size ());
   std::vector<double> err_max, err_min, axial;
-  for (std::size_t i = 0; i < out.size (); ++i)
-  {
-    const auto &p = (*cloud)[i];
+  for (std::size_t i = 0; i < out.size (); ++i) {
+    const auto& p = (*cloud)[i];
     if (std::abs (p.z) > 0.5 * height - search) // the open ends bias the fit
       continue;
-    const auto &c = out[i];
+    const auto& c = out[i];
     ASSERT_TRUE (allFinite (c));
     err_max.push_back (std::abs (c.kmax - 1.0 / r) * r);
     err_min.push_back (std::abs (c.kmin) * r); // relative to 1/r
-    axial.push_back (std::abs (c.dz));        // |cos| of the angle to the axis
+    axial.push_back (std::abs (c.dz));         // |cos| of the angle to the axis
     // Perpendicular to the radial direction too: the circle's tangent.
     EXPECT_NEAR (c.dx * p.x + c.dy * p.y, 0.0, 1e-3 * r);
   }
@@ -225,7 +220,7 @@ TEST (SignedCurvature, SaddleHasOppositeUnitCurvatures)
     if ((*cloud)[i].getVector3fMap ().norm () < 1e-6f)
       origin = i;
   ASSERT_LT (origin, cloud->size ());
-  const auto &c = out[origin];
+  const auto& c = out[origin];
   ASSERT_TRUE (allFinite (c));
   const double k_neg = std::min (c.kmax, c.kmin), k_pos = std::max (c.kmax, c.kmin);
   EXPECT_NEAR (k_neg, -1.0, 0.03);
@@ -238,9 +233,8 @@ TEST (SignedCurvature, SaddleHasOppositeUnitCurvatures)
 
   // Everywhere away from the border: the exact curvatures of the height field.
   std::vector<double> err_max, err_min, err_dir;
-  for (std::size_t i = 0; i < cloud->size (); ++i)
-  {
-    const auto &p = (*cloud)[i];
+  for (std::size_t i = 0; i < cloud->size (); ++i) {
+    const auto& p = (*cloud)[i];
     if (std::max (std::abs (p.x), std::abs (p.y)) > 1.0 - 0.15)
       continue;
     double kmax, kmin;
@@ -269,9 +263,8 @@ TEST (SignedCurvature, WavyFieldMatchesExactCurvature)
   // Error relative to the largest curvature magnitude of the field, A k².
   const double k_scale = field.amplitude * std::pow (2.0 * pcl_subsym::test::kPi / field.wavelength, 2);
   std::vector<double> err_max, err_min;
-  for (std::size_t i = 0; i < cloud->size (); ++i)
-  {
-    const auto &p = (*cloud)[i];
+  for (std::size_t i = 0; i < cloud->size (); ++i) {
+    const auto& p = (*cloud)[i];
     if (std::max (std::abs (p.x), std::abs (p.y)) > 1.5 - search)
       continue;
     double kmax, kmin;
@@ -281,8 +274,7 @@ TEST (SignedCurvature, WavyFieldMatchesExactCurvature)
     err_max.push_back (std::abs (got.hi - want.hi) / k_scale);
     err_min.push_back (std::abs (got.lo - want.lo) / k_scale);
     // Where the magnitudes are well apart the order by magnitude is exact too.
-    if (std::abs (std::abs (kmax) - std::abs (kmin)) > 0.05 * k_scale)
-    {
+    if (std::abs (std::abs (kmax) - std::abs (kmin)) > 0.05 * k_scale) {
       EXPECT_NEAR (out[i].kmax, kmax, 0.03 * k_scale);
     }
   }
@@ -298,20 +290,17 @@ TEST (SignedCurvature, CubeEdgesAreRidgesAndFacesFlat)
   opt.radius = search;
   const CurvatureCloud out = estimate (cloud, opt);
   int flat = 0, ridge = 0;
-  for (std::size_t i = 0; i < cloud->size (); ++i)
-  {
+  for (std::size_t i = 0; i < cloud->size (); ++i) {
     const Eigen::Vector3f p = (*cloud)[i].getVector3fMap ();
     // Distance to the nearest edge: the second largest |coordinate| gap to the side.
     Eigen::Vector3f a = p.cwiseAbs ();
     std::sort (a.data (), a.data () + 3);
     const float edge_dist = static_cast<float> (0.5 * side) - a[1];
-    if (edge_dist > search)
-    {
+    if (edge_dist > search) {
       EXPECT_NEAR (out[i].kmax, 0.0f, 1e-3f);
       ++flat;
     }
-    else if (edge_dist < spacing && a[0] < 0.5 * side - search)
-    {
+    else if (edge_dist < spacing && a[0] < 0.5 * side - search) {
       EXPECT_GT (out[i].kmax, 1.0f / static_cast<float> (search)) << "ridge must be positive";
       ++ridge;
     }
@@ -321,7 +310,7 @@ TEST (SignedCurvature, CubeEdgesAreRidgesAndFacesFlat)
 
   // The inside-out cube: its edges are valleys.
   ShapeCloud::Ptr inverted (new ShapeCloud (*cloud));
-  for (auto &p : *inverted)
+  for (auto& p : *inverted)
     p.getNormalVector3fMap () *= -1.0f;
   const CurvatureCloud out_inv = estimate (inverted, opt);
   for (std::size_t i = 0; i < cloud->size (); ++i)
@@ -336,15 +325,14 @@ TEST (SignedCurvature, RigidMotionRotatesDirectionsAndKeepsValues)
   opt.radius = 0.12;
   const CurvatureCloud ref = estimate (cloud, opt);
 
-  const Eigen::Affine3d motion = Eigen::Translation3d (3.0, -5.0, 7.5) *
-                                 Eigen::AngleAxisd (0.7, Eigen::Vector3d (1, 2, 3).normalized ());
+  const Eigen::Affine3d motion =
+      Eigen::Translation3d (3.0, -5.0, 7.5) * Eigen::AngleAxisd (0.7, Eigen::Vector3d (1, 2, 3).normalized ());
   const auto moved = pcl_subsym::test::transformed (*cloud, motion);
   const CurvatureCloud out = estimate (moved, opt);
   ASSERT_EQ (out.size (), ref.size ());
   const Eigen::Matrix3f rot = motion.rotation ().cast<float> ();
   double worst_k = 0.0, worst_dir = 0.0;
-  for (std::size_t i = 0; i < ref.size (); ++i)
-  {
+  for (std::size_t i = 0; i < ref.size (); ++i) {
     ASSERT_TRUE (allFinite (ref[i]));
     ASSERT_TRUE (allFinite (out[i]));
     const double scale = std::max (1.0, std::abs (static_cast<double> (ref[i].kmax)));
@@ -374,8 +362,7 @@ TEST (SignedCurvature, ScalingBy1000DividesCurvatures)
   opt.radius *= 1000.0;
   const CurvatureCloud out = estimate (big, opt);
   ASSERT_EQ (out.size (), ref.size ());
-  for (std::size_t i = 0; i < ref.size (); ++i)
-  {
+  for (std::size_t i = 0; i < ref.size (); ++i) {
     const float scale = std::max (1.0f, std::abs (ref[i].kmax));
     const ValuePair a = byValue (ref[i].kmax, ref[i].kmin);
     const ValuePair b = byValue (1000.0 * out[i].kmax, 1000.0 * out[i].kmin);
@@ -403,7 +390,7 @@ TEST (SignedCurvature, NoisySphereErrorFloor)
   EXPECT_TRUE (out.is_dense);
   const Errors e = sphereErrors (out, 1.0 / kSphereR);
   std::vector<double> e_mean; // mean curvature (kmax + kmin) / 2, relative to 1/r
-  for (const auto &c : out)
+  for (const auto& c : out)
     e_mean.push_back (std::abs (0.5 * (c.kmax + c.kmin) * kSphereR - 1.0));
   // Measured with this seed (relative errors, median / p95):
   //   kmax 0.0574 / 0.1254, kmin 0.0259 / 0.0772, mean curvature 0.0317 / 0.0892.
@@ -426,8 +413,7 @@ TEST (SignedCurvature, ThreadCountDoesNotChangeTheResult)
   const CurvatureCloud two = estimate (cloud, opt);
   ASSERT_EQ (one.size (), two.size ());
   EXPECT_EQ (one.is_dense, two.is_dense);
-  for (std::size_t i = 0; i < one.size (); ++i)
-  {
+  for (std::size_t i = 0; i < one.size (); ++i) {
     EXPECT_EQ (std::memcmp (&one[i].kmax, &two[i].kmax, sizeof (float)), 0);
     EXPECT_EQ (std::memcmp (&one[i].kmin, &two[i].kmin, sizeof (float)), 0);
     EXPECT_EQ (std::memcmp (one[i].direction, two[i].direction, 3 * sizeof (float)), 0);
@@ -453,8 +439,7 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
     CurvatureCloud out;
     est.compute (out);
     ASSERT_EQ (out.size (), subset->size ());
-    for (std::size_t j = 0; j < subset->size (); ++j)
-    {
+    for (std::size_t j = 0; j < subset->size (); ++j) {
       EXPECT_FLOAT_EQ (out[j].kmax, full[(*subset)[j]].kmax);
       EXPECT_FLOAT_EQ (out[j].kmin, full[(*subset)[j]].kmin);
     }
@@ -464,8 +449,7 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
     pcl::PointCloud<pcl::PointXYZ>::Ptr queries (new pcl::PointCloud<pcl::PointXYZ>);
     pcl::PointCloud<pcl::PointXYZ>::Ptr surface (new pcl::PointCloud<pcl::PointXYZ>);
     pcl::PointCloud<pcl::Normal>::Ptr normals (new pcl::PointCloud<pcl::Normal>);
-    for (const auto &p : *cloud)
-    {
+    for (const auto& p : *cloud) {
       surface->push_back (pcl::PointXYZ (p.x, p.y, p.z));
       normals->push_back (pcl::Normal (p.normal_x, p.normal_y, p.normal_z));
     }
@@ -479,8 +463,7 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
     CurvatureCloud out;
     est.compute (out);
     ASSERT_EQ (out.size (), subset->size ());
-    for (std::size_t j = 0; j < subset->size (); ++j)
-    {
+    for (std::size_t j = 0; j < subset->size (); ++j) {
       EXPECT_FLOAT_EQ (out[j].kmax, full[(*subset)[j]].kmax);
       EXPECT_FLOAT_EQ (out[j].kmin, full[(*subset)[j]].kmin);
     }
@@ -498,8 +481,7 @@ TEST (SignedCurvature, TooFewNeighboursGiveNaN)
   const CurvatureCloud out = estimate (cloud, opt);
   ASSERT_EQ (out.size (), 5u);
   EXPECT_FALSE (out.is_dense);
-  for (const auto &c : out)
-  {
+  for (const auto& c : out) {
     EXPECT_TRUE (std::isnan (c.kmax));
     EXPECT_TRUE (std::isnan (c.kmin));
     EXPECT_TRUE (std::isnan (c.dx) && std::isnan (c.dy) && std::isnan (c.dz));
@@ -526,7 +508,7 @@ TEST (SignedCurvature, DegenerateAndNonFiniteInputGiveNaN)
   opt.radius = 0.2;
   const CurvatureCloud out = estimate (line, opt);
   EXPECT_FALSE (out.is_dense);
-  for (const auto &c : out)
+  for (const auto& c : out)
     EXPECT_TRUE (std::isnan (c.kmax) && std::isnan (c.kmin) && std::isnan (c.dx));
 
   // NaN position and NaN / zero normals: NaN at those points only.
@@ -541,8 +523,7 @@ TEST (SignedCurvature, DegenerateAndNonFiniteInputGiveNaN)
   const CurvatureCloud out2 = estimate (sphere, opt);
   ASSERT_EQ (out2.size (), sphere->size ());
   EXPECT_FALSE (out2.is_dense);
-  for (std::size_t i = 0; i < out2.size (); ++i)
-  {
+  for (std::size_t i = 0; i < out2.size (); ++i) {
     if (i == 10 || i == 20 || i == 30 || i == 40)
       EXPECT_TRUE (std::isnan (out2[i].kmax) && std::isnan (out2[i].kmin)) << i;
     else

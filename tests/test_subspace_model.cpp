@@ -45,7 +45,7 @@ constexpr double kRadToDeg = 180.0 / pcl_subsym::test::kPi;
 
 /** A uniformly distributed random rotation (normalised Gaussian quaternion). */
 Eigen::Matrix3d
-randomRotation (Rng &rng)
+randomRotation (Rng& rng)
 {
   Eigen::Quaterniond q (rng.gaussian (), rng.gaussian (), rng.gaussian (), rng.gaussian ());
   q.normalize ();
@@ -53,7 +53,7 @@ randomRotation (Rng &rng)
 }
 
 Eigen::Matrix4d
-makeTransform (const Eigen::Matrix3d &r, const Eigen::Vector3d &t)
+makeTransform (const Eigen::Matrix3d& r, const Eigen::Vector3d& t)
 {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity ();
   m.topLeftCorner<3, 3> () = r;
@@ -62,26 +62,26 @@ makeTransform (const Eigen::Matrix3d &r, const Eigen::Vector3d &t)
 }
 
 Shape
-apply (const Eigen::Matrix4d &t, const Shape &s)
+apply (const Eigen::Matrix4d& t, const Shape& s)
 {
   return ((t.topLeftCorner<3, 3> () * s).colwise () + t.topRightCorner<3, 1> ());
 }
 
 Eigen::VectorXd
-vec (const Shape &s)
+vec (const Shape& s)
 {
   return (Eigen::Map<const Eigen::VectorXd> (s.data (), s.size ()));
 }
 
 Shape
-unvec (const Eigen::VectorXd &v)
+unvec (const Eigen::VectorXd& v)
 {
   return (Eigen::Map<const Shape> (v.data (), 3, v.size () / 3));
 }
 
 /** Orthonormal basis of the column span (thin Q of a Householder QR). */
 Eigen::MatrixXd
-orthonormalize (const Eigen::MatrixXd &a)
+orthonormalize (const Eigen::MatrixXd& a)
 {
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr (a);
   return (qr.householderQ () * Eigen::MatrixXd::Identity (a.rows (), a.cols ()));
@@ -89,13 +89,12 @@ orthonormalize (const Eigen::MatrixXd &a)
 
 /** The 3n×6 infinitesimal rigid motions of a shape: translations, rotations e_a × m_j. */
 Eigen::MatrixXd
-rigidDirections (const Shape &m)
+rigidDirections (const Shape& m)
 {
   const Eigen::Index n = m.cols ();
   Eigen::MatrixXd r = Eigen::MatrixXd::Zero (3 * n, 6);
   for (Eigen::Index j = 0; j < n; ++j)
-    for (int a = 0; a < 3; ++a)
-    {
+    for (int a = 0; a < 3; ++a) {
       r.block<3, 1> (3 * j, a) = Eigen::Vector3d::Unit (a);
       r.block<3, 1> (3 * j, 3 + a) = Eigen::Vector3d::Unit (a).cross (Eigen::Vector3d (m.col (j)));
     }
@@ -104,7 +103,7 @@ rigidDirections (const Shape &m)
 
 /** d random orthonormal vectors of R^{dim} orthogonal to the columns of `avoid`. */
 Eigen::MatrixXd
-randomOrthonormalComplement (Rng &rng, Eigen::Index dim, Eigen::Index d, const Eigen::MatrixXd &avoid)
+randomOrthonormalComplement (Rng& rng, Eigen::Index dim, Eigen::Index d, const Eigen::MatrixXd& avoid)
 {
   const Eigen::MatrixXd qa = orthonormalize (avoid);
   Eigen::MatrixXd g (dim, d);
@@ -117,7 +116,7 @@ randomOrthonormalComplement (Rng &rng, Eigen::Index dim, Eigen::Index d, const E
 
 /** Principal angles (degrees) between the spans of two orthonormal bases. */
 Eigen::VectorXd
-principalAnglesDeg (const Eigen::MatrixXd &a, const Eigen::MatrixXd &b)
+principalAnglesDeg (const Eigen::MatrixXd& a, const Eigen::MatrixXd& b)
 {
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd (a.transpose () * b);
   Eigen::VectorXd angles = svd.singularValues ();
@@ -127,13 +126,13 @@ principalAnglesDeg (const Eigen::MatrixXd &a, const Eigen::MatrixXd &b)
 }
 
 double
-det3 (const Eigen::Matrix4d &t)
+det3 (const Eigen::Matrix4d& t)
 {
   return (t.topLeftCorner<3, 3> ().determinant ());
 }
 
 double
-rotationAngleDeg (const Eigen::Matrix3d &a, const Eigen::Matrix3d &b)
+rotationAngleDeg (const Eigen::Matrix3d& a, const Eigen::Matrix3d& b)
 {
   // atan2 of the antisymmetric and symmetric parts: accurate for small angles too.
   const Eigen::Matrix3d r = a * b.transpose ();
@@ -149,9 +148,9 @@ struct Synthetic
   std::size_t k = 30;
   double noise = 1e-4;
   Eigen::Vector2d stddev{2.0, 1.2};
-  Shape mean;                     // m, centred
-  Eigen::MatrixXd basis;          // B_true, 3n×d
-  Eigen::MatrixXd coefficients;   // d×k, zero mean
+  Shape mean;                   // m, centred
+  Eigen::MatrixXd basis;        // B_true, 3n×d
+  Eigen::MatrixXd coefficients; // d×k, zero mean
   SubspaceModel::TransformList transforms;
   SubspaceModel::ShapeList shapes;
 
@@ -169,8 +168,7 @@ struct Synthetic
       for (Eigen::Index c = 0; c < d; ++c)
         coefficients (c, static_cast<Eigen::Index> (i)) = stddev[c] * rng.gaussian ();
     coefficients = coefficients.colwise () - Eigen::VectorXd (coefficients.rowwise ().mean ());
-    for (std::size_t i = 0; i < k; ++i)
-    {
+    for (std::size_t i = 0; i < k; ++i) {
       const Eigen::Vector3d t (10.0 * rng.uniform () - 5.0, 10.0 * rng.uniform () - 5.0, 10.0 * rng.uniform () - 5.0);
       transforms.push_back (makeTransform (randomRotation (rng), t));
       shapes.push_back (makeShape (coefficients.col (static_cast<Eigen::Index> (i)), transforms.back (), rng));
@@ -179,7 +177,7 @@ struct Synthetic
 
   /** T (m + B λ) + noise. */
   Shape
-  makeShape (const Eigen::VectorXd &lambda, const Eigen::Matrix4d &t, Rng &rng) const
+  makeShape (const Eigen::VectorXd& lambda, const Eigen::Matrix4d& t, Rng& rng) const
   {
     Shape s = apply (t, unvec (vec (mean) + basis * lambda));
     for (Eigen::Index j = 0; j < s.size (); ++j)
@@ -190,14 +188,14 @@ struct Synthetic
 
 /** Γ: the rigid map from the true model frame to the found one, from example 0. */
 Eigen::Matrix4d
-gauge (const SubspaceModel &model, const Synthetic &truth)
+gauge (const SubspaceModel& model, const Synthetic& truth)
 {
   return (model.getExampleTransforms ()[0].inverse () * truth.transforms[0]);
 }
 
 /** The found basis mapped back into the true model frame: (I ⊗ Γ_Rᵀ) B. */
 Eigen::MatrixXd
-basisInTrueFrame (const SubspaceModel &model, const Eigen::Matrix4d &g)
+basisInTrueFrame (const SubspaceModel& model, const Eigen::Matrix4d& g)
 {
   const Eigen::Matrix3d rt = g.topLeftCorner<3, 3> ().transpose ();
   Eigen::MatrixXd b = model.getBasis ();
@@ -241,8 +239,9 @@ TEST (SubspaceModel, RecoversDimensionSpanTransformsAndCoefficients)
 
   // Mean centred, basis orthonormal.
   EXPECT_LT (model.getMean ().rowwise ().mean ().norm (), 1e-12);
-  EXPECT_LT ((model.getBasis ().transpose () * model.getBasis () - Eigen::Matrix2d::Identity ()).cwiseAbs ().maxCoeff (),
-             1e-12);
+  EXPECT_LT (
+      (model.getBasis ().transpose () * model.getBasis () - Eigen::Matrix2d::Identity ()).cwiseAbs ().maxCoeff (),
+      1e-12);
 
   // Eigenvalues = the eigenvalues of the coefficients' sample covariance.
   const Eigen::Matrix2d cov = truth.coefficients * truth.coefficients.transpose () / static_cast<double> (truth.k - 1);
@@ -255,11 +254,12 @@ TEST (SubspaceModel, RecoversDimensionSpanTransformsAndCoefficients)
   // Transforms: Tf_i Γ = Tt_i for all i, with Γ from example 0.
   const Eigen::Matrix4d g = gauge (model, truth);
   double max_rot = 0.0, max_trans = 0.0;
-  for (std::size_t i = 0; i < truth.k; ++i)
-  {
+  for (std::size_t i = 0; i < truth.k; ++i) {
     const Eigen::Matrix4d ti = model.getExampleTransforms ()[i] * g;
-    max_rot = std::max (max_rot, rotationAngleDeg (ti.topLeftCorner<3, 3> (), truth.transforms[i].topLeftCorner<3, 3> ()));
-    max_trans = std::max (max_trans, (ti.topRightCorner<3, 1> () - truth.transforms[i].topRightCorner<3, 1> ()).norm ());
+    max_rot =
+        std::max (max_rot, rotationAngleDeg (ti.topLeftCorner<3, 3> (), truth.transforms[i].topLeftCorner<3, 3> ()));
+    max_trans =
+        std::max (max_trans, (ti.topRightCorner<3, 1> () - truth.transforms[i].topRightCorner<3, 1> ()).norm ());
     EXPECT_NEAR (det3 (model.getExampleTransforms ()[i]), 1.0, 1e-12);
   }
   ::testing::Test::RecordProperty ("max_rotation_error_deg", std::to_string (max_rot));
@@ -267,7 +267,8 @@ TEST (SubspaceModel, RecoversDimensionSpanTransformsAndCoefficients)
   EXPECT_LT (max_rot, 0.01);
   EXPECT_LT (max_trans, 1e-3);
   // Gauge: T_1 is (nearly) a pure translation, the mean oriented like example 0.
-  EXPECT_LT (rotationAngleDeg (model.getExampleTransforms ()[0].topLeftCorner<3, 3> (), Eigen::Matrix3d::Identity ()), 0.01);
+  EXPECT_LT (rotationAngleDeg (model.getExampleTransforms ()[0].topLeftCorner<3, 3> (), Eigen::Matrix3d::Identity ()),
+             0.01);
 
   // Mean: Γ m = b0.
   EXPECT_LT ((apply (g, truth.mean) - model.getMean ()).cwiseAbs ().maxCoeff (), 1e-3);
@@ -282,8 +283,7 @@ TEST (SubspaceModel, RecoversDimensionSpanTransformsAndCoefficients)
   // Coefficients, compared through the variations they describe (sign/rotation free) and
   // through the reconstructions of the examples.
   double max_variation_err = 0.0, max_recon_err = 0.0;
-  for (std::size_t i = 0; i < truth.k; ++i)
-  {
+  for (std::size_t i = 0; i < truth.k; ++i) {
     const Eigen::Index ii = static_cast<Eigen::Index> (i);
     const Eigen::VectorXd true_var = truth.basis * truth.coefficients.col (ii);
     const Eigen::VectorXd found_var = found * model.getExampleCoefficients ().col (ii);
@@ -327,7 +327,8 @@ TEST (SubspaceModel, GramPathEqualsCovariancePath)
   ASSERT_EQ (g2.getDimension (), 2);
   ASSERT_EQ (c2.getDimension (), 2);
   EXPECT_EQ (g2.getAllEigenvalues ().size (), 30); // min(k, 3n)
-  EXPECT_LT ((g2.getAllEigenvalues () - c2.getAllEigenvalues ()).cwiseAbs ().maxCoeff (), 1e-10 * g2.getAllEigenvalues ()[0]);
+  EXPECT_LT ((g2.getAllEigenvalues () - c2.getAllEigenvalues ()).cwiseAbs ().maxCoeff (),
+             1e-10 * g2.getAllEigenvalues ()[0]);
   EXPECT_LT ((g2.getBasis () - c2.getBasis ()).cwiseAbs ().maxCoeff (), 1e-8);
   EXPECT_EQ ((c2.getBasis () - a2.getBasis ()).cwiseAbs ().maxCoeff (), 0.0);
 }
@@ -357,7 +358,8 @@ TEST (SubspaceModel, MahalanobisInSpaceMirroredAndOutOfSpace)
   EXPECT_LT ((tg.topRightCorner<3, 1> () - pose.topRightCorner<3, 1> ()).norm (), 1e-3);
   // Same variation as the truth (through the found basis in the true frame).
   const Eigen::VectorXd true_var = truth.basis * lambda;
-  EXPECT_LT ((basisInTrueFrame (model, gauge (model, truth)) * p.coefficients - true_var).norm (), 2e-3 * true_var.norm ());
+  EXPECT_LT ((basisInTrueFrame (model, gauge (model, truth)) * p.coefficients - true_var).norm (),
+             2e-3 * true_var.norm ());
 
   // Its mirror image (x → −x in the scene): no proper rotation aligns it.
   Shape mirrored = in_space;
@@ -373,12 +375,12 @@ TEST (SubspaceModel, MahalanobisInSpaceMirroredAndOutOfSpace)
   Eigen::MatrixXd avoid (3 * truth.n, 8);
   avoid << rigidDirections (truth.mean), truth.basis;
   const Eigen::VectorXd dir = randomOrthonormalComplement (rng, 3 * truth.n, 1, avoid).col (0);
-  for (const double s : {0.2, 0.5, 1.0})
-  {
+  for (const double s : {0.2, 0.5, 1.0}) {
     Shape perturbed = apply (pose, unvec (vec (truth.mean) + s * dir));
     const SubspaceModel::Projection po = model.project (perturbed);
     EXPECT_NEAR (po.residual, s, 0.01 * s) << "s = " << s;
-    ::testing::Test::RecordProperty ("out_of_space_mahalanobis_s" + std::to_string (s), std::to_string (po.mahalanobis));
+    ::testing::Test::RecordProperty ("out_of_space_mahalanobis_s" + std::to_string (s),
+                                     std::to_string (po.mahalanobis));
     EXPECT_NEAR (po.mahalanobis, s / 0.05, 0.02 * s / 0.05) << "s = " << s;
   }
 }
@@ -393,11 +395,11 @@ TEST (SubspaceModel, MahalanobisMatchesDenseFormula)
   ASSERT_EQ (model.getDimension (), 2);
   const Eigen::Index dim = 3 * truth.n;
   const double s2 = std::pow (model.getEffectiveSigma (), 2);
-  const Eigen::MatrixXd cov = model.getBasis () * model.getEigenvalues ().asDiagonal () * model.getBasis ().transpose () +
-                              s2 * Eigen::MatrixXd::Identity (dim, dim);
+  const Eigen::MatrixXd cov =
+      model.getBasis () * model.getEigenvalues ().asDiagonal () * model.getBasis ().transpose () +
+      s2 * Eigen::MatrixXd::Identity (dim, dim);
   Rng rng (8);
-  for (int trial = 0; trial < 5; ++trial)
-  {
+  for (int trial = 0; trial < 5; ++trial) {
     Eigen::VectorXd delta (dim);
     for (Eigen::Index i = 0; i < dim; ++i)
       delta[i] = 0.1 * rng.gaussian ();
@@ -430,7 +432,8 @@ TEST (SubspaceModel, MirroredExampleIsShapeVariation)
   EXPECT_NEAR (det3 (with_mirror.getExampleTransforms ().back ()), 1.0, 1e-12);
   EXPECT_GE (with_mirror.getDimension (), 3);
   // The mirrored example is the one far from the others in the model's own metric.
-  const double d_mirror = with_mirror.mahalanobisDistanceOfCoefficients (with_mirror.getExampleCoefficients ().col (30));
+  const double d_mirror =
+      with_mirror.mahalanobisDistanceOfCoefficients (with_mirror.getExampleCoefficients ().col (30));
   const double d_other = with_mirror.mahalanobisDistanceOfCoefficients (with_mirror.getExampleCoefficients ().col (3));
   EXPECT_GT (d_mirror, 3.0);
   EXPECT_GT (d_mirror, 2.0 * d_other);
@@ -464,7 +467,8 @@ TEST (SubspaceModel, ThresholdAndDimensionCap)
   SubspaceModel::ShapeList shapes;
   Rng rng (1);
   for (std::size_t i = 0; i < clean.k; ++i)
-    shapes.push_back (clean.makeShape (clean.coefficients.col (static_cast<Eigen::Index> (i)), clean.transforms[i], rng));
+    shapes.push_back (
+        clean.makeShape (clean.coefficients.col (static_cast<Eigen::Index> (i)), clean.transforms[i], rng));
   ASSERT_TRUE (model.build (shapes));
   EXPECT_EQ (model.getDimension (), 2);
 
@@ -481,41 +485,44 @@ TEST (SubspaceModel, InvariantUnderUnitsAndGlobalMotion)
   SubspaceModel model;
   ASSERT_TRUE (model.build (truth.shapes));
   Rng rng (4);
-  const Shape query = truth.makeShape (Eigen::Vector2d (1.0, 0.5), makeTransform (randomRotation (rng), Eigen::Vector3d::Ones ()), rng);
+  const Shape query =
+      truth.makeShape (Eigen::Vector2d (1.0, 0.5), makeTransform (randomRotation (rng), Eigen::Vector3d::Ones ()), rng);
   const double d = model.mahalanobisDistance (query);
 
   // Millimetres instead of metres: eigenvalues × 1e6, same basis, same distances (σ is
   // relative by default).
   SubspaceModel::ShapeList scaled;
-  for (const auto &s : truth.shapes)
+  for (const auto& s : truth.shapes)
     scaled.push_back (1000.0 * s);
   SubspaceModel mm;
   ASSERT_TRUE (mm.build (scaled));
   ASSERT_EQ (mm.getDimension (), model.getDimension ());
-  EXPECT_LT ((mm.getEigenvalues () / 1e6 - model.getEigenvalues ()).cwiseAbs ().maxCoeff (), 1e-9 * model.getEigenvalues ()[0]);
+  EXPECT_LT ((mm.getEigenvalues () / 1e6 - model.getEigenvalues ()).cwiseAbs ().maxCoeff (),
+             1e-9 * model.getEigenvalues ()[0]);
   EXPECT_LT ((mm.getBasis () - model.getBasis ()).cwiseAbs ().maxCoeff (), 1e-9);
   EXPECT_NEAR (mm.mahalanobisDistance (1000.0 * query), d, 1e-9 * d);
 
   // Moving the whole scene rigidly changes nothing but the transforms.
   const Eigen::Matrix4d global = makeTransform (randomRotation (rng), Eigen::Vector3d (-7.0, 2.0, 1.0));
   SubspaceModel::ShapeList moved;
-  for (const auto &s : truth.shapes)
+  for (const auto& s : truth.shapes)
     moved.push_back (apply (global, s));
   SubspaceModel mv;
   ASSERT_TRUE (mv.build (moved));
-  EXPECT_LT ((mv.getEigenvalues () - model.getEigenvalues ()).cwiseAbs ().maxCoeff (), 1e-9 * model.getEigenvalues ()[0]);
+  EXPECT_LT ((mv.getEigenvalues () - model.getEigenvalues ()).cwiseAbs ().maxCoeff (),
+             1e-9 * model.getEigenvalues ()[0]);
   EXPECT_NEAR (mv.mahalanobisDistance (apply (global, query)), d, 1e-8 * d);
   // The model frame follows the first example (the gauge), so compare what is
   // gauge-free: the placed reconstructions and the relative transforms T_i T_0⁻¹.
-  const auto &t = model.getExampleTransforms ();
-  const auto &tm = mv.getExampleTransforms ();
-  for (std::size_t i = 0; i < truth.k; ++i)
-  {
+  const auto& t = model.getExampleTransforms ();
+  const auto& tm = mv.getExampleTransforms ();
+  for (std::size_t i = 0; i < truth.k; ++i) {
     const Eigen::Index ii = static_cast<Eigen::Index> (i);
     const Shape a = mv.reconstruct (mv.getExampleCoefficients ().col (ii), tm[i]);
     const Shape b = apply (global, model.reconstruct (model.getExampleCoefficients ().col (ii), t[i]));
     EXPECT_LT ((a - b).cwiseAbs ().maxCoeff (), 1e-8);
-    EXPECT_LT ((tm[i] * tm[0].inverse () - global * t[i] * t[0].inverse () * global.inverse ()).cwiseAbs ().maxCoeff (), 1e-8);
+    EXPECT_LT ((tm[i] * tm[0].inverse () - global * t[i] * t[0].inverse () * global.inverse ()).cwiseAbs ().maxCoeff (),
+               1e-8);
   }
 }
 
@@ -550,12 +557,11 @@ TEST (SubspaceModel, BuildFromCloudsAndVectors)
   std::vector<pcl::PointCloud<pcl::PointXYZ>> clouds (truth.k);
   std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> pointers;
   Eigen::MatrixXd vectors (3 * truth.n, static_cast<Eigen::Index> (truth.k));
-  for (std::size_t i = 0; i < truth.k; ++i)
-  {
-    for (Eigen::Index j = 0; j < truth.n; ++j)
-    {
+  for (std::size_t i = 0; i < truth.k; ++i) {
+    for (Eigen::Index j = 0; j < truth.n; ++j) {
       const Eigen::Vector3d p = truth.shapes[i].col (j);
-      clouds[i].push_back (pcl::PointXYZ (static_cast<float> (p.x ()), static_cast<float> (p.y ()), static_cast<float> (p.z ())));
+      clouds[i].push_back (
+          pcl::PointXYZ (static_cast<float> (p.x ()), static_cast<float> (p.y ()), static_cast<float> (p.z ())));
     }
     pointers.emplace_back (new pcl::PointCloud<pcl::PointXYZ> (clouds[i]));
     vectors.col (static_cast<Eigen::Index> (i)) = vec (truth.shapes[i]);
@@ -581,10 +587,10 @@ TEST (SubspaceModel, RejectsBadInput)
   EXPECT_FALSE (model.build (SubspaceModel::ShapeList ()));
   EXPECT_TRUE (model.empty ());
   EXPECT_FALSE (model.build (SubspaceModel::ShapeList (2, Shape (3, 0))));
-  SubspaceModel::ShapeList mismatch {Shape::Random (3, 5), Shape::Random (3, 6)};
+  SubspaceModel::ShapeList mismatch{Shape::Random (3, 5), Shape::Random (3, 6)};
   EXPECT_FALSE (model.build (mismatch));
-  SubspaceModel::ShapeList nan {Shape::Random (3, 5), Shape::Random (3, 5)};
-  nan[1] (2, 3) = std::numeric_limits<double>::quiet_NaN ();
+  SubspaceModel::ShapeList nan{Shape::Random (3, 5), Shape::Random (3, 5)};
+  nan[1](2, 3) = std::numeric_limits<double>::quiet_NaN ();
   EXPECT_FALSE (model.build (nan));
   EXPECT_TRUE (model.empty ());
   EXPECT_FALSE (model.buildFromVectors (Eigen::MatrixXd::Zero (7, 3)));
@@ -596,7 +602,8 @@ TEST (SubspaceModel, RejectsBadInput)
 
   // Queries on an empty model or with the wrong size.
   EXPECT_TRUE (std::isinf (model.mahalanobisDistance (Shape::Random (3, 5))));
-  ASSERT_TRUE (model.build (SubspaceModel::ShapeList {Shape::Random (3, 5), Shape::Random (3, 5), Shape::Random (3, 5)}));
+  ASSERT_TRUE (
+      model.build (SubspaceModel::ShapeList{Shape::Random (3, 5), Shape::Random (3, 5), Shape::Random (3, 5)}));
   EXPECT_TRUE (std::isinf (model.mahalanobisDistance (Shape::Random (3, 6))));
   EXPECT_EQ (model.projectAligned (Shape::Random (3, 4)).size (), 0);
 

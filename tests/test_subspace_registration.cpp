@@ -43,7 +43,7 @@ constexpr double kPi = pcl_subsym::test::kPi;
 constexpr double kRadToDeg = 180.0 / kPi;
 
 Eigen::Matrix3d
-randomRotation (Rng &rng)
+randomRotation (Rng& rng)
 {
   Eigen::Quaterniond q (rng.gaussian (), rng.gaussian (), rng.gaussian (), rng.gaussian ());
   q.normalize ();
@@ -51,7 +51,7 @@ randomRotation (Rng &rng)
 }
 
 Eigen::Vector3d
-randomUnit (Rng &rng)
+randomUnit (Rng& rng)
 {
   return (Eigen::Vector3d (rng.gaussian (), rng.gaussian (), rng.gaussian ()).normalized ());
 }
@@ -68,7 +68,7 @@ fibonacci (std::size_t i, std::size_t n)
 }
 
 double
-rotationErrorDeg (const Eigen::Matrix4f &a, const Eigen::Matrix4d &b)
+rotationErrorDeg (const Eigen::Matrix4f& a, const Eigen::Matrix4d& b)
 {
   // atan2 of the antisymmetric and symmetric parts: accurate for small angles too.
   const Eigen::Matrix3d r = a.topLeftCorner<3, 3> ().cast<double> () * b.topLeftCorner<3, 3> ().transpose ();
@@ -82,28 +82,26 @@ struct Family
   std::size_t n;
   Eigen::Vector3d bump_a = Eigen::Vector3d (0.6, 0.5, 0.6).normalized ();
   Eigen::Vector3d bump_b = Eigen::Vector3d (-0.7, 0.2, -0.5).normalized ();
-  std::vector<Eigen::Vector3d> samples;   // s_j
-  Eigen::Matrix<double, 6, 2> rigid;      // (τ_k, ω_k) per mode
-  Eigen::Matrix2d rq;                     // G' = Q R_q
+  std::vector<Eigen::Vector3d> samples; // s_j
+  Eigen::Matrix<double, 6, 2> rigid;    // (τ_k, ω_k) per mode
+  Eigen::Matrix2d rq;                   // G' = Q R_q
   Eigen::Matrix2d rq_inv;
   SubspaceModel::Ptr model;
-  double size = 0.0;                      // bounding-box diagonal of b0
-  Eigen::Vector2d range;                  // coefficient range: ±3 sqrt(λ_k)
+  double size = 0.0;     // bounding-box diagonal of b0
+  Eigen::Vector2d range; // coefficient range: ±3 sqrt(λ_k)
 
   explicit Family (std::size_t nr_points = 150) : n (nr_points), model (new SubspaceModel)
   {
     const Eigen::Index nn = static_cast<Eigen::Index> (n);
     SubspaceModel::Shape b0 (3, nn);
     Eigen::MatrixXd g (3 * nn, 2), rd = Eigen::MatrixXd::Zero (3 * nn, 6);
-    for (std::size_t j = 0; j < n; ++j)
-    {
+    for (std::size_t j = 0; j < n; ++j) {
       const Eigen::Index jj = static_cast<Eigen::Index> (j);
       samples.push_back (fibonacci (j, n));
       b0.col (jj) = base (samples[j]);
       for (int k = 0; k < 2; ++k)
         g.block<3, 1> (3 * jj, k) = rawMode (k, samples[j]);
-      for (int a = 0; a < 3; ++a)
-      {
+      for (int a = 0; a < 3; ++a) {
         rd.block<3, 1> (3 * jj, a) = Eigen::Vector3d::Unit (a);
         rd.block<3, 1> (3 * jj, 3 + a) = Eigen::Vector3d::Unit (a).cross (Eigen::Vector3d (b0.col (jj)));
       }
@@ -122,24 +120,24 @@ struct Family
   }
 
   Eigen::Vector3d
-  base (const Eigen::Vector3d &s) const
+  base (const Eigen::Vector3d& s) const
   {
-    const double bump = 0.15 * std::exp (-(s - bump_a).squaredNorm () / 0.25) -
-                        0.08 * std::exp (-(s - bump_b).squaredNorm () / 0.15);
+    const double bump =
+        0.15 * std::exp (-(s - bump_a).squaredNorm () / 0.25) - 0.08 * std::exp (-(s - bump_b).squaredNorm () / 0.15);
     return (Eigen::Vector3d (1.0 * s.x (), 0.7 * s.y (), 0.45 * s.z ()) + bump * s);
   }
 
   static Eigen::Vector3d
-  rawMode (int k, const Eigen::Vector3d &s)
+  rawMode (int k, const Eigen::Vector3d& s)
   {
     if (k == 0)
-      return (Eigen::Vector3d (0.3 * s.x (), 0.0, 0.0));     // stretch along x
+      return (Eigen::Vector3d (0.3 * s.x (), 0.0, 0.0));        // stretch along x
     return (Eigen::Vector3d (0.0, 0.0, 0.3 * s.x () * s.x ())); // bend: z grows with x²
   }
 
   /** g'_k(s) = g_k(s) − τ_k − ω_k × base(s). */
   Eigen::Vector3d
-  mode (int k, const Eigen::Vector3d &s) const
+  mode (int k, const Eigen::Vector3d& s) const
   {
     const Eigen::Vector3d tau = rigid.col (k).head<3> ();
     const Eigen::Vector3d omega = rigid.col (k).tail<3> ();
@@ -148,7 +146,7 @@ struct Family
 
   /** x(s; β). */
   Eigen::Vector3d
-  point (const Eigen::Vector3d &s, const Eigen::Vector2d &beta) const
+  point (const Eigen::Vector3d& s, const Eigen::Vector2d& beta) const
   {
     const Eigen::Vector2d c = rq_inv * beta;
     return (base (s) + c[0] * mode (0, s) + c[1] * mode (1, s));
@@ -156,7 +154,7 @@ struct Family
 
   /** Outward unit normal of x(·; β) at s (central differences on the sphere). */
   Eigen::Vector3d
-  normal (const Eigen::Vector3d &s, const Eigen::Vector2d &beta) const
+  normal (const Eigen::Vector3d& s, const Eigen::Vector2d& beta) const
   {
     const Eigen::Vector3d any = (std::abs (s.x ()) < 0.9) ? Eigen::Vector3d::UnitX () : Eigen::Vector3d::UnitY ();
     const Eigen::Vector3d u = s.cross (any).normalized ();
@@ -169,13 +167,11 @@ struct Family
 
   /** The family member at β, sampled at m sphere points, placed by t, with normals. */
   pcl::PointCloud<pcl::PointNormal>::Ptr
-  target (const Eigen::Vector2d &beta, const Eigen::Matrix4d &t, std::size_t m,
-          double min_sx = -2.0) const
+  target (const Eigen::Vector2d& beta, const Eigen::Matrix4d& t, std::size_t m, double min_sx = -2.0) const
   {
     pcl::PointCloud<pcl::PointNormal>::Ptr cloud (new pcl::PointCloud<pcl::PointNormal>);
     const Eigen::Matrix3d r = t.topLeftCorner<3, 3> ();
-    for (std::size_t i = 0; i < m; ++i)
-    {
+    for (std::size_t i = 0; i < m; ++i) {
       const Eigen::Vector3d s = fibonacci (i, m);
       if (s.x () < min_sx)
         continue;
@@ -209,21 +205,21 @@ struct Scene
   }
 
   double
-  rotationError (const Eigen::Matrix4f &t) const
+  rotationError (const Eigen::Matrix4f& t) const
   {
     return (rotationErrorDeg (t, t_true));
   }
 
   /** Translation error in fractions of the shape size. */
   double
-  translationError (const Eigen::Matrix4f &t) const
+  translationError (const Eigen::Matrix4f& t) const
   {
     return ((t.topRightCorner<3, 1> ().cast<double> () - t_true.topRightCorner<3, 1> ()).norm () / family.size);
   }
 
   /** Largest coefficient error in fractions of the coefficient range. */
   double
-  coefficientError (const Eigen::VectorXf &beta) const
+  coefficientError (const Eigen::VectorXf& beta) const
   {
     if (beta.size () != 2)
       return (std::numeric_limits<double>::infinity ());
@@ -232,11 +228,13 @@ struct Scene
 };
 
 void
-recordErrors (const std::string &prefix, const Scene &scene, const SubspaceFitResult &r)
+recordErrors (const std::string& prefix, const Scene& scene, const SubspaceFitResult& r)
 {
   ::testing::Test::RecordProperty (prefix + "_rotation_deg", std::to_string (scene.rotationError (r.transformation)));
-  ::testing::Test::RecordProperty (prefix + "_translation_rel", std::to_string (scene.translationError (r.transformation)));
-  ::testing::Test::RecordProperty (prefix + "_coefficient_rel", std::to_string (scene.coefficientError (r.coefficients)));
+  ::testing::Test::RecordProperty (prefix + "_translation_rel",
+                                   std::to_string (scene.translationError (r.transformation)));
+  ::testing::Test::RecordProperty (prefix + "_coefficient_rel",
+                                   std::to_string (scene.coefficientError (r.coefficients)));
   ::testing::Test::RecordProperty (prefix + "_iterations", std::to_string (r.iterations));
 }
 
@@ -258,7 +256,7 @@ TEST (SubspaceRegistration, ConvergesFromRotatedTranslatedGuess)
   reg.setInputTarget (target);
   pcl::PointCloud<pcl::PointXYZ> output;
   reg.align (output, scene.guess);
-  const SubspaceFitResult &r = reg.getResult ();
+  const SubspaceFitResult& r = reg.getResult ();
   recordErrors ("point_to_plane", scene, r);
 
   EXPECT_TRUE (reg.hasConverged ());
@@ -280,19 +278,20 @@ TEST (SubspaceRegistration, ConvergesFromRotatedTranslatedGuess)
   const double spacing = std::sqrt (4.0 * kPi / 20000.0); // on the unit sphere; the shape is smaller
   EXPECT_LT (r.rmse, spacing);
   EXPECT_LT (reg.getFitnessScore (), spacing * spacing);
-  EXPECT_NEAR (r.mahalanobis, scene.family.model->mahalanobisDistanceOfCoefficients (r.coefficients.cast<double> ()), 1e-6);
+  EXPECT_NEAR (r.mahalanobis, scene.family.model->mahalanobisDistanceOfCoefficients (r.coefficients.cast<double> ()),
+               1e-6);
   EXPECT_NEAR (r.mahalanobis, scene.family.model->mahalanobisDistanceOfCoefficients (scene.beta_true), 0.05);
   EXPECT_LT (r.observed_mahalanobis, 3.0);
   ASSERT_EQ (output.size (), scene.family.n);
   const SubspaceModel::Shape fitted =
       scene.family.model->reconstruct (r.coefficients.cast<double> (), r.transformation.cast<double> ());
   double max_err = 0.0, max_true_err = 0.0;
-  for (std::size_t j = 0; j < output.size (); ++j)
-  {
+  for (std::size_t j = 0; j < output.size (); ++j) {
     const Eigen::Vector3d p = output[j].getVector3fMap ().cast<double> ();
     max_err = std::max (max_err, (p - fitted.col (static_cast<Eigen::Index> (j))).norm ());
-    const Eigen::Vector3d truth = scene.t_true.topLeftCorner<3, 3> () * scene.family.point (scene.family.samples[j], scene.beta_true) +
-                                  scene.t_true.topRightCorner<3, 1> ();
+    const Eigen::Vector3d truth =
+        scene.t_true.topLeftCorner<3, 3> () * scene.family.point (scene.family.samples[j], scene.beta_true) +
+        scene.t_true.topRightCorner<3, 1> ();
     max_true_err = std::max (max_true_err, (p - truth).norm ());
   }
   EXPECT_LT (max_err, 1e-5);
@@ -320,8 +319,7 @@ TEST (SubspaceRegistration, TruncationRejectsFarOutliers)
   pcl::Indices nn (1);
   std::vector<float> d2 (1);
   std::vector<pcl::PointNormal> outliers;
-  while (outliers.size () < (3 * nr_surface) / 10)
-  {
+  while (outliers.size () < (3 * nr_surface) / 10) {
     pcl::PointNormal p;
     for (int a = 0; a < 3; ++a)
       p.data[a] = lo[a] + static_cast<float> (rng.uniform ()) * (hi[a] - lo[a]);
@@ -331,7 +329,7 @@ TEST (SubspaceRegistration, TruncationRejectsFarOutliers)
     p.getNormalVector3fMap () = randomUnit (rng).cast<float> ();
     outliers.push_back (p);
   }
-  for (const auto &p : outliers)
+  for (const auto& p : outliers)
     target->push_back (p);
 
   Registration reg;
@@ -340,14 +338,14 @@ TEST (SubspaceRegistration, TruncationRejectsFarOutliers)
   reg.setMaxCorrespondenceDistance (0.1 * scene.family.size);
   pcl::PointCloud<pcl::PointXYZ> output;
   reg.align (output, scene.guess);
-  const SubspaceFitResult &r = reg.getResult ();
+  const SubspaceFitResult& r = reg.getResult ();
   recordErrors ("outliers_truncated", scene, r);
   EXPECT_TRUE (reg.hasConverged ());
   EXPECT_LT (scene.rotationError (r.transformation), 0.5);
   EXPECT_LT (scene.translationError (r.transformation), 0.005);
   EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
   EXPECT_EQ (r.fitness, 1.0);
-  for (const auto &c : reg.getCorrespondences ())
+  for (const auto& c : reg.getCorrespondences ())
     EXPECT_LT (static_cast<std::size_t> (c.index_match), nr_surface); // never an outlier
 
   // Without truncation the same fit still succeeds here: on a complete, dense target the
@@ -373,7 +371,7 @@ TEST (SubspaceRegistration, MissingPartNeedsTruncation)
   truncated.setInputTarget (target);
   truncated.setMaxCorrespondenceDistance (0.05 * scene.family.size);
   truncated.align (output, scene.guess);
-  const SubspaceFitResult &r = truncated.getResult ();
+  const SubspaceFitResult& r = truncated.getResult ();
   recordErrors ("missing_part_truncated", scene, r);
   EXPECT_TRUE (r.converged);
   EXPECT_LT (scene.rotationError (r.transformation), 0.5);
@@ -425,8 +423,7 @@ TEST (SubspaceRegistration, NormalsFromSetterEqualNormalsFromFields)
   const auto with_normals = scene.family.target (scene.beta_true, scene.t_true, 8000);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz (new pcl::PointCloud<pcl::PointXYZ>);
   pcl::PointCloud<pcl::Normal>::Ptr normals (new pcl::PointCloud<pcl::Normal>);
-  for (const auto &p : *with_normals)
-  {
+  for (const auto& p : *with_normals) {
     xyz->push_back (pcl::PointXYZ (p.x, p.y, p.z));
     normals->push_back (pcl::Normal (p.normal_x, p.normal_y, p.normal_z));
   }
@@ -459,7 +456,7 @@ TEST (SubspaceRegistration, PointToPointWithoutNormals)
   const Scene scene (5);
   const auto dense = scene.family.target (scene.beta_true, scene.t_true, 40000);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz (new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto &p : *dense)
+  for (const auto& p : *dense)
     xyz->push_back (pcl::PointXYZ (p.x, p.y, p.z));
   pcl_subsym::SubspaceRegistration<pcl::PointXYZ, pcl::PointXYZ> reg;
   reg.setModel (scene.family.model);
@@ -467,7 +464,7 @@ TEST (SubspaceRegistration, PointToPointWithoutNormals)
   reg.setMaximumIterations (300);
   pcl::PointCloud<pcl::PointXYZ> output;
   reg.align (output, scene.guess);
-  const SubspaceFitResult &r = reg.getResult ();
+  const SubspaceFitResult& r = reg.getResult ();
   recordErrors ("point_to_point", scene, r);
   // Point-to-point on samples is biased by about the sample spacing and converges slowly:
   // looser bounds.
@@ -496,7 +493,7 @@ TEST (SubspaceRegistration, JointSolverConverges)
   reg.setSolver (Registration::Solver::Joint);
   pcl::PointCloud<pcl::PointXYZ> output;
   reg.align (output, scene.guess);
-  const SubspaceFitResult &r = reg.getResult ();
+  const SubspaceFitResult& r = reg.getResult ();
   recordErrors ("joint", scene, r);
   EXPECT_TRUE (r.converged);
   EXPECT_LT (scene.rotationError (r.transformation), 0.5);
@@ -511,8 +508,7 @@ TEST (SubspaceRegistration, RegularizationPullsCoefficientsTowardsZero)
   const auto target = scene.family.target (scene.beta_true, scene.t_true, 20000);
   pcl::PointCloud<pcl::PointXYZ> output;
   double previous = std::numeric_limits<double>::infinity ();
-  for (const double w : {0.0, 1e4, 1e6})
-  {
+  for (const double w : {0.0, 1e4, 1e6}) {
     Registration reg;
     reg.setModel (scene.family.model);
     reg.setInputTarget (target);
@@ -536,8 +532,7 @@ TEST (SubspaceRegistration, IndicesFitAPartOfTheModelToAPartialTarget)
   for (std::size_t j = 0; j < scene.family.n; ++j)
     if (scene.family.samples[j].x () > 0.0)
       indices->push_back (static_cast<pcl::index_t> (j));
-  for (const auto solver : {Registration::Solver::Alternating, Registration::Solver::Joint})
-  {
+  for (const auto solver : {Registration::Solver::Alternating, Registration::Solver::Joint}) {
     Registration reg;
     reg.setModel (scene.family.model);
     reg.setInputTarget (target);
@@ -546,14 +541,14 @@ TEST (SubspaceRegistration, IndicesFitAPartOfTheModelToAPartialTarget)
     reg.setSolver (solver);
     pcl::PointCloud<pcl::PointXYZ> output;
     reg.align (output, scene.guess);
-    const SubspaceFitResult &r = reg.getResult ();
+    const SubspaceFitResult& r = reg.getResult ();
     recordErrors (solver == Registration::Solver::Joint ? "partial_joint" : "partial", scene, r);
     ASSERT_EQ (output.size (), indices->size ());
     EXPECT_TRUE (r.converged);
     EXPECT_LT (scene.rotationError (r.transformation), 0.5);
     EXPECT_LT (scene.translationError (r.transformation), 0.005);
     EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
-    for (const auto &c : reg.getCorrespondences ())
+    for (const auto& c : reg.getCorrespondences ())
       EXPECT_GT (scene.family.samples[static_cast<std::size_t> (c.index_query)].x (), 0.0);
   }
 }
@@ -570,11 +565,10 @@ TEST (SubspaceRegistration, LearnedModelFitsANewInstance)
   for (int i = 0; i < 12; ++i)
     cs.emplace_back (0.5 * rng.gaussian (), 0.5 * rng.gaussian ());
   Eigen::Vector2d mean_c = Eigen::Vector2d::Zero ();
-  for (const auto &c : cs)
+  for (const auto& c : cs)
     mean_c += c / static_cast<double> (cs.size ());
   SubspaceModel::ShapeList examples;
-  for (auto &c : cs)
-  {
+  for (auto& c : cs) {
     c -= mean_c;
     const Eigen::Matrix3d r = randomRotation (rng);
     const Eigen::Vector3d t = 3.0 * randomUnit (rng);
@@ -596,9 +590,10 @@ TEST (SubspaceRegistration, LearnedModelFitsANewInstance)
     SubspaceModel::Shape s (3, static_cast<Eigen::Index> (family.n));
     for (std::size_t j = 0; j < family.n; ++j)
       s.col (static_cast<Eigen::Index> (j)) =
-          t_new.topLeftCorner<3, 3> () * family.point (family.samples[j], family.rq * c_new) + t_new.topRightCorner<3, 1> ();
+          t_new.topLeftCorner<3, 3> () * family.point (family.samples[j], family.rq * c_new) +
+          t_new.topRightCorner<3, 1> ();
     return (s);
-  } ();
+  }();
   const Eigen::Matrix4d pose = learned->project (truth_points).transformation;
   Eigen::Matrix4d delta = Eigen::Matrix4d::Identity ();
   delta.topLeftCorner<3, 3> () = Eigen::AngleAxisd (15.0 / kRadToDeg, randomUnit (rng)).toRotationMatrix ();
@@ -609,11 +604,13 @@ TEST (SubspaceRegistration, LearnedModelFitsANewInstance)
   reg.setInputTarget (family.target (family.rq * c_new, t_new, 20000));
   pcl::PointCloud<pcl::PointXYZ> output;
   reg.align (output, (pose * delta).cast<float> ());
-  const SubspaceFitResult &r = reg.getResult ();
+  const SubspaceFitResult& r = reg.getResult ();
   EXPECT_TRUE (r.converged);
   double max_err = 0.0;
   for (std::size_t j = 0; j < output.size (); ++j)
-    max_err = std::max (max_err, (output[j].getVector3fMap ().cast<double> () - truth_points.col (static_cast<Eigen::Index> (j))).norm ());
+    max_err = std::max (
+        max_err,
+        (output[j].getVector3fMap ().cast<double> () - truth_points.col (static_cast<Eigen::Index> (j))).norm ());
   ::testing::Test::RecordProperty ("learned_max_point_error_rel", std::to_string (max_err / family.size));
   EXPECT_LT (max_err, 0.005 * family.size);
   EXPECT_LT (r.mahalanobis, 3.0);
@@ -650,8 +647,9 @@ TEST (SubspaceRegistration, RejectsBadInput)
   EXPECT_TRUE (output.empty ());
 
   // The right size: its other fields ride along, and the fit works.
-  pcl::PointCloud<pcl::PointXYZRGB>::Ptr coloured (new pcl::PointCloud<pcl::PointXYZRGB> (static_cast<std::uint32_t> (scene.family.n), 1));
-  for (auto &p : *coloured)
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr coloured (
+      new pcl::PointCloud<pcl::PointXYZRGB> (static_cast<std::uint32_t> (scene.family.n), 1));
+  for (auto& p : *coloured)
     p.r = 200;
   pcl_subsym::SubspaceRegistration<pcl::PointXYZRGB, pcl::PointNormal> rgb;
   rgb.setInputSource (coloured);
@@ -676,13 +674,11 @@ TEST (SubspaceRegistration, ConvergesForManyPoses)
 {
   // Not a lucky seed: 20 random poses and 20° / 10 % perturbations, complete target with
   // both solvers, and the target with a missing part under truncation.
-  for (std::uint64_t seed = 100; seed < 120; ++seed)
-  {
+  for (std::uint64_t seed = 100; seed < 120; ++seed) {
     const Scene scene (seed);
     const auto full = scene.family.target (scene.beta_true, scene.t_true, 20000);
     const auto holed = scene.family.target (scene.beta_true, scene.t_true, 20000, -0.3);
-    for (int variant = 0; variant < 3; ++variant)
-    {
+    for (int variant = 0; variant < 3; ++variant) {
       Registration reg;
       reg.setModel (scene.family.model);
       reg.setInputTarget (variant == 2 ? holed : full);
@@ -692,7 +688,7 @@ TEST (SubspaceRegistration, ConvergesForManyPoses)
         reg.setMaxCorrespondenceDistance (0.05 * scene.family.size);
       pcl::PointCloud<pcl::PointXYZ> output;
       reg.align (output, scene.guess);
-      const SubspaceFitResult &r = reg.getResult ();
+      const SubspaceFitResult& r = reg.getResult ();
       EXPECT_TRUE (r.converged) << "seed " << seed << " variant " << variant;
       EXPECT_LT (scene.rotationError (r.transformation), 0.5) << "seed " << seed << " variant " << variant;
       EXPECT_LT (scene.translationError (r.transformation), 0.005) << "seed " << seed << " variant " << variant;

@@ -237,7 +237,8 @@ sameBytes (const void* a, const void* b, std::size_t n)
   return std::memcmp (a, b, n) == 0;
 }
 
-template <typename PointT> bool
+template <typename PointT>
+bool
 sameCloud (const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>& b)
 {
   if (a.size () != b.size ())
@@ -332,9 +333,15 @@ class SynthSampling : public ::testing::TestWithParam<std::tuple<std::string, st
 {
 protected:
   std::string
-  scene () const { return std::get<0> (GetParam ()); }
+  scene () const
+  {
+    return std::get<0> (GetParam ());
+  }
   std::string
-  sampling () const { return std::get<1> (GetParam ()); }
+  sampling () const
+  {
+    return std::get<1> (GetParam ());
+  }
 };
 
 std::string
@@ -683,7 +690,8 @@ TEST_P (SynthScenes, LatentsDependOnTheSeedOnly)
     ASSERT_EQ (a.instances.size (), b.instances.size ());
     std::size_t differ = 0;
     for (std::size_t i = 0; i < a.instances.size (); ++i) {
-      EXPECT_EQ (a.instances[i].latent, a_dense.instances[i].latent) << "N, noise, hole or sampling changed the geometry";
+      EXPECT_EQ (a.instances[i].latent, a_dense.instances[i].latent)
+          << "N, noise, hole or sampling changed the geometry";
       EXPECT_EQ (a.instances[i].origin, a_dense.instances[i].origin);
       EXPECT_EQ (a.instances[i].diagonal, a_dense.instances[i].diagonal);
       differ += a.instances[i].latent != b.instances[i].latent;
@@ -1055,8 +1063,7 @@ TEST (SynthScenesFacade, WallPointsAreOutsideEveryOpening)
     for (const auto& w : s.instances) {
       const double r = 0.5 * w.window.width, hs = w.window.height - r;
       const double x = t.x - w.origin.x (), y = t.y - w.origin.y ();
-      const bool inside = std::abs (x) < r - 1e-5 && y > 1e-5 &&
-                          (y < hs || std::hypot (x, y - hs) < r - 1e-5);
+      const bool inside = std::abs (x) < r - 1e-5 && y > 1e-5 && (y < hs || std::hypot (x, y - hs) < r - 1e-5);
       EXPECT_FALSE (inside) << "wall point (" << t.x << ", " << t.y << ") inside window " << w.id;
     }
   }
@@ -1142,17 +1149,16 @@ TEST (SynthScenesMullions, BarsKeepTheirWidthAndTheTemplateBandsLandOnThemExactl
         EXPECT_LE (w.distanceToSurface (side + o), 1e-12);
       }
     // Points of every face kind map onto every window exactly and back.
-    const std::vector<Eigen::Vector3d> on_surface = {
-        {0.25, 0.3, 1.0},        // lower right pane
-        {-0.3, 0.85, 1.0},       // upper left pane
-        {0.0, 0.5, front},       // mullion front
-        {0.3, 0.62, front},      // transom arm front
-        {0.055, 0.2, 0.93},      // mullion side
-        {-0.3, 0.58, 0.95},      // transom underside
-        {-0.5, 0.3, 0.4},        // left reveal
-        {0.2, 0.0, 0.7},         // sill
-        {0.0, 1.0, 0.3},         // head over the mullion, in front of it
-        {0.5, 0.62, 0.2}};       // right reveal over the transom's end
+    const std::vector<Eigen::Vector3d> on_surface = {{0.25, 0.3, 1.0},   // lower right pane
+                                                     {-0.3, 0.85, 1.0},  // upper left pane
+                                                     {0.0, 0.5, front},  // mullion front
+                                                     {0.3, 0.62, front}, // transom arm front
+                                                     {0.055, 0.2, 0.93}, // mullion side
+                                                     {-0.3, 0.58, 0.95}, // transom underside
+                                                     {-0.5, 0.3, 0.4},   // left reveal
+                                                     {0.2, 0.0, 0.7},    // sill
+                                                     {0.0, 1.0, 0.3},    // head over the mullion, in front of it
+                                                     {0.5, 0.62, 0.2}};  // right reveal over the transom's end
     for (const auto& t : on_surface)
       for (const auto& other : s.instances) {
         const Eigen::Vector3d p = other.templateToWorld (t);
@@ -1160,8 +1166,9 @@ TEST (SynthScenesMullions, BarsKeepTheirWidthAndTheTemplateBandsLandOnThemExactl
         EXPECT_LE ((other.worldToTemplate (p) - t).norm (), 1e-12);
       }
     // Where a bar abuts the reveal there is no surface: the sill under the mullion's foot.
-    EXPECT_GT (w.distanceToSurface (w.templateToWorld (Eigen::Vector3d (0.0, 0.0, 1.0)) + Eigen::Vector3d (0, 0.05, 0.02)),
-               0.01);
+    EXPECT_GT (
+        w.distanceToSurface (w.templateToWorld (Eigen::Vector3d (0.0, 0.0, 1.0)) + Eigen::Vector3d (0, 0.05, 0.02)),
+        0.01);
   }
   // Wall points are outside every opening.
   const Scene dense = make ("mullions", 20000);
@@ -1289,9 +1296,9 @@ TEST (SynthScenesStreet, TwelveFacadesOfFifteenWindowsSideBySide)
     // Window (f, c) of facade k sits where the facade has it, moved by 22 k.
     EXPECT_NEAR (w.origin.x (), 22.0 * k + kStreetColumnX[c], 1e-12);
     const double local_x = std::fmod (w.origin.x (), 22.0);
-    EXPECT_TRUE (std::any_of (std::begin (kStreetColumnX), std::end (kStreetColumnX),
-                              [local_x] (double x) { return std::abs (local_x - x) < 1e-12; }))
-        << local_x;
+    EXPECT_TRUE (std::any_of (std::begin (kStreetColumnX), std::end (kStreetColumnX), [local_x] (double x) {
+      return std::abs (local_x - x) < 1e-12;
+    })) << local_x;
     EXPECT_EQ (w.origin.y (), kStreetFloorY[f]);
     EXPECT_EQ (w.origin.z (), 0.0);
     EXPECT_EQ (w.axes, Eigen::Matrix3d::Identity ());
@@ -1304,8 +1311,7 @@ TEST (SynthScenesStreet, TwelveFacadesOfFifteenWindowsSideBySide)
     EXPECT_LE (w.latent[1], 3.0);
     EXPECT_EQ (w.window.depth, 0.3);
     EXPECT_NEAR ((w.bbox_min - (w.origin + Eigen::Vector3d (-0.5 * w.latent[0], 0.0, -0.3))).norm (), 0.0, 1e-12);
-    EXPECT_NEAR ((w.bbox_max - (w.origin + Eigen::Vector3d (0.5 * w.latent[0], w.latent[1], 0.0))).norm (), 0.0,
-                 1e-12);
+    EXPECT_NEAR ((w.bbox_max - (w.origin + Eigen::Vector3d (0.5 * w.latent[0], w.latent[1], 0.0))).norm (), 0.0, 1e-12);
     latents.insert (w.latent);
   }
   // Each facade draws its own windows: no two windows of the street are alike.
@@ -1330,8 +1336,8 @@ TEST (SynthScenesStreet, TemplatesAreExactOnEveryWindow)
 {
   // In double precision: template points of every face map onto their window and back.
   const Scene s = make ("street", 1000, 0.0, 0.0, 2);
-  std::vector<Eigen::Vector3d> ts = {{0.2, 0.7, 1.0}, {-0.35, 1.3, 1.0}, {0.1, 0.0, 0.6}, {0.5, 0.5, 0.2},
-                                     {-0.5, 0.9, 0.8}};
+  std::vector<Eigen::Vector3d> ts = {
+      {0.2, 0.7, 1.0}, {-0.35, 1.3, 1.0}, {0.1, 0.0, 0.6}, {0.5, 0.5, 0.2}, {-0.5, 0.9, 0.8}};
   for (double th = 0.0; th <= kPi + 1e-12; th += kPi / 8)
     ts.emplace_back (0.5 * std::cos (th), 1.0 + 0.5 * std::sin (th), 0.4);
   for (const auto& w : s.instances)

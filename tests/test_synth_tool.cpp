@@ -138,10 +138,10 @@ TEST (SynthTool, SameSeedSameBytesOtherSeedOtherLatents)
     ASSERT_TRUE (std::filesystem::exists (a.file (f))) << f;
     EXPECT_EQ (readAll (a.file (f)), readAll (b.file (f))) << f << " differs between two runs";
   }
-  ASSERT_EQ (runTool ("pcl_subsym_synth",
-                      synthArgs (c, "--scene keyboard --points 20000 --noise 0.005 --hole 0.3 --seed 12"))
-                .exit_code,
-            0);
+  ASSERT_EQ (
+      runTool ("pcl_subsym_synth", synthArgs (c, "--scene keyboard --points 20000 --noise 0.005 --hole 0.3 --seed 12"))
+          .exit_code,
+      0);
   const nlohmann::ordered_json ja = json::parseFile (a.file ("truth.json")),
                                jc = json::parseFile (c.file ("truth.json"));
   ASSERT_EQ (ja.at ("instances").size (), jc.at ("instances").size ());
@@ -201,7 +201,8 @@ TEST (SynthTool, EverySceneAndSamplingMatchesTheLibraryAndRerunsToTheSameBytes)
 TEST (SynthTool, HolePointsGoToTheirOwnFile)
 {
   ScratchDir dir ("synth_hole");
-  const RunResult r = runTool ("pcl_subsym_synth", synthArgs (dir, "--scene facade --points 20000 --hole 0.4 --hole-instance 7"));
+  const RunResult r =
+      runTool ("pcl_subsym_synth", synthArgs (dir, "--scene facade --points 20000 --hole 0.4 --hole-instance 7"));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   pcl::PointCloud<pcl::PointNormal> cloud;
   pcl::PointCloud<PointSynthTruth> truth, hole;

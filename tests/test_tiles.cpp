@@ -229,7 +229,8 @@ TEST (PointRecordStream, RefusesWhatCannotBeStreamedWithAClearError)
          "DATA binary\n";
     f << std::string (20, '\0');
   }
-  EXPECT_NE (message (dir.file ("u8.pcd")).find ("of type U and size 8"), std::string::npos) << message (dir.file ("u8.pcd"));
+  EXPECT_NE (message (dir.file ("u8.pcd")).find ("of type U and size 8"), std::string::npos)
+      << message (dir.file ("u8.pcd"));
 }
 
 namespace
@@ -247,7 +248,11 @@ struct TiledFacade
     scene = synth::generateScene (o);
     EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   }
-  std::string path (const std::string& name) const { return dir.file (name); }
+  std::string
+  path (const std::string& name) const
+  {
+    return dir.file (name);
+  }
 };
 
 /** pcl_subsym_detect on every tile of TILEDIR f.path ("T") into its results folder, as
@@ -284,7 +289,7 @@ TEST (TileTool, EveryRowIsInItsCoreTileAndInExactlyTheNeighboursItsOverlapReache
   ASSERT_EQ (run.exit_code, 0) << run.err;
   const nlohmann::ordered_json m = json::parseFile (f.path ("T/manifest.json"));
   EXPECT_EQ (json::asInt (m.at ("num_points")), 100000);
-  EXPECT_EQ (json::asString (m.at ("plane")), "xy"); // the facade's wall: 22 x 13, 0.95 deep
+  EXPECT_EQ (json::asString (m.at ("plane")), "xy");         // the facade's wall: 22 x 13, 0.95 deep
   EXPECT_DOUBLE_EQ (json::asNumber (m.at ("overlap")), 2.0); // a quarter of the tile
   const double half = 1.0;
   std::vector<int> core_count (100000, 0);

@@ -139,11 +139,9 @@ TEST (ToolContract, LabelsKeepInputCountAndOrderDespiteNaN)
     cloud[i].z = std::numeric_limits<float>::quiet_NaN ();
   cloud.is_dense = false;
   pcl::io::savePCDFileBinary (dir.file ("in.pcd"), cloud);
-  const RunResult r =
-      runTool ("pcl_subsym_detect", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("out")));
+  const RunResult r = runTool ("pcl_subsym_detect", quote (dir.file ("in.pcd")) + " -o " + quote (dir.file ("out")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
-  EXPECT_NE (r.err.find ("warning: " + dir.file ("in.pcd") + ": dropped 82 of 900 points"), std::string::npos)
-      << r.err;
+  EXPECT_NE (r.err.find ("warning: " + dir.file ("in.pcd") + ": dropped 82 of 900 points"), std::string::npos) << r.err;
 
   pcl::PointCloud<PointInstanceLabel> labels;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);

@@ -21,8 +21,8 @@
 namespace
 {
 
-using pcl_subsym::test::ShapeCloud;
 using pcl_subsym::test::kPi;
+using pcl_subsym::test::ShapeCloud;
 using Warper = pcl_subsym::TpsWarper<pcl::PointNormal>;
 
 /** The source patch: a height field with relief z = 0.1 sin(πx) cos(πy) over [-1, 1]². */
@@ -32,8 +32,12 @@ relief (double x, double y)
   const double a = 0.1;
   const double sx = std::sin (kPi * x), cx = std::cos (kPi * x);
   const double sy = std::sin (kPi * y), cy = std::cos (kPi * y);
-  return {a * sx * cy, a * kPi * cx * cy, -a * kPi * sx * sy,
-          -a * kPi * kPi * sx * cy, -a * kPi * kPi * cx * sy, -a * kPi * kPi * sx * cy};
+  return {a * sx * cy,
+          a * kPi * cx * cy,
+          -a * kPi * sx * sy,
+          -a * kPi * kPi * sx * cy,
+          -a * kPi * kPi * cx * sy,
+          -a * kPi * kPi * sx * cy};
 }
 
 ShapeCloud::Ptr
@@ -50,27 +54,24 @@ struct KnownWarp
   Eigen::Vector3d t;
   double beta;
 
-  explicit KnownWarp (double bend)
-    : beta (bend)
+  explicit KnownWarp (double bend) : beta (bend)
   {
     const Eigen::Matrix3d R =
         Eigen::AngleAxisd (0.5, Eigen::Vector3d (0.3, -0.5, 0.8).normalized ()).toRotationMatrix ();
     Eigen::Matrix3d S;
-    S << 1.2, 0.1, 0.0,
-         0.0, 0.9, 0.05,
-         0.0, 0.0, 1.1;
+    S << 1.2, 0.1, 0.0, 0.0, 0.9, 0.05, 0.0, 0.0, 1.1;
     M = R * S;
     t = Eigen::Vector3d (2.0, -1.0, 0.5);
   }
 
   Eigen::Vector3d
-  operator() (const Eigen::Vector3d &p) const
+  operator() (const Eigen::Vector3d& p) const
   {
     return (M * (p + Eigen::Vector3d (0, 0, beta * (p.x () * p.x () + 0.5 * p.y () * p.y ()))) + t);
   }
 
   Eigen::Matrix3d
-  jacobian (const Eigen::Vector3d &p) const
+  jacobian (const Eigen::Vector3d& p) const
   {
     Eigen::Matrix3d J = Eigen::Matrix3d::Identity ();
     J (2, 0) += beta * 2.0 * p.x ();
@@ -80,11 +81,10 @@ struct KnownWarp
 
   /** The warped cloud with exact normals (J⁻ᵀ n). */
   ShapeCloud::Ptr
-  apply (const ShapeCloud &cloud) const
+  apply (const ShapeCloud& cloud) const
   {
     ShapeCloud::Ptr out (new ShapeCloud);
-    for (const auto &pt : cloud)
-    {
+    for (const auto& pt : cloud) {
       const Eigen::Vector3d p = pt.getVector3fMap ().cast<double> ();
       const Eigen::Vector3d n = pt.getNormalVector3fMap ().cast<double> ();
       pcl_subsym::test::addPoint (*out, (*this) (p), jacobian (p).inverse ().transpose () * n);
@@ -94,12 +94,11 @@ struct KnownWarp
 };
 
 double
-diagonal (const ShapeCloud &cloud)
+diagonal (const ShapeCloud& cloud)
 {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::max ());
   Eigen::Vector3d hi = -lo;
-  for (const auto &p : cloud)
-  {
+  for (const auto& p : cloud) {
     lo = lo.cwiseMin (p.getVector3fMap ().cast<double> ());
     hi = hi.cwiseMax (p.getVector3fMap ().cast<double> ());
   }
@@ -109,17 +108,15 @@ diagonal (const ShapeCloud &cloud)
 /** K matches (x_i, g(x_i)) at source points drawn with a fixed seed; with border_only, K
   * points spread evenly along the border of the patch (the parameter square's edges). */
 void
-makeMatches (const ShapeCloud &src, const KnownWarp &g, int K, bool border_only, std::uint64_t seed,
-             Eigen::Matrix3Xd &xs, Eigen::Matrix3Xd &fs)
+makeMatches (const ShapeCloud& src, const KnownWarp& g, int K, bool border_only, std::uint64_t seed,
+             Eigen::Matrix3Xd& xs, Eigen::Matrix3Xd& fs)
 {
   xs.resize (3, K);
   fs.resize (3, K);
   pcl_subsym::test::Rng rng (seed);
-  for (int i = 0; i < K; ++i)
-  {
+  for (int i = 0; i < K; ++i) {
     Eigen::Vector3d p;
-    if (border_only)
-    {
+    if (border_only) {
       const double s = 8.0 * (i + 0.5) / K; // perimeter parameter
       const int side = static_cast<int> (s / 2.0);
       const double u = std::fmod (s, 2.0) - 1.0;
@@ -136,16 +133,17 @@ makeMatches (const ShapeCloud &src, const KnownWarp &g, int K, bool border_only,
 
 /** |f(x_j) − g(x_j)| of the output cloud, relative to the diagonal. */
 std::vector<double>
-relativeErrors (const ShapeCloud &src, const ShapeCloud &out, const KnownWarp &g, double diag)
+relativeErrors (const ShapeCloud& src, const ShapeCloud& out, const KnownWarp& g, double diag)
 {
   std::vector<double> err;
   for (std::size_t j = 0; j < src.size (); ++j)
-    err.push_back ((out[j].getVector3fMap ().cast<double> () - g (src[j].getVector3fMap ().cast<double> ())).norm () / diag);
+    err.push_back ((out[j].getVector3fMap ().cast<double> () - g (src[j].getVector3fMap ().cast<double> ())).norm () /
+                   diag);
   return (err);
 }
 
 void
-report (const std::vector<double> &err, const char *what)
+report (const std::vector<double>& err, const char* what)
 {
   std::printf ("[ measured ] %-34s median %.2e  p95 %.2e  max %.2e  (n=%zu)\n", what,
                pcl_subsym::test::quantile (err, 0.5), pcl_subsym::test::quantile (err, 0.95),
@@ -153,12 +151,12 @@ report (const std::vector<double> &err, const char *what)
 }
 
 void
-printResult (const pcl_subsym::TpsWarpResult &r)
+printResult (const pcl_subsym::TpsWarpResult& r)
 {
   std::printf ("[ measured ] iterations %d, CG %d, boundary rms %.2e, data rms %.2e, inliers %.3f, "
-               "converged %d, grid %dx%dx%d, h %.4f\n", r.iterations, r.cg_iterations, r.boundary_rms,
-               r.data_rms, r.data_inlier_fraction, r.converged ? 1 : 0, r.grid_size[0], r.grid_size[1],
-               r.grid_size[2], r.cell_size);
+               "converged %d, grid %dx%dx%d, h %.4f\n",
+               r.iterations, r.cg_iterations, r.boundary_rms, r.data_rms, r.data_inlier_fraction, r.converged ? 1 : 0,
+               r.grid_size[0], r.grid_size[1], r.grid_size[2], r.cell_size);
 }
 
 struct Scene
@@ -168,8 +166,7 @@ struct Scene
   Eigen::Matrix3Xd xs, fs;
   double diag;
 
-  Scene (double bend, int K, bool border_only)
-    : warp (bend)
+  Scene (double bend, int K, bool border_only) : warp (bend)
   {
     source = makePatch (0.02); // 101² = 10201 points
     // The target sampled on a different grid, so no target point is exactly the image of
@@ -180,7 +177,7 @@ struct Scene
   }
 
   void
-  setUp (Warper &w) const
+  setUp (Warper& w) const
   {
     w.setInputCloud (source);
     w.setInputTarget (target);
@@ -218,8 +215,7 @@ TEST (TpsWarper, RecoversSmoothWarp)
 
   // The normals are mapped by J⁻ᵀ: compare with the exact normals of the warped surface.
   std::vector<double> angle;
-  for (std::size_t j = 0; j < out.size (); ++j)
-  {
+  for (std::size_t j = 0; j < out.size (); ++j) {
     const Eigen::Vector3d p = (*scene.source)[j].getVector3fMap ().cast<double> ();
     const Eigen::Vector3d n = (*scene.source)[j].getNormalVector3fMap ().cast<double> ();
     const Eigen::Vector3d n_true = (scene.warp.jacobian (p).inverse ().transpose () * n).normalized ();
@@ -237,8 +233,7 @@ TEST (TpsWarper, RecoversSmoothWarp)
 TEST (TpsWarper, ReproducesAffineMapExactly)
 {
   const Scene scene (0.0, 50, false);
-  for (const bool one_iteration : {false, true})
-  {
+  for (const bool one_iteration : {false, true}) {
     Warper w;
     scene.setUp (w);
     if (one_iteration)
@@ -249,14 +244,13 @@ TEST (TpsWarper, ReproducesAffineMapExactly)
     w.process (out);
     ASSERT_EQ (out.size (), scene.source->size ());
     double max_err = 0.0;
-    for (std::size_t j = 0; j < scene.source->size (); ++j)
-    {
+    for (std::size_t j = 0; j < scene.source->size (); ++j) {
       const Eigen::Vector3d p = (*scene.source)[j].getVector3fMap ().cast<double> ();
       max_err = std::max (max_err, (w.warpPoint (p) - scene.warp (p)).norm ());
     }
     // Off the patch, in and outside the grid (linear extrapolation).
-    for (const Eigen::Vector3d p : {Eigen::Vector3d (0.3, -0.2, 0.15), Eigen::Vector3d (1.5, 0.0, 0.0),
-                                    Eigen::Vector3d (-2.0, 3.0, 1.0)})
+    for (const Eigen::Vector3d p :
+         {Eigen::Vector3d (0.3, -0.2, 0.15), Eigen::Vector3d (1.5, 0.0, 0.0), Eigen::Vector3d (-2.0, 3.0, 1.0)})
       max_err = std::max (max_err, (w.warpPoint (p) - scene.warp (p)).norm ());
     std::printf ("[ measured ] affine, %s: max |f - g| / diagonal %.2e, CG iterations %d\n",
                  one_iteration ? "1 iteration" : "λ_d = 0", max_err / scene.diag, w.getResult ().cg_iterations);
@@ -298,13 +292,12 @@ TEST (TpsWarper, SmoothOverTargetHole)
   Scene scene (0.3, 48, true);
   const Eigen::Vector2d centre (0.2, 0.1);
   const double radius = 0.35;
-  auto in_hole = [&] (const Eigen::Vector3d &p) { return ((p.head<2> () - centre).norm () < radius); };
+  auto in_hole = [&] (const Eigen::Vector3d& p) { return ((p.head<2> () - centre).norm () < radius); };
   // The hole in the target, in source parameters (the target is g of a height field).
   ShapeCloud::Ptr holed (new ShapeCloud);
   ShapeCloud::Ptr dense = pcl_subsym::test::makeHeightField (1.0, 0.0173, relief);
-  for (const auto &pt : *dense)
-    if (!in_hole (pt.getVector3fMap ().cast<double> ()))
-    {
+  for (const auto& pt : *dense)
+    if (!in_hole (pt.getVector3fMap ().cast<double> ())) {
       const Eigen::Vector3d p = pt.getVector3fMap ().cast<double> ();
       const Eigen::Vector3d n = pt.getNormalVector3fMap ().cast<double> ();
       pcl_subsym::test::addPoint (*holed, scene.warp (p), scene.warp.jacobian (p).inverse ().transpose () * n);
@@ -326,15 +319,15 @@ TEST (TpsWarper, SmoothOverTargetHole)
   pcl::Indices k (1);
   std::vector<float> d2 (1);
   std::vector<double> hole_dist, other_dist, hole_err;
-  for (std::size_t j = 0; j < out.size (); ++j)
-  {
+  for (std::size_t j = 0; j < out.size (); ++j) {
     const Eigen::Vector3d p = (*scene.source)[j].getVector3fMap ().cast<double> ();
     tree.nearestKSearch (out[j], 1, k, d2);
-    const auto &q = (*truth)[k[0]];
-    const double dist = std::abs ((out[j].getVector3fMap () - q.getVector3fMap ()).cast<double> ().dot (
-                            q.getNormalVector3fMap ().cast<double> ())) / scene.diag;
-    if (in_hole (p))
-    {
+    const auto& q = (*truth)[k[0]];
+    const double dist = std::abs ((out[j].getVector3fMap () - q.getVector3fMap ())
+                                      .cast<double> ()
+                                      .dot (q.getNormalVector3fMap ().cast<double> ())) /
+                        scene.diag;
+    if (in_hole (p)) {
       hole_dist.push_back (dist);
       hole_err.push_back ((out[j].getVector3fMap ().cast<double> () - scene.warp (p)).norm () / scene.diag);
     }
@@ -362,8 +355,7 @@ TEST (TpsWarper, ThreadCountInvariant)
   w1.process (out1);
   w2.process (out2);
   ASSERT_EQ (out1.size (), out2.size ());
-  for (std::size_t j = 0; j < out1.size (); ++j)
-  {
+  for (std::size_t j = 0; j < out1.size (); ++j) {
     ASSERT_EQ (out1[j].x, out2[j].x);
     ASSERT_EQ (out1[j].y, out2[j].y);
     ASSERT_EQ (out1[j].z, out2[j].z);
@@ -393,8 +385,9 @@ TEST (TpsWarper, ScaleInvariant)
   ASSERT_EQ (out1.size (), out2.size ());
   double max_dev = 0.0;
   for (std::size_t j = 0; j < out1.size (); ++j)
-    max_dev = std::max (max_dev, (s * out1[j].getVector3fMap ().cast<double> () -
-                                  out2[j].getVector3fMap ().cast<double> ()).norm () / (s * scene.diag));
+    max_dev = std::max (
+        max_dev, (s * out1[j].getVector3fMap ().cast<double> () - out2[j].getVector3fMap ().cast<double> ()).norm () /
+                     (s * scene.diag));
   std::printf ("[ measured ] scale 1000: max deviation / diagonal %.2e\n", max_dev);
   EXPECT_LT (max_dev, 1e-5);
   EXPECT_EQ (w1.getResult ().iterations, w2.getResult ().iterations);
@@ -429,7 +422,7 @@ TEST (TpsWarper, ResultIsFilled)
   scene.setUp (w);
   ShapeCloud out;
   w.process (out);
-  const pcl_subsym::TpsWarpResult &r = w.getResult ();
+  const pcl_subsym::TpsWarpResult& r = w.getResult ();
   printResult (r);
   EXPECT_GE (r.iterations, 2);
   EXPECT_LE (r.iterations, w.getMaximumIterations ());
@@ -445,8 +438,10 @@ TEST (TpsWarper, ResultIsFilled)
   EXPECT_EQ (r.grid_size[1], 19);
   // warpPoint agrees with the output cloud.
   for (std::size_t j = 0; j < out.size (); j += 997)
-    EXPECT_LT ((w.warpPoint ((*scene.source)[j].getVector3fMap ().cast<double> ()).cast<float> () -
-                out[j].getVector3fMap ()).norm (), 1e-5f);
+    EXPECT_LT (
+        (w.warpPoint ((*scene.source)[j].getVector3fMap ().cast<double> ()).cast<float> () - out[j].getVector3fMap ())
+            .norm (),
+        1e-5f);
   // NaN matches are skipped.
   Eigen::Matrix3Xd xs = scene.xs, fs = scene.fs;
   xs (0, 3) = std::numeric_limits<double>::quiet_NaN ();
@@ -462,7 +457,7 @@ TEST (TpsWarper, BadInput)
 {
   const Scene scene (0.3, 100, false);
   const ShapeCloud stale = *scene.source;
-  auto expect_cleared = [&] (Warper &w, const char *what) {
+  auto expect_cleared = [&] (Warper& w, const char* what) {
     ShapeCloud out = stale;
     w.process (out);
     EXPECT_TRUE (out.empty ()) << what;
@@ -508,7 +503,7 @@ TEST (TpsWarper, BadInput)
     Warper w;
     scene.setUp (w);
     ShapeCloud::Ptr nan_normals (new ShapeCloud (*scene.target));
-    for (auto &p : *nan_normals)
+    for (auto& p : *nan_normals)
       p.normal_x = std::numeric_limits<float>::quiet_NaN ();
     w.setInputTarget (nan_normals);
     expect_cleared (w, "target without finite normals");

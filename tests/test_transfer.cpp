@@ -108,9 +108,9 @@ handBuiltValues (const pcl::PointCloud<PointInstanceLabel>& labels)
   return v;
 }
 
-constexpr std::size_t kTargetRow = 25;  // first row of instance 2
-constexpr std::size_t kFarRow = 50;     // instance 2, u v w far off
-constexpr std::size_t kNanRow = 51;     // instance 2, u v w NaN
+constexpr std::size_t kTargetRow = 25; // first row of instance 2
+constexpr std::size_t kFarRow = 50;    // instance 2, u v w far off
+constexpr std::size_t kNanRow = 51;    // instance 2, u v w NaN
 
 } // namespace
 
@@ -293,7 +293,7 @@ TEST (AttributeTransfer, FailsCleanlyOnBadInput)
   EXPECT_FALSE (t.transfer (values, out)); // no labels
   EXPECT_EQ (out.size (), 0);
   t.setLabels (labels);
-  EXPECT_FALSE (t.transfer (values.topRows (10), out)); // size mismatch
+  EXPECT_FALSE (t.transfer (values.topRows (10), out));                  // size mismatch
   EXPECT_FALSE (t.transfer (Eigen::MatrixXf (labels->size (), 0), out)); // no channel
   t.setSourceLabel (0);
   EXPECT_FALSE (t.transfer (values, out)); // label 0
@@ -368,10 +368,10 @@ struct EIGEN_ALIGN16 PaintedPoint
 } // namespace
 
 POINT_CLOUD_REGISTER_POINT_STRUCT (PaintedPoint,
-                                   (float, x, x) (float, y, y) (float, z, z)
-                                   (float, normal_x, normal_x) (float, normal_y, normal_y) (float, normal_z, normal_z)
-                                   (float, rgb, rgb)
-                                   (float, intensity, intensity) (float, smooth, smooth))
+                                   (float, x, x) (float, y, y) (float, z, z) (float, normal_x,
+                                                                              normal_x) (float, normal_y, normal_y) (
+                                       float, normal_z, normal_z) (float, rgb, rgb) (float, intensity,
+                                                                                     intensity) (float, smooth, smooth))
 
 namespace
 {
@@ -381,11 +381,11 @@ namespace
 struct Agreement
 {
   std::size_t targets = 0;
-  double checker_correct = 0.0;   // fraction with the checker cell of their own template coordinates
-  double colour_correct = 0.0;    // the same through rgb
-  double smooth_median = 0.0;     // median |error| of the smooth pattern / its range on the source (k = 1)
+  double checker_correct = 0.0; // fraction with the checker cell of their own template coordinates
+  double colour_correct = 0.0;  // the same through rgb
+  double smooth_median = 0.0;   // median |error| of the smooth pattern / its range on the source (k = 1)
   double smooth_p90 = 0.0;
-  double smooth_median_k = 0.0;   // the same with the inverse-distance mean of k
+  double smooth_median_k = 0.0; // the same with the inverse-distance mean of k
   double smooth_p90_k = 0.0;
 };
 
@@ -429,7 +429,8 @@ paintAndTransfer (const std::string& scene_name, long long points, std::uint64_t
   o.sampling = sampling;
   const synth::Scene scene = synth::generateScene (o);
   EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("scene.pcd"), scene.cloud), 0);
-  const RunResult det = runTool ("pcl_subsym_detect", quote (dir.file ("scene.pcd")) + " -o " + quote (dir.file ("det")));
+  const RunResult det =
+      runTool ("pcl_subsym_detect", quote (dir.file ("scene.pcd")) + " -o " + quote (dir.file ("det")));
   EXPECT_EQ (det.exit_code, 0) << det.err;
   const nlohmann::ordered_json report = json::parseFile (dir.file ("det/report.json"));
   Agreement a;
@@ -485,18 +486,20 @@ paintAndTransfer (const std::string& scene_name, long long points, std::uint64_t
   painted.height = 1;
   EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("painted.pcd"), painted), 0);
 
-  const std::string common = quote (dir.file ("painted.pcd")) + " --result " + quote (dir.file ("det")) + " --from " +
-                             std::to_string (source);
+  const std::string common =
+      quote (dir.file ("painted.pcd")) + " --result " + quote (dir.file ("det")) + " --from " + std::to_string (source);
   const RunResult rgb = runTool ("pcl_subsym_transfer", common + " -o " + quote (dir.file ("rgb.ply")));
   EXPECT_EQ (rgb.exit_code, 0) << rgb.err;
   std::cout << "[ transfer ] " << rgb.out;
   const RunResult inten =
       runTool ("pcl_subsym_transfer", common + " --field intensity -o " + quote (dir.file ("intensity.ply")));
   EXPECT_EQ (inten.exit_code, 0) << inten.err;
-  const RunResult sm = runTool ("pcl_subsym_transfer", common + " --field smooth -o " + quote (dir.file ("smooth.ply")));
+  const RunResult sm =
+      runTool ("pcl_subsym_transfer", common + " --field smooth -o " + quote (dir.file ("smooth.ply")));
   EXPECT_EQ (sm.exit_code, 0) << sm.err;
-  const RunResult smk = runTool ("pcl_subsym_transfer", common + " --field smooth --neighbours " +
-                                                           std::to_string (smooth_k) + " -o " + quote (dir.file ("smooth_k.ply")));
+  const RunResult smk =
+      runTool ("pcl_subsym_transfer", common + " --field smooth --neighbours " + std::to_string (smooth_k) + " -o " +
+                                          quote (dir.file ("smooth_k.ply")));
   EXPECT_EQ (smk.exit_code, 0) << smk.err;
 
   pcl::PCLPointCloud2 rgb_out, int_out, sm_out, smk_out;
@@ -512,11 +515,12 @@ paintAndTransfer (const std::string& scene_name, long long points, std::uint64_t
   EXPECT_TRUE (rgb_field);
   // PCL_SUBSYM_TRANSFER_KEEP=DIR keeps the files (for pictures and timings).
   if (const char* keep = std::getenv ("PCL_SUBSYM_TRANSFER_KEEP")) {
-    const std::filesystem::path to = std::filesystem::path (keep) / (scene_name + "_" + sampling + "_" + std::to_string (seed) +
-                                                                     (from_reference ? "_ref" : ""));
+    const std::filesystem::path to =
+        std::filesystem::path (keep) /
+        (scene_name + "_" + sampling + "_" + std::to_string (seed) + (from_reference ? "_ref" : ""));
     std::filesystem::create_directories (to);
-    std::filesystem::copy (dir.path (), to,
-                           std::filesystem::copy_options::recursive | std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy (
+        dir.path (), to, std::filesystem::copy_options::recursive | std::filesystem::copy_options::overwrite_existing);
   }
   if (intensity.size () != labels.size () || smooth_v.size () != labels.size () ||
       smooth_k_v.size () != labels.size () || !rgb_field)
@@ -641,8 +645,9 @@ TEST (TransferTool, CopiesTheFieldExactlyOnASmallScene)
 {
   ScratchDir dir ("transfer_small");
   writeSmallScene (dir);
-  const RunResult r = runTool ("pcl_subsym_transfer", quote (dir.file ("in.pcd")) + " --result " + quote (dir.file ("det")) +
-                                                          " --from 1 -o " + quote (dir.file ("out.ply")));
+  const RunResult r =
+      runTool ("pcl_subsym_transfer", quote (dir.file ("in.pcd")) + " --result " + quote (dir.file ("det")) +
+                                          " --from 1 -o " + quote (dir.file ("out.ply")));
   ASSERT_EQ (r.exit_code, 0) << r.err;
   EXPECT_NE (r.out.find ("intensity of label 1"), std::string::npos) << r.out;
   EXPECT_NE (r.out.find ("onto 100 points of 1 instances"), std::string::npos) << r.out;
@@ -661,9 +666,9 @@ TEST (TransferTool, CopiesTheFieldExactlyOnASmallScene)
   EXPECT_EQ (v[200], 5.0);
   EXPECT_EQ (v[201], 5.0);
   // The other way round, and as PCD: the same by symmetry.
-  const RunResult back = runTool ("pcl_subsym_transfer", quote (dir.file ("in.pcd")) + " --result " +
-                                                             quote (dir.file ("det")) + " --from 2 -o " +
-                                                             quote (dir.file ("back.pcd")));
+  const RunResult back =
+      runTool ("pcl_subsym_transfer", quote (dir.file ("in.pcd")) + " --result " + quote (dir.file ("det")) +
+                                          " --from 2 -o " + quote (dir.file ("back.pcd")));
   ASSERT_EQ (back.exit_code, 0) << back.err;
   pcl::PCLPointCloud2 b;
   ASSERT_EQ (pcl::io::loadPCDFile (dir.file ("back.pcd"), b), 0);

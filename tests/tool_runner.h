@@ -46,14 +46,23 @@ public:
     std::filesystem::create_directories (path_);
   }
   ~ScratchDir () { std::filesystem::remove_all (path_); }
-  std::string file (const std::string& name) const { return (path_ / name).string (); }
-  const std::filesystem::path& path () const { return path_; }
+  std::string
+  file (const std::string& name) const
+  {
+    return (path_ / name).string ();
+  }
+  const std::filesystem::path&
+  path () const
+  {
+    return path_;
+  }
   /** \brief Number of entries (files and directories) below the directory. */
   std::size_t
   count () const
   {
     std::size_t n = 0;
-    for (auto it = std::filesystem::recursive_directory_iterator (path_); it != std::filesystem::recursive_directory_iterator (); ++it)
+    for (auto it = std::filesystem::recursive_directory_iterator (path_);
+         it != std::filesystem::recursive_directory_iterator (); ++it)
       ++n;
     return n;
   }

@@ -28,7 +28,6 @@ namespace tools
 namespace
 {
 
-
 /** The point format and minor version of a LAS file that readLas accepted. */
 std::pair<int, int>
 lasFormat (const std::string& path)
@@ -58,10 +57,10 @@ saveLabelsLas (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   for (const auto& f : rows.fields)
     extra.push_back (f.name);
   const std::pair<const char*, std::uint8_t> added[] = {{"label", pcl::PCLPointField::UINT32},
-                                                         {"group", pcl::PCLPointField::INT32},
-                                                         {"u", pcl::PCLPointField::FLOAT32},
-                                                         {"v", pcl::PCLPointField::FLOAT32},
-                                                         {"w", pcl::PCLPointField::FLOAT32}};
+                                                        {"group", pcl::PCLPointField::INT32},
+                                                        {"u", pcl::PCLPointField::FLOAT32},
+                                                        {"v", pcl::PCLPointField::FLOAT32},
+                                                        {"w", pcl::PCLPointField::FLOAT32}};
   for (const auto& a : added)
     addField (rows, a.first, a.second);
   for (std::size_t i = 0; i < labels.size (); ++i) {
@@ -74,7 +73,6 @@ saveLabelsLas (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   const auto [format, minor] = lasFormat (input);
   writeLas (path, rows, format, minor);
 }
-
 
 /** A distinct, deterministic colour per label (golden-ratio hues); grey for none. */
 void
@@ -91,12 +89,24 @@ labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t
   const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
   double rgb[3];
   switch (sector) {
-  case 0: rgb[0] = v, rgb[1] = t, rgb[2] = p; break;
-  case 1: rgb[0] = q, rgb[1] = v, rgb[2] = p; break;
-  case 2: rgb[0] = p, rgb[1] = v, rgb[2] = t; break;
-  case 3: rgb[0] = p, rgb[1] = q, rgb[2] = v; break;
-  case 4: rgb[0] = t, rgb[1] = p, rgb[2] = v; break;
-  default: rgb[0] = v, rgb[1] = p, rgb[2] = q; break;
+  case 0:
+    rgb[0] = v, rgb[1] = t, rgb[2] = p;
+    break;
+  case 1:
+    rgb[0] = q, rgb[1] = v, rgb[2] = p;
+    break;
+  case 2:
+    rgb[0] = p, rgb[1] = v, rgb[2] = t;
+    break;
+  case 3:
+    rgb[0] = p, rgb[1] = q, rgb[2] = v;
+    break;
+  case 4:
+    rgb[0] = t, rgb[1] = p, rgb[2] = v;
+    break;
+  default:
+    rgb[0] = v, rgb[1] = p, rgb[2] = q;
+    break;
   }
   r = static_cast<std::uint8_t> (std::lround (255 * rgb[0]));
   g = static_cast<std::uint8_t> (std::lround (255 * rgb[1]));
@@ -139,7 +149,6 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
 
 namespace
 {
-
 
 /** The "groups" array of report.json (the README describes its fields). */
 nlohmann::ordered_json
@@ -214,14 +223,13 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   if (run.seeded) {
     seeds = loadSeeds (options.seeds);
     if (options.verbose)
-      std::cerr << "seeds: " << seeds.numExamples () << " examples of " << seeds.pointsPerExample ()
-                << " points from " << seeds.file << std::endl;
+      std::cerr << "seeds: " << seeds.numExamples () << " examples of " << seeds.pointsPerExample () << " points from "
+                << seeds.file << std::endl;
   }
   Pipeline pipeline (params);
   if (options.verbose)
-    pipeline.setProgress ([] (const std::string& name, const std::string& msg) {
-      std::cerr << name << ": " << msg << std::endl;
-    });
+    pipeline.setProgress (
+        [] (const std::string& name, const std::string& msg) { std::cerr << name << ": " << msg << std::endl; });
   PipelineRun result = pipeline.run (input, run.seeded ? &seeds : nullptr, options.poisson);
   for (const auto& t : pipeline.timings ())
     run.timings[t.first] = t.second;
@@ -287,8 +295,8 @@ writeDetectionFiles (const DetectionRun& run, const std::string& outdir, OutputF
   out.write (
       outdir + "/labels.pcd",
       [&run] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, run.labels) >= 0; }, bytes);
-  out.write (outdir + "/labels.ply", [&run] (const std::string& tmp) { return saveLabelsPly (run.labels, tmp); },
-             bytes);
+  out.write (
+      outdir + "/labels.ply", [&run] (const std::string& tmp) { return saveLabelsPly (run.labels, tmp); }, bytes);
   const std::string input = json::asString (json::at (run.report, "input"));
   if (isLasFile (input))
     out.write (
@@ -326,8 +334,8 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
       points += inst.num_points;
     }
     std::cout << "group " << g.id << ": " << g.instances.size () << " instances (" << complete << " complete, "
-              << g.instances.size () - complete << " refined partial), dimension " << g.dimension << ", "
-              << points << " points labelled\n";
+              << g.instances.size () - complete << " refined partial), dimension " << g.dimension << ", " << points
+              << " points labelled\n";
   }
 }
 
@@ -360,8 +368,7 @@ loadDetectionFiles (const std::string& outdir, std::size_t num_rows, const std::
   pcl::fromPCLPointCloud2 (blob, files.labels);
   if (files.labels.size () != num_rows)
     throw InputError (labels_path, "has " + std::to_string (files.labels.size ()) + " rows but " + input_path +
-                                       " has " + std::to_string (num_rows) +
-                                       " points (a detection of another file?)");
+                                       " has " + std::to_string (num_rows) + " points (a detection of another file?)");
   files.report = json::parseFile (report_path);
   return files;
 }

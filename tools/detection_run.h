@@ -185,8 +185,7 @@ parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& 
 /** \brief Load INPUT and take its detection from --result OUTDIR, or run it.
   * \throws InputError on bad input, a bad OUTDIR or bad seeds */
 ApplicationInput
-loadApplicationInput (const std::string& input_path, const Parameters& params, const ArgParser& args,
-                      bool verbose);
+loadApplicationInput (const std::string& input_path, const Parameters& params, const ArgParser& args, bool verbose);
 
 } // namespace tools
 } // namespace pcl_subsym

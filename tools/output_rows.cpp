@@ -53,14 +53,19 @@ sizeOf (std::uint8_t datatype)
 {
   switch (datatype) {
   case pcl::PCLPointField::INT8:
-  case pcl::PCLPointField::UINT8: return 1;
+  case pcl::PCLPointField::UINT8:
+    return 1;
   case pcl::PCLPointField::INT16:
-  case pcl::PCLPointField::UINT16: return 2;
+  case pcl::PCLPointField::UINT16:
+    return 2;
   case pcl::PCLPointField::INT32:
   case pcl::PCLPointField::UINT32:
-  case pcl::PCLPointField::FLOAT32: return 4;
-  case pcl::PCLPointField::FLOAT64: return 8;
-  default: return 0;
+  case pcl::PCLPointField::FLOAT32:
+    return 4;
+  case pcl::PCLPointField::FLOAT64:
+    return 8;
+  default:
+    return 0;
   }
 }
 
@@ -74,15 +79,32 @@ setRowValue (pcl::PCLPointCloud2& blob, const std::string& name, std::size_t i, 
     return;
   std::uint8_t* at = blob.data.data () + i * blob.point_step + f->offset;
   switch (f->datatype) {
-  case pcl::PCLPointField::INT8: store<std::int8_t> (at, value); break;
-  case pcl::PCLPointField::UINT8: store<std::uint8_t> (at, value); break;
-  case pcl::PCLPointField::INT16: store<std::int16_t> (at, value); break;
-  case pcl::PCLPointField::UINT16: store<std::uint16_t> (at, value); break;
-  case pcl::PCLPointField::INT32: store<std::int32_t> (at, value); break;
-  case pcl::PCLPointField::UINT32: store<std::uint32_t> (at, value); break;
-  case pcl::PCLPointField::FLOAT32: store<float> (at, value); break;
-  case pcl::PCLPointField::FLOAT64: store<double> (at, value); break;
-  default: break;
+  case pcl::PCLPointField::INT8:
+    store<std::int8_t> (at, value);
+    break;
+  case pcl::PCLPointField::UINT8:
+    store<std::uint8_t> (at, value);
+    break;
+  case pcl::PCLPointField::INT16:
+    store<std::int16_t> (at, value);
+    break;
+  case pcl::PCLPointField::UINT16:
+    store<std::uint16_t> (at, value);
+    break;
+  case pcl::PCLPointField::INT32:
+    store<std::int32_t> (at, value);
+    break;
+  case pcl::PCLPointField::UINT32:
+    store<std::uint32_t> (at, value);
+    break;
+  case pcl::PCLPointField::FLOAT32:
+    store<float> (at, value);
+    break;
+  case pcl::PCLPointField::FLOAT64:
+    store<double> (at, value);
+    break;
+  default:
+    break;
   }
 }
 

@@ -58,10 +58,9 @@ main (int argc, char** argv)
     const LoadedCloud& in = app.input;
     stage.tic ();
     const double noise = tools::estimateInputNoise (in, params);
-    const double radius =
-        given_radius > 0.0
-            ? given_radius
-            : std::max (params.denoise.radius_spacing * in.scale.spacing, params.denoise.radius_noise * noise);
+    const double radius = given_radius > 0.0 ? given_radius
+                                             : std::max (params.denoise.radius_spacing * in.scale.spacing,
+                                                         params.denoise.radius_noise * noise);
     if (verbose)
       std::cerr << "denoise: noise sigma " << noise << ", spacing " << in.scale.spacing << ", MLS radius " << radius
                 << std::endl;

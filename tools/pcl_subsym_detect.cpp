@@ -88,9 +88,8 @@ main (int argc, char** argv)
 
     tools::printDetectionSummary ("pcl_subsym_detect", input, det);
     std::cout << "wrote " << outdir << "/report.json, labels.pcd, labels.ply"
-              << (tools::isLasFile (input) ? ", labels.las" : "")
-              << " in " << timings["total"].get<double> ()
-              << " s" << std::endl;
+              << (tools::isLasFile (input) ? ", labels.las" : "") << " in " << timings["total"].get<double> () << " s"
+              << std::endl;
     return 0;
   });
 }

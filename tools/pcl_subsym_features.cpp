@@ -58,10 +58,11 @@ int
 main (int argc, char** argv)
 {
   return tools::runTool ([&] {
-    tools::ArgParser args ("pcl_subsym_features", "INPUT -o OUTDIR [--config F] [-v]",
-                           "Signed principal curvature, crease lines and the feature graph of a point cloud or mesh\n"
-                           "(PCD, PLY or OBJ), paper section 4.1. Writes OUTDIR/curvature.pcd (x y z kmax kmin dx dy dz,\n"
-                           "one row per input point), creases.pcd (x y z kind edge), graph.json and graph.ply.");
+    tools::ArgParser args (
+        "pcl_subsym_features", "INPUT -o OUTDIR [--config F] [-v]",
+        "Signed principal curvature, crease lines and the feature graph of a point cloud or mesh\n"
+        "(PCD, PLY or OBJ), paper section 4.1. Writes OUTDIR/curvature.pcd (x y z kmax kmin dx dy dz,\n"
+        "one row per input point), creases.pcd (x y z kind edge), graph.json and graph.ply.");
     tools::StandardRun run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
@@ -82,9 +83,8 @@ main (int argc, char** argv)
     const LoadedCloud in = tools::loadInput (input, params, verbose);
     Pipeline pipeline (params);
     if (verbose)
-      pipeline.setProgress ([] (const std::string& stage, const std::string& msg) {
-        std::cerr << stage << ": " << msg << std::endl;
-      });
+      pipeline.setProgress (
+          [] (const std::string& stage, const std::string& msg) { std::cerr << stage << ": " << msg << std::endl; });
     const FeatureResult features = pipeline.computeFeatures (in);
 
     // The outputs are in the file's frame: add back the recentring offset of
@@ -121,10 +121,10 @@ main (int argc, char** argv)
     std::size_t ridges = 0;
     for (const auto& e : features.graph.edges)
       ridges += e.kind > 0;
-    std::cout << "pcl_subsym_features: " << input << ": " << in.cloud->size () << " points, "
-              << features.lines.size () << " crease lines (|kmax| >= " << features.crease_threshold << "), graph "
-              << features.graph.nodes.size () << " nodes, " << features.graph.edges.size () << " edges (" << ridges
-              << " ridges, " << features.graph.edges.size () - ridges << " valleys)\n"
+    std::cout << "pcl_subsym_features: " << input << ": " << in.cloud->size () << " points, " << features.lines.size ()
+              << " crease lines (|kmax| >= " << features.crease_threshold << "), graph " << features.graph.nodes.size ()
+              << " nodes, " << features.graph.edges.size () << " edges (" << ridges << " ridges, "
+              << features.graph.edges.size () - ridges << " valleys)\n"
               << "wrote " << outdir << "/curvature.pcd, creases.pcd, graph.json, graph.ply in " << total.toc () / 1000.0
               << " s" << std::endl;
     return 0;

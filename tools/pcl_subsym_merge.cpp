@@ -103,15 +103,15 @@ struct TileGroup
 {
   std::size_t tile = 0;
   int id = 0;
-  int reference = -1;                // candidate index of the reference instance
-  std::vector<std::size_t> members;  // candidate indices, all instances of the group
-  std::vector<std::size_t> kept;     // the kept ones
-  Eigen::Matrix3Xd columns;          // sampled reference points (model columns)
+  int reference = -1;               // candidate index of the reference instance
+  std::vector<std::size_t> members; // candidate indices, all instances of the group
+  std::vector<std::size_t> kept;    // the kept ones
+  Eigen::Matrix3Xd columns;         // sampled reference points (model columns)
   SubspaceModel model;
   bool has_model = false;
   double diagonal = 0.0;
   double spacing = 0.0;
-  Eigen::Matrix3Xd reference_points;                           // every finite point
+  Eigen::Matrix3Xd reference_points;                               // every finite point
   std::shared_ptr<pcl::KdTreeFLANN<pcl::PointXYZ>> reference_tree; // over them
 };
 
@@ -191,9 +191,9 @@ registerMean (const Eigen::Matrix3Xd& mean, const Eigen::Matrix3Xd& target, cons
       double sum = 0.0;
       for (Eigen::Index j = 0; j < mean.cols (); ++j) {
         const Eigen::Vector3d p = T.topLeftCorner<3, 3> () * mean.col (j) + T.topRightCorner<3, 1> ();
-        tree.nearestKSearch (pcl::PointXYZ (static_cast<float> (p.x ()), static_cast<float> (p.y ()),
-                                            static_cast<float> (p.z ())),
-                             1, nn, d2);
+        tree.nearestKSearch (
+            pcl::PointXYZ (static_cast<float> (p.x ()), static_cast<float> (p.y ()), static_cast<float> (p.z ())), 1,
+            nn, d2);
         matched.col (j) = target.col (nn[0]);
         sum += (matched.col (j) - p).squaredNorm ();
       }
@@ -240,7 +240,6 @@ meanSpacing (const Eigen::Matrix3Xd& pts, std::size_t samples)
   return sum / static_cast<double> (n);
 }
 
-
 } // namespace
 
 int
@@ -257,8 +256,10 @@ main (int argc, char** argv)
         "group, with its model built again from all its instances. Every tile must be done (report.json or\n"
         "skipped.json in TILEDIR/results/NAME).");
     args.addOption ("-o,--output", "OUTDIR", "output directory (created)");
-    args.addOption ("--max-mahalanobis", "D", "largest Mahalanobis distance of one group's reference to another's "
-                                              "subspace for the two to be one group", "3");
+    args.addOption ("--max-mahalanobis", "D",
+                    "largest Mahalanobis distance of one group's reference to another's "
+                    "subspace for the two to be one group",
+                    "3");
     args.addOption ("--min-iou", "F", "two kept instances sharing this fraction of their rows are one", "0.5");
     args.addFlag ("-v,--verbose", "progress on stderr");
     args.setPositionals ("TILEDIR", 1, 1);
@@ -355,8 +356,8 @@ main (int argc, char** argv)
       if (missing.size () > 5)
         list += ", …";
       throw InputError (tiledir, std::to_string (missing.size ()) + " of " + std::to_string (tiles.size ()) +
-                                     " tiles have no result (" + list +
-                                     "): run scripts/run_tiles.py " + tiledir + " first");
+                                     " tiles have no result (" + list + "): run scripts/run_tiles.py " + tiledir +
+                                     " first");
     }
 
     tools::OutputFiles out;
@@ -386,7 +387,8 @@ main (int argc, char** argv)
                                            " rows (the manifest's count for the tile)");
         for (std::uint64_t r : rows)
           if (r >= num_rows)
-            throw InputError (rows_path, "row " + std::to_string (r) + " beyond the input's " + std::to_string (num_rows));
+            throw InputError (rows_path,
+                              "row " + std::to_string (r) + " beyond the input's " + std::to_string (num_rows));
       }
       {
         PointRecordStream stream (tiledir + "/" + info.file);
@@ -488,7 +490,8 @@ main (int argc, char** argv)
       // Cut: within two spacings of a side of the tile's points that is not the scan's.
       const double margin = 2.0 * info.spacing;
       for (const int a : {ax0, ax1}) {
-        const bool inner_lo = info.bounds_min[a] > scan_min[a] + margin, inner_hi = info.bounds_max[a] < scan_max[a] - margin;
+        const bool inner_lo = info.bounds_min[a] > scan_min[a] + margin,
+                   inner_hi = info.bounds_max[a] < scan_max[a] - margin;
         c.cut = c.cut || (inner_lo && c.box_min[a] < info.bounds_min[a] + margin) ||
                 (inner_hi && c.box_max[a] > info.bounds_max[a] - margin);
       }
@@ -581,8 +584,9 @@ main (int argc, char** argv)
           shapes.push_back (g.columns);
         else if (cands[k].complete && (cands[k].owned || !cands[k].cut))
           shapes.push_back (correspondingPoints (cands[k], xyz, g.columns));
-      shapes.erase (std::remove_if (shapes.begin (), shapes.end (), [] (const Eigen::Matrix3Xd& s) { return !s.allFinite (); }),
-                    shapes.end ());
+      shapes.erase (
+          std::remove_if (shapes.begin (), shapes.end (), [] (const Eigen::Matrix3Xd& s) { return !s.allFinite (); }),
+          shapes.end ());
       g.model.setSigma (std::sqrt (static_cast<double> (m)) * std::max (g.spacing, 1e-12));
       // Every mode the instances show, not only those of 10 % of the largest: the test is
       // whether another reference lies in this group's variation, and a tile of a few
@@ -645,7 +649,7 @@ main (int argc, char** argv)
         by_size.push_back (g);
     std::stable_sort (by_size.begin (), by_size.end (),
                       [&] (std::size_t a, std::size_t b) { return groups[a].kept.size () > groups[b].kept.size (); });
-    std::vector<std::vector<std::size_t>> sets; // first = base
+    std::vector<std::vector<std::size_t>> sets;      // first = base
     std::map<std::size_t, Eigen::Matrix3Xd> to_base; // a member's reference matched to its base's columns
     for (std::size_t g : by_size) {
       const TileGroup& ga = groups[g];
@@ -656,7 +660,8 @@ main (int argc, char** argv)
         const TileGroup& gb = groups[sets[k].front ()];
         if (!gb.has_model || gb.tile == ga.tile)
           continue;
-        const double ratio = std::max (ga.diagonal, gb.diagonal) / std::max (1e-12, std::min (ga.diagonal, gb.diagonal));
+        const double ratio =
+            std::max (ga.diagonal, gb.diagonal) / std::max (1e-12, std::min (ga.diagonal, gb.diagonal));
         if (ratio > kMaxSizeRatio)
           continue;
         ++comparisons;
@@ -666,8 +671,8 @@ main (int argc, char** argv)
         const double d_ab = distance (ga, gb, &y), d_ba = distance (gb, ga, nullptr);
         const double d = std::max (d_ab, d_ba);
         if (verbose)
-          std::cerr << "  " << tiles[ga.tile].name << "/" << ga.id << " against " << tiles[gb.tile].name << "/"
-                    << gb.id << ": D = " << d_ab << " and " << d_ba << "\n";
+          std::cerr << "  " << tiles[ga.tile].name << "/" << ga.id << " against " << tiles[gb.tile].name << "/" << gb.id
+                    << ": D = " << d_ab << " and " << d_ba << "\n";
         if (d <= max_d && d < best_d) {
           best = k;
           best_d = d;
@@ -683,7 +688,8 @@ main (int argc, char** argv)
       }
     }
     if (verbose)
-      std::cerr << comparisons << " group pairs compared, " << joined << " joined (" << clock.toc () / 1000.0 << " s)\n";
+      std::cerr << comparisons << " group pairs compared, " << joined << " joined (" << clock.toc () / 1000.0
+                << " s)\n";
 
     // ---------------------------------------------------------------- 3. merged groups
     pcl::PointCloud<PointInstanceLabel> labels;
@@ -796,7 +802,8 @@ main (int argc, char** argv)
           src = base_reference_kept ? nullptr : &B.columns;
         else if (to_base.count (c.group))
           src = &to_base[c.group];
-        const bool moved = src && src->cols () > 0 && src->cols () == target_columns.cols () && target_columns.allFinite ();
+        const bool moved =
+            src && src->cols () > 0 && src->cols () == target_columns.cols () && target_columns.allFinite ();
         pcl::KdTreeFLANN<pcl::PointXYZ> tree;
         if (moved) {
           pcl::PointCloud<pcl::PointXYZ>::Ptr ys (new pcl::PointCloud<pcl::PointXYZ>);
@@ -821,7 +828,8 @@ main (int argc, char** argv)
           else if (!moved && !(c.group == base && base_reference_kept))
             u = Eigen::Vector3f::Constant (kNaNf); // no map onto the merged reference
           else if (moved && u.allFinite ()) {
-            const int k_found = tree.nearestKSearch (pcl::PointXYZ (u.x (), u.y (), u.z ()), kDisplacementNeighbours, nn, d2);
+            const int k_found =
+                tree.nearestKSearch (pcl::PointXYZ (u.x (), u.y (), u.z ()), kDisplacementNeighbours, nn, d2);
             Eigen::Vector3d shift = Eigen::Vector3d::Zero ();
             double weights = 0.0;
             for (int j = 0; j < k_found; ++j) {
@@ -902,8 +910,8 @@ main (int argc, char** argv)
     out.write (
         outdir + "/labels.pcd", [&] (const std::string& tmp) { return pcl::io::savePCDFileBinary (tmp, labels) >= 0; },
         bytes);
-    out.write (outdir + "/labels.ply", [&] (const std::string& tmp) { return tools::saveLabelsPly (labels, tmp); },
-               bytes);
+    out.write (
+        outdir + "/labels.ply", [&] (const std::string& tmp) { return tools::saveLabelsPly (labels, tmp); }, bytes);
     out.writeText (outdir + "/report.json", json::dump (report, 2) + "\n");
     out.commit ();
 

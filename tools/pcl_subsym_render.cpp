@@ -58,12 +58,36 @@ categorical (long id)
   const double f = h - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
   double r = v, g = t, b = p;
   switch (i % 6) {
-  case 0: r = v; g = t; b = p; break;
-  case 1: r = q; g = v; b = p; break;
-  case 2: r = p; g = v; b = t; break;
-  case 3: r = p; g = q; b = v; break;
-  case 4: r = t; g = p; b = v; break;
-  default: r = v; g = p; b = q; break;
+  case 0:
+    r = v;
+    g = t;
+    b = p;
+    break;
+  case 1:
+    r = q;
+    g = v;
+    b = p;
+    break;
+  case 2:
+    r = p;
+    g = v;
+    b = t;
+    break;
+  case 3:
+    r = p;
+    g = q;
+    b = v;
+    break;
+  case 4:
+    r = t;
+    g = p;
+    b = v;
+    break;
+  default:
+    r = v;
+    g = p;
+    b = q;
+    break;
   }
   return {static_cast<unsigned char> (255 * r), static_cast<unsigned char> (255 * g),
           static_cast<unsigned char> (255 * b)};
@@ -75,7 +99,7 @@ Rgb
 diverging (double t)
 {
   t = std::max (-1.0, std::min (1.0, t));
-  const Rgb white {235, 235, 235}, neg {40, 80, 220}, pos {240, 200, 20};
+  const Rgb white{235, 235, 235}, neg{40, 80, 220}, pos{240, 200, 20};
   const Rgb& end = t < 0 ? neg : pos;
   const double a = std::abs (t);
   Rgb c;
@@ -107,8 +131,7 @@ loadScene (const std::string& path, const std::string& colour_by)
   const auto *fx = blobField (blob, "x"), *fy = blobField (blob, "y"), *fz = blobField (blob, "z");
   if (!fx || !fy || !fz)
     throw InputError (path, "the file has no x, y, z point fields");
-  const auto *nx = blobField (blob, "normal_x"), *ny = blobField (blob, "normal_y"),
-             *nz = blobField (blob, "normal_z");
+  const auto *nx = blobField (blob, "normal_x"), *ny = blobField (blob, "normal_y"), *nz = blobField (blob, "normal_z");
 
   const pcl::PCLPointField* cf = nullptr;
   std::string mode = colour_by;
@@ -199,8 +222,8 @@ loadScene (const std::string& path, const std::string& colour_by)
       const long ix = static_cast<long> (std::floor (r[a] / cell)), iy = static_cast<long> (std::floor (r[b] / cell));
       const Rgb c = categorical (1 + ((ix * 7 + iy * 3) % 13 + 13) % 13);
       const bool dark = ((ix + iy) % 2 + 2) % 2 == 1;
-      s.colours.push_back (dark ? Rgb {static_cast<unsigned char> (c[0] / 2), static_cast<unsigned char> (c[1] / 2),
-                                       static_cast<unsigned char> (c[2] / 2)}
+      s.colours.push_back (dark ? Rgb{static_cast<unsigned char> (c[0] / 2), static_cast<unsigned char> (c[1] / 2),
+                                      static_cast<unsigned char> (c[2] / 2)}
                                 : c);
     }
     return s;
@@ -223,7 +246,7 @@ loadScene (const std::string& path, const std::string& colour_by)
     scale = std::max (mags[mags.size () * 95 / 100], 1e-30f);
   }
   for (const float v : values)
-    s.colours.push_back (std::isfinite (v) ? diverging (v / scale) : Rgb {255, 0, 255});
+    s.colours.push_back (std::isfinite (v) ? diverging (v / scale) : Rgb{255, 0, 255});
   return s;
 }
 
@@ -262,8 +285,12 @@ struct Canvas
   int w, h;
   std::vector<unsigned char> rgb;
   std::vector<float> depth;
-  Canvas (int w_, int h_) : w (w_), h (h_), rgb (static_cast<std::size_t> (w_) * h_ * 3, 255),
-                            depth (static_cast<std::size_t> (w_) * h_, -std::numeric_limits<float>::infinity ()) {}
+  Canvas (int w_, int h_)
+    : w (w_)
+    , h (h_)
+    , rgb (static_cast<std::size_t> (w_) * h_ * 3, 255)
+    , depth (static_cast<std::size_t> (w_) * h_, -std::numeric_limits<float>::infinity ())
+  {}
   void
   put (int x, int y, float z, const Rgb& c, bool on_top = false)
   {
@@ -290,7 +317,8 @@ encodePng (const Canvas& c)
   // VTK images start at the bottom row.
   for (int y = 0; y < c.h; ++y)
     std::copy (c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - 1 - y) * c.w,
-               c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - y) * c.w, dst + 3 * static_cast<std::size_t> (y) * c.w);
+               c.rgb.begin () + 3 * static_cast<std::size_t> (c.h - y) * c.w,
+               dst + 3 * static_cast<std::size_t> (y) * c.w);
   vtkNew<vtkPNGWriter> writer;
   writer->WriteToMemoryOn ();
   writer->SetInputData (image);
@@ -340,7 +368,8 @@ parseSize (const std::string& text, int& w, int& h)
 {
   const auto x = text.find ('x');
   const auto digits = [] (const std::string& t) {
-    return !t.empty () && t.size () <= 5 && std::all_of (t.begin (), t.end (), [] (unsigned char c) { return std::isdigit (c); });
+    return !t.empty () && t.size () <= 5 &&
+           std::all_of (t.begin (), t.end (), [] (unsigned char c) { return std::isdigit (c); });
   };
   if (x == std::string::npos || !digits (text.substr (0, x)) || !digits (text.substr (x + 1)))
     throw tools::UsageError ("--size " + text + ": expected WxH (pixels)");
@@ -369,7 +398,8 @@ main (int argc, char** argv)
                            "a checkerboard painted on each group's reference instance and carried to the other\n"
                            "instances through u v w, so corresponding points share a colour).");
     args.addOption ("-o,--output", "OUT.png", "the picture to write");
-    args.addOption ("--color-by", "FIELD", "field that colours the points", "auto: label, instance, kind, kmax, rgb, else shade");
+    args.addOption ("--color-by", "FIELD", "field that colours the points",
+                    "auto: label, instance, kind, kmax, rgb, else shade");
     args.addOption ("--graph", "graph.json", "feature graph to draw on top (edges as lines, nodes as dots)");
     args.addOption ("--view", "V", "view direction: x, -x, y, -y, z, -z, iso", "z");
     args.addOption ("--size", "WxH", "image size in pixels, each in [16, 8192]", "1200x900");
@@ -411,13 +441,15 @@ main (int argc, char** argv)
     const float margin = 0.04f;
     const float scale = std::min ((1 - 2 * margin) * w / std::max (hi.x () - lo.x (), 1e-30f),
                                   (1 - 2 * margin) * h / std::max (hi.y () - lo.y (), 1e-30f));
-    const Eigen::Vector2f offset (0.5f * w - scale * 0.5f * (lo.x () + hi.x ()), 0.5f * h - scale * 0.5f * (lo.y () + hi.y ()));
+    const Eigen::Vector2f offset (0.5f * w - scale * 0.5f * (lo.x () + hi.x ()),
+                                  0.5f * h - scale * 0.5f * (lo.y () + hi.y ()));
     auto project = [&] (const Eigen::Vector3f& p) {
       const Eigen::Vector3f q = rot * p;
       return Eigen::Vector3f (offset.x () + scale * q.x (), h - 1 - (offset.y () + scale * q.y ()), q.z ());
     };
     // Splat radius from the density: about the mean spacing in pixels.
-    const double area_px = static_cast<double> (scale) * scale * std::max (hi.x () - lo.x (), 1e-30f) * std::max (hi.y () - lo.y (), 1e-30f);
+    const double area_px = static_cast<double> (scale) * scale * std::max (hi.x () - lo.x (), 1e-30f) *
+                           std::max (hi.y () - lo.y (), 1e-30f);
     int radius = static_cast<int> (std::lround (0.8 * std::sqrt (area_px / scene.points.size ())));
     radius = std::max (1, std::min (radius, 6));
     if (args.has ("point-size"))
@@ -441,51 +473,55 @@ main (int argc, char** argv)
           if (dx * dx + dy * dy <= radius * radius)
             canvas.put (cx + dx, cy + dy, q.z (), c);
     }
-    if (!graph.is_null ()) try {
-      // Edges: ridges dark red, valleys dark blue, borders dark green (by "kind", else by
-      // the sign of the mean curvature); nodes: black dots.
-      const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
-        if (!clipToCanvas (a, b, w, h))
-          return;
-        const int steps = static_cast<int> (std::ceil ((b - a).head<2> ().norm ())) + 1;
-        for (int s = 0; s <= steps; ++s) {
-          const Eigen::Vector3f p = a + (b - a) * (static_cast<float> (s) / steps);
-          for (int d = -1; d <= 1; ++d) {
-            canvas.put (static_cast<int> (std::lround (p.x ())) + d, static_cast<int> (std::lround (p.y ())), 0, c, true);
-            canvas.put (static_cast<int> (std::lround (p.x ())), static_cast<int> (std::lround (p.y ())) + d, 0, c, true);
+    if (!graph.is_null ())
+      try {
+        // Edges: ridges dark red, valleys dark blue, borders dark green (by "kind", else by
+        // the sign of the mean curvature); nodes: black dots.
+        const auto line = [&] (Eigen::Vector3f a, Eigen::Vector3f b, const Rgb& c) {
+          if (!clipToCanvas (a, b, w, h))
+            return;
+          const int steps = static_cast<int> (std::ceil ((b - a).head<2> ().norm ())) + 1;
+          for (int s = 0; s <= steps; ++s) {
+            const Eigen::Vector3f p = a + (b - a) * (static_cast<float> (s) / steps);
+            for (int d = -1; d <= 1; ++d) {
+              canvas.put (static_cast<int> (std::lround (p.x ())) + d, static_cast<int> (std::lround (p.y ())), 0, c,
+                          true);
+              canvas.put (static_cast<int> (std::lround (p.x ())), static_cast<int> (std::lround (p.y ())) + d, 0, c,
+                          true);
+            }
           }
+        };
+        // A point of the file: [x, y, z].
+        const auto point = [] (const nlohmann::ordered_json& p) {
+          return Eigen::Vector3f (json::asNumber (json::at (p, 0)), json::asNumber (json::at (p, 1)),
+                                  json::asNumber (json::at (p, 2)));
+        };
+        for (const auto& e : json::array (json::at (graph, "edges"))) {
+          const nlohmann::ordered_json* kind = json::find (e, "kind");
+          const double sign =
+              kind && kind->is_number ()
+                  ? kind->get<double> ()
+                  : (json::at (e, "curvature").is_number () && json::at (e, "curvature").get<double> () < 0 ? -1.0
+                                                                                                            : 1.0);
+          const Rgb c = sign < 0 ? Rgb{20, 40, 160} : (sign > 0 ? Rgb{170, 20, 20} : Rgb{10, 130, 30});
+          const auto& poly = json::array (json::at (e, "polyline"));
+          for (std::size_t k = 1; k < poly.size (); ++k)
+            line (project (point (poly[k - 1])), project (point (poly[k])), c);
         }
-      };
-      // A point of the file: [x, y, z].
-      const auto point = [] (const nlohmann::ordered_json& p) {
-        return Eigen::Vector3f (json::asNumber (json::at (p, 0)), json::asNumber (json::at (p, 1)),
-                                json::asNumber (json::at (p, 2)));
-      };
-      for (const auto& e : json::array (json::at (graph, "edges"))) {
-        const nlohmann::ordered_json* kind = json::find (e, "kind");
-        const double sign = kind && kind->is_number () ? kind->get<double> ()
-                            : (json::at (e, "curvature").is_number () && json::at (e, "curvature").get<double> () < 0
-                                   ? -1.0
-                                   : 1.0);
-        const Rgb c = sign < 0 ? Rgb {20, 40, 160} : (sign > 0 ? Rgb {170, 20, 20} : Rgb {10, 130, 30});
-        const auto& poly = json::array (json::at (e, "polyline"));
-        for (std::size_t k = 1; k < poly.size (); ++k)
-          line (project (point (poly[k - 1])), project (point (poly[k])), c);
+        for (const auto& nd : json::array (json::at (graph, "nodes"))) {
+          const Eigen::Vector3f q = project (point (json::at (nd, "position")));
+          if (!q.allFinite () || std::abs (q.x ()) > 4.0f * w || std::abs (q.y ()) > 4.0f * h)
+            continue;
+          for (int dy = -3; dy <= 3; ++dy)
+            for (int dx = -3; dx <= 3; ++dx)
+              if (dx * dx + dy * dy <= 9)
+                canvas.put (static_cast<int> (std::lround (q.x ())) + dx, static_cast<int> (std::lround (q.y ())) + dy,
+                            0, {0, 0, 0}, true);
+        }
       }
-      for (const auto& nd : json::array (json::at (graph, "nodes"))) {
-        const Eigen::Vector3f q = project (point (json::at (nd, "position")));
-        if (!q.allFinite () || std::abs (q.x ()) > 4.0f * w || std::abs (q.y ()) > 4.0f * h)
-          continue;
-        for (int dy = -3; dy <= 3; ++dy)
-          for (int dx = -3; dx <= 3; ++dx)
-            if (dx * dx + dy * dy <= 9)
-              canvas.put (static_cast<int> (std::lround (q.x ())) + dx, static_cast<int> (std::lround (q.y ())) + dy, 0,
-                          {0, 0, 0}, true);
+      catch (const json::Error& e) {
+        throw InputError (graph_path, std::string ("not a feature graph: ") + e.what ());
       }
-    }
-    catch (const json::Error& e) {
-      throw InputError (graph_path, std::string ("not a feature graph: ") + e.what ());
-    }
 
     out.writeText (output, encodePng (canvas));
     out.commit ();

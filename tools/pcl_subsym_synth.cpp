@@ -71,7 +71,8 @@ sameFile (const std::string& a, const std::string& b)
   return pa == pb;
 }
 
-template <typename PointT> void
+template <typename PointT>
+void
 savePcd (tools::OutputFiles& out, const std::string& final_path, const pcl::PointCloud<PointT>& cloud)
 {
   out.write (
@@ -126,8 +127,8 @@ main (int argc, char** argv)
       return 0;
     if (args.has ("list")) {
       for (const auto& name : synth::sceneNames ())
-        std::cout << name << "  " << synth::sceneInstanceCount (name) << " instances: "
-                  << synth::sceneDescription (name) << "\n";
+        std::cout << name << "  " << synth::sceneInstanceCount (name)
+                  << " instances: " << synth::sceneDescription (name) << "\n";
       std::cout << "samplings:";
       for (const auto& name : synth::samplingNames ())
         std::cout << " " << name;
@@ -195,8 +196,8 @@ main (int argc, char** argv)
       std::cout << ", noise sigma " << scene.noise_sigma;
     if (scene.hole_instance > 0)
       std::cout << ", hole of " << scene.hole.size () << " points in instance " << scene.hole_instance;
-    std::cout << "\nwrote " << out_path << ", " << truth_pcd << ", " << truth_json
-              << (with_hole ? ", " + hole_pcd : "") << " (generated in " << t_generate << " s)" << std::endl;
+    std::cout << "\nwrote " << out_path << ", " << truth_pcd << ", " << truth_json << (with_hole ? ", " + hole_pcd : "")
+              << " (generated in " << t_generate << " s)" << std::endl;
     return 0;
   });
 }

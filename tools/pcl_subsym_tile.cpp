@@ -75,8 +75,7 @@ class AppendBuffers
 public:
   AppendBuffers (std::vector<std::string> paths, std::size_t buffer_bytes)
     : paths_ (std::move (paths)), buffers_ (paths_.size ()), limit_ (buffer_bytes)
-  {
-  }
+  {}
   void
   append (std::size_t k, const char* data, std::size_t n)
   {
@@ -262,7 +261,8 @@ main (int argc, char** argv)
       // that holds tile_points points on average.
       const double longer = std::max (ext0, ext1);
       const double cell = longer > 0.0 ? longer / kOccupancyCells : 1.0;
-      const std::size_t n0 = static_cast<std::size_t> (ext0 / cell) + 1, n1 = static_cast<std::size_t> (ext1 / cell) + 1;
+      const std::size_t n0 = static_cast<std::size_t> (ext0 / cell) + 1,
+                        n1 = static_cast<std::size_t> (ext1 / cell) + 1;
       std::vector<std::uint8_t> occupied (n0 * n1, 0);
       stream.rewind ();
       while (stream.next (xyz, record))
@@ -286,9 +286,9 @@ main (int argc, char** argv)
     // In double first: a tiny tile size would overflow the integer grid size.
     const double d0 = std::max (1.0, std::ceil (ext0 / tile_size)), d1 = std::max (1.0, std::ceil (ext1 / tile_size));
     if (!(d0 * d1 <= static_cast<double> (kMaxTiles)))
-      throw tools::UsageError ("--tile-size " + std::to_string (tile_size) + " makes a grid of " +
-                               std::to_string (d0) + " x " + std::to_string (d1) + " tiles (at most " +
-                               std::to_string (kMaxTiles) + "); a larger tile size, or the file's units?");
+      throw tools::UsageError ("--tile-size " + std::to_string (tile_size) + " makes a grid of " + std::to_string (d0) +
+                               " x " + std::to_string (d1) + " tiles (at most " + std::to_string (kMaxTiles) +
+                               "); a larger tile size, or the file's units?");
     const long long g0 = static_cast<long long> (d0), g1 = static_cast<long long> (d1);
     const double o0 = all.min[ax[0]], o1 = all.min[ax[1]];
     const double half = 0.5 * overlap;
@@ -348,7 +348,6 @@ main (int argc, char** argv)
       std::cerr << "pass 2: grid " << g0 << " x " << g1 << " of " << tile_size << " (overlap " << overlap << "), "
                 << used.size () << " tiles with points (" << total.toc () / 1000.0 << " s)\n";
 
-
     std::vector<std::string> paths;
     std::vector<long long> slot (grid.size (), -1);
     for (std::size_t u = 0; u < used.size (); ++u) {
@@ -369,8 +368,9 @@ main (int argc, char** argv)
       }
       // 64 MiB of buffers in all (at least 16 KiB and at most 1 MiB a file): the memory
       // does not grow with the input.
-      const std::size_t buffer = std::clamp<std::size_t> ((std::size_t (64) << 20) / std::max<std::size_t> (1, paths.size ()),
-                                                          std::size_t (16) << 10, std::size_t (1) << 20);
+      const std::size_t buffer =
+          std::clamp<std::size_t> ((std::size_t (64) << 20) / std::max<std::size_t> (1, paths.size ()),
+                                   std::size_t (16) << 10, std::size_t (1) << 20);
       AppendBuffers files (paths, buffer);
       stream.rewind ();
       std::uint64_t row = 0;
@@ -445,11 +445,11 @@ main (int argc, char** argv)
     std::uint64_t stored = 0;
     for (std::size_t k : used)
       stored += grid[k].stats.count;
-    std::cout << "pcl_subsym_tile: " << input << ": " << rows << " points into " << used.size () << " tiles ("
-              << g0 << " x " << g1 << " grid in " << plane << ", tile " << tile_size << ", overlap " << overlap
-              << "), " << stored << " tile points (" << std::fixed << std::setprecision (2)
-              << static_cast<double> (stored) / static_cast<double> (std::max<std::uint64_t> (1, finite))
-              << "x), " << total.toc () / 1000.0 << " s\n";
+    std::cout << "pcl_subsym_tile: " << input << ": " << rows << " points into " << used.size () << " tiles (" << g0
+              << " x " << g1 << " grid in " << plane << ", tile " << tile_size << ", overlap " << overlap << "), "
+              << stored << " tile points (" << std::fixed << std::setprecision (2)
+              << static_cast<double> (stored) / static_cast<double> (std::max<std::uint64_t> (1, finite)) << "x), "
+              << total.toc () / 1000.0 << " s\n";
     return 0;
   });
 }

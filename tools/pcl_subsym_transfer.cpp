@@ -87,8 +87,8 @@ readField (const pcl::PCLPointCloud2& blob, const std::string& path, const std::
   if (name.empty ()) {
     name = blobField (blob, "rgb") ? "rgb" : blobField (blob, "rgba") ? "rgba" : "intensity";
     if (!blobField (blob, name))
-      throw InputError (path, "has neither rgb nor intensity; name a field with --field (fields: " + fieldList (blob) +
-                                  ")");
+      throw InputError (path,
+                        "has neither rgb nor intensity; name a field with --field (fields: " + fieldList (blob) + ")");
   }
   if (name == "rgb" && !blobField (blob, "rgb") && blobField (blob, "rgba"))
     name = "rgba";
@@ -160,8 +160,8 @@ checkSourceLabel (const pcl::PointCloud<PointInstanceLabel>& labels, long long f
     throw InputError (file, "--from 0: label 0 marks points in no instance; give an instance label (present: " +
                                 labelRanges (present) + ")");
   if (!present.count (static_cast<std::uint32_t> (from)))
-    throw InputError (file, "--from " + std::to_string (from) + ": no instance has this label (present: " +
-                                labelRanges (present) + ")");
+    throw InputError (file, "--from " + std::to_string (from) +
+                                ": no instance has this label (present: " + labelRanges (present) + ")");
   if (!grouped.count (static_cast<std::uint32_t> (from)))
     throw InputError (file, "--from " + std::to_string (from) + ": the instance belongs to no group");
 }
@@ -230,14 +230,45 @@ outputBlob (const pcl::PCLPointCloud2& input, const FieldValues& field, const Ei
   out.data.assign (static_cast<std::size_t> (out.row_step), 0);
   const auto put = [] (std::uint8_t* p, std::uint8_t type, double v) {
     switch (type) {
-    case pcl::PCLPointField::INT8: { const auto c = static_cast<std::int8_t> (std::lround (v)); std::memcpy (p, &c, 1); break; }
-    case pcl::PCLPointField::UINT8: { const auto c = static_cast<std::uint8_t> (std::lround (v)); std::memcpy (p, &c, 1); break; }
-    case pcl::PCLPointField::INT16: { const auto c = static_cast<std::int16_t> (std::lround (v)); std::memcpy (p, &c, 2); break; }
-    case pcl::PCLPointField::UINT16: { const auto c = static_cast<std::uint16_t> (std::lround (v)); std::memcpy (p, &c, 2); break; }
-    case pcl::PCLPointField::INT32: { const auto c = static_cast<std::int32_t> (std::llround (v)); std::memcpy (p, &c, 4); break; }
-    case pcl::PCLPointField::UINT32: { const auto c = static_cast<std::uint32_t> (std::llround (v)); std::memcpy (p, &c, 4); break; }
-    case pcl::PCLPointField::FLOAT64: { std::memcpy (p, &v, 8); break; }
-    default: { const auto c = static_cast<float> (v); std::memcpy (p, &c, 4); break; }
+    case pcl::PCLPointField::INT8: {
+      const auto c = static_cast<std::int8_t> (std::lround (v));
+      std::memcpy (p, &c, 1);
+      break;
+    }
+    case pcl::PCLPointField::UINT8: {
+      const auto c = static_cast<std::uint8_t> (std::lround (v));
+      std::memcpy (p, &c, 1);
+      break;
+    }
+    case pcl::PCLPointField::INT16: {
+      const auto c = static_cast<std::int16_t> (std::lround (v));
+      std::memcpy (p, &c, 2);
+      break;
+    }
+    case pcl::PCLPointField::UINT16: {
+      const auto c = static_cast<std::uint16_t> (std::lround (v));
+      std::memcpy (p, &c, 2);
+      break;
+    }
+    case pcl::PCLPointField::INT32: {
+      const auto c = static_cast<std::int32_t> (std::llround (v));
+      std::memcpy (p, &c, 4);
+      break;
+    }
+    case pcl::PCLPointField::UINT32: {
+      const auto c = static_cast<std::uint32_t> (std::llround (v));
+      std::memcpy (p, &c, 4);
+      break;
+    }
+    case pcl::PCLPointField::FLOAT64: {
+      std::memcpy (p, &v, 8);
+      break;
+    }
+    default: {
+      const auto c = static_cast<float> (v);
+      std::memcpy (p, &c, 4);
+      break;
+    }
     }
   };
   for (std::size_t i = 0; i < n; ++i) {
@@ -307,7 +338,8 @@ main (int argc, char** argv)
                     "for class ids)",
                     "auto: vote for integer fields other than intensity, else mean");
     args.addOption ("--max-distance", "S",
-                    "targets farther than S source point spacings (in u v w) from every source point keep their value; 0 = no limit",
+                    "targets farther than S source point spacings (in u v w) from every source point keep their value; "
+                    "0 = no limit",
                     "3");
     tools::ApplicationRun run;
     if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT.ply", "output cloud (.ply binary, or .pcd)", run))
@@ -368,10 +400,11 @@ main (int argc, char** argv)
     const AttributeTransferResult& r = transfer.getResult ();
     const double transfer_s = stage.toc () / 1000.0;
     if (verbose)
-      std::cerr << "transfer: " << r.source_points << " source points (spacing " << spacing << " in u v w, max distance "
-                << transfer.getMaxDistance () << "), " << r.target_points << " target points, k = " << neighbours
-                << (neighbours > 1 ? (transfer.getAverage () ? " (mean)" : " (vote)") : "") << ", " << transfer_s << " s"
-                << std::endl;
+      std::cerr << "transfer: " << r.source_points << " source points (spacing " << spacing
+                << " in u v w, max distance " << transfer.getMaxDistance () << "), " << r.target_points
+                << " target points, k = " << neighbours
+                << (neighbours > 1 ? (transfer.getAverage () ? " (mean)" : " (vote)") : "") << ", " << transfer_s
+                << " s" << std::endl;
 
     const pcl::PCLPointCloud2 result = outputBlob (blob, field, values, *labels);
     out.write (

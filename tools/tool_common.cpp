@@ -85,8 +85,7 @@ class UsageFormatter : public CLI::Formatter
 public:
   UsageFormatter (const std::string& tool, const std::string& synopsis, const std::string& description)
     : head_ ("usage: " + tool + " " + synopsis + "\n\n" + description + "\n")
-  {
-  }
+  {}
   std::string
   make_description (const CLI::App*) const override
   {
@@ -141,8 +140,7 @@ struct ArgParser::Impl
 
 ArgParser::ArgParser (std::string tool, std::string synopsis, std::string description)
   : impl_ (std::make_unique<Impl> (tool, synopsis, description))
-{
-}
+{}
 
 ArgParser::~ArgParser () = default;
 
@@ -382,7 +380,8 @@ diagnoseWrite (const std::string& path, std::uintmax_t size_hint)
     if (::lseek (fd, have, SEEK_SET) < 0)
       e = errno;
     while (e == 0 && have < want) {
-      const std::size_t n = static_cast<std::size_t> (std::min<off_t> (want - have, static_cast<off_t> (zeros.size ())));
+      const std::size_t n =
+          static_cast<std::size_t> (std::min<off_t> (want - have, static_cast<off_t> (zeros.size ())));
       e = writeAll (fd, zeros.data (), n);
       have += static_cast<off_t> (n);
     }
@@ -433,7 +432,8 @@ headerLines (const std::string& head, const std::string& last_key, std::vector<s
 bool
 toNumber (const std::string& s, std::uintmax_t& n)
 {
-  if (s.empty () || s.size () > 19 || !std::all_of (s.begin (), s.end (), [] (unsigned char c) { return std::isdigit (c); }))
+  if (s.empty () || s.size () > 19 ||
+      !std::all_of (s.begin (), s.end (), [] (unsigned char c) { return std::isdigit (c); }))
     return false;
   n = std::stoull (s);
   return true;
@@ -498,9 +498,9 @@ expectedPlySize (const std::string& head, std::string& problem)
     return 0;
   }
   static const std::map<std::string, std::uintmax_t> type_size = {
-      {"char", 1},   {"uchar", 1},  {"int8", 1},  {"uint8", 1},  {"short", 2},  {"ushort", 2},
-      {"int16", 2},  {"uint16", 2}, {"int", 4},   {"uint", 4},   {"int32", 4},  {"uint32", 4},
-      {"float", 4},  {"float32", 4}, {"double", 8}, {"float64", 8}};
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
   bool binary = false;
   std::uintmax_t total = end, count = 0;
   for (const auto& l : lines) {
@@ -644,7 +644,8 @@ OutputFiles::lockDirectory (const std::string& dir)
         pid.erase (std::remove_if (pid.begin (), pid.end (), [] (unsigned char c) { return !std::isdigit (c); }),
                    pid.end ());
         ::close (fd);
-        throw UsageError (dir + ": another pcl_subsym run is writing here" + (pid.empty () ? "" : " (pid " + pid + ")"));
+        throw UsageError (dir + ": another pcl_subsym run is writing here" +
+                          (pid.empty () ? "" : " (pid " + pid + ")"));
       }
       ::close (fd);
       if (e == ENOLCK || e == EOPNOTSUPP || e == EINVAL)
@@ -835,8 +836,8 @@ checkInputFile (const std::string& path, std::uintmax_t max_bytes, const std::st
     throw InputError (path, "not a regular file (" + fileKind (st.st_mode) + ")");
   if (max_bytes > 0 && static_cast<std::uintmax_t> (st.st_size) > max_bytes)
     throw InputError (path, "too large for " + (kind.empty () ? std::string ("this input") : kind) + " (" +
-                                std::to_string (st.st_size) + " bytes, at most " +
-                                std::to_string (max_bytes >> 20) + " MiB)");
+                                std::to_string (st.st_size) + " bytes, at most " + std::to_string (max_bytes >> 20) +
+                                " MiB)");
 }
 
 void

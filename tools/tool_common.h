@@ -51,29 +51,43 @@ public:
   ArgParser (std::string tool, std::string synopsis, std::string description);
   ~ArgParser ();
   ArgParser (const ArgParser&) = delete;
-  ArgParser& operator= (const ArgParser&) = delete;
+  ArgParser&
+  operator= (const ArgParser&) = delete;
 
   /** \brief Declare an option taking a value. names: "-o,--output". */
-  void addOption (const std::string& names, const std::string& value_name, const std::string& help,
-                  const std::string& default_text = "");
+  void
+  addOption (const std::string& names, const std::string& value_name, const std::string& help,
+             const std::string& default_text = "");
   /** \brief Declare a flag (no value). */
-  void addFlag (const std::string& names, const std::string& help);
+  void
+  addFlag (const std::string& names, const std::string& help);
   /** \brief Declare the positional arguments: name shown in the help, min and max count. */
-  void setPositionals (const std::string& name, std::size_t min_count, std::size_t max_count);
+  void
+  setPositionals (const std::string& name, std::size_t min_count, std::size_t max_count);
 
   /** \brief Parse; returns false when --help was given (the help has been printed).
     * Throws UsageError on unknown options, missing values or wrong positional count. */
-  bool parse (int argc, char** argv);
+  bool
+  parse (int argc, char** argv);
 
-  bool has (const std::string& name) const;
+  bool
+  has (const std::string& name) const;
   /** \brief Value of an option by its long name without dashes, or fallback. */
-  std::string get (const std::string& name, const std::string& fallback = "") const;
+  std::string
+  get (const std::string& name, const std::string& fallback = "") const;
   /** \brief Parsed as a number; a UsageError names the option on a bad value. */
-  double getDouble (const std::string& name, double fallback) const;
-  long long getInt (const std::string& name, long long fallback) const;
-  const std::vector<std::string>& positionals () const { return positionals_; }
+  double
+  getDouble (const std::string& name, double fallback) const;
+  long long
+  getInt (const std::string& name, long long fallback) const;
+  const std::vector<std::string>&
+  positionals () const
+  {
+    return positionals_;
+  }
 
-  std::string help () const;
+  std::string
+  help () const;
 
 private:
   struct Impl;
@@ -110,18 +124,21 @@ class OutputFiles
 public:
   OutputFiles () = default;
   OutputFiles (const OutputFiles&) = delete;
-  OutputFiles& operator= (const OutputFiles&) = delete;
+  OutputFiles&
+  operator= (const OutputFiles&) = delete;
   ~OutputFiles ();
 
   /** \brief Create the directory (and parents) if missing and lock it.
     * \throws UsageError if it cannot be created, is a file, cannot be written, or another
     * run holds its lock ("DIR: another pcl_subsym run is writing here (pid N)") */
-  void makeDirectory (const std::string& dir);
+  void
+  makeDirectory (const std::string& dir);
   /** \brief Register a final output path; returns the temporary path to write to (the
     * same one when registered before). The temporary keeps the final extension (PCL
     * picks writers by extension). marker: the directory's completion marker, renamed last.
     * \throws UsageError when the target is not a regular file or cannot be written */
-  std::string path (const std::string& final_path, bool marker = false);
+  std::string
+  path (const std::string& final_path, bool marker = false);
   /** \brief Fill the temporary of final_path with writer (given the temporary's path; it
     * returns false or throws on failure, as PCL's writers do), then check that the file
     * is complete (the size a PCD or PLY header announces, a PNG's end chunk) and flush it
@@ -129,18 +146,22 @@ public:
     * writer's failure.
     * \throws UsageError("PATH: cannot write (REASON)") when the system refuses the bytes
     * (full disk, file size limit, I/O error); std::runtime_error on another failure */
-  void write (const std::string& final_path, const std::function<bool (const std::string&)>& writer,
-              std::uintmax_t size_hint = 0);
+  void
+  write (const std::string& final_path, const std::function<bool (const std::string&)>& writer,
+         std::uintmax_t size_hint = 0);
   /** \brief Fill the temporary of final_path with text (any bytes), checking every write,
     * the flush and the close. \throws UsageError as write does */
-  void writeText (const std::string& final_path, const std::string& text);
+  void
+  writeText (const std::string& final_path, const std::string& text);
   /** \brief A file of an earlier result that this one does not have: removed at commit
     * (with the old marker), so the directory holds one run's files. */
-  void removeOnCommit (const std::string& final_path);
+  void
+  removeOnCommit (const std::string& final_path);
   /** \brief Move every temporary into place (the completion rule above).
     * \throws UsageError when a target became unusable; std::runtime_error when a
     * registered file was never written */
-  void commit ();
+  void
+  commit ();
 
 private:
   struct File
@@ -149,9 +170,12 @@ private:
     bool marker = false;
     bool written = false;
   };
-  File& file (const std::string& final_path);
-  void lockDirectory (const std::string& dir);
-  void removeStaleTemporaries (const std::string& dir, const std::string& stem, const std::string& ext) const;
+  File&
+  file (const std::string& final_path);
+  void
+  lockDirectory (const std::string& dir);
+  void
+  removeStaleTemporaries (const std::string& dir, const std::string& stem, const std::string& ext) const;
 
   std::vector<File> files_;
   std::vector<std::string> removed_;

@@ -31,8 +31,7 @@ struct EIGEN_ALIGN16 SignedCurvature
 {
   float kmax;
   float kmin;
-  union
-  {
+  union {
     float direction[3];
     struct
     {
@@ -105,7 +104,11 @@ struct IntrinsicDescriptor
 {
   static constexpr int kSize = 19;
   float descriptor[kSize];
-  static constexpr int descriptorSize () { return kSize; }
+  static constexpr int
+  descriptorSize ()
+  {
+    return kSize;
+  }
   PCL_MAKE_ALIGNED_OPERATOR_NEW
 };
 

@@ -65,12 +65,7 @@ combineNeighbours (const Eigen::MatrixXf& source_values, const int* nn, const fl
 } // namespace
 
 AttributeTransfer::AttributeTransfer ()
-  : source_label_ (0)
-  , neighbours_ (1)
-  , max_distance_ (0.0)
-  , average_ (true)
-  , threads_ (0)
-  , name_ ("AttributeTransfer")
+  : source_label_ (0), neighbours_ (1), max_distance_ (0.0), average_ (true), threads_ (0), name_ ("AttributeTransfer")
 {}
 
 bool
@@ -140,7 +135,7 @@ AttributeTransfer::transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& out
         grouped = grouped || p.group >= 0;
       }
     PCL_ERROR ("[pcl_subsym::%s::transfer] Source label %u %s.\n", getClassName ().c_str (), source_label_,
-               !present  ? "is not in the labels"
+               !present   ? "is not in the labels"
                : !grouped ? "belongs to no group"
                           : "has no point with a finite position and u v w");
     return fail ();
@@ -159,8 +154,8 @@ AttributeTransfer::transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& out
       kept.push_back (i);
     }
   if (kept.empty ()) {
-    PCL_ERROR ("[pcl_subsym::%s::transfer] No point of source label %u has finite values.\n",
-               getClassName ().c_str (), source_label_);
+    PCL_ERROR ("[pcl_subsym::%s::transfer] No point of source label %u has finite values.\n", getClassName ().c_str (),
+               source_label_);
     return fail ();
   }
   Eigen::MatrixXf source_values (kept.size (), values.cols ());
@@ -171,7 +166,7 @@ AttributeTransfer::transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& out
   // slower inside a parallel loop of ours); a batch shares one (5x faster on 265k
   // keyboard targets).
   flann::Index<flann::L2_Simple<float>> tree (flann::Matrix<float> (source_uvw.data (), kept.size (), 3),
-                                             flann::KDTreeSingleIndexParams (15));
+                                              flann::KDTreeSingleIndexParams (15));
   tree.buildIndex ();
 
   std::vector<pcl::index_t> targets;
@@ -203,7 +198,7 @@ AttributeTransfer::transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& out
     flann::Matrix<float> d2_m (d2.data (), count, k);
     tree.knnSearch (flann::Matrix<float> (queries.data (), count, 3), nn_m, d2_m, k, search);
     const long batch = static_cast<long> (count);
-#pragma omp parallel for default(none) shared(nn, d2, source_values, target_values, changed, k, max_d2, average, \
+#pragma omp parallel for default(none) shared(nn, d2, source_values, target_values, changed, k, max_d2, average,       \
                                               first, batch) num_threads(threads) schedule(static)
     for (long t = 0; t < batch; ++t) {
       const int* ni = nn.data () + t * k;

@@ -10,9 +10,9 @@
 #ifndef PCL_NO_PRECOMPILE
 #include <boost/preprocessor/seq/for_each.hpp>
 
-#define PCL_SUBSYM_COMPLETE_POINT_TYPES                                                   \
-  (pcl::PointXYZ)(pcl::PointXYZI)(pcl::PointXYZRGB)(pcl::PointXYZRGBA)(pcl::PointNormal) \
-  (pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
+#define PCL_SUBSYM_COMPLETE_POINT_TYPES                                                                                \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 
 #define PCL_SUBSYM_COMPLETE_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_ShapeCompletion (T)
 

@@ -155,7 +155,7 @@ extractInstanceRegions (const std::vector<Eigen::Vector3f>& positions, const std
 #else
   const int threads = 1;
 #endif
-#pragma omp parallel for default(none) shared(positions, normals, candidates, outlines, params, frames, hits, tree, \
+#pragma omp parallel for default(none) shared(positions, normals, candidates, outlines, params, frames, hits, tree,    \
                                               have_normals, k_count) schedule(dynamic, 1) num_threads(threads)
   for (int k = 0; k < k_count; ++k) {
     const Eigen::Matrix3Xd& outline = outlines[k];
@@ -179,9 +179,9 @@ extractInstanceRegions (const std::vector<Eigen::Vector3f>& positions, const std
       pcl::Indices nn (1);
       std::vector<float> d2 (1);
       for (const auto& x : cols) {
-        if (tree.nearestKSearch (pcl::PointXYZ (static_cast<float> (x.x ()), static_cast<float> (x.y ()),
-                                                static_cast<float> (x.z ())),
-                                 1, nn, d2) < 1)
+        if (tree.nearestKSearch (
+                pcl::PointXYZ (static_cast<float> (x.x ()), static_cast<float> (x.y ()), static_cast<float> (x.z ())),
+                1, nn, d2) < 1)
           continue;
         const Eigen::Vector3f& nrm = normals[candidates[nn[0]]];
         if (!nrm.allFinite ())
@@ -280,8 +280,8 @@ InstanceRegionFrame::contains (const Eigen::Vector3d& q, double margin) const
 #ifndef PCL_NO_PRECOMPILE
 #include <pcl/point_types.h>
 PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointNormal, pcl::PointNormal)
-PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZ, pcl::PointNormal)
-PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZ, pcl::Normal)
-PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZRGBNormal, pcl::PointXYZRGBNormal)
-PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZINormal, pcl::PointXYZINormal)
+    PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZ, pcl::PointNormal)
+        PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZ, pcl::Normal)
+            PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZRGBNormal, pcl::PointXYZRGBNormal)
+                PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction (pcl::PointXYZINormal, pcl::PointXYZINormal)
 #endif // PCL_NO_PRECOMPILE

@@ -12,9 +12,9 @@
 
 // A curated subset of PCL_XYZ_POINT_TYPES: the plain, coloured, intensity and normal
 // variants a pipeline carries.
-#define PCL_SUBSYM_TPS_POINT_TYPES                                                       \
-  (pcl::PointXYZ)(pcl::PointXYZI)(pcl::PointXYZRGB)(pcl::PointXYZRGBA)(pcl::PointNormal) \
-  (pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
+#define PCL_SUBSYM_TPS_POINT_TYPES                                                                                     \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 
 #define PCL_SUBSYM_TPS_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_TpsWarper (T)
 

@@ -30,11 +30,15 @@ class BorderWalk
 public:
   BorderWalk (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
               const std::vector<Eigen::Vector3f>& inward, const std::vector<int>& points, float step)
-    : positions_ (positions), normals_ (normals), inward_ (inward), points_ (points), step_ (step),
-      grid_ (gather (positions, points), 4.5f * step), claim_grid_ (gather (positions, points), 1.3f * step),
-      claimed_ (points.size (), 0)
-  {
-  }
+    : positions_ (positions)
+    , normals_ (normals)
+    , inward_ (inward)
+    , points_ (points)
+    , step_ (step)
+    , grid_ (gather (positions, points), 4.5f * step)
+    , claim_grid_ (gather (positions, points), 1.3f * step)
+    , claimed_ (points.size (), 0)
+  {}
 
   /** Local id of the next unclaimed point at or after `from`, or -1. */
   int
@@ -54,20 +58,17 @@ public:
     claim (seed, tangent (seed));
     closed = false;
     const Eigen::Vector3f t0 = tangent (seed);
-    for (int side = 0; side < 2 && !closed; ++side)
-    {
+    for (int side = 0; side < 2 && !closed; ++side) {
       int cur = seed;
       Eigen::Vector3f t = side == 0 ? t0 : Eigen::Vector3f (-t0);
-      for (;;)
-      {
+      for (;;) {
         const int target = line.size () >= 6 && side == 0 ? seed : -1;
         int next = stepFrom (cur, t, target, 2.5f, -0.342f); // up to 110° off t
         if (next < 0)
           next = stepFrom (cur, t, target, 4.5f, 0.866f); // a gap, bridged straight on
         if (next < 0)
           break;
-        if (next == seed)
-        {
+        if (next == seed) {
           closed = true;
           break;
         }
@@ -88,7 +89,11 @@ public:
     return (line);
   }
 
-  int global (int k) const { return (points_[k]); }
+  int
+  global (int k) const
+  {
+    return (points_[k]);
+  }
 
 private:
   static std::vector<Eigen::Vector3f>
@@ -101,7 +106,11 @@ private:
     return (out);
   }
 
-  const Eigen::Vector3f& pos (int k) const { return (positions_[points_[k]]); }
+  const Eigen::Vector3f&
+  pos (int k) const
+  {
+    return (positions_[points_[k]]);
+  }
 
   /** The border direction n × inward (unit, zero where undefined). */
   Eigen::Vector3f
@@ -148,8 +157,7 @@ private:
       if (d2 < (j == target ? 0.0f : lo2) || d2 > hi2 || d.dot (t) < cos_max * std::sqrt (d2))
         return;
       const float e2 = (pos (j) - ahead).squaredNorm ();
-      if (e2 < best_d2 || (e2 == best_d2 && j < best))
-      {
+      if (e2 < best_d2 || (e2 == best_d2 && j < best)) {
         best = j;
         best_d2 = e2;
       }
@@ -182,8 +190,8 @@ endDirection (const std::vector<Eigen::Vector3f>& positions, const std::deque<in
   if (line.size () < 3)
     return (Eigen::Vector3f::Zero ());
   const std::size_t n = line.size ();
-  const Eigen::Vector3f d = back ? positions[line[n - 1]] - positions[line[n - 3]]
-                                 : positions[line[0]] - positions[line[2]];
+  const Eigen::Vector3f d =
+      back ? positions[line[n - 1]] - positions[line[n - 3]] : positions[line[0]] - positions[line[2]];
   return (d.norm () > 0.0f ? Eigen::Vector3f (d.normalized ()) : Eigen::Vector3f::Zero ());
 }
 
@@ -195,16 +203,14 @@ endDirection (const std::vector<Eigen::Vector3f>& positions, const std::deque<in
 void
 joinLines (const std::vector<Eigen::Vector3f>& positions, float reach, std::vector<TracedLine>& lines)
 {
-  for (;;)
-  {
+  for (;;) {
     float best = reach;
     int bl = -1, bm = -1;
     bool bl_back = false, bm_back = false;
     for (std::size_t l = 0; l < lines.size (); ++l)
       for (std::size_t m = l; m < lines.size (); ++m)
         for (int lb = 0; lb < 2; ++lb)
-          for (int mb = 0; mb < 2; ++mb)
-          {
+          for (int mb = 0; mb < 2; ++mb) {
             const auto& a = lines[l];
             const auto& b = lines[m];
             if (a.closed || b.closed || a.points.empty () || b.points.empty ())
@@ -219,7 +225,8 @@ joinLines (const std::vector<Eigen::Vector3f>& positions, float reach, std::vect
               continue;
             // The two ends of one long line close it whichever way they point (the walks
             // from its seed may have run a little past each other).
-            const Eigen::Vector3f da = endDirection (positions, a.points, lb), db = endDirection (positions, b.points, mb);
+            const Eigen::Vector3f da = endDirection (positions, a.points, lb),
+                                  db = endDirection (positions, b.points, mb);
             if (l != m && (g.dot (da) < 0.5f * d || -g.dot (db) < 0.5f * d))
               continue;
             best = d;
@@ -230,8 +237,7 @@ joinLines (const std::vector<Eigen::Vector3f>& positions, float reach, std::vect
           }
     if (bl < 0)
       return;
-    if (bl == bm)
-    {
+    if (bl == bm) {
       lines[bl].closed = true;
       continue;
     }
@@ -251,8 +257,8 @@ joinLines (const std::vector<Eigen::Vector3f>& positions, float reach, std::vect
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
 traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary,
-                 float step, int min_vertices, float radius, CreaseSkeleton& skeleton)
+                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary, float step,
+                 int min_vertices, float radius, CreaseSkeleton& skeleton)
 {
   skeleton.clear ();
   skeleton.radius = radius;
@@ -266,8 +272,7 @@ traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vecto
     return;
   BorderWalk walk (positions, normals, inward, points, step);
   std::vector<TracedLine> lines;
-  for (int seed = walk.nextSeed (0); seed >= 0; seed = walk.nextSeed (seed + 1))
-  {
+  for (int seed = walk.nextSeed (0); seed >= 0; seed = walk.nextSeed (seed + 1)) {
     TracedLine line;
     for (const int k : walk.trace (seed, line.closed))
       line.points.push_back (walk.global (k));
@@ -275,15 +280,13 @@ traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vecto
   }
   joinLines (positions, 4.5f * step, lines);
   int component = 0;
-  for (const auto& line : lines)
-  {
+  for (const auto& line : lines) {
     const int count = static_cast<int> (line.points.size ());
     if (count < std::max (2, min_vertices))
       continue;
     const bool closed = line.closed && count > 2;
     const int first = static_cast<int> (skeleton.size ());
-    for (int k = 0; k < count; ++k)
-    {
+    for (int k = 0; k < count; ++k) {
       const int i = line.points[k];
       skeleton.indices.push_back (i);
       skeleton.positions.push_back (positions[i]);
@@ -319,8 +322,7 @@ mergeSkeletons (const CreaseSkeleton& a, const CreaseSkeleton& b)
   const bool centres = !a.centres.empty () || !b.centres.empty ();
   if (centres && out.centres.empty ())
     out.centres = a.positions;
-  for (std::size_t i = 0; i < b.size (); ++i)
-  {
+  for (std::size_t i = 0; i < b.size (); ++i) {
     out.indices.push_back (b.indices[i]);
     out.positions.push_back (b.positions[i]);
     if (centres)
@@ -345,9 +347,9 @@ mergeSkeletons (const CreaseSkeleton& a, const CreaseSkeleton& b)
 #include <boost/preprocessor/seq/for_each_product.hpp>
 #include <boost/preprocessor/seq/to_tuple.hpp>
 
-#define PCL_SUBSYM_BOUNDARY_XYZ_TYPES (pcl::PointXYZ)(pcl::PointXYZRGB)(pcl::PointNormal)(pcl::PointXYZRGBNormal)
-#define PCL_SUBSYM_BOUNDARY_NORMAL_TYPES (pcl::Normal)(pcl::PointNormal)
-#define PCL_SUBSYM_BOUNDARY_INSTANTIATE_IMPL(r, product) \
+#define PCL_SUBSYM_BOUNDARY_XYZ_TYPES (pcl::PointXYZ) (pcl::PointXYZRGB) (pcl::PointNormal) (pcl::PointXYZRGBNormal)
+#define PCL_SUBSYM_BOUNDARY_NORMAL_TYPES (pcl::Normal) (pcl::PointNormal)
+#define PCL_SUBSYM_BOUNDARY_INSTANTIATE_IMPL(r, product)                                                               \
   BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_BoundaryLines BOOST_PP_SEQ_TO_TUPLE (product))
 
 BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_BOUNDARY_INSTANTIATE_IMPL,

@@ -30,8 +30,7 @@ namespace detail
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 float
-automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float peak_fraction,
-                          float peak_quantile)
+automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float peak_fraction, float peak_quantile)
 {
   const std::size_t n = abs_kmax.size ();
   if (n == 0)
@@ -59,14 +58,13 @@ automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float 
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
-meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons,
-               std::vector<std::vector<int>>& neighbours, std::vector<char>& border)
+meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons, std::vector<std::vector<int>>& neighbours,
+               std::vector<char>& border)
 {
   neighbours.assign (n, {});
   border.assign (n, 0);
   std::vector<std::uint64_t> edges;
-  for (const auto& poly : polygons)
-  {
+  for (const auto& poly : polygons) {
     const std::size_t s = poly.vertices.size ();
     if (s < 2)
       continue;
@@ -76,8 +74,7 @@ meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons,
     if (!valid)
       continue;
     const std::size_t count = s == 2 ? 1 : s;
-    for (std::size_t k = 0; k < count; ++k)
-    {
+    for (std::size_t k = 0; k < count; ++k) {
       std::uint64_t a = poly.vertices[k], b = poly.vertices[(k + 1) % s];
       if (a == b)
         continue;
@@ -87,8 +84,7 @@ meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons,
     }
   }
   std::sort (edges.begin (), edges.end ());
-  for (std::size_t i = 0; i < edges.size ();)
-  {
+  for (std::size_t i = 0; i < edges.size ();) {
     std::size_t j = i + 1;
     while (j < edges.size () && edges[j] == edges[i])
       ++j;
@@ -107,19 +103,16 @@ meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons,
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
 radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& kept,
-                   const std::vector<std::vector<int>>& neighbours, std::vector<char>& border,
-                   int threads)
+                   const std::vector<std::vector<int>>& neighbours, std::vector<char>& border, int threads)
 {
   border.assign (kept.size (), 0);
   const std::ptrdiff_t m = static_cast<std::ptrdiff_t> (kept.size ());
-#pragma omp parallel for default(none) shared(positions, kept, neighbours, border) \
-  firstprivate(m) schedule(dynamic, 256) num_threads(threads)
-  for (std::ptrdiff_t i = 0; i < m; ++i)
-  {
+#pragma omp parallel for default(none) shared(positions, kept, neighbours, border) firstprivate(m)                     \
+    schedule(dynamic, 256) num_threads(threads)
+  for (std::ptrdiff_t i = 0; i < m; ++i) {
     const Eigen::Vector3f p = positions[kept[i]];
     const std::vector<int>& nb = neighbours[i];
-    if (nb.size () < 3)
-    {
+    if (nb.size () < 3) {
       border[i] = 1;
       continue;
     }
@@ -128,8 +121,7 @@ radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vec
       mean += positions[j].cast<double> ();
     mean /= static_cast<double> (nb.size () + 1);
     Eigen::Matrix3d cov = (p.cast<double> () - mean) * (p.cast<double> () - mean).transpose ();
-    for (const int j : nb)
-    {
+    for (const int j : nb) {
       const Eigen::Vector3d d = positions[j].cast<double> () - mean;
       cov += d * d.transpose ();
     }
@@ -138,15 +130,13 @@ radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vec
     const Eigen::Vector3d v = es.eigenvectors ().col (1);
     std::vector<double> angles;
     angles.reserve (nb.size ());
-    for (const int j : nb)
-    {
+    for (const int j : nb) {
       const Eigen::Vector3d d = (positions[j] - p).cast<double> ();
       const double x = d.dot (u), y = d.dot (v);
       if (x != 0.0 || y != 0.0)
         angles.push_back (std::atan2 (y, x));
     }
-    if (angles.size () < 3)
-    {
+    if (angles.size () < 3) {
       border[i] = 1;
       continue;
     }
@@ -181,12 +171,20 @@ class Thinner
 public:
   Thinner (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& kept,
            const std::vector<std::vector<int>>& adjacency, float end_cone_cos, float reach)
-    : positions_ (positions), kept_ (kept), adj_ (adjacency), end_cone_cos_ (end_cone_cos),
-      reach2_ (reach * reach), alive_ (kept.size (), 0), mark_ (kept.size (), 0)
-  {
-  }
+    : positions_ (positions)
+    , kept_ (kept)
+    , adj_ (adjacency)
+    , end_cone_cos_ (end_cone_cos)
+    , reach2_ (reach * reach)
+    , alive_ (kept.size (), 0)
+    , mark_ (kept.size (), 0)
+  {}
 
-  std::vector<char>& alive () { return alive_; }
+  std::vector<char>&
+  alive ()
+  {
+    return alive_;
+  }
 
   void
   push (int priority, int i)
@@ -199,8 +197,7 @@ public:
   erode (const std::vector<int>& priority)
   {
     std::vector<int> remaining;
-    while (!heap_.empty ())
-    {
+    while (!heap_.empty ()) {
       const int i = heap_.top ().second;
       heap_.pop ();
       if (!alive_[i])
@@ -232,7 +229,11 @@ public:
     return (d);
   }
 
-  Eigen::Vector3f position (int i) const { return positions_[kept_[i]]; }
+  Eigen::Vector3f
+  position (int i) const
+  {
+    return positions_[kept_[i]];
+  }
 
 private:
   /** \brief A line end: a single remaining neighbour, or all remaining neighbours inside a
@@ -248,13 +249,11 @@ private:
     Eigen::Vector3f mean = Eigen::Vector3f::Zero ();
     Eigen::Vector3f centroid = Eigen::Vector3f::Zero ();
     dirs_.clear ();
-    for (const int j : remaining)
-    {
+    for (const int j : remaining) {
       const Eigen::Vector3f d = position (j) - p;
       centroid += d;
       const float len = d.norm ();
-      if (len > 0.0f)
-      {
+      if (len > 0.0f) {
         dirs_.push_back (d / len);
         mean += dirs_.back ();
       }
@@ -268,8 +267,7 @@ private:
         return (false);
     centroid /= static_cast<float> (remaining.size ());
     Eigen::Matrix3f cov = Eigen::Matrix3f::Zero ();
-    for (const int j : remaining)
-    {
+    for (const int j : remaining) {
       const Eigen::Vector3f d = position (j) - p - centroid;
       cov += d * d.transpose ();
     }
@@ -293,12 +291,10 @@ private:
     stack_.push_back (remaining.front ());
     mark_[remaining.front ()] = reached;
     std::size_t count = 1;
-    while (!stack_.empty () && count < remaining.size ())
-    {
+    while (!stack_.empty () && count < remaining.size ()) {
       const int q = stack_.back ();
       stack_.pop_back ();
-      for (const int r : adj_[q])
-      {
+      for (const int r : adj_[q]) {
         if (mark_[r] == reached || !alive_[r])
           continue;
         if (mark_[r] == member)
@@ -330,25 +326,21 @@ private:
 /** \brief Connected components of the points with alive[i] over adj, numbered in the
   * order of their smallest member. */
 int
-components (const std::vector<std::vector<int>>& adj, const std::vector<char>& alive,
-            std::vector<int>& label)
+components (const std::vector<std::vector<int>>& adj, const std::vector<char>& alive, std::vector<int>& label)
 {
   label.assign (adj.size (), -1);
   int count = 0;
   std::vector<int> stack;
-  for (std::size_t s = 0; s < adj.size (); ++s)
-  {
+  for (std::size_t s = 0; s < adj.size (); ++s) {
     if (!alive[s] || label[s] >= 0)
       continue;
     label[s] = count;
     stack.assign (1, static_cast<int> (s));
-    while (!stack.empty ())
-    {
+    while (!stack.empty ()) {
       const int q = stack.back ();
       stack.pop_back ();
       for (const int r : adj[q])
-        if (alive[r] && label[r] < 0)
-        {
+        if (alive[r] && label[r] < 0) {
           label[r] = count;
           stack.push_back (r);
         }
@@ -364,8 +356,7 @@ components (const std::vector<std::vector<int>>& adj, const std::vector<char>& a
 void
 thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<float>& kmax,
              const std::vector<int>& kept, const std::vector<std::vector<int>>& neighbours,
-             const std::vector<char>& border, const CreaseThinningParameters& params,
-             CreaseThinningResult& result)
+             const std::vector<char>& border, const CreaseThinningParameters& params, CreaseThinningResult& result)
 {
   const std::vector<int> local = startResult (positions.size (), kept, params.radius, result);
   const std::size_t m = kept.size ();
@@ -378,11 +369,9 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   // Same-sign region graph (symmetrised) and the boundary flags.
   std::vector<std::vector<int>> adj (m);
   std::vector<char> erodable (m, 0);
-  for (std::size_t i = 0; i < m; ++i)
-  {
+  for (std::size_t i = 0; i < m; ++i) {
     erodable[i] = border[i];
-    for (const int c : neighbours[i])
-    {
+    for (const int c : neighbours[i]) {
       const int j = c >= 0 && static_cast<std::size_t> (c) < local.size () ? local[c] : -1;
       if (j >= 0 && sign[j] == sign[i])
         adj[i].push_back (j);
@@ -395,8 +384,7 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
     for (std::size_t i = 0; i < m; ++i)
       for (const int j : adj[i])
         reverse[j].push_back (static_cast<int> (i));
-    for (std::size_t i = 0; i < m; ++i)
-    {
+    for (std::size_t i = 0; i < m; ++i) {
       adj[i].insert (adj[i].end (), reverse[i].begin (), reverse[i].end ());
       std::sort (adj[i].begin (), adj[i].end ());
       adj[i].erase (std::unique (adj[i].begin (), adj[i].end ()), adj[i].end ());
@@ -410,11 +398,9 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   {
     using Item = std::pair<float, int>;
     std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
-    for (std::size_t i = 0; i < m; ++i)
-    {
+    for (std::size_t i = 0; i < m; ++i) {
       const Eigen::Vector3f& p = positions[kept[i]];
-      for (const int c : neighbours[i])
-      {
+      for (const int c : neighbours[i]) {
         const int j = c >= 0 && static_cast<std::size_t> (c) < local.size () ? local[c] : -1;
         if (j >= 0 && sign[j] == sign[i])
           continue;
@@ -425,18 +411,15 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
       if (std::isfinite (depth[i]))
         queue.emplace (depth[i], static_cast<int> (i));
     }
-    while (!queue.empty ())
-    {
+    while (!queue.empty ()) {
       const Item top = queue.top ();
       queue.pop ();
       if (top.first > depth[top.second])
         continue;
       const Eigen::Vector3f& p = positions[kept[top.second]];
-      for (const int j : adj[top.second])
-      {
+      for (const int j : adj[top.second]) {
         const float d = top.first + (positions[kept[j]] - p).norm ();
-        if (d < depth[j])
-        {
+        if (d < depth[j]) {
           depth[j] = d;
           queue.emplace (d, j);
         }
@@ -467,13 +450,11 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   for (std::size_t i = 0; i < m; ++i)
     ++region_size[region[i]];
   std::vector<int> region_id (num_regions, -1);
-  for (std::size_t i = 0; i < m; ++i)
-  {
+  for (std::size_t i = 0; i < m; ++i) {
     const int r = region[i];
     if (region_size[r] < params.min_cluster_size)
       continue;
-    if (region_id[r] < 0)
-    {
+    if (region_id[r] < 0) {
       region_id[r] = static_cast<int> (result.regions.size ());
       result.regions.emplace_back ();
       result.region_kinds.push_back (sign[i]);
@@ -492,16 +473,13 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   thinner.erode (priority);
 
   // Spur pruning, then thinning again around the crossings that lost a branch.
-  if (params.min_branch_length > 0.0f)
-  {
+  if (params.min_branch_length > 0.0f) {
     std::vector<int> degree (m, 0), path, remaining;
-    for (int iteration = 0; iteration < 3; ++iteration)
-    {
+    for (int iteration = 0; iteration < 3; ++iteration) {
       for (std::size_t i = 0; i < m; ++i)
         degree[i] = alive[i] ? thinner.aliveDegree (static_cast<int> (i)) : 0;
       std::vector<int> removed, crossings;
-      for (std::size_t s = 0; s < m; ++s)
-      {
+      for (std::size_t s = 0; s < m; ++s) {
         if (!alive[s] || degree[s] != 1)
           continue;
         path.assign (1, static_cast<int> (s));
@@ -509,8 +487,7 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
         thinner.aliveNeighbours (prev, remaining);
         int cur = remaining.front ();
         float length = (thinner.position (cur) - thinner.position (prev)).norm ();
-        while (degree[cur] == 2 && length < params.min_branch_length)
-        {
+        while (degree[cur] == 2 && length < params.min_branch_length) {
           thinner.aliveNeighbours (cur, remaining);
           const int next = remaining[0] == prev ? remaining[1] : remaining[0];
           path.push_back (cur);
@@ -518,8 +495,7 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
           prev = cur;
           cur = next;
         }
-        if (degree[cur] >= 3 && length < params.min_branch_length)
-        {
+        if (degree[cur] >= 3 && length < params.min_branch_length) {
           removed.insert (removed.end (), path.begin (), path.end ());
           crossings.push_back (cur);
         }
@@ -528,8 +504,7 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
         break;
       for (const int i : removed)
         alive[i] = 0;
-      for (const int c : crossings)
-      {
+      for (const int c : crossings) {
         if (!alive[c])
           continue;
         thinner.push (priority[c], c);
@@ -551,13 +526,11 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   std::vector<int> line_id (num_lines, -1);
   CreaseSkeleton& skeleton = *result.skeleton;
   std::vector<int> skeleton_id (m, -1);
-  for (std::size_t i = 0; i < m; ++i)
-  {
+  for (std::size_t i = 0; i < m; ++i) {
     if (!alive[i] || line_size[line[i]] < 2)
       continue;
     int& id = line_id[line[i]];
-    if (id < 0)
-    {
+    if (id < 0) {
       id = static_cast<int> (result.lines.size ());
       result.lines.emplace_back ();
       result.line_kinds.push_back (sign[i]);
@@ -572,14 +545,12 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   }
   skeleton.neighbours.resize (skeleton.indices.size ());
   skeleton.centres.resize (skeleton.indices.size ());
-  for (std::size_t i = 0; i < m; ++i)
-  {
+  for (std::size_t i = 0; i < m; ++i) {
     if (skeleton_id[i] < 0)
       continue;
     auto& out = skeleton.neighbours[skeleton_id[i]];
     Eigen::Vector3d centre = positions[kept[i]].cast<double> ();
-    for (const int j : adj[i])
-    {
+    for (const int j : adj[i]) {
       if (skeleton_id[j] >= 0)
         out.push_back (skeleton_id[j]);
       centre += positions[kept[j]].cast<double> ();
@@ -603,7 +574,11 @@ struct DisjointSets
       x = parent[x] = parent[parent[x]];
     return (x);
   }
-  void unite (int a, int b) { parent[find (a)] = find (b); }
+  void
+  unite (int a, int b)
+  {
+    parent[find (a)] = find (b);
+  }
   std::vector<int> parent;
 };
 
@@ -629,11 +604,17 @@ public:
   Tracer (const std::vector<Eigen::Vector3f>& x, const std::vector<float>& s, const std::vector<signed char>& sign,
           const std::vector<Eigen::Vector3f>& tangent, const std::vector<Eigen::Vector3f>& normals,
           const std::vector<char>& alive, const TraceParameters& params)
-    : x_ (x), s_ (s), sign_ (sign), t_ (tangent), n_ (normals), alive_ (alive), p_ (params),
-      grid_ (x, params.radius), claim_grid_ (x, std::max (params.radius, params.claim_width)),
-      owner_ (x.size (), -1)
-  {
-  }
+    : x_ (x)
+    , s_ (s)
+    , sign_ (sign)
+    , t_ (tangent)
+    , n_ (normals)
+    , alive_ (alive)
+    , p_ (params)
+    , grid_ (x, params.radius)
+    , claim_grid_ (x, std::max (params.radius, params.claim_width))
+    , owner_ (x.size (), -1)
+  {}
 
   /** \brief Trace every line, strongest seeds first. */
   void
@@ -695,8 +676,7 @@ private:
       r.weight += w;
       centroid += w * x_[j];
       tangent += w * (t_[j].dot (t_ref) < 0.0f ? -t_[j] : t_[j]);
-      if (!n_.empty ())
-      {
+      if (!n_.empty ()) {
         const Eigen::Vector3f& nj = n_[j];
         planes += w * nj * nj.transpose ();
         offsets += w * nj * nj.dot (x_[j]);
@@ -716,16 +696,14 @@ private:
     // of quadric error metrics, as Kobbelt et al.'s extended marching cubes places sharp
     // features). On a sharp crease it is the intersection of the faces, where the centroid
     // of the points on both faces lies inside the solid (half a spacing on a sampled box).
-    if (!n_.empty ())
-    {
+    if (!n_.empty ()) {
       const Eigen::Vector3f u = r.tangent.unitOrthogonal (), v = r.tangent.cross (u);
       Eigen::Matrix<float, 3, 2> basis;
       basis << u, v;
       const Eigen::Matrix2f a = basis.transpose () * planes * basis;
       const float mu = 1e-2f * std::max (a.trace (), 1e-12f);
-      const Eigen::Vector2f y = (a + mu * Eigen::Matrix2f::Identity ())
-                                    .ldlt ()
-                                    .solve (basis.transpose () * (offsets - planes * r.position));
+      const Eigen::Vector2f y =
+          (a + mu * Eigen::Matrix2f::Identity ()).ldlt ().solve (basis.transpose () * (offsets - planes * r.position));
       if (y.allFinite () && y.norm () < p_.radius)
         r.position += basis * y;
     }
@@ -733,12 +711,10 @@ private:
     // heaviest owner may lie a step or two along the other line, and a link to it cuts
     // the corner into two half turns that no longer read as a corner.
     float best = std::numeric_limits<float>::max ();
-    for (const auto& f : foreign)
-    {
+    for (const auto& f : foreign) {
       r.foreign_weight += f.second;
       const float d2 = (vertex_position[f.first] - r.position).squaredNorm ();
-      if (d2 < best || (d2 == best && f.first < r.foreign_vertex))
-      {
+      if (d2 < best || (d2 == best && f.first < r.foreign_vertex)) {
         best = d2;
         r.foreign_vertex = f.first;
       }
@@ -787,8 +763,7 @@ private:
     if (!(at.weight > 0.0f))
       return;
     at = probe (at.position, at.tangent, sign, line, 0.0f);
-    if (at.foreign_weight > 0.5f * at.weight)
-    {
+    if (at.foreign_weight > 0.5f * at.weight) {
       owner_[seed] = at.foreign_vertex; // the crest of an existing line: nothing new
       return;
     }
@@ -813,18 +788,15 @@ private:
     float running = vertex_strength[from];
     const float cos_turn = std::cos (p_.max_turn);
     const float cos_bridge = std::cos (p_.bridge_angle);
-    for (int guard = 0; guard < 1000000; ++guard)
-    {
+    for (int guard = 0; guard < 1000000; ++guard) {
       Probe next;
       float step = p_.step;
       bool found = false;
-      for (; step <= std::max (p_.step, p_.gap) + 1e-6f; step += p_.step)
-      {
+      for (; step <= std::max (p_.step, p_.gap) + 1e-6f; step += p_.step) {
         next = probe (p + step * t, t, sign, line, arc + direction * step);
         if (next.weight > p_.min_weight)
           next = probe (next.position, t, sign, line, arc + direction * step);
-        if (next.weight > p_.min_weight && next.peak >= p_.min_peak_ratio * running)
-        {
+        if (next.weight > p_.min_weight && next.peak >= p_.min_peak_ratio * running) {
           // Beyond the first step this is a bridge over a gap: only where the line's
           // direction carries on.
           found = step <= p_.step + 1e-6f || next.tangent.dot (t) >= cos_bridge;
@@ -833,8 +805,7 @@ private:
       }
       if (!found)
         return;
-      if (next.foreign_weight > 0.5f * next.weight)
-      {
+      if (next.foreign_weight > 0.5f * next.weight) {
         links.emplace_back (last, next.foreign_vertex);
         return;
       }
@@ -845,8 +816,7 @@ private:
       running += 0.2f * (next.peak - running);
       const int v = addVertex (next, sign, line, arc);
       // A bridge claims the cross-sections along the whole gap, not only at its far end.
-      if (step > p_.step + 1e-6f)
-      {
+      if (step > p_.step + 1e-6f) {
         const Eigen::Vector3f chord = next.position - p;
         const Eigen::Vector3f dir = chord.normalized ();
         for (float along = p_.step; along < chord.norm (); along += p_.step)
@@ -891,8 +861,8 @@ void
 buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const std::vector<float>& vertex_strength,
                      const std::vector<signed char>& vertex_sign, const std::vector<int>& vertex_line,
                      const std::vector<std::pair<int, int>>& links, const std::vector<Eigen::Vector3f>& x,
-                     const std::vector<signed char>& sign, const std::vector<char>& alive,
-                     const std::vector<int>& kept, const TraceParameters& params, CreaseThinningResult& result)
+                     const std::vector<signed char>& sign, const std::vector<char>& alive, const std::vector<int>& kept,
+                     const TraceParameters& params, CreaseThinningResult& result)
 {
   const std::size_t nv = vertex_position.size ();
   int lines = 0;
@@ -903,8 +873,7 @@ buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const 
   for (const int l : vertex_line)
     ++line_vertices[l];
   std::vector<std::vector<int>> adj (nv);
-  for (const auto& lk : links)
-  {
+  for (const auto& lk : links) {
     if (lk.first == lk.second)
       continue;
     adj[lk.first].push_back (lk.second);
@@ -919,8 +888,7 @@ buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const 
   std::vector<int> point (nv, -1);
   std::vector<char> taken (x.size (), 0);
   std::vector<std::pair<float, int>> near;
-  for (std::size_t v = 0; v < nv; ++v)
-  {
+  for (std::size_t v = 0; v < nv; ++v) {
     const int l = vertex_line[v];
     if (line_vertices[l] < 2 ||
         (!line_touches[l] && static_cast<float> (line_vertices[l] - 1) * params.step < params.min_length))
@@ -939,19 +907,16 @@ buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const 
     taken[j] = 1;
   }
   // Splice out vertices without a point: their neighbours are joined.
-  for (std::size_t v = 0; v < nv; ++v)
-  {
+  for (std::size_t v = 0; v < nv; ++v) {
     if (point[v] >= 0 || adj[v].empty ())
       continue;
     const std::vector<int> around = adj[v];
-    for (const int a : around)
-    {
+    for (const int a : around) {
       auto& la = adj[a];
       la.erase (std::remove (la.begin (), la.end (), static_cast<int> (v)), la.end ());
     }
     for (std::size_t k = 1; k < around.size (); ++k)
-      if (around[0] != around[k])
-      {
+      if (around[0] != around[k]) {
         adj[around[0]].push_back (around[k]);
         adj[around[k]].push_back (around[0]);
       }
@@ -966,8 +931,7 @@ buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const 
   std::sort (order.begin (), order.end (), [&] (int a, int b) { return kept[point[a]] < kept[point[b]]; });
   std::vector<int> skeleton_id (nv, -1);
   CreaseSkeleton& skeleton = *result.skeleton;
-  for (const int v : order)
-  {
+  for (const int v : order) {
     skeleton_id[v] = static_cast<int> (skeleton.indices.size ());
     skeleton.indices.push_back (kept[point[v]]);
     skeleton.positions.push_back (x[point[v]]);
@@ -980,24 +944,20 @@ buildTracedSkeleton (const std::vector<Eigen::Vector3f>& vertex_position, const 
   DisjointSets parts (k);
   for (const int v : order)
     for (const int w : adj[v])
-      if (skeleton_id[w] >= 0 && w != v)
-      {
+      if (skeleton_id[w] >= 0 && w != v) {
         skeleton.neighbours[skeleton_id[v]].push_back (skeleton_id[w]);
         parts.unite (skeleton_id[v], skeleton_id[w]);
       }
-  for (auto& list : skeleton.neighbours)
-  {
+  for (auto& list : skeleton.neighbours) {
     std::sort (list.begin (), list.end ());
     list.erase (std::unique (list.begin (), list.end ()), list.end ());
   }
   // Components in the order of their smallest input index (the points are in that order).
   std::vector<int> component_id (k, -1);
   skeleton.components.assign (k, -1);
-  for (std::size_t v = 0; v < k; ++v)
-  {
+  for (std::size_t v = 0; v < k; ++v) {
     const int r = parts.find (static_cast<int> (v));
-    if (component_id[r] < 0)
-    {
+    if (component_id[r] < 0) {
       component_id[r] = static_cast<int> (result.lines.size ());
       result.lines.emplace_back ();
       result.line_kinds.push_back (skeleton.kinds[v]);
@@ -1024,8 +984,7 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
   std::vector<Eigen::Vector3f> x (m), t (m);
   std::vector<float> s (m);
   std::vector<signed char> sign (m);
-  for (std::size_t a = 0; a < m; ++a)
-  {
+  for (std::size_t a = 0; a < m; ++a) {
     const int i = kept[a];
     x[a] = positions[i];
     s[a] = std::abs (kmax[i]);
@@ -1040,8 +999,7 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
         sets.unite (static_cast<int> (a), local[c]);
   std::vector<int> size (m, 0);
   std::vector<char> seeded (m, 0);
-  for (std::size_t a = 0; a < m; ++a)
-  {
+  for (std::size_t a = 0; a < m; ++a) {
     const int r = sets.find (static_cast<int> (a));
     ++size[r];
     if (s[a] >= params.high)
@@ -1049,14 +1007,12 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
   }
   std::vector<char> alive (m, 0);
   std::vector<int> region_id (m, -1);
-  for (std::size_t a = 0; a < m; ++a)
-  {
+  for (std::size_t a = 0; a < m; ++a) {
     const int r = sets.find (static_cast<int> (a));
     if (!seeded[r] || size[r] < params.min_cluster_size)
       continue;
     alive[a] = 1;
-    if (region_id[r] < 0)
-    {
+    if (region_id[r] < 0) {
       region_id[r] = static_cast<int> (result.regions.size ());
       result.regions.emplace_back ();
       result.region_kinds.push_back (sign[a]);
@@ -1066,19 +1022,16 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 
   // Line directions: the given tangent (normal x k_max direction), else the principal axis
   // of the same-sign candidates around the point.
-  for (std::size_t a = 0; a < m; ++a)
-  {
+  for (std::size_t a = 0; a < m; ++a) {
     const int i = kept[a];
-    if (tangents[i].allFinite () && tangents[i].squaredNorm () > 0.25f)
-    {
+    if (tangents[i].allFinite () && tangents[i].squaredNorm () > 0.25f) {
       t[a] = tangents[i].normalized ();
       continue;
     }
     Eigen::Vector3f mean = x[a];
     int count = 1;
     for (const int c : neighbours[a])
-      if (c >= 0 && static_cast<std::size_t> (c) < local.size () && local[c] >= 0 && sign[local[c]] == sign[a])
-      {
+      if (c >= 0 && static_cast<std::size_t> (c) < local.size () && local[c] >= 0 && sign[local[c]] == sign[a]) {
         mean += x[local[c]];
         ++count;
       }
@@ -1099,11 +1052,9 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 
   // Normals per candidate (all of them finite and unit, or none used).
   std::vector<Eigen::Vector3f> nl;
-  if (normals.size () == positions.size ())
-  {
+  if (normals.size () == positions.size ()) {
     nl.resize (m);
-    for (std::size_t a = 0; a < m && !nl.empty (); ++a)
-    {
+    for (std::size_t a = 0; a < m && !nl.empty (); ++a) {
       const Eigen::Vector3f& nn = normals[kept[a]];
       if (!nn.allFinite () || nn.norm () < 0.5f)
         nl.clear ();
@@ -1128,13 +1079,12 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 
 // The same curated subset of PCL_XYZ_POINT_TYPES x PCL_NORMAL_POINT_TYPES as
 // SignedCurvatureEstimation (the full product is over a hundred instantiations).
-#define PCL_SUBSYM_CREASE_XYZ_TYPES                                                      \
-  (pcl::PointXYZ)(pcl::PointXYZI)(pcl::PointXYZRGB)(pcl::PointXYZRGBA)(pcl::PointNormal) \
-  (pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
-#define PCL_SUBSYM_CREASE_NORMAL_TYPES \
-  (pcl::Normal)(pcl::PointNormal)(pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
+#define PCL_SUBSYM_CREASE_XYZ_TYPES                                                                                    \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#define PCL_SUBSYM_CREASE_NORMAL_TYPES (pcl::Normal) (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 
-#define PCL_SUBSYM_CREASE_INSTANTIATE_IMPL(r, product) \
+#define PCL_SUBSYM_CREASE_INSTANTIATE_IMPL(r, product)                                                                 \
   BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_CreaseSegmentation BOOST_PP_SEQ_TO_TUPLE (product))
 
 BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_CREASE_INSTANTIATE_IMPL,

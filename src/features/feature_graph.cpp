@@ -56,13 +56,10 @@ Eigen::Vector3f
 initialTangent (const std::vector<Eigen::Vector3f>& polyline, bool reversed, float reach)
 {
   const std::size_t n = polyline.size ();
-  auto at = [&] (std::size_t k) -> const Eigen::Vector3f& {
-    return (reversed ? polyline[n - 1 - k] : polyline[k]);
-  };
+  auto at = [&] (std::size_t k) -> const Eigen::Vector3f& { return (reversed ? polyline[n - 1 - k] : polyline[k]); };
   std::size_t count = 1;
   float arc = 0.0f;
-  for (std::size_t k = 1; k < n; ++k)
-  {
+  for (std::size_t k = 1; k < n; ++k) {
     arc += (at (k) - at (k - 1)).norm ();
     if (k > 1 && arc > reach)
       break;
@@ -76,16 +73,14 @@ initialTangent (const std::vector<Eigen::Vector3f>& polyline, bool reversed, flo
   if (away.norm () <= 0.0)
     return (Eigen::Vector3f::Zero ());
   Eigen::Vector3d dir = away.normalized ();
-  if (count > 2)
-  {
+  if (count > 2) {
     const std::size_t first = 0;
     Eigen::Vector3d centre = Eigen::Vector3d::Zero ();
     for (std::size_t k = first; k < count; ++k)
       centre += at (k).cast<double> ();
     centre /= static_cast<double> (count - first);
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-    for (std::size_t k = first; k < count; ++k)
-    {
+    for (std::size_t k = first; k < count; ++k) {
       const Eigen::Vector3d d = at (k).cast<double> () - centre;
       cov += d * d.transpose ();
     }
@@ -97,32 +92,27 @@ initialTangent (const std::vector<Eigen::Vector3f>& polyline, bool reversed, flo
   return (dir.cast<float> ());
 }
 
-
 } // namespace
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
 FeatureGraph::updateAttributes (float tangent_length)
 {
-  for (auto& node : nodes)
-  {
+  for (auto& node : nodes) {
     node.edges.clear ();
     node.degree = 0;
   }
-  for (std::size_t e = 0; e < edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < edges.size (); ++e) {
     Edge& edge = edges[e];
     nodes[edge.source].edges.push_back (static_cast<int> (e));
     nodes[edge.target].edges.push_back (static_cast<int> (e));
   }
   for (auto& node : nodes)
     node.degree = static_cast<int> (node.edges.size ());
-  for (auto& edge : edges)
-  {
+  for (auto& edge : edges) {
     edge.length = polylineLength (edge.polyline);
     const float reach = std::min (tangent_length, 0.5f * edge.length);
-    for (int end = 0; end < 2; ++end)
-    {
+    for (int end = 0; end < 2; ++end) {
       End& e = edge.ends[end];
       e.node = end == 0 ? edge.source : edge.target;
       e.degree = nodes[e.node].degree;
@@ -132,12 +122,10 @@ FeatureGraph::updateAttributes (float tangent_length)
   }
   // Edge ends at every node, in node.edges order (a self-loop: source end first).
   std::vector<std::pair<int, int>> ends;
-  for (std::size_t v = 0; v < nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < nodes.size (); ++v) {
     ends.clear ();
     const Node& node = nodes[v];
-    for (std::size_t k = 0; k < node.edges.size (); ++k)
-    {
+    for (std::size_t k = 0; k < node.edges.size (); ++k) {
       const int e = node.edges[k];
       const Edge& edge = edges[e];
       int end = edge.source == static_cast<int> (v) ? 0 : 1;
@@ -145,11 +133,9 @@ FeatureGraph::updateAttributes (float tangent_length)
         end = 1;
       ends.emplace_back (e, end);
     }
-    for (const auto& a : ends)
-    {
+    for (const auto& a : ends) {
       End& from = edges[a.first].ends[a.second];
-      for (const auto& b : ends)
-      {
+      for (const auto& b : ends) {
         if (a == b)
           continue;
         const Eigen::Vector3f& t = edges[b.first].ends[b.second].tangent;
@@ -169,19 +155,17 @@ namespace detail
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
-groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& groups,
-                      float radius, std::vector<std::vector<int>>& neighbours)
+groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& groups, float radius,
+                      std::vector<std::vector<int>>& neighbours)
 {
   neighbours.assign (positions.size (), {});
   if (positions.empty () || !(radius > 0.0f))
     return;
   const Grid grid (positions, radius);
   const float r2 = radius * radius;
-  for (std::size_t i = 0; i < positions.size (); ++i)
-  {
+  for (std::size_t i = 0; i < positions.size (); ++i) {
     grid.forEachNear (positions[i], [&] (int j) {
-      if (j != static_cast<int> (i) && groups[j] == groups[i] &&
-          (positions[j] - positions[i]).squaredNorm () <= r2)
+      if (j != static_cast<int> (i) && groups[j] == groups[i] && (positions[j] - positions[i]).squaredNorm () <= r2)
         neighbours[i].push_back (j);
     });
     std::sort (neighbours[i].begin (), neighbours[i].end ());
@@ -192,9 +176,9 @@ groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::
 } // namespace pcl_subsym
 
 #ifndef PCL_NO_PRECOMPILE
-#define PCL_SUBSYM_SKELETON_XYZ_TYPES                                                    \
-  (pcl::PointXYZ)(pcl::PointXYZI)(pcl::PointXYZRGB)(pcl::PointXYZRGBA)(pcl::PointNormal) \
-  (pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
+#define PCL_SUBSYM_SKELETON_XYZ_TYPES                                                                                  \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 #define PCL_SUBSYM_SKELETON_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton (T)
 BOOST_PP_SEQ_FOR_EACH (PCL_SUBSYM_SKELETON_INSTANTIATE_IMPL, _, PCL_SUBSYM_SKELETON_XYZ_TYPES)
 #endif // PCL_NO_PRECOMPILE

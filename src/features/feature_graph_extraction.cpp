@@ -42,8 +42,7 @@ FeatureGraphExtraction::FeatureGraphExtraction ()
   , used_bridge_length_ (0.0f)
   , used_merge_distance_ (0.0f)
   , name_ ("FeatureGraphExtraction")
-{
-}
+{}
 
 namespace
 {
@@ -71,11 +70,9 @@ thresholdInWidestGap (const std::vector<float>& values, float nominal, float flo
     return nominal;
   std::sort (in.begin (), in.end ());
   float best = nominal, widest = -1.0f;
-  for (std::size_t k = 1; k < in.size (); ++k)
-  {
+  for (std::size_t k = 1; k < in.size (); ++k) {
     const float gap = std::log (in[k] / in[k - 1]);
-    if (gap > widest)
-    {
+    if (gap > widest) {
       widest = gap;
       best = std::sqrt (in[k] * in[k - 1]);
     }
@@ -93,8 +90,7 @@ smoothPolyline (std::vector<Eigen::Vector3f>& polyline, int iterations)
     return;
   std::vector<Eigen::Vector3f> next (polyline);
   for (int it = 0; it < iterations; ++it)
-    for (const float factor : {0.5f, -0.53f})
-    {
+    for (const float factor : {0.5f, -0.53f}) {
       for (std::size_t k = 1; k + 1 < n; ++k)
         next[k] = polyline[k] + factor * (0.5f * (polyline[k - 1] + polyline[k + 1]) - polyline[k]);
       polyline.swap (next);
@@ -109,24 +105,20 @@ bool
 checkSkeleton (const CreaseSkeleton& s, const std::string& name)
 {
   const std::size_t m = s.size ();
-  if (s.positions.size () != m || s.kinds.size () != m || s.kmax.size () != m ||
-      s.components.size () != m || s.neighbours.size () != m ||
-      (!s.centres.empty () && s.centres.size () != m))
-  {
+  if (s.positions.size () != m || s.kinds.size () != m || s.kmax.size () != m || s.components.size () != m ||
+      s.neighbours.size () != m || (!s.centres.empty () && s.centres.size () != m)) {
     PCL_ERROR ("[pcl_subsym::%s::compute] Inconsistent skeleton (array sizes differ)!\n", name.c_str ());
     return (false);
   }
   for (const auto& list : s.neighbours)
     for (const int j : list)
-      if (j < 0 || static_cast<std::size_t> (j) >= m)
-      {
+      if (j < 0 || static_cast<std::size_t> (j) >= m) {
         PCL_ERROR ("[pcl_subsym::%s::compute] Skeleton neighbour id %d out of range!\n", name.c_str (), j);
         return (false);
       }
   for (const auto* list : {&s.positions, &s.centres})
     for (const auto& p : *list)
-      if (!p.allFinite ())
-      {
+      if (!p.allFinite ()) {
         PCL_ERROR ("[pcl_subsym::%s::compute] Non-finite skeleton position!\n", name.c_str ());
         return (false);
       }
@@ -142,8 +134,7 @@ skeletonScale (const CreaseSkeleton& s)
   double sum = 0.0;
   std::size_t count = 0;
   for (std::size_t i = 0; i < s.size (); ++i)
-    for (const int j : s.neighbours[i])
-    {
+    for (const int j : s.neighbours[i]) {
       sum += (s.positions[i] - s.positions[j]).norm ();
       ++count;
     }
@@ -153,14 +144,14 @@ skeletonScale (const CreaseSkeleton& s)
 /** \brief The lengths in force, defaults resolved (see the setters' documentation). */
 struct Lengths
 {
-  float radius = 0.0f;        // skeleton radius
-  float min_edge = 0.0f;      // pruning length
-  float join = 0.0f;          // gap closing distance (0 = off)
-  float contract = 0.0f;      // nominal bridge length
-  float merge = 0.0f;         // nominal step merge distance (0 = off)
-  float corner_reach = 0.0f;  // chord length measuring a corner's turn
-  float corner_angle = 0.0f;  // turn that makes a corner (0 = off)
-  float tangent = 0.0f;       // arm / tangent fitting length
+  float radius = 0.0f;       // skeleton radius
+  float min_edge = 0.0f;     // pruning length
+  float join = 0.0f;         // gap closing distance (0 = off)
+  float contract = 0.0f;     // nominal bridge length
+  float merge = 0.0f;        // nominal step merge distance (0 = off)
+  float corner_reach = 0.0f; // chord length measuring a corner's turn
+  float corner_angle = 0.0f; // turn that makes a corner (0 = off)
+  float tangent = 0.0f;      // arm / tangent fitting length
 };
 
 struct WorkNode
@@ -192,44 +183,78 @@ public:
   }
 
   /** Step 1: line ends to the nearest point of another line within the join distance. */
-  void closeGaps ();
+  void
+  closeGaps ();
   /** Step 2: nodes at clusters of special points, edges along the chains between them. */
-  void traceNodesAndEdges ();
+  void
+  traceNodesAndEdges ();
   /** Step 3: pruning and contraction until nothing changes. */
-  void prune ();
+  void
+  prune ();
   /** Step 3b: nodes where a line turns by more than the corner angle. True if any. */
-  bool splitAtCorners ();
+  bool
+  splitAtCorners ();
   /** Step 3c: ridge-only and valley-only nodes of one unresolved step merged. True if any. */
-  bool mergeSteps ();
+  bool
+  mergeSteps ();
   /** Edge lengths measured again (after 3b / 3c moved nodes). */
-  void remeasure ();
+  void
+  remeasure ();
   /** Step 4: node positions (crossings refined onto their arms' intersection). */
-  void placeNodes (bool refine);
+  void
+  placeNodes (bool refine);
   /** Steps 5 and 6: the FeatureGraph of the alive nodes and edges. */
-  void emit (FeatureGraph& graph, int smoothing_iterations) const;
+  void
+  emit (FeatureGraph& graph, int smoothing_iterations) const;
 
-  float bridgeThreshold () const { return bridge_threshold_; }
-  float mergeThreshold () const { return merge_threshold_; }
+  float
+  bridgeThreshold () const
+  {
+    return bridge_threshold_;
+  }
+  float
+  mergeThreshold () const
+  {
+    return merge_threshold_;
+  }
 
 private:
-  void buildAdjacency ();
-  Eigen::Vector3f endDirection (int i) const;
-  void ownStretch (int i, float reach, std::unordered_set<int>& own) const;
-  void trace (int node, int from, int first, std::vector<char>& visited);
-  void centroid (WorkNode& node) const;
-  void edgeLength (WorkEdge& e) const;
-  void recount ();
-  std::vector<int> byLength () const;
-  float bridgeGap () const;
-  bool dissolveDegreeTwoNodes ();
-  bool removeShortEnds ();
-  bool contractBridges ();
-  float mergedExtent (const WorkNode& a, const WorkEdge& e, const WorkNode& b) const;
-  bool splitEdgeAtCorners (std::size_t ei);
-  void stepPairs (std::vector<std::tuple<float, int, int>>& pairs);
-  void armPoints (const WorkEdge& e, int v, std::vector<Eigen::Vector3f>& out) const;
-  void refineCrossing (int v);
-  void trimmedRange (const WorkEdge& e, std::size_t& first, std::size_t& last) const;
+  void
+  buildAdjacency ();
+  Eigen::Vector3f
+  endDirection (int i) const;
+  void
+  ownStretch (int i, float reach, std::unordered_set<int>& own) const;
+  void
+  trace (int node, int from, int first, std::vector<char>& visited);
+  void
+  centroid (WorkNode& node) const;
+  void
+  edgeLength (WorkEdge& e) const;
+  void
+  recount ();
+  std::vector<int>
+  byLength () const;
+  float
+  bridgeGap () const;
+  bool
+  dissolveDegreeTwoNodes ();
+  bool
+  removeShortEnds ();
+  bool
+  contractBridges ();
+  float
+  mergedExtent (const WorkNode& a, const WorkEdge& e, const WorkNode& b) const;
+  bool
+  splitEdgeAtCorners (std::size_t ei);
+  void
+  stepPairs (std::vector<std::tuple<float, int, int>>& pairs);
+  void
+  armPoints (const WorkEdge& e, int v, std::vector<Eigen::Vector3f>& out) const;
+  void
+  refineCrossing (int v);
+  void
+  trimmedRange (const WorkEdge& e, std::size_t& first, std::size_t& last) const;
 
   const CreaseSkeleton& s_;
   const std::vector<Eigen::Vector3f>& pos_;
@@ -255,13 +280,11 @@ GraphBuilder::buildAdjacency ()
   nb_.assign (m_, {});
   for (std::size_t i = 0; i < m_; ++i)
     for (const int j : s_.neighbours[i])
-      if (j != static_cast<int> (i))
-      {
+      if (j != static_cast<int> (i)) {
         nb_[i].push_back (j);
         nb_[j].push_back (static_cast<int> (i));
       }
-  for (auto& list : nb_)
-  {
+  for (auto& list : nb_) {
     std::sort (list.begin (), list.end ());
     list.erase (std::unique (list.begin (), list.end ()), list.end ());
   }
@@ -277,8 +300,7 @@ GraphBuilder::endDirection (int i) const
   if (nb_[i].size () != 1)
     return (ahead);
   int prev = i, cur = nb_[i][0];
-  while (nb_[cur].size () == 2 && (pos_[cur] - pos_[i]).norm () < 0.5f * l_.radius)
-  {
+  while (nb_[cur].size () == 2 && (pos_[cur] - pos_[i]).norm () < 0.5f * l_.radius) {
     const int next = nb_[cur][0] == prev ? nb_[cur][1] : nb_[cur][0];
     prev = cur;
     cur = next;
@@ -296,12 +318,10 @@ GraphBuilder::ownStretch (int i, float reach, std::unordered_set<int>& own) cons
   own.clear ();
   std::vector<std::pair<int, float>> stack (1, {i, 0.0f});
   own.insert (i);
-  while (!stack.empty ())
-  {
+  while (!stack.empty ()) {
     const auto [q, d] = stack.back ();
     stack.pop_back ();
-    for (const int r : nb_[q])
-    {
+    for (const int r : nb_[q]) {
       const float dr = d + (pos_[r] - pos_[q]).norm ();
       if (dr <= reach && own.insert (r).second)
         stack.emplace_back (r, dr);
@@ -320,8 +340,7 @@ GraphBuilder::closeGaps ()
   const float join2 = join * join, r2 = l_.radius * l_.radius;
   std::vector<std::pair<int, int>> links;
   std::unordered_set<int> own;
-  for (std::size_t i = 0; i < m_; ++i)
-  {
+  for (std::size_t i = 0; i < m_; ++i) {
     if (nb_[i].size () > 1)
       continue;
     const Eigen::Vector3f ahead = endDirection (static_cast<int> (i));
@@ -339,8 +358,7 @@ GraphBuilder::closeGaps ()
       const float d2 = link.squaredNorm ();
       if (d2 > r2 && !ahead.isZero () && link.dot (ahead) < 0.5f * std::sqrt (d2))
         return;
-      if (d2 < best_d2 || (d2 == best_d2 && best >= 0 && j < best))
-      {
+      if (d2 < best_d2 || (d2 == best_d2 && best >= 0 && j < best)) {
         best = j;
         best_d2 = d2;
       }
@@ -348,8 +366,7 @@ GraphBuilder::closeGaps ()
     if (best >= 0)
       links.emplace_back (static_cast<int> (i), best);
   }
-  for (const auto& l : links)
-  {
+  for (const auto& l : links) {
     if (std::find (nb_[l.first].begin (), nb_[l.first].end (), l.second) != nb_[l.first].end ())
       continue;
     nb_[l.first].push_back (l.second);
@@ -364,8 +381,7 @@ GraphBuilder::trace (int node, int from, int first, std::vector<char>& visited)
   WorkEdge e;
   e.a = node;
   int prev = from, cur = first;
-  while (!special_[cur])
-  {
+  while (!special_[cur]) {
     visited[cur] = 1;
     e.points.push_back (cur);
     const int next = nb_[cur][0] == prev ? nb_[cur][1] : nb_[cur][0];
@@ -384,30 +400,26 @@ GraphBuilder::traceNodesAndEdges ()
   // Special points: degree != 2, or next to a point of another kind. Their connected
   // clusters are the nodes.
   special_.assign (m_, 0);
-  for (std::size_t i = 0; i < m_; ++i)
-  {
+  for (std::size_t i = 0; i < m_; ++i) {
     special_[i] = nb_[i].size () != 2 ? 1 : 0;
     for (const int j : nb_[i])
       if (s_.kinds[j] != s_.kinds[i])
         special_[i] = 1;
   }
   node_of_.assign (m_, -1);
-  for (std::size_t i = 0; i < m_; ++i)
-  {
+  for (std::size_t i = 0; i < m_; ++i) {
     if (!special_[i] || node_of_[i] >= 0)
       continue;
     const int id = static_cast<int> (nodes_.size ());
     nodes_.emplace_back ();
     std::vector<int> stack (1, static_cast<int> (i));
     node_of_[i] = id;
-    while (!stack.empty ())
-    {
+    while (!stack.empty ()) {
       const int q = stack.back ();
       stack.pop_back ();
       nodes_[id].members.push_back (q);
       for (const int r : nb_[q])
-        if (special_[r] && node_of_[r] < 0)
-        {
+        if (special_[r] && node_of_[r] < 0) {
           node_of_[r] = id;
           stack.push_back (r);
         }
@@ -423,8 +435,7 @@ GraphBuilder::traceNodesAndEdges ()
         if (!special_[x] && !visited[x])
           trace (static_cast<int> (v), p, x, visited);
   // Closed loops without a node: a node at the loop's lowest point.
-  for (std::size_t i = 0; i < m_; ++i)
-  {
+  for (std::size_t i = 0; i < m_; ++i) {
     if (special_[i] || visited[i])
       continue;
     special_[i] = 1;
@@ -456,8 +467,7 @@ GraphBuilder::edgeLength (WorkEdge& e) const
 {
   Eigen::Vector3f prev = nodes_[e.a].centroid;
   double length = 0.0;
-  for (const int q : e.points)
-  {
+  for (const int q : e.points) {
     length += (pos_[q] - prev).norm ();
     prev = pos_[q];
   }
@@ -480,8 +490,7 @@ GraphBuilder::recount ()
 {
   degree_.assign (nodes_.size (), 0);
   incident_.assign (nodes_.size (), {});
-  for (std::size_t e = 0; e < edges_.size (); ++e)
-  {
+  for (std::size_t e = 0; e < edges_.size (); ++e) {
     if (!edges_[e].alive)
       continue;
     ++degree_[edges_[e].a];
@@ -499,8 +508,7 @@ GraphBuilder::byLength () const
   for (std::size_t e = 0; e < edges_.size (); ++e)
     if (edges_[e].alive)
       order.push_back (static_cast<int> (e));
-  std::stable_sort (order.begin (), order.end (),
-                    [&] (int x, int y) { return edges_[x].length < edges_[y].length; });
+  std::stable_sort (order.begin (), order.end (), [&] (int x, int y) { return edges_[x].length < edges_[y].length; });
   return (order);
 }
 
@@ -526,8 +534,7 @@ GraphBuilder::dissolveDegreeTwoNodes ()
   // Degree-2 nodes between two different edges of the same kind: the edges are joined.
   bool changed = false;
   recount ();
-  for (std::size_t v = 0; v < nodes_.size (); ++v)
-  {
+  for (std::size_t v = 0; v < nodes_.size (); ++v) {
     if (!nodes_[v].alive || nodes_[v].corner || degree_[v] != 2 || incident_[v].size () != 2)
       continue;
     const int e1 = incident_[v][0], e2 = incident_[v][1];
@@ -536,13 +543,11 @@ GraphBuilder::dissolveDegreeTwoNodes ()
     WorkEdge& f = edges_[e1];
     WorkEdge& g = edges_[e2];
     const int vv = static_cast<int> (v);
-    if (f.a == vv)
-    {
+    if (f.a == vv) {
       std::reverse (f.points.begin (), f.points.end ());
       std::swap (f.a, f.b);
     }
-    if (g.b == vv)
-    {
+    if (g.b == vv) {
       std::reverse (g.points.begin (), g.points.end ());
       std::swap (g.a, g.b);
     }
@@ -552,11 +557,9 @@ GraphBuilder::dissolveDegreeTwoNodes ()
     const Eigen::Vector3f b = g.points.empty () ? nodes_[g.b].centroid : pos_[g.points.front ()];
     int best = nodes_[v].members.front ();
     float best_detour = std::numeric_limits<float>::max ();
-    for (const int q : nodes_[v].members)
-    {
+    for (const int q : nodes_[v].members) {
       const float detour = (pos_[q] - a).norm () + (b - pos_[q]).norm ();
-      if (detour < best_detour)
-      {
+      if (detour < best_detour) {
         best = q;
         best_detour = detour;
       }
@@ -582,8 +585,7 @@ GraphBuilder::removeShortEnds ()
   // Spurs, short loops and short isolated edges, shortest first, on live degrees.
   bool changed = false;
   recount ();
-  for (const int e : byLength ())
-  {
+  for (const int e : byLength ()) {
     WorkEdge& edge = edges_[e];
     // A loop shorter than the bridge length (a circle of radius below half a fit radius,
     // e.g. left where a corner's short creases were contracted) is not resolved, and
@@ -592,26 +594,22 @@ GraphBuilder::removeShortEnds ()
     // reveal corner, where the trace of the glass valley stopped short of the corner
     // node), just like a bridge.
     const bool spur = edge.a != edge.b && ((degree_[edge.a] == 1) != (degree_[edge.b] == 1));
-    if (!edge.alive ||
-        edge.length >= (edge.a == edge.b || spur ? std::max (l_.contract, l_.min_edge) : l_.min_edge))
+    if (!edge.alive || edge.length >= (edge.a == edge.b || spur ? std::max (l_.contract, l_.min_edge) : l_.min_edge))
       continue;
-    if (edge.a == edge.b)
-    {
+    if (edge.a == edge.b) {
       edge.alive = false;
       degree_[edge.a] -= 2;
       changed = true;
       continue;
     }
     const int da = degree_[edge.a], db = degree_[edge.b];
-    if (da == 1 && db == 1)
-    {
+    if (da == 1 && db == 1) {
       edge.alive = false;
       nodes_[edge.a].alive = nodes_[edge.b].alive = false;
       degree_[edge.a] = degree_[edge.b] = 0;
       changed = true;
     }
-    else if ((da == 1 && db >= 3) || (db == 1 && da >= 3))
-    {
+    else if ((da == 1 && db >= 3) || (db == 1 && da >= 3)) {
       const int free_node = da == 1 ? edge.a : edge.b;
       const int kept_node = da == 1 ? edge.b : edge.a;
       edge.alive = false;
@@ -632,8 +630,7 @@ GraphBuilder::mergedExtent (const WorkNode& a, const WorkEdge& e, const WorkNode
   Eigen::Vector3d c = Eigen::Vector3d::Zero ();
   std::size_t count = 0;
   for (const auto* list : {&a.members, &e.points, &b.members})
-    for (const int q : *list)
-    {
+    for (const int q : *list) {
       c += pos_[q].cast<double> ();
       ++count;
     }
@@ -659,8 +656,7 @@ GraphBuilder::contractBridges ()
   recount ();
   if (!(bridge_threshold_ > 0.0f))
     bridge_threshold_ = bridgeGap ();
-  for (const int e : byLength ())
-  {
+  for (const int e : byLength ()) {
     WorkEdge& edge = edges_[e];
     if (!edge.alive || edge.length >= bridge_threshold_ || edge.a == edge.b)
       continue;
@@ -677,8 +673,7 @@ GraphBuilder::contractBridges ()
     nodes_[b].alive = false;
     edge.alive = false;
     auto& ia = incident_[a];
-    for (const int f : incident_[b])
-    {
+    for (const int f : incident_[b]) {
       if (f == e || !edges_[f].alive)
         continue;
       if (edges_[f].a == b)
@@ -706,8 +701,7 @@ void
 GraphBuilder::prune ()
 {
   bool changed = true;
-  for (int round = 0; changed && round < 10000; ++round)
-  {
+  for (int round = 0; changed && round < 10000; ++round) {
     changed = dissolveDegreeTwoNodes ();
     changed = removeShortEnds () || changed;
     if (changed)
@@ -752,8 +746,7 @@ findCorners (const std::vector<Eigen::Vector3f>& q, bool cyclic, float reach, fl
   auto walk = [&] (int k, int step) {
     float travelled = 0.0f;
     int j = k;
-    for (int count = 0; count < n; ++count)
-    {
+    for (int count = 0; count < n; ++count) {
       int next = j + step;
       if (cyclic)
         next = (next + n) % n;
@@ -767,8 +760,7 @@ findCorners (const std::vector<Eigen::Vector3f>& q, bool cyclic, float reach, fl
     return (-1);
   };
   std::vector<float> cosine (n, 2.0f);
-  for (int k = cyclic ? 0 : 1; k < (cyclic ? n : n - 1); ++k)
-  {
+  for (int k = cyclic ? 0 : 1; k < (cyclic ? n : n - 1); ++k) {
     const int back = walk (k, -1), ahead = walk (k, 1);
     if (back < 0 || ahead < 0)
       continue;
@@ -783,11 +775,9 @@ findCorners (const std::vector<Eigen::Vector3f>& q, bool cyclic, float reach, fl
       order.push_back (k);
   std::stable_sort (order.begin (), order.end (), [&] (int x, int y) { return cosine[x] < cosine[y]; });
   std::vector<int> corners;
-  for (const int k : order)
-  {
+  for (const int k : order) {
     bool free = true;
-    for (const int c : corners)
-    {
+    for (const int c : corners) {
       float d = std::abs (arc[k] - arc[c]);
       if (cyclic)
         d = std::min (d, total - d);
@@ -811,25 +801,21 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
   std::vector<int> id;
   std::vector<Eigen::Vector3f> q;
   int through = -1;
-  if (cyclic)
-  {
+  if (cyclic) {
     float best = std::numeric_limits<float>::max ();
     for (const int p : nodes_[a].members)
-      if ((pos_[p] - nodes_[a].centroid).squaredNorm () < best)
-      {
+      if ((pos_[p] - nodes_[a].centroid).squaredNorm () < best) {
         best = (pos_[p] - nodes_[a].centroid).squaredNorm ();
         through = p;
       }
   }
   id.push_back (through);
   q.push_back (cyclic ? pos_[through] : nodes_[a].centroid);
-  for (const int p : edges_[ei].points)
-  {
+  for (const int p : edges_[ei].points) {
     id.push_back (p);
     q.push_back (pos_[p]);
   }
-  if (!cyclic)
-  {
+  if (!cyclic) {
     id.push_back (-1);
     q.push_back (nodes_[b].centroid);
   }
@@ -842,8 +828,7 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
   // The pieces between consecutive corners (cyclic: starting at the first corner, which
   // becomes the loop's node).
   std::vector<int> cut;
-  if (cyclic)
-  {
+  if (cyclic) {
     const int start = corners.front ();
     nodes_[a].members.assign (1, id[start]);
     nodes_[a].corner = true;
@@ -851,8 +836,7 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
     cut = corners;
     cut.push_back (start + n);
   }
-  else
-  {
+  else {
     cut.push_back (0);
     cut.insert (cut.end (), corners.begin (), corners.end ());
     cut.push_back (n - 1);
@@ -860,8 +844,7 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
   std::vector<int> node_at (cut.size (), -1);
   node_at.front () = a;
   node_at.back () = cyclic ? a : b;
-  for (std::size_t c = 1; c + 1 < cut.size (); ++c)
-  {
+  for (std::size_t c = 1; c + 1 < cut.size (); ++c) {
     WorkNode corner;
     corner.members.push_back (id[cut[c] % n]);
     corner.corner = true;
@@ -870,8 +853,7 @@ GraphBuilder::splitEdgeAtCorners (std::size_t ei)
     nodes_.push_back (std::move (corner));
   }
   const int kind = edges_[ei].kind;
-  for (std::size_t c = 0; c + 1 < cut.size (); ++c)
-  {
+  for (std::size_t c = 0; c + 1 < cut.size (); ++c) {
     WorkEdge piece;
     piece.a = node_at[c];
     piece.b = node_at[c + 1];
@@ -894,8 +876,7 @@ GraphBuilder::stepPairs (std::vector<std::tuple<float, int, int>>& pairs)
   // border lines (kind 0, mask 4) are not steps.
   std::vector<int> mask (nodes_.size (), 0);
   for (const auto& e : edges_)
-    if (e.alive)
-    {
+    if (e.alive) {
       const int bit = e.kind > 0 ? 1 : (e.kind < 0 ? 2 : 4);
       mask[e.a] |= bit;
       mask[e.b] |= bit;
@@ -903,8 +884,7 @@ GraphBuilder::stepPairs (std::vector<std::tuple<float, int, int>>& pairs)
   std::vector<int> candidates;
   std::vector<Eigen::Vector3f> where;
   for (std::size_t v = 0; v < nodes_.size (); ++v)
-    if (nodes_[v].alive && degree_[v] > 0 && (mask[v] == 1 || mask[v] == 2))
-    {
+    if (nodes_[v].alive && degree_[v] > 0 && (mask[v] == 1 || mask[v] == 2)) {
       candidates.push_back (static_cast<int> (v));
       where.push_back (nodes_[v].centroid);
     }
@@ -954,8 +934,7 @@ GraphBuilder::mergeSteps ()
   std::sort (pairs.begin (), pairs.end ());
   std::vector<char> merged (nodes_.size (), 0);
   bool restructured = false;
-  for (const auto& pr : pairs)
-  {
+  for (const auto& pr : pairs) {
     const int u = std::get<1> (pr), v = std::get<2> (pr);
     if (merged[u] || merged[v])
       continue;
@@ -965,8 +944,7 @@ GraphBuilder::mergeSteps ()
     std::sort (nu.members.begin (), nu.members.end ());
     nu.corner = nu.corner || nodes_[v].corner;
     nodes_[v].alive = false;
-    for (const int e : incident_[v])
-    {
+    for (const int e : incident_[v]) {
       if (edges_[e].a == v)
         edges_[e].a = u;
       if (edges_[e].b == v)
@@ -988,8 +966,7 @@ GraphBuilder::armPoints (const WorkEdge& e, int v, std::vector<Eigen::Vector3f>&
   const std::size_t n = e.points.size ();
   Eigen::Vector3f prev = nodes_[v].centroid;
   float arc = 0.0f;
-  for (std::size_t k = 0; k < n; ++k)
-  {
+  for (std::size_t k = 0; k < n; ++k) {
     const Eigen::Vector3f& p = pos_[e.points[forward ? k : n - 1 - k]];
     arc += (p - prev).norm ();
     if (out.size () >= 2 && arc > l_.tangent)
@@ -1012,15 +989,12 @@ GraphBuilder::refineCrossing (int v)
   std::sort (unique_edges.begin (), unique_edges.end ());
   unique_edges.erase (std::unique (unique_edges.begin (), unique_edges.end ()), unique_edges.end ());
   std::vector<Eigen::Vector3f> arm;
-  for (const int e : unique_edges)
-  {
+  for (const int e : unique_edges) {
     const WorkEdge& edge = edges_[e];
-    for (int side = 0; side < 2; ++side)
-    {
+    for (int side = 0; side < 2; ++side) {
       if ((side == 0 ? edge.a : edge.b) != v)
         continue;
-      if (edge.a == edge.b && side == 1)
-      {
+      if (edge.a == edge.b && side == 1) {
         // A self-loop at a crossing: both ends are arms.
         WorkEdge reversed = edge;
         std::reverse (reversed.points.begin (), reversed.points.end ());
@@ -1089,8 +1063,7 @@ GraphBuilder::trimmedRange (const WorkEdge& e, std::size_t& first, std::size_t& 
     const Eigen::Vector3f origin = from_a ? pa : pb;
     float arc = 0.0f;
     Eigen::Vector3f prev = origin;
-    for (std::size_t k = 0; k < n; ++k)
-    {
+    for (std::size_t k = 0; k < n; ++k) {
       const Eigen::Vector3f& p = pos_[e.points[from_a ? k : n - 1 - k]];
       arc += (p - prev).norm ();
       if (k > 0 && arc > l_.tangent)
@@ -1117,8 +1090,7 @@ GraphBuilder::emit (FeatureGraph& graph, int smoothing_iterations) const
   // Alive nodes with edges, renumbered in order; each keeps the input index of its
   // crease point nearest its position.
   std::vector<int> new_id (nodes_.size (), -1);
-  for (std::size_t v = 0; v < nodes_.size (); ++v)
-  {
+  for (std::size_t v = 0; v < nodes_.size (); ++v) {
     if (!nodes_[v].alive || degree_[v] == 0)
       continue;
     new_id[v] = static_cast<int> (graph.nodes.size ());
@@ -1126,11 +1098,9 @@ GraphBuilder::emit (FeatureGraph& graph, int smoothing_iterations) const
     node.position = node_position_[v];
     int best = nodes_[v].members.front ();
     float best_d2 = std::numeric_limits<float>::max ();
-    for (const int q : nodes_[v].members)
-    {
+    for (const int q : nodes_[v].members) {
       const float d2 = (pos_[q] - node.position).squaredNorm ();
-      if (d2 < best_d2)
-      {
+      if (d2 < best_d2) {
         best = q;
         best_d2 = d2;
       }
@@ -1138,8 +1108,7 @@ GraphBuilder::emit (FeatureGraph& graph, int smoothing_iterations) const
     node.point_index = s_.indices[best];
     graph.nodes.push_back (node);
   }
-  for (const auto& e : edges_)
-  {
+  for (const auto& e : edges_) {
     if (!e.alive)
       continue;
     FeatureGraph::Edge edge;
@@ -1154,8 +1123,7 @@ GraphBuilder::emit (FeatureGraph& graph, int smoothing_iterations) const
     trimmedRange (e, first, last);
     edge.indices.push_back (graph.nodes[edge.source].point_index);
     edge.polyline.push_back (node_position_[e.a]);
-    for (std::size_t k = first; k < last; ++k)
-    {
+    for (std::size_t k = first; k < last; ++k) {
       edge.indices.push_back (s_.indices[e.points[k]]);
       edge.polyline.push_back (pos_[e.points[k]]);
     }
@@ -1175,8 +1143,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
 {
   graph.clear ();
   used_min_edge_length_ = used_tangent_length_ = used_bridge_length_ = used_merge_distance_ = 0.0f;
-  if (!skeleton_)
-  {
+  if (!skeleton_) {
     PCL_ERROR ("[pcl_subsym::%s::compute] No input skeleton given!\n", name_.c_str ());
     return (false);
   }
@@ -1216,8 +1183,7 @@ FeatureGraphExtraction::compute (FeatureGraph& graph)
   const bool steps = builder.mergeSteps ();
   if (l.merge > 0.0f)
     used_merge_distance_ = builder.mergeThreshold ();
-  if (corners || steps)
-  {
+  if (corners || steps) {
     builder.remeasure ();
     builder.prune ();
   }

@@ -10,5 +10,6 @@
 
 #ifndef PCL_NO_PRECOMPILE
 PCL_SUBSYM_INSTANTIATE_IntrinsicDescriptorEstimation (pcl::PointXYZ, pcl::Normal, pcl_subsym::IntrinsicDescriptor)
-PCL_SUBSYM_INSTANTIATE_IntrinsicDescriptorEstimation (pcl::PointNormal, pcl::PointNormal, pcl_subsym::IntrinsicDescriptor)
+    PCL_SUBSYM_INSTANTIATE_IntrinsicDescriptorEstimation (pcl::PointNormal, pcl::PointNormal,
+                                                          pcl_subsym::IntrinsicDescriptor)
 #endif // PCL_NO_PRECOMPILE

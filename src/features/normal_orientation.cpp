@@ -12,6 +12,6 @@
 
 #ifndef PCL_NO_PRECOMPILE
 PCL_SUBSYM_INSTANTIATE_NormalOrientation (pcl::PointNormal)
-PCL_SUBSYM_INSTANTIATE_NormalOrientation (pcl::PointXYZRGBNormal)
-PCL_SUBSYM_INSTANTIATE_NormalOrientation (pcl::PointXYZINormal)
+    PCL_SUBSYM_INSTANTIATE_NormalOrientation (pcl::PointXYZRGBNormal)
+        PCL_SUBSYM_INSTANTIATE_NormalOrientation (pcl::PointXYZINormal)
 #endif // PCL_NO_PRECOMPILE

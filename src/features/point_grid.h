@@ -24,22 +24,21 @@ namespace detail
 class Grid
 {
 public:
-  Grid (const std::vector<Eigen::Vector3f>& positions, float cell)
-    : inv_cell_ (1.0f / cell)
+  Grid (const std::vector<Eigen::Vector3f>& positions, float cell) : inv_cell_ (1.0f / cell)
   {
     for (std::size_t i = 0; i < positions.size (); ++i)
       cells_[key (cellOf (positions[i]))].push_back (static_cast<int> (i));
   }
 
   /** \brief Calls f(j) for every point j in the 27 cells around p (j ascending per cell). */
-  template <typename F> void
+  template <typename F>
+  void
   forEachNear (const Eigen::Vector3f& p, F f) const
   {
     const Eigen::Vector3i c = cellOf (p);
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-        {
+        for (int dz = -1; dz <= 1; ++dz) {
           const auto it = cells_.find (key (c + Eigen::Vector3i (dx, dy, dz)));
           if (it == cells_.end ())
             continue;
@@ -61,8 +60,7 @@ private:
   key (const Eigen::Vector3i& c)
   {
     const std::uint64_t mask = (1u << 21) - 1;
-    return ((static_cast<std::uint64_t> (c[0]) & mask) << 42) |
-           ((static_cast<std::uint64_t> (c[1]) & mask) << 21) |
+    return ((static_cast<std::uint64_t> (c[0]) & mask) << 42) | ((static_cast<std::uint64_t> (c[1]) & mask) << 21) |
            (static_cast<std::uint64_t> (c[2]) & mask);
   }
 

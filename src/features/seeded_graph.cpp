@@ -332,14 +332,14 @@ SeededFeatureGraph::compute (SeededGraphResult& result)
     std::vector<const float*> samples;
     for (std::size_t e = 0; e < E; ++e)
       for (std::size_t kk = 0; kk < K; ++kk) {
-      if (kk != k && !p.pool_types)
-        continue;
-      const int s = slot_of.at (seeds_[e][kk]);
-      tree->radiusSearch ((*work->cloud)[s], std::max (p.click_radius, 0.0), nn, d2);
-      nn.push_back (s);
-      for (const auto j : nn)
-        if (std::isfinite (descriptors[j].descriptor[0]))
-          samples.push_back (descriptors[j].descriptor);
+        if (kk != k && !p.pool_types)
+          continue;
+        const int s = slot_of.at (seeds_[e][kk]);
+        tree->radiusSearch ((*work->cloud)[s], std::max (p.click_radius, 0.0), nn, d2);
+        nn.push_back (s);
+        for (const auto j : nn)
+          if (std::isfinite (descriptors[j].descriptor[0]))
+            samples.push_back (descriptors[j].descriptor);
       }
     if (samples.empty ())
       return fail ("no valid descriptor near a clicked type (too few points in the descriptor ball)");
@@ -472,10 +472,8 @@ SeededFeatureGraph::getWorkingCloud () const
   return work_ ? work_->cloud : Cloud::ConstPtr ();
 }
 
-
 int
-SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length,
-                                     bool update) const
+SeededFeatureGraph::addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length, bool update) const
 {
   if (!work_ || node_a < 0 || node_b < 0 || node_a >= static_cast<int> (work_->node_point.size ()) ||
       node_b >= static_cast<int> (work_->node_point.size ()) || node_a == node_b)

@@ -75,8 +75,8 @@ headerNumber (const std::string& v, const std::string& path, const std::string& 
   if (v.empty () || v.find_first_not_of ("0123456789") != std::string::npos)
     throw InputError (path, "bad number '" + v.substr (0, 40) + "' " + where);
   if (v.size () > 18 && (v.size () > 19 || v > "9223372036854775807"))
-    throw InputError (path, "number " + v.substr (0, 40) + (v.size () > 40 ? "..." : "") + " " + where +
-                                " is too large");
+    throw InputError (path,
+                      "number " + v.substr (0, 40) + (v.size () > 40 ? "..." : "") + " " + where + " is too large");
   return static_cast<std::size_t> (std::stoull (v));
 }
 
@@ -265,8 +265,8 @@ readPcdHeader (std::istream& in, const std::string& path)
   for (std::size_t f = 0; f < nfields; ++f) {
     const std::size_t count = ncount ? counts[f] : 1;
     point_values = checkedSum (point_values, count, path, "the point's element count");
-    point_bytes = checkedSum (point_bytes, checkedProduct (sizes[f], count, path, "the point size"), path,
-                              "the point size");
+    point_bytes =
+        checkedSum (point_bytes, checkedProduct (sizes[f], count, path, "the point size"), path, "the point size");
   }
   if (point_bytes == 0)
     throw InputError (path, "not a valid PCD file (every field has COUNT 0)");
@@ -347,8 +347,8 @@ readPlyHeader (std::istream& in, const std::string& path)
     }
     else if (key == "property") {
       if (elements.empty ())
-        throw InputError (path, "not a valid PLY file (a property before any element, line " +
-                                    std::to_string (lineno) + ")");
+        throw InputError (path,
+                          "not a valid PLY file (a property before any element, line " + std::to_string (lineno) + ")");
       PlyElement& e = elements.back ();
       std::string type;
       ls >> type;
@@ -629,20 +629,37 @@ readPcdFile (const std::string& path, pcl::PCLPointCloud2& blob, Eigen::Vector4f
             if constexpr (std::is_floating_point_v<T>)
               x = static_cast<T> (v);
             else
-              x = std::isfinite (v) ? static_cast<T> (std::clamp (v, static_cast<double> (std::numeric_limits<T>::min ()),
-                                                                 static_cast<double> (std::numeric_limits<T>::max ())))
-                                    : T (0);
+              x = std::isfinite (v)
+                      ? static_cast<T> (std::clamp (v, static_cast<double> (std::numeric_limits<T>::min ()),
+                                                    static_cast<double> (std::numeric_limits<T>::max ())))
+                      : T (0);
             std::memcpy (q, &x, sizeof x);
           };
           switch (f.datatype) {
-          case pcl::PCLPointField::INT8: store (std::int8_t ()); break;
-          case pcl::PCLPointField::UINT8: store (std::uint8_t ()); break;
-          case pcl::PCLPointField::INT16: store (std::int16_t ()); break;
-          case pcl::PCLPointField::UINT16: store (std::uint16_t ()); break;
-          case pcl::PCLPointField::INT32: store (std::int32_t ()); break;
-          case pcl::PCLPointField::UINT32: store (std::uint32_t ()); break;
-          case pcl::PCLPointField::FLOAT32: store (float ()); break;
-          default: store (double ()); break;
+          case pcl::PCLPointField::INT8:
+            store (std::int8_t ());
+            break;
+          case pcl::PCLPointField::UINT8:
+            store (std::uint8_t ());
+            break;
+          case pcl::PCLPointField::INT16:
+            store (std::int16_t ());
+            break;
+          case pcl::PCLPointField::UINT16:
+            store (std::uint16_t ());
+            break;
+          case pcl::PCLPointField::INT32:
+            store (std::int32_t ());
+            break;
+          case pcl::PCLPointField::UINT32:
+            store (std::uint32_t ());
+            break;
+          case pcl::PCLPointField::FLOAT32:
+            store (float ());
+            break;
+          default:
+            store (double ());
+            break;
           }
         }
     }
@@ -673,7 +690,7 @@ checkPlyVertexLists (const std::string& path, const std::vector<PlyElement>& ele
   for (const auto& e : elements) {
     if (e.name != "vertex") {
       if (!e.fixed)
-        return; // a variable element before the vertices: PCL has no vertex lists to size
+        return;                      // a variable element before the vertices: PCL has no vertex lists to size
       skip += e.count * e.min_bytes; // fits: checked against the body before
       continue;
     }
@@ -755,8 +772,9 @@ checkPlyFile (const std::string& path)
         row = 0;
       }
       if (element == elements.size ())
-        throw InputError (path, "line " + std::to_string (lineno) + ": more rows than the header's elements announce (" +
-                                    std::to_string (vertices) + " vertices)");
+        throw InputError (path, "line " + std::to_string (lineno) +
+                                    ": more rows than the header's elements announce (" + std::to_string (vertices) +
+                                    " vertices)");
       const Element& e = elements[element];
       if (n < 0)
         throw InputError (path, "line " + std::to_string (lineno) + ": '" + bad + "' is not a number");
@@ -786,8 +804,8 @@ checkPlyFile (const std::string& path)
     // least <= remaining holds here; division, not multiplication: count x size may wrap.
     if (e.count > (remaining - least) / e.min_bytes)
       throw InputError (path, e.name == "vertex" ? truncated
-                                                 : "truncated PLY data (the header announces " + std::to_string (e.count) +
-                                                       " " + e.name + " records)");
+                                                 : "truncated PLY data (the header announces " +
+                                                       std::to_string (e.count) + " " + e.name + " records)");
     least += e.count * e.min_bytes;
     all_fixed = all_fixed && e.fixed;
   }
@@ -827,7 +845,8 @@ readBlob (const std::string& path, const std::string& ext, pcl::PCLPointCloud2& 
   if (ext == ".laz")
     throw InputError (path, "LAZ (compressed LAS) is not supported; decompress it first (laszip -i FILE -o FILE.las, "
                             "or pdal translate FILE FILE.las)");
-  throw InputError (path, "unknown file extension '" + ext + "' (expected .pcd, .ply, .obj, .las, .xyz, .txt, .pts or .asc)");
+  throw InputError (path,
+                    "unknown file extension '" + ext + "' (expected .pcd, .ply, .obj, .las, .xyz, .txt, .pts or .asc)");
 }
 } // namespace
 
@@ -920,9 +939,8 @@ medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, s
       const Eigen::Vector3d d = cloud[j].getVector3fMap ().cast<double> () - mean;
       cov += d * d.transpose ();
     }
-    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> (cov, Eigen::EigenvaluesOnly)
-                                   .eigenvalues ()
-                                   .cwiseMax (0.0);
+    const Eigen::Vector3d ev =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> (cov, Eigen::EigenvaluesOnly).eigenvalues ().cwiseMax (0.0);
     variation[s] = ev.sum () > 0.0 ? ev[0] / ev.sum () : 0.0;
   }
   std::nth_element (variation.begin (), variation.begin () + variation.size () / 2, variation.end ());
@@ -1115,7 +1133,8 @@ readObjText (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>
               errno = 0;
               const long long v = std::strtoll (field.c_str (), &e, 10);
               if (e != field.c_str () + field.size () || errno == ERANGE || v == 0)
-                throw InputError (path, where () + "'" + tok.substr (0, 40) + "' is not a face corner (v, v/vt, v//vn)");
+                throw InputError (path,
+                                  where () + "'" + tok.substr (0, 40) + "' is not a face corner (v, v/vt, v//vn)");
               idx[part] = v;
             }
             else if (part == 0)
@@ -1125,7 +1144,8 @@ readObjText (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>
         const auto resolve = [&] (long long v, std::size_t count, const char* what) -> long long {
           const long long r = v < 0 ? static_cast<long long> (count) + v : v - 1;
           if (r < 0 || (v < 0 && r >= static_cast<long long> (count)) || r > std::numeric_limits<int>::max ())
-            throw InputError (path, where () + std::string (what) + " index " + std::to_string (v) + " is out of range");
+            throw InputError (path,
+                              where () + std::string (what) + " index " + std::to_string (v) + " is out of range");
           return r;
         };
         const long long v = resolve (idx[0], raw.positions.size (), "vertex");
@@ -1152,8 +1172,8 @@ readObjText (const std::string& path, RawPoints& raw, std::vector<pcl::Vertices>
       if (static_cast<std::size_t> (v) >= raw.positions.size ())
         throw InputError (path, "a face refers to vertex " + std::to_string (v + 1) + " beyond the " +
                                     std::to_string (raw.positions.size ()) + " vertices");
-  const bool all_named = !raw.positions.empty () &&
-                         std::all_of (vertex_normal.begin (), vertex_normal.end (), [] (long long n) { return n >= 0; });
+  const bool all_named = !raw.positions.empty () && std::all_of (vertex_normal.begin (), vertex_normal.end (),
+                                                                 [] (long long n) { return n >= 0; });
   if (all_named) {
     raw.normals.resize (raw.positions.size ());
     for (std::size_t i = 0; i < raw.positions.size (); ++i)
@@ -1213,19 +1233,21 @@ blobToRaw (const std::string& path, const pcl::PCLPointCloud2& blob, RawPoints& 
     return size > 0 && f->offset + size <= blob.point_step;
   };
   if (!fits (fx) || !fits (fy) || !fits (fz) ||
-      (n > 0 && (blob.height - 1) * rowStep (blob) +
-                        static_cast<std::size_t> (blob.width) * blob.point_step > blob.data.size ()))
+      (n > 0 && (blob.height - 1) * rowStep (blob) + static_cast<std::size_t> (blob.width) * blob.point_step >
+                    blob.data.size ()))
     throw InputError (path, "corrupt point data (fields or rows beyond the data)");
   raw.positions.resize (n);
   for (std::size_t i = 0; i < n; ++i)
-    raw.positions[i] = Eigen::Vector3d (blobFieldValue (blob, *fx, i), blobFieldValue (blob, *fy, i), blobFieldValue (blob, *fz, i));
+    raw.positions[i] =
+        Eigen::Vector3d (blobFieldValue (blob, *fx, i), blobFieldValue (blob, *fy, i), blobFieldValue (blob, *fz, i));
   const pcl::PCLPointField *nx = blobField (blob, "normal_x"), *ny = blobField (blob, "normal_y"),
                            *nz = blobField (blob, "normal_z");
   if (nx && ny && nz && fits (nx) && fits (ny) && fits (nz)) {
     raw.normals.resize (n);
     for (std::size_t i = 0; i < n; ++i)
-      raw.normals[i] = Eigen::Vector3d (blobFieldValue (blob, *nx, i), blobFieldValue (blob, *ny, i), blobFieldValue (blob, *nz, i))
-                           .cast<float> ();
+      raw.normals[i] =
+          Eigen::Vector3d (blobFieldValue (blob, *nx, i), blobFieldValue (blob, *ny, i), blobFieldValue (blob, *nz, i))
+              .cast<float> ();
   }
   raw.width = blob.width;
   raw.height = blob.height;
@@ -1282,15 +1304,48 @@ blobFieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, st
   const std::size_t row = blob.width ? i / blob.width : 0, col = blob.width ? i % blob.width : i;
   const std::uint8_t* p = blob.data.data () + row * rowStep (blob) + col * blob.point_step + f.offset;
   switch (f.datatype) {
-  case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy (&v, p, 1); return v; }
-  case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy (&v, p, 1); return v; }
-  case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy (&v, p, 2); return v; }
-  case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy (&v, p, 2); return v; }
-  case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
-  case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
-  default: return std::numeric_limits<double>::quiet_NaN ();
+  case pcl::PCLPointField::INT8: {
+    std::int8_t v;
+    std::memcpy (&v, p, 1);
+    return v;
+  }
+  case pcl::PCLPointField::UINT8: {
+    std::uint8_t v;
+    std::memcpy (&v, p, 1);
+    return v;
+  }
+  case pcl::PCLPointField::INT16: {
+    std::int16_t v;
+    std::memcpy (&v, p, 2);
+    return v;
+  }
+  case pcl::PCLPointField::UINT16: {
+    std::uint16_t v;
+    std::memcpy (&v, p, 2);
+    return v;
+  }
+  case pcl::PCLPointField::INT32: {
+    std::int32_t v;
+    std::memcpy (&v, p, 4);
+    return v;
+  }
+  case pcl::PCLPointField::UINT32: {
+    std::uint32_t v;
+    std::memcpy (&v, p, 4);
+    return v;
+  }
+  case pcl::PCLPointField::FLOAT32: {
+    float v;
+    std::memcpy (&v, p, 4);
+    return v;
+  }
+  case pcl::PCLPointField::FLOAT64: {
+    double v;
+    std::memcpy (&v, p, 8);
+    return v;
+  }
+  default:
+    return std::numeric_limits<double>::quiet_NaN ();
   }
 }
 
@@ -1527,8 +1582,7 @@ loadCloud (const std::string& path, const LoadOptions& options)
   checkDegenerate (*out.cloud, path, std::max<std::size_t> (options.min_points, options.normal_k + 1));
 
   out.normals_from_file = normals_ok && !options.recompute_normals;
-  if (!out.normals_from_file)
-  {
+  if (!out.normals_from_file) {
     // A range image (organized cloud) is oriented toward its sensor origin.
     const float nan = std::numeric_limits<float>::quiet_NaN ();
     estimateNormals (*out.cloud, options.normal_k, options.threads,

@@ -55,8 +55,7 @@ bool
 splitXyzRow (const std::string& line, std::vector<std::string>& toks);
 
 /** What one line of an XYZ text file is. */
-enum class XyzLine
-{
+enum class XyzLine {
   Skip,   ///< blank, or a comment ('#' or "//")
   Header, ///< the first other line, when it is words only (column names) or one integer (a .pts count)
   Point   ///< at least 3 numbers, all numbers: values holds them
@@ -78,11 +77,11 @@ struct PcdHeader
   std::vector<std::size_t> sizes, counts;
   std::size_t width = 0, height = 1, points = 0;
   std::vector<double> viewpoint;
-  std::string data;              ///< ascii, binary or binary_compressed (not yet checked)
-  std::size_t header_lines = 0;  ///< lines up to and including DATA
-  std::size_t point_bytes = 0;   ///< Σ size × count
-  std::size_t point_values = 0;  ///< Σ count: the numbers of an ASCII row
-  std::streamoff body = 0;       ///< where the body starts
+  std::string data;             ///< ascii, binary or binary_compressed (not yet checked)
+  std::size_t header_lines = 0; ///< lines up to and including DATA
+  std::size_t point_bytes = 0;  ///< Σ size × count
+  std::size_t point_values = 0; ///< Σ count: the numbers of an ASCII row
+  std::streamoff body = 0;      ///< where the body starts
 };
 
 /** Read and check a PCD header from the start of in, which is left at the body.

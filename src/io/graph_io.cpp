@@ -34,19 +34,16 @@ void
 graphToCreaseCloud (const FeatureGraph& graph, pcl::PointCloud<CreasePoint>& cloud)
 {
   cloud.clear ();
-  for (const auto& node : graph.nodes)
-  {
+  for (const auto& node : graph.nodes) {
     CreasePoint p;
     p.getVector3fMap () = node.position;
     p.kind = node.edges.empty () ? 0 : graph.edges[node.edges.front ()].kind;
     p.edge = -1;
     cloud.push_back (p);
   }
-  for (std::size_t e = 0; e < graph.edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < graph.edges.size (); ++e) {
     const auto& edge = graph.edges[e];
-    for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k)
-    {
+    for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k) {
       CreasePoint p;
       p.getVector3fMap () = edge.polyline[k];
       p.kind = edge.kind;
@@ -90,8 +87,7 @@ graphToJson (const FeatureGraph& graph)
   };
   ordered_json root = ordered_json::object ();
   ordered_json nodes = ordered_json::array ();
-  for (std::size_t v = 0; v < graph.nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < graph.nodes.size (); ++v) {
     ordered_json node = ordered_json::object ();
     node["id"] = static_cast<long long> (v);
     node["position"] = point (graph.nodes[v].position);
@@ -99,8 +95,7 @@ graphToJson (const FeatureGraph& graph)
     nodes.push_back (std::move (node));
   }
   ordered_json edges = ordered_json::array ();
-  for (std::size_t e = 0; e < graph.edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < graph.edges.size (); ++e) {
     const auto& edge = graph.edges[e];
     ordered_json out = ordered_json::object ();
     out["id"] = static_cast<long long> (e);
@@ -135,8 +130,7 @@ graphFromJson (const ordered_json& value, float tangent_length)
   const ordered_json& edges = json::at (value, "edges");
   if (!nodes.is_array () || !edges.is_array ())
     throw json::Error ("graph: \"nodes\" and \"edges\" must be arrays");
-  for (std::size_t v = 0; v < nodes.size (); ++v)
-  {
+  for (std::size_t v = 0; v < nodes.size (); ++v) {
     const ordered_json& n = nodes[v];
     const long long id = json::asInt (json::at (n, "id"));
     if (id != static_cast<long long> (v))
@@ -148,8 +142,7 @@ graphFromJson (const ordered_json& value, float tangent_length)
   std::vector<float> lengths, curvatures;
   double segment_sum = 0.0;
   std::size_t segments = 0;
-  for (std::size_t e = 0; e < edges.size (); ++e)
-  {
+  for (std::size_t e = 0; e < edges.size (); ++e) {
     const ordered_json& j = edges[e];
     const std::string name = "edge " + std::to_string (e);
     const long long id = json::asInt (json::at (j, "id"));
@@ -165,8 +158,7 @@ graphFromJson (const ordered_json& value, float tangent_length)
     lengths.push_back (static_cast<float> (json::asNumber (json::at (j, "length"))));
     curvatures.push_back (static_cast<float> (json::asNumber (json::at (j, "curvature"))));
     edge.curvature = curvatures.back ();
-    if (const ordered_json* kind = json::find (j, "kind"))
-    {
+    if (const ordered_json* kind = json::find (j, "kind")) {
       const long long k = json::asInt (*kind);
       edge.kind = k > 0 ? 1 : (k < 0 ? -1 : 0);
     }
@@ -177,14 +169,12 @@ graphFromJson (const ordered_json& value, float tangent_length)
       throw json::Error ("graph: " + name + " polyline must be an array");
     for (std::size_t k = 0; k < polyline.size (); ++k)
       edge.polyline.push_back (vec3 (polyline[k], name + " polyline point"));
-    if (edge.polyline.size () < 2)
-    {
+    if (edge.polyline.size () < 2) {
       edge.polyline.clear ();
       edge.polyline.push_back (graph.nodes[edge.source].position);
       edge.polyline.push_back (graph.nodes[edge.target].position);
     }
-    for (std::size_t k = 1; k < edge.polyline.size (); ++k)
-    {
+    for (std::size_t k = 1; k < edge.polyline.size (); ++k) {
       segment_sum += (edge.polyline[k] - edge.polyline[k - 1]).norm ();
       ++segments;
     }
@@ -219,13 +209,11 @@ writeAtomically (const std::string& path, const std::string& text, std::string* 
   // limit); each is checked so that a cut file never replaces a good one.
   const char* data = text.data ();
   std::size_t left = text.size ();
-  while (left > 0)
-  {
+  while (left > 0) {
     const ssize_t n = ::write (fd, data, left);
     if (n < 0 && errno == EINTR)
       continue;
-    if (n < 0)
-    {
+    if (n < 0) {
       const int e = errno;
       ::close (fd);
       return (fail ("cannot write", e));
@@ -233,8 +221,7 @@ writeAtomically (const std::string& path, const std::string& text, std::string* 
     data += n;
     left -= static_cast<std::size_t> (n);
   }
-  if (::fsync (fd) != 0 && errno != EINVAL)
-  {
+  if (::fsync (fd) != 0 && errno != EINVAL) {
     const int e = errno;
     ::close (fd);
     return (fail ("cannot write", e));
@@ -260,8 +247,7 @@ std::string
 graphToPly (const FeatureGraph& graph)
 {
   std::size_t vertices = graph.nodes.size (), segments = 0;
-  for (const auto& edge : graph.edges)
-  {
+  for (const auto& edge : graph.edges) {
     const std::size_t n = edge.polyline.size ();
     vertices += n >= 2 ? n - 2 : 0;
     segments += n >= 2 ? n - 1 : 0;
@@ -270,8 +256,8 @@ graphToPly (const FeatureGraph& graph)
   out.imbue (std::locale::classic ());
   out << "ply\n"
       << "format ascii 1.0\n"
-      << "comment pcl_subsym feature graph: " << graph.nodes.size () << " nodes, "
-      << graph.edges.size () << " edges; nodes white, ridges red, valleys blue, borders green\n"
+      << "comment pcl_subsym feature graph: " << graph.nodes.size () << " nodes, " << graph.edges.size ()
+      << " edges; nodes white, ridges red, valleys blue, borders green\n"
       << "element vertex " << vertices << "\n"
       << "property float x\nproperty float y\nproperty float z\n"
       << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
@@ -280,24 +266,19 @@ graphToPly (const FeatureGraph& graph)
       << "end_header\n";
   out << std::setprecision (std::numeric_limits<float>::max_digits10);
   for (const auto& node : graph.nodes)
-    out << node.position[0] << " " << node.position[1] << " " << node.position[2]
-        << " 255 255 255\n";
-  for (const auto& edge : graph.edges)
-  {
+    out << node.position[0] << " " << node.position[1] << " " << node.position[2] << " 255 255 255\n";
+  for (const auto& edge : graph.edges) {
     const char* colour = edge.kind > 0 ? " 255 0 0\n" : (edge.kind < 0 ? " 0 0 255\n" : " 0 160 0\n");
     for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k)
-      out << edge.polyline[k][0] << " " << edge.polyline[k][1] << " " << edge.polyline[k][2]
-          << colour;
+      out << edge.polyline[k][0] << " " << edge.polyline[k][1] << " " << edge.polyline[k][2] << colour;
   }
   std::size_t next = graph.nodes.size ();
-  for (const auto& edge : graph.edges)
-  {
+  for (const auto& edge : graph.edges) {
     const std::size_t n = edge.polyline.size ();
     if (n < 2)
       continue;
     std::size_t prev = static_cast<std::size_t> (edge.source);
-    for (std::size_t k = 1; k + 1 < n; ++k)
-    {
+    for (std::size_t k = 1; k + 1 < n; ++k) {
       out << prev << " " << next << "\n";
       prev = next++;
     }

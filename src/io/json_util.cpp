@@ -40,7 +40,11 @@ public:
 
   TrackingIterator (const char* p, const char** furthest) : p_ (p), furthest_ (furthest) {}
 
-  reference operator* () const { return *p_; }
+  reference
+  operator* () const
+  {
+    return *p_;
+  }
   TrackingIterator&
   operator++ ()
   {
@@ -56,8 +60,16 @@ public:
     ++*this;
     return before;
   }
-  bool operator== (const TrackingIterator& o) const { return p_ == o.p_; }
-  bool operator!= (const TrackingIterator& o) const { return p_ != o.p_; }
+  bool
+  operator== (const TrackingIterator& o) const
+  {
+    return p_ == o.p_;
+  }
+  bool
+  operator!= (const TrackingIterator& o) const
+  {
+    return p_ != o.p_;
+  }
 
 private:
   const char* p_;
@@ -235,8 +247,11 @@ parse (const std::string& text)
       if (!keys.back ().insert (parsed.get_ref<const std::string&> ()).second)
         throw Error (here () + "duplicate key \"" + parsed.get_ref<const std::string&> () + "\"");
       break;
-    case ordered_json::parse_event_t::object_end: keys.pop_back (); break;
-    case ordered_json::parse_event_t::array_end: break;
+    case ordered_json::parse_event_t::object_end:
+      keys.pop_back ();
+      break;
+    case ordered_json::parse_event_t::array_end:
+      break;
     }
     return true;
   };
@@ -298,16 +313,24 @@ const char*
 typeName (const ordered_json& value)
 {
   switch (value.type ()) {
-  case nlohmann::json::value_t::null: return "null";
-  case nlohmann::json::value_t::boolean: return "a boolean";
+  case nlohmann::json::value_t::null:
+    return "null";
+  case nlohmann::json::value_t::boolean:
+    return "a boolean";
   case nlohmann::json::value_t::number_integer:
   case nlohmann::json::value_t::number_unsigned:
-  case nlohmann::json::value_t::number_float: return "a number";
-  case nlohmann::json::value_t::string: return "a string";
-  case nlohmann::json::value_t::array: return "an array";
-  case nlohmann::json::value_t::object: return "an object";
-  case nlohmann::json::value_t::binary: return "binary data";
-  case nlohmann::json::value_t::discarded: break;
+  case nlohmann::json::value_t::number_float:
+    return "a number";
+  case nlohmann::json::value_t::string:
+    return "a string";
+  case nlohmann::json::value_t::array:
+    return "an array";
+  case nlohmann::json::value_t::object:
+    return "an object";
+  case nlohmann::json::value_t::binary:
+    return "binary data";
+  case nlohmann::json::value_t::discarded:
+    break;
   }
   return "a discarded value";
 }

@@ -34,11 +34,10 @@ const char* const kLazMessage =
     "or pdal translate FILE FILE.las)";
 
 // Header field offsets, the same in every version that has them.
-constexpr std::size_t kVersionMajor = 24, kVersionMinor = 25, kSystemId = 26, kSoftware = 58,
-                      kHeaderSize = 94, kOffsetToPoints = 96, kNumVlrs = 100, kFormatId = 104,
-                      kRecordLength = 105, kLegacyCount = 107, kLegacyByReturn = 111, kScale = 131,
-                      kOffset = 155, kBounds = 179, kWaveformStart = 227, kEvlrStart = 235,
-                      kNumEvlrs = 243, kCount64 = 247, kByReturn64 = 255;
+constexpr std::size_t kVersionMajor = 24, kVersionMinor = 25, kSystemId = 26, kSoftware = 58, kHeaderSize = 94,
+                      kOffsetToPoints = 96, kNumVlrs = 100, kFormatId = 104, kRecordLength = 105, kLegacyCount = 107,
+                      kLegacyByReturn = 111, kScale = 131, kOffset = 155, kBounds = 179, kWaveformStart = 227,
+                      kEvlrStart = 235, kNumEvlrs = 243, kCount64 = 247, kByReturn64 = 255;
 
 /** Smallest header of LAS 1.minor: 1.3 added the waveform data offset, 1.4 the extended
   * variable length records and the 64-bit point counts. */
@@ -63,10 +62,10 @@ RecordLayout
 recordLayout (int format)
 {
   // Formats 4, 5, 9 and 10 end with a 29-byte wave packet descriptor, counted in size.
-  static const RecordLayout layouts[11] = {
-      {20, true, -1, -1, -1}, {28, true, 20, -1, -1}, {26, true, -1, 20, -1}, {34, true, 20, 28, -1},
-      {57, true, 20, -1, -1}, {63, true, 20, 28, -1}, {30, false, 22, -1, -1}, {36, false, 22, 30, -1},
-      {38, false, 22, 30, 36}, {59, false, 22, -1, -1}, {67, false, 22, 30, 36}};
+  static const RecordLayout layouts[11] = {{20, true, -1, -1, -1},  {28, true, 20, -1, -1},  {26, true, -1, 20, -1},
+                                           {34, true, 20, 28, -1},  {57, true, 20, -1, -1},  {63, true, 20, 28, -1},
+                                           {30, false, 22, -1, -1}, {36, false, 22, 30, -1}, {38, false, 22, 30, 36},
+                                           {59, false, 22, -1, -1}, {67, false, 22, 30, 36}};
   return layouts[format];
 }
 
@@ -198,8 +197,8 @@ versionString (int major, int minor)
 /** Offsets of the output fields in a blob row; those the format lacks stay unset. */
 struct BlobLayout
 {
-  std::uint32_t x, y, z, intensity, return_number, number_of_returns, classification, scan_angle,
-      user_data, point_source_id, gps_time = 0, red = 0, green = 0, blue = 0, nir = 0;
+  std::uint32_t x, y, z, intensity, return_number, number_of_returns, classification, scan_angle, user_data,
+      point_source_id, gps_time = 0, red = 0, green = 0, blue = 0, nir = 0;
   std::uint32_t step = 0;
 };
 
@@ -288,10 +287,9 @@ fmtNumber (double v)
 
 // Variable length records and the Extra Bytes record that describes the bytes a point
 // record has beyond its format's standard fields.
-constexpr std::size_t kVlrHeaderSize = 54, kVlrUserId = 2, kVlrRecordId = 18, kVlrLength = 20,
-                      kVlrDescription = 22;
-constexpr std::size_t kDescriptorSize = 192, kDescType = 2, kDescOptions = 3, kDescName = 4,
-                      kDescScale = 112, kDescOffset = 136;
+constexpr std::size_t kVlrHeaderSize = 54, kVlrUserId = 2, kVlrRecordId = 18, kVlrLength = 20, kVlrDescription = 22;
+constexpr std::size_t kDescriptorSize = 192, kDescType = 2, kDescOptions = 3, kDescName = 4, kDescScale = 112,
+                      kDescOffset = 136;
 constexpr std::size_t kDescNameSize = 32;
 constexpr std::uint16_t kExtraBytesRecordId = 4;
 constexpr std::uint8_t kOptionScale = 0x08, kOptionOffset = 0x10;
@@ -326,16 +324,26 @@ double
 extraValue (const std::uint8_t* p, int type)
 {
   switch (type) {
-  case 1: return p[0];
-  case 2: return static_cast<std::int8_t> (p[0]);
-  case 3: return getU16 (p);
-  case 4: return getI16 (p);
-  case 5: return getU32 (p);
-  case 6: return getI32 (p);
-  case 7: return static_cast<double> (getU64 (p));
-  case 8: return static_cast<double> (getI64 (p));
-  case 9: return getF32 (p);
-  default: return getF64 (p);
+  case 1:
+    return p[0];
+  case 2:
+    return static_cast<std::int8_t> (p[0]);
+  case 3:
+    return getU16 (p);
+  case 4:
+    return getI16 (p);
+  case 5:
+    return getU32 (p);
+  case 6:
+    return getI32 (p);
+  case 7:
+    return static_cast<double> (getU64 (p));
+  case 8:
+    return static_cast<double> (getI64 (p));
+  case 9:
+    return getF32 (p);
+  default:
+    return getF64 (p);
   }
 }
 
@@ -346,7 +354,7 @@ extraBlobType (int type, bool scaled)
   using F = pcl::PCLPointField;
   if (scaled)
     return F::FLOAT64;
-  static const std::uint8_t types[11] = {0, F::UINT8, F::INT8, F::UINT16, F::INT16, F::UINT32,
+  static const std::uint8_t types[11] = {0,        F::UINT8,   F::INT8,    F::UINT16,  F::INT16,  F::UINT32,
                                          F::INT32, F::FLOAT64, F::FLOAT64, F::FLOAT32, F::FLOAT64};
   return types[type];
 }
@@ -357,14 +365,19 @@ blobTypeSize (std::uint8_t datatype)
   using F = pcl::PCLPointField;
   switch (datatype) {
   case F::INT8:
-  case F::UINT8: return 1;
+  case F::UINT8:
+    return 1;
   case F::INT16:
-  case F::UINT16: return 2;
+  case F::UINT16:
+    return 2;
   case F::INT32:
   case F::UINT32:
-  case F::FLOAT32: return 4;
-  case F::FLOAT64: return 8;
-  default: return 0;
+  case F::FLOAT32:
+    return 4;
+  case F::FLOAT64:
+    return 8;
+  default:
+    return 0;
   }
 }
 
@@ -379,15 +392,33 @@ decodeExtra (const std::uint8_t* record, const ExtraDimension& d, std::uint8_t* 
     return;
   }
   switch (d.type) {
-  case 1: store<std::uint8_t> (row, off, q[0]); break;
-  case 2: store<std::int8_t> (row, off, static_cast<std::int8_t> (q[0])); break;
-  case 3: store<std::uint16_t> (row, off, getU16 (q)); break;
-  case 4: store<std::int16_t> (row, off, getI16 (q)); break;
-  case 5: store<std::uint32_t> (row, off, getU32 (q)); break;
-  case 6: store<std::int32_t> (row, off, getI32 (q)); break;
-  case 9: store<float> (row, off, getF32 (q)); break;  // bit for bit: NaNs survive
-  case 10: store<double> (row, off, getF64 (q)); break; // likewise
-  default: store<double> (row, off, extraValue (q, d.type)); break;
+  case 1:
+    store<std::uint8_t> (row, off, q[0]);
+    break;
+  case 2:
+    store<std::int8_t> (row, off, static_cast<std::int8_t> (q[0]));
+    break;
+  case 3:
+    store<std::uint16_t> (row, off, getU16 (q));
+    break;
+  case 4:
+    store<std::int16_t> (row, off, getI16 (q));
+    break;
+  case 5:
+    store<std::uint32_t> (row, off, getU32 (q));
+    break;
+  case 6:
+    store<std::int32_t> (row, off, getI32 (q));
+    break;
+  case 9:
+    store<float> (row, off, getF32 (q));
+    break; // bit for bit: NaNs survive
+  case 10:
+    store<double> (row, off, getF64 (q));
+    break; // likewise
+  default:
+    store<double> (row, off, extraValue (q, d.type));
+    break;
   }
 }
 
@@ -427,8 +458,7 @@ readExtraBytesRecord (std::ifstream& in, const std::string& path, std::uint32_t 
   std::array<std::uint8_t, kVlrHeaderSize> v{};
   // Each record takes at least its header: a hostile count ends at the point data.
   for (std::uint32_t k = 0; k < num_vlrs; ++k) {
-    const std::string which =
-        "variable length record " + std::to_string (k + 1) + " of " + std::to_string (num_vlrs);
+    const std::string which = "variable length record " + std::to_string (k + 1) + " of " + std::to_string (num_vlrs);
     if (offset_to_points - pos < kVlrHeaderSize)
       throw InputError (path, "truncated " + which + " (its " + std::to_string (kVlrHeaderSize) +
                                   "-byte header at byte " + std::to_string (pos) +
@@ -565,8 +595,8 @@ readLasHeader (std::ifstream& in, const std::string& path)
                                 " header has at least " + std::to_string (min_header) + " bytes)");
   const std::uint32_t offset_to_points = getU32 (&h[kOffsetToPoints]);
   if (offset_to_points < header_size)
-    throw InputError (path, "invalid offset to point data " + std::to_string (offset_to_points) +
-                                " (inside the " + std::to_string (header_size) + "-byte header)");
+    throw InputError (path, "invalid offset to point data " + std::to_string (offset_to_points) + " (inside the " +
+                                std::to_string (header_size) + "-byte header)");
   if (offset_to_points > file_size)
     throw InputError (path, "invalid offset to point data " + std::to_string (offset_to_points) +
                                 " (beyond the end of the " + std::to_string (file_size) + "-byte file)");
@@ -577,14 +607,13 @@ readLasHeader (std::ifstream& in, const std::string& path)
     throw InputError (path, kLazMessage);
   const int format = format_byte & 0x3f;
   if (format > 10)
-    throw InputError (path, "unsupported point data format " + std::to_string (format) +
-                                " (formats 0 to 10 are supported)");
+    throw InputError (path,
+                      "unsupported point data format " + std::to_string (format) + " (formats 0 to 10 are supported)");
   const RecordLayout rec = recordLayout (format);
   const std::uint16_t record_length = getU16 (&h[kRecordLength]);
   if (record_length < rec.size)
-    throw InputError (path, "point data record length " + std::to_string (record_length) +
-                                " is shorter than the " + std::to_string (rec.size) + " bytes of point format " +
-                                std::to_string (format));
+    throw InputError (path, "point data record length " + std::to_string (record_length) + " is shorter than the " +
+                                std::to_string (rec.size) + " bytes of point format " + std::to_string (format));
 
   double scale[3], offset[3];
   static const char axes[3] = {'x', 'y', 'z'};
@@ -714,9 +743,21 @@ struct FieldReader
 bool
 isStandardLasField (const std::string& name)
 {
-  static const char* const names[] = {"x", "y", "z", "intensity", "return_number", "number_of_returns",
-                                      "classification", "scan_angle", "user_data", "point_source_id",
-                                      "gps_time", "red", "green", "blue", "nir"};
+  static const char* const names[] = {"x",
+                                      "y",
+                                      "z",
+                                      "intensity",
+                                      "return_number",
+                                      "number_of_returns",
+                                      "classification",
+                                      "scan_angle",
+                                      "user_data",
+                                      "point_source_id",
+                                      "gps_time",
+                                      "red",
+                                      "green",
+                                      "blue",
+                                      "nir"};
   return std::any_of (std::begin (names), std::end (names), [&] (const char* n) { return name == n; });
 }
 
@@ -735,15 +776,24 @@ extraTypeOf (std::uint8_t datatype)
 {
   using F = pcl::PCLPointField;
   switch (datatype) {
-  case F::UINT8: return 1;
-  case F::INT8: return 2;
-  case F::UINT16: return 3;
-  case F::INT16: return 4;
-  case F::UINT32: return 5;
-  case F::INT32: return 6;
-  case F::FLOAT32: return 9;
-  case F::FLOAT64: return 10;
-  default: return 0;
+  case F::UINT8:
+    return 1;
+  case F::INT8:
+    return 2;
+  case F::UINT16:
+    return 3;
+  case F::INT16:
+    return 4;
+  case F::UINT32:
+    return 5;
+  case F::INT32:
+    return 6;
+  case F::FLOAT32:
+    return 9;
+  case F::FLOAT64:
+    return 10;
+  default:
+    return 0;
   }
 }
 
@@ -802,7 +852,9 @@ encodeExtra (const std::uint8_t* point, const ExtraOut& e, std::uint8_t* p)
 {
   const std::uint8_t* src = point + e.blob_offset;
   switch (e.size) {
-  case 1: p[0] = src[0]; break;
+  case 1:
+    p[0] = src[0];
+    break;
   case 2: {
     std::uint16_t v;
     std::memcpy (&v, src, 2);
@@ -856,11 +908,11 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
           const std::vector<std::string>* extra_fields)
 {
   if (point_format < 0 || point_format > 10)
-    throw InputError (path, "cannot write LAS point format " + std::to_string (point_format) +
-                                " (formats 0 to 10 exist)");
+    throw InputError (path,
+                      "cannot write LAS point format " + std::to_string (point_format) + " (formats 0 to 10 exist)");
   if (minor_version < 0 || minor_version > 4)
-    throw InputError (path, "cannot write LAS version 1." + std::to_string (minor_version) +
-                                " (versions 1.0 to 1.4 exist)");
+    throw InputError (path,
+                      "cannot write LAS version 1." + std::to_string (minor_version) + " (versions 1.0 to 1.4 exist)");
   if (point_format > 5 && minor_version < 4)
     throw InputError (path, "cannot write point format " + std::to_string (point_format) + " in LAS 1." +
                                 std::to_string (minor_version) + " (formats 6 to 10 need LAS 1.4)");
@@ -868,9 +920,9 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
   if (!fx || !fy || !fz)
     throw InputError (path, "cannot write LAS: the cloud has no x, y, z fields");
   const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
-  const std::size_t row_step =
-      blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
-  if (n > 0 && blob.data.size () < (blob.height - 1) * row_step + static_cast<std::size_t> (blob.width) * blob.point_step)
+  const std::size_t row_step = blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
+  if (n > 0 &&
+      blob.data.size () < (blob.height - 1) * row_step + static_cast<std::size_t> (blob.width) * blob.point_step)
     throw InputError (path, "cannot write LAS: the cloud's data is shorter than its points");
   if (minor_version < 4 && n > std::numeric_limits<std::uint32_t>::max ())
     throw InputError (path, "cannot write " + std::to_string (n) + " points in LAS 1." +
@@ -948,8 +1000,7 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
     putF64 (&h[kOffset + 8 * a], offset[a]);
   }
 
-  FieldReader intensity{blob, blobField (blob, "intensity")},
-      return_number{blob, blobField (blob, "return_number")},
+  FieldReader intensity{blob, blobField (blob, "intensity")}, return_number{blob, blobField (blob, "return_number")},
       number_of_returns{blob, blobField (blob, "number_of_returns")},
       classification{blob, blobField (blob, "classification")}, scan_angle{blob, blobField (blob, "scan_angle")},
       user_data{blob, blobField (blob, "user_data")}, point_source_id{blob, blobField (blob, "point_source_id")},
@@ -1031,7 +1082,8 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
     putF64 (&h[kBounds + 16 * a + 8], qmin);
   }
   // The legacy counts stay 0 where LAS 1.4 forbids them (formats 6–10, or too many points).
-  const bool legacy_counts = minor_version < 4 || (point_format <= 5 && n <= std::numeric_limits<std::uint32_t>::max ());
+  const bool legacy_counts =
+      minor_version < 4 || (point_format <= 5 && n <= std::numeric_limits<std::uint32_t>::max ());
   if (legacy_counts) {
     putU32 (&h[kLegacyCount], static_cast<std::uint32_t> (n));
     for (int r = 0; r < 5; ++r)

@@ -147,12 +147,13 @@ PointRecordStream::PointRecordStream (const std::string& path) : path_ (path)
       const char t = h.types[f][0];
       const std::size_t z = h.sizes[f];
       if (!((t == 'F' && (z == 4 || z == 8)) || ((t == 'I' || t == 'U') && (z == 1 || z == 2 || z == 4))))
-        throw InputError (path, "not a valid PCD file (field '" + h.names[f].substr (0, 40) + "' of type " + h.types[f] +
-                                    " and size " + std::to_string (z) + ")");
+        throw InputError (path, "not a valid PCD file (field '" + h.names[f].substr (0, 40) + "' of type " +
+                                    h.types[f] + " and size " + std::to_string (z) + ")");
       for (int a = 0; a < 3; ++a)
         if (h.names[f] == std::string (1, "xyz"[a])) {
           if (h.counts[f] != 1)
-            throw InputError (path, "field " + h.names[f] + " has COUNT " + std::to_string (h.counts[f]) + " (1 expected)");
+            throw InputError (path,
+                              "field " + h.names[f] + " has COUNT " + std::to_string (h.counts[f]) + " (1 expected)");
           coord_[a].offset = text_ ? value : byte;
           coord_[a].type = h.types[f][0];
           coord_[a].size = h.sizes[f];
@@ -170,8 +171,7 @@ PointRecordStream::PointRecordStream (const std::string& path) : path_ (path)
         s << ' ' << x;
       return s.str ();
     };
-    pcd_fields_ = {join ("FIELDS", h.names), join ("SIZE", h.sizes), join ("TYPE", h.types),
-                   join ("COUNT", h.counts)};
+    pcd_fields_ = {join ("FIELDS", h.names), join ("SIZE", h.sizes), join ("TYPE", h.types), join ("COUNT", h.counts)};
     std::ostringstream vp;
     vp.precision (17);
     vp << "VIEWPOINT";
@@ -412,9 +412,9 @@ PointRecordStream::header (const RecordStats& stats) const
     const bool legacy_fits = stats.count <= 0xffffffffull && !(las_minor_ == 4 && las_format_ > 5);
     put<std::uint32_t> (h, kLegacyCount, legacy_fits ? static_cast<std::uint32_t> (stats.count) : 0u);
     for (int r = 0; r < 5; ++r)
-      put<std::uint32_t> (h, kLegacyByReturn + 4 * r,
-                          legacy_fits ? static_cast<std::uint32_t> (std::min<std::uint64_t> (stats.by_return[r], 0xffffffffull))
-                                      : 0u);
+      put<std::uint32_t> (
+          h, kLegacyByReturn + 4 * r,
+          legacy_fits ? static_cast<std::uint32_t> (std::min<std::uint64_t> (stats.by_return[r], 0xffffffffull)) : 0u);
     for (int a = 0; a < 3; ++a) {
       const bool any = stats.count > 0;
       put<double> (h, kBounds + 16 * a, any ? stats.max[a] : 0.0);

@@ -60,8 +60,8 @@ parseSeeds (const std::string& text, const std::string& file)
     Eigen::Vector3d p;
     for (int c = 0; c < 3; ++c)
       if (!parseNumber (tokens[c], p[c]))
-        throw InputError (file, where + "field " + std::to_string (c + 1) + " ('" + tokens[c] +
-                                    "') is not a finite number");
+        throw InputError (file,
+                          where + "field " + std::to_string (c + 1) + " ('" + tokens[c] + "') is not a finite number");
     const auto found = example_of.emplace (tokens[3], seeds.points.size ());
     if (found.second) {
       seeds.tags.push_back (tokens[3]);
@@ -126,9 +126,9 @@ snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
       const double d = std::sqrt (static_cast<double> (d2[0]));
       if (check && d > kMaxClickDistanceSpacings * in.scale.spacing) {
         std::ostringstream msg;
-        msg << "line " << seeds.lines[e][k] << ": the point (" << seeds.points[e][k].transpose ()
-            << ") is " << d << " from the nearest input point, more than " << kMaxClickDistanceSpacings
-            << " mean spacings (" << kMaxClickDistanceSpacings * in.scale.spacing << "): not on the surface";
+        msg << "line " << seeds.lines[e][k] << ": the point (" << seeds.points[e][k].transpose () << ") is " << d
+            << " from the nearest input point, more than " << kMaxClickDistanceSpacings << " mean spacings ("
+            << kMaxClickDistanceSpacings * in.scale.spacing << "): not on the surface";
         throw InputError (seeds.file, msg.str ());
       }
       clicks[e].push_back (nn[0]);
@@ -142,6 +142,5 @@ snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
                                             " click the same point of the cloud (example '" + seeds.tags[e] + "')");
   return clicks;
 }
-
 
 } // namespace pcl_subsym

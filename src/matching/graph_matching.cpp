@@ -103,8 +103,7 @@ drawIndex (std::uint64_t x, std::size_t n)
 #ifdef __SIZEOF_INT128__
   return (static_cast<std::size_t> ((static_cast<unsigned __int128> (x) * n) >> 64));
 #else
-  const std::size_t i = static_cast<std::size_t> (static_cast<double> (x >> 11) * 0x1.0p-53 *
-                                                  static_cast<double> (n));
+  const std::size_t i = static_cast<std::size_t> (static_cast<double> (x >> 11) * 0x1.0p-53 * static_cast<double> (n));
   return (i < n ? i : n - 1);
 #endif
 }
@@ -112,10 +111,7 @@ drawIndex (std::uint64_t x, std::size_t n)
 ////////////////////////////////////////////////////////////////////////////////////////
 struct Context
 {
-  Context (const FeatureGraph& graph, const GraphMatchingParameters& params)
-    : g (graph), p (params)
-  {
-  }
+  Context (const FeatureGraph& graph, const GraphMatchingParameters& params) : g (graph), p (params) {}
 
   const FeatureGraph& g;
   const GraphMatchingParameters& p;
@@ -191,13 +187,11 @@ struct Context
     const double ks = std::abs (s.curvature), kt = std::abs (t.curvature);
     const double zero = p.zero_curvature;
     const bool zs = ks <= zero, zt = kt <= zero;
-    if (zs || zt)
-    {
+    if (zs || zt) {
       if (zs != zt)
         return (false);
     }
-    else
-    {
+    else {
       if ((s.curvature > 0.0) != (t.curvature > 0.0))
         return (false);
       if (!(std::max (ks, kt) <= curvature_bound_ * std::min (ks, kt)))
@@ -213,9 +207,7 @@ struct Context
   metricDeviation (const Attributes& s, const Attributes& t) const
   {
     const double ks = std::abs (s.curvature), kt = std::abs (t.curvature);
-    const double cr = ks <= p.zero_curvature || kt <= p.zero_curvature
-                          ? 0.0
-                          : std::abs (std::log (ks / kt));
+    const double cr = ks <= p.zero_curvature || kt <= p.zero_curvature ? 0.0 : std::abs (std::log (ks / kt));
     return (std::abs (std::log (s.length / t.length)) + cr);
   }
 
@@ -239,23 +231,19 @@ struct Context
     const auto& ef = g.edges[f];
     if (ee.source == ee.target || ef.source == ef.target)
       return (true);
-    for (int k = 0; k < 2; ++k)
-    {
+    for (int k = 0; k < 2; ++k) {
       const auto& xs = ee.ends[k].adjacent;
       const auto& ys = ef.ends[k ^ orient].adjacent;
-      for (const auto& x : xs)
-      {
+      for (const auto& x : xs) {
         if (x.edge == f || !valid[x.edge])
           continue;
-        for (const auto& y : ys)
-        {
+        for (const auto& y : ys) {
           if (y.edge == e || y.edge == x.edge || !valid[y.edge])
             continue;
           if (!(std::abs (x.angle - y.angle) <= p.max_angle_difference))
             continue;
           if (p.over_segmentation &&
-              (degree (farNode (packEnd (x.edge, x.end))) == 2 ||
-               degree (farNode (packEnd (y.edge, y.end))) == 2))
+              (degree (farNode (packEnd (x.edge, x.end))) == 2 || degree (farNode (packEnd (y.edge, y.end))) == 2))
             return (true);
           if (compatible (edgeAttributes (x.edge, x.end), edgeAttributes (y.edge, y.end)))
             return (true);
@@ -278,8 +266,7 @@ struct Context
       return (x);
     };
     if (p.over_segmentation)
-      for (std::size_t v = 0; v < g.nodes.size (); ++v)
-      {
+      for (std::size_t v = 0; v < g.nodes.size (); ++v) {
         if (node_ends[v].size () != 2)
           continue;
         const int a = node_ends[v][0], b = node_ends[v][1];
@@ -304,11 +291,9 @@ struct Context
     const int n_nodes = static_cast<int> (g.nodes.size ());
     const int n_edges = static_cast<int> (g.edges.size ());
     node_ends.assign (n_nodes, {});
-    for (int v = 0; v < n_nodes; ++v)
-    {
+    for (int v = 0; v < n_nodes; ++v) {
       const auto& node = g.nodes[v];
-      for (std::size_t k = 0; k < node.edges.size (); ++k)
-      {
+      for (std::size_t k = 0; k < node.edges.size (); ++k) {
         const int e = node.edges[k];
         const auto& edge = g.edges[e];
         int end = edge.source == v ? 0 : 1;
@@ -322,11 +307,9 @@ struct Context
       if (e >= 0 && e < n_edges)
         selected[e] = 1;
     valid.assign (n_edges, 0);
-    for (int e = 0; e < n_edges; ++e)
-    {
+    for (int e = 0; e < n_edges; ++e) {
       const auto& edge = g.edges[e];
-      valid[e] = selected[e] && std::isfinite (edge.length) && edge.length > 0.0f &&
-                 std::isfinite (edge.curvature);
+      valid[e] = selected[e] && std::isfinite (edge.length) && edge.length > 0.0f && std::isfinite (edge.curvature);
     }
     available = valid;
     candidates.assign (n_edges, {});
@@ -350,8 +333,7 @@ struct Context
     const Attributes a = edgeAttributes (e, 0);
     const auto& pool = by_kind[a.kind > 0 ? 0 : (a.kind < 0 ? 1 : 2)];
     const double l = g.edges[e].length;
-    for (const int f : pool)
-    {
+    for (const int f : pool) {
       if (f == e)
         continue;
       const double lf = g.edges[f].length;
@@ -495,15 +477,12 @@ public:
     s_.work += 1.0;
     const bool ok = growImpl (seed, cand);
     bool kept = false;
-    if (ok)
-    {
+    if (ok) {
       int n_src_edges = 0;
       for (const auto& el : s_.elements)
         n_src_edges += el.src_count;
-      const int n_elements =
-          n_src_edges + static_cast<int> (s_.t_map.size () + s_.t_skipped.size ());
-      if (n_elements >= p_.min_elements)
-      {
+      const int n_elements = n_src_edges + static_cast<int> (s_.t_map.size () + s_.t_skipped.size ());
+      if (n_elements >= p_.min_elements) {
         kept = true;
         MatchInfo info;
         info.num_elements = n_elements;
@@ -519,8 +498,7 @@ public:
         info.el_count = static_cast<int> (s_.elements.size ());
         info.src_begin = static_cast<int> (out.source_edges.size ());
         info.src_count = n_src_edges;
-        for (ElementRecord el : s_.elements)
-        {
+        for (ElementRecord el : s_.elements) {
           info.deviation += el.deviation;
           for (int k = 0; k < el.src_count; ++k)
             out.source_edges.push_back (s_.steps[el.src_begin + k].edge);
@@ -529,8 +507,7 @@ public:
           out.elements.push_back (el);
         }
         std::sort (out.source_edges.begin () + info.src_begin, out.source_edges.end ());
-        for (auto it = out.source_edges.begin () + info.src_begin; it != out.source_edges.end ();
-             ++it)
+        for (auto it = out.source_edges.begin () + info.src_begin; it != out.source_edges.end (); ++it)
           info.weight += c_.weight[*it];
         info.node_begin = static_cast<int> (out.nodes.size ());
         info.node_count = static_cast<int> (s_.t_map.size ());
@@ -580,8 +557,7 @@ private:
     double dev;
     if (!c_.compatible (c_.edgeAttributes (seed, 0), c_.edgeAttributes (cand.edge, o), &dev))
       return (false);
-    if (s_loop)
-    {
+    if (s_loop) {
       const float d = std::abs (c_.angle (packEnd (seed, 0), packEnd (seed, 1)) -
                                 c_.angle (packEnd (cand.edge, o), packEnd (cand.edge, 1 - o)));
       if (!(d <= p_.max_angle_difference))
@@ -595,19 +571,17 @@ private:
     setEndImage (packEnd (seed, 1), packEnd (cand.edge, 1 - o));
     markSource (seed);
     markTarget (cand.edge);
-    s_.elements.push_back (ElementRecord{static_cast<int> (s_.steps.size ()), 1,
-                                         static_cast<int> (s_.steps.size ()) + 1, 1, dev});
+    s_.elements.push_back (
+        ElementRecord{static_cast<int> (s_.steps.size ()), 1, static_cast<int> (s_.steps.size ()) + 1, 1, dev});
     s_.steps.push_back (Step{seed, 0});
     s_.steps.push_back (Step{cand.edge, o});
     s_.queue.push_back (a0);
     if (!s_loop)
       s_.queue.push_back (a1);
 
-    for (std::size_t head = 0; head < s_.queue.size (); ++head)
-    {
+    for (std::size_t head = 0; head < s_.queue.size (); ++head) {
       const int v = s_.queue[head];
-      for (const int pe : c_.node_ends[v])
-      {
+      for (const int pe : c_.node_ends[v]) {
         const int s = pe >> 1;
         if (!srcEligible (s))
           continue;
@@ -641,8 +615,8 @@ private:
   /** \brief Build a chain from a packed start end at `start`; prefixes[i] describes
     * chain[0..i]. source selects the side's eligibility rules. */
   void
-  buildChain (int start, int start_end, bool source, const std::vector<Step>* exclude,
-              std::vector<Step>& chain, std::vector<Prefix>& prefixes) const
+  buildChain (int start, int start_end, bool source, const std::vector<Step>* exclude, std::vector<Step>& chain,
+              std::vector<Prefix>& prefixes) const
   {
     chain.clear ();
     prefixes.clear ();
@@ -650,12 +624,11 @@ private:
     const auto& e0 = c_.g.edges[edge];
     chain.push_back (Step{edge, end});
     prefixes.push_back (Prefix{e0.length, static_cast<double> (e0.length) * e0.curvature,
-                               static_cast<double> (e0.length) * e0.kind,
-                               e0.ends[1 - end].node, packEnd (edge, 1 - end)});
+                               static_cast<double> (e0.length) * e0.kind, e0.ends[1 - end].node,
+                               packEnd (edge, 1 - end)});
     if (!p_.over_segmentation)
       return;
-    while (static_cast<int> (chain.size ()) <= p_.max_skipped_nodes)
-    {
+    while (static_cast<int> (chain.size ()) <= p_.max_skipped_nodes) {
       const Prefix& last = prefixes.back ();
       const int u = last.far_node;
       if (c_.degree (u) != 2 || u == start)
@@ -681,8 +654,7 @@ private:
         break;
       chain.push_back (Step{next, next_end});
       prefixes.push_back (Prefix{last.length + en.length,
-                                 last.curvature_length +
-                                     static_cast<double> (en.length) * en.curvature,
+                                 last.curvature_length + static_cast<double> (en.length) * en.curvature,
                                  last.kind_length + static_cast<double> (en.length) * en.kind,
                                  en.ends[1 - next_end].node, packEnd (next, 1 - next_end)});
     }
@@ -707,8 +679,7 @@ private:
   anglesAgree (int src_end, int tgt_end, int extra_src, int extra_tgt, double& dev) const
   {
     const auto& adj = c_.g.edges[src_end >> 1].ends[src_end & 1].adjacent;
-    for (const auto& x : adj)
-    {
+    for (const auto& x : adj) {
       const int a = packEnd (x.edge, x.end);
       const int img = a == extra_src ? extra_tgt : s_.end_image[a];
       if (img < 0)
@@ -724,8 +695,7 @@ private:
   /** \brief Test a source chain prefix against a target chain prefix; dev gets the
     * metric deviation + angle differences + lookahead penalty. */
   bool
-  testPair (int v, int vp, int src_start, int tgt_start, const Prefix& sp,
-            const Prefix& tp, double& dev)
+  testPair (int v, int vp, int src_start, int tgt_start, const Prefix& sp, const Prefix& tp, double& dev)
   {
     s_.work += 1.0;
     const Attributes sa = chainAttributes (v, sp), ta = chainAttributes (vp, tp);
@@ -735,20 +705,18 @@ private:
     if (!anglesAgree (src_start, tgt_start, -1, -1, extra))
       return (false);
     const int u = sp.far_node, w = tp.far_node;
-    if (s_.node_map[u] != -1)
-    {
+    if (s_.node_map[u] != -1) {
       if (s_.node_map[u] != w)
         return (false);
       if (!anglesAgree (sp.far_end, tp.far_end, src_start, tgt_start, extra))
         return (false);
     }
-    else
-    {
+    else {
       if (s_.node_inv[w] != -1)
         return (false);
       if (p_.lookahead_penalty > 0.0f)
-        extra += p_.lookahead_penalty * (unmatchedAngles (sp.far_end, tp.far_end) +
-                                         unmatchedAngles (tp.far_end, sp.far_end));
+        extra += p_.lookahead_penalty *
+                 (unmatchedAngles (sp.far_end, tp.far_end) + unmatchedAngles (tp.far_end, sp.far_end));
     }
     dev = c_.metricDeviation (sa, ta) + extra;
     return (true);
@@ -761,8 +729,7 @@ private:
     const auto& xs = c_.g.edges[a >> 1].ends[a & 1].adjacent;
     const auto& ys = c_.g.edges[b >> 1].ends[b & 1].adjacent;
     int misses = 0;
-    for (const auto& x : xs)
-    {
+    for (const auto& x : xs) {
       bool found = false;
       for (const auto& y : ys)
         found = found || std::abs (x.angle - y.angle) <= p_.max_angle_difference;
@@ -779,22 +746,17 @@ private:
     const int ns = static_cast<int> (s_.schain.size ());
     double best_dev = std::numeric_limits<double>::infinity ();
     int best_si = 0, best_tj = 0, best_tgt_start = -1;
-    for (const int te : c_.node_ends[vp])
-    {
+    for (const int te : c_.node_ends[vp]) {
       const int t = te >> 1;
       if (!tgtEligible (t) || inChain (s_.schain, t))
         continue;
       buildChain (vp, te, false, &s_.schain, s_.tchain, s_.tprefix);
       const int nt = static_cast<int> (s_.tchain.size ());
       bool improved = false;
-      for (int si = 1; si <= ns; ++si)
-      {
-        for (int tj = 1; tj <= (si == 1 ? nt : 1); ++tj)
-        {
+      for (int si = 1; si <= ns; ++si) {
+        for (int tj = 1; tj <= (si == 1 ? nt : 1); ++tj) {
           double dev = 0.0;
-          if (testPair (v, vp, src_start, te, s_.sprefix[si - 1], s_.tprefix[tj - 1], dev) &&
-              dev < best_dev)
-          {
+          if (testPair (v, vp, src_start, te, s_.sprefix[si - 1], s_.tprefix[tj - 1], dev) && dev < best_dev) {
             best_dev = dev;
             best_si = si;
             best_tj = tj;
@@ -818,12 +780,10 @@ private:
     ElementRecord rec;
     rec.src_begin = static_cast<int> (s_.steps.size ());
     rec.src_count = best_si;
-    for (int k = 0; k < best_si; ++k)
-    {
+    for (int k = 0; k < best_si; ++k) {
       s_.steps.push_back (s_.schain[k]);
       markSource (s_.schain[k].edge);
-      if (k + 1 < best_si)
-      {
+      if (k + 1 < best_si) {
         const int x = s_.sprefix[k].far_node;
         s_.src_skipped[x] = 1;
         s_.t_skipped.push_back (x);
@@ -831,13 +791,11 @@ private:
     }
     rec.tgt_begin = static_cast<int> (s_.steps.size ());
     rec.tgt_count = best_tj;
-    for (int k = 0; k < best_tj; ++k)
-    {
+    for (int k = 0; k < best_tj; ++k) {
       const Step st = s_.best_tchain[k];
       s_.steps.push_back (st);
       markTarget (st.edge);
-      if (k + 1 < best_tj)
-      {
+      if (k + 1 < best_tj) {
         const int x = c_.g.edges[st.edge].ends[1 - st.end].node;
         s_.node_inv[x] = -2;
         s_.t_inv.push_back (x);
@@ -847,8 +805,7 @@ private:
     s_.elements.push_back (rec);
     setEndImage (src_start, best_tgt_start);
     setEndImage (sp.far_end, t_far_end);
-    if (s_.node_map[u] == -1)
-    {
+    if (s_.node_map[u] == -1) {
       s_.mapNode (u, w);
       s_.queue.push_back (u);
     }
@@ -873,16 +830,14 @@ struct CreasePoints
   {
     std::vector<float> steps;
     for (const auto& e : g.edges)
-      for (std::size_t k = 0; k < e.polyline.size (); ++k)
-      {
+      for (std::size_t k = 0; k < e.polyline.size (); ++k) {
         cloud->push_back (pcl::PointXYZ (e.polyline[k].x (), e.polyline[k].y (), e.polyline[k].z ()));
         if (k > 0)
           steps.push_back ((e.polyline[k] - e.polyline[k - 1]).norm ());
       }
     if (!cloud->empty ())
       tree.setInputCloud (cloud);
-    if (!steps.empty ())
-    {
+    if (!steps.empty ()) {
       std::nth_element (steps.begin (), steps.begin () + steps.size () / 2, steps.end ());
       radius = 4.0f * steps[steps.size () / 2];
     }
@@ -917,16 +872,14 @@ isExtrusionSlice (const FeatureGraph& g, const std::vector<int>& edges, const Cr
     mean += p.cast<double> ();
   mean /= static_cast<double> (pts.size ());
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-  for (const auto& p : pts)
-  {
+  for (const auto& p : pts) {
     const Eigen::Vector3d d = p.cast<double> () - mean;
     cov += d * d.transpose ();
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
   const Eigen::Vector3f axis = eig.eigenvectors ().col (2).cast<float> ();
   float lo = std::numeric_limits<float>::infinity (), hi = -lo;
-  for (const auto& p : pts)
-  {
+  for (const auto& p : pts) {
     const float t = axis.dot (p);
     lo = std::min (lo, t);
     hi = std::max (hi, t);
@@ -940,15 +893,12 @@ isExtrusionSlice (const FeatureGraph& g, const std::vector<int>& edges, const Cr
   std::vector<float> d2 (1);
   const float r2 = creases.radius * creases.radius;
   // Either way suffices (a slice at the end of its moulding slides one way only).
-  for (const float fraction : {0.5f, 0.31f})
-  {
+  for (const float fraction : {0.5f, 0.31f}) {
     bool slides = false;
-    for (const float sign : {1.0f, -1.0f})
-    {
+    for (const float sign : {1.0f, -1.0f}) {
       const float shift = sign * fraction * (hi - lo);
       std::size_t on = 0;
-      for (const auto& p : pts)
-      {
+      for (const auto& p : pts) {
         const Eigen::Vector3f q = p + shift * axis;
         if (creases.tree.nearestKSearch (pcl::PointXYZ (q.x (), q.y (), q.z ()), 1, nn, d2) > 0 && d2[0] <= r2)
           ++on;
@@ -967,8 +917,7 @@ nodeMapCost (const FeatureGraph& g, const std::pair<int, int>* nodes, int m, dou
   if (m == 0)
     return (0.0);
   Eigen::Matrix3Xd src (3, m), dst (3, m);
-  for (int k = 0; k < m; ++k)
-  {
+  for (int k = 0; k < m; ++k) {
     src.col (k) = g.nodes[nodes[k].first].position.cast<double> ();
     dst.col (k) = g.nodes[nodes[k].second].position.cast<double> ();
   }
@@ -977,8 +926,7 @@ nodeMapCost (const FeatureGraph& g, const std::pair<int, int>* nodes, int m, dou
   const Eigen::Matrix4d T = Eigen::umeyama (src, dst, false);
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3> ();
   const Eigen::Vector3d t = T.topRightCorner<3, 1> ();
-  const double residual =
-      std::sqrt (((R * src).colwise () + t - dst).colwise ().squaredNorm ().mean ());
+  const double residual = std::sqrt (((R * src).colwise () + t - dst).colwise ().squaredNorm ().mean ());
   const Eigen::Vector3d mean = dst.rowwise ().mean ();
   const double spread = std::sqrt ((dst.colwise () - mean).colwise ().squaredNorm ().mean ());
   const double c = std::max (-1.0, std::min (1.0, 0.5 * (R.trace () - 1.0)));
@@ -988,8 +936,7 @@ nodeMapCost (const FeatureGraph& g, const std::pair<int, int>* nodes, int m, dou
 }
 
 double
-nodeMapCost (const FeatureGraph& g, const std::vector<std::pair<int, int>>& nodes,
-             double weight)
+nodeMapCost (const FeatureGraph& g, const std::vector<std::pair<int, int>>& nodes, double weight)
 {
   return (nodeMapCost (g, nodes.data (), static_cast<int> (nodes.size ()), weight));
 }
@@ -1009,8 +956,7 @@ flipElement (GraphEdgeCorrespondence& el)
 void
 normalizeElement (GraphEdgeCorrespondence& el)
 {
-  if (el.source.size () == 1 ? el.source.front ().reversed
-                             : el.source.front ().edge > el.source.back ().edge)
+  if (el.source.size () == 1 ? el.source.front ().reversed : el.source.front ().edge > el.source.back ().edge)
     flipElement (el);
 }
 
@@ -1034,8 +980,7 @@ restrictMatch (const RoundMatches& rm, const MatchInfo& m, const std::vector<cha
                const std::vector<double>& weight)
 {
   GraphInstance inst;
-  for (int i = m.el_begin; i < m.el_begin + m.el_count; ++i)
-  {
+  for (int i = m.el_begin; i < m.el_begin + m.el_count; ++i) {
     const ElementRecord& el = rm.elements[i];
     bool inside = true;
     for (int k = 0; k < el.src_count; ++k)
@@ -1043,14 +988,12 @@ restrictMatch (const RoundMatches& rm, const MatchInfo& m, const std::vector<cha
     if (!inside)
       continue;
     GraphEdgeCorrespondence c;
-    for (int k = 0; k < el.src_count; ++k)
-    {
+    for (int k = 0; k < el.src_count; ++k) {
       const Step& st = rm.steps[el.src_begin + k];
       c.source.push_back (OrientedEdge{st.edge, st.end == 1});
       inst.coverage += weight[st.edge];
     }
-    for (int k = 0; k < el.tgt_count; ++k)
-    {
+    for (int k = 0; k < el.tgt_count; ++k) {
       const Step& st = rm.steps[el.tgt_begin + k];
       c.target.push_back (OrientedEdge{st.edge, st.end == 1});
       inst.edges.push_back (st.edge);
@@ -1068,12 +1011,10 @@ restrictMatch (const RoundMatches& rm, const MatchInfo& m, const std::vector<cha
 /** \brief Node map restricted to the chain ends of the kept elements, completeness,
   * normalised and sorted elements. The cost is left to the caller. */
 void
-finishInstance (const FeatureGraph& g, const RoundMatches& rm, const MatchInfo& m, int n_s,
-                GraphInstance& inst)
+finishInstance (const FeatureGraph& g, const RoundMatches& rm, const MatchInfo& m, int n_s, GraphInstance& inst)
 {
   std::vector<int> end_nodes;
-  for (const auto& el : inst.elements)
-  {
+  for (const auto& el : inst.elements) {
     const auto& f = el.source.front ();
     const auto& l = el.source.back ();
     end_nodes.push_back (f.reversed ? g.edges[f.edge].target : g.edges[f.edge].source);
@@ -1094,7 +1035,8 @@ finishInstance (const FeatureGraph& g, const RoundMatches& rm, const MatchInfo& 
 
 /** \brief Output order of a group's instances (and acceptance order within a round):
   * complete first, larger coverage, lower cost, lower deviation, lower seed target. */
-template <typename A, typename B> int
+template <typename A, typename B>
+int
 compareMatchQuality (const A& a, const B& b)
 {
   // The quality part of both orders below: complete first, larger coverage, lower cost,
@@ -1142,8 +1084,7 @@ private:
   cost (MatchInfo& m) const
   {
     if (std::isnan (m.cost))
-      m.cost = nodeMapCost (c_.g, rm_.nodes.data () + m.node_begin, m.node_count,
-                            c_.p.rotation_preference);
+      m.cost = nodeMapCost (c_.g, rm_.nodes.data () + m.node_begin, m.node_count, c_.p.rotation_preference);
     return (m.cost);
   }
 
@@ -1170,8 +1111,7 @@ private:
   {
     auto& ends = s_.end_nodes;
     ends.clear ();
-    for (int i = m.el_begin; i < m.el_begin + m.el_count; ++i)
-    {
+    for (int i = m.el_begin; i < m.el_begin + m.el_count; ++i) {
       const ElementRecord& el = rm_.elements[i];
       bool inside = true;
       for (int j = 0; j < el.src_count; ++j)
@@ -1219,8 +1159,7 @@ private:
       s_.in_s[e] = 1;
     {
       std::vector<int> nodes;
-      for (const int e : sol.source_edges)
-      {
+      for (const int e : sol.source_edges) {
         nodes.push_back (g.edges[e].source);
         nodes.push_back (g.edges[e].target);
       }
@@ -1243,19 +1182,15 @@ private:
     std::vector<Kept> kept;
     std::vector<int>& tgt_edges = s_.tgt_edges;
     tgt_edges.clear ();
-    for (std::size_t mi = 0; mi < infos.size (); ++mi)
-    {
+    for (std::size_t mi = 0; mi < infos.size (); ++mi) {
       const MatchInfo& m = infos[mi];
-      Kept k{static_cast<int> (mi), 0.0, 0, false, 0.0, 0.0,
-             static_cast<int> (tgt_edges.size ()), 0};
+      Kept k{static_cast<int> (mi), 0.0, 0, false, 0.0, 0.0, static_cast<int> (tgt_edges.size ()), 0};
       bool overlaps_source = false;
-      for (int i = m.el_begin; i < m.el_begin + m.el_count && !overlaps_source; ++i)
-      {
+      for (int i = m.el_begin; i < m.el_begin + m.el_count && !overlaps_source; ++i) {
         const ElementRecord& el = rm_.elements[i];
         bool inside = true;
         double w = 0.0;
-        for (int j = 0; j < el.src_count; ++j)
-        {
+        for (int j = 0; j < el.src_count; ++j) {
           const int e = rm_.steps[el.src_begin + j].edge;
           inside = inside && s_.in_s[e];
           w += c_.weight[e];
@@ -1265,16 +1200,14 @@ private:
         k.coverage += w;
         k.covered_edges += el.src_count;
         k.deviation += el.deviation;
-        for (int j = 0; j < el.tgt_count; ++j)
-        {
+        for (int j = 0; j < el.tgt_count; ++j) {
           const int e = rm_.steps[el.tgt_begin + j].edge;
           overlaps_source = overlaps_source || s_.in_s[e];
           tgt_edges.push_back (e);
         }
       }
       k.coverage /= sol.source_weight;
-      if (overlaps_source || k.covered_edges == 0 || k.coverage + 1e-9 < p.min_overlap)
-      {
+      if (overlaps_source || k.covered_edges == 0 || k.coverage + 1e-9 < p.min_overlap) {
         tgt_edges.resize (k.tgt_begin);
         continue;
       }
@@ -1288,8 +1221,7 @@ private:
     for (const auto& k : kept)
       for (int j = k.tgt_begin; j < k.tgt_begin + k.tgt_count; ++j)
         ++count[tgt_edges[j]];
-    for (auto& k : kept)
-    {
+    for (auto& k : kept) {
       bool shared = false;
       for (int j = k.tgt_begin; j < k.tgt_begin + k.tgt_count; ++j)
         shared = shared || count[tgt_edges[j]] > 1;
@@ -1317,8 +1249,7 @@ private:
     };
     std::sort (order.begin (), order.end (), before);
     int complete = 0;
-    for (const std::size_t i : order)
-    {
+    for (const std::size_t i : order) {
       const Kept& k = kept[i];
       bool conflict = false;
       for (int j = k.tgt_begin; j < k.tgt_begin + k.tgt_count; ++j)
@@ -1391,8 +1322,7 @@ GraphMatching::GraphMatching () : name_ ("GraphMatching") {}
 bool
 GraphMatching::initCompute ()
 {
-  if (!graph_)
-  {
+  if (!graph_) {
     PCL_ERROR ("[pcl_subsym::%s::compute] No input graph given!\n", name_.c_str ());
     return (false);
   }
@@ -1430,58 +1360,45 @@ GraphMatching::initCompute ()
     bad = "rotation_preference must be >= 0";
   else if (p.threads < 0)
     bad = "threads must be >= 0";
-  if (bad)
-  {
+  if (bad) {
     PCL_ERROR ("[pcl_subsym::%s::compute] Invalid parameter: %s!\n", name_.c_str (), bad);
     return (false);
   }
   const FeatureGraph& g = *graph_;
   const int n = static_cast<int> (g.nodes.size ());
   const int m = static_cast<int> (g.edges.size ());
-  for (int v = 0; v < n; ++v)
-  {
+  for (int v = 0; v < n; ++v) {
     const auto& node = g.nodes[v];
-    if (node.degree != static_cast<int> (node.edges.size ()))
-    {
+    if (node.degree != static_cast<int> (node.edges.size ())) {
       PCL_ERROR ("[pcl_subsym::%s::compute] Node %d: degree %d but %zu edge ends (call "
                  "FeatureGraph::updateAttributes)!\n",
                  name_.c_str (), v, node.degree, node.edges.size ());
       return (false);
     }
     for (const int e : node.edges)
-      if (e < 0 || e >= m || (g.edges[e].source != v && g.edges[e].target != v))
-      {
-        PCL_ERROR ("[pcl_subsym::%s::compute] Node %d lists edge %d which is not incident!\n",
-                   name_.c_str (), v, e);
+      if (e < 0 || e >= m || (g.edges[e].source != v && g.edges[e].target != v)) {
+        PCL_ERROR ("[pcl_subsym::%s::compute] Node %d lists edge %d which is not incident!\n", name_.c_str (), v, e);
         return (false);
       }
   }
-  for (int e = 0; e < m; ++e)
-  {
+  for (int e = 0; e < m; ++e) {
     const auto& edge = g.edges[e];
-    if (edge.source < 0 || edge.source >= n || edge.target < 0 || edge.target >= n)
-    {
-      PCL_ERROR ("[pcl_subsym::%s::compute] Edge %d: node id out of range!\n",
-                 name_.c_str (), e);
+    if (edge.source < 0 || edge.source >= n || edge.target < 0 || edge.target >= n) {
+      PCL_ERROR ("[pcl_subsym::%s::compute] Edge %d: node id out of range!\n", name_.c_str (), e);
       return (false);
     }
-    for (int k = 0; k < 2; ++k)
-    {
+    for (int k = 0; k < 2; ++k) {
       const auto& end = edge.ends[k];
       const int node = k == 0 ? edge.source : edge.target;
-      if (end.node != node ||
-          end.adjacent.size () + 1 != g.nodes[node].edges.size ())
-      {
+      if (end.node != node || end.adjacent.size () + 1 != g.nodes[node].edges.size ()) {
         PCL_ERROR ("[pcl_subsym::%s::compute] Edge %d: end attributes missing or stale "
                    "(call FeatureGraph::updateAttributes)!\n",
                    name_.c_str (), e);
         return (false);
       }
       for (const auto& a : end.adjacent)
-        if (a.edge < 0 || a.edge >= m || a.end < 0 || a.end > 1)
-        {
-          PCL_ERROR ("[pcl_subsym::%s::compute] Edge %d: adjacency out of range!\n",
-                     name_.c_str (), e);
+        if (a.edge < 0 || a.edge >= m || a.end < 0 || a.end > 1) {
+          PCL_ERROR ("[pcl_subsym::%s::compute] Edge %d: adjacency out of range!\n", name_.c_str (), e);
           return (false);
         }
     }
@@ -1512,15 +1429,12 @@ GraphMatching::compute (GraphMatchingResult& result)
 
   double total_work = 0.0;
   const CreasePoints creases (g);
-  for (int group = 0; p.max_groups == 0 || group < p.max_groups; ++group)
-  {
+  for (int group = 0; p.max_groups == 0 || group < p.max_groups; ++group) {
     // This search's budget: max_work, capped by what is left of max_total_work.
     double budget = p.max_work;
-    if (p.max_total_work > 0.0)
-    {
+    if (p.max_total_work > 0.0) {
       const double left = p.max_total_work - total_work;
-      if (left <= 0.0)
-      {
+      if (left <= 0.0) {
         result.statistics.budget_exhausted = true;
         break;
       }
@@ -1538,17 +1452,13 @@ GraphMatching::compute (GraphMatchingResult& result)
     std::vector<int> round_seed (total_rounds);
     std::vector<int> first (m, -1);
     std::vector<int> order; // distinct seed edges in first-draw order
-    for (int o = 0; o < p.outer_iterations; ++o)
-    {
-      std::mt19937_64 engine (splitmix64 (splitmix64 (splitmix64 (p.seed) ^
-                                                      static_cast<std::uint64_t> (group)) ^
+    for (int o = 0; o < p.outer_iterations; ++o) {
+      std::mt19937_64 engine (splitmix64 (splitmix64 (splitmix64 (p.seed) ^ static_cast<std::uint64_t> (group)) ^
                                           static_cast<std::uint64_t> (o)));
-      for (int r = 0; r < p.rounds; ++r)
-      {
+      for (int r = 0; r < p.rounds; ++r) {
         const int e = avail[drawIndex (engine (), avail.size ())];
         round_seed[o * p.rounds + r] = e;
-        if (first[e] < 0)
-        {
+        if (first[e] < 0) {
           first[e] = static_cast<int> (order.size ());
           order.push_back (e);
         }
@@ -1580,11 +1490,9 @@ GraphMatching::compute (GraphMatchingResult& result)
     double work = 0.0;
     bool exhausted = false;
     auto precedes = [&solutions] (int i, int j) {
-      return (betterSolution (solutions[i], solutions[j]) ||
-              (!betterSolution (solutions[j], solutions[i]) && i < j));
+      return (betterSolution (solutions[i], solutions[j]) || (!betterSolution (solutions[j], solutions[i]) && i < j));
     };
-    while (!pending.empty () && !exhausted)
-    {
+    while (!pending.empty () && !exhausted) {
       // Phase 1.
       for (int e = 0; e < m; ++e)
         explained_ptr[e].store (explained[e], std::memory_order_relaxed);
@@ -1594,15 +1502,14 @@ GraphMatching::compute (GraphMatchingResult& result)
       const double spec_budget = 1.25 * budget;
       const int n_pending = static_cast<int> (pending.size ());
       const int pass_threads = n_pending >= kParallelMinSeeds ? threads : 1;
-#pragma omp parallel num_threads(pass_threads) default(none) \
-    shared(ctx, order, solutions, done, stop, spec_work, spec_best, n_pending, pending, skip, \
-           spec_budget, explained_ptr, budget, precedes)
+#pragma omp parallel num_threads(pass_threads) default(none)                                                           \
+    shared(ctx, order, solutions, done, stop, spec_work, spec_best, n_pending, pending, skip, spec_budget,             \
+           explained_ptr, budget, precedes)
       {
         Scratch scratch (ctx);
         RoundEvaluator evaluator (ctx, scratch);
 #pragma omp for schedule(dynamic, 1)
-        for (int k = 0; k < n_pending; ++k)
-        {
+        for (int k = 0; k < n_pending; ++k) {
           const int i = pending[k];
           if (stop.load (std::memory_order_relaxed) || done[i])
             continue;
@@ -1616,8 +1523,7 @@ GraphMatching::compute (GraphMatchingResult& result)
               stop.store (true, std::memory_order_relaxed);
             solutions[i] = std::move (sol);
             done[i] = 1;
-            if (skip && solutions[i].valid && (spec_best < 0 || precedes (i, spec_best)))
-            {
+            if (skip && solutions[i].valid && (spec_best < 0 || precedes (i, spec_best))) {
               if (spec_best >= 0)
                 markExplained (solutions[spec_best], explained_ptr, 0);
               markExplained (solutions[i], explained_ptr, 1);
@@ -1628,28 +1534,23 @@ GraphMatching::compute (GraphMatchingResult& result)
       }
       // Phase 2.
       std::vector<int> skipped;
-      for (const int i : pending)
-      {
+      for (const int i : pending) {
         if (exhausted)
           break;
-        if (skip && explained[order[i]])
-        {
+        if (skip && explained[order[i]]) {
           skipped.push_back (i);
           continue;
         }
-        if (!done[i])
-        {
+        if (!done[i]) {
           solutions[i] = replay.evaluate (order[i]);
           done[i] = 1;
         }
         evaluated[i] = 1;
         ++evaluated_count;
-        result.statistics.candidate_pairs +=
-            static_cast<long long> (ctx.candidatesOf (order[i]).size ());
+        result.statistics.candidate_pairs += static_cast<long long> (ctx.candidatesOf (order[i]).size ());
         work += solutions[i].work;
         result.statistics.growths += solutions[i].growths;
-        if (solutions[i].valid && (best_seed < 0 || precedes (i, best_seed)))
-        {
+        if (solutions[i].valid && (best_seed < 0 || precedes (i, best_seed))) {
           if (best_seed >= 0)
             for (const int e : explainedEdges (solutions[best_seed]))
               explained[e] = 0;
@@ -1677,8 +1578,7 @@ GraphMatching::compute (GraphMatchingResult& result)
 
     // Best round: highest score, then more instances, then the earliest round.
     int best_round = -1;
-    for (int k = 0; k < total_rounds; ++k)
-    {
+    for (int k = 0; k < total_rounds; ++k) {
       const int i = first[round_seed[k]];
       if (!evaluated[i] || !solutions[i].valid)
         continue;
@@ -1689,8 +1589,7 @@ GraphMatching::compute (GraphMatchingResult& result)
       break;
 
     RoundSolution& sol = solutions[first[round_seed[best_round]]];
-    if (isExtrusionSlice (g, sol.source_edges, creases))
-    {
+    if (isExtrusionSlice (g, sol.source_edges, creases)) {
       // Not a group; its edges take no part in the later searches.
       ++result.statistics.rejected_slices;
       --group;
@@ -1704,8 +1603,7 @@ GraphMatching::compute (GraphMatchingResult& result)
     GraphMatchGroup out;
     out.source_edges = sol.source_edges;
     out.source_nodes = sol.source_nodes;
-    for (const int e : out.source_edges)
-    {
+    for (const int e : out.source_edges) {
       GraphEdgeCorrespondence el;
       el.source.push_back (OrientedEdge{e, false});
       el.target.push_back (OrientedEdge{e, false});
@@ -1740,8 +1638,8 @@ GraphMatching::compute (GraphMatchingResult& result)
 
 ////////////////////////////////////////////////////////////////////////////////////////
 bool
-GraphMatching::growMatch (int seed_edge, int target_edge, bool reversed,
-                          GraphInstance& match, std::vector<int>* source_edges)
+GraphMatching::growMatch (int seed_edge, int target_edge, bool reversed, GraphInstance& match,
+                          std::vector<int>* source_edges)
 {
   match = GraphInstance ();
   if (source_edges)
@@ -1750,8 +1648,7 @@ GraphMatching::growMatch (int seed_edge, int target_edge, bool reversed,
     return (false);
   const FeatureGraph& g = *graph_;
   const int m = static_cast<int> (g.edges.size ());
-  if (seed_edge < 0 || seed_edge >= m || target_edge < 0 || target_edge >= m)
-  {
+  if (seed_edge < 0 || seed_edge >= m || target_edge < 0 || target_edge >= m) {
     PCL_ERROR ("[pcl_subsym::%s::growMatch] Edge id out of range!\n", name_.c_str ());
     return (false);
   }
@@ -1773,11 +1670,9 @@ GraphMatching::growMatch (int seed_edge, int target_edge, bool reversed,
   finishInstance (g, rm, x, match.covered_edges, match);
   match.cost = nodeMapCost (g, match.nodes, local.rotation_preference);
   if (source_edges)
-    source_edges->assign (rm.source_edges.begin () + x.src_begin,
-                          rm.source_edges.begin () + x.src_begin + x.src_count);
+    source_edges->assign (rm.source_edges.begin () + x.src_begin, rm.source_edges.begin () + x.src_begin + x.src_count);
   return (true);
 }
-
 
 ////////////////////////////////////////////////////////////////////////////////////////
 std::vector<GraphEdgePair>
@@ -1789,35 +1684,30 @@ edgePairs (const FeatureGraph& g, const GraphInstance& instance)
     std::vector<std::pair<double, double>> r;
     double total = 0.0;
     std::vector<double> l;
-    for (const auto& x : chain)
-    {
+    for (const auto& x : chain) {
       const double len = x.edge >= 0 && x.edge < n_edges ? g.edges[x.edge].length : 0.0;
       l.push_back (len);
       total += len;
     }
     double acc = 0.0;
-    for (std::size_t k = 0; k < chain.size (); ++k)
-    {
+    for (std::size_t k = 0; k < chain.size (); ++k) {
       const double a = total > 0.0 ? acc / total : static_cast<double> (k) / chain.size ();
       acc += l[k];
-      const double b =
-          total > 0.0 ? acc / total : static_cast<double> (k + 1) / chain.size ();
+      const double b = total > 0.0 ? acc / total : static_cast<double> (k + 1) / chain.size ();
       r.emplace_back (a, b);
     }
     return (r);
   };
-  for (const auto& el : instance.elements)
-  {
+  for (const auto& el : instance.elements) {
     const auto rs = ranges (el.source);
     const auto rt = ranges (el.target);
     for (std::size_t i = 0; i < el.source.size (); ++i)
-      for (std::size_t j = 0; j < el.target.size (); ++j)
-      {
+      for (std::size_t j = 0; j < el.target.size (); ++j) {
         const double lo = std::max (rs[i].first, rt[j].first);
         const double hi = std::min (rs[i].second, rt[j].second);
         if (hi - lo > 1e-9 || (el.source.size () == 1 && el.target.size () == 1))
-          pairs.push_back (GraphEdgePair{el.source[i].edge, el.target[j].edge,
-                                         el.source[i].reversed != el.target[j].reversed});
+          pairs.push_back (
+              GraphEdgePair{el.source[i].edge, el.target[j].edge, el.source[i].reversed != el.target[j].reversed});
       }
   }
   return (pairs);
@@ -1825,21 +1715,18 @@ edgePairs (const FeatureGraph& g, const GraphInstance& instance)
 
 ////////////////////////////////////////////////////////////////////////////////////////
 void
-nodeCorrespondences (const FeatureGraph& g, const GraphInstance& instance,
-                     pcl::Correspondences& correspondences)
+nodeCorrespondences (const FeatureGraph& g, const GraphInstance& instance, pcl::Correspondences& correspondences)
 {
   correspondences.clear ();
   const int n = static_cast<int> (g.nodes.size ());
-  for (const auto& nm : instance.nodes)
-  {
+  for (const auto& nm : instance.nodes) {
     if (nm.first < 0 || nm.first >= n || nm.second < 0 || nm.second >= n)
       continue;
     const auto& a = g.nodes[nm.first];
     const auto& b = g.nodes[nm.second];
     if (a.point_index < 0 || b.point_index < 0)
       continue;
-    correspondences.emplace_back (a.point_index, b.point_index,
-                                  (a.position - b.position).norm ());
+    correspondences.emplace_back (a.point_index, b.point_index, (a.position - b.position).norm ());
   }
 }
 

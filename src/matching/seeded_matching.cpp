@@ -68,7 +68,6 @@ root (std::vector<int>& parent, int a)
   return a;
 }
 
-
 /** One match of the pattern: the graph node of each clicked type (-1 = missing). */
 struct Tuple
 {
@@ -91,9 +90,8 @@ convexHullOrder (const std::vector<Eigen::Vector2d>& p)
 {
   std::vector<int> order (p.size ());
   std::iota (order.begin (), order.end (), 0);
-  std::sort (order.begin (), order.end (), [&] (int a, int b) {
-    return p[a].x () != p[b].x () ? p[a].x () < p[b].x () : p[a].y () < p[b].y ();
-  });
+  std::sort (order.begin (), order.end (),
+             [&] (int a, int b) { return p[a].x () != p[b].x () ? p[a].x () < p[b].x () : p[a].y () < p[b].y (); });
   auto turn = [&] (int o, int a, int b) {
     return (p[a].x () - p[o].x ()) * (p[b].y () - p[o].y ()) - (p[a].y () - p[o].y ()) * (p[b].x () - p[o].x ());
   };
@@ -159,9 +157,16 @@ class SeededSearch
 public:
   SeededSearch (SeededGraphResult& graph, const SeededFeatureGraph& builder, const SeededMatchingParameters& params,
                 const std::string& name, SeededMatchingResult& result)
-    : g_ (graph.graph), seeded_ (graph), builder_ (builder), params_ (params), name_ (name), result_ (result),
-      examples_ (graph.example_nodes), E_ (static_cast<int> (examples_.size ())),
-      K_ (static_cast<int> (examples_[0].size ())), N_ (static_cast<int> (g_.nodes.size ()))
+    : g_ (graph.graph)
+    , seeded_ (graph)
+    , builder_ (builder)
+    , params_ (params)
+    , name_ (name)
+    , result_ (result)
+    , examples_ (graph.example_nodes)
+    , E_ (static_cast<int> (examples_.size ()))
+    , K_ (static_cast<int> (examples_[0].size ()))
+    , N_ (static_cast<int> (g_.nodes.size ()))
   {}
 
   void
@@ -185,7 +190,11 @@ public:
   }
 
 private:
-  Eigen::Vector3d pos (int v) const { return g_.nodes[v].position.cast<double> (); }
+  Eigen::Vector3d
+  pos (int v) const
+  {
+    return g_.nodes[v].position.cast<double> ();
+  }
 
   /** Mean chord between two clicked types over the examples. */
   double
@@ -340,7 +349,8 @@ private:
     near_d2_.assign (N_, {});
     pcl::PointCloud<pcl::PointXYZ>::Ptr nodes (new pcl::PointCloud<pcl::PointXYZ>);
     for (int v = 0; v < N_; ++v)
-      nodes->push_back (pcl::PointXYZ (g_.nodes[v].position.x (), g_.nodes[v].position.y (), g_.nodes[v].position.z ()));
+      nodes->push_back (
+          pcl::PointXYZ (g_.nodes[v].position.x (), g_.nodes[v].position.y (), g_.nodes[v].position.z ()));
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud (nodes);
     pcl::Indices nn;
@@ -533,7 +543,8 @@ private:
         if (it == of_set.end ()) {
           of_set.emplace (std::move (key), found.size ());
           found.push_back (std::move (t));
-        } else if (t.cost < found[it->second].cost)
+        }
+        else if (t.cost < found[it->second].cost)
           found[it->second] = std::move (t);
       }
     result_.matches_found = static_cast<int> (found.size ());
@@ -761,7 +772,8 @@ private:
           continue;
         }
         // A geodesic between two corners of one part is at most about twice their chord.
-        const double reach = 2.0 * (pos (a) - pos (b)).norm () + 0.5 * lengthOf (realised_[p].first, realised_[p].second);
+        const double reach =
+            2.0 * (pos (a) - pos (b)).norm () + 0.5 * lengthOf (realised_[p].first, realised_[p].second);
         const int e = builder_.addGeodesicEdge (g_, a, b, reach, false);
         if (e >= 0) {
           edge_of[i][p] = e;

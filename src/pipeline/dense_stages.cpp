@@ -262,7 +262,8 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (std::move (warped)));
   pcl::KdTreeFLANN<pcl::PointNormal> tree;
   tree.setInputCloud (landed);
-  inst.dense_uvw.assign (inst.dense_indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
+  inst.dense_uvw.assign (inst.dense_indices.size (),
+                         Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
   // Every instance point's reference point, between the reference's samples (snapping to
   // the nearest warped sample would add half a sample spacing of error): one Newton step
   // of inverting the warp from the nearest warped sample r, r + J(r)⁻¹ (x − f(r)), the
@@ -402,7 +403,8 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   for (std::size_t k = 0; k < cut.size (); ++k) {
     owners[k]->dense_indices.assign (cut[k].indices.begin (), cut[k].indices.end ());
     owners[k]->dense_reference.assign (cut[k].indices.size (), -1);
-    owners[k]->dense_uvw.assign (cut[k].indices.size (), Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
+    owners[k]->dense_uvw.assign (cut[k].indices.size (),
+                                 Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
     in_regions += cut[k].indices.size ();
   }
   timings_.emplace_back ("regions", clock.toc () / 1000.0);
@@ -457,8 +459,8 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     const int count = static_cast<int> (tasks.size ());
     auto& groups = detection.groups;
     const Parameters::Dense& dense = params_.dense;
-#pragma omp parallel for default(none) shared(tasks, ok, groups, sources, warped_shapes, cloud, features, dense, count) \
-    schedule(dynamic, 1) num_threads(nthreads)
+#pragma omp parallel for default(none) shared(tasks, ok, groups, sources, warped_shapes, cloud, features, dense,       \
+                                              count) schedule(dynamic, 1) num_threads(nthreads)
     for (int t = 0; t < count; ++t) {
       DetectedGroup& g = groups[tasks[t].first];
       DetectedInstance& inst = g.instances[tasks[t].second];
@@ -525,7 +527,8 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
 }
 
 void
-Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels)
+Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
+                       pcl::PointCloud<PointInstanceLabel>& labels)
 {
   if (!detection.dense)
     throw std::logic_error ("Pipeline::labelPoints needs the dense stages (computeDense) run first");
@@ -603,8 +606,8 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl
   }
   timings_.emplace_back ("labels", clock.toc () / 1000.0);
   std::ostringstream msg;
-  msg << labelled << " of " << labels.size () << " rows labelled" << (input.resampled_from ? " (through the resampling)" : "")
-      << ", " << seconds (timings_.back ().second);
+  msg << labelled << " of " << labels.size () << " rows labelled"
+      << (input.resampled_from ? " (through the resampling)" : "") << ", " << seconds (timings_.back ().second);
   report ("labels", msg.str ());
 }
 

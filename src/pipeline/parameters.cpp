@@ -19,7 +19,7 @@ struct Descriptor
   std::string group, key, doc;
   enum class Kind { Int, Double, Bool } kind;
   double min, max;
-  std::function<void* (Parameters&)> ref;
+  std::function<void*(Parameters&)> ref;
   std::string
   name () const
   {
@@ -29,8 +29,7 @@ struct Descriptor
 
 template <typename Member>
 Descriptor
-make (const char* group, const char* key, Descriptor::Kind kind, double min, double max, const char* doc,
-      Member member)
+make (const char* group, const char* key, Descriptor::Kind kind, double min, double max, const char* doc, Member member)
 {
   Descriptor d;
   d.group = group;
@@ -57,7 +56,8 @@ table ()
             [] (Parameters& p) -> int& { return p.normals.k; }),
       make ("normals", "recompute", K::Bool, 0, 1, "re-estimate normals even when the file has them",
             [] (Parameters& p) -> bool& { return p.normals.recompute; }),
-      make ("poisson", "depth", K::Int, 0, 16, "octree depth of the Poisson resampling (--poisson), 0 = from the spacing",
+      make ("poisson", "depth", K::Int, 0, 16,
+            "octree depth of the Poisson resampling (--poisson), 0 = from the spacing",
             [] (Parameters& p) -> int& { return p.poisson.depth; }),
       make ("poisson", "cell_spacing", K::Double, 0.1, 100,
             "automatic depth: the finest octree cell is at most this many point spacings",
@@ -149,7 +149,8 @@ table ()
       make ("subspace", "max_dimension", K::Int, -1, 1000000, "largest subspace dimension, -1 = no cap",
             [] (Parameters& p) -> int& { return p.subspace.max_dimension; }),
       make ("subspace", "sigma", K::Double, 1e-6, 10,
-            "floor of sigma (sigma^2 I added in the Mahalanobis distance), per sample, relative to the model's RMS radius; sigma = max(floor, the complete instances' residual)",
+            "floor of sigma (sigma^2 I added in the Mahalanobis distance), per sample, relative to the model's RMS "
+            "radius; sigma = max(floor, the complete instances' residual)",
             [] (Parameters& p) -> double& { return p.subspace.sigma; }),
       make ("subspace", "samples_per_edge", K::Int, 1, 10000, "arc-length samples per reference edge",
             [] (Parameters& p) -> int& { return p.subspace.samples_per_edge; }),
@@ -201,9 +202,10 @@ table ()
             "closest points farther than this many crease-graph radii are ignored by the warp's data term, "
             "0 = 5 % of the reference region's diagonal",
             [] (Parameters& p) -> double& { return p.dense.truncation_radii; }),
-      make ("seeds", "descriptor_radius_fraction", K::Double, 1e-3, 10,
-            "descriptor ball radius R, as a fraction of the shortest distance between two clicked points of one example",
-            [] (Parameters& p) -> double& { return p.seeds.descriptor_radius_fraction; }),
+      make (
+          "seeds", "descriptor_radius_fraction", K::Double, 1e-3, 10,
+          "descriptor ball radius R, as a fraction of the shortest distance between two clicked points of one example",
+          [] (Parameters& p) -> double& { return p.seeds.descriptor_radius_fraction; }),
       make ("seeds", "min_descriptor_radius_spacing", K::Double, 1, 1000, "... but at least this many point spacings",
             [] (Parameters& p) -> double& { return p.seeds.min_descriptor_radius_spacing; }),
       make ("seeds", "sample_spacing_fraction", K::Double, 0, 1,
@@ -224,9 +226,10 @@ table ()
       make ("seeds", "max_missing_fraction", K::Double, 0, 1,
             "a match may miss at most this fraction of the clicked pattern's points (then it is partial)",
             [] (Parameters& p) -> double& { return p.seeds.max_missing_fraction; }),
-      make ("seeds", "min_region_correlation", K::Double, -1, 1,
-            "a match's region image must correlate with the examples' mean at least this fraction of their own agreement",
-            [] (Parameters& p) -> double& { return p.seeds.min_region_correlation; }),
+      make (
+          "seeds", "min_region_correlation", K::Double, -1, 1,
+          "a match's region image must correlate with the examples' mean at least this fraction of their own agreement",
+          [] (Parameters& p) -> double& { return p.seeds.min_region_correlation; }),
       make ("seeds", "refine", K::Bool, 0, 1,
             "move each match's corners (shift and stretch in their plane) to where its region correlates best",
             [] (Parameters& p) -> bool& { return p.seeds.refine; }),
@@ -264,9 +267,12 @@ valueOf (const Descriptor& d, const Parameters& p)
 {
   void* ref = d.ref (const_cast<Parameters&> (p));
   switch (d.kind) {
-  case Descriptor::Kind::Int: return nlohmann::ordered_json (*static_cast<int*> (ref));
-  case Descriptor::Kind::Double: return nlohmann::ordered_json (*static_cast<double*> (ref));
-  case Descriptor::Kind::Bool: return nlohmann::ordered_json (*static_cast<bool*> (ref));
+  case Descriptor::Kind::Int:
+    return nlohmann::ordered_json (*static_cast<int*> (ref));
+  case Descriptor::Kind::Double:
+    return nlohmann::ordered_json (*static_cast<double*> (ref));
+  case Descriptor::Kind::Bool:
+    return nlohmann::ordered_json (*static_cast<bool*> (ref));
   }
   return nlohmann::ordered_json ();
 }
@@ -274,8 +280,8 @@ valueOf (const Descriptor& d, const Parameters& p)
 std::string
 rangeText (const Descriptor& d)
 {
-  return "[" + json::formatNumber (d.min) + ", " + (std::isinf (d.max) ? std::string ("inf") : json::formatNumber (d.max)) +
-         "]";
+  return "[" + json::formatNumber (d.min) + ", " +
+         (std::isinf (d.max) ? std::string ("inf") : json::formatNumber (d.max)) + "]";
 }
 
 void

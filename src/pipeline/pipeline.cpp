@@ -29,7 +29,10 @@
 namespace pcl_subsym
 {
 
-Pipeline::Pipeline (const Parameters& params) : params_ (params) { params_.validate (); }
+Pipeline::Pipeline (const Parameters& params) : params_ (params)
+{
+  params_.validate ();
+}
 
 void
 Pipeline::report (const std::string& stage, const std::string& message) const
@@ -105,9 +108,9 @@ Pipeline::computeFeatures (const LoadedCloud& input)
   timings_.emplace_back ("creases", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
-    msg << r.lines.size () << " lines, " << (r.skeleton ? r.skeleton->size () : 0) << " points, |kmax| >= "
-        << r.crease_threshold << (params_.creases.threshold > 0.0 ? "" : " (automatic)") << ", "
-        << timings_.back ().second << " s";
+    msg << r.lines.size () << " lines, " << (r.skeleton ? r.skeleton->size () : 0)
+        << " points, |kmax| >= " << r.crease_threshold << (params_.creases.threshold > 0.0 ? "" : " (automatic)")
+        << ", " << timings_.back ().second << " s";
     report ("creases", msg.str ());
   }
 
@@ -222,8 +225,8 @@ collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, Detec
   * model's covered columns onto the observed ones and the (MAP-damped) least-squares
   * coefficients of those columns. */
 void
-initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
-            double sigma, Eigen::Matrix4d& transform, Eigen::VectorXd& beta)
+initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid, double sigma,
+            Eigen::Matrix4d& transform, Eigen::VectorXd& beta)
 {
   const int d = model.getDimension ();
   const int m = static_cast<int> (valid.size ());
@@ -359,8 +362,8 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
       inst.mahalanobis = model->mahalanobisDistanceAligned (model->getAlignedExamples ()[c]);
       inst.complete = true;
       inst.samples = p.samples.shapes[s];
-      collectCreasePoints (graph, inst.graph_instance < 0 ? match.source_edges : match.instances[inst.graph_instance].edges,
-                           inst);
+      collectCreasePoints (
+          graph, inst.graph_instance < 0 ? match.source_edges : match.instances[inst.graph_instance].edges, inst);
       p.group.instances.push_back (std::move (inst));
     }
     pending.push_back (std::move (p));
@@ -394,8 +397,8 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   if (skeleton)
     for (std::size_t i = 0; i < skeleton->size (); ++i) {
       pcl::PointNormal q = (*input.cloud)[skeleton->indices[i]];
-      const Eigen::Vector3f& pos = skeleton->centres.size () == skeleton->size () ? skeleton->centres[i]
-                                                                                  : skeleton->positions[i];
+      const Eigen::Vector3f& pos =
+          skeleton->centres.size () == skeleton->size () ? skeleton->centres[i] : skeleton->positions[i];
       q.x = pos.x ();
       q.y = pos.y ();
       q.z = pos.z ();
@@ -476,9 +479,9 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
       {
         std::ostringstream msg;
         msg << "group " << result.groups.size () << " partial match " << gi << ": " << valid.size () << " of "
-            << shape.cols () << " samples matched, " << target->size () << " crease points, "
-            << fit.iterations << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness "
-            << fit.fitness << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
+            << shape.cols () << " samples matched, " << target->size () << " crease points, " << fit.iterations
+            << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness " << fit.fitness
+            << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
             << ", of the matched samples " << sample_mahalanobis << ") -> " << (keep ? "kept" : "rejected");
         report ("refinement", msg.str ());
       }

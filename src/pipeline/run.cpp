@@ -18,7 +18,6 @@
 namespace pcl_subsym
 {
 
-
 PipelineRun
 Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson)
 {
@@ -40,8 +39,8 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   {
     std::ostringstream msg;
     msg << "median surface variation " << run.surface_variation << " at 256 neighbours"
-        << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "")
-        << ", " << timings_.back ().second << " s";
+        << (run.volume ? ", above " + std::to_string (kMaxSurfaceVariation) + ": the points fill a volume" : "") << ", "
+        << timings_.back ().second << " s";
     report ("surface", msg.str ());
   }
 
@@ -54,7 +53,7 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   // 0.5 % noise to erase the parts (measured on the 100k facade, σ = 1.1 spacings:
   // 6 of 15 windows after resampling, 14 of 15 without).
   run.resampled = !run.volume && (poisson || (!run.seeded && params_.poisson.auto_noise_spacing > 0.0 &&
-                                               run.noise > params_.poisson.auto_noise_spacing * in.scale.spacing));
+                                              run.noise > params_.poisson.auto_noise_spacing * in.scale.spacing));
   {
     std::ostringstream msg;
     msg << "estimated sigma " << run.noise << " (" << run.noise / in.scale.spacing << " spacings), "

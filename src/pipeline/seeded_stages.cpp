@@ -40,9 +40,9 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
     double d = std::numeric_limits<double>::infinity ();
     for (std::size_t a = 0; a < ex.size (); ++a)
       for (std::size_t b = a + 1; b < ex.size (); ++b)
-        d = std::min (d, static_cast<double> (((*input.cloud)[ex[a]].getVector3fMap () -
-                                               (*input.cloud)[ex[b]].getVector3fMap ())
-                                                  .norm ()));
+        d = std::min (d,
+                      static_cast<double> (
+                          ((*input.cloud)[ex[a]].getVector3fMap () - (*input.cloud)[ex[b]].getVector3fMap ()).norm ()));
     shortest.push_back (d);
   }
   std::nth_element (shortest.begin (), shortest.begin () + shortest.size () / 2, shortest.end ());
@@ -74,9 +74,9 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   timings_.emplace_back ("seeded_graph", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
-    msg << "descriptor radius " << out.descriptor_radius << " (" << out.descriptor_radius / spacing
-        << " spacings), " << out.samples << " working points, " << out.candidates << " candidates, "
-        << out.feature_points << " feature points, " << seeded.graph.edges.size () << " dual edges, sigma_descr";
+    msg << "descriptor radius " << out.descriptor_radius << " (" << out.descriptor_radius / spacing << " spacings), "
+        << out.samples << " working points, " << out.candidates << " candidates, " << out.feature_points
+        << " feature points, " << seeded.graph.edges.size () << " dual edges, sigma_descr";
     for (const double s : out.sigma)
       msg << " " << s;
     msg << ", " << seconds (timings_.back ().second);
@@ -105,8 +105,8 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   timings_.emplace_back ("seeded_matching", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
-    msg << out.pattern.size () << " pattern edges, " << out.anchors << " anchors, " << out.matches_found
-        << " matches, " << matched.regions_rejected << " rejected by their regions (examples' own correlation "
+    msg << out.pattern.size () << " pattern edges, " << out.anchors << " anchors, " << out.matches_found << " matches, "
+        << matched.regions_rejected << " rejected by their regions (examples' own correlation "
         << matched.example_correlation << ", threshold " << matched.region_threshold << "), ";
     if (out.matches.groups.empty ())
       msg << "no group";

@@ -50,24 +50,20 @@ Eigen::Vector3d
 pointAtArc (const FeatureGraph::Edge& edge, double a, int* vertex)
 {
   const auto& pl = edge.polyline;
-  if (pl.empty ())
-  {
+  if (pl.empty ()) {
     if (vertex)
       *vertex = -1;
     return (Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
   }
-  if (pl.size () == 1 || !(a > 0.0))
-  {
+  if (pl.size () == 1 || !(a > 0.0)) {
     if (vertex)
       *vertex = 0;
     return (pl.front ().cast<double> ());
   }
   double acc = 0.0;
-  for (std::size_t k = 1; k < pl.size (); ++k)
-  {
+  for (std::size_t k = 1; k < pl.size (); ++k) {
     const double seg = (pl[k] - pl[k - 1]).cast<double> ().norm ();
-    if (acc + seg >= a || k + 1 == pl.size ())
-    {
+    if (acc + seg >= a || k + 1 == pl.size ()) {
       const double t = seg > 0.0 ? std::min (1.0, std::max (0.0, (a - acc) / seg)) : 0.0;
       if (vertex)
         *vertex = static_cast<int> (t < 0.5 ? k - 1 : k);
@@ -83,8 +79,7 @@ pointAtArc (const FeatureGraph::Edge& edge, double a, int* vertex)
 /** \brief Locate normalised chain parameter sigma on a chain: the point and the input
   * index of the nearest polyline point (-1 when unknown). */
 Eigen::Vector3d
-chainPoint (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, double sigma,
-            int* index)
+chainPoint (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, double sigma, int* index)
 {
   double total = 0.0;
   std::vector<double> lengths (chain.size ());
@@ -92,31 +87,25 @@ chainPoint (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, doubl
     total += (lengths[k] = polylineLength (g.edges[chain[k].edge].polyline));
   double a = sigma * total;
   std::size_t k = 0;
-  while (k + 1 < chain.size () && a > lengths[k])
-  {
+  while (k + 1 < chain.size () && a > lengths[k]) {
     a -= lengths[k];
     ++k;
   }
   const auto& edge = g.edges[chain[k].edge];
   int vertex = -1;
-  const Eigen::Vector3d x =
-      pointAtArc (edge, chain[k].reversed ? lengths[k] - a : a, &vertex);
+  const Eigen::Vector3d x = pointAtArc (edge, chain[k].reversed ? lengths[k] - a : a, &vertex);
   if (index)
-    *index = vertex >= 0 && vertex < static_cast<int> (edge.indices.size ())
-                 ? edge.indices[vertex]
-                 : -1;
+    *index = vertex >= 0 && vertex < static_cast<int> (edge.indices.size ()) ? edge.indices[vertex] : -1;
   return (x);
 }
 
 /** \brief Normalised chain parameter of parameter tau (forward) on source edge s, which
   * is step k of the chain. */
 double
-chainParameter (const FeatureGraph& g, const std::vector<OrientedEdge>& chain,
-                std::size_t k, double tau)
+chainParameter (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, std::size_t k, double tau)
 {
   double total = 0.0, before = 0.0, len_k = 0.0;
-  for (std::size_t i = 0; i < chain.size (); ++i)
-  {
+  for (std::size_t i = 0; i < chain.size (); ++i) {
     const double l = polylineLength (g.edges[chain[i].edge].polyline);
     if (i < k)
       before += l;
@@ -140,8 +129,8 @@ chainParameter (const FeatureGraph& g, const std::vector<OrientedEdge>& chain,
   * at its value just inside. Sets *net to the net turning
   * (end angle − start angle, ≥ 0) and *range to max − min of the angle. */
 std::vector<double>
-chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int n, int half,
-              double end_margin, double* net, double* range)
+chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int n, int half, double end_margin,
+              double* net, double* range)
 {
   std::vector<Eigen::Vector3d> p (n);
   Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
@@ -173,15 +162,13 @@ chainTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& chain, int
     ex = p[lo] - p[hi];
   ex -= ex.dot (normal) * normal;
   std::vector<double> theta (n, 0.0);
-  if (!(ex.norm () > 0.0))
-  {
+  if (!(ex.norm () > 0.0)) {
     *net = *range = 0.0;
     return (theta);
   }
   ex.normalize ();
   double previous = 0.0;
-  for (int i = lo; i <= hi; ++i)
-  {
+  for (int i = lo; i <= hi; ++i) {
     const Eigen::Vector3d t = p[std::min (n - 1, i + half)] - p[std::max (0, i - half)];
     const Eigen::Vector3d ey = normal.cross (ex);
     double angle = std::atan2 (t.dot (ey), t.dot (ex));
@@ -235,18 +222,14 @@ alignChainsByTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& so
   std::vector<double> stretch (k_max + 1);
   for (int k = 0; k <= k_max; ++k)
     stretch[k] = params.stretch_weight * std::pow (static_cast<double> (k - q) / q, 2);
-  for (int i = 1; i < n_s; ++i)
-  {
+  for (int i = 1; i < n_s; ++i) {
     const double si = ts[static_cast<std::size_t> (i) * q];
-    for (int j = 0; j < n_t; ++j)
-    {
+    for (int j = 0; j < n_t; ++j) {
       double best = inf;
       int arg = -1;
-      for (int k = 0; k <= k_max && k <= j; ++k)
-      {
+      for (int k = 0; k <= k_max && k <= j; ++k) {
         const double c = cost[at (i - 1, j - k)] + stretch[k];
-        if (c < best)
-        {
+        if (c < best) {
           best = c;
           arg = j - k;
         }
@@ -261,8 +244,7 @@ alignChainsByTurning (const FeatureGraph& g, const std::vector<OrientedEdge>& so
     return (map);
   map.source.resize (n_s);
   map.target.resize (n_s);
-  for (int i = n_s - 1, j = n_t - 1; i >= 0; j = i > 0 ? from[at (i, j)] : 0, --i)
-  {
+  for (int i = n_s - 1, j = n_t - 1; i >= 0; j = i > 0 ? from[at (i, j)] : 0, --i) {
     map.source[i] = static_cast<double> (i) / (n_s - 1);
     map.target[i] = static_cast<double> (j) / (n_t - 1);
   }
@@ -285,13 +267,11 @@ ChainParameterMap::operator() (double sigma) const
 
 ////////////////////////////////////////////////////////////////////////////////////////
 bool
-computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
-                         const ArcLengthParameters& params, ArcLengthSamples& samples)
+computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group, const ArcLengthParameters& params,
+                         ArcLengthSamples& samples)
 {
   samples = ArcLengthSamples ();
-  if (params.samples_per_edge < 1 || !(params.sample_spacing >= 0.0f) ||
-      params.min_samples < 1)
-  {
+  if (params.samples_per_edge < 1 || !(params.sample_spacing >= 0.0f) || params.min_samples < 1) {
     PCL_ERROR ("[pcl_subsym::computeArcLengthSamples] Invalid sampling parameters!\n");
     return (false);
   }
@@ -300,14 +280,12 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
   auto edge_ok = [n_edges] (int e) { return (e >= 0 && e < n_edges); };
   auto node_ok = [n_nodes] (int v) { return (v >= 0 && v < n_nodes); };
   for (const int e : group.source_edges)
-    if (!edge_ok (e))
-    {
+    if (!edge_ok (e)) {
       PCL_ERROR ("[pcl_subsym::computeArcLengthSamples] Edge %d out of range!\n", e);
       return (false);
     }
   for (const int v : group.source_nodes)
-    if (!node_ok (v))
-    {
+    if (!node_ok (v)) {
       PCL_ERROR ("[pcl_subsym::computeArcLengthSamples] Node %d out of range!\n", v);
       return (false);
     }
@@ -315,37 +293,30 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
   std::vector<const GraphInstance*> chosen{&group.reference};
   samples.instances.push_back (-1);
   for (std::size_t i = 0; i < group.instances.size (); ++i)
-    if (group.instances[i].complete || params.include_partial)
-    {
+    if (group.instances[i].complete || params.include_partial) {
       chosen.push_back (&group.instances[i]);
       samples.instances.push_back (static_cast<int> (i));
     }
-  for (const auto* inst : chosen)
-  {
-    for (const auto& el : inst->elements)
-    {
-      if (el.source.empty () || el.target.empty ())
-      {
+  for (const auto* inst : chosen) {
+    for (const auto& el : inst->elements) {
+      if (el.source.empty () || el.target.empty ()) {
         PCL_ERROR ("[pcl_subsym::computeArcLengthSamples] Empty chain in an instance!\n");
         samples = ArcLengthSamples ();
         return (false);
       }
       for (const auto& x : el.source)
-        if (!edge_ok (x.edge))
-        {
+        if (!edge_ok (x.edge)) {
           samples = ArcLengthSamples ();
           return (false);
         }
       for (const auto& x : el.target)
-        if (!edge_ok (x.edge))
-        {
+        if (!edge_ok (x.edge)) {
           samples = ArcLengthSamples ();
           return (false);
         }
     }
     for (const auto& nm : inst->nodes)
-      if (!node_ok (nm.first) || !node_ok (nm.second))
-      {
+      if (!node_ok (nm.first) || !node_ok (nm.second)) {
         samples = ArcLengthSamples ();
         return (false);
       }
@@ -353,21 +324,17 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
 
   // Columns.
   if (params.include_nodes)
-    for (const int v : group.source_nodes)
-    {
+    for (const int v : group.source_nodes) {
       samples.column_node.push_back (v);
       samples.column_edge.push_back (-1);
       samples.column_parameter.push_back (-1.0f);
     }
-  for (const int e : group.source_edges)
-  {
+  for (const int e : group.source_edges) {
     int n = params.samples_per_edge;
     if (params.sample_spacing > 0.0f)
       n = std::max (params.min_samples,
-                    static_cast<int> (std::lround (polylineLength (g.edges[e].polyline) /
-                                                   params.sample_spacing)));
-    for (int j = 1; j <= n; ++j)
-    {
+                    static_cast<int> (std::lround (polylineLength (g.edges[e].polyline) / params.sample_spacing)));
+    for (int j = 1; j <= n; ++j) {
       samples.column_node.push_back (-1);
       samples.column_edge.push_back (e);
       samples.column_parameter.push_back (static_cast<float> (j) / static_cast<float> (n + 1));
@@ -381,11 +348,9 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
   std::vector<int> node_elem (n_nodes, -1);
   std::vector<double> node_sigma (n_nodes, 0.0);
   std::vector<double> offsets;
-  for (const auto* inst : chosen)
-  {
+  for (const auto* inst : chosen) {
     for (std::size_t i = 0; i < inst->elements.size (); ++i)
-      for (std::size_t k = 0; k < inst->elements[i].source.size (); ++k)
-      {
+      for (std::size_t k = 0; k < inst->elements[i].source.size (); ++k) {
         elem_of[inst->elements[i].source[k].edge] = static_cast<int> (i);
         step_of[inst->elements[i].source[k].edge] = static_cast<int> (k);
       }
@@ -395,13 +360,10 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
     std::vector<ChainParameterMap> chain_map (inst->elements.size ());
     if (params.align_turning && inst != &group.reference)
       for (std::size_t i = 0; i < inst->elements.size (); ++i)
-        chain_map[i] = alignChainsByTurning (g, inst->elements[i].source, inst->elements[i].target,
-                                             params.turning);
-    for (std::size_t i = 0; i < inst->elements.size (); ++i)
-    {
+        chain_map[i] = alignChainsByTurning (g, inst->elements[i].source, inst->elements[i].target, params.turning);
+    for (std::size_t i = 0; i < inst->elements.size (); ++i) {
       const auto& src = inst->elements[i].source;
-      for (std::size_t k = 0; k + 1 < src.size (); ++k)
-      {
+      for (std::size_t k = 0; k + 1 < src.size (); ++k) {
         const auto& edge = g.edges[src[k].edge];
         const int v = src[k].reversed ? edge.source : edge.target;
         node_elem[v] = static_cast<int> (i);
@@ -410,38 +372,33 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
     }
 
     Eigen::Matrix3Xd shape (3, cols);
-    for (int c = 0; c < cols; ++c)
-    {
+    for (int c = 0; c < cols; ++c) {
       const int v = samples.column_node[c];
-      if (v >= 0)
-      {
+      if (v >= 0) {
         if (node_img[v] >= 0)
           shape.col (c) = g.nodes[node_img[v]].position.cast<double> ();
         else if (node_elem[v] >= 0)
-          shape.col (c) = chainPoint (g, inst->elements[node_elem[v]].target,
-                                      chain_map[node_elem[v]] (node_sigma[v]), nullptr);
+          shape.col (c) =
+              chainPoint (g, inst->elements[node_elem[v]].target, chain_map[node_elem[v]](node_sigma[v]), nullptr);
         else
           shape.col (c).setConstant (nan);
         continue;
       }
       const int e = samples.column_edge[c];
       const int i = elem_of[e];
-      if (i < 0)
-      {
+      if (i < 0) {
         shape.col (c).setConstant (nan);
         continue;
       }
       const auto& el = inst->elements[i];
-      const double sigma =
-          chainParameter (g, el.source, step_of[e], samples.column_parameter[c]);
-      shape.col (c) = chainPoint (g, el.target, chain_map[i] (sigma), nullptr);
+      const double sigma = chainParameter (g, el.source, step_of[e], samples.column_parameter[c]);
+      shape.col (c) = chainPoint (g, el.target, chain_map[i](sigma), nullptr);
     }
     samples.shapes.push_back (std::move (shape));
 
     // Crease point correspondences: every polyline point of the source edges.
     pcl::Correspondences corr;
-    for (const int e : group.source_edges)
-    {
+    for (const int e : group.source_edges) {
       const int i = elem_of[e];
       if (i < 0)
         continue;
@@ -449,33 +406,29 @@ computeArcLengthSamples (const FeatureGraph& g, const GraphMatchGroup& group,
       arcOffsets (edge.polyline, offsets);
       const double len = offsets.empty () ? 0.0 : offsets.back ();
       const auto& el = inst->elements[i];
-      for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k)
-      {
+      for (std::size_t k = 1; k + 1 < edge.polyline.size (); ++k) {
         if (k >= edge.indices.size () || edge.indices[k] < 0)
           continue;
         const double tau = len > 0.0 ? offsets[k] / len : 0.0;
         int index = -1;
         const Eigen::Vector3d x =
-            chainPoint (g, el.target, chain_map[i] (chainParameter (g, el.source, step_of[e], tau)), &index);
+            chainPoint (g, el.target, chain_map[i](chainParameter (g, el.source, step_of[e], tau)), &index);
         if (index < 0)
           continue;
-        corr.emplace_back (edge.indices[k], index,
-                           static_cast<float> ((x - edge.polyline[k].cast<double> ()).norm ()));
+        corr.emplace_back (edge.indices[k], index, static_cast<float> ((x - edge.polyline[k].cast<double> ()).norm ()));
       }
     }
-    for (const int v : group.source_nodes)
-    {
+    for (const int v : group.source_nodes) {
       const int w = node_img[v];
       if (g.nodes[v].point_index < 0)
         continue;
       if (w >= 0 && g.nodes[w].point_index >= 0)
         corr.emplace_back (g.nodes[v].point_index, g.nodes[w].point_index,
                            (g.nodes[v].position - g.nodes[w].position).norm ());
-      else if (w < 0 && node_elem[v] >= 0)
-      {
+      else if (w < 0 && node_elem[v] >= 0) {
         int index = -1;
         const Eigen::Vector3d x =
-            chainPoint (g, inst->elements[node_elem[v]].target, chain_map[node_elem[v]] (node_sigma[v]), &index);
+            chainPoint (g, inst->elements[node_elem[v]].target, chain_map[node_elem[v]](node_sigma[v]), &index);
         if (index >= 0)
           corr.emplace_back (g.nodes[v].point_index, index,
                              static_cast<float> ((x - g.nodes[v].position.cast<double> ()).norm ()));
@@ -531,7 +484,8 @@ referenceSymmetries (const FeatureGraph& g, const GraphMatchGroup& group, const 
       const auto& e = g.edges[edges[order[q]]];
       for (int j = 0; j < k; ++j) {
         const auto& f = g.edges[edges[j]];
-        if (!seen[j] && (f.source == e.source || f.source == e.target || f.target == e.source || f.target == e.target)) {
+        if (!seen[j] &&
+            (f.source == e.source || f.source == e.target || f.target == e.source || f.target == e.target)) {
           seen[j] = 1;
           order.push_back (j);
         }
@@ -604,7 +558,6 @@ referenceSymmetries (const FeatureGraph& g, const GraphMatchGroup& group, const 
   assign (0);
   return perms;
 }
-
 
 namespace
 {

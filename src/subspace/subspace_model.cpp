@@ -25,11 +25,11 @@ namespace
   * (reflections excluded: the singular vector of the smallest singular value is flipped
   * when the best orthogonal matrix has det −1). */
 Eigen::Matrix3d
-bestRotation (const Eigen::Matrix3Xd &a, const Eigen::Matrix3Xd &b)
+bestRotation (const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b)
 {
   const Eigen::Matrix3d h = a * b.transpose ();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd (h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Matrix3d &u = svd.matrixU ();
+  const Eigen::Matrix3d& u = svd.matrixU ();
   Eigen::Matrix3d v = svd.matrixV ();
   if ((v * u.transpose ()).determinant () < 0.0)
     v.col (2) = -v.col (2);
@@ -38,7 +38,7 @@ bestRotation (const Eigen::Matrix3Xd &a, const Eigen::Matrix3Xd &b)
 
 /** The long vector (x1 y1 z1 x2 …) of a 3×n shape, as a read-only map. */
 inline Eigen::Map<const Eigen::VectorXd>
-asVector (const Eigen::Matrix3Xd &shape)
+asVector (const Eigen::Matrix3Xd& shape)
 {
   return (Eigen::Map<const Eigen::VectorXd> (shape.data (), 3 * shape.cols ()));
 }
@@ -56,7 +56,7 @@ constexpr double kDefaultRelativeSigma = 0.01;
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 Eigen::Matrix4d
-estimateRigidTransform (const Eigen::Matrix3Xd &from, const Eigen::Matrix3Xd &to)
+estimateRigidTransform (const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to)
 {
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity ();
   if (from.cols () == 0 || from.cols () != to.cols ())
@@ -81,8 +81,7 @@ SubspaceModel::SubspaceModel ()
   , mean_ (3, 0)
   , basis_ (0, 0)
   , procrustes_iterations_ (0)
-{
-}
+{}
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 double
@@ -95,8 +94,7 @@ SubspaceModel::getEffectiveSigma () const
   // b0 of a model built from examples is centred by construction (generalized
   // Procrustes); a mean given to setFromBasis may not be.
   double size = mean_.norm ();
-  if (aligned_examples_.empty ())
-  {
+  if (aligned_examples_.empty ()) {
     const Eigen::Vector3d c = mean_.rowwise ().mean ();
     size = (mean_.colwise () - c).norm ();
   }
@@ -134,31 +132,26 @@ SubspaceModel::clear ()
 bool
 SubspaceModel::validateParameters () const
 {
-  if (!(relative_eigenvalue_threshold_ >= 0.0 && relative_eigenvalue_threshold_ <= 1.0))
-  {
+  if (!(relative_eigenvalue_threshold_ >= 0.0 && relative_eigenvalue_threshold_ <= 1.0)) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Relative eigenvalue threshold must be in [0, 1] (is %g).\n",
                relative_eigenvalue_threshold_);
     return (false);
   }
-  if (!std::isfinite (sigma_) || sigma_ < 0.0)
-  {
+  if (!std::isfinite (sigma_) || sigma_ < 0.0) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Sigma must be finite and >= 0 (is %g).\n", sigma_);
     return (false);
   }
-  if (!std::isfinite (relative_sigma_floor_) || relative_sigma_floor_ < 0.0)
-  {
+  if (!std::isfinite (relative_sigma_floor_) || relative_sigma_floor_ < 0.0) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] The relative sigma floor must be finite and >= 0 (is %g).\n",
                relative_sigma_floor_);
     return (false);
   }
-  if (max_procrustes_iterations_ < 1)
-  {
+  if (max_procrustes_iterations_ < 1) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Procrustes iterations must be >= 1 (is %d).\n",
                max_procrustes_iterations_);
     return (false);
   }
-  if (!(procrustes_tolerance_ >= 0.0) || !std::isfinite (procrustes_tolerance_))
-  {
+  if (!(procrustes_tolerance_ >= 0.0) || !std::isfinite (procrustes_tolerance_)) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Procrustes tolerance must be finite and >= 0 (is %g).\n",
                procrustes_tolerance_);
     return (false);
@@ -168,32 +161,28 @@ SubspaceModel::validateParameters () const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 bool
-SubspaceModel::build (const ShapeList &shapes)
+SubspaceModel::build (const ShapeList& shapes)
 {
   clear ();
   if (!validateParameters ())
     return (false);
-  if (shapes.empty ())
-  {
+  if (shapes.empty ()) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] No example shapes given.\n");
     return (false);
   }
   const Eigen::Index n = shapes.front ().cols ();
-  if (n == 0)
-  {
+  if (n == 0) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Example 0 has no points.\n");
     return (false);
   }
-  for (std::size_t i = 0; i < shapes.size (); ++i)
-  {
-    if (shapes[i].cols () != n)
-    {
-      PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Example %zu has %ld points, expected %ld (shapes must be in correspondence).\n",
+  for (std::size_t i = 0; i < shapes.size (); ++i) {
+    if (shapes[i].cols () != n) {
+      PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Example %zu has %ld points, expected %ld (shapes must be in "
+                 "correspondence).\n",
                  i, static_cast<long> (shapes[i].cols ()), static_cast<long> (n));
       return (false);
     }
-    if (!shapes[i].allFinite ())
-    {
+    if (!shapes[i].allFinite ()) {
       PCL_ERROR ("[pcl_subsym::SubspaceModel::build] Example %zu has non-finite coordinates.\n", i);
       return (false);
     }
@@ -203,10 +192,9 @@ SubspaceModel::build (const ShapeList &shapes)
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 bool
-SubspaceModel::buildFromVectors (const Eigen::MatrixXd &vectors)
+SubspaceModel::buildFromVectors (const Eigen::MatrixXd& vectors)
 {
-  if (vectors.rows () % 3 != 0)
-  {
+  if (vectors.rows () % 3 != 0) {
     clear ();
     PCL_ERROR ("[pcl_subsym::SubspaceModel::buildFromVectors] The vectors have %ld rows, not a multiple of 3.\n",
                static_cast<long> (vectors.rows ()));
@@ -222,7 +210,7 @@ SubspaceModel::buildFromVectors (const Eigen::MatrixXd &vectors)
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 bool
-SubspaceModel::buildImpl (const ShapeList &shapes)
+SubspaceModel::buildImpl (const ShapeList& shapes)
 {
   const std::size_t k = shapes.size ();
   const Eigen::Index n = shapes.front ().cols ();
@@ -231,16 +219,14 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
   // ---- generalized Procrustes: centre, rotate onto the mean, re-average, fix the gauge.
   std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>> centroids (k);
   ShapeList centred (k);
-  for (std::size_t i = 0; i < k; ++i)
-  {
+  for (std::size_t i = 0; i < k; ++i) {
     centroids[i] = shapes[i].rowwise ().mean ();
     centred[i] = shapes[i].colwise () - centroids[i];
   }
   Shape mean = centred.front ();
   Shape accumulator (3, n);
   procrustes_iterations_ = 0;
-  for (int it = 1; it <= max_procrustes_iterations_; ++it)
-  {
+  for (int it = 1; it <= max_procrustes_iterations_; ++it) {
     accumulator.setZero ();
     for (std::size_t i = 0; i < k; ++i)
       accumulator.noalias () += bestRotation (centred[i], mean) * centred[i];
@@ -257,8 +243,7 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
   std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> rotations (k);
   aligned_examples_.resize (k);
   mean_ = Shape::Zero (3, n);
-  for (std::size_t i = 0; i < k; ++i)
-  {
+  for (std::size_t i = 0; i < k; ++i) {
     rotations[i] = bestRotation (centred[i], mean);
     aligned_examples_[i] = rotations[i] * centred[i];
     mean_ += aligned_examples_[i];
@@ -279,25 +264,21 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
   const Eigen::Index nr_values = std::min<Eigen::Index> (static_cast<Eigen::Index> (k), dim);
   all_eigenvalues_.resize (nr_values);
   Eigen::MatrixXd vectors; // eigenvectors (Gram: in R^k; covariance: in R^{3n}), descending
-  if (method == PcaMethod::Gram)
-  {
+  if (method == PcaMethod::Gram) {
     const Eigen::MatrixXd gram = (x.transpose () * x) / denom;
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es (gram);
     const Eigen::Index m = gram.rows ();
     vectors.resize (m, nr_values);
-    for (Eigen::Index j = 0; j < nr_values; ++j)
-    {
+    for (Eigen::Index j = 0; j < nr_values; ++j) {
       all_eigenvalues_[j] = std::max (0.0, es.eigenvalues ()[m - 1 - j]);
       vectors.col (j) = es.eigenvectors ().col (m - 1 - j);
     }
   }
-  else
-  {
+  else {
     const Eigen::MatrixXd cov = (x * x.transpose ()) / denom;
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es (cov);
     vectors.resize (dim, nr_values);
-    for (Eigen::Index j = 0; j < nr_values; ++j)
-    {
+    for (Eigen::Index j = 0; j < nr_values; ++j) {
       all_eigenvalues_[j] = std::max (0.0, es.eigenvalues ()[dim - 1 - j]);
       vectors.col (j) = es.eigenvectors ().col (dim - 1 - j);
     }
@@ -305,8 +286,8 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
 
   // ---- mode selection: ≥ threshold × largest, numerically non-zero, capped.
   const double largest = (nr_values > 0) ? all_eigenvalues_[0] : 0.0;
-  const double zero_level = std::max (kZeroEigenvalueRelative * largest,
-                                      kZeroEigenvalueAbsolute * mean_.squaredNorm ());
+  const double zero_level =
+      std::max (kZeroEigenvalueRelative * largest, kZeroEigenvalueAbsolute * mean_.squaredNorm ());
   Eigen::Index d = 0;
   while (d < nr_values && (max_dimension_ < 0 || d < max_dimension_) &&
          all_eigenvalues_[d] >= relative_eigenvalue_threshold_ * largest && all_eigenvalues_[d] > zero_level)
@@ -314,8 +295,7 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
 
   eigenvalues_ = all_eigenvalues_.head (d);
   basis_.resize (dim, d);
-  for (Eigen::Index j = 0; j < d; ++j)
-  {
+  for (Eigen::Index j = 0; j < d; ++j) {
     Eigen::VectorXd b;
     if (method == PcaMethod::Gram)
       b = (x * vectors.col (j)) / std::sqrt (all_eigenvalues_[j] * denom); // |X v|² = μ·denom
@@ -332,8 +312,7 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
 
   example_coefficients_ = basis_.transpose () * x;
   example_transforms_.resize (k);
-  for (std::size_t i = 0; i < k; ++i)
-  {
+  for (std::size_t i = 0; i < k; ++i) {
     Eigen::Matrix4d t = Eigen::Matrix4d::Identity ();
     t.topLeftCorner<3, 3> () = rotations[i].transpose ();
     t.topRightCorner<3, 1> () = centroids[i];
@@ -344,37 +323,32 @@ SubspaceModel::buildImpl (const ShapeList &shapes)
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 bool
-SubspaceModel::setFromBasis (const Shape &mean, const Eigen::MatrixXd &basis, const Eigen::VectorXd &eigenvalues)
+SubspaceModel::setFromBasis (const Shape& mean, const Eigen::MatrixXd& basis, const Eigen::VectorXd& eigenvalues)
 {
   clear ();
   const Eigen::Index n = mean.cols ();
-  if (n == 0 || !mean.allFinite ())
-  {
+  if (n == 0 || !mean.allFinite ()) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::setFromBasis] The mean shape is empty or not finite.\n");
     return (false);
   }
-  if (basis.rows () != 3 * n || !basis.allFinite ())
-  {
-    PCL_ERROR ("[pcl_subsym::SubspaceModel::setFromBasis] The basis must be 3n x d (3n = %ld) and finite (is %ld x %ld).\n",
-               static_cast<long> (3 * n), static_cast<long> (basis.rows ()), static_cast<long> (basis.cols ()));
+  if (basis.rows () != 3 * n || !basis.allFinite ()) {
+    PCL_ERROR (
+        "[pcl_subsym::SubspaceModel::setFromBasis] The basis must be 3n x d (3n = %ld) and finite (is %ld x %ld).\n",
+        static_cast<long> (3 * n), static_cast<long> (basis.rows ()), static_cast<long> (basis.cols ()));
     return (false);
   }
   if (eigenvalues.size () != basis.cols () || !eigenvalues.allFinite () ||
-      (eigenvalues.size () > 0 && eigenvalues.minCoeff () < 0.0))
-  {
+      (eigenvalues.size () > 0 && eigenvalues.minCoeff () < 0.0)) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::setFromBasis] Need %ld finite, non-negative eigenvalues (got %ld).\n",
                static_cast<long> (basis.cols ()), static_cast<long> (eigenvalues.size ()));
     return (false);
   }
-  if (basis.cols () > 0)
-  {
+  if (basis.cols () > 0) {
     const Eigen::MatrixXd gram = basis.transpose () * basis;
-    const double err =
-        (gram - Eigen::MatrixXd::Identity (basis.cols (), basis.cols ())).cwiseAbs ().maxCoeff ();
-    if (err > kOrthonormalTolerance)
-    {
-      PCL_ERROR ("[pcl_subsym::SubspaceModel::setFromBasis] The basis columns are not orthonormal (|B^T B - I| = %g).\n",
-                 err);
+    const double err = (gram - Eigen::MatrixXd::Identity (basis.cols (), basis.cols ())).cwiseAbs ().maxCoeff ();
+    if (err > kOrthonormalTolerance) {
+      PCL_ERROR (
+          "[pcl_subsym::SubspaceModel::setFromBasis] The basis columns are not orthonormal (|B^T B - I| = %g).\n", err);
       return (false);
     }
   }
@@ -404,7 +378,7 @@ SubspaceModel::getMode (int k) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 SubspaceModel::Shape
-SubspaceModel::reconstruct (const Eigen::VectorXd &coefficients) const
+SubspaceModel::reconstruct (const Eigen::VectorXd& coefficients) const
 {
   if (coefficients.size () == 0)
     return (mean_);
@@ -416,7 +390,7 @@ SubspaceModel::reconstruct (const Eigen::VectorXd &coefficients) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 SubspaceModel::Shape
-SubspaceModel::reconstruct (const Eigen::VectorXd &coefficients, const Eigen::Matrix4d &transformation) const
+SubspaceModel::reconstruct (const Eigen::VectorXd& coefficients, const Eigen::Matrix4d& transformation) const
 {
   Shape s = reconstruct (coefficients);
   if (s.cols () == 0)
@@ -427,7 +401,7 @@ SubspaceModel::reconstruct (const Eigen::VectorXd &coefficients, const Eigen::Ma
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 Eigen::VectorXd
-SubspaceModel::projectAligned (const Shape &shape) const
+SubspaceModel::projectAligned (const Shape& shape) const
 {
   if (empty () || shape.cols () != mean_.cols ())
     return (Eigen::VectorXd ());
@@ -436,11 +410,10 @@ SubspaceModel::projectAligned (const Shape &shape) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 SubspaceModel::Projection
-SubspaceModel::project (const Shape &shape) const
+SubspaceModel::project (const Shape& shape) const
 {
   Projection p;
-  if (empty () || shape.cols () != mean_.cols ())
-  {
+  if (empty () || shape.cols () != mean_.cols ()) {
     p.residual = p.mahalanobis = std::numeric_limits<double>::infinity ();
     return (p);
   }
@@ -457,7 +430,7 @@ SubspaceModel::project (const Shape &shape) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 SubspaceModel::Projection
-SubspaceModel::projectPartial (const Shape &shape) const
+SubspaceModel::projectPartial (const Shape& shape) const
 {
   Projection p;
   p.residual = p.mahalanobis = std::numeric_limits<double>::infinity ();
@@ -473,8 +446,7 @@ SubspaceModel::projectPartial (const Shape &shape) const
   const int d = getDimension ();
   Shape y (3, m), b0 (3, m);
   Eigen::MatrixXd B (3 * m, d);
-  for (Eigen::Index k = 0; k < m; ++k)
-  {
+  for (Eigen::Index k = 0; k < m; ++k) {
     y.col (k) = shape.col (observed[k]);
     b0.col (k) = mean_.col (observed[k]);
     B.middleRows (3 * k, 3) = basis_.middleRows (3 * observed[k], 3);
@@ -487,11 +459,9 @@ SubspaceModel::projectPartial (const Shape &shape) const
   const double tol = 1e-9 * std::max (asVector (mean_).norm (), 1e-300);
   Eigen::VectorXd beta = Eigen::VectorXd::Zero (d);
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity ();
-  for (int round = 0; round < 50; ++round)
-  {
+  for (int round = 0; round < 50; ++round) {
     Shape model = b0;
-    if (d > 0)
-    {
+    if (d > 0) {
       const Eigen::VectorXd offset = B * beta;
       model += Eigen::Map<const Shape> (offset.data (), 3, m);
     }
@@ -520,14 +490,14 @@ SubspaceModel::projectPartial (const Shape &shape) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 double
-SubspaceModel::mahalanobisDistance (const Shape &shape) const
+SubspaceModel::mahalanobisDistance (const Shape& shape) const
 {
   return (project (shape).mahalanobis);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 double
-SubspaceModel::mahalanobisDistanceAligned (const Shape &shape) const
+SubspaceModel::mahalanobisDistanceAligned (const Shape& shape) const
 {
   if (empty () || shape.cols () != mean_.cols ())
     return (std::numeric_limits<double>::infinity ());
@@ -538,7 +508,7 @@ SubspaceModel::mahalanobisDistanceAligned (const Shape &shape) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 double
-SubspaceModel::mahalanobisDistanceOfCoefficients (const Eigen::VectorXd &coefficients, double residual_norm) const
+SubspaceModel::mahalanobisDistanceOfCoefficients (const Eigen::VectorXd& coefficients, double residual_norm) const
 {
   if (empty () || coefficients.size () != eigenvalues_.size ())
     return (std::numeric_limits<double>::infinity ());

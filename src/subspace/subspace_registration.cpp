@@ -15,13 +15,13 @@
 
 // A curated subset of PCL_XYZ_POINT_TYPES (sources: any XYZ type, whose other fields ride
 // along) × the XYZ and normal types (targets: with normals for point-to-plane).
-#define PCL_SUBSYM_SUBSPACE_SOURCE_TYPES                                                 \
-  (pcl::PointXYZ)(pcl::PointXYZI)(pcl::PointXYZRGB)(pcl::PointXYZRGBA)(pcl::PointNormal) \
-  (pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
-#define PCL_SUBSYM_SUBSPACE_TARGET_TYPES \
-  (pcl::PointXYZ)(pcl::PointNormal)(pcl::PointXYZRGBNormal)(pcl::PointXYZINormal)
+#define PCL_SUBSYM_SUBSPACE_SOURCE_TYPES                                                                               \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#define PCL_SUBSYM_SUBSPACE_TARGET_TYPES                                                                               \
+  (pcl::PointXYZ) (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 
-#define PCL_SUBSYM_SUBSPACE_INSTANTIATE_IMPL(r, product) \
+#define PCL_SUBSYM_SUBSPACE_INSTANTIATE_IMPL(r, product)                                                               \
   BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_SubspaceRegistration BOOST_PP_SEQ_TO_TUPLE (product))
 
 BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_SUBSPACE_INSTANTIATE_IMPL,

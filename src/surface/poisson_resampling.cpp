@@ -30,7 +30,8 @@ PoissonResampling::depthForSpacing (double longest_side, double spacing, double 
 }
 
 void
-PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& polygons, std::vector<int>& nearest_vertex)
+PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& polygons,
+                            std::vector<int>& nearest_vertex)
 {
   vertices.clear ();
   polygons.clear ();
@@ -52,13 +53,15 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
     return fail ();
   }
   if (options_.depth < 0 || options_.depth > 16 || options_.min_depth < 1 || options_.max_depth > 16 ||
-      options_.min_depth > options_.max_depth || !(options_.cell_spacing > 0.0) || !(options_.samples_per_node > 0.0f) ||
-      !(options_.point_weight >= 0.0f) || !std::isfinite (options_.trim_spacing) || !(spacing_ >= 0.0) || options_.threads < 0 ||
+      options_.min_depth > options_.max_depth || !(options_.cell_spacing > 0.0) ||
+      !(options_.samples_per_node > 0.0f) || !(options_.point_weight >= 0.0f) ||
+      !std::isfinite (options_.trim_spacing) || !(spacing_ >= 0.0) || options_.threads < 0 ||
       options_.poisson_threads < 0) {
-    PCL_ERROR ("[pcl_subsym::%s::compute] Invalid parameters (depth %d in [%d, %d], cell factor %g, samples per node %g, "
-               "point weight %g, trim %g, spacing %g)!\n",
-               getClassName ().c_str (), options_.depth, options_.min_depth, options_.max_depth, options_.cell_spacing,
-               options_.samples_per_node, options_.point_weight, options_.trim_spacing, spacing_);
+    PCL_ERROR (
+        "[pcl_subsym::%s::compute] Invalid parameters (depth %d in [%d, %d], cell factor %g, samples per node %g, "
+        "point weight %g, trim %g, spacing %g)!\n",
+        getClassName ().c_str (), options_.depth, options_.min_depth, options_.max_depth, options_.cell_spacing,
+        options_.samples_per_node, options_.point_weight, options_.trim_spacing, spacing_);
     return fail ();
   }
 
@@ -83,8 +86,9 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
     return fail ();
   }
   if (2 * used->size () < finite || used->size () < 10) {
-    PCL_ERROR ("[pcl_subsym::%s::compute] Only %zu of %zu finite points have a normal: the input needs oriented normals!\n",
-               getClassName ().c_str (), used->size (), finite);
+    PCL_ERROR (
+        "[pcl_subsym::%s::compute] Only %zu of %zu finite points have a normal: the input needs oriented normals!\n",
+        getClassName ().c_str (), used->size (), finite);
     return fail ();
   }
   used->width = static_cast<std::uint32_t> (used->size ());
@@ -99,9 +103,9 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
     return fail ();
   }
   const double cell = std::max (options_.cell_spacing * used_spacing_, options_.noise_cells * options_.noise);
-  used_depth_ = options_.depth > 0 ? options_.depth
-                                   : depthForSpacing (scale.longest_side, cell, 1.0, options_.min_depth,
-                                                      options_.max_depth);
+  used_depth_ = options_.depth > 0
+                    ? options_.depth
+                    : depthForSpacing (scale.longest_side, cell, 1.0, options_.min_depth, options_.max_depth);
   const int threads = options_.threads > 0 ? options_.threads : omp_get_num_procs ();
 
   PointCloud mesh_points;
@@ -136,7 +140,8 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
   const std::ptrdiff_t nv = static_cast<std::ptrdiff_t> (mesh_points.size ());
   std::vector<int> nearest_input (nv, -1);
   std::vector<float> nearest_d2 (nv, 0.0f);
-#pragma omp parallel for default(none) shared(mesh_points, input_tree, nearest_input, nearest_d2, nv) num_threads(threads) schedule(static, 1024)
+#pragma omp parallel for default(none) shared(mesh_points, input_tree, nearest_input, nearest_d2, nv)                  \
+    num_threads(threads) schedule(static, 1024)
   for (std::ptrdiff_t v = 0; v < nv; ++v) {
     std::vector<int> idx (1);
     std::vector<float> d2 (1);
@@ -235,7 +240,8 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
   const std::ptrdiff_t ni = static_cast<std::ptrdiff_t> (input_->size ());
   nearest_vertex.assign (ni, -1);
   const PointCloud& input = *input_;
-#pragma omp parallel for default(none) shared(input, vertex_tree, nearest_vertex, ni) num_threads(threads) schedule(static, 1024)
+#pragma omp parallel for default(none) shared(input, vertex_tree, nearest_vertex, ni) num_threads(threads)             \
+    schedule(static, 1024)
   for (std::ptrdiff_t i = 0; i < ni; ++i) {
     std::vector<int> idx (1);
     std::vector<float> d2 (1);
@@ -319,9 +325,10 @@ estimateNoise (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, std::size_
   const int nthreads = threads > 0 ? threads : omp_get_max_threads ();
 #else
   const int nthreads = 1;
-  (void) threads;
+  (void)threads;
 #endif
-#pragma omp parallel for default(none) shared(finite, tree, rms, stride, samples, k) schedule(static) num_threads(nthreads)
+#pragma omp parallel for default(none) shared(finite, tree, rms, stride, samples, k) schedule(static)                  \
+    num_threads(nthreads)
   for (int s = 0; s < samples; ++s) {
     pcl::Indices nn;
     std::vector<float> d2;

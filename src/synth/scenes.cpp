@@ -77,10 +77,16 @@ public:
 
   /** Uniform in [0, 1). */
   double
-  uniform () { return static_cast<double> (engine_ () >> 11) * 0x1.0p-53; }
+  uniform ()
+  {
+    return static_cast<double> (engine_ () >> 11) * 0x1.0p-53;
+  }
 
   double
-  uniform (double a, double b) { return a + (b - a) * uniform (); }
+  uniform (double a, double b)
+  {
+    return a + (b - a) * uniform ();
+  }
 
   /** Standard normal, Box–Muller, both values used. */
   double
@@ -105,8 +111,8 @@ public:
   index (std::size_t n)
   {
     const std::uint64_t range = static_cast<std::uint64_t> (n);
-    const std::uint64_t limit = std::numeric_limits<std::uint64_t>::max () -
-                                std::numeric_limits<std::uint64_t>::max () % range;
+    const std::uint64_t limit =
+        std::numeric_limits<std::uint64_t>::max () - std::numeric_limits<std::uint64_t>::max () % range;
     std::uint64_t x = engine_ ();
     while (x >= limit)
       x = engine_ ();
@@ -188,7 +194,10 @@ public:
   }
 
   double
-  length () const { return length_; }
+  length () const
+  {
+    return length_;
+  }
 
   /** Arc lengths of the segment ends, arcs cut into chords of at most max_angle: the
     * knots of a tessellation that follows the path. */
@@ -266,7 +275,7 @@ struct Sample
 struct Patch
 {
   double U = 0.0, V = 0.0;
-  double area = 0.0;          // exact surface area of the domain
+  double area = 0.0; // exact surface area of the domain
   int instance = 0;
   std::function<bool (double, double)> inside; // empty: the whole rectangle
   std::function<void (double, double, Sample&)> eval;
@@ -319,7 +328,8 @@ makeExtrusion (const Path2D& path, bool left_normal, const Eigen::Vector3d& o, c
   p.eval = [path, left_normal, o, A, B, E, instance, tmpl] (double u, double v, Sample& s) {
     Eigen::Vector2d q, tan;
     path.eval (u, q, tan);
-    const Eigen::Vector2d n2 = left_normal ? Eigen::Vector2d (-tan.y (), tan.x ()) : Eigen::Vector2d (tan.y (), -tan.x ());
+    const Eigen::Vector2d n2 =
+        left_normal ? Eigen::Vector2d (-tan.y (), tan.x ()) : Eigen::Vector2d (tan.y (), -tan.x ());
     s.p = o + q.x () * A + q.y () * B + v * E;
     s.n = (n2.x () * A + n2.y () * B).normalized ();
     s.instance = instance;
@@ -466,9 +476,9 @@ finishInstance (Instance& inst)
 
 // Facade layout (units: metres, say).
 constexpr double kWallWidth = 22.0;
-constexpr double kWallTop = 12.2;      // the front face ends under the cornice
-constexpr double kCoveRadius = 0.3;    // cornice: cove from the wall ...
-constexpr double kSoffitZ0 = 0.3;      // ... soffit from z = 0.3 to the fascia
+constexpr double kWallTop = 12.2;   // the front face ends under the cornice
+constexpr double kCoveRadius = 0.3; // cornice: cove from the wall ...
+constexpr double kSoffitZ0 = 0.3;   // ... soffit from z = 0.3 to the fascia
 constexpr double kFasciaZ = 0.55;
 constexpr double kSoffitY = kWallTop + kCoveRadius;
 constexpr double kCorniceTop = 13.0;
@@ -526,8 +536,9 @@ buildFacade (std::uint64_t seed, bool left_cap = true, bool right_cap = true)
     const double r = 0.5 * w.window.width;
     wall_area -= w.window.width * w.window.straightHeight () + 0.5 * kPi * r * r;
   }
-  g.patches.push_back (makePlanar (Eigen::Vector3d::Zero (), kX, kY, kZ, kWallWidth, kWallTop, wall_area, 0,
-                                   [in_opening] (double u, double v) { return !in_opening (u, v); }, nullptr));
+  g.patches.push_back (makePlanar (
+      Eigen::Vector3d::Zero (), kX, kY, kZ, kWallWidth, kWallTop, wall_area, 0,
+      [in_opening] (double u, double v) { return !in_opening (u, v); }, nullptr));
 
   // Windows: reveal (sill, right side, arch, left side, counter-clockwise, normals into
   // the opening) and glass.
@@ -589,8 +600,8 @@ buildFacade (std::uint64_t seed, bool left_cap = true, bool right_cap = true)
     for (int side = 0; side < 2; ++side)
       if (side ? right_cap : left_cap)
         g.patches.push_back (makePlanar (Eigen::Vector3d (side ? kWallWidth : 0.0, kWallTop, 0.0), kZ, kY,
-                                         side ? kX : Eigen::Vector3d (-kX), kFasciaZ, kCorniceTop - kWallTop,
-                                         cap_area, 0, cap_inside, nullptr));
+                                         side ? kX : Eigen::Vector3d (-kX), kFasciaZ, kCorniceTop - kWallTop, cap_area,
+                                         0, cap_inside, nullptr));
   }
   g.bbox_min = Eigen::Vector3d (0.0, 0.0, -std::max (kDoorDepth, kWindowDepth));
   g.bbox_max = Eigen::Vector3d (kWallWidth, kCorniceTop, kFasciaZ);
@@ -731,12 +742,10 @@ buildKeyboard (std::uint64_t seed)
     return false;
   };
   const Eigen::Vector3d corner (-kPlateMargin, -kPlateMargin, 0.0);
-  g.patches.push_back (makePlanar (corner, kX, kY, kZ, kRowLength + 2.0 * kPlateMargin, kRows + 2.0 * kPlateMargin,
-                                   plate_area, 0,
-                                   [in_footprint, corner] (double u, double v) {
-                                     return !in_footprint (u + corner.x (), v + corner.y ());
-                                   },
-                                   nullptr));
+  g.patches.push_back (makePlanar (
+      corner, kX, kY, kZ, kRowLength + 2.0 * kPlateMargin, kRows + 2.0 * kPlateMargin, plate_area, 0,
+      [in_footprint, corner] (double u, double v) { return !in_footprint (u + corner.x (), v + corner.y ()); },
+      nullptr));
   // Plate sides: the outline (counter-clockwise) extruded downwards, outward normals.
   {
     const double x0 = -kPlateMargin, x1 = kRowLength + kPlateMargin, y0 = -kPlateMargin, y1 = kRows + kPlateMargin;
@@ -754,10 +763,9 @@ buildKeyboard (std::uint64_t seed)
     const double W = k.key.width, D = k.key.depth, H = k.key.height, t = k.key.taper;
     const double a1 = 0.5 * W - t, b1 = 0.5 * D - t, L = std::sqrt (t * t + H * H);
     const Eigen::Vector3d o = k.origin;
-    g.patches.push_back (makePlanar (o + Eigen::Vector3d (-a1, -b1, H), kX, kY, kZ, 2.0 * a1, 2.0 * b1,
-                                     4.0 * a1 * b1, k.id, nullptr, [a1, b1] (double u, double v) {
-                                       return Eigen::Vector3d ((u - a1) / (2.0 * a1), (v - b1) / (2.0 * b1), 1.0);
-                                     }));
+    g.patches.push_back (makePlanar (
+        o + Eigen::Vector3d (-a1, -b1, H), kX, kY, kZ, 2.0 * a1, 2.0 * b1, 4.0 * a1 * b1, k.id, nullptr,
+        [a1, b1] (double u, double v) { return Eigen::Vector3d ((u - a1) / (2.0 * a1), (v - b1) / (2.0 * b1), 1.0); }));
     for (int sign = -1; sign <= 1; sign += 2) {
       const double sg = sign;
       // ±x side: x = ±(W/2 − t s), z = H s, y ∈ [−b(s), b(s)]
@@ -874,8 +882,7 @@ makeRect (const Rect& r, const Eigen::Vector3d& offset, int instance,
   TemplateFn2 t2 = nullptr;
   if (tmpl)
     t2 = [tmpl, o, e1, e2] (double u, double v) { return tmpl (o + u * e1 + v * e2); };
-  return makePlanar (o, e1, e2, r.n, r.l1, r.l2, area >= 0.0 ? area : r.l1 * r.l2, instance, std::move (inside),
-                     t2);
+  return makePlanar (o, e1, e2, r.n, r.l1, r.l2, area >= 0.0 ? area : r.l1 * r.l2, instance, std::move (inside), t2);
 }
 
 Geometry
@@ -925,21 +932,21 @@ buildMullions (std::uint64_t seed)
                                    kMWallWidth * kPlinthOut, 0, nullptr, nullptr));
   for (int side = 0; side < 2; ++side)
     g.patches.push_back (makePlanar (Eigen::Vector3d (side ? kMWallWidth : 0.0, 0.0, 0.0), kY, kZ,
-                                     side ? kX : Eigen::Vector3d (-kX), kPlinthTop, kPlinthOut,
-                                     kPlinthTop * kPlinthOut, 0, nullptr, nullptr));
+                                     side ? kX : Eigen::Vector3d (-kX), kPlinthTop, kPlinthOut, kPlinthTop * kPlinthOut,
+                                     0, nullptr, nullptr));
   // Sign panel: front, bottom, top, left, right.
   {
     const double W = kSignX1 - kSignX0, H = kSignY1 - kSignY0;
-    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY0, kSignOut), kX, kY, kZ, W, H, W * H, 0,
+    g.patches.push_back (
+        makePlanar (Eigen::Vector3d (kSignX0, kSignY0, kSignOut), kX, kY, kZ, W, H, W * H, 0, nullptr, nullptr));
+    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY0, 0.0), kX, kZ, -kY, W, kSignOut, W * kSignOut, 0,
                                      nullptr, nullptr));
-    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY0, 0.0), kX, kZ, -kY, W, kSignOut,
-                                     W * kSignOut, 0, nullptr, nullptr));
-    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY1, 0.0), kX, kZ, kY, W, kSignOut, W * kSignOut,
-                                     0, nullptr, nullptr));
-    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY0, 0.0), kY, kZ, -kX, H, kSignOut,
-                                     H * kSignOut, 0, nullptr, nullptr));
-    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX1, kSignY0, 0.0), kY, kZ, kX, H, kSignOut, H * kSignOut,
-                                     0, nullptr, nullptr));
+    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY1, 0.0), kX, kZ, kY, W, kSignOut, W * kSignOut, 0,
+                                     nullptr, nullptr));
+    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX0, kSignY0, 0.0), kY, kZ, -kX, H, kSignOut, H * kSignOut, 0,
+                                     nullptr, nullptr));
+    g.patches.push_back (makePlanar (Eigen::Vector3d (kSignX1, kSignY0, 0.0), kY, kZ, kX, H, kSignOut, H * kSignOut, 0,
+                                     nullptr, nullptr));
   }
   // Windows.
   for (const auto& w : windows) {
@@ -957,8 +964,8 @@ buildMullions (std::uint64_t seed)
 }
 
 // Ornaments layout (units: metres).
-constexpr double kDomeRadius = 4.0;       // R, of the drum and of the semi-dome
-constexpr double kDomeBase = 3.5;         // y of the dome's centre C = (0, kDomeBase, 0)
+constexpr double kDomeRadius = 4.0; // R, of the drum and of the semi-dome
+constexpr double kDomeBase = 3.5;   // y of the dome's centre C = (0, kDomeBase, 0)
 constexpr double kBandHeight = 0.25, kBandOut = 0.15;
 constexpr double kApseWallHalf = 6.5, kApseWallTop = 8.5;
 constexpr double kTileRelief = 0.14, kTileBevel = 0.12;
@@ -1016,7 +1023,10 @@ struct FlatFace
   std::vector<Eigen::Vector2d> poly;
 
   Eigen::Vector3d
-  local (const Eigen::Vector2d& q) const { return p0 + q.x () * e1 + q.y () * e2; }
+  local (const Eigen::Vector2d& q) const
+  {
+    return p0 + q.x () * e1 + q.y () * e2;
+  }
 };
 
 /** The top face and the four bevels of a tile (flat local frame). */
@@ -1274,7 +1284,8 @@ buildOrnaments (std::uint64_t seed)
         constexpr int m = 64;
         for (std::size_t e = 0; e < f.poly.size (); ++e)
           for (int i = 0; i <= 4 * m; ++i) {
-            const Eigen::Vector2d q = f.poly[e] + (f.poly[(e + 1) % f.poly.size ()] - f.poly[e]) * (double (i) / (4 * m));
+            const Eigen::Vector2d q =
+                f.poly[e] + (f.poly[(e + 1) % f.poly.size ()] - f.poly[e]) * (double (i) / (4 * m));
             const Eigen::Vector3d w = inst.bend.localToWorld (f.local (q));
             lo = lo.cwiseMin (w);
             hi = hi.cwiseMax (w);
@@ -1299,18 +1310,19 @@ buildOrnaments (std::uint64_t seed)
 
   // Wall z = 0 minus the apse's silhouette (drum, band, semi-dome).
   const double yb = kDomeBase - kBandHeight, Rb = R + kBandOut;
-  const double wall_area = 2.0 * kApseWallHalf * kApseWallTop - 2.0 * R * yb - 2.0 * Rb * kBandHeight - 0.5 * kPi * R * R;
-  g.patches.push_back (makePlanar (Eigen::Vector3d (-kApseWallHalf, 0.0, 0.0), kX, kY, kZ, 2.0 * kApseWallHalf,
-                                   kApseWallTop, wall_area, 0,
-                                   [R, yb, Rb] (double u, double v) {
-                                     const double x = u - kApseWallHalf, y = v;
-                                     if (y <= yb)
-                                       return std::abs (x) >= R;
-                                     if (y <= kDomeBase)
-                                       return std::abs (x) >= Rb;
-                                     return x * x + (y - kDomeBase) * (y - kDomeBase) >= R * R;
-                                   },
-                                   nullptr));
+  const double wall_area =
+      2.0 * kApseWallHalf * kApseWallTop - 2.0 * R * yb - 2.0 * Rb * kBandHeight - 0.5 * kPi * R * R;
+  g.patches.push_back (makePlanar (
+      Eigen::Vector3d (-kApseWallHalf, 0.0, 0.0), kX, kY, kZ, 2.0 * kApseWallHalf, kApseWallTop, wall_area, 0,
+      [R, yb, Rb] (double u, double v) {
+        const double x = u - kApseWallHalf, y = v;
+        if (y <= yb)
+          return std::abs (x) >= R;
+        if (y <= kDomeBase)
+          return std::abs (x) >= Rb;
+        return x * x + (y - kDomeBase) * (y - kDomeBase) >= R * R;
+      },
+      nullptr));
   // Drum and band (cylinders), the band's top and bottom (half annuli).
   g.patches.push_back (makeHalfCylinder (R, 0.0, yb));
   g.patches.push_back (makeHalfCylinder (Rb, yb, kDomeBase));
@@ -1319,10 +1331,10 @@ buildOrnaments (std::uint64_t seed)
     const double rr = std::hypot (u - Rb, v);
     return rr >= R && rr <= Rb;
   };
-  g.patches.push_back (makePlanar (Eigen::Vector3d (-Rb, kDomeBase, 0.0), kX, kZ, kY, 2.0 * Rb, Rb, annulus, 0,
-                                   in_annulus, nullptr));
-  g.patches.push_back (makePlanar (Eigen::Vector3d (-Rb, yb, 0.0), kX, kZ, -kY, 2.0 * Rb, Rb, annulus, 0, in_annulus,
-                                   nullptr));
+  g.patches.push_back (
+      makePlanar (Eigen::Vector3d (-Rb, kDomeBase, 0.0), kX, kZ, kY, 2.0 * Rb, Rb, annulus, 0, in_annulus, nullptr));
+  g.patches.push_back (
+      makePlanar (Eigen::Vector3d (-Rb, yb, 0.0), kX, kZ, -kY, 2.0 * Rb, Rb, annulus, 0, in_annulus, nullptr));
   // Semi-dome minus the tiles' footprints. Archimedes' map (u = R (φ + π/2), v = height
   // above C) is area-preserving; a footprint is the central projection of a rhombus, a
   // spherical quadrilateral of area R² × its solid angle.
@@ -1349,7 +1361,8 @@ buildOrnaments (std::uint64_t seed)
       const Eigen::Vector3d d = point (u, v);
       for (const auto& t : tiles) {
         const Eigen::Vector3d l = t.bend.frame.transpose () * d;
-        if (l.z () > 0.0 && std::abs (R * l.x () / l.z ()) / t.ornament.a + std::abs (R * l.y () / l.z ()) / t.ornament.b < 1.0)
+        if (l.z () > 0.0 &&
+            std::abs (R * l.x () / l.z ()) / t.ornament.a + std::abs (R * l.y () / l.z ()) / t.ornament.b < 1.0)
           return false;
       }
       return true;
@@ -1412,8 +1425,7 @@ allocate (const std::vector<Patch>& patches, std::size_t n)
     used += count[i];
     rest.emplace_back (exact - std::floor (exact), i);
   }
-  std::stable_sort (rest.begin (), rest.end (),
-                    [] (const auto& a, const auto& b) { return a.first > b.first; });
+  std::stable_sort (rest.begin (), rest.end (), [] (const auto& a, const auto& b) { return a.first > b.first; });
   for (std::size_t k = 0; used < n; ++k, ++used)
     ++count[rest[k % rest.size ()].second];
   return count;
@@ -1820,9 +1832,8 @@ scanlineSample (const Geometry& g, std::size_t n, Random& rng, ScanStation& st)
     RayHit h;
     for (int j = 0; j < m; ++j)
       for (int i = 0; i < m; ++i)
-        hits += bvh.firstHit (st.position,
-                              stationRay (st, phi0 + (i + 0.5) * (phi1 - phi0) / m, th0 + (j + 0.5) * (th1 - th0) / m),
-                              h);
+        hits += bvh.firstHit (
+            st.position, stationRay (st, phi0 + (i + 0.5) * (phi1 - phi0) / m, th0 + (j + 0.5) * (th1 - th0) / m), h);
     fraction = static_cast<double> (hits) / (m * m);
     if (hits == 0)
       throw std::runtime_error ("synth: the scan station sees nothing of the scene");
@@ -1919,9 +1930,8 @@ WindowShape::distance (const Eigen::Vector3d& p) const
 {
   const double r = 0.5 * width, hs = straightHeight ();
   const Eigen::Vector2d q (p.x (), p.y ());
-  const bool inside =
-      (std::abs (q.x ()) <= r && q.y () >= 0.0 && q.y () <= hs) ||
-      (q.y () > hs && q.x () * q.x () + (q.y () - hs) * (q.y () - hs) <= r * r);
+  const bool inside = (std::abs (q.x ()) <= r && q.y () >= 0.0 && q.y () <= hs) ||
+                      (q.y () > hs && q.x () * q.x () + (q.y () - hs) * (q.y () - hs) <= r * r);
   double d_outline = std::min ({segmentDistance2D (q, Eigen::Vector2d (-r, 0.0), Eigen::Vector2d (r, 0.0)),
                                 segmentDistance2D (q, Eigen::Vector2d (r, 0.0), Eigen::Vector2d (r, hs)),
                                 segmentDistance2D (q, Eigen::Vector2d (-r, hs), Eigen::Vector2d (-r, 0.0))});
@@ -2262,8 +2272,7 @@ SceneOptions::check () const
     return "unknown scene '" + scene + "' (known: " + known + ")";
   }
   const auto samplings = samplingNames ();
-  if (std::find (samplings.begin (), samplings.end (), sampling) == samplings.end ())
-  {
+  if (std::find (samplings.begin (), samplings.end (), sampling) == samplings.end ()) {
     std::string known;
     for (const auto& n : samplings)
       known += (known.empty () ? "" : ", ") + n;
@@ -2342,9 +2351,8 @@ generateScene (const SceneOptions& options)
   std::vector<char> removed (samples.size (), 0);
   if (options.hole > 0.0 && !g.instances.empty ()) {
     Random rng (streamSeed (options.seed, kHoleStream));
-    const int target = options.hole_instance > 0
-                           ? options.hole_instance
-                           : 1 + static_cast<int> (rng.index (g.instances.size ()));
+    const int target =
+        options.hole_instance > 0 ? options.hole_instance : 1 + static_cast<int> (rng.index (g.instances.size ()));
     std::vector<std::size_t> members;
     std::vector<Eigen::Vector3d> pts;
     for (std::size_t i = 0; i < samples.size (); ++i)

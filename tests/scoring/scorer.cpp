@@ -46,7 +46,8 @@ finite3 (float a, float b, float c)
 
 /** The first k of a partial Fisher–Yates shuffle of items by mt19937_64(seed), sorted
   * back into their original order; all items when k == 0 or k ≥ size. */
-template <typename T> std::vector<T>
+template <typename T>
+std::vector<T>
 fixedSubset (std::vector<T> items, std::size_t k, std::uint64_t seed)
 {
   if (k == 0 || items.size () <= k)
@@ -72,7 +73,11 @@ public:
     cloud_->push_back (pcl::PointXYZ (x, y, z));
     rows_.push_back (row);
   }
-  bool empty () const { return rows_.empty (); }
+  bool
+  empty () const
+  {
+    return rows_.empty ();
+  }
   void
   build ()
   {
@@ -90,9 +95,9 @@ public:
   }
 
 private:
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud_ {new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud_{new pcl::PointCloud<pcl::PointXYZ>};
   std::vector<std::size_t> rows_;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree_ {false}; // unsorted: k = 1 anyway
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree_{false}; // unsorted: k = 1 anyway
 };
 
 bool
@@ -104,7 +109,8 @@ hasField (const pcl::PCLPointCloud2& blob, const std::string& name, std::uint8_t
   return false;
 }
 
-template <typename PointT> void
+template <typename PointT>
+void
 loadRows (const std::string& path, const std::vector<std::pair<std::string, std::uint8_t>>& fields,
           pcl::PointCloud<PointT>& cloud)
 {
@@ -126,7 +132,6 @@ loadRows (const std::string& path, const std::vector<std::pair<std::string, std:
     throw InputError (path, "truncated PCD data (fewer points than the header announces)");
   pcl::fromPCLPointCloud2 (blob, cloud);
 }
-
 
 nlohmann::ordered_json
 matchJson (const InstanceMatch& m)
@@ -166,7 +171,7 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
   const std::size_t n = labels.size ();
 
   // Point sets.
-  std::map<int, std::vector<std::size_t>> truth_rows;          // truth id → rows
+  std::map<int, std::vector<std::size_t>> truth_rows;           // truth id → rows
   std::map<std::uint32_t, std::vector<std::size_t>> label_rows; // label → rows
   std::map<std::uint32_t, int> label_group;
   std::map<std::pair<std::uint32_t, int>, std::size_t> overlap; // (label, truth id) → |L ∩ T|
@@ -315,8 +320,8 @@ scoreDetection (const pcl::PointCloud<PointInstanceLabel>& labels, const pcl::Po
         const auto& t = truth[i];
         const std::size_t claimed = b.uvw.nearest (p.u, p.v, p.w);
         const std::size_t correct = tmpl.nearest (t.tu, t.tv, t.tw);
-        const Eigen::Vector3d d = truth[claimed].getVector3fMap ().cast<double> () -
-                                  truth[correct].getVector3fMap ().cast<double> ();
+        const Eigen::Vector3d d =
+            truth[claimed].getVector3fMap ().cast<double> () - truth[correct].getVector3fMap ().cast<double> ();
         errors.push_back (d.norm () / diagonal);
       }
       ++s.correspondence_pairs;

@@ -99,13 +99,13 @@ struct ScoreOptions
 /** \brief A prediction against a truth instance. */
 struct InstanceMatch
 {
-  int truth_instance = 0;          ///< truth instance id (≥ 1)
-  std::uint32_t label = 0;         ///< predicted label (0: none, in best_per_truth)
-  int group = -1;                  ///< the predicted group of label
-  double iou = 0.0;                ///< IoU(label, truth_instance)
-  std::size_t truth_points = 0;    ///< |T|
+  int truth_instance = 0;           ///< truth instance id (≥ 1)
+  std::uint32_t label = 0;          ///< predicted label (0: none, in best_per_truth)
+  int group = -1;                   ///< the predicted group of label
+  double iou = 0.0;                 ///< IoU(label, truth_instance)
+  std::size_t truth_points = 0;     ///< |T|
   std::size_t predicted_points = 0; ///< |L|
-  std::size_t intersection = 0;    ///< |L ∩ T|
+  std::size_t intersection = 0;     ///< |L ∩ T|
 };
 
 /** \brief The score of one detection against its ground truth. */

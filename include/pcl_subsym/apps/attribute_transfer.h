@@ -88,45 +88,93 @@ public:
 
   /** \brief The detection's labels: one row per value row (labels.pcd's fields).
     * \param[in] labels label, group and u v w per point, u v w in the frame of x y z */
-  void setLabels (const LabelCloud::ConstPtr& labels) { labels_ = labels; }
+  void
+  setLabels (const LabelCloud::ConstPtr& labels)
+  {
+    labels_ = labels;
+  }
   /** \brief The labels cloud in use (may be null). */
-  const LabelCloud::ConstPtr& getLabels () const { return labels_; }
+  const LabelCloud::ConstPtr&
+  getLabels () const
+  {
+    return labels_;
+  }
 
   /** \brief The label of the source instance, whose values are copied (not 0).
     * \param[in] label an instance label of the labels cloud */
-  void setSourceLabel (std::uint32_t label) { source_label_ = label; }
+  void
+  setSourceLabel (std::uint32_t label)
+  {
+    source_label_ = label;
+  }
   /** \brief The source label in use. */
-  std::uint32_t getSourceLabel () const { return source_label_; }
+  std::uint32_t
+  getSourceLabel () const
+  {
+    return source_label_;
+  }
 
   /** \brief Number k of source points a target point takes its value from (k ≥ 1; the
     * vote costs O(k²) per target, so keep k small: 4–16).
     * \param[in] k 1 = the nearest source point, k > 1 = the weighted mean (or vote) of
     * the k nearest in u v w */
-  void setNeighbours (int k) { neighbours_ = k; }
+  void
+  setNeighbours (int k)
+  {
+    neighbours_ = k;
+  }
   /** \brief The number of neighbours in use. */
-  int getNeighbours () const { return neighbours_; }
+  int
+  getNeighbours () const
+  {
+    return neighbours_;
+  }
 
   /** \brief Largest distance, in u v w (the labels' units), from a target point's u v w
     * to a source point whose value it may take; a target with no source point that near
     * keeps its own value.
     * \param[in] distance ≥ 0; 0 = no limit. A few mean point spacings (the tool takes 3
     * of the source's spacing in u v w) keep parts the source lacks untouched. */
-  void setMaxDistance (double distance) { max_distance_ = distance; }
+  void
+  setMaxDistance (double distance)
+  {
+    max_distance_ = distance;
+  }
   /** \brief The maximum distance in use (0 = no limit). */
-  double getMaxDistance () const { return max_distance_; }
+  double
+  getMaxDistance () const
+  {
+    return max_distance_;
+  }
 
   /** \brief Average the k neighbours' values (true, for continuous values and colours)
     * or take their weighted vote (false, for categorical values). Without effect at k = 1.
     * \param[in] average true = inverse-distance weighted mean, false = weighted vote */
-  void setAverage (bool average) { average_ = average; }
+  void
+  setAverage (bool average)
+  {
+    average_ = average;
+  }
   /** \brief Whether the neighbours' values are averaged (true) or voted on (false). */
-  bool getAverage () const { return average_; }
+  bool
+  getAverage () const
+  {
+    return average_;
+  }
 
   /** \brief Worker threads of the lookup loop.
     * \param[in] threads number of threads, 0 = all cores */
-  void setNumberOfThreads (int threads) { threads_ = threads; }
+  void
+  setNumberOfThreads (int threads)
+  {
+    threads_ = threads;
+  }
   /** \brief The number of threads in use (0 = all cores). */
-  int getNumberOfThreads () const { return threads_; }
+  int
+  getNumberOfThreads () const
+  {
+    return threads_;
+  }
 
   /** \brief Transfer the source instance's values to the other instances of its group.
     * \param[in] values N × c, row i the c channel values of labels row i
@@ -136,17 +184,27 @@ public:
     * \return false (PCL_ERROR) when there are no labels, values has not one row per
     * labels row or no column, the source label is 0, absent from the labels or in no
     * group, no source row has a finite u v w and values, or a parameter is out of range */
-  bool transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& output);
+  bool
+  transfer (const Eigen::MatrixXf& values, Eigen::MatrixXf& output);
 
   /** \brief What the last successful transfer did (counts of targets and source points). */
-  const AttributeTransferResult& getResult () const { return result_; }
+  const AttributeTransferResult&
+  getResult () const
+  {
+    return result_;
+  }
 
   /** \brief The class name, for messages. */
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 private:
   /** \brief Check the inputs and parameters; PCL_ERROR and false when one is wrong. */
-  bool initCompute (const Eigen::MatrixXf& values) const;
+  bool
+  initCompute (const Eigen::MatrixXf& values) const;
 
   LabelCloud::ConstPtr labels_;
   std::uint32_t source_label_;

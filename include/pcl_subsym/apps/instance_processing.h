@@ -76,8 +76,8 @@ protected:
   {
     if (labels_ && labels_->size () == input_->size ())
       return (true);
-    PCL_ERROR ("[pcl_subsym::%s::process] The labels (%zu) must have one row per input point (%zu).\n",
-               name_.c_str (), labels_ ? labels_->size () : std::size_t (0), input_->size ());
+    PCL_ERROR ("[pcl_subsym::%s::process] The labels (%zu) must have one row per input point (%zu).\n", name_.c_str (),
+               labels_ ? labels_->size () : std::size_t (0), input_->size ());
     return (false);
   }
 

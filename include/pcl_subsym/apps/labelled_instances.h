@@ -48,7 +48,6 @@ struct LabelledGroup
   * \param[in] references optional: group id → label of its reference instance
   * \return the groups, by ascending id */
 std::vector<LabelledGroup>
-groupInstances (const pcl::PointCloud<PointInstanceLabel>& labels,
-                const std::map<int, std::uint32_t>& references = {});
+groupInstances (const pcl::PointCloud<PointInstanceLabel>& labels, const std::map<int, std::uint32_t>& references = {});
 
 } // namespace pcl_subsym

@@ -80,11 +80,11 @@ public:
   using ConstPtr = std::shared_ptr<const ShapeCompletion<PointT>>;
   using PointCloud = pcl::PointCloud<PointT>;
   using Base = InstanceProcessing<PointT>;
-  using typename Base::LabelCloud;
   using Base::input_;
   using Base::labels_;
   using Base::references_;
   using Base::threads_;
+  using typename Base::LabelCloud;
 
   ShapeCompletion ();
 

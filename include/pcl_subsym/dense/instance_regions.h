@@ -137,10 +137,12 @@ public:
   using pcl::PCLBase<PointT>::deinitCompute;
 
   InstanceRegionExtraction ()
-  : margin_ (0.0), depth_extension_fraction_ (0.25), min_axis_agreement_ (0.3), threads_ (0),
-    class_name_ ("InstanceRegionExtraction")
-  {
-  }
+    : margin_ (0.0)
+    , depth_extension_fraction_ (0.25)
+    , min_axis_agreement_ (0.3)
+    , threads_ (0)
+    , class_name_ ("InstanceRegionExtraction")
+  {}
 
   /** \brief Normals of the input (optional; one per input point). */
   void
@@ -254,5 +256,5 @@ protected:
 #endif
 
 /** \brief Instantiate InstanceRegionExtraction for a point type and a normal type. */
-#define PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction(T, NT) \
+#define PCL_SUBSYM_INSTANTIATE_InstanceRegionExtraction(T, NT)                                                         \
   template class PCL_EXPORTS pcl_subsym::InstanceRegionExtraction<T, NT>;

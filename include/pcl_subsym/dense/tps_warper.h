@@ -184,9 +184,9 @@ public:
   using Ptr = std::shared_ptr<TpsWarper<PointT>>;
   using ConstPtr = std::shared_ptr<const TpsWarper<PointT>>;
   using Base = pcl::CloudSurfaceProcessing<PointT, PointT>;
-  using Base::input_;
-  using Base::indices_;
   using Base::deinitCompute;
+  using Base::indices_;
+  using Base::input_;
 
   using PointCloud = pcl::PointCloud<PointT>;
   /** \brief The target surface S1 (needs normals). */
@@ -201,7 +201,7 @@ public:
   explicit TpsWarper (unsigned int nr_threads = 0);
 
   /** \brief \return the class name, "TpsWarper". */
-  const std::string &
+  const std::string&
   getClassName () const
   {
     return (name_);
@@ -213,10 +213,10 @@ public:
     * \note Berner et al. 2011, §4.2 (S1)
     */
   void
-  setInputTarget (const TargetCloud::ConstPtr &target);
+  setInputTarget (const TargetCloud::ConstPtr& target);
 
   /** \brief \return the target surface. */
-  const TargetCloud::ConstPtr &
+  const TargetCloud::ConstPtr&
   getInputTarget () const
   {
     return (target_);
@@ -232,10 +232,10 @@ public:
     * \note Berner et al. 2011, §4.2 ("closest model point")
     */
   void
-  setTargetSearchMethod (const TargetTree::Ptr &tree, bool force_no_recompute = false);
+  setTargetSearchMethod (const TargetTree::Ptr& tree, bool force_no_recompute = false);
 
   /** \brief \return the target search tree (null until set or built). */
-  const TargetTree::Ptr &
+  const TargetTree::Ptr&
   getTargetSearchMethod () const
   {
     return (tree_);
@@ -248,17 +248,17 @@ public:
     * \note Berner et al. 2011, §4.2 ("known discrete point-to-point matches (x_i, f_i)")
     */
   void
-  setCorrespondences (const Eigen::Matrix3Xd &source_points, const Eigen::Matrix3Xd &target_points);
+  setCorrespondences (const Eigen::Matrix3Xd& source_points, const Eigen::Matrix3Xd& target_points);
 
   /** \brief \return the correspondence source points x_i as set. */
-  const Eigen::Matrix3Xd &
+  const Eigen::Matrix3Xd&
   getCorrespondenceSourcePoints () const
   {
     return (corr_source_);
   }
 
   /** \brief \return the correspondence target points f_i as set. */
-  const Eigen::Matrix3Xd &
+  const Eigen::Matrix3Xd&
   getCorrespondenceTargetPoints () const
   {
     return (corr_target_);
@@ -459,7 +459,7 @@ public:
     * \note Berner et al. 2011, §4.2
     */
   void
-  process (PointCloud &output) override;
+  process (PointCloud& output) override;
 
   /** \brief Evaluate f(p) = p + d(p) by trilinear interpolation of the grid
     * displacements; outside the grid the border cell's trilinear polynomial is
@@ -470,7 +470,7 @@ public:
     * \note Berner et al. 2011, §4.2 (f)
     */
   Eigen::Vector3d
-  warpPoint (const Eigen::Vector3d &p) const;
+  warpPoint (const Eigen::Vector3d& p) const;
 
   /** \brief The Jacobian ∂f/∂x of the trilinear interpolant (what the output normals
     * are mapped with).
@@ -479,17 +479,17 @@ public:
     * \note Berner et al. 2011, §4.2 (f)
     */
   Eigen::Matrix3d
-  warpJacobian (const Eigen::Vector3d &p) const;
+  warpJacobian (const Eigen::Vector3d& p) const;
 
   /** \brief \return the result of the last process (). */
-  const TpsWarpResult &
+  const TpsWarpResult&
   getResult () const
   {
     return (result_);
   }
 
   /** \brief \return the grid's origin (position of node (0, 0, 0)) after process (). */
-  const Eigen::Vector3d &
+  const Eigen::Vector3d&
   getGridOrigin () const
   {
     return (origin_);
@@ -497,7 +497,7 @@ public:
 
   /** \brief \return the node displacements after process (), 3 per node, node
     * (i, j, k) at 3 (i + nx (j + ny k)). */
-  const Eigen::VectorXd &
+  const Eigen::VectorXd&
   getGridDisplacements () const
   {
     return (displacement_);
@@ -514,13 +514,13 @@ protected:
     * \note Berner et al. 2011, §4.2
     */
   void
-  performProcessing (PointCloud &output) override;
+  performProcessing (PointCloud& output) override;
 
 private:
   /** \brief Trilinear stencil of p: the 8 node indices (corner c = cx + 2 cy + 4 cz) and
     * weights; the cell is clamped to the grid, the local coordinates are not. */
   void
-  stencil (const Eigen::Vector3d &p, int nodes[8], double weights[8], Eigen::Vector3d &t) const;
+  stencil (const Eigen::Vector3d& p, int nodes[8], double weights[8], Eigen::Vector3d& t) const;
 
   /** \brief Forget the grid and the result (failure). */
   void

@@ -36,8 +36,8 @@ namespace detail
   * neighbours' centroid. Returns the skeleton (kinds and kmax 0, no centres). */
 void
 traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary,
-                 float step, int min_vertices, float radius, CreaseSkeleton& skeleton);
+                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary, float step,
+                 int min_vertices, float radius, CreaseSkeleton& skeleton);
 
 } // namespace detail
 
@@ -85,32 +85,80 @@ public:
   BoundaryLines ();
 
   /** \brief Normals of the input cloud (same size). */
-  void setInputNormals (const NormalCloudConstPtr& normals) { normals_ = normals; }
-  NormalCloudConstPtr getInputNormals () const { return normals_; }
+  void
+  setInputNormals (const NormalCloudConstPtr& normals)
+  {
+    normals_ = normals;
+  }
+  NormalCloudConstPtr
+  getInputNormals () const
+  {
+    return normals_;
+  }
 
   /** \brief Search structure on the input cloud; a kd-tree is built when none is set. */
-  void setSearchMethod (const SearchPtr& tree) { tree_ = tree; }
-  SearchPtr getSearchMethod () const { return tree_; }
+  void
+  setSearchMethod (const SearchPtr& tree)
+  {
+    tree_ = tree;
+  }
+  SearchPtr
+  getSearchMethod () const
+  {
+    return tree_;
+  }
 
   /** \brief Radius of the boundary test (required, > 0): about 3 spacings, so that an
     * interior point of a random sampling has ~30 neighbours and almost never a gap above
     * the threshold. */
-  void setRadiusSearch (float radius) { radius_ = radius; }
-  float getRadiusSearch () const { return radius_; }
+  void
+  setRadiusSearch (float radius)
+  {
+    radius_ = radius;
+  }
+  float
+  getRadiusSearch () const
+  {
+    return radius_;
+  }
 
   /** \brief Largest angular gap (radians) above which a point is a boundary point
     * (default 2.2, 126°). */
-  void setAngleThreshold (float angle) { angle_ = angle; }
-  float getAngleThreshold () const { return angle_; }
+  void
+  setAngleThreshold (float angle)
+  {
+    angle_ = angle;
+  }
+  float
+  getAngleThreshold () const
+  {
+    return angle_;
+  }
 
   /** \brief Distance between consecutive line vertices; 0 (default) = half the radius. */
-  void setStep (float step) { step_ = step; }
-  float getStep () const { return step_; }
+  void
+  setStep (float step)
+  {
+    step_ = step;
+  }
+  float
+  getStep () const
+  {
+    return step_;
+  }
 
   /** \brief Lines with fewer vertices are dropped (default 8: a border shorter than
     * about 7 steps, 3.5 radii, is below what the radius resolves). */
-  void setMinVertices (int count) { min_vertices_ = count; }
-  int getMinVertices () const { return min_vertices_; }
+  void
+  setMinVertices (int count)
+  {
+    min_vertices_ = count;
+  }
+  int
+  getMinVertices () const
+  {
+    return min_vertices_;
+  }
 
   /** \brief Threads of the boundary test (0 = all cores; default 1). The result does
     * not depend on it. */
@@ -121,7 +169,7 @@ public:
     threads_ = threads == 0 ? static_cast<unsigned int> (omp_get_num_procs ()) : threads;
 #else
     threads_ = 1;
-    (void) threads;
+    (void)threads;
 #endif
   }
 
@@ -129,12 +177,21 @@ public:
     * \param[out] skeleton the lines (cleared on failure)
     * \return false (with PCL_ERROR) without input, normals of another size, or a radius
     * that is not positive. */
-  bool extract (CreaseSkeleton& skeleton);
+  bool
+  extract (CreaseSkeleton& skeleton);
 
   /** \brief Per input point: 1 where the boundary test fired (last extract). */
-  const std::vector<char>& getBoundaryFlags () const { return boundary_; }
+  const std::vector<char>&
+  getBoundaryFlags () const
+  {
+    return boundary_;
+  }
 
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 protected:
   using pcl::PCLBase<PointT>::input_;

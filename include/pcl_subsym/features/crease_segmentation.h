@@ -50,22 +50,20 @@ struct CreaseThinningResult
   * \param[in] abs_kmax |k_max| of the valid points (reordered in place)
   * \return the threshold, or 0 when abs_kmax is empty */
 float
-automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float peak_fraction,
-                          float peak_quantile);
+automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float peak_fraction, float peak_quantile);
 
 /** \brief Vertex adjacency (mesh edges) and open-border flags of a polygon mesh with n
   * vertices; polygons referring to vertices >= n are ignored. neighbours are sorted. */
 void
-meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons,
-               std::vector<std::vector<int>>& neighbours, std::vector<char>& border);
+meshAdjacency (std::size_t n, const std::vector<pcl::Vertices>& polygons, std::vector<std::vector<int>>& neighbours,
+               std::vector<char>& border);
 
 /** \brief Open-border flags of kept points from their radius neighbourhoods: the largest
   * angular gap between the neighbours projected on the neighbourhood's PCA plane exceeds
   * pi/2 (the rule of pcl::BoundaryEstimation). */
 void
 radiusBorderFlags (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& kept,
-                   const std::vector<std::vector<int>>& neighbours, std::vector<char>& border,
-                   int threads);
+                   const std::vector<std::vector<int>>& neighbours, std::vector<char>& border, int threads);
 
 /** \brief Parameters of the crease tracer (see CreaseSegmentation, tracing). */
 struct TraceParameters
@@ -129,8 +127,7 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 void
 thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<float>& kmax,
              const std::vector<int>& kept, const std::vector<std::vector<int>>& neighbours,
-             const std::vector<char>& border, const CreaseThinningParameters& params,
-             CreaseThinningResult& result);
+             const std::vector<char>& border, const CreaseThinningParameters& params, CreaseThinningResult& result);
 
 } // namespace detail
 
@@ -242,24 +239,56 @@ public:
 
   /** \brief Normals of the input (optional): points with a non-finite normal are skipped.
     * \param[in] normals one normal per input point */
-  void setInputNormals (const PointCloudNConstPtr& normals) { normals_ = normals; }
-  PointCloudNConstPtr getInputNormals () const { return normals_; }
+  void
+  setInputNormals (const PointCloudNConstPtr& normals)
+  {
+    normals_ = normals;
+  }
+  PointCloudNConstPtr
+  getInputNormals () const
+  {
+    return normals_;
+  }
 
   /** \brief Signed curvature of the input (required, one per input point).
     * \param[in] curvature e.g. from SignedCurvatureEstimation */
-  void setInputCurvature (const CurvatureCloudConstPtr& curvature) { curvature_ = curvature; }
-  CurvatureCloudConstPtr getInputCurvature () const { return curvature_; }
+  void
+  setInputCurvature (const CurvatureCloudConstPtr& curvature)
+  {
+    curvature_ = curvature;
+  }
+  CurvatureCloudConstPtr
+  getInputCurvature () const
+  {
+    return curvature_;
+  }
 
   /** \brief Search method for the radius graph (default: a pcl::search::KdTree). extract()
     * sets its input cloud (and indices) unless it is already built on them, so a tree
     * shared with the curvature estimation is not rebuilt. */
-  void setSearchMethod (const KdTreePtr& tree) { search_ = tree; }
-  KdTreePtr getSearchMethod () const { return search_; }
+  void
+  setSearchMethod (const KdTreePtr& tree)
+  {
+    search_ = tree;
+  }
+  KdTreePtr
+  getSearchMethod () const
+  {
+    return search_;
+  }
 
   /** \brief Mesh faces of the input: when non-empty the graph is the mesh's edges instead
     * of the radius graph, and the open border is the mesh's border (copied). */
-  void setInputPolygons (const std::vector<pcl::Vertices>& polygons) { polygons_ = polygons; }
-  const std::vector<pcl::Vertices>& getInputPolygons () const { return polygons_; }
+  void
+  setInputPolygons (const std::vector<pcl::Vertices>& polygons)
+  {
+    polygons_ = polygons;
+  }
+  const std::vector<pcl::Vertices>&
+  getInputPolygons () const
+  {
+    return polygons_;
+  }
 
   /** \brief Neighbourhood radius of the graph, absolute units. Recommended: about 2 grid
     * spacings h = sqrt(area / N), i.e. ~12 neighbours per point (1.8 h to 3 h work; below
@@ -268,92 +297,220 @@ public:
     * 0 (default) = automatic: 1.05 x the mean distance to the 12th nearest neighbour over
     * up to 2000 evenly strided points (2.1 h on a grid, ~2.7 mean NN distances on the
     * synthetic scenes), or 2 x the mean mesh edge length with polygons. */
-  void setRadius (double radius) { radius_ = radius; }
-  double getRadius () const { return radius_; }
+  void
+  setRadius (double radius)
+  {
+    radius_ = radius;
+  }
+  double
+  getRadius () const
+  {
+    return radius_;
+  }
 
   /** \brief Threshold τ on |k_max|, absolute (1 / length units). 0 (default) = automatic
     * (see the class description). */
-  void setCurvatureThreshold (float threshold) { threshold_ = threshold; }
-  float getCurvatureThreshold () const { return threshold_; }
+  void
+  setCurvatureThreshold (float threshold)
+  {
+    threshold_ = threshold;
+  }
+  float
+  getCurvatureThreshold () const
+  {
+    return threshold_;
+  }
 
   /** \brief c of the automatic threshold (robust standard deviations above the
     * background level), default 3. */
-  void setAutoThresholdMadFactor (float c) { mad_factor_ = c; }
-  float getAutoThresholdMadFactor () const { return mad_factor_; }
+  void
+  setAutoThresholdMadFactor (float c)
+  {
+    mad_factor_ = c;
+  }
+  float
+  getAutoThresholdMadFactor () const
+  {
+    return mad_factor_;
+  }
 
   /** \brief β of the automatic threshold (fraction of the high quantile), default 0.3. */
-  void setAutoThresholdPeakFraction (float beta) { peak_fraction_ = beta; }
-  float getAutoThresholdPeakFraction () const { return peak_fraction_; }
+  void
+  setAutoThresholdPeakFraction (float beta)
+  {
+    peak_fraction_ = beta;
+  }
+  float
+  getAutoThresholdPeakFraction () const
+  {
+    return peak_fraction_;
+  }
 
   /** \brief q of the automatic threshold (the high quantile), default 0.99. */
-  void setAutoThresholdPeakQuantile (float q) { peak_quantile_ = q; }
-  float getAutoThresholdPeakQuantile () const { return peak_quantile_; }
+  void
+  setAutoThresholdPeakQuantile (float q)
+  {
+    peak_quantile_ = q;
+  }
+  float
+  getAutoThresholdPeakQuantile () const
+  {
+    return peak_quantile_;
+  }
 
   /** \brief Regions with fewer thresholded points are dropped (default 5). */
-  void setMinClusterSize (int size) { min_cluster_size_ = size; }
-  int getMinClusterSize () const { return min_cluster_size_; }
+  void
+  setMinClusterSize (int size)
+  {
+    min_cluster_size_ = size;
+  }
+  int
+  getMinClusterSize () const
+  {
+    return min_cluster_size_;
+  }
 
   /** \brief Free-end branches shorter than this are pruned. 0 (default) = 1 x radius;
     * negative disables pruning. */
-  void setMinBranchLength (float length) { min_branch_length_ = length; }
-  float getMinBranchLength () const { return min_branch_length_; }
+  void
+  setMinBranchLength (float length)
+  {
+    min_branch_length_ = length;
+  }
+  float
+  getMinBranchLength () const
+  {
+    return min_branch_length_;
+  }
 
   /** \brief Half angle (radians) of the cone in which all remaining neighbours of a line
     * end lie (default 30° = 0.5236). */
-  void setEndAngle (float angle) { end_angle_ = angle; }
-  float getEndAngle () const { return end_angle_; }
+  void
+  setEndAngle (float angle)
+  {
+    end_angle_ = angle;
+  }
+  float
+  getEndAngle () const
+  {
+    return end_angle_;
+  }
 
   /** \brief Ratio of the low (continuation) threshold to τ in the hysteresis (default 0.5):
     * a point with |k_max| >= ratio x τ belongs to a crease when it is connected to one
     * with |k_max| >= τ. 1 = a single threshold. */
-  void setHysteresisRatio (float ratio) { hysteresis_ = ratio; }
-  float getHysteresisRatio () const { return hysteresis_; }
+  void
+  setHysteresisRatio (float ratio)
+  {
+    hysteresis_ = ratio;
+  }
+  float
+  getHysteresisRatio () const
+  {
+    return hysteresis_;
+  }
 
   /** \brief Trace the crease lines (default true) or thin the thresholded regions (the
     * paper's morphological erosion); see the class description. */
-  void setTracing (bool trace) { tracing_ = trace; }
-  bool getTracing () const { return tracing_; }
+  void
+  setTracing (bool trace)
+  {
+    tracing_ = trace;
+  }
+  bool
+  getTracing () const
+  {
+    return tracing_;
+  }
 
   /** \brief Longest gap a traced line bridges where its direction carries on. 0
     * (default) = 3 x radius (about two curvature fit radii). */
-  void setBridgeGap (float gap) { bridge_gap_ = gap; }
-  float getBridgeGap () const { return bridge_gap_; }
+  void
+  setBridgeGap (float gap)
+  {
+    bridge_gap_ = gap;
+  }
+  float
+  getBridgeGap () const
+  {
+    return bridge_gap_;
+  }
 
   /** \brief Threads for the neighbour searches (0 = all cores, the default). */
-  void setNumberOfThreads (unsigned int threads) { threads_ = threads; }
-  unsigned int getNumberOfThreads () const { return threads_; }
+  void
+  setNumberOfThreads (unsigned int threads)
+  {
+    threads_ = threads;
+  }
+  unsigned int
+  getNumberOfThreads () const
+  {
+    return threads_;
+  }
 
   /** \brief Segment and thin.
     * \param[out] lines one PointIndices (input cloud indices, ascending) per thinned line
     * (cleared on failure, with PCL_ERROR) */
-  void extract (std::vector<pcl::PointIndices>& lines);
+  void
+  extract (std::vector<pcl::PointIndices>& lines);
 
   /** \brief +1 (ridge) or -1 (valley) per line of the last extract(). */
-  const std::vector<int>& getLineKinds () const { return result_.line_kinds; }
+  const std::vector<int>&
+  getLineKinds () const
+  {
+    return result_.line_kinds;
+  }
 
   /** \brief All thinned points of the last extract(), ascending. */
-  pcl::PointIndices getThinnedIndices () const;
+  pcl::PointIndices
+  getThinnedIndices () const;
 
   /** \brief The thinned points as a graph, with their region centres (for
     * FeatureGraphExtraction); null when the last extract() failed or none ran. */
-  CreaseSkeleton::ConstPtr getSkeleton () const { return result_.skeleton; }
+  CreaseSkeleton::ConstPtr
+  getSkeleton () const
+  {
+    return result_.skeleton;
+  }
 
   /** \brief The thresholded regions before thinning, and their kinds. */
-  const std::vector<pcl::PointIndices>& getRegions () const { return result_.regions; }
-  const std::vector<int>& getRegionKinds () const { return result_.region_kinds; }
+  const std::vector<pcl::PointIndices>&
+  getRegions () const
+  {
+    return result_.regions;
+  }
+  const std::vector<int>&
+  getRegionKinds () const
+  {
+    return result_.region_kinds;
+  }
 
   /** \brief The threshold and radius in force during the last extract(). */
-  float getUsedCurvatureThreshold () const { return used_threshold_; }
-  double getUsedRadius () const { return used_radius_; }
+  float
+  getUsedCurvatureThreshold () const
+  {
+    return used_threshold_;
+  }
+  double
+  getUsedRadius () const
+  {
+    return used_radius_;
+  }
 
   /** \brief The thinned points as crease points (kind per line, edge = -1). */
-  void getCreaseCloud (pcl::PointCloud<CreasePoint>& cloud) const;
+  void
+  getCreaseCloud (pcl::PointCloud<CreasePoint>& cloud) const;
 
-  const std::string& getClassName () const { return class_name_; }
+  const std::string&
+  getClassName () const
+  {
+    return class_name_;
+  }
 
 protected:
   /** \brief Validate inputs and parameters. */
-  bool prepare ();
+  bool
+  prepare ();
 
   PointCloudNConstPtr normals_;
   CurvatureCloudConstPtr curvature_;
@@ -385,5 +542,5 @@ protected:
 #endif
 
 /** \brief Instantiate CreaseSegmentation for a point type and a normal type. */
-#define PCL_SUBSYM_INSTANTIATE_CreaseSegmentation(T, NT) \
+#define PCL_SUBSYM_INSTANTIATE_CreaseSegmentation(T, NT)                                                               \
   template class PCL_EXPORTS pcl_subsym::CreaseSegmentation<T, NT>;

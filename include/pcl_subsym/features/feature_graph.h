@@ -28,7 +28,8 @@
 
 namespace pcl
 {
-template <typename PointT> class PointCloud;
+template <typename PointT>
+class PointCloud;
 struct PointIndices;
 } // namespace pcl
 
@@ -71,9 +72,18 @@ struct CreaseSkeleton
     * units, ~2x the mean point spacing); the extraction's length defaults derive from it. */
   float radius = 0.0f;
 
-  std::size_t size () const { return indices.size (); }
-  bool empty () const { return indices.empty (); }
-  void clear ();
+  std::size_t
+  size () const
+  {
+    return indices.size ();
+  }
+  bool
+  empty () const
+  {
+    return indices.empty ();
+  }
+  void
+  clear ();
 };
 
 /** \brief The feature graph of §4.1: nodes at crease line ends and crossings, edges the
@@ -157,8 +167,17 @@ struct FeatureGraph
   std::vector<Node> nodes;
   std::vector<Edge> edges;
 
-  bool empty () const { return nodes.empty () && edges.empty (); }
-  void clear () { nodes.clear (); edges.clear (); }
+  bool
+  empty () const
+  {
+    return nodes.empty () && edges.empty ();
+  }
+  void
+  clear ()
+  {
+    nodes.clear ();
+    edges.clear ();
+  }
 
   /** \brief The node at the other end of an edge (for a self-loop the node itself). */
   int
@@ -234,14 +253,30 @@ public:
   FeatureGraphExtraction ();
 
   /** \brief The thinned crease points (CreaseSegmentation::getSkeleton). */
-  void setInputSkeleton (const CreaseSkeleton::ConstPtr& skeleton) { skeleton_ = skeleton; }
-  CreaseSkeleton::ConstPtr getInputSkeleton () const { return skeleton_; }
+  void
+  setInputSkeleton (const CreaseSkeleton::ConstPtr& skeleton)
+  {
+    skeleton_ = skeleton;
+  }
+  CreaseSkeleton::ConstPtr
+  getInputSkeleton () const
+  {
+    return skeleton_;
+  }
 
   /** \brief Edges shorter than this are pruned (spurs, short loops) or contracted (between
     * crossings). 0 (default) = 2 x the skeleton radius (about 4 point spacings);
     * features shorter than this are not resolved. */
-  void setMinEdgeLength (float length) { min_edge_length_ = length; }
-  float getMinEdgeLength () const { return min_edge_length_; }
+  void
+  setMinEdgeLength (float length)
+  {
+    min_edge_length_ = length;
+  }
+  float
+  getMinEdgeLength () const
+  {
+    return min_edge_length_;
+  }
 
   /** \brief Arc length over which an edge's initial tangent at a node is fitted (and over
     * which the arms of a crossing are fitted to place it), at most half the edge.
@@ -251,28 +286,60 @@ public:
     * corner, and a node merged from an unresolved step lies up to 1.5 R off its lines;
     * measured on the facade's merged corners, reaches of 2.7 R / 4.6 R give angle
     * spreads of 25° / 10°, against the matching's ±10°). */
-  void setTangentLength (float length) { tangent_length_ = length; }
-  float getTangentLength () const { return tangent_length_; }
+  void
+  setTangentLength (float length)
+  {
+    tangent_length_ = length;
+  }
+  float
+  getTangentLength () const
+  {
+    return tangent_length_;
+  }
 
   /** \brief Line ends are linked to another line within this distance (step 1).
     * 0 (default) = 2.5 x the skeleton radius (the curvature of two creases interferes
     * within the curvature radius of their meeting point, so a line often stops a few
     * spacings short of the line it runs into); negative disables gap closing. */
-  void setJoinDistance (float distance) { join_distance_ = distance; }
-  float getJoinDistance () const { return join_distance_; }
+  void
+  setJoinDistance (float distance)
+  {
+    join_distance_ = distance;
+  }
+  float
+  getJoinDistance () const
+  {
+    return join_distance_;
+  }
 
   /** \brief Place crossings at the least-squares intersection of their edges' tangent
     * lines (default true), or at the centroid of the crossing's crease points. */
-  void setRefineNodePositions (bool refine) { refine_nodes_ = refine; }
-  bool getRefineNodePositions () const { return refine_nodes_; }
+  void
+  setRefineNodePositions (bool refine)
+  {
+    refine_nodes_ = refine;
+  }
+  bool
+  getRefineNodePositions () const
+  {
+    return refine_nodes_;
+  }
 
   /** \brief Iterations of Taubin (lambda = 0.5, mu = -0.53) smoothing of every edge's
     * interior polyline positions, ends fixed, before lengths and tangents are measured
     * (default 3). It removes the zigzag of a thinned line that hops between the two
     * sampled sides of a crease (which lengthens it by up to 10 %) without shrinking it;
     * 0 keeps the crease points' positions. */
-  void setSmoothingIterations (int iterations) { smoothing_iterations_ = iterations; }
-  int getSmoothingIterations () const { return smoothing_iterations_; }
+  void
+  setSmoothingIterations (int iterations)
+  {
+    smoothing_iterations_ = iterations;
+  }
+  int
+  getSmoothingIterations () const
+  {
+    return smoothing_iterations_;
+  }
 
   /** \brief The curvature resolution R: the radius of the fit the crease curvature came
     * from (SignedCurvatureEstimation's search radius). Creases closer than about 2 R
@@ -280,8 +347,16 @@ public:
     * bridge length, merge distance and corner reach derive from it. 0 (default) =
     * 1.5 x the skeleton radius (the pipeline's default fit radius of 4 spacings over its
     * crease-graph radius of 2.7 spacings). */
-  void setResolution (float radius) { resolution_ = radius; }
-  float getResolution () const { return resolution_; }
+  void
+  setResolution (float radius)
+  {
+    resolution_ = radius;
+  }
+  float
+  getResolution () const
+  {
+    return resolution_;
+  }
 
   /** \brief Edges between two nodes that are not free ends (crossings, corners, ridge /
     * valley meetings) shorter than max(this, the minimum edge length) are contracted
@@ -296,8 +371,16 @@ public:
     * gap of the candidate bridges' lengths within a factor √2 of it: a repeated
     * structure's bridges have nearly one length, and a threshold among them would
     * contract some copies' bridges and not others'. */
-  void setBridgeLength (float length) { bridge_length_ = length; }
-  float getBridgeLength () const { return bridge_length_; }
+  void
+  setBridgeLength (float length)
+  {
+    bridge_length_ = length;
+  }
+  float
+  getBridgeLength () const
+  {
+    return bridge_length_;
+  }
 
   /** \brief A ridge-only node and a valley-only node closer than this that no edge joins
     * are merged (step 3c): the two sides of a step whose crease between them is below the
@@ -307,8 +390,16 @@ public:
     * keys stay apart however close. The distance in force (getUsedStepMergeDistance) is
     * this moved into the widest gap of the candidate pairs' distances within a factor √2
     * of it, as the bridge length is. */
-  void setStepMergeDistance (float distance) { merge_distance_ = distance; }
-  float getStepMergeDistance () const { return merge_distance_; }
+  void
+  setStepMergeDistance (float distance)
+  {
+    merge_distance_ = distance;
+  }
+  float
+  getStepMergeDistance () const
+  {
+    return merge_distance_;
+  }
 
   /** \brief A line that turns by more than this angle (radians) between the chords over
     * the corner reach before and after a point gets a node there (step 3b), so a corner
@@ -316,28 +407,65 @@ public:
     * (1.0472: a box corner turns by ~90° over the default reach of 2 R, a circular arc
     * of radius r by 2 R / r, so arcs of radius above ~2 R never get corners); 0 disables
     * corners. */
-  void setCornerAngle (float angle) { corner_angle_ = angle; }
-  float getCornerAngle () const { return corner_angle_; }
+  void
+  setCornerAngle (float angle)
+  {
+    corner_angle_ = angle;
+  }
+  float
+  getCornerAngle () const
+  {
+    return corner_angle_;
+  }
 
   /** \brief Arc length of the chords that measure a corner's turn, and the least distance
     * between two corners or a corner and a line end. 0 (default) = 2 R (the thinned line
     * is rounded over about R at a corner, and cut short where a crease of the other kind
     * meets it: chords of R measure a reveal's 90° corner as 58°-63°). */
-  void setCornerReach (float length) { corner_reach_ = length; }
-  float getCornerReach () const { return corner_reach_; }
+  void
+  setCornerReach (float length)
+  {
+    corner_reach_ = length;
+  }
+  float
+  getCornerReach () const
+  {
+    return corner_reach_;
+  }
 
   /** \brief Build the graph.
     * \param[out] graph the feature graph (cleared on failure)
     * \return false (with PCL_ERROR) when no skeleton is set or it is inconsistent. */
-  bool compute (FeatureGraph& graph);
+  bool
+  compute (FeatureGraph& graph);
 
   /** \brief The values in force during the last compute (defaults resolved). */
-  float getUsedMinEdgeLength () const { return used_min_edge_length_; }
-  float getUsedTangentLength () const { return used_tangent_length_; }
-  float getUsedBridgeLength () const { return used_bridge_length_; }
-  float getUsedStepMergeDistance () const { return used_merge_distance_; }
+  float
+  getUsedMinEdgeLength () const
+  {
+    return used_min_edge_length_;
+  }
+  float
+  getUsedTangentLength () const
+  {
+    return used_tangent_length_;
+  }
+  float
+  getUsedBridgeLength () const
+  {
+    return used_bridge_length_;
+  }
+  float
+  getUsedStepMergeDistance () const
+  {
+    return used_merge_distance_;
+  }
 
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 private:
   CreaseSkeleton::ConstPtr skeleton_;
@@ -372,17 +500,16 @@ private:
   * PointXYZI, PointXYZRGB, PointXYZRGBA, PointNormal, PointXYZRGBNormal, PointXYZINormal
   * (PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton). The skeleton has no centres.
   * \note Berner et al. 2011, §4.3 (feature graphs from other line sources). */
-template <typename PointT> bool
-buildCreaseSkeleton (const pcl::PointCloud<PointT>& cloud,
-                     const pcl::PointCloud<SignedCurvature>& curvature,
-                     const std::vector<pcl::PointIndices>& lines,
-                     const std::vector<int>& kinds, float radius, CreaseSkeleton& skeleton);
+template <typename PointT>
+bool
+buildCreaseSkeleton (const pcl::PointCloud<PointT>& cloud, const pcl::PointCloud<SignedCurvature>& curvature,
+                     const std::vector<pcl::PointIndices>& lines, const std::vector<int>& kinds, float radius,
+                     CreaseSkeleton& skeleton);
 
 } // namespace pcl_subsym
 
 /** \brief Instantiate buildCreaseSkeleton for one point type. */
-#define PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton(T)                                 \
-  template bool pcl_subsym::buildCreaseSkeleton<T> (                                 \
-      const pcl::PointCloud<T>&, const pcl::PointCloud<pcl_subsym::SignedCurvature>&, \
-      const std::vector<pcl::PointIndices>&, const std::vector<int>&, float,          \
-      pcl_subsym::CreaseSkeleton&);
+#define PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton(T)                                                                  \
+  template bool pcl_subsym::buildCreaseSkeleton<T> (                                                                   \
+      const pcl::PointCloud<T>&, const pcl::PointCloud<pcl_subsym::SignedCurvature>&,                                  \
+      const std::vector<pcl::PointIndices>&, const std::vector<int>&, float, pcl_subsym::CreaseSkeleton&);

@@ -82,8 +82,16 @@ public:
 
   /** \brief Neighbours per surface point in the graph the geodesic distances run on
     * (symmetrised; default 10). */
-  void setGraphNeighbours (int k) { graph_neighbours_ = k; }
-  int getGraphNeighbours () const { return graph_neighbours_; }
+  void
+  setGraphNeighbours (int k)
+  {
+    graph_neighbours_ = k;
+  }
+  int
+  getGraphNeighbours () const
+  {
+    return graph_neighbours_;
+  }
 
   /** \brief The graph the geodesics run on: per surface point, its neighbours and the
     * edge lengths (symmetric). */
@@ -93,11 +101,23 @@ public:
     * k-nearest-neighbour graph in compute (a caller that needs the graph too builds it
     * once, with detail::intrinsicKnnGraph). Ignored unless it has one list per surface
     * point; null = build it. */
-  void setGeodesicGraph (const std::shared_ptr<const GeodesicGraph>& graph) { geodesic_graph_ = graph; }
+  void
+  setGeodesicGraph (const std::shared_ptr<const GeodesicGraph>& graph)
+  {
+    geodesic_graph_ = graph;
+  }
 
   /** \brief Worker threads (0 = all cores). */
-  void setNumberOfThreads (unsigned int threads) { threads_ = threads; }
-  unsigned int getNumberOfThreads () const { return threads_; }
+  void
+  setNumberOfThreads (unsigned int threads)
+  {
+    threads_ = threads;
+  }
+  unsigned int
+  getNumberOfThreads () const
+  {
+    return threads_;
+  }
 
 protected:
   void

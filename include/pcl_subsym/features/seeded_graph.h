@@ -117,37 +117,65 @@ public:
   SeededFeatureGraph ();
 
   /** \brief The cloud with unit normals. */
-  void setInputCloud (const Cloud::ConstPtr& cloud) { cloud_ = cloud; }
+  void
+  setInputCloud (const Cloud::ConstPtr& cloud)
+  {
+    cloud_ = cloud;
+  }
   /** \brief The clicks: seeds[e][k] = the cloud index of the k-th click of example e
     * (at least 2 examples of the same count, at least 3 each). */
-  void setSeeds (const std::vector<std::vector<int>>& seeds) { seeds_ = seeds; }
-  void setParameters (const SeededGraphParameters& p) { params_ = p; }
-  const SeededGraphParameters& getParameters () const { return params_; }
+  void
+  setSeeds (const std::vector<std::vector<int>>& seeds)
+  {
+    seeds_ = seeds;
+  }
+  void
+  setParameters (const SeededGraphParameters& p)
+  {
+    params_ = p;
+  }
+  const SeededGraphParameters&
+  getParameters () const
+  {
+    return params_;
+  }
 
   /** \brief Build the graph.
     * \param[out] result the graph and its feature points (cleared first)
     * \return false (PCL_ERROR, result cleared) on missing or inconsistent input. */
-  bool compute (SeededGraphResult& result);
+  bool
+  compute (SeededGraphResult& result);
 
   /** \brief Add to graph an edge along the geodesic path between two of its nodes,
     * searched no farther than max_length (after compute, on the graph it returned).
     * With update false the graph's attributes are left for the caller to update (once,
     * after adding many edges: FeatureGraph::updateAttributes with getTangentLength ()).
     * \return the new edge's id, or -1 when no path within max_length exists. */
-  int addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length, bool update = true) const;
+  int
+  addGeodesicEdge (FeatureGraph& graph, int node_a, int node_b, double max_length, bool update = true) const;
 
   /** \brief The tangent length the graph's attributes are computed with (R). */
-  float getTangentLength () const { return static_cast<float> (params_.descriptor_radius); }
+  float
+  getTangentLength () const
+  {
+    return static_cast<float> (params_.descriptor_radius);
+  }
 
   /** \brief Add to graph a node at the working point nearest to position (after
     * compute, on the graph it returned); its normal is not recorded anywhere.
     * \return the new node's id, or -1 before compute. */
-  int addNode (FeatureGraph& graph, const Eigen::Vector3f& position) const;
+  int
+  addNode (FeatureGraph& graph, const Eigen::Vector3f& position) const;
 
   /** \brief The working subsample (after compute; null before). */
-  Cloud::ConstPtr getWorkingCloud () const;
+  Cloud::ConstPtr
+  getWorkingCloud () const;
 
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 private:
   /** Working point of every graph node and the working graph (after compute). */

@@ -181,10 +181,9 @@ public:
     * \note Berner et al. 2011, §4.1
     */
   bool
-  computePointSignedCurvature (const PointCloudIn &surface, const Eigen::Vector3f &point,
-                               const Eigen::Vector3f &normal, const pcl::Indices &indices,
-                               float radius, float &kmax, float &kmin,
-                               Eigen::Vector3f &direction) const;
+  computePointSignedCurvature (const PointCloudIn& surface, const Eigen::Vector3f& point, const Eigen::Vector3f& normal,
+                               const pcl::Indices& indices, float radius, float& kmax, float& kmin,
+                               Eigen::Vector3f& direction) const;
 
 protected:
   /** \brief Validate the parameters, then the Feature base's checks.
@@ -200,16 +199,16 @@ protected:
     * \note Berner et al. 2011, §4.1
     */
   void
-  computeFeature (PointCloudOut &output) override;
+  computeFeature (PointCloudOut& output) override;
 
 private:
   /** \brief One weighted quadric fit in the frame (u, v, n) around p.
     * \return false if degenerate; else the coefficients (a b c d e f) in coordinates
     * scaled by 1/R in coeffs. */
   bool
-  fitQuadric (const PointCloudIn &surface, const Eigen::Vector3d &p, const Eigen::Vector3d &u,
-              const Eigen::Vector3d &v, const Eigen::Vector3d &n, const pcl::Indices &indices,
-              double inv_r, double inv_sigma2, Eigen::Matrix<double, 6, 1> &coeffs) const;
+  fitQuadric (const PointCloudIn& surface, const Eigen::Vector3d& p, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+              const Eigen::Vector3d& n, const pcl::Indices& indices, double inv_r, double inv_sigma2,
+              Eigen::Matrix<double, 6, 1>& coeffs) const;
 
   /** \brief σ / R, the relative width of the Gaussian weights. */
   float gaussian_scale_;

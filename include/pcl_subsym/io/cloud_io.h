@@ -142,9 +142,9 @@ loadCloud (const std::string& path, const LoadOptions& options = LoadOptions ())
   * neighbour.
   */
 void
-estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads = 0,
-                 const Eigen::Vector4f& sensor_origin = Eigen::Vector4f::Constant (
-                     std::numeric_limits<float>::quiet_NaN ()));
+estimateNormals (
+    pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads = 0,
+    const Eigen::Vector4f& sensor_origin = Eigen::Vector4f::Constant (std::numeric_limits<float>::quiet_NaN ()));
 
 /** \brief Bounding-box diagonal, longest side and the point spacing h = sqrt(area per
   * point), from the median squared distance to the 16th neighbour over at most 20000
@@ -172,8 +172,7 @@ medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k = 
   * points nearest the coordinate-wise median, so that a few far outliers neither make a
   * facade with one point 10^9 away a "line" nor a line with one far point a surface. */
 void
-checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path,
-                 std::size_t min_points);
+checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::string& path, std::size_t min_points);
 
 /** \brief The rows of a point cloud file as a blob, every field kept (for outputs that
   * must carry the input's colours, intensities and labels through): PCD and PLY as

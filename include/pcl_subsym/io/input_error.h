@@ -24,9 +24,17 @@ public:
   {}
 
   /** \brief The file the problem is in. */
-  const std::string& file () const { return file_; }
+  const std::string&
+  file () const
+  {
+    return file_;
+  }
   /** \brief The problem alone, without the file name. */
-  const std::string& problem () const { return problem_; }
+  const std::string&
+  problem () const
+  {
+    return problem_;
+  }
 
 private:
   std::string file_;

@@ -106,7 +106,7 @@ readLas (const std::string& path);
   * for a record (65535 bytes) or for the Extra Bytes record (341 dimensions), or when the
   * file cannot be written. */
 void
-writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_format = 6,
-          int minor_version = 4, const std::vector<std::string>* extra_fields = nullptr);
+writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_format = 6, int minor_version = 4,
+          const std::vector<std::string>* extra_fields = nullptr);
 
 } // namespace pcl_subsym

@@ -70,7 +70,8 @@ public:
   explicit PointRecordStream (const std::string& path);
   ~PointRecordStream ();
   PointRecordStream (const PointRecordStream&) = delete;
-  PointRecordStream& operator= (const PointRecordStream&) = delete;
+  PointRecordStream&
+  operator= (const PointRecordStream&) = delete;
 
   /** \return "pcd", "ply", "las" or "xyz". */
   const std::string&

@@ -30,8 +30,16 @@ struct SeedExamples
   /** \brief The file the examples were read from (for error messages). */
   std::string file;
 
-  std::size_t numExamples () const { return points.size (); }
-  std::size_t pointsPerExample () const { return points.empty () ? 0 : points.front ().size (); }
+  std::size_t
+  numExamples () const
+  {
+    return points.size ();
+  }
+  std::size_t
+  pointsPerExample () const
+  {
+    return points.empty () ? 0 : points.front ().size ();
+  }
 };
 
 /** \brief Parse the text of a SEEDS.txt file.

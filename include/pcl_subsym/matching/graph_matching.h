@@ -221,7 +221,12 @@ struct GraphMatchingResult
   std::vector<GraphMatchGroup> groups;
   GraphMatchingStatistics statistics;
 
-  void clear () { groups.clear (); statistics = GraphMatchingStatistics (); }
+  void
+  clear ()
+  {
+    groups.clear ();
+    statistics = GraphMatchingStatistics ();
+  }
 };
 
 /** \brief GraphMatching is the correspondence estimator of stage 5: it finds repeated
@@ -297,80 +302,272 @@ public:
   GraphMatching ();
 
   /** \brief The feature graph (attributes filled, see FeatureGraph::updateAttributes). */
-  void setInputGraph (const FeatureGraph::ConstPtr& graph) { graph_ = graph; }
-  FeatureGraph::ConstPtr getInputGraph () const { return graph_; }
+  void
+  setInputGraph (const FeatureGraph::ConstPtr& graph)
+  {
+    graph_ = graph;
+  }
+  FeatureGraph::ConstPtr
+  getInputGraph () const
+  {
+    return graph_;
+  }
 
   /** \brief Restrict the matching to these edges (like setIndices); empty = all. */
-  void setEdgeIndices (const std::vector<int>& edges) { edge_indices_ = edges; }
-  const std::vector<int>& getEdgeIndices () const { return edge_indices_; }
+  void
+  setEdgeIndices (const std::vector<int>& edges)
+  {
+    edge_indices_ = edges;
+  }
+  const std::vector<int>&
+  getEdgeIndices () const
+  {
+    return edge_indices_;
+  }
 
   /** \brief All parameters at once. */
-  void setParameters (const GraphMatchingParameters& p) { params_ = p; }
-  const GraphMatchingParameters& getParameters () const { return params_; }
+  void
+  setParameters (const GraphMatchingParameters& p)
+  {
+    params_ = p;
+  }
+  const GraphMatchingParameters&
+  getParameters () const
+  {
+    return params_;
+  }
 
   /** \brief Length ratio bound (paper: 3). */
-  void setMaxLengthRatio (float v) { params_.max_length_ratio = v; }
-  float getMaxLengthRatio () const { return params_.max_length_ratio; }
+  void
+  setMaxLengthRatio (float v)
+  {
+    params_.max_length_ratio = v;
+  }
+  float
+  getMaxLengthRatio () const
+  {
+    return params_.max_length_ratio;
+  }
   /** \brief Curvature factor bound (paper: 3). */
-  void setMaxCurvatureFactor (float v) { params_.max_curvature_factor = v; }
-  float getMaxCurvatureFactor () const { return params_.max_curvature_factor; }
+  void
+  setMaxCurvatureFactor (float v)
+  {
+    params_.max_curvature_factor = v;
+  }
+  float
+  getMaxCurvatureFactor () const
+  {
+    return params_.max_curvature_factor;
+  }
   /** \brief Curvature magnitude counted as zero. */
-  void setZeroCurvature (float v) { params_.zero_curvature = v; }
-  float getZeroCurvature () const { return params_.zero_curvature; }
+  void
+  setZeroCurvature (float v)
+  {
+    params_.zero_curvature = v;
+  }
+  float
+  getZeroCurvature () const
+  {
+    return params_.zero_curvature;
+  }
   /** \brief End-node degree tolerance (paper: ±1). */
-  void setMaxDegreeDifference (int v) { params_.max_degree_difference = v; }
-  int getMaxDegreeDifference () const { return params_.max_degree_difference; }
+  void
+  setMaxDegreeDifference (int v)
+  {
+    params_.max_degree_difference = v;
+  }
+  int
+  getMaxDegreeDifference () const
+  {
+    return params_.max_degree_difference;
+  }
   /** \brief Angle tolerance in radians (paper: 10°). */
-  void setMaxAngleDifference (float v) { params_.max_angle_difference = v; }
-  float getMaxAngleDifference () const { return params_.max_angle_difference; }
+  void
+  setMaxAngleDifference (float v)
+  {
+    params_.max_angle_difference = v;
+  }
+  float
+  getMaxAngleDifference () const
+  {
+    return params_.max_angle_difference;
+  }
   /** \brief Skip over-segmentation nodes (default true). */
-  void setOverSegmentation (bool v) { params_.over_segmentation = v; }
-  bool getOverSegmentation () const { return params_.over_segmentation; }
+  void
+  setOverSegmentation (bool v)
+  {
+    params_.over_segmentation = v;
+  }
+  bool
+  getOverSegmentation () const
+  {
+    return params_.over_segmentation;
+  }
   /** \brief Degree-2 nodes skipped per element at most. */
-  void setMaxSkippedNodes (int v) { params_.max_skipped_nodes = v; }
-  int getMaxSkippedNodes () const { return params_.max_skipped_nodes; }
+  void
+  setMaxSkippedNodes (int v)
+  {
+    params_.max_skipped_nodes = v;
+  }
+  int
+  getMaxSkippedNodes () const
+  {
+    return params_.max_skipped_nodes;
+  }
   /** \brief Straightness bound at skipped nodes, radians. */
-  void setMaxSkipTurnAngle (float v) { params_.max_skip_turn_angle = v; }
-  float getMaxSkipTurnAngle () const { return params_.max_skip_turn_angle; }
+  void
+  setMaxSkipTurnAngle (float v)
+  {
+    params_.max_skip_turn_angle = v;
+  }
+  float
+  getMaxSkipTurnAngle () const
+  {
+    return params_.max_skip_turn_angle;
+  }
   /** \brief Minimum graph elements of a match (paper: 5). */
-  void setMinElements (int v) { params_.min_elements = v; }
-  int getMinElements () const { return params_.min_elements; }
+  void
+  setMinElements (int v)
+  {
+    params_.min_elements = v;
+  }
+  int
+  getMinElements () const
+  {
+    return params_.min_elements;
+  }
   /** \brief Rounds per outer iteration (paper: 200). */
-  void setRounds (int v) { params_.rounds = v; }
-  int getRounds () const { return params_.rounds; }
+  void
+  setRounds (int v)
+  {
+    params_.rounds = v;
+  }
+  int
+  getRounds () const
+  {
+    return params_.rounds;
+  }
   /** \brief Outer iterations (paper: 100). */
-  void setOuterIterations (int v) { params_.outer_iterations = v; }
-  int getOuterIterations () const { return params_.outer_iterations; }
+  void
+  setOuterIterations (int v)
+  {
+    params_.outer_iterations = v;
+  }
+  int
+  getOuterIterations () const
+  {
+    return params_.outer_iterations;
+  }
   /** \brief Overlap with the largest match (paper: 60 %). */
-  void setMinOverlap (float v) { params_.min_overlap = v; }
-  float getMinOverlap () const { return params_.min_overlap; }
+  void
+  setMinOverlap (float v)
+  {
+    params_.min_overlap = v;
+  }
+  float
+  getMinOverlap () const
+  {
+    return params_.min_overlap;
+  }
   /** \brief Complete instances (source counted) needed for a group. */
-  void setMinCompleteInstances (int v) { params_.min_complete_instances = v; }
-  int getMinCompleteInstances () const { return params_.min_complete_instances; }
+  void
+  setMinCompleteInstances (int v)
+  {
+    params_.min_complete_instances = v;
+  }
+  int
+  getMinCompleteInstances () const
+  {
+    return params_.min_complete_instances;
+  }
   /** \brief Cap on the number of groups (0 = none). */
-  void setMaxGroups (int v) { params_.max_groups = v; }
-  int getMaxGroups () const { return params_.max_groups; }
+  void
+  setMaxGroups (int v)
+  {
+    params_.max_groups = v;
+  }
+  int
+  getMaxGroups () const
+  {
+    return params_.max_groups;
+  }
   /** \brief Skip seeds explained by the best solution so far (default true). */
-  void setSkipExplainedSeeds (bool v) { params_.skip_explained_seeds = v; }
-  bool getSkipExplainedSeeds () const { return params_.skip_explained_seeds; }
+  void
+  setSkipExplainedSeeds (bool v)
+  {
+    params_.skip_explained_seeds = v;
+  }
+  bool
+  getSkipExplainedSeeds () const
+  {
+    return params_.skip_explained_seeds;
+  }
   /** \brief Work budget per search (0 = unlimited). */
-  void setMaxWork (double v) { params_.max_work = v; }
-  double getMaxWork () const { return params_.max_work; }
+  void
+  setMaxWork (double v)
+  {
+    params_.max_work = v;
+  }
+  double
+  getMaxWork () const
+  {
+    return params_.max_work;
+  }
   /** \brief Lookahead penalty per unmatched far-node edge end. */
-  void setLookaheadPenalty (float v) { params_.lookahead_penalty = v; }
-  float getLookaheadPenalty () const { return params_.lookahead_penalty; }
+  void
+  setLookaheadPenalty (float v)
+  {
+    params_.lookahead_penalty = v;
+  }
+  float
+  getLookaheadPenalty () const
+  {
+    return params_.lookahead_penalty;
+  }
   /** \brief Work budget of all searches (0 = unlimited). */
-  void setMaxTotalWork (double v) { params_.max_total_work = v; }
-  double getMaxTotalWork () const { return params_.max_total_work; }
+  void
+  setMaxTotalWork (double v)
+  {
+    params_.max_total_work = v;
+  }
+  double
+  getMaxTotalWork () const
+  {
+    return params_.max_total_work;
+  }
   /** \brief Tie-break weight of the rotation angle. */
-  void setRotationPreference (float v) { params_.rotation_preference = v; }
-  float getRotationPreference () const { return params_.rotation_preference; }
+  void
+  setRotationPreference (float v)
+  {
+    params_.rotation_preference = v;
+  }
+  float
+  getRotationPreference () const
+  {
+    return params_.rotation_preference;
+  }
   /** \brief Random seed. */
-  void setSeed (std::uint64_t v) { params_.seed = v; }
-  std::uint64_t getSeed () const { return params_.seed; }
+  void
+  setSeed (std::uint64_t v)
+  {
+    params_.seed = v;
+  }
+  std::uint64_t
+  getSeed () const
+  {
+    return params_.seed;
+  }
   /** \brief Worker threads (0 = all cores). */
-  void setNumberOfThreads (int v) { params_.threads = v; }
-  int getNumberOfThreads () const { return params_.threads; }
+  void
+  setNumberOfThreads (int v)
+  {
+    params_.threads = v;
+  }
+  int
+  getNumberOfThreads () const
+  {
+    return params_.threads;
+  }
 
   /** \brief Find the groups of repeated subgraphs.
     * \param[out] result the groups (cleared first; empty when nothing is found, which
@@ -378,7 +575,8 @@ public:
     * \return false (with PCL_ERROR, result cleared) when no graph is set, the graph is
     * inconsistent (ids out of range, attributes not computed) or a parameter is out of
     * range. */
-  bool compute (GraphMatchingResult& result);
+  bool
+  compute (GraphMatchingResult& result);
 
   /** \brief Grow one pairwise match from a given seed pair, with the rules of compute
     * (useful for user-given seeds and for inspection). The match is not restricted to a
@@ -391,13 +589,19 @@ public:
     * \param[out] match the grown match (cleared on failure)
     * \param[out] source_edges when given, the matched source edges (sorted)
     * \return false when the inputs are invalid or the pair is not compatible. */
-  bool growMatch (int seed_edge, int target_edge, bool reversed, GraphInstance& match,
-                  std::vector<int>* source_edges = nullptr);
+  bool
+  growMatch (int seed_edge, int target_edge, bool reversed, GraphInstance& match,
+             std::vector<int>* source_edges = nullptr);
 
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 private:
-  bool initCompute ();
+  bool
+  initCompute ();
 
   FeatureGraph::ConstPtr graph_;
   std::vector<int> edge_indices_;
@@ -423,7 +627,6 @@ edgePairs (const FeatureGraph& graph, const GraphInstance& instance);
   * (index_query = source node's point_index, index_match = target node's, distance the
   * Euclidean distance); nodes without a point index are left out. */
 void
-nodeCorrespondences (const FeatureGraph& graph, const GraphInstance& instance,
-                     pcl::Correspondences& correspondences);
+nodeCorrespondences (const FeatureGraph& graph, const GraphInstance& instance, pcl::Correspondences& correspondences);
 
 } // namespace pcl_subsym

@@ -149,15 +149,28 @@ public:
     graph_ = graph;
     builder_ = builder;
   }
-  void setParameters (const SeededMatchingParameters& p) { params_ = p; }
-  const SeededMatchingParameters& getParameters () const { return params_; }
+  void
+  setParameters (const SeededMatchingParameters& p)
+  {
+    params_ = p;
+  }
+  const SeededMatchingParameters&
+  getParameters () const
+  {
+    return params_;
+  }
 
   /** \brief Match the pattern.
     * \param[out] result the group (cleared first)
     * \return false (PCL_ERROR) on missing or inconsistent input. */
-  bool compute (SeededMatchingResult& result);
+  bool
+  compute (SeededMatchingResult& result);
 
-  const std::string& getClassName () const { return name_; }
+  const std::string&
+  getClassName () const
+  {
+    return name_;
+  }
 
 private:
   SeededGraphResult* graph_ = nullptr;

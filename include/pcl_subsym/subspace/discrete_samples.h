@@ -63,7 +63,8 @@ struct ChainParameterMap
 {
   std::vector<double> source;
   std::vector<double> target;
-  double operator() (double sigma) const;
+  double
+  operator() (double sigma) const;
 };
 
 /** \brief Where a point of one chain lies on a matched chain, by the turning of the
@@ -151,8 +152,8 @@ struct ArcLengthSamples
   * arclength parametrization ... normalized to overall unit length").
   */
 bool
-computeArcLengthSamples (const FeatureGraph& graph, const GraphMatchGroup& group,
-                         const ArcLengthParameters& params, ArcLengthSamples& samples);
+computeArcLengthSamples (const FeatureGraph& graph, const GraphMatchGroup& group, const ArcLengthParameters& params,
+                         ArcLengthSamples& samples);
 
 /** \brief Symmetries of a group's reference subgraph, as permutations of its sample
   * columns: every bijection of the source edges onto themselves (with a consistent,

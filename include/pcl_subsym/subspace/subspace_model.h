@@ -41,7 +41,7 @@ namespace pcl_subsym
   * \note Berner et al. 2011, §3 ("a polar decomposition to extract the rigid motion")
   */
 Eigen::Matrix4d
-estimateRigidTransform (const Eigen::Matrix3Xd &from, const Eigen::Matrix3Xd &to);
+estimateRigidTransform (const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to);
 
 /** \brief SubspaceModel is the affine shape space of Eq. 1 (Berner et al. 2011, §3):
   * every example S_i of k shapes in correspondence (n points each) is written as
@@ -117,11 +117,10 @@ public:
   using TransformList = std::vector<Eigen::Matrix4d, Eigen::aligned_allocator<Eigen::Matrix4d>>;
 
   /** \brief How the PCA eigenproblem is solved. */
-  enum class PcaMethod
-  {
-    Automatic,  ///< Gram when k < 3n, covariance otherwise
-    Gram,       ///< eigenvectors of the k×k Gram matrix XᵀX, mapped by X
-    Covariance  ///< eigenvectors of the 3n×3n covariance X Xᵀ
+  enum class PcaMethod {
+    Automatic, ///< Gram when k < 3n, covariance otherwise
+    Gram,      ///< eigenvectors of the k×k Gram matrix XᵀX, mapped by X
+    Covariance ///< eigenvectors of the 3n×3n covariance X Xᵀ
   };
 
   /** \brief The projection of a shape onto the model (see project ()). */
@@ -289,7 +288,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1), §4.1
     */
   bool
-  build (const ShapeList &shapes);
+  build (const ShapeList& shapes);
 
   /** \brief Build the model from long vectors.
     * \param[in] vectors 3n×k, column i = example i flattened (x1 y1 z1 x2 …)
@@ -297,7 +296,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
   bool
-  buildFromVectors (const Eigen::MatrixXd &vectors);
+  buildFromVectors (const Eigen::MatrixXd& vectors);
 
   /** \brief Build the model from point clouds in correspondence (point j of every
     * cloud corresponds), e.g. std::vector<pcl::PointCloud<pcl::PointXYZ>> or a vector of
@@ -306,16 +305,18 @@ public:
     * \return as build (const ShapeList&); non-finite points make it fail
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
-  template <typename CloudOrPtrT> bool
-  buildFromClouds (const std::vector<CloudOrPtrT> &clouds);
+  template <typename CloudOrPtrT>
+  bool
+  buildFromClouds (const std::vector<CloudOrPtrT>& clouds);
 
   /** \brief Convert a point cloud (anything with size () and operator[] returning a point
     * with x, y, z) to a 3×n shape.
     * \param[in] cloud the cloud
     * \return the shape, column j = point j
     */
-  template <typename CloudT> static Shape
-  shapeFromCloud (const CloudT &cloud);
+  template <typename CloudT>
+  static Shape
+  shapeFromCloud (const CloudT& cloud);
 
   /** \brief Set the model directly from a mean, an orthonormal basis and its eigenvalues
     * (e.g. a model computed elsewhere or stored). Clears the per-example data.
@@ -326,7 +327,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
   bool
-  setFromBasis (const Shape &mean, const Eigen::MatrixXd &basis, const Eigen::VectorXd &eigenvalues);
+  setFromBasis (const Shape& mean, const Eigen::MatrixXd& basis, const Eigen::VectorXd& eigenvalues);
 
   /** \brief Empty the model. */
   void
@@ -364,7 +365,7 @@ public:
   }
 
   /** \brief \return the mean shape b0 (3×n, centred at the origin after build ()). */
-  const Shape &
+  const Shape&
   getMean () const
   {
     return (mean_);
@@ -376,7 +377,7 @@ public:
 
   /** \brief \return the basis B = [b_1 … b_d], 3n×d, orthonormal columns, ordered by
     * decreasing eigenvalue. */
-  const Eigen::MatrixXd &
+  const Eigen::MatrixXd&
   getBasis () const
   {
     return (basis_);
@@ -387,7 +388,7 @@ public:
   getMode (int k) const;
 
   /** \brief \return the variances λ_1 ≥ … ≥ λ_d of the kept modes. */
-  const Eigen::VectorXd &
+  const Eigen::VectorXd&
   getEigenvalues () const
   {
     return (eigenvalues_);
@@ -395,7 +396,7 @@ public:
 
   /** \brief \return all min(k, 3n) covariance eigenvalues in decreasing order, before the
     * threshold (the kept ones after setFromBasis ()). */
-  const Eigen::VectorXd &
+  const Eigen::VectorXd&
   getAllEigenvalues () const
   {
     return (all_eigenvalues_);
@@ -403,21 +404,21 @@ public:
 
   /** \brief \return the per-example rigid transforms T_i (model frame → example frame):
     * S_i ≈ T_i (b0 + B λ^(i)). */
-  const TransformList &
+  const TransformList&
   getExampleTransforms () const
   {
     return (example_transforms_);
   }
 
   /** \brief \return the example coefficients λ^(i), d×k (column i = example i). */
-  const Eigen::MatrixXd &
+  const Eigen::MatrixXd&
   getExampleCoefficients () const
   {
     return (example_coefficients_);
   }
 
   /** \brief \return the examples after rigid alignment, in the model frame. */
-  const ShapeList &
+  const ShapeList&
   getAlignedExamples () const
   {
     return (aligned_examples_);
@@ -438,7 +439,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
   Shape
-  reconstruct (const Eigen::VectorXd &coefficients) const;
+  reconstruct (const Eigen::VectorXd& coefficients) const;
 
   /** \brief Sample the shape space and place the shape: T (b0 + Σ_k β_k b_k).
     * \param[in] coefficients β, size getDimension () (empty = 0)
@@ -447,7 +448,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
   Shape
-  reconstruct (const Eigen::VectorXd &coefficients, const Eigen::Matrix4d &transformation) const;
+  reconstruct (const Eigen::VectorXd& coefficients, const Eigen::Matrix4d& transformation) const;
 
   /** \brief Project a shape in any pose onto the model: rigid alignment of b0 to y
     * (estimateRigidTransform), then β = Bᵀ (Rᵀ (y − t) − b0), the residual and D.
@@ -457,7 +458,7 @@ public:
     * \note Berner et al. 2011, §3 ("we project the shape to the base space")
     */
   Projection
-  project (const Shape &shape) const;
+  project (const Shape& shape) const;
 
   /** \brief Project a partly observed shape onto the model: its NaN columns are the
     * missing points. Alternates the rigid fit of the model shape b0 + Bβ to the observed
@@ -474,7 +475,7 @@ public:
     * \note Berner et al. 2011, §5 ("Shape completion": "project the partial shape onto
     * the subspace") */
   Projection
-  projectPartial (const Shape &shape) const;
+  projectPartial (const Shape& shape) const;
 
   /** \brief Coefficients of a shape already in the model frame: β = Bᵀ (y − b0).
     * \param[in] shape y, 3×n, in the model frame
@@ -482,7 +483,7 @@ public:
     * \note Berner et al. 2011, §3
     */
   Eigen::VectorXd
-  projectAligned (const Shape &shape) const;
+  projectAligned (const Shape& shape) const;
 
   /** \brief Mahalanobis distance D of a shape in any pose (aligned first, see project ()).
     * \param[in] shape y, 3×n
@@ -490,7 +491,7 @@ public:
     * \note Berner et al. 2011, §4.1
     */
   double
-  mahalanobisDistance (const Shape &shape) const;
+  mahalanobisDistance (const Shape& shape) const;
 
   /** \brief Mahalanobis distance D of a shape already in the model frame (no alignment).
     * \param[in] shape y, 3×n, in the model frame
@@ -498,7 +499,7 @@ public:
     * \note Berner et al. 2011, §4.1
     */
   double
-  mahalanobisDistanceAligned (const Shape &shape) const;
+  mahalanobisDistanceAligned (const Shape& shape) const;
 
   /** \brief Mahalanobis distance from coefficients and a residual norm:
     * sqrt(Σ β_k²/(λ_k + σ²) + residual²/σ²).
@@ -509,12 +510,12 @@ public:
     * \note Berner et al. 2011, §4.1
     */
   double
-  mahalanobisDistanceOfCoefficients (const Eigen::VectorXd &coefficients, double residual_norm = 0.0) const;
+  mahalanobisDistanceOfCoefficients (const Eigen::VectorXd& coefficients, double residual_norm = 0.0) const;
 
 private:
   /** \brief The build () work on validated long vectors (3n×k). */
   bool
-  buildImpl (const ShapeList &shapes);
+  buildImpl (const ShapeList& shapes);
 
   /** \brief Check the parameters; PCL_ERROR and false when invalid. */
   bool
@@ -549,46 +550,49 @@ private:
 namespace detail
 {
 /** \brief The address of a cloud (see SubspaceModel::buildFromClouds). */
-template <typename T> inline const T *
-cloudAddress (const T &cloud)
+template <typename T>
+inline const T*
+cloudAddress (const T& cloud)
 {
   return (&cloud);
 }
 /** \brief The cloud behind a shared pointer (nullptr if null). */
-template <typename T> inline const T *
-cloudAddress (const std::shared_ptr<T> &cloud)
+template <typename T>
+inline const T*
+cloudAddress (const std::shared_ptr<T>& cloud)
 {
   return (cloud.get ());
 }
 /** \brief The cloud behind a shared pointer to const (nullptr if null). */
-template <typename T> inline const T *
-cloudAddress (const std::shared_ptr<const T> &cloud)
+template <typename T>
+inline const T*
+cloudAddress (const std::shared_ptr<const T>& cloud)
 {
   return (cloud.get ());
 }
 } // namespace detail
 
-template <typename CloudT> SubspaceModel::Shape
-SubspaceModel::shapeFromCloud (const CloudT &cloud)
+template <typename CloudT>
+SubspaceModel::Shape
+SubspaceModel::shapeFromCloud (const CloudT& cloud)
 {
   Shape shape (3, static_cast<Eigen::Index> (cloud.size ()));
-  for (std::size_t j = 0; j < cloud.size (); ++j)
-  {
-    const auto &p = cloud[j];
+  for (std::size_t j = 0; j < cloud.size (); ++j) {
+    const auto& p = cloud[j];
     shape.col (static_cast<Eigen::Index> (j)) << static_cast<double> (p.x), static_cast<double> (p.y),
         static_cast<double> (p.z);
   }
   return (shape);
 }
 
-template <typename CloudOrPtrT> bool
-SubspaceModel::buildFromClouds (const std::vector<CloudOrPtrT> &clouds)
+template <typename CloudOrPtrT>
+bool
+SubspaceModel::buildFromClouds (const std::vector<CloudOrPtrT>& clouds)
 {
   ShapeList shapes;
   shapes.reserve (clouds.size ());
-  for (const auto &c : clouds)
-  {
-    const auto *cloud = detail::cloudAddress (c);
+  for (const auto& c : clouds) {
+    const auto* cloud = detail::cloudAddress (c);
     // A null pointer becomes a 3×0 shape, which build () rejects by its size.
     shapes.push_back (cloud ? shapeFromCloud (*cloud) : Shape (3, 0));
   }

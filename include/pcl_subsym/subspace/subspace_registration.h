@@ -146,33 +146,32 @@ public:
   using Ptr = std::shared_ptr<SubspaceRegistration<PointSource, PointTarget>>;
   using ConstPtr = std::shared_ptr<const SubspaceRegistration<PointSource, PointTarget>>;
 
-  using Base::reg_name_;
-  using Base::getClassName;
-  using Base::input_;
-  using Base::indices_;
-  using Base::target_;
-  using Base::tree_;
-  using Base::nr_iterations_;
-  using Base::max_iterations_;
-  using Base::previous_transformation_;
+  using Base::converged_;
+  using Base::corr_dist_threshold_;
+  using Base::correspondences_;
+  using Base::euclidean_fitness_epsilon_;
   using Base::final_transformation_;
+  using Base::force_no_recompute_;
+  using Base::getClassName;
+  using Base::indices_;
+  using Base::input_;
+  using Base::max_iterations_;
+  using Base::min_number_correspondences_;
+  using Base::nr_iterations_;
+  using Base::previous_transformation_;
+  using Base::reg_name_;
+  using Base::target_;
+  using Base::target_cloud_updated_;
   using Base::transformation_;
   using Base::transformation_epsilon_;
   using Base::transformation_rotation_epsilon_;
-  using Base::euclidean_fitness_epsilon_;
-  using Base::converged_;
-  using Base::corr_dist_threshold_;
-  using Base::min_number_correspondences_;
-  using Base::correspondences_;
+  using Base::tree_;
   using Base::update_visualizer_;
-  using Base::target_cloud_updated_;
-  using Base::force_no_recompute_;
 
   /** \brief How each iteration updates (R, t) and β. */
-  enum class Solver
-  {
-    Alternating,  ///< rigid step, then the exact β step (the paper's alternation)
-    Joint         ///< one linearised step for (R, t, β) together
+  enum class Solver {
+    Alternating, ///< rigid step, then the exact β step (the paper's alternation)
+    Joint        ///< one linearised step for (R, t, β) together
   };
 
   /** \brief Constructor: at most 100 iterations, no truncation, point-to-plane when
@@ -186,7 +185,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 2)
     */
   void
-  align (PointCloudSource &output)
+  align (PointCloudSource& output)
   {
     align (output, Matrix4::Identity ());
   }
@@ -202,7 +201,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 2), §4.1
     */
   void
-  align (PointCloudSource &output, const Matrix4 &guess);
+  align (PointCloudSource& output, const Matrix4& guess);
 
   /** \brief Set the subspace model to fit (required). Installs a source cloud with the
     * mean shape's positions unless the user set one (setInputSource).
@@ -210,7 +209,7 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 1)
     */
   void
-  setModel (const SubspaceModel::ConstPtr &model);
+  setModel (const SubspaceModel::ConstPtr& model);
 
   /** \brief \return the model. */
   SubspaceModel::ConstPtr
@@ -224,7 +223,7 @@ public:
     * \param[in] cloud the source cloud
     */
   void
-  setInputSource (const PointCloudSourceConstPtr &cloud) override;
+  setInputSource (const PointCloudSourceConstPtr& cloud) override;
 
   /** \brief Set target normals, one per target point (overrides the normal fields of
     * PointTarget). Non-finite or zero normals exclude their points.
@@ -232,7 +231,7 @@ public:
     * \note Berner et al. 2011, §3 (point-to-plane distance)
     */
   void
-  setInputTargetNormals (const NormalCloudConstPtr &normals)
+  setInputTargetNormals (const NormalCloudConstPtr& normals)
   {
     target_normals_ = normals;
   }
@@ -266,13 +265,13 @@ public:
     * \note Berner et al. 2011, §3 (Eq. 2)
     */
   void
-  setInitialCoefficients (const Eigen::VectorXf &coefficients)
+  setInitialCoefficients (const Eigen::VectorXf& coefficients)
   {
     initial_coefficients_ = coefficients;
   }
 
   /** \brief \return the initial coefficients (empty = 0). */
-  const Eigen::VectorXf &
+  const Eigen::VectorXf&
   getInitialCoefficients () const
   {
     return (initial_coefficients_);
@@ -375,7 +374,7 @@ public:
   }
 
   /** \brief \return the coefficients β of the last align (). */
-  const Eigen::VectorXf &
+  const Eigen::VectorXf&
   getFinalCoefficients () const
   {
     return (result_.coefficients);
@@ -400,7 +399,7 @@ public:
   }
 
   /** \brief \return the whole result of the last align (). */
-  const SubspaceFitResult &
+  const SubspaceFitResult&
   getResult () const
   {
     return (result_);
@@ -408,7 +407,7 @@ public:
 
   /** \brief \return the inlier correspondences of the final state (index_query = model
     * point, index_match = target point, distance = squared Euclidean distance). */
-  const pcl::Correspondences &
+  const pcl::Correspondences&
   getCorrespondences () const
   {
     return (*correspondences_);
@@ -433,7 +432,7 @@ protected:
     * \note Berner et al. 2011, §3 (Eq. 2), §4.1
     */
   void
-  computeTransformation (PointCloudSource &output, const Matrix4 &guess) override;
+  computeTransformation (PointCloudSource& output, const Matrix4& guess) override;
 
   /** \brief Check the model, source and target; (re)build the target search tree.
     * \return false (PCL_ERROR printed) if something is missing
@@ -444,7 +443,7 @@ protected:
 private:
   /** \brief Reset the result to "nothing fitted" and clear the output. */
   void
-  fail (PointCloudSource &output);
+  fail (PointCloudSource& output);
 
   SubspaceModel::ConstPtr model_;
   NormalCloudConstPtr target_normals_;

@@ -119,35 +119,108 @@ public:
   PoissonResampling ();
 
   /** \brief Set every parameter from a PoissonOptions. */
-  void setOptions (const PoissonOptions& options) { options_ = options; }
+  void
+  setOptions (const PoissonOptions& options)
+  {
+    options_ = options;
+  }
   /** \brief The parameters in force. */
-  const PoissonOptions& getOptions () const { return options_; }
+  const PoissonOptions&
+  getOptions () const
+  {
+    return options_;
+  }
 
   /** \brief Octree depth; 0 = automatic (depthForSpacing). */
-  void setDepth (int depth) { options_.depth = depth; }
-  int getDepth () const { return options_.depth; }
+  void
+  setDepth (int depth)
+  {
+    options_.depth = depth;
+  }
+  int
+  getDepth () const
+  {
+    return options_.depth;
+  }
   /** \brief Depth rule's cell factor (finest cell ≤ factor × spacing). */
-  void setCellSpacingFactor (double factor) { options_.cell_spacing = factor; }
-  double getCellSpacingFactor () const { return options_.cell_spacing; }
+  void
+  setCellSpacingFactor (double factor)
+  {
+    options_.cell_spacing = factor;
+  }
+  double
+  getCellSpacingFactor () const
+  {
+    return options_.cell_spacing;
+  }
   /** \brief Clamp of the automatic depth. */
-  void setDepthRange (int min_depth, int max_depth) { options_.min_depth = min_depth; options_.max_depth = max_depth; }
+  void
+  setDepthRange (int min_depth, int max_depth)
+  {
+    options_.min_depth = min_depth;
+    options_.max_depth = max_depth;
+  }
   /** \brief pcl::Poisson's samples per node. */
-  void setSamplesPerNode (float samples) { options_.samples_per_node = samples; }
-  float getSamplesPerNode () const { return options_.samples_per_node; }
+  void
+  setSamplesPerNode (float samples)
+  {
+    options_.samples_per_node = samples;
+  }
+  float
+  getSamplesPerNode () const
+  {
+    return options_.samples_per_node;
+  }
   /** \brief pcl::Poisson's point (screening) weight. */
-  void setPointWeight (float weight) { options_.point_weight = weight; }
-  float getPointWeight () const { return options_.point_weight; }
+  void
+  setPointWeight (float weight)
+  {
+    options_.point_weight = weight;
+  }
+  float
+  getPointWeight () const
+  {
+    return options_.point_weight;
+  }
   /** \brief Trim distance in spacings (≤ 0: no trimming). */
-  void setTrimDistanceFactor (double factor) { options_.trim_spacing = factor; }
-  double getTrimDistanceFactor () const { return options_.trim_spacing; }
+  void
+  setTrimDistanceFactor (double factor)
+  {
+    options_.trim_spacing = factor;
+  }
+  double
+  getTrimDistanceFactor () const
+  {
+    return options_.trim_spacing;
+  }
   /** \brief The mean point spacing to use; 0 (default) = measured with computeScale. */
-  void setPointSpacing (double spacing) { spacing_ = spacing; }
-  double getPointSpacing () const { return spacing_; }
+  void
+  setPointSpacing (double spacing)
+  {
+    spacing_ = spacing;
+  }
+  double
+  getPointSpacing () const
+  {
+    return spacing_;
+  }
   /** \brief Threads of our passes; 0 = all cores (PoissonOptions::threads). */
-  void setNumberOfThreads (int threads) { options_.threads = threads; }
+  void
+  setNumberOfThreads (int threads)
+  {
+    options_.threads = threads;
+  }
   /** \brief Threads of pcl::Poisson; 0 = all cores (PoissonOptions::poisson_threads). */
-  void setPoissonThreads (int threads) { options_.poisson_threads = threads; }
-  int getPoissonThreads () const { return options_.poisson_threads; }
+  void
+  setPoissonThreads (int threads)
+  {
+    options_.poisson_threads = threads;
+  }
+  int
+  getPoissonThreads () const
+  {
+    return options_.poisson_threads;
+  }
 
   /** \brief Reconstruct, trim and map.
     * \param[out] vertices the kept mesh vertices with unit normals (is_dense, width = size)
@@ -160,13 +233,33 @@ public:
   compute (PointCloud& vertices, std::vector<pcl::Vertices>& polygons, std::vector<int>& nearest_vertex);
 
   /** \brief Depth used by the last compute (0 before). */
-  int getUsedDepth () const { return used_depth_; }
+  int
+  getUsedDepth () const
+  {
+    return used_depth_;
+  }
   /** \brief Spacing and absolute trim distance used by the last compute. */
-  double getUsedSpacing () const { return used_spacing_; }
-  double getUsedTrimDistance () const { return used_trim_; }
+  double
+  getUsedSpacing () const
+  {
+    return used_spacing_;
+  }
+  double
+  getUsedTrimDistance () const
+  {
+    return used_trim_;
+  }
   /** \brief Vertices Poisson produced, and how many the trim removed, in the last compute. */
-  std::size_t getNumPoissonVertices () const { return poisson_vertices_; }
-  std::size_t getNumTrimmedVertices () const { return trimmed_vertices_; }
+  std::size_t
+  getNumPoissonVertices () const
+  {
+    return poisson_vertices_;
+  }
+  std::size_t
+  getNumTrimmedVertices () const
+  {
+    return trimmed_vertices_;
+  }
 
   /** \brief The depth rule: the smallest d with 1.1 · longest_side / 2^d ≤ factor ·
     * spacing, clamped to [min_depth, max_depth]. 1.1 · longest_side is the side of
@@ -179,7 +272,11 @@ public:
   depthForSpacing (double longest_side, double spacing, double factor, int min_depth = 6, int max_depth = 12);
 
 protected:
-  std::string getClassName () const { return "PoissonResampling"; }
+  std::string
+  getClassName () const
+  {
+    return "PoissonResampling";
+  }
 
 private:
   PoissonOptions options_;

@@ -230,7 +230,10 @@ struct WindowShape
 
   /** \return h_s = h − w/2, the height of the straight part. */
   double
-  straightHeight () const { return height - 0.5 * width; }
+  straightHeight () const
+  {
+    return height - 0.5 * width;
+  }
   /** \brief Template coordinates → local position (exact for every template point). */
   Eigen::Vector3d
   templateToLocal (const Eigen::Vector3d& t) const;
@@ -246,10 +249,10 @@ struct WindowShape
 /** \brief The canonical tapered key cap of the keyboard (see the file comment). */
 struct KeyShape
 {
-  double width = 0.88;  ///< W, footprint width (x)
-  double depth = 0.88;  ///< D, footprint depth (y)
-  double height = 0.5;  ///< H, cap height (z)
-  double taper = 0.06;  ///< t, inset of the top face on every side
+  double width = 0.88; ///< W, footprint width (x)
+  double depth = 0.88; ///< D, footprint depth (y)
+  double height = 0.5; ///< H, cap height (z)
+  double taper = 0.06; ///< t, inset of the top face on every side
 
   /** \brief Template coordinates → local position. */
   Eigen::Vector3d
@@ -294,10 +297,10 @@ struct MullionShape
   * frame (see the file comment). */
 struct OrnamentShape
 {
-  double a = 0.65;       ///< half-diagonal of the footprint along the tile's x axis
-  double b = 0.42;       ///< half-diagonal of the footprint along the tile's y axis
-  double relief = 0.14;  ///< H, height of the top face above the dome
-  double bevel = 0.12;   ///< t, inset of the top face's edges (perpendicular to them)
+  double a = 0.65;      ///< half-diagonal of the footprint along the tile's x axis
+  double b = 0.42;      ///< half-diagonal of the footprint along the tile's y axis
+  double relief = 0.14; ///< H, height of the top face above the dome
+  double bevel = 0.12;  ///< t, inset of the top face's edges (perpendicular to them)
 
   /** \return r = ab / √(a² + b²), the inradius of the footprint rhombus. */
   double
@@ -320,8 +323,8 @@ struct OrnamentShape
   * straight lines of the tangent plane go to great circles. */
 struct SphereBend
 {
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero (); ///< C, the sphere's centre
-  double radius = 1.0;                               ///< R
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero ();    ///< C, the sphere's centre
+  double radius = 1.0;                                  ///< R
   Eigen::Matrix3d frame = Eigen::Matrix3d::Identity (); ///< Q (tile x, tile y, normal)
 
   /** \brief Flat local position → world position. */
@@ -342,16 +345,16 @@ enum class InstanceKind { Window, Key, MullionWindow, Ornament };
 /** \brief One instance of a scene with its ground truth. */
 struct Instance
 {
-  int id = 0;                    ///< 1..K, the `instance` field of the truth
-  int group = 0;                 ///< the symmetry group (one per kind; 0 in every scene)
+  int id = 0;    ///< 1..K, the `instance` field of the truth
+  int group = 0; ///< the symmetry group (one per kind; 0 in every scene)
   InstanceKind kind = InstanceKind::Window;
-  std::string class_name;        ///< "window", "key", "mullion_window" or "ornament"
-  std::vector<double> latent;    ///< window [w, h]; key [W, H]; mullion window [w, h]; ornament [a, b]
-  WindowShape window;            ///< the shape when kind == Window
-  KeyShape key;                  ///< the shape when kind == Key
-  MullionShape mullion;          ///< the shape when kind == MullionWindow
-  OrnamentShape ornament;        ///< the shape when kind == Ornament
-  SphereBend bend;               ///< the placement when kind == Ornament
+  std::string class_name;     ///< "window", "key", "mullion_window" or "ornament"
+  std::vector<double> latent; ///< window [w, h]; key [W, H]; mullion window [w, h]; ornament [a, b]
+  WindowShape window;         ///< the shape when kind == Window
+  KeyShape key;               ///< the shape when kind == Key
+  MullionShape mullion;       ///< the shape when kind == MullionWindow
+  OrnamentShape ornament;     ///< the shape when kind == Ornament
+  SphereBend bend;            ///< the placement when kind == Ornament
   /** \brief Placement local → world. Window, Key, MullionWindow: p_world = origin +
     * p_local (the local axes are the world axes). Ornament: p_world =
     * bend.localToWorld (p_local), and origin = C + R·n is the footprint centre on the dome. */
@@ -361,15 +364,17 @@ struct Instance
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity ();
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero (); ///< world bounding box of the surface
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero ();
-  double diagonal = 0.0;         ///< bounding-box diagonal of the instance
-  int row = 0;                   ///< facade, mullions, street: floor (0 = ground); keyboard: row (0 = front); ornaments: ring (0 = lowest)
-  int column = 0;                ///< facade, mullions: column; street: the street's column 5 k + c; keyboard, ornaments: position in the row / ring
-  int facade = -1;               ///< street: the facade k (0..11 from x = 0) the window is on; −1 in the other scenes
-  double width_units = 0.0;      ///< keyboard: key width in units (1, 1.25, …); 0 otherwise
-  double turn = 0.0;             ///< ornaments: the tile's turn ρ in the tangent plane (radians)
-  double latitude = 0.0;         ///< ornaments: latitude of the tile centre on the dome (radians)
-  double longitude = 0.0;        ///< ornaments: longitude of the tile centre (radians, 0 faces +z)
-  std::size_t num_points = 0;    ///< points in the output cloud (after the hole)
+  double diagonal = 0.0; ///< bounding-box diagonal of the instance
+  int row =
+      0; ///< facade, mullions, street: floor (0 = ground); keyboard: row (0 = front); ornaments: ring (0 = lowest)
+  int column =
+      0; ///< facade, mullions: column; street: the street's column 5 k + c; keyboard, ornaments: position in the row / ring
+  int facade = -1;            ///< street: the facade k (0..11 from x = 0) the window is on; −1 in the other scenes
+  double width_units = 0.0;   ///< keyboard: key width in units (1, 1.25, …); 0 otherwise
+  double turn = 0.0;          ///< ornaments: the tile's turn ρ in the tangent plane (radians)
+  double latitude = 0.0;      ///< ornaments: latitude of the tile centre on the dome (radians)
+  double longitude = 0.0;     ///< ornaments: longitude of the tile centre (radians, 0 faces +z)
+  std::size_t num_points = 0; ///< points in the output cloud (after the hole)
   std::size_t num_hole_points = 0; ///< points removed by the hole
 
   /** \brief Template coordinates → world position on this instance. */
@@ -401,13 +406,13 @@ struct ScanStation
   Eigen::Vector3d up = Eigen::Vector3d::UnitY ();
   Eigen::Vector3d forward = -Eigen::Vector3d::UnitZ ();
   Eigen::Vector3d right = Eigen::Vector3d::UnitX ();
-  double step = 0.0;            ///< δ, the angular step of rows and columns (radians)
-  double azimuth0 = 0.0;        ///< φ of column 0 (radians)
-  double elevation0 = 0.0;      ///< θ of row 0 (radians)
-  double jitter = 0.0;          ///< largest angular jitter as a fraction of the step
-  long long columns = 0;        ///< rays per row
-  long long rows = 0;           ///< rows
-  std::size_t num_hits = 0;     ///< rays that hit the scene (≥ N; N of them are kept)
+  double step = 0.0;        ///< δ, the angular step of rows and columns (radians)
+  double azimuth0 = 0.0;    ///< φ of column 0 (radians)
+  double elevation0 = 0.0;  ///< θ of row 0 (radians)
+  double jitter = 0.0;      ///< largest angular jitter as a fraction of the step
+  long long columns = 0;    ///< rays per row
+  long long rows = 0;       ///< rows
+  std::size_t num_hits = 0; ///< rays that hit the scene (≥ N; N of them are kept)
 };
 
 /** \brief A generated scene: the cloud, its per-point truth, the hole, the instances.
@@ -423,12 +428,12 @@ struct Scene
   pcl::PointCloud<PointSynthTruth> truth;
   /** \brief The removed hole points (clean positions, truth fields); empty if hole = 0. */
   pcl::PointCloud<PointSynthTruth> hole;
-  std::vector<Instance> instances;           ///< instances[i].id == i + 1
-  Eigen::Vector3d bbox_min, bbox_max;        ///< analytic bounding box of the whole surface
+  std::vector<Instance> instances;    ///< instances[i].id == i + 1
+  Eigen::Vector3d bbox_min, bbox_max; ///< analytic bounding box of the whole surface
   double bbox_diagonal = 0.0;
   double longest_side = 0.0;
-  double noise_sigma = 0.0;                  ///< absolute std dev = noise × longest_side
-  int hole_instance = 0;                     ///< instance with the hole, 0 if none
+  double noise_sigma = 0.0;                             ///< absolute std dev = noise × longest_side
+  int hole_instance = 0;                                ///< instance with the hole, 0 if none
   Eigen::Vector3d hole_seed = Eigen::Vector3d::Zero (); ///< where the hole was grown from
   std::size_t num_background_points = 0;
   /** \brief The station, when options.sampling == "scanline" (else default values). */

@@ -130,7 +130,8 @@ projectPool (const std::vector<PulledBack>& pulled, const std::vector<bool>& act
   std::size_t k = 0;
   for (std::size_t c = 0; c < pulled.size (); ++c)
     if (active[c]) {
-      projected[c].assign (all.begin () + static_cast<long> (k), all.begin () + static_cast<long> (k + pulled[c].q.size ()));
+      projected[c].assign (all.begin () + static_cast<long> (k),
+                           all.begin () + static_cast<long> (k + pulled[c].q.size ()));
       k += pulled[c].q.size ();
     }
 }
@@ -160,8 +161,7 @@ NonLocalDenoising<PointT>::NonLocalDenoising ()
   , map_neighbours_ (64)
   , noise_ (0.0)
   , max_residual_ratio_ (1.2)
-{
-}
+{}
 
 template <typename PointT>
 void

@@ -23,12 +23,8 @@ namespace pcl_subsym
 
 template <typename PointT>
 ShapeCompletion<PointT>::ShapeCompletion ()
-  : Base ("ShapeCompletion")
-  , hole_distance_ (0.0)
-  , min_missing_ (0.05)
-  , max_base_ (20000)
-{
-}
+  : Base ("ShapeCompletion"), hole_distance_ (0.0), min_missing_ (0.05), max_base_ (20000)
+{}
 
 template <typename PointT>
 void

@@ -19,24 +19,22 @@
 #include <vector>
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT> void
+template <typename PointT, typename PointNT>
+void
 pcl_subsym::InstanceRegionExtraction<PointT, PointNT>::extract (std::vector<pcl::PointIndices>& regions)
 {
   regions.clear ();
   frames_.clear ();
   if (!initCompute ())
     return;
-  if (normals_ && normals_->size () != input_->size ())
-  {
-    PCL_ERROR ("[pcl_subsym::%s::extract] The normals cloud has %zu points, the input %zu!\n",
-               class_name_.c_str (), static_cast<std::size_t> (normals_->size ()),
-               static_cast<std::size_t> (input_->size ()));
+  if (normals_ && normals_->size () != input_->size ()) {
+    PCL_ERROR ("[pcl_subsym::%s::extract] The normals cloud has %zu points, the input %zu!\n", class_name_.c_str (),
+               static_cast<std::size_t> (normals_->size ()), static_cast<std::size_t> (input_->size ()));
     deinitCompute ();
     return;
   }
   if (!(margin_ >= 0.0) || !std::isfinite (margin_) || !(depth_extension_fraction_ >= 0.0) ||
-      !std::isfinite (depth_extension_fraction_) || !(min_axis_agreement_ >= 0.0) || min_axis_agreement_ > 1.0)
-  {
+      !std::isfinite (depth_extension_fraction_) || !(min_axis_agreement_ >= 0.0) || min_axis_agreement_ > 1.0) {
     PCL_ERROR ("[pcl_subsym::%s::extract] Invalid margin %g, depth extension %g or axis agreement %g!\n",
                class_name_.c_str (), margin_, depth_extension_fraction_, min_axis_agreement_);
     deinitCompute ();
@@ -51,14 +49,12 @@ pcl_subsym::InstanceRegionExtraction<PointT, PointNT>::extract (std::vector<pcl:
     normals.assign (n, Eigen::Vector3f::Constant (nan));
   std::vector<int> candidates;
   candidates.reserve (indices_->size ());
-  for (const auto idx : *indices_)
-  {
+  for (const auto idx : *indices_) {
     const PointT& p = (*input_)[idx];
     if (!pcl::isFinite (p))
       continue;
     positions[idx] = p.getVector3fMap ();
-    if (normals_)
-    {
+    if (normals_) {
       const PointNT& q = (*normals_)[idx];
       normals[idx] = Eigen::Vector3f (q.normal_x, q.normal_y, q.normal_z);
     }

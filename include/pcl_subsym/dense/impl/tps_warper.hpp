@@ -72,8 +72,7 @@ tpsOffsetCode (int dx, int dy, int dz)
 /** \brief Least-squares affine map f ≈ A x + t of the correspondences (columns), with the
   * directions in which the x have no spread completed (see TpsWarper). */
 inline void
-fitTpsAffine (const Eigen::Matrix3Xd &x, const Eigen::Matrix3Xd &f, Eigen::Matrix3d &A,
-              Eigen::Vector3d &t)
+fitTpsAffine (const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& f, Eigen::Matrix3d& A, Eigen::Vector3d& t)
 {
   const Eigen::Vector3d cx = x.rowwise ().mean ();
   const Eigen::Vector3d cf = f.rowwise ().mean ();
@@ -87,17 +86,14 @@ fitTpsAffine (const Eigen::Matrix3Xd &x, const Eigen::Matrix3Xd &f, Eigen::Matri
   Eigen::Matrix3d AV; // column k: A v_k
   bool spread[3];
   int rank = 0;
-  for (int k = 0; k < 3; ++k)
-  {
+  for (int k = 0; k < 3; ++k) {
     spread[k] = ev[2] > 0.0 && ev[k] > kTpsAffineRank * ev[2];
-    if (spread[k])
-    {
+    if (spread[k]) {
       AV.col (k) = G * V.col (k) / ev[k];
       ++rank;
     }
   }
-  if (rank == 2)
-  {
+  if (rank == 2) {
     // Coplanar: the normal v0 goes to the cross product of the mapped in-plane axes,
     // scaled to their geometric mean length, with the orientation of (v0, v1, v2).
     const Eigen::Vector3d c = AV.col (1).cross (AV.col (2));
@@ -106,8 +102,7 @@ fitTpsAffine (const Eigen::Matrix3Xd &x, const Eigen::Matrix3Xd &f, Eigen::Matri
     AV.col (0) = (c_norm > 0.0 && std::isfinite (c_norm)) ? Eigen::Vector3d (s * c / std::sqrt (c_norm))
                                                           : Eigen::Vector3d (V.col (0));
   }
-  else
-  {
+  else {
     for (int k = 0; k < 3; ++k)
       if (!spread[k])
         AV.col (k) = V.col (k);
@@ -143,7 +138,8 @@ TpsWarper<PointT>::TpsWarper (unsigned int nr_threads)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
+template <typename PointT>
+void
 TpsWarper<PointT>::setNumberOfThreads (unsigned int nr_threads)
 {
   if (nr_threads == 0)
@@ -157,16 +153,18 @@ TpsWarper<PointT>::setNumberOfThreads (unsigned int nr_threads)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::setInputTarget (const TargetCloud::ConstPtr &target)
+template <typename PointT>
+void
+TpsWarper<PointT>::setInputTarget (const TargetCloud::ConstPtr& target)
 {
   target_ = target;
   tree_dirty_ = true;
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr &tree, bool force_no_recompute)
+template <typename PointT>
+void
+TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr& tree, bool force_no_recompute)
 {
   tree_ = tree;
   force_no_recompute_ = force_no_recompute;
@@ -174,16 +172,17 @@ TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr &tree, bool forc
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::setCorrespondences (const Eigen::Matrix3Xd &source_points,
-                                       const Eigen::Matrix3Xd &target_points)
+template <typename PointT>
+void
+TpsWarper<PointT>::setCorrespondences (const Eigen::Matrix3Xd& source_points, const Eigen::Matrix3Xd& target_points)
 {
   corr_source_ = source_points;
   corr_target_ = target_points;
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
+template <typename PointT>
+void
 TpsWarper<PointT>::resetState ()
 {
   origin_.setZero ();
@@ -194,59 +193,51 @@ TpsWarper<PointT>::resetState ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> bool
+template <typename PointT>
+bool
 TpsWarper<PointT>::initCompute ()
 {
-  const char *cls = getClassName ().c_str ();
-  if (!input_)
-  {
+  const char* cls = getClassName ().c_str ();
+  if (!input_) {
     PCL_ERROR ("[pcl_subsym::%s::process] No input cloud was given.\n", cls);
     return (false);
   }
-  if (!pcl::PCLBase<PointT>::initCompute ())
-  {
+  if (!pcl::PCLBase<PointT>::initCompute ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] Invalid input cloud or indices.\n", cls);
     return (false);
   }
   auto finite_nonneg = [] (double v) { return (std::isfinite (v) && v >= 0.0); };
-  if (!(finite_nonneg (lambda_r_) && lambda_r_ > 0.0) || !finite_nonneg (lambda_b_) ||
-      !finite_nonneg (lambda_d_))
-  {
+  if (!(finite_nonneg (lambda_r_) && lambda_r_ > 0.0) || !finite_nonneg (lambda_b_) || !finite_nonneg (lambda_d_)) {
     PCL_ERROR ("[pcl_subsym::%s::process] Weights must be finite with lambda_r > 0, lambda_b >= 0, "
                "lambda_d >= 0 "
-               "(are %g, %g, %g).\n", cls, lambda_r_, lambda_b_, lambda_d_);
+               "(are %g, %g, %g).\n",
+               cls, lambda_r_, lambda_b_, lambda_d_);
     return (false);
   }
-  if (!finite_nonneg (cell_size_) || grid_resolution_ < 1)
-  {
+  if (!finite_nonneg (cell_size_) || grid_resolution_ < 1) {
     PCL_ERROR ("[pcl_subsym::%s::process] Grid cell size must be >= 0 and the resolution >= 1 "
-               "(are %g, %d).\n", cls, cell_size_, grid_resolution_);
+               "(are %g, %d).\n",
+               cls, cell_size_, grid_resolution_);
     return (false);
   }
-  if (max_iterations_ < 1 || cg_max_iterations_ < 1 || !(cg_tolerance_ > 0.0) ||
-      !std::isfinite (cg_tolerance_) || !finite_nonneg (max_corr_dist_) ||
-      !finite_nonneg (convergence_threshold_))
-  {
+  if (max_iterations_ < 1 || cg_max_iterations_ < 1 || !(cg_tolerance_ > 0.0) || !std::isfinite (cg_tolerance_) ||
+      !finite_nonneg (max_corr_dist_) || !finite_nonneg (convergence_threshold_)) {
     PCL_ERROR ("[pcl_subsym::%s::process] Invalid iteration parameters (iterations %d, CG "
-               "iterations %d, CG tolerance %g, truncation %g, convergence %g).\n", cls,
-               max_iterations_, cg_max_iterations_, cg_tolerance_, max_corr_dist_,
-               convergence_threshold_);
+               "iterations %d, CG tolerance %g, truncation %g, convergence %g).\n",
+               cls, max_iterations_, cg_max_iterations_, cg_tolerance_, max_corr_dist_, convergence_threshold_);
     return (false);
   }
-  if (!target_ || target_->empty ())
-  {
+  if (!target_ || target_->empty ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] No target cloud was given or it is empty.\n", cls);
     return (false);
   }
-  if (corr_source_.cols () != corr_target_.cols ())
-  {
+  if (corr_source_.cols () != corr_target_.cols ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] Correspondence source and target points differ in "
-               "number (%ld vs %ld).\n", cls, static_cast<long> (corr_source_.cols ()),
-               static_cast<long> (corr_target_.cols ()));
+               "number (%ld vs %ld).\n",
+               cls, static_cast<long> (corr_source_.cols ()), static_cast<long> (corr_target_.cols ()));
     return (false);
   }
-  if (corr_source_.cols () == 0)
-  {
+  if (corr_source_.cols () == 0) {
     PCL_ERROR ("[pcl_subsym::%s::process] No correspondences were given.\n", cls);
     return (false);
   }
@@ -254,12 +245,12 @@ TpsWarper<PointT>::initCompute ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::process (PointCloud &output)
+template <typename PointT>
+void
+TpsWarper<PointT>::process (PointCloud& output)
 {
   resetState ();
-  if (!initCompute ())
-  {
+  if (!initCompute ()) {
     output.width = output.height = 0;
     output.clear ();
     return;
@@ -270,14 +261,13 @@ TpsWarper<PointT>::process (PointCloud &output)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::stencil (const Eigen::Vector3d &p, int nodes[8], double weights[8],
-                            Eigen::Vector3d &t) const
+template <typename PointT>
+void
+TpsWarper<PointT>::stencil (const Eigen::Vector3d& p, int nodes[8], double weights[8], Eigen::Vector3d& t) const
 {
   const Eigen::Vector3d g = (p - origin_) / h_;
   int base[3];
-  for (int a = 0; a < 3; ++a)
-  {
+  for (int a = 0; a < 3; ++a) {
     double fl = std::floor (g[a]);
     fl = std::min (std::max (fl, 0.0), static_cast<double> (dims_[a] - 2));
     base[a] = static_cast<int> (fl);
@@ -285,8 +275,7 @@ TpsWarper<PointT>::stencil (const Eigen::Vector3d &p, int nodes[8], double weigh
   }
   const int nx = dims_[0], nxy = dims_[0] * dims_[1];
   const int b0 = base[0] + nx * base[1] + nxy * base[2];
-  for (int c = 0; c < 8; ++c)
-  {
+  for (int c = 0; c < 8; ++c) {
     const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
     nodes[c] = b0 + cx + nx * cy + nxy * cz;
     weights[c] = (cx ? t[0] : 1.0 - t[0]) * (cy ? t[1] : 1.0 - t[1]) * (cz ? t[2] : 1.0 - t[2]);
@@ -294,8 +283,9 @@ TpsWarper<PointT>::stencil (const Eigen::Vector3d &p, int nodes[8], double weigh
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> Eigen::Vector3d
-TpsWarper<PointT>::warpPoint (const Eigen::Vector3d &p) const
+template <typename PointT>
+Eigen::Vector3d
+TpsWarper<PointT>::warpPoint (const Eigen::Vector3d& p) const
 {
   if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
     return (Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
@@ -310,8 +300,9 @@ TpsWarper<PointT>::warpPoint (const Eigen::Vector3d &p) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> Eigen::Matrix3d
-TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d &p) const
+template <typename PointT>
+Eigen::Matrix3d
+TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
 {
   if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
     return (Eigen::Matrix3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
@@ -320,40 +311,37 @@ TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d &p) const
   Eigen::Vector3d t;
   stencil (p, nodes, w, t);
   Eigen::Matrix3d J = Eigen::Matrix3d::Identity ();
-  for (int c = 0; c < 8; ++c)
-  {
+  for (int c = 0; c < 8; ++c) {
     const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
-    const double wx = cx ? t[0] : 1.0 - t[0], wy = cy ? t[1] : 1.0 - t[1],
-                 wz = cz ? t[2] : 1.0 - t[2];
+    const double wx = cx ? t[0] : 1.0 - t[0], wy = cy ? t[1] : 1.0 - t[1], wz = cz ? t[2] : 1.0 - t[2];
     const double sx = cx ? 1.0 : -1.0, sy = cy ? 1.0 : -1.0, sz = cz ? 1.0 : -1.0;
     const Eigen::Vector3d grad (sx * wy * wz, wx * sy * wz, wx * wy * sz);
-    J += displacement_.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) *
-         grad.transpose () / h_;
+    J += displacement_.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) * grad.transpose () / h_;
   }
   return (J);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> void
-TpsWarper<PointT>::performProcessing (PointCloud &output)
+template <typename PointT>
+void
+TpsWarper<PointT>::performProcessing (PointCloud& output)
 {
-  const char *cls = getClassName ().c_str ();
+  const char* cls = getClassName ().c_str ();
   auto fail = [&output, this] () {
     resetState ();
     output.width = output.height = 0;
     output.clear ();
   };
-  const PointCloud &input = *input_;
-  const pcl::Indices &indices = *indices_;
+  const PointCloud& input = *input_;
+  const pcl::Indices& indices = *indices_;
 
   // ---------------------------------------------------------------- inputs
   std::vector<Eigen::Vector3d> src;
   src.reserve (indices.size ());
-  for (const auto &idx : indices)
+  for (const auto& idx : indices)
     if (pcl::isFinite (input[idx]))
       src.emplace_back (input[idx].getVector3fMap ().template cast<double> ());
-  if (src.empty ())
-  {
+  if (src.empty ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] The input cloud has no finite point.\n", cls);
     fail ();
     return;
@@ -362,40 +350,33 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   for (Eigen::Index i = 0; i < corr_source_.cols (); ++i)
     if (corr_source_.col (i).allFinite () && corr_target_.col (i).allFinite ())
       valid_corr.push_back (i);
-  if (valid_corr.empty ())
-  {
+  if (valid_corr.empty ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] No correspondence is finite.\n", cls);
     fail ();
     return;
   }
   const Eigen::Index K = static_cast<Eigen::Index> (valid_corr.size ());
   Eigen::Matrix3Xd cx (3, K), cf (3, K);
-  for (Eigen::Index i = 0; i < K; ++i)
-  {
+  for (Eigen::Index i = 0; i < K; ++i) {
     cx.col (i) = corr_source_.col (valid_corr[i]);
     cf.col (i) = corr_target_.col (valid_corr[i]);
   }
 
   // Target search tree on the points with finite positions and normals.
-  if (!tree_)
-  {
+  if (!tree_) {
     tree_.reset (new TargetTree (false));
     force_no_recompute_ = false;
     tree_dirty_ = true;
   }
-  if (tree_dirty_ && !force_no_recompute_)
-  {
+  if (tree_dirty_ && !force_no_recompute_) {
     auto valid = std::make_shared<pcl::Indices> ();
     valid->reserve (target_->size ());
-    for (std::size_t i = 0; i < target_->size (); ++i)
-    {
-      const pcl::PointNormal &q = (*target_)[i];
-      if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) &&
-          std::isfinite (q.normal_z))
+    for (std::size_t i = 0; i < target_->size (); ++i) {
+      const pcl::PointNormal& q = (*target_)[i];
+      if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) && std::isfinite (q.normal_z))
         valid->push_back (static_cast<pcl::index_t> (i));
     }
-    if (valid->empty ())
-    {
+    if (valid->empty ()) {
       PCL_ERROR ("[pcl_subsym::%s::process] The target has no finite point with a finite normal.\n", cls);
       fail ();
       return;
@@ -403,8 +384,7 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     tree_->setInputCloud (target_, valid);
   }
   tree_dirty_ = false;
-  if (!tree_->getInputCloud ())
-  {
+  if (!tree_->getInputCloud ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] The target search method has no input cloud.\n", cls);
     fail ();
     return;
@@ -413,21 +393,18 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   // ---------------------------------------------------------------- grid
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
   Eigen::Vector3d hi = -lo;
-  for (const auto &p : src)
-  {
+  for (const auto& p : src) {
     lo = lo.cwiseMin (p);
     hi = hi.cwiseMax (p);
   }
-  for (Eigen::Index i = 0; i < K; ++i)
-  {
+  for (Eigen::Index i = 0; i < K; ++i) {
     lo = lo.cwiseMin (cx.col (i));
     hi = hi.cwiseMax (cx.col (i));
   }
   const Eigen::Vector3d ext = hi - lo;
   const double ell = ext.norm ();
   const double h = (cell_size_ > 0.0) ? cell_size_ : ext.maxCoeff () / grid_resolution_;
-  if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell))
-  {
+  if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell)) {
     PCL_ERROR ("[pcl_subsym::%s::process] The source and correspondence points span no volume.\n", cls);
     fail ();
     return;
@@ -435,12 +412,10 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   std::int64_t n_nodes = 1;
   Eigen::Vector3i dims;
   Eigen::Vector3d origin;
-  for (int a = 0; a < 3; ++a)
-  {
+  for (int a = 0; a < 3; ++a) {
     const double cells_inner = std::max (0.0, std::ceil (ext[a] / h - 1e-9));
     const double cells = cells_inner + 2.0; // one margin cell on each side
-    if (cells + 1.0 > static_cast<double> (detail::kTpsMaxGridNodes))
-    {
+    if (cells + 1.0 > static_cast<double> (detail::kTpsMaxGridNodes)) {
       n_nodes = detail::kTpsMaxGridNodes + 1;
       break;
     }
@@ -448,10 +423,10 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     origin[a] = lo[a] - 0.5 * (cells * h - ext[a]);
     n_nodes *= dims[a];
   }
-  if (n_nodes > detail::kTpsMaxGridNodes)
-  {
+  if (n_nodes > detail::kTpsMaxGridNodes) {
     PCL_ERROR ("[pcl_subsym::%s::process] The grid would have more than %ld nodes; increase the "
-               "cell size (is %g).\n", cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
+               "cell size (is %g).\n",
+               cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
     fail ();
     return;
   }
@@ -475,17 +450,15 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   std::vector<Eigen::Index> node_start (static_cast<std::size_t> (N) + 1, 0);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-      {
+      for (int i = 0; i < nx; ++i) {
         const int b = i + nx * (j + ny * k);
         int pos = 0;
         for (int dz = 0; dz <= 2; ++dz)
           for (int dy = -2; dy <= 2; ++dy)
-            for (int dx = -2; dx <= 2; ++dx)
-            {
+            for (int dx = -2; dx <= 2; ++dx) {
               const int code = detail::tpsOffsetCode (dx, dy, dz);
-              if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
-                  j + dy >= ny || k + dz >= nz)
+              if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
+                  k + dz >= nz)
                 continue;
               local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
               pos += (code < 27) ? 3 : 1;
@@ -495,37 +468,31 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
       }
   const Eigen::Index nnz = node_start[N];
   static constexpr int self_offset[3] = {0, 3, 5};
-  auto col_start = [&] (int b, int s) -> Eigen::Index {
-    return (node_start[b] + s * count[b] + self_offset[s]);
-  };
+  auto col_start = [&] (int b, int s) -> Eigen::Index { return (node_start[b] + s * count[b] + self_offset[s]); };
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
   SpMat A (n3, n3);
   A.resizeNonZeros (nnz);
   {
-    int *outer = A.outerIndexPtr ();
-    int *inner = A.innerIndexPtr ();
+    int* outer = A.outerIndexPtr ();
+    int* inner = A.innerIndexPtr ();
     for (int k = 0; k < nz; ++k)
       for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i)
-        {
+        for (int i = 0; i < nx; ++i) {
           const int b = i + nx * (j + ny * k);
-          for (int s = 0; s < 3; ++s)
-          {
+          for (int s = 0; s < 3; ++s) {
             Eigen::Index pos = col_start (b, s);
             outer[3 * b + s] = static_cast<int> (pos);
             for (int r = s; r < 3; ++r)
               inner[pos++] = 3 * b + r;
             for (int dz = 0; dz <= 2; ++dz)
               for (int dy = -2; dy <= 2; ++dy)
-                for (int dx = -2; dx <= 2; ++dx)
-                {
+                for (int dx = -2; dx <= 2; ++dx) {
                   const int code = detail::tpsOffsetCode (dx, dy, dz);
-                  if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
-                      j + dy >= ny || k + dz >= nz)
+                  if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
+                      k + dz >= nz)
                     continue;
                   const int a = (i + dx) + nx * ((j + dy) + ny * (k + dz));
-                  if (code < 27)
-                  {
+                  if (code < 27) {
                     inner[pos++] = 3 * a;
                     inner[pos++] = 3 * a + 1;
                     inner[pos++] = 3 * a + 2;
@@ -537,7 +504,7 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
         }
     outer[n3] = static_cast<int> (nnz);
   }
-  double *values = A.valuePtr ();
+  double* values = A.valuePtr ();
   std::fill (values, values + nnz, 0.0);
   // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
   // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
@@ -552,8 +519,8 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   int corner_code[8][8];
   for (int c = 0; c < 8; ++c)
     for (int d = 0; d < 8; ++d)
-      corner_code[c][d] = detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1),
-                                                ((c >> 2) & 1) - ((d >> 2) & 1));
+      corner_code[c][d] =
+          detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1), ((c >> 2) & 1) - ((d >> 2) & 1));
 
   // ---------------------------------------------------------------- regulariser
   // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
@@ -563,10 +530,9 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
       int i, j, k;
       double c;
     };
-    auto add_stencil = [&] (const Node *st, int n, double weight) {
+    auto add_stencil = [&] (const Node* st, int n, double weight) {
       for (int p = 0; p < n; ++p)
-        for (int q = 0; q < n; ++q)
-        {
+        for (int q = 0; q < n; ++q) {
           const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
           const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
           if (a < b)
@@ -580,22 +546,19 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     const double scale = lambda_r_ * ell * ell / (h * h * h * h);
     const int dim[3] = {nx, ny, nz};
     // Pure second differences along axis a.
-    for (int a = 0; a < 3; ++a)
-    {
+    for (int a = 0; a < 3; ++a) {
       if (dim[a] < 3)
         continue;
       const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
       const double w = scale / m;
       for (int k = 0; k < nz; ++k)
         for (int j = 0; j < ny; ++j)
-          for (int i = 0; i < nx; ++i)
-          {
+          for (int i = 0; i < nx; ++i) {
             int c[3] = {i, j, k};
             if (c[a] < 1 || c[a] > dim[a] - 2)
               continue;
             Node st[3];
-            for (int q = 0; q < 3; ++q)
-            {
+            for (int q = 0; q < 3; ++q) {
               int e[3] = {i, j, k};
               e[a] += q - 1;
               st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
@@ -605,20 +568,17 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     }
     // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
     for (int a = 0; a < 3; ++a)
-      for (int b = a + 1; b < 3; ++b)
-      {
+      for (int b = a + 1; b < 3; ++b) {
         const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
         const double w = 2.0 * scale / m;
         for (int k = 0; k < nz; ++k)
           for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i)
-            {
+            for (int i = 0; i < nx; ++i) {
               int c[3] = {i, j, k};
               if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
                 continue;
               Node st[4];
-              for (int q = 0; q < 4; ++q)
-              {
+              for (int q = 0; q < 4; ++q) {
                 int e[3] = {i, j, k};
                 e[a] += q & 1;
                 e[b] += (q >> 1) & 1;
@@ -636,15 +596,12 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     int nodes[8];
     double w[8];
     Eigen::Vector3d t;
-    for (Eigen::Index i = 0; i < K; ++i)
-    {
+    for (Eigen::Index i = 0; i < K; ++i) {
       stencil (cx.col (i), nodes, w, t);
       const Eigen::Vector3d r = cf.col (i) - cx.col (i);
-      for (int c = 0; c < 8; ++c)
-      {
+      for (int c = 0; c < 8; ++c) {
         rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
-        for (int d = 0; d < 8; ++d)
-        {
+        for (int d = 0; d < 8; ++d) {
           if (nodes[c] < nodes[d])
             continue;
           const double v = alpha * w[c] * w[d];
@@ -660,11 +617,9 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   Eigen::VectorXd u0 (n3);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-      {
+      for (int i = 0; i < nx; ++i) {
         const Eigen::Vector3d g = origin + h * Eigen::Vector3d (i, j, k);
-        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) =
-            aff_A * g + aff_t - g;
+        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) = aff_A * g + aff_t - g;
       }
   {
     const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
@@ -688,26 +643,20 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   }
   std::vector<Eigen::Vector3d> warped (n_src);
   std::vector<int> nn_index (n_src);
-  auto closest_points = [&] (const Eigen::VectorXd &u) {
-    for (std::size_t j = 0; j < n_src; ++j)
-    {
+  auto closest_points = [&] (const Eigen::VectorXd& u) {
+    for (std::size_t j = 0; j < n_src; ++j) {
       Eigen::Vector3d p = src[j];
       for (int c = 0; c < 8; ++c)
         p += src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (src_nodes[j][c]));
       warped[j] = p;
     }
     const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
-    const TargetTree &tree = *tree_;
+    const TargetTree& tree = *tree_;
     pcl::Indices k_idx (1);
     std::vector<float> k_d2 (1);
-#pragma omp parallel for \
-  default(none) \
-  shared(tree, n, warped, nn_index) \
-  firstprivate(k_idx, k_d2) \
-  schedule(static, 512) \
-  num_threads(threads_)
-    for (std::ptrdiff_t j = 0; j < n; ++j)
-    {
+#pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
+    schedule(static, 512) num_threads(threads_)
+    for (std::ptrdiff_t j = 0; j < n; ++j) {
       pcl::PointNormal q;
       q.x = static_cast<float> (warped[j][0]);
       q.y = static_cast<float> (warped[j][1]);
@@ -719,11 +668,11 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     }
   };
   // Target point and normal of source point j if within τ, else false.
-  const TargetCloud &target = *target_;
-  auto target_of = [&] (std::size_t j, Eigen::Vector3d &q, Eigen::Vector3d &n) -> bool {
+  const TargetCloud& target = *target_;
+  auto target_of = [&] (std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) -> bool {
     if (nn_index[j] < 0 || static_cast<std::size_t> (nn_index[j]) >= target.size ())
       return (false);
-    const pcl::PointNormal &pt = target[static_cast<std::size_t> (nn_index[j])];
+    const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn_index[j])];
     q = pt.getVector3fMap ().template cast<double> ();
     n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
     const double n_norm = n.norm ();
@@ -744,46 +693,38 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   int iterations = 0;
   int cg_iterations = 0;
   double last_change = 0.0;
-  for (int it = 0; it < max_iterations_; ++it)
-  {
+  for (int it = 0; it < max_iterations_; ++it) {
     const double frac = (it == 0) ? 0.0 : std::min (1.0, static_cast<double> (it) / ramp);
     const double lambda_d = lambda_d_ * frac;
     if (it > 0 && !(lambda_d > 0.0))
       break;
     std::copy (values_base.begin (), values_base.end (), values);
     rhs = rhs_base;
-    if (lambda_d > 0.0)
-    {
+    if (lambda_d > 0.0) {
       closest_points (u);
       const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
       Eigen::Vector3d q, n;
-      for (std::size_t j = 0; j < n_src; ++j)
-      {
+      for (std::size_t j = 0; j < n_src; ++j) {
         if (!target_of (j, q, n))
           continue;
         const double r0 = n.dot (q - src[j]);
         const Eigen::Matrix3d nn = alpha * n * n.transpose ();
-        const int *nodes = src_nodes[j].data ();
-        const double *w = src_w[j].data ();
-        for (int c = 0; c < 8; ++c)
-        {
+        const int* nodes = src_nodes[j].data ();
+        const double* w = src_w[j].data ();
+        for (int c = 0; c < 8; ++c) {
           rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
-          for (int d = 0; d < 8; ++d)
-          {
+          for (int d = 0; d < 8; ++d) {
             const int b = nodes[d];
             if (nodes[c] < b)
               continue; // the upper triangle is implied
             const double wcd = w[c] * w[d];
-            if (c == d)
-            {
+            if (c == d) {
               for (int s = 0; s < 3; ++s)
                 for (int r = s; r < 3; ++r)
                   values[entry (b, self_code, r, s)] += wcd * nn (r, s);
             }
-            else
-            {
-              for (int s = 0; s < 3; ++s)
-              {
+            else {
+              for (int s = 0; s < 3; ++s) {
                 const Eigen::Index col0 = entry (b, corner_code[c][d], 0, s);
                 for (int r = 0; r < 3; ++r)
                   values[col0 + r] += wcd * nn (r, s);
@@ -799,12 +740,11 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     // translation or a large rotation does not loosen it.
     const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
     const double r_norm = r.norm ();
-    const double r_ref = std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * u0).norm (),
-                                   1e-8 * rhs.norm ());
+    const double r_ref =
+        std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * u0).norm (), 1e-8 * rhs.norm ());
     Eigen::VectorXd u_new = u;
     int its = 0;
-    if (r_norm > cg_tolerance_ * r_ref)
-    {
+    if (r_norm > cg_tolerance_ * r_ref) {
       cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
       cg.compute (A);
       u_new += cg.solve (r);
@@ -817,16 +757,15 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     last_change = 0.0;
     for (int b = 0; b < N; ++b)
       last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
-                                            u.template segment<3> (3 * static_cast<Eigen::Index> (b))).norm ());
+                                            u.template segment<3> (3 * static_cast<Eigen::Index> (b)))
+                                               .norm ());
     u.swap (u_new);
     iterations = it + 1;
-    if (!(lambda_d_ > 0.0))
-    {
+    if (!(lambda_d_ > 0.0)) {
       outer_converged = true;
       break;
     }
-    if (frac >= 1.0 && last_change <= convergence_threshold_ * h)
-    {
+    if (frac >= 1.0 && last_change <= convergence_threshold_ * h) {
       outer_converged = true;
       break;
     }
@@ -853,8 +792,7 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     double sum = 0.0;
     std::size_t inliers = 0;
     Eigen::Vector3d q, n;
-    for (std::size_t j = 0; j < n_src; ++j)
-    {
+    for (std::size_t j = 0; j < n_src; ++j) {
       if (!target_of (j, q, n))
         continue;
       const double r = n.dot (warped[j] - q);
@@ -869,10 +807,8 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
   output = input;
   output.header = input.header;
   bool dense = true;
-  for (auto &pt : output.points)
-  {
-    if (!pcl::isFinite (pt))
-    {
+  for (auto& pt : output.points) {
+    if (!pcl::isFinite (pt)) {
       dense = false;
       continue;
     }
@@ -881,17 +817,16 @@ TpsWarper<PointT>::performProcessing (PointCloud &output)
     pt.x = static_cast<float> (fp[0]);
     pt.y = static_cast<float> (fp[1]);
     pt.z = static_cast<float> (fp[2]);
-    if constexpr (pcl::traits::has_normal_v<PointT>)
-    {
+    if constexpr (pcl::traits::has_normal_v<PointT>) {
       const Eigen::Vector3d n (pt.normal_x, pt.normal_y, pt.normal_z);
-      if (n.allFinite ())
-      {
+      if (n.allFinite ()) {
         const Eigen::Matrix3d J = warpJacobian (p);
         Eigen::Vector3d m = J.inverse ().transpose () * n;
         const double m_norm = m.norm ();
         const double n_norm = n.norm ();
-        m = (m_norm > 0.0 && std::isfinite (m_norm)) ? Eigen::Vector3d (m * (n_norm / m_norm))
-                                                     : Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ());
+        m = (m_norm > 0.0 && std::isfinite (m_norm))
+                ? Eigen::Vector3d (m * (n_norm / m_norm))
+                : Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ());
         pt.normal_x = static_cast<float> (m[0]);
         pt.normal_y = static_cast<float> (m[1]);
         pt.normal_z = static_cast<float> (m[2]);

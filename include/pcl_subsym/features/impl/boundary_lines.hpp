@@ -23,35 +23,31 @@ namespace pcl_subsym
 template <typename PointT, typename NormalT>
 BoundaryLines<PointT, NormalT>::BoundaryLines ()
   : radius_ (0.0f), angle_ (2.2f), step_ (0.0f), min_vertices_ (8), threads_ (1), name_ ("BoundaryLines")
-{
-}
+{}
 
-template <typename PointT, typename NormalT> bool
+template <typename PointT, typename NormalT>
+bool
 BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
 {
   skeleton.clear ();
   boundary_.clear ();
-  if (!initCompute ())
-  {
+  if (!initCompute ()) {
     PCL_ERROR ("[pcl_subsym::%s::extract] No input cloud given!\n", name_.c_str ());
     return (false);
   }
-  if (!normals_ || normals_->size () != input_->size ())
-  {
+  if (!normals_ || normals_->size () != input_->size ()) {
     PCL_ERROR ("[pcl_subsym::%s::extract] The normals must be given, one per input point!\n", name_.c_str ());
     deinitCompute ();
     return (false);
   }
-  if (!(radius_ > 0.0f) || !(angle_ > 0.0f))
-  {
+  if (!(radius_ > 0.0f) || !(angle_ > 0.0f)) {
     PCL_ERROR ("[pcl_subsym::%s::extract] The search radius and the angle threshold must be positive!\n",
                name_.c_str ());
     deinitCompute ();
     return (false);
   }
   SearchPtr tree = tree_;
-  if (!tree)
-  {
+  if (!tree) {
     tree.reset (new pcl::search::KdTree<PointT> (false));
     tree->setInputCloud (input_);
   }
@@ -64,8 +60,7 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
   const std::size_t n = input_->size ();
   std::vector<Eigen::Vector3f> positions (n), normals (n), inward (n, Eigen::Vector3f::Zero ());
   boundary_.assign (n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-  {
+  for (std::size_t i = 0; i < n; ++i) {
     positions[i] = (*input_)[i].getVector3fMap ();
     normals[i] = Eigen::Vector3f ((*normals_)[i].normal_x, (*normals_)[i].normal_y, (*normals_)[i].normal_z);
   }
@@ -73,15 +68,14 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
   const auto& cloud = *input_;
   const auto& cloud_normals = *normals_;
   const long long count = static_cast<long long> (n);
-#pragma omp parallel num_threads(threads_) default(none) \
+#pragma omp parallel num_threads(threads_) default(none)                                                               \
     shared(positions, normals, inward, tree, cloud, cloud_normals, count, radius, angle, off_plane_distance)
   {
     pcl::BoundaryEstimation<PointT, NormalT, pcl::Boundary> test;
     pcl::Indices neighbours;
     std::vector<float> distances;
 #pragma omp for schedule(dynamic, 512)
-    for (long long ii = 0; ii < count; ++ii)
-    {
+    for (long long ii = 0; ii < count; ++ii) {
       const std::size_t i = static_cast<std::size_t> (ii);
       if (!positions[i].allFinite () || !normals[i].allFinite () || !(normals[i].norm () > 0.0f))
         continue;
@@ -96,8 +90,7 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
       // tangent plane: more than 1 in 20 (and at least 2) farther than a quarter radius.
       Eigen::Vector3f centroid = Eigen::Vector3f::Zero ();
       std::size_t off_plane = 0;
-      for (const auto j : neighbours)
-      {
+      for (const auto j : neighbours) {
         const Eigen::Vector3f q = cloud[j].getVector3fMap ();
         centroid += q;
         off_plane += std::abs ((q - positions[i]).dot (normals[i])) > off_plane_distance;
@@ -116,8 +109,8 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
     boundary_[i] = inward[i].isZero () ? 0 : 1;
 
   // 3. Tracing (non-template).
-  detail::traceBoundaries (positions, normals, inward, boundary_, step_ > 0.0f ? step_ : 0.5f * radius_,
-                           min_vertices_, radius_, skeleton);
+  detail::traceBoundaries (positions, normals, inward, boundary_, step_ > 0.0f ? step_ : 0.5f * radius_, min_vertices_,
+                           radius_, skeleton);
   deinitCompute ();
   return (true);
 }

@@ -25,28 +25,26 @@ namespace detail
   * \param[in] positions point positions
   * \param[in] groups group id per point; points of different groups are never linked */
 void
-groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& groups,
-                      float radius, std::vector<std::vector<int>>& neighbours);
+groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::vector<int>& groups, float radius,
+                      std::vector<std::vector<int>>& neighbours);
 
 } // namespace detail
 } // namespace pcl_subsym
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT> bool
+template <typename PointT>
+bool
 pcl_subsym::buildCreaseSkeleton (const pcl::PointCloud<PointT>& cloud,
                                  const pcl::PointCloud<SignedCurvature>& curvature,
-                                 const std::vector<pcl::PointIndices>& lines,
-                                 const std::vector<int>& kinds, float radius,
-                                 CreaseSkeleton& skeleton)
+                                 const std::vector<pcl::PointIndices>& lines, const std::vector<int>& kinds,
+                                 float radius, CreaseSkeleton& skeleton)
 {
   skeleton.clear ();
   if (curvature.size () != cloud.size () || kinds.size () != lines.size () || !(radius > 0.0f))
     return (false);
   for (std::size_t l = 0; l < lines.size (); ++l)
-    for (const auto idx : lines[l].indices)
-    {
-      if (idx < 0 || static_cast<std::size_t> (idx) >= cloud.size ())
-      {
+    for (const auto idx : lines[l].indices) {
+      if (idx < 0 || static_cast<std::size_t> (idx) >= cloud.size ()) {
         skeleton.clear ();
         return (false);
       }
@@ -59,7 +57,6 @@ pcl_subsym::buildCreaseSkeleton (const pcl::PointCloud<PointT>& cloud,
       skeleton.components.push_back (static_cast<int> (l));
     }
   skeleton.radius = radius;
-  detail::groupRadiusAdjacency (skeleton.positions, skeleton.components, radius,
-                                skeleton.neighbours);
+  detail::groupRadiusAdjacency (skeleton.positions, skeleton.components, radius, skeleton.neighbours);
   return (true);
 }

@@ -57,8 +57,7 @@ intrinsicKnnGraph (const pcl::PointCloud<PointT>& cloud, SearchT& search, int k,
     }
   for (auto& a : adjacency) {
     std::sort (a.begin (), a.end ());
-    a.erase (std::unique (a.begin (), a.end (),
-                          [] (const auto& x, const auto& y) { return x.first == y.first; }),
+    a.erase (std::unique (a.begin (), a.end (), [] (const auto& x, const auto& y) { return x.first == y.first; }),
              a.end ());
   }
 }
@@ -107,7 +106,7 @@ IntrinsicDescriptorEstimation<PointInT, PointNT, PointOutT>::computeFeature (Poi
 #endif
   bool dense = true;
   const int n_surface = static_cast<int> (surface.size ());
-  (void) threads;
+  (void)threads;
 
 #pragma omp parallel num_threads(threads) reduction(&& : dense)
   {
@@ -220,7 +219,8 @@ IntrinsicDescriptorEstimation<PointInT, PointNT, PointOutT>::computeFeature (Poi
       if (angles.empty ()) {
         values[17] = 1.0f;
         values[18] = 1.0f;
-      } else {
+      }
+      else {
         bool occupied[12] = {false};
         for (const float a : angles)
           occupied[std::min (11, static_cast<int> ((a + M_PI) / (2.0 * M_PI) * 12.0))] = true;
@@ -239,5 +239,5 @@ IntrinsicDescriptorEstimation<PointInT, PointNT, PointOutT>::computeFeature (Poi
 
 } // namespace pcl_subsym
 
-#define PCL_SUBSYM_INSTANTIATE_IntrinsicDescriptorEstimation(T, NT, OutT) \
+#define PCL_SUBSYM_INSTANTIATE_IntrinsicDescriptorEstimation(T, NT, OutT)                                              \
   template class pcl_subsym::IntrinsicDescriptorEstimation<T, NT, OutT>;

@@ -54,12 +54,12 @@ orientNormalsConsistently (pcl::PointCloud<PointT>& cloud, int k, int threads)
   {
     std::vector<float> d2;
 #ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads > 0 ? threads : omp_get_num_procs ()) private(d2)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads > 0 ? threads : omp_get_num_procs()) private(d2)
 #endif
     for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t> (n); ++i)
       tree->nearestKSearch (static_cast<int> (i), k, nbrs[i], d2);
   }
-  (void) threads;
+  (void)threads;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero ();
   for (const auto& p : cloud)
     centroid += p.getVector3fMap ().template cast<double> ();
@@ -138,7 +138,7 @@ normalSignDisagreement (const pcl::PointCloud<PointT>& cloud, int k, std::size_t
 
 } // namespace pcl_subsym
 
-#define PCL_SUBSYM_INSTANTIATE_NormalOrientation(T)                                                  \
-  template void pcl_subsym::orientNormalsConsistently<T> (pcl::PointCloud<T>&, int, int);            \
-  template double pcl_subsym::normalSignDisagreement<T> (const pcl::PointCloud<T>&, int, std::size_t,          \
+#define PCL_SUBSYM_INSTANTIATE_NormalOrientation(T)                                                                    \
+  template void pcl_subsym::orientNormalsConsistently<T> (pcl::PointCloud<T>&, int, int);                              \
+  template double pcl_subsym::normalSignDisagreement<T> (const pcl::PointCloud<T>&, int, std::size_t,                  \
                                                          const typename pcl::search::Search<T>::Ptr&);

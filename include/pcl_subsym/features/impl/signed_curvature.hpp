@@ -11,7 +11,6 @@
 
 #include <pcl/common/point_tests.h> // for pcl::isFinite
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -34,8 +33,9 @@ namespace detail
 constexpr double kSignedCurvatureMinRcond = 1e-6;
 
 /** Writes NaN into the five curvature fields of an output point. */
-template <typename PointOutT> inline void
-setSignedCurvatureNaN (PointOutT &out)
+template <typename PointOutT>
+inline void
+setSignedCurvatureNaN (PointOutT& out)
 {
   const float nan = std::numeric_limits<float>::quiet_NaN ();
   out.kmax = out.kmin = nan;
@@ -46,12 +46,11 @@ setSignedCurvatureNaN (PointOutT &out)
   * factorisation A = L Lᵀ, A⁻¹ = L⁻ᵀ L⁻¹ (Eigen's generic solve path is several times
   * slower at this size). Reads the lower triangle. \return false if a pivot is not > 0. */
 inline bool
-invertSpd6 (const Eigen::Matrix<double, 6, 6> &A, Eigen::Matrix<double, 6, 6> &A_inv)
+invertSpd6 (const Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 6>& A_inv)
 {
   double L[6][6] = {};
   double inv_diag[6];
-  for (int j = 0; j < 6; ++j)
-  {
+  for (int j = 0; j < 6; ++j) {
     double s = A (j, j);
     for (int k = 0; k < j; ++k)
       s -= L[j][k] * L[j][k];
@@ -59,8 +58,7 @@ invertSpd6 (const Eigen::Matrix<double, 6, 6> &A, Eigen::Matrix<double, 6, 6> &A
       return (false);
     L[j][j] = std::sqrt (s);
     inv_diag[j] = 1.0 / L[j][j];
-    for (int i = j + 1; i < 6; ++i)
-    {
+    for (int i = j + 1; i < 6; ++i) {
       double t = A (i, j);
       for (int k = 0; k < j; ++k)
         t -= L[i][k] * L[j][k];
@@ -69,11 +67,9 @@ invertSpd6 (const Eigen::Matrix<double, 6, 6> &A, Eigen::Matrix<double, 6, 6> &A
   }
   // M = L⁻¹ (lower triangular), column by column.
   double M[6][6] = {};
-  for (int j = 0; j < 6; ++j)
-  {
+  for (int j = 0; j < 6; ++j) {
     M[j][j] = inv_diag[j];
-    for (int i = j + 1; i < 6; ++i)
-    {
+    for (int i = j + 1; i < 6; ++i) {
       double t = 0.0;
       for (int k = j; k < i; ++k)
         t -= L[i][k] * M[k][j];
@@ -82,8 +78,7 @@ invertSpd6 (const Eigen::Matrix<double, 6, 6> &A, Eigen::Matrix<double, 6, 6> &A
   }
   // A⁻¹ = Mᵀ M.
   for (int i = 0; i < 6; ++i)
-    for (int j = 0; j <= i; ++j)
-    {
+    for (int j = 0; j <= i; ++j) {
       double t = 0.0;
       for (int k = i; k < 6; ++k)
         t += M[k][i] * M[k][j];
@@ -95,7 +90,8 @@ invertSpd6 (const Eigen::Matrix<double, 6, 6> &A, Eigen::Matrix<double, 6, 6> &A
 } // namespace detail
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointInT, typename PointNT, typename PointOutT> void
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
 SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::setNumberOfThreads (unsigned int nr_threads)
 {
   if (nr_threads == 0)
@@ -109,17 +105,16 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::setNumberOfThreads (uns
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointInT, typename PointNT, typename PointOutT> bool
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
 SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute ()
 {
-  if (!(gaussian_scale_ > 0.0f) || !std::isfinite (gaussian_scale_))
-  {
+  if (!(gaussian_scale_ > 0.0f) || !std::isfinite (gaussian_scale_)) {
     PCL_ERROR ("[pcl_subsym::%s::compute] Gaussian scale must be positive and finite (is %g).\n",
                getClassName ().c_str (), static_cast<double> (gaussian_scale_));
     return (false);
   }
-  if (min_neighbors_ < 6)
-  {
+  if (min_neighbors_ < 6) {
     PCL_ERROR ("[pcl_subsym::%s::compute] Minimum number of neighbours must be at least 6 (is %d).\n",
                getClassName ().c_str (), min_neighbors_);
     return (false);
@@ -128,22 +123,24 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointInT, typename PointNT, typename PointOutT> bool
-SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::fitQuadric (
-    const PointCloudIn &surface, const Eigen::Vector3d &p, const Eigen::Vector3d &u,
-    const Eigen::Vector3d &v, const Eigen::Vector3d &n, const pcl::Indices &indices,
-    double inv_r, double inv_sigma2, Eigen::Matrix<double, 6, 1> &coeffs) const
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
+SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::fitQuadric (const PointCloudIn& surface,
+                                                                     const Eigen::Vector3d& p, const Eigen::Vector3d& u,
+                                                                     const Eigen::Vector3d& v, const Eigen::Vector3d& n,
+                                                                     const pcl::Indices& indices, double inv_r,
+                                                                     double inv_sigma2,
+                                                                     Eigen::Matrix<double, 6, 1>& coeffs) const
 {
   // Weighted moments of the monomials (X², XY, Y², X, Y, 1) in coordinates scaled by 1/R:
   // the 6×6 normal matrix has only 15 distinct entries, the moments X^i Y^j, i + j <= 4.
-  double s00 = 0, s10 = 0, s01 = 0, s20 = 0, s11 = 0, s02 = 0, s30 = 0, s21 = 0, s12 = 0,
-         s03 = 0, s40 = 0, s31 = 0, s22 = 0, s13 = 0, s04 = 0;
+  double s00 = 0, s10 = 0, s01 = 0, s20 = 0, s11 = 0, s02 = 0, s30 = 0, s21 = 0, s12 = 0, s03 = 0, s40 = 0, s31 = 0,
+         s22 = 0, s13 = 0, s04 = 0;
   // Right-hand side: weighted H · monomial.
   double t20 = 0, t11 = 0, t02 = 0, t10 = 0, t01 = 0, t00 = 0;
   int count = 0;
-  for (const auto &q_idx : indices)
-  {
-    const PointInT &q = surface[q_idx];
+  for (const auto& q_idx : indices) {
+    const PointInT& q = surface[q_idx];
     if (!pcl::isFinite (q))
       continue;
     const Eigen::Vector3d dq = (q.getVector3fMap ().template cast<double> () - p) * inv_r;
@@ -195,8 +192,7 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::fitQuadric (
 
   // Jacobi equilibration: unit diagonal, so the condition estimate measures geometry.
   Eigen::Matrix<double, 6, 1> dscale;
-  for (int i = 0; i < 6; ++i)
-  {
+  for (int i = 0; i < 6; ++i) {
     if (!(A (i, i) > 0.0))
       return (false);
     dscale[i] = 1.0 / std::sqrt (A (i, i));
@@ -209,8 +205,8 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::fitQuadric (
   Eigen::Matrix<double, 6, 6> A_inv;
   if (!detail::invertSpd6 (A, A_inv))
     return (false);
-  const double rcond = 1.0 / (A.cwiseAbs ().colwise ().sum ().maxCoeff () *
-                              A_inv.cwiseAbs ().colwise ().sum ().maxCoeff ());
+  const double rcond =
+      1.0 / (A.cwiseAbs ().colwise ().sum ().maxCoeff () * A_inv.cwiseAbs ().colwise ().sum ().maxCoeff ());
   if (!(rcond >= detail::kSignedCurvatureMinRcond))
     return (false);
   coeffs = dscale.asDiagonal () * (A_inv * b);
@@ -218,11 +214,11 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::fitQuadric (
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointInT, typename PointNT, typename PointOutT> bool
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
 SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointSignedCurvature (
-    const PointCloudIn &surface, const Eigen::Vector3f &point, const Eigen::Vector3f &normal,
-    const pcl::Indices &indices, float radius, float &kmax, float &kmin,
-    Eigen::Vector3f &direction) const
+    const PointCloudIn& surface, const Eigen::Vector3f& point, const Eigen::Vector3f& normal,
+    const pcl::Indices& indices, float radius, float& kmax, float& kmin, Eigen::Vector3f& direction) const
 {
   const float nan = std::numeric_limits<float>::quiet_NaN ();
   kmax = kmin = nan;
@@ -248,13 +244,11 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointSignedCurva
   if (!fitQuadric (surface, p, u, v, n, indices, inv_r, inv_sigma2, c))
     return (false);
 
-  if (refine_normal_)
-  {
+  if (refine_normal_) {
     // Normal of the fitted surface at (0, 0): (-d, -e, 1) in the frame (u, v, n); it lies
     // on the side of the input normal, so the sign convention is kept.
     const Eigen::Vector3d n_fit = (n - c[3] * u - c[4] * v).normalized ();
-    if (n_fit.allFinite ())
-    {
+    if (n_fit.allFinite ()) {
       n = n_fit;
       u = n.unitOrthogonal ();
       v = n.cross (u);
@@ -290,8 +284,7 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointSignedCurva
   double z1 = std::cos (theta), z2 = std::sin (theta); // eigenvector of lambda1
   // Signed curvature with the normal: bending away from n is positive.
   double k1 = -lambda1, k2 = -lambda2;
-  if (std::abs (k2) > std::abs (k1))
-  {
+  if (std::abs (k2) > std::abs (k1)) {
     std::swap (k1, k2);
     const double tmp = z1;
     z1 = -z2; // eigenvector of lambda2, orthogonal to that of lambda1
@@ -314,8 +307,9 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointSignedCurva
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointInT, typename PointNT, typename PointOutT> void
-SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCloudOut &output)
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
+SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCloudOut& output)
 {
   // Per-thread scratch: copied once per thread, then reused (no allocation per point once
   // the vectors have grown to the largest neighbourhood).
@@ -325,10 +319,10 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCl
   const bool same_surface = (surface_ == input_);
   const bool use_k = (k_ > 0);
   const float fixed_radius = static_cast<float> (search_radius_);
-  const PointCloudIn &surface = *surface_;
-  const PointCloudIn &input = *input_;
-  const PointCloudN &normals = *normals_;
-  const pcl::Indices &indices = *indices_;
+  const PointCloudIn& surface = *surface_;
+  const PointCloudIn& input = *input_;
+  const PointCloudN& normals = *normals_;
+  const pcl::Indices& indices = *indices_;
   const std::ptrdiff_t nr_points = static_cast<std::ptrdiff_t> (indices.size ());
   bool dense = true;
 
@@ -339,13 +333,10 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCl
   reduction(&& : dense) \
   schedule(dynamic, 256) \
   num_threads(threads_)
-  for (std::ptrdiff_t idx = 0; idx < nr_points; ++idx)
-  {
-    PointOutT &out = output[idx];
-    const PointInT &p = input[indices[idx]];
-    if (!pcl::isFinite (p) ||
-        this->searchForNeighbors (indices[idx], search_parameter_, nn_indices, nn_dists) == 0)
-    {
+  for (std::ptrdiff_t idx = 0; idx < nr_points; ++idx) {
+    PointOutT& out = output[idx];
+    const PointInT& p = input[indices[idx]];
+    if (!pcl::isFinite (p) || this->searchForNeighbors (indices[idx], search_parameter_, nn_indices, nn_dists) == 0) {
       detail::setSignedCurvatureNaN (out);
       dense = false;
       continue;
@@ -354,32 +345,27 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCl
 
     // The normal at p: its own, or its nearest surface neighbour's.
     std::size_t n_idx = static_cast<std::size_t> (indices[idx]);
-    if (!same_surface)
-    {
+    if (!same_surface) {
       std::size_t best = 0;
       float best_d2 = std::numeric_limits<float>::max ();
-      for (std::size_t j = 0; j < nn_indices.size (); ++j)
-      {
+      for (std::size_t j = 0; j < nn_indices.size (); ++j) {
         const float d2 = (surface[nn_indices[j]].getVector3fMap () - pos).squaredNorm ();
-        if (d2 < best_d2)
-        {
+        if (d2 < best_d2) {
           best_d2 = d2;
           best = j;
         }
       }
       n_idx = static_cast<std::size_t> (nn_indices[best]);
     }
-    const PointNT &pn = normals[n_idx];
+    const PointNT& pn = normals[n_idx];
     const Eigen::Vector3f normal (pn.normal_x, pn.normal_y, pn.normal_z);
 
     // Kernel radius: the search radius, or the farthest of the k neighbours.
     float radius = fixed_radius;
-    if (use_k)
-    {
+    if (use_k) {
       float max_d2 = 0.0f;
-      for (const auto &j : nn_indices)
-      {
-        const PointInT &q = surface[j];
+      for (const auto& j : nn_indices) {
+        const PointInT& q = surface[j];
         if (pcl::isFinite (q))
           max_d2 = std::max (max_d2, (q.getVector3fMap () - pos).squaredNorm ());
       }
@@ -387,9 +373,7 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCl
     }
 
     Eigen::Vector3f direction;
-    if (!computePointSignedCurvature (surface, pos, normal, nn_indices, radius, out.kmax, out.kmin,
-                                      direction))
-    {
+    if (!computePointSignedCurvature (surface, pos, normal, nn_indices, radius, out.kmax, out.kmin, direction)) {
       detail::setSignedCurvatureNaN (out);
       dense = false;
       continue;
@@ -403,5 +387,5 @@ SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature (PointCl
 
 } // namespace pcl_subsym
 
-#define PCL_SUBSYM_INSTANTIATE_SignedCurvatureEstimation(T, NT, OutT) \
+#define PCL_SUBSYM_INSTANTIATE_SignedCurvatureEstimation(T, NT, OutT)                                                  \
   template class pcl_subsym::SignedCurvatureEstimation<T, NT, OutT>;
