@@ -9,7 +9,6 @@
 #pragma once
 
 #include <pcl_subsym/io/input_error.h>
-#include <pcl_subsym/pipeline/parameters.h>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/Vertices.h>
@@ -26,6 +25,19 @@
 
 namespace pcl_subsym
 {
+
+/** \brief Scale figures of a cloud, the units of the scale-relative defaults. */
+struct ScaleInfo
+{
+  /** \brief Length of the axis-aligned bounding box diagonal. */
+  double diagonal = 0.0;
+  /** \brief Longest side of the axis-aligned bounding box. */
+  double longest_side = 0.0;
+  /** \brief Point spacing h = sqrt(area per point), measured from the density (the
+    * 16-neighbour ball, see computeScale), so that it is the same on random, grid and
+    * scan-line samplings of one density. */
+  double spacing = 0.0;
+};
 
 /** \brief Options of loadCloud. */
 struct LoadOptions

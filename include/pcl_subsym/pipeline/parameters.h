@@ -31,19 +31,6 @@ public:
   explicit ParameterError (const std::string& what) : std::runtime_error (what) {}
 };
 
-/** \brief Scale figures of a cloud, the units of the scale-relative defaults. */
-struct ScaleInfo
-{
-  /** \brief Length of the axis-aligned bounding box diagonal. */
-  double diagonal = 0.0;
-  /** \brief Longest side of the axis-aligned bounding box. */
-  double longest_side = 0.0;
-  /** \brief Point spacing h = sqrt(area per point), measured from the density (the
-    * 16-neighbour ball, see computeScale), so that it is the same on random, grid and
-    * scan-line samplings of one density. */
-  double spacing = 0.0;
-};
-
 /** \brief Every tunable value of the pipeline, grouped by stage.
   *
   * JSON form: one object per group, e.g. `{ "curvature": { "radius_spacing": 5 } }`.
