@@ -19,6 +19,7 @@ set(PCL_SUBSYM_FUZZ_LINK_OPTIONS -fsanitize=fuzzer,${PCL_SUBSYM_FUZZ_SANITIZERS}
 
 set(PCL_SUBSYM_FUZZ_LIB_SOURCES
   ${PROJECT_SOURCE_DIR}/src/io/cloud_io.cpp
+  ${PROJECT_SOURCE_DIR}/src/features/normal_orientation.cpp
   ${PROJECT_SOURCE_DIR}/src/io/json_util.cpp
   ${PROJECT_SOURCE_DIR}/src/io/seeds_io.cpp
   ${PROJECT_SOURCE_DIR}/src/pipeline/parameters.cpp)
