@@ -1027,7 +1027,7 @@ estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, c
                                          cloud[i].normal_x, cloud[i].normal_y, cloud[i].normal_z);
   }
   else {
-    orientNormalsConsistently (cloud, k, threads);
+    orientNormalsConsistently<pcl::PointNormal> (cloud, k, threads, tree); // the tree of the normal estimate
   }
 
   // Points without an estimate (degenerate neighbourhoods) borrow the nearest valid one.

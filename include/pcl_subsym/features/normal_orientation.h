@@ -47,10 +47,13 @@ namespace pcl_subsym
   * clouds.
   * \param[in,out] cloud points with normals
   * \param[in] k neighbours of the graph (16 is what the normals are usually fitted with)
-  * \param[in] threads for the neighbour queries; 0 = all cores */
+  * \param[in] threads for the neighbour queries; 0 = all cores
+  * \param[in] tree a search method already set on this cloud's points, or null (one is
+  * built) */
 template <typename PointT>
 void
-orientNormalsConsistently (pcl::PointCloud<PointT>& cloud, int k = 16, int threads = 0);
+orientNormalsConsistently (pcl::PointCloud<PointT>& cloud, int k = 16, int threads = 0,
+                           const typename pcl::search::Search<PointT>::Ptr& tree = nullptr);
 
 /** \brief How unoriented the normals of a cloud look: over at most `samples` points
   * spread evenly over the cloud (deterministic) and their k nearest neighbours, the

@@ -38,14 +38,18 @@ hasUnitNormal (const PointT& p)
 
 template <typename PointT>
 void
-orientNormalsConsistently (pcl::PointCloud<PointT>& cloud, int k, int threads)
+orientNormalsConsistently (pcl::PointCloud<PointT>& cloud, int k, int threads,
+                           const typename pcl::search::Search<PointT>::Ptr& search)
 {
   const std::size_t n = cloud.size ();
   if (n == 0 || k < 1)
     return;
-  const auto input = cloud.makeShared ();
-  typename pcl::search::KdTree<PointT>::Ptr tree (new pcl::search::KdTree<PointT>);
-  tree->setInputCloud (input);
+  // The tree indexes a copy of the points: the normals of `cloud` change below.
+  typename pcl::search::Search<PointT>::Ptr tree = search;
+  if (!tree) {
+    tree.reset (new pcl::search::KdTree<PointT>);
+    tree->setInputCloud (cloud.makeShared ());
+  }
   std::vector<char> valid (n, 0);
   for (std::size_t i = 0; i < n; ++i)
     valid[i] = detail::hasUnitNormal (cloud[i]);
@@ -139,6 +143,7 @@ normalSignDisagreement (const pcl::PointCloud<PointT>& cloud, int k, std::size_t
 } // namespace pcl_subsym
 
 #define PCL_SUBSYM_INSTANTIATE_NormalOrientation(T)                                                                    \
-  template void pcl_subsym::orientNormalsConsistently<T> (pcl::PointCloud<T>&, int, int);                              \
+  template void pcl_subsym::orientNormalsConsistently<T> (pcl::PointCloud<T>&, int, int,                               \
+                                                          const typename pcl::search::Search<T>::Ptr&);                \
   template double pcl_subsym::normalSignDisagreement<T> (const pcl::PointCloud<T>&, int, std::size_t,                  \
                                                          const typename pcl::search::Search<T>::Ptr&);
