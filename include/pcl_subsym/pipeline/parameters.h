@@ -16,9 +16,10 @@
 
 #include <nlohmann/json_fwd.hpp>
 
-#include <functional>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace pcl_subsym
 {
@@ -36,43 +37,57 @@ public:
   * JSON form: one object per group, e.g. `{ "curvature": { "radius_spacing": 5 } }`.
   * A configuration file may set any subset; unknown groups or keys, wrong types and
   * out-of-range values are rejected by name (ParameterError).
+  *
+  * Each group declares its values with their defaults, and its `visit` lists each one
+  * once more with its JSON name, range and one-line meaning: that list is the only one.
+  * Reading, printing, validating and documenting walk it through forEach, so a new
+  * parameter is a member and a line in its group's visit. Comments on the members say
+  * why a default is what it is.
   */
 struct Parameters
 {
+  /** \brief Upper bound of the ranges that have none. */
+  static constexpr double kInf = std::numeric_limits<double>::infinity ();
+
   /** \brief General settings. */
   struct General
   {
-    /** \brief Seed of every random choice (same seed, same result). */
     int seed = 1;
-    /** \brief Worker threads; 0 = all cores. */
     int threads = 0;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("seed", s.seed, 0, 2147483647, "seed of every random choice (same seed, same result)");
+      v ("threads", s.threads, 0, 1024, "worker threads, 0 = all cores");
+    }
   } general;
 
   /** \brief Stage 0: loading and normal estimation (when the file has no normals). */
   struct Normals
   {
-    /** \brief Neighbours for pcl::NormalEstimationOMP. */
     int k = 16;
-    /** \brief Re-estimate normals even when the file has them. */
     bool recompute = false;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("k", s.k, 3, 1000, "neighbours for normal estimation when the file has no normals");
+      v ("recompute", s.recompute, 0, 1, "re-estimate normals even when the file has them");
+    }
   } normals;
 
-  /** \brief Stage 2: signed principal curvature (MLS quadric fit, §4.1 [DB02]). */
   /** \brief Stage 1 (optional, `--poisson`): Poisson resampling of raw scans, §6 (see
     * PoissonOptions for the rules behind the defaults). */
   struct Poisson
   {
-    /** \brief Octree depth; 0 = the smallest whose finest cell is at most
-      * cell_spacing spacings. */
     int depth = 0;
     double cell_spacing = 1.6;
-    /** \brief Fewest points per octree leaf, and the screening weight. */
     double samples_per_node = 1.5;
     double point_weight = 4.0;
-    /** \brief Mesh vertices farther than this many spacings from every input point are
-      * trimmed (0 = keep Poisson's closed surface). */
     double trim_spacing = 1.6;
-    /** \brief The finest cell is also at least this many noise σ (estimateNoise). */
     double noise_cells = 3.0;
     /** \brief pcl_subsym_detect resamples without --poisson when the estimated noise σ
       * exceeds this many spacings (0 = only with --poisson). 0.2: noise-free
@@ -80,29 +95,47 @@ struct Parameters
       * spacing the crease graph starts to fragment (the 100k facade at 0.2 % noise,
       * σ = 0.55 spacings, loses every window without resampling and keeps all 15 with it). */
     double auto_noise_spacing = 0.2;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("depth", s.depth, 0, 16, "octree depth of the Poisson resampling (--poisson), 0 = from the spacing");
+      v ("cell_spacing", s.cell_spacing, 0.1, 100,
+         "automatic depth: the finest octree cell is at most this many point spacings");
+      v ("samples_per_node", s.samples_per_node, 1, 100, "fewest points per octree leaf (PoissonRecon's 1.5)");
+      v ("point_weight", s.point_weight, 0, 1000, "screening weight pulling the surface through the points");
+      v ("trim_spacing", s.trim_spacing, 0, 1000,
+         "mesh vertices farther than this many spacings from every input point are trimmed, 0 = none");
+      v ("noise_cells", s.noise_cells, 0, 100,
+         "the finest octree cell is also at least this many estimated noise sigmas");
+      v ("auto_noise_spacing", s.auto_noise_spacing, 0, 1000,
+         "detect resamples without --poisson when the estimated noise exceeds this many spacings, 0 = never");
+    }
   } poisson;
 
+  /** \brief Stage 2: signed principal curvature (MLS quadric fit, §4.1 [DB02]). */
   struct Curvature
   {
-    /** \brief Fit radius in point spacings (3.1 h: 4 mean nearest-neighbour distances of
-      * the jittered grid it was first tuned on). */
+    // 3.1 h: 4 mean nearest-neighbour distances of the jittered grid it was first tuned on.
     double radius_spacing = 3.1;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("radius_spacing", s.radius_spacing, 1.5, 100,
+         "MLS quadric fit radius, in point spacings (h = sqrt(area per point))");
+    }
   } curvature;
 
   /** \brief Stage 3: crease segmentation (threshold on |kmax| and thinning, §4.1). */
   struct Creases
   {
-    /** \brief |kmax| threshold in units of 1/diagonal; 0 = automatic from the
-      * curvature distribution. */
     double threshold = 0.0;
-    /** \brief Neighbourhood-graph radius of the crease stage, in point spacings: about
-      * 14 neighbours on average. */
+    // About 14 neighbours on average.
     double neighbour_radius_spacing = 2.1;
-    /** \brief Low threshold of the hysteresis, as a fraction of the threshold: points
-      * above it continue a line that a point above the threshold seeds. */
     double hysteresis = 0.5;
-    /** \brief Trace the crease lines (true) or thin the thresholded regions (the paper's
-      * erosion). */
     bool tracing = true;
     /** \brief Add the surface's border lines (BoundaryLines: where the scanned surface
       * ends, e.g. glass that returned nothing, reveals the scanner did not see) to the
@@ -111,9 +144,26 @@ struct Parameters
       * synthetic scenes the short border pieces along the walls' thin sides cost a
       * window at some seeds (see the README's border-line figures). */
     bool borders = false;
-    /** \brief Largest angular gap between a point's neighbours (within the curvature fit
-      * radius) above which it is a border point, in degrees. */
     double border_angle_deg = 126.0;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("threshold", s.threshold, 0, kInf,
+         "|kmax| threshold in units of 1/diagonal, 0 = automatic from the curvature distribution");
+      v ("neighbour_radius_spacing", s.neighbour_radius_spacing, 1.0, 20,
+         "neighbourhood-graph radius of the crease stage, in point spacings");
+      v ("hysteresis", s.hysteresis, 0.05, 1,
+         "low threshold of the hysteresis as a fraction of the threshold: weaker points continue a line, 1 = off");
+      v ("tracing", s.tracing, 0, 1,
+         "trace the crease lines along their crest (else thin the thresholded regions, the paper's erosion)");
+      v ("borders", s.borders, 0, 1,
+         "add the surface's border lines (where the scanned surface ends) to the feature graph as lines of kind 0");
+      v ("border_angle_deg", s.border_angle_deg, 60, 179,
+         "a point is on a border when its neighbours within the curvature fit radius leave an angular gap above "
+         "this (degrees)");
+    }
   } creases;
 
   /** \brief Stage 4: feature graph. */
@@ -144,6 +194,22 @@ struct Parameters
       * reveal-corner crease was lost, kept their corners 3.05 and 3.13 fit radii apart
       * unmerged while the other 13 had theirs contracted as bridges). */
     double step_merge_fit_radii = 3.5;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("min_edge_length_radii", s.min_edge_length_radii, 0.5, 100,
+         "spur edges shorter than this many crease-graph radii are pruned, short edges between crossings contracted");
+      v ("bridge_length_fit_radii", s.bridge_length_fit_radii, 0, 100,
+         "edges between crossings shorter than this many curvature fit radii are contracted (unresolved creases), "
+         "0 = off");
+      v ("step_merge_fit_radii", s.step_merge_fit_radii, 0, 100,
+         "ridge-only and valley-only nodes closer than this many curvature fit radii are merged (a step whose "
+         "crease between them is unresolved), 0 = off");
+      v ("corner_angle_deg", s.corner_angle_deg, 0, 180,
+         "a crease line turning by more than this over two fit radii gets a node there, degrees, 0 = no corners");
+    }
   } graph;
 
   /** \brief Stage 5: randomized greedy graph matching (§4.1), mapped onto
@@ -151,48 +217,55 @@ struct Parameters
     * Only the ratios and counts are exposed; they do not depend on the units. */
   struct Matching
   {
-    /** \brief Edges match only if max(l, l') / min(l, l') ≤ this (paper: 3). */
     double max_length_ratio = 3.0;
-    /** \brief ... and their mean crease curvatures agree in sign up to this factor
-      * (paper: 3). */
     double max_curvature_factor = 3.0;
-    /** \brief ... and the degrees of corresponding end nodes differ by at most this
-      * (paper: ±1). */
     int max_degree_difference = 1;
-    /** \brief ... and the angles to the already matched edges agree up to this, in
-      * degrees (paper: ±10°). */
     double max_angle_difference_deg = 10.0;
-    /** \brief Skip degree-2 nodes of over-segmented edges (paper: yes). */
     bool over_segmentation = true;
-    /** \brief A pairwise match needs at least this many graph elements (paper: 5). */
     int min_elements = 5;
-    /** \brief Random seed edges per outer iteration (paper: 200). */
     int rounds = 200;
-    /** \brief Outer iterations (paper: 100). */
     int outer_iterations = 100;
-    /** \brief Matches must cover this fraction of the largest match (paper: 60 %). */
     double min_overlap = 0.6;
     /** \brief Complete instances (the reference counted) a group needs. 3, not the
       * matcher's minimum of 2: a shape space from two examples is the line through them,
       * so any two similar pieces qualify — the two end caps of a cornice, the two ends of
       * a bench — and they are rarely what a user means by a repeated part. */
     int min_complete_instances = 3;
-    /** \brief At most this many groups (0 = no cap). */
     int max_groups = 16;
-    /** \brief Work budget of one search and of all searches, in elementary match tests
-      * (~0.1 µs each; 0 = unlimited). */
     double max_work = 4.0e6;
     double max_total_work = 8.0e6;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("max_length_ratio", s.max_length_ratio, 1, 1000, "edges match only within this length ratio (paper: 3)");
+      v ("max_curvature_factor", s.max_curvature_factor, 1, 1000,
+         "... and mean crease curvatures of one sign within this factor (paper: 3)");
+      v ("max_degree_difference", s.max_degree_difference, 0, 100,
+         "... and end-node degrees within this difference (paper: 1)");
+      v ("max_angle_difference_deg", s.max_angle_difference_deg, 0, 180,
+         "... and angles to matched neighbouring edges within this, degrees (paper: 10)");
+      v ("over_segmentation", s.over_segmentation, 0, 1, "skip degree-2 nodes of over-segmented edges (paper: yes)");
+      v ("min_elements", s.min_elements, 1, 100000, "graph elements a match needs at least (paper: 5)");
+      v ("rounds", s.rounds, 1, 1000000, "random seed edges per outer iteration (paper: 200)");
+      v ("outer_iterations", s.outer_iterations, 1, 1000000, "outer iterations of the matching (paper: 100)");
+      v ("min_overlap", s.min_overlap, 0, 1,
+         "matches must cover this fraction of the largest match's edges (paper: 0.6)");
+      v ("min_complete_instances", s.min_complete_instances, 2, 1000000,
+         "complete instances, the reference counted, a group needs");
+      v ("max_groups", s.max_groups, 0, 1000000, "at most this many groups, 0 = no cap");
+      v ("max_work", s.max_work, 0, kInf,
+         "work budget of one group's search in elementary match tests (~0.1 us each), 0 = unlimited");
+      v ("max_total_work", s.max_total_work, 0, kInf, "work budget of all searches together, 0 = unlimited");
+    }
   } matching;
 
   /** \brief Stages 6–7: the discrete subspace model of each group (Eq. 1) and the
     * refinement of its partial matches (Eq. 2), §4.1. */
   struct Subspace
   {
-    /** \brief Keep PCA modes with eigenvalue ≥ this fraction of the largest (paper:
-      * 10 %). */
     double eigenvalue_threshold = 0.1;
-    /** \brief Largest subspace dimension; -1 = no cap. */
     int max_dimension = -1;
     /** \brief Floor of σ, the isotropic covariance σ²I added in the Mahalanobis
       * distance, as a per-sample RMS deviation relative to the model's RMS radius (the
@@ -200,36 +273,45 @@ struct Parameters
       * larger of the floor and the noise level of the complete instances (their RMS
       * residual outside the kept modes). */
     double sigma = 0.01;
-    /** \brief Arc-length samples per reference edge. */
     int samples_per_edge = 16;
     /** \brief Place the samples along matched chains by their turning
       * (alignChainsByTurning: a window's spring points correspond wherever they fall along
       * its outline) instead of by plain normalised arc length (the paper). */
     bool align_turning = true;
-    /** \brief Truncation distance of the refinement ICP, in crease-graph radii
-      * (creases.neighbour_radius_spacing × spacing). */
     double truncation_radii = 3.0;
-    /** \brief Iterations of the refinement ICP. */
     int max_iterations = 50;
-    /** \brief Partial matches are kept only with a Mahalanobis distance ≤ this (paper:
-      * 3), for both the fitted crease points and the matched samples. */
     double max_mahalanobis = 3.0;
-    /** \brief ... and with at least this fraction of the model's samples within the
-      * truncation distance of a crease point after the fit. */
     double min_fitness = 0.5;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("eigenvalue_threshold", s.eigenvalue_threshold, 0, 1,
+         "keep PCA modes with eigenvalue >= this fraction of the largest (paper: 0.1)");
+      v ("max_dimension", s.max_dimension, -1, 1000000, "largest subspace dimension, -1 = no cap");
+      v ("sigma", s.sigma, 1e-6, 10,
+         "floor of sigma (sigma^2 I added in the Mahalanobis distance), per sample, relative to the model's RMS "
+         "radius; sigma = max(floor, the complete instances' residual)");
+      v ("samples_per_edge", s.samples_per_edge, 1, 10000, "arc-length samples per reference edge");
+      v ("align_turning", s.align_turning, 0, 1,
+         "samples along matched chains by their turning (curvature features correspond), false = plain arc length");
+      v ("truncation_radii", s.truncation_radii, 0.1, 1000,
+         "truncation distance of the refinement ICP, in crease-graph radii");
+      v ("max_iterations", s.max_iterations, 0, 100000, "iterations of the refinement ICP");
+      v ("max_mahalanobis", s.max_mahalanobis, 0, kInf,
+         "partial matches are kept only with a Mahalanobis distance <= this (paper: 3)");
+      v ("min_fitness", s.min_fitness, 0, 1,
+         "... and with this fraction of the model's samples near a crease point after the fit");
+    }
   } subspace;
 
   /** \brief Stages 8–9: dense regions, dense correspondences (thin-plate deformable ICP)
     * and the dense subspace model, §4.2. */
   struct Dense
   {
-    /** \brief Growth of an instance's enclosing prism around its outline (the matched
-      * crease lines), in crease-graph radii (see InstanceRegionExtraction). */
     double margin_radii = 0.5;
-    /** \brief Height extension of the prism beyond the outline's height range, as a
-      * fraction of the outline hull's minimum width. */
     double depth_extension = 0.25;
-    /** \brief TPS grid cells along the longest side of the reference region. */
     int grid_resolution = 12;
     /** \brief λ_r, λ_b and the final λ_d of the TPS warp (scale-free, see TpsWarper;
       * its defaults: λ_r = 1e-6 sits between following match noise (1e-7) and flattening
@@ -251,11 +333,37 @@ struct Parameters
       * their outline inside an instance of a group found before it (the rest of a
       * repeated object once its first group is matched: a part of that pattern). */
     bool drop_nested = true;
-    /** \brief Outer iterations of the TPS warp (the first with λ_d = 0). */
     int iterations = 6;
-    /** \brief Data-term truncation of the TPS warp, in crease-graph radii; 0 = the
-      * warper's automatic 5 % of the reference region's bounding-box diagonal. */
     double truncation_radii = 0.0;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("margin_radii", s.margin_radii, 0, 100,
+         "growth of an instance's enclosing prism around its matched crease lines, in crease-graph radii");
+      v ("depth_extension", s.depth_extension, 0, 10,
+         "prism height beyond the crease lines' height range, as a fraction of the outline's minimum width");
+      v ("grid_resolution", s.grid_resolution, 2, 256,
+         "thin-plate warp grid cells along the reference region's longest side");
+      v ("regularization", s.regularization, 1e-9, 1e9, "lambda_r, weight of the warp's Hessian energy");
+      v ("boundary_weight", s.boundary_weight, 0, 1e9,
+         "lambda_b, weight of the discrete matches as boundary constraints");
+      v ("data_weight", s.data_weight, 0, 1e9,
+         "final lambda_d, weight of the point-to-plane data term (annealed from 0)");
+      v ("slide_iterations", s.slide_iterations, 0, 1000,
+         "rounds of sliding the discrete matches along their crease edges to the thin-plate warp's "
+         "prediction, 0 = arc-length correspondences");
+      v ("model_boundary", s.model_boundary, 0, 1,
+         "boundary constraints = the crease samples as the discrete model reconstructs them, snapped onto the "
+         "instance's crease lines (false = raw samples)");
+      v ("drop_nested", s.drop_nested, 0, 1,
+         "drop a group most of whose instances lie inside instances of a group found before it");
+      v ("iterations", s.iterations, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0");
+      v ("truncation_radii", s.truncation_radii, 0, 1000,
+         "closest points farther than this many crease-graph radii are ignored by the warp's data term, "
+         "0 = 5 % of the reference region's diagonal");
+    }
   } dense;
 
   /** \brief The semi-supervised mode (--seeds): descriptors of the clicked points,
@@ -264,71 +372,98 @@ struct Parameters
     * nothing depends on the units. */
   struct Seeds
   {
-    /** \brief Descriptor ball radius R as a fraction of the shortest distance between
-      * two clicked points of one example (the median over the examples). */
     double descriptor_radius_fraction = 0.25;
-    /** \brief ... but at least this many point spacings (a ball needs samples). */
     double min_descriptor_radius_spacing = 4.0;
-    /** \brief The descriptors and the geodesics run on a subsample of the cloud with
-      * this spacing, as a fraction of R (never finer than the cloud). */
     double sample_spacing_fraction = 0.2;
-    /** \brief Points within this fraction of R of a click enter its feature type's
-      * model with it (a click is only so precise). */
+    // A click is only so precise.
     double click_radius_fraction = 0.34;
-    /** \brief σ_descr as a multiple of the clicked examples' RMS descriptor spread (the
-      * paper asks the user; this is the data-driven default). */
+    // The paper asks the user for σ_descr; the clicked examples' spread is the data-driven default.
     double sigma_scale = 1.0;
-    /** \brief Candidates: Mahalanobis distance to a type's model at most this (paper:
-      * three sigma). */
     double max_mahalanobis = 3.0;
-    /** \brief Non-maximum suppression radius among candidates, as a fraction of R. */
     double suppression_fraction = 1.0;
-    /** \brief A match may miss at most this fraction of the pattern's points (a
-      * partial instance, refined against the model like the automatic mode's). */
     double max_missing_fraction = 0.25;
-    /** \brief A match's region image must correlate with the examples' at least this
-      * fraction of their own agreement. */
     double min_region_correlation = 0.65;
     /** \brief Move each match's corners to where its region correlates best first
       * (default false: measured on the 100k facade it found the same 13 windows with 2
       * more false ones and no better correspondences). */
     bool refine = false;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("descriptor_radius_fraction", s.descriptor_radius_fraction, 1e-3, 10,
+         "descriptor ball radius R, as a fraction of the shortest distance between two clicked points of one example");
+      v ("min_descriptor_radius_spacing", s.min_descriptor_radius_spacing, 1, 1000,
+         "... but at least this many point spacings");
+      v ("sample_spacing_fraction", s.sample_spacing_fraction, 0, 1,
+         "spacing of the subsample the descriptors and geodesics run on, as a fraction of R (0 = all points)");
+      v ("click_radius_fraction", s.click_radius_fraction, 0, 1,
+         "points within this fraction of R of a click enter its feature type's descriptor model");
+      v ("sigma_scale", s.sigma_scale, 1e-3, 1e3,
+         "sigma_descr as a multiple of the clicked examples' RMS descriptor spread");
+      v ("max_mahalanobis", s.max_mahalanobis, 0, kInf,
+         "candidate feature points: Mahalanobis distance to a clicked type's model at most this (paper: 3)");
+      v ("suppression_fraction", s.suppression_fraction, 0, 10,
+         "non-maximum suppression radius among the candidates, as a fraction of R");
+      v ("max_missing_fraction", s.max_missing_fraction, 0, 1,
+         "a match may miss at most this fraction of the clicked pattern's points (then it is partial)");
+      v ("min_region_correlation", s.min_region_correlation, -1, 1,
+         "a match's region image must correlate with the examples' mean at least this fraction of their own agreement");
+      v ("refine", s.refine, 0, 1,
+         "move each match's corners (shift and stretch in their plane) to where its region correlates best");
+    }
   } seeds;
 
   /** \brief Non-local denoising (pcl_subsym_denoise, §5). The MLS radius follows the
     * sampling and the noise, so the same defaults work in any unit. */
   struct Denoise
   {
-    /** \brief MLS radius: at least this many mean point spacings (a quadric fit wants
-      * some 30 samples in its ball on one instance: 3 spacings hold about 28) ... */
+    // A quadric fit wants some 30 samples in its ball on one instance: 3 spacings hold about 28.
     double radius_spacing = 3.0;
-    /** \brief ... and at least this many noise σ (estimated), so a fit sees the surface
-      * through the noise. */
     double radius_noise = 3.0;
-    /** \brief Order of the MLS polynomial. */
     int polynomial_order = 2;
-    /** \brief Neighbours of each point's local rigid map between its instance and the
-      * group's reference (the map averages the noise of this many correspondences). */
+    // The map averages the noise of this many correspondences.
     int map_neighbours = 64;
-    /** \brief An instance whose pulled-back points lie farther (RMS) from the pooled
-      * surface than this many noise σ is not pooled but smoothed by plain MLS. */
     double max_residual_ratio = 1.2;
-    /** \brief Also smooth the points outside the instances by plain MLS (--local). */
     bool local = false;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("radius_spacing", s.radius_spacing, 0.5, 1000,
+         "MLS radius of the denoising: at least this many mean point spacings ...");
+      v ("radius_noise", s.radius_noise, 0, 1000, "... and at least this many estimated noise sigma");
+      v ("polynomial_order", s.polynomial_order, 0, 4, "order of the MLS polynomial");
+      v ("map_neighbours", s.map_neighbours, 3, 100000,
+         "neighbours of each point's local rigid map between its instance and the reference");
+      v ("max_residual_ratio", s.max_residual_ratio, 0, 1000,
+         "an instance farther (RMS) from the pooled surface than this many noise sigma is smoothed by plain MLS; "
+         "0 = pool every instance");
+      v ("local", s.local, 0, 1, "also smooth the points outside the instances by plain MLS");
+    }
   } denoise;
 
   /** \brief Shape completion (pcl_subsym_complete, §5). */
   struct Complete
   {
-    /** \brief A point of an instance's fitted model shape is missing when no input
-      * point lies within this many mean spacings of it. */
     double hole_spacing = 2.0;
-    /** \brief An instance is completed only when at least this fraction of its model's
-      * points are missing (a complete instance misses a few to sampling gaps). */
+    // A complete instance misses a few to sampling gaps.
     double min_missing_fraction = 0.05;
-    /** \brief Grid cells along an instance's longest side of the map between the
-      * instances. */
     int map_grid_cells = 8;
+
+    template <typename Self, typename Visitor>
+    static void
+    visit (Self& s, Visitor&& v)
+    {
+      v ("hole_spacing", s.hole_spacing, 0.1, 1000,
+         "a point of an instance's fitted model is missing when no input point is within this many spacings");
+      v ("min_missing_fraction", s.min_missing_fraction, 0, 1,
+         "complete an instance only when at least this fraction of its model's points is missing");
+      v ("map_grid_cells", s.map_grid_cells, 1, 64,
+         "grid cells along an instance's longest side of the smooth map between instances");
+    }
   } complete;
 
   /** \brief Read a configuration file and apply it on top of the current values.
@@ -350,10 +485,37 @@ struct Parameters
   void
   validate () const;
 
-  /** \brief Visit each parameter: (group.key, doc, value as JSON). For help texts. */
-  void
-  describe (const std::function<void (const std::string& name, const std::string& doc,
-                                      const nlohmann::ordered_json& value)>& visit) const;
+  /** \brief Visit every parameter in the JSON order: f (group, key, value, min, max,
+    * doc) with value an int&, double& or bool& (const when p is; booleans get the
+    * range [0, 1]).
+    *
+    * \code
+    * Parameters::forEach (params, [] (const char* group, const char* key, const auto& value,
+    *                                  double min, double max, const char* doc) {
+    *   std::cout << group << "." << key << " = " << value << "  " << doc << "\n";
+    * });
+    * \endcode */
+  template <typename Self, typename F>
+  static void
+  forEach (Self& p, F&& f)
+  {
+    const auto group = [&f] (const char* name, auto& g) {
+      std::decay_t<decltype (g)>::visit (g, [&f, name] (const char* key, auto& value, double min, double max,
+                                                        const char* doc) { f (name, key, value, min, max, doc); });
+    };
+    group ("general", p.general);
+    group ("normals", p.normals);
+    group ("poisson", p.poisson);
+    group ("curvature", p.curvature);
+    group ("creases", p.creases);
+    group ("graph", p.graph);
+    group ("matching", p.matching);
+    group ("subspace", p.subspace);
+    group ("dense", p.dense);
+    group ("seeds", p.seeds);
+    group ("denoise", p.denoise);
+    group ("complete", p.complete);
+  }
 };
 
 } // namespace pcl_subsym
