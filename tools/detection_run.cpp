@@ -1,5 +1,6 @@
 #include "detection_run.h"
 #include "output_rows.h"
+#include "palette.h"
 
 #include <pcl_subsym/io/graph_io.h>
 #include <pcl_subsym/io/input_error.h>
@@ -74,45 +75,6 @@ saveLabelsLas (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
   writeLas (path, rows, format, minor);
 }
 
-/** A distinct, deterministic colour per label (golden-ratio hues); grey for none. */
-void
-labelColour (std::uint32_t label, std::uint8_t& r, std::uint8_t& g, std::uint8_t& b)
-{
-  if (label == 0) {
-    r = g = b = 160;
-    return;
-  }
-  const double h = std::fmod (0.61803398874989485 * label, 1.0) * 6.0;
-  const double s = 0.85, v = 0.95;
-  const int sector = static_cast<int> (h) % 6;
-  const double f = h - std::floor (h);
-  const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  double rgb[3];
-  switch (sector) {
-  case 0:
-    rgb[0] = v, rgb[1] = t, rgb[2] = p;
-    break;
-  case 1:
-    rgb[0] = q, rgb[1] = v, rgb[2] = p;
-    break;
-  case 2:
-    rgb[0] = p, rgb[1] = v, rgb[2] = t;
-    break;
-  case 3:
-    rgb[0] = p, rgb[1] = q, rgb[2] = v;
-    break;
-  case 4:
-    rgb[0] = t, rgb[1] = p, rgb[2] = v;
-    break;
-  default:
-    rgb[0] = v, rgb[1] = p, rgb[2] = q;
-    break;
-  }
-  r = static_cast<std::uint8_t> (std::lround (255 * rgb[0]));
-  g = static_cast<std::uint8_t> (std::lround (255 * rgb[1]));
-  b = static_cast<std::uint8_t> (std::lround (255 * rgb[2]));
-}
-
 } // namespace
 
 nlohmann::ordered_json
@@ -139,7 +101,10 @@ saveLabelsPly (const pcl::PointCloud<PointInstanceLabel>& labels, const std::str
     q.x = labels[i].x;
     q.y = labels[i].y;
     q.z = labels[i].z;
-    labelColour (labels[i].label, q.r, q.g, q.b);
+    const auto c = tools::labelColour (labels[i].label);
+    q.r = c[0];
+    q.g = c[1];
+    q.b = c[2];
   }
   coloured.width = static_cast<std::uint32_t> (coloured.size ());
   coloured.height = 1;

@@ -6,6 +6,7 @@
  * (z-buffered, orthographic) written to PNG with VTK's vtkPNGWriter. No display, no X
  * server, no OpenGL: pcl::visualization needs a window, CI machines have none.
  */
+#include "palette.h"
 #include "tool_common.h"
 
 #include <pcl_subsym/io/cloud_io.h>
@@ -46,51 +47,12 @@ using Rgb = std::array<unsigned char, 3>;
 constexpr int kMinSize = 16, kMaxSize = 8192;
 constexpr int kMaxPointSize = 64;
 
-/** A categorical palette that keeps neighbouring ids apart (golden-angle hues). */
+/** The labels' palette (labels.ply's colours). */
 Rgb
 categorical (long id)
 {
-  if (id <= 0)
-    return {170, 170, 170};
-  const double h = std::fmod (static_cast<double> (id) * 0.618033988749895, 1.0) * 6.0;
-  const double s = 0.75, v = 0.95;
-  const int i = static_cast<int> (h);
-  const double f = h - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  double r = v, g = t, b = p;
-  switch (i % 6) {
-  case 0:
-    r = v;
-    g = t;
-    b = p;
-    break;
-  case 1:
-    r = q;
-    g = v;
-    b = p;
-    break;
-  case 2:
-    r = p;
-    g = v;
-    b = t;
-    break;
-  case 3:
-    r = p;
-    g = q;
-    b = v;
-    break;
-  case 4:
-    r = t;
-    g = p;
-    b = v;
-    break;
-  default:
-    r = v;
-    g = p;
-    b = q;
-    break;
-  }
-  return {static_cast<unsigned char> (255 * r), static_cast<unsigned char> (255 * g),
-          static_cast<unsigned char> (255 * b)};
+  const auto c = tools::labelColour (id);
+  return {c[0], c[1], c[2]};
 }
 
 /** Diverging map for signed values in [-1, 1]: blue (negative), white, yellow (positive),

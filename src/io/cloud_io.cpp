@@ -1352,10 +1352,8 @@ blobFieldValue (const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f, st
 const pcl::PCLPointField*
 blobField (const pcl::PCLPointCloud2& blob, const std::string& name)
 {
-  for (const auto& f : blob.fields)
-    if (f.name == name)
-      return &f;
-  return nullptr;
+  const int i = pcl::getFieldIndex (blob, name);
+  return i < 0 ? nullptr : &blob.fields[static_cast<std::size_t> (i)];
 }
 
 namespace

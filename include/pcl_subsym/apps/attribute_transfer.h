@@ -165,15 +165,15 @@ public:
   /** \brief Worker threads of the lookup loop.
     * \param[in] threads number of threads, 0 = all cores */
   void
-  setNumberOfThreads (int threads)
+  setNumberOfThreads (unsigned int threads = 0)
   {
-    threads_ = threads;
+    threads_ = static_cast<int> (threads);
   }
   /** \brief The number of threads in use (0 = all cores). */
-  int
+  unsigned int
   getNumberOfThreads () const
   {
-    return threads_;
+    return static_cast<unsigned int> (threads_);
   }
 
   /** \brief Transfer the source instance's values to the other instances of its group.

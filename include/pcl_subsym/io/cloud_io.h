@@ -196,7 +196,7 @@ checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::stri
 pcl::PCLPointCloud2
 loadFileRows (const std::string& path);
 
-/** \brief The field called name of a blob, or null. */
+/** \brief The field called name of a blob, or null (pcl::getFieldIndex as a pointer). */
 const pcl::PCLPointField*
 blobField (const pcl::PCLPointCloud2& blob, const std::string& name);
 

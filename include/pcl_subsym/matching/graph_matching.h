@@ -559,14 +559,14 @@ public:
   }
   /** \brief Worker threads (0 = all cores). */
   void
-  setNumberOfThreads (int v)
+  setNumberOfThreads (unsigned int nr_threads = 0)
   {
-    params_.threads = v;
+    params_.threads = static_cast<int> (nr_threads);
   }
-  int
+  unsigned int
   getNumberOfThreads () const
   {
-    return params_.threads;
+    return static_cast<unsigned int> (params_.threads);
   }
 
   /** \brief Find the groups of repeated subgraphs.

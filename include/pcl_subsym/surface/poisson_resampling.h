@@ -206,9 +206,9 @@ public:
   }
   /** \brief Threads of our passes; 0 = all cores (PoissonOptions::threads). */
   void
-  setNumberOfThreads (int threads)
+  setNumberOfThreads (unsigned int threads = 0)
   {
-    options_.threads = threads;
+    options_.threads = static_cast<int> (threads);
   }
   /** \brief Threads of pcl::Poisson; 0 = all cores (PoissonOptions::poisson_threads). */
   void
@@ -271,7 +271,7 @@ public:
   static int
   depthForSpacing (double longest_side, double spacing, double factor, int min_depth = 6, int max_depth = 12);
 
-protected:
+  /** \brief The class name PCL's messages carry. */
   std::string
   getClassName () const
   {
