@@ -196,9 +196,9 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   ASSERT_EQ (on_windows.size (), 1u) << "the windows must form exactly one group";
   const DetectedGroup& g = r.detection.groups[*on_windows.begin ()];
   std::cout << "[ detection ] " << name << ": " << r.detection.groups.size () << " groups; window group " << g.id
-            << ": " << g.instances.size () << " instances, dimension " << g.dimension << ", eigenvalues";
-  for (Eigen::Index k = 0; k < g.all_eigenvalues.size () && k < 4; ++k)
-    std::cout << " " << g.all_eigenvalues[k];
+            << ": " << g.instances.size () << " instances, dimension " << g.modelDimension () << ", eigenvalues";
+  for (Eigen::Index k = 0; k < g.modelAllEigenvalues ().size () && k < 4; ++k)
+    std::cout << " " << g.modelAllEigenvalues ()[k];
   std::cout << ", sigma " << g.sigma << std::endl;
 
   // Every instance of the group sits on one window (its non-background points all on
@@ -226,19 +226,19 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
 
   // The windows vary in (w, h): a 2-dimensional space (the third eigenvalue is < 1 % of
   // the first: measured 0.16 %).
-  EXPECT_EQ (g.dimension, 2);
-  ASSERT_GE (g.all_eigenvalues.size (), 3);
-  EXPECT_LT (g.all_eigenvalues[2], 0.01 * g.all_eigenvalues[0]);
+  EXPECT_EQ (g.modelDimension (), 2);
+  ASSERT_GE (g.modelAllEigenvalues ().size (), 3);
+  EXPECT_LT (g.modelAllEigenvalues ()[2], 0.01 * g.modelAllEigenvalues ()[0]);
 
   // The coefficients are an affine image of the latent (w, h): least-squares
   // latent ≈ A β + c leaves a small residual (measured below 1 % of the latent ranges).
   const int k = static_cast<int> (g.instances.size ());
-  Eigen::MatrixXd x (k, g.dimension + 1);
+  Eigen::MatrixXd x (k, g.modelDimension () + 1);
   Eigen::MatrixXd y (k, 2);
   for (int i = 0; i < k; ++i) {
     const auto& inst = g.instances[i];
-    x.row (i).head (g.dimension) = inst.coefficients.transpose ();
-    x (i, g.dimension) = 1.0;
+    x.row (i).head (g.modelDimension ()) = inst.coefficients.transpose ();
+    x (i, g.modelDimension ()) = 1.0;
     const auto& latent = r.scene.instances[truth.at (inst.label).dominant - 1].latent;
     y.row (i) << latent[0], latent[1];
   }
@@ -254,7 +254,7 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   int complete = 0;
   for (const auto& inst : g.instances) {
     complete += inst.complete;
-    EXPECT_EQ (inst.coefficients.size (), g.dimension);
+    EXPECT_EQ (inst.coefficients.size (), g.modelDimension ());
     EXPECT_TRUE (inst.transform.allFinite ());
     if (!inst.complete)
       EXPECT_LE (inst.mahalanobis, 3.0);
@@ -360,7 +360,7 @@ TEST (Detection, RandomFacadeInMillimetresAndRotatedGivesTheSameDetection)
   EXPECT_LT (s1.median_correspondence_error, 0.013);
   ASSERT_EQ (copy.detection.groups.size (), base->detection.groups.size ());
   for (std::size_t g = 0; g < base->detection.groups.size (); ++g) {
-    EXPECT_EQ (copy.detection.groups[g].dimension, base->detection.groups[g].dimension);
+    EXPECT_EQ (copy.detection.groups[g].modelDimension (), base->detection.groups[g].modelDimension ());
     EXPECT_EQ (copy.detection.groups[g].instances.size (), base->detection.groups[g].instances.size ());
   }
   // The same rows carry a label (at least 99 %: a row on a region's rim may fall either way).
@@ -438,7 +438,24 @@ TEST (Detection, SameSeedSameDetection)
   const SceneRun& a = cleanFacade ();
   Pipeline pipeline;
   DetectionResult b = pipeline.detectSymmetries (a.in, a.features);
+  // The dense stages keep their model apart: the discrete model's dimension and
+  // eigenvalues are what detectSymmetries found, whatever the dense model's are.
+  std::vector<std::pair<int, Eigen::VectorXd>> discrete;
+  for (const auto& g : b.groups)
+    discrete.emplace_back (g.dimension, g.all_eigenvalues);
   pipeline.computeDense (a.in, a.features, b);
+  int dense_models = 0;
+  for (std::size_t gi = 0; gi < b.groups.size (); ++gi) {
+    EXPECT_EQ (b.groups[gi].dimension, discrete[gi].first);
+    EXPECT_EQ (b.groups[gi].all_eigenvalues, discrete[gi].second);
+    if (!b.groups[gi].dense_model)
+      continue;
+    ++dense_models;
+    EXPECT_EQ (b.groups[gi].modelDimension (), b.groups[gi].dense_model->getDimension ());
+    EXPECT_EQ (b.groups[gi].modelAllEigenvalues (), b.groups[gi].dense_model->getAllEigenvalues ());
+    EXPECT_NE (b.groups[gi].dense_all_eigenvalues, b.groups[gi].all_eigenvalues);
+  }
+  EXPECT_GE (dense_models, 1);
   pcl::PointCloud<PointInstanceLabel> labels;
   pipeline.labelPoints (a.in, b, labels);
   ASSERT_EQ (b.groups.size (), a.detection.groups.size ());
@@ -510,7 +527,7 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
   std::map<std::uint32_t, std::size_t> reported;
   for (const auto& g : noisy->detection.groups)
     for (const auto& inst : g.instances) {
-      EXPECT_EQ (inst.coefficients.size (), g.dimension);
+      EXPECT_EQ (inst.coefficients.size (), g.modelDimension ());
       EXPECT_TRUE (inst.coefficients.allFinite ()) << "label " << inst.label;
       EXPECT_TRUE (inst.transform.allFinite ()) << "label " << inst.label;
       if (!inst.complete)
@@ -548,10 +565,10 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
       keys = &g;
   ASSERT_NE (keys, nullptr);
   std::cout << "[ detection ] keyboard 400k: " << r->detection.groups.size ()
-            << " groups; key group: " << keys->instances.size () << " instances, dimension " << keys->dimension
+            << " groups; key group: " << keys->instances.size () << " instances, dimension " << keys->modelDimension ()
             << ", eigenvalues";
-  for (Eigen::Index k = 0; k < keys->all_eigenvalues.size () && k < 4; ++k)
-    std::cout << " " << keys->all_eigenvalues[k];
+  for (Eigen::Index k = 0; k < keys->modelAllEigenvalues ().size () && k < 4; ++k)
+    std::cout << " " << keys->modelAllEigenvalues ()[k];
   std::cout << std::endl;
   std::map<int, int> hits;
   for (const auto& inst : keys->instances) {
@@ -571,9 +588,9 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
   // Width and height vary (latent [W, H]), but the height's mode is below the paper's
   // 10 % threshold (measured: second eigenvalue 7.4 % of the first), so the model has one
   // dimension; the third eigenvalue is noise.
-  EXPECT_EQ (keys->dimension, 1);
-  ASSERT_GE (keys->all_eigenvalues.size (), 3);
-  EXPECT_LT (keys->all_eigenvalues[2], 0.01 * keys->all_eigenvalues[0]);
+  EXPECT_EQ (keys->modelDimension (), 1);
+  ASSERT_GE (keys->modelAllEigenvalues ().size (), 3);
+  EXPECT_LT (keys->modelAllEigenvalues ()[2], 0.01 * keys->modelAllEigenvalues ()[0]);
 
   // Against the truth: 61 of 62 found, nothing else (measured F1 0.992); the dense
   // correspondences follow the keys' template (measured median 0, p90 2.0 % of a key's

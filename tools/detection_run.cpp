@@ -123,9 +123,10 @@ groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
   for (const auto& g : detection.groups) {
     nlohmann::ordered_json jg = nlohmann::ordered_json::object ();
     jg["id"] = g.id;
-    jg["dimension"] = g.dimension;
-    jg["discrete_dimension"] = g.discrete_dimension;
-    jg["eigenvalues"] = std::vector<double> (g.eigenvalues.data (), g.eigenvalues.data () + g.eigenvalues.size ());
+    jg["dimension"] = g.modelDimension ();
+    jg["discrete_dimension"] = g.dimension;
+    const Eigen::VectorXd& eigenvalues = g.modelEigenvalues ();
+    jg["eigenvalues"] = std::vector<double> (eigenvalues.data (), eigenvalues.data () + eigenvalues.size ());
     jg["reference_instance"] = g.reference_instance;
     nlohmann::ordered_json instances = nlohmann::ordered_json::array ();
     for (const auto& inst : g.instances) {
@@ -299,8 +300,8 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
       points += inst.num_points;
     }
     std::cout << "group " << g.id << ": " << g.instances.size () << " instances (" << complete << " complete, "
-              << g.instances.size () - complete << " refined partial), dimension " << g.dimension << ", " << points
-              << " points labelled\n";
+              << g.instances.size () - complete << " refined partial), dimension " << g.modelDimension () << ", "
+              << points << " points labelled\n";
   }
 }
 

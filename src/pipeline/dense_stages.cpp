@@ -489,8 +489,6 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   int models = 0;
   std::ostringstream dims;
   for (auto& g : detection.groups) {
-    g.discrete_dimension = g.dimension;
-    g.discrete_eigenvalues = g.eigenvalues;
     const auto& shapes = warped_shapes[g.id];
     SubspaceModel::ShapeList complete;
     for (const auto& inst : g.instances)
@@ -503,9 +501,9 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     g.dense_sigma = sigma.value;
     const Eigen::VectorXd& all = model->getAllEigenvalues ();
     g.dense_model = model;
-    g.dimension = model->getDimension ();
-    g.eigenvalues = model->getEigenvalues ();
-    g.all_eigenvalues = all;
+    g.dense_dimension = model->getDimension ();
+    g.dense_eigenvalues = model->getEigenvalues ();
+    g.dense_all_eigenvalues = all;
     for (auto& inst : g.instances) {
       if (shapes[inst.id].cols () == 0)
         continue;
@@ -514,7 +512,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       inst.coefficients = p.coefficients;
       inst.mahalanobis = p.mahalanobis;
     }
-    dims << (models ? ", " : " (dimensions ") << g.dimension;
+    dims << (models ? ", " : " (dimensions ") << g.dense_dimension;
     ++models;
   }
   detection.dense = true;

@@ -126,11 +126,12 @@ struct DetectedGroup
 {
   /** \brief Position in DetectionResult::groups. */
   int id = 0;
-  /** \brief Dimension d of the model (kept PCA modes). */
+  /** \brief Dimension d of the discrete model (kept PCA modes), set by detectSymmetries;
+    * the dense stages leave it as it is and keep their own in dense_dimension. */
   int dimension = 0;
-  /** \brief The kept eigenvalues λ_1 ≥ … ≥ λ_d (variances in R^{3n}). */
+  /** \brief The discrete model's kept eigenvalues λ_1 ≥ … ≥ λ_d (variances in R^{3n}). */
   Eigen::VectorXd eigenvalues;
-  /** \brief All PCA eigenvalues before the 10 % threshold (for inspection). */
+  /** \brief All its PCA eigenvalues before the 10 % threshold (for inspection). */
   Eigen::VectorXd all_eigenvalues;
   /** \brief Id of the reference instance: instances[0] (the graph match's source) after
     * detectSymmetries; computeDense makes it the complete instance nearest to the discrete
@@ -156,14 +157,34 @@ struct DetectedGroup
   int partial_rejected = 0;
   /** \brief The graph match the group came from. */
   GraphMatchGroup match;
-  /** \brief The discrete model's dimension and kept eigenvalues (dimension and
-    * eigenvalues above hold the dense model's once Pipeline::computeDense has built it). */
-  int discrete_dimension = 0;
-  Eigen::VectorXd discrete_eigenvalues;
   /** \brief The dense subspace model S = {S1, f2(S1), …} (stage 9; null until built):
-    * the reference region's points and their warps onto the complete instances. */
+    * the reference region's points and their warps onto the complete instances, its
+    * dimension, kept and all eigenvalues, and σ. */
   SubspaceModel::Ptr dense_model;
+  int dense_dimension = 0;
+  Eigen::VectorXd dense_eigenvalues;
+  Eigen::VectorXd dense_all_eigenvalues;
   double dense_sigma = 0.0;
+
+  /** \brief The dimension of the group's final model: the dense one once built, else the
+    * discrete one (what report.json calls "dimension"). */
+  int
+  modelDimension () const
+  {
+    return dense_model ? dense_dimension : dimension;
+  }
+  /** \brief The kept eigenvalues of the same model. */
+  const Eigen::VectorXd&
+  modelEigenvalues () const
+  {
+    return dense_model ? dense_eigenvalues : eigenvalues;
+  }
+  /** \brief All PCA eigenvalues of the same model. */
+  const Eigen::VectorXd&
+  modelAllEigenvalues () const
+  {
+    return dense_model ? dense_all_eigenvalues : all_eigenvalues;
+  }
 };
 
 /** \brief What the detection stages (5–7) produce. */
@@ -363,8 +384,8 @@ public:
     *    lands nearest to it;
     *  - "dense_model": per group with at least 2 complete instances, the dense subspace
     *    model (Procrustes + PCA) of the reference region and its warps onto the complete
-    *    instances, σ as for the discrete model; the group's dimension and eigenvalues
-    *    become the dense model's (the discrete ones are kept in discrete_*), and every
+    *    instances, σ as for the discrete model, kept in the group's dense_* fields (the
+    *    discrete model's dimension and eigenvalues stay as they were), and every
     *    instance's T, β and Mahalanobis distance are those of its warped reference in the
     *    dense model.
     * \throws std::runtime_error when a stage fails internally.
