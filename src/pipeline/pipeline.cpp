@@ -259,6 +259,180 @@ initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std
   }
 }
 
+/** A group on its way through the discrete stages: its model and complete instances,
+  * and the arc-length samples of every match (the refinement fits the partial ones). */
+struct PendingGroup
+{
+  DetectedGroup group;
+  ArcLengthSamples samples;
+};
+
+/** Stage 6 on one graph-matching group: the arc-length samples, each composed with the
+  * reference symmetry that fits it best, and the subspace model of the complete ones
+  * with their T, β and Mahalanobis distances. False when the group has fewer than two
+  * complete instances with finite samples, or its reference is not among them. */
+bool
+buildDiscreteGroup (const FeatureGraph& graph, const GraphMatchGroup& match, const ArcLengthParameters& arc,
+                    const Parameters& params, PendingGroup& p)
+{
+  if (!computeArcLengthSamples (graph, match, arc, p.samples))
+    throw std::runtime_error ("arc-length sampling failed on a graph-matching group");
+  const ReferenceSymmetryAlignment aligned =
+      alignToReferenceSymmetries (graph, match, p.samples, params.matching.max_length_ratio);
+  p.group.rematched = aligned.rematched;
+  p.group.symmetries = aligned.symmetries;
+  SubspaceModel::ShapeList complete;
+  std::vector<std::size_t> complete_shapes;
+  for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
+    const int gi = p.samples.instances[s];
+    const bool is_complete = gi < 0 || match.instances[gi].complete;
+    if (is_complete && p.samples.shapes[s].allFinite ()) {
+      complete.push_back (p.samples.shapes[s]);
+      complete_shapes.push_back (s);
+    }
+  }
+  if (complete.size () < 2 || complete_shapes.front () != 0)
+    return false;
+  detail::ModelSigma sigma;
+  const auto model = detail::buildGroupModel (complete, params.subspace, "subspace model", sigma);
+  p.group.sigma_floor = sigma.floor;
+  p.group.sigma_estimate = sigma.estimate;
+  p.group.sigma = sigma.value;
+  p.group.model = model;
+  p.group.dimension = model->getDimension ();
+  p.group.eigenvalues = model->getEigenvalues ();
+  p.group.all_eigenvalues = model->getAllEigenvalues ();
+  p.group.match = match;
+  for (std::size_t c = 0; c < complete_shapes.size (); ++c) {
+    const std::size_t s = complete_shapes[c];
+    DetectedInstance inst;
+    inst.id = static_cast<int> (p.group.instances.size ());
+    inst.graph_instance = p.samples.instances[s];
+    inst.transform = model->getExampleTransforms ()[c];
+    inst.coefficients = model->getExampleCoefficients ().col (static_cast<Eigen::Index> (c));
+    inst.mahalanobis = model->mahalanobisDistanceAligned (model->getAlignedExamples ()[c]);
+    inst.complete = true;
+    inst.samples = p.samples.shapes[s];
+    collectCreasePoints (
+        graph, inst.graph_instance < 0 ? match.source_edges : match.instances[inst.graph_instance].edges, inst);
+    p.group.instances.push_back (std::move (inst));
+  }
+  return true;
+}
+
+/** The refinement's target: the thinned crease points (at their crease centres when
+  * known) with the cloud's normals; "we only use the previously extracted points of high
+  * curvature". */
+pcl::PointCloud<pcl::PointNormal>::Ptr
+refinementTarget (const LoadedCloud& input, const FeatureResult& features)
+{
+  pcl::PointCloud<pcl::PointNormal>::Ptr creases (new pcl::PointCloud<pcl::PointNormal>);
+  const CreaseSkeleton* skeleton = features.skeleton.get ();
+  if (skeleton)
+    for (std::size_t i = 0; i < skeleton->size (); ++i) {
+      pcl::PointNormal q = (*input.cloud)[skeleton->indices[i]];
+      const Eigen::Vector3f& pos =
+          skeleton->centres.size () == skeleton->size () ? skeleton->centres[i] : skeleton->positions[i];
+      q.x = pos.x ();
+      q.y = pos.y ();
+      q.z = pos.z ();
+      creases->push_back (q);
+    }
+  return creases;
+}
+
+/** The crease points within twice the truncation distance of a placed model shape. */
+pcl::PointCloud<pcl::PointNormal>::Ptr
+creasesNear (const Eigen::Matrix3Xd& placed, const pcl::PointCloud<pcl::PointNormal>& creases,
+             const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc)
+{
+  std::vector<char> take (creases.size (), 0);
+  pcl::Indices nn;
+  std::vector<float> d2;
+  for (Eigen::Index c = 0; c < placed.cols (); ++c) {
+    pcl::PointNormal q;
+    q.x = static_cast<float> (placed (0, c));
+    q.y = static_cast<float> (placed (1, c));
+    q.z = static_cast<float> (placed (2, c));
+    if (crease_tree.radiusSearch (q, 2.0 * trunc, nn, d2) > 0)
+      for (const auto i : nn)
+        take[i] = 1;
+  }
+  pcl::PointCloud<pcl::PointNormal>::Ptr target (new pcl::PointCloud<pcl::PointNormal>);
+  for (std::size_t i = 0; i < take.size (); ++i)
+    if (take[i])
+      target->push_back (creases[i]);
+  return target;
+}
+
+/** Stage 7 on one partial match (shape, its finite columns valid): the fit of the group's
+  * model to the crease points near it (SubspaceRegistration, Eq. 2), kept when the fitness
+  * reaches subspace.min_fitness and both Mahalanobis distances are at most
+  * subspace.max_mahalanobis: of the observed shape, and of the matched samples in the
+  * fitted pose completed by the model (the first is blind to crease points beyond the
+  * truncation distance; the second checks the graph match's own geometry). Returns
+  * whether it was kept; inst is filled when it was, message says why either way (empty
+  * when no fit ran). */
+bool
+refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
+                    const pcl::PointCloud<pcl::PointNormal>& creases,
+                    const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc,
+                    const Parameters::Subspace& params, DetectedInstance& inst, std::string& message)
+{
+  const SubspaceModel& model = *group.model;
+  Eigen::Matrix4d guess;
+  Eigen::VectorXd beta0;
+  initialFit (model, shape, valid, group.sigma, guess, beta0);
+
+  // The crease points near the placed initial shape.
+  const pcl::PointCloud<pcl::PointNormal>::Ptr target =
+      creasesNear (model.reconstruct (beta0, guess), creases, crease_tree, trunc);
+  if (target->size () < 3)
+    return false;
+
+  SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal> reg;
+  reg.setModel (group.model);
+  reg.setInputTarget (target);
+  reg.setMaxCorrespondenceDistance (trunc);
+  reg.setMaximumIterations (params.max_iterations);
+  reg.setInitialCoefficients (beta0.cast<float> ());
+  pcl::PointCloud<pcl::PointXYZ> fitted;
+  reg.align (fitted, guess.cast<float> ());
+  const SubspaceFitResult& fit = reg.getResult ();
+  // The matched samples themselves in a pose, completed by the model there.
+  auto sampleMahalanobis = [&] (const Eigen::Matrix4d& t, const Eigen::VectorXd& beta) {
+    Eigen::Matrix3Xd observed = model.reconstruct (beta);
+    const Eigen::Matrix3d rt = t.topLeftCorner<3, 3> ().transpose ();
+    for (const int c : valid)
+      observed.col (c) = rt * (shape.col (c) - t.topRightCorner<3, 1> ());
+    return model.mahalanobisDistanceAligned (observed);
+  };
+  const double sample_mahalanobis =
+      sampleMahalanobis (fit.transformation.cast<double> (), fit.coefficients.cast<double> ());
+  const double mahalanobis = std::max (fit.observed_mahalanobis, sample_mahalanobis);
+  const bool keep =
+      std::isfinite (mahalanobis) && mahalanobis <= params.max_mahalanobis && fit.fitness >= params.min_fitness;
+  {
+    std::ostringstream msg;
+    msg << valid.size () << " of " << shape.cols () << " samples matched, " << target->size () << " crease points, "
+        << fit.iterations << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness " << fit.fitness
+        << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
+        << ", of the matched samples " << sample_mahalanobis << ") -> " << (keep ? "kept" : "rejected");
+    message = msg.str ();
+  }
+  if (!keep)
+    return false;
+  inst.transform = fit.transformation.cast<double> ();
+  inst.coefficients = fit.coefficients.cast<double> ();
+  inst.mahalanobis = mahalanobis;
+  inst.complete = false;
+  inst.fitness = fit.fitness;
+  inst.iterations = fit.iterations;
+  inst.converged = fit.converged;
+  inst.samples = shape;
+  return true;
+}
+
 using detail::seconds;
 
 } // namespace
@@ -314,59 +488,13 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   arc.include_partial = true;
   arc.align_turning = params_.subspace.align_turning;
   arc.turning.end_margin = 2.0 * features.curvature_radius;
-  struct Pending
-  {
-    DetectedGroup group;
-    ArcLengthSamples samples;
-  };
-  std::vector<Pending> pending;
+  std::vector<PendingGroup> pending;
   for (const auto& match : matches.groups) {
-    Pending p;
-    if (!computeArcLengthSamples (graph, match, arc, p.samples))
-      throw std::runtime_error ("arc-length sampling failed on a graph-matching group");
-    const ReferenceSymmetryAlignment aligned =
-        alignToReferenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
-    p.group.rematched = aligned.rematched;
-    p.group.symmetries = aligned.symmetries;
-    SubspaceModel::ShapeList complete;
-    std::vector<std::size_t> complete_shapes;
-    for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
-      const int gi = p.samples.instances[s];
-      const bool is_complete = gi < 0 || match.instances[gi].complete;
-      if (is_complete && p.samples.shapes[s].allFinite ()) {
-        complete.push_back (p.samples.shapes[s]);
-        complete_shapes.push_back (s);
-      }
-    }
-    if (complete.size () < 2 || complete_shapes.front () != 0) {
+    PendingGroup p;
+    if (buildDiscreteGroup (graph, match, arc, params_, p))
+      pending.push_back (std::move (p));
+    else
       ++result.groups_dropped;
-      continue;
-    }
-    detail::ModelSigma sigma;
-    const auto model = detail::buildGroupModel (complete, params_.subspace, "subspace model", sigma);
-    p.group.sigma_floor = sigma.floor;
-    p.group.sigma_estimate = sigma.estimate;
-    p.group.sigma = sigma.value;
-    p.group.model = model;
-    p.group.dimension = model->getDimension ();
-    p.group.eigenvalues = model->getEigenvalues ();
-    p.group.all_eigenvalues = model->getAllEigenvalues ();
-    p.group.match = match;
-    for (std::size_t c = 0; c < complete_shapes.size (); ++c) {
-      const std::size_t s = complete_shapes[c];
-      DetectedInstance inst;
-      inst.id = static_cast<int> (p.group.instances.size ());
-      inst.graph_instance = p.samples.instances[s];
-      inst.transform = model->getExampleTransforms ()[c];
-      inst.coefficients = model->getExampleCoefficients ().col (static_cast<Eigen::Index> (c));
-      inst.mahalanobis = model->mahalanobisDistanceAligned (model->getAlignedExamples ()[c]);
-      inst.complete = true;
-      inst.samples = p.samples.shapes[s];
-      collectCreasePoints (
-          graph, inst.graph_instance < 0 ? match.source_edges : match.instances[inst.graph_instance].edges, inst);
-      p.group.instances.push_back (std::move (inst));
-    }
-    pending.push_back (std::move (p));
   }
   timings_.emplace_back ("discrete_model", clock.toc () / 1000.0);
   {
@@ -390,20 +518,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
 
   // ------------------------------------------------------------ stage 7: refinement
   clock.tic ();
-  // Target: the thinned crease points (at their crease centres when known) with the
-  // cloud's normals; "we only use the previously extracted points of high curvature".
-  pcl::PointCloud<pcl::PointNormal>::Ptr creases (new pcl::PointCloud<pcl::PointNormal>);
-  const CreaseSkeleton* skeleton = features.skeleton.get ();
-  if (skeleton)
-    for (std::size_t i = 0; i < skeleton->size (); ++i) {
-      pcl::PointNormal q = (*input.cloud)[skeleton->indices[i]];
-      const Eigen::Vector3f& pos =
-          skeleton->centres.size () == skeleton->size () ? skeleton->centres[i] : skeleton->positions[i];
-      q.x = pos.x ();
-      q.y = pos.y ();
-      q.z = pos.z ();
-      creases->push_back (q);
-    }
+  const pcl::PointCloud<pcl::PointNormal>::Ptr creases = refinementTarget (input, features);
   pcl::KdTreeFLANN<pcl::PointNormal> crease_tree;
   if (!creases->empty ())
     crease_tree.setInputCloud (creases);
@@ -411,7 +526,6 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   int tested = 0, accepted = 0;
   for (auto& p : pending) {
     DetectedGroup& group = p.group;
-    const SubspaceModel& model = *group.model;
     for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
       const int gi = p.samples.instances[s];
       if (gi < 0 || group.match.instances[gi].complete)
@@ -423,84 +537,21 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
           valid.push_back (static_cast<int> (c));
       ++group.partial_tested;
       ++tested;
-      if (valid.size () < 3 || creases->empty ()) {
-        ++group.partial_rejected;
-        continue;
-      }
-      Eigen::Matrix4d guess;
-      Eigen::VectorXd beta0;
-      initialFit (model, shape, valid, group.sigma, guess, beta0);
-
-      // The crease points near the placed initial shape.
-      const Eigen::Matrix3Xd placed = model.reconstruct (beta0, guess);
-      std::vector<char> take (creases->size (), 0);
-      pcl::Indices nn;
-      std::vector<float> d2;
-      for (Eigen::Index c = 0; c < placed.cols (); ++c) {
-        pcl::PointNormal q;
-        q.x = static_cast<float> (placed (0, c));
-        q.y = static_cast<float> (placed (1, c));
-        q.z = static_cast<float> (placed (2, c));
-        if (crease_tree.radiusSearch (q, 2.0 * trunc, nn, d2) > 0)
-          for (const auto i : nn)
-            take[i] = 1;
-      }
-      pcl::PointCloud<pcl::PointNormal>::Ptr target (new pcl::PointCloud<pcl::PointNormal>);
-      for (std::size_t i = 0; i < take.size (); ++i)
-        if (take[i])
-          target->push_back ((*creases)[i]);
-      if (target->size () < 3) {
-        ++group.partial_rejected;
-        continue;
-      }
-
-      SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal> reg;
-      reg.setModel (group.model);
-      reg.setInputTarget (target);
-      reg.setMaxCorrespondenceDistance (trunc);
-      reg.setMaximumIterations (params_.subspace.max_iterations);
-      reg.setInitialCoefficients (beta0.cast<float> ());
-      pcl::PointCloud<pcl::PointXYZ> fitted;
-      reg.align (fitted, guess.cast<float> ());
-      const SubspaceFitResult& fit = reg.getResult ();
-      // The matched samples themselves in a pose, completed by the model there.
-      auto sampleMahalanobis = [&] (const Eigen::Matrix4d& t, const Eigen::VectorXd& beta) {
-        Eigen::Matrix3Xd observed = model.reconstruct (beta);
-        const Eigen::Matrix3d rt = t.topLeftCorner<3, 3> ().transpose ();
-        for (const int c : valid)
-          observed.col (c) = rt * (shape.col (c) - t.topRightCorner<3, 1> ());
-        return model.mahalanobisDistanceAligned (observed);
-      };
-      const double sample_mahalanobis =
-          sampleMahalanobis (fit.transformation.cast<double> (), fit.coefficients.cast<double> ());
-      const double mahalanobis = std::max (fit.observed_mahalanobis, sample_mahalanobis);
-      const bool keep = std::isfinite (mahalanobis) && mahalanobis <= params_.subspace.max_mahalanobis &&
-                        fit.fitness >= params_.subspace.min_fitness;
-      {
-        std::ostringstream msg;
-        msg << "group " << result.groups.size () << " partial match " << gi << ": " << valid.size () << " of "
-            << shape.cols () << " samples matched, " << target->size () << " crease points, " << fit.iterations
-            << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness " << fit.fitness
-            << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
-            << ", of the matched samples " << sample_mahalanobis << ") -> " << (keep ? "kept" : "rejected");
-        report ("refinement", msg.str ());
-      }
+      DetectedInstance inst;
+      std::string message;
+      const bool keep =
+          valid.size () >= 3 && !creases->empty () &&
+          refinePartialMatch (group, shape, valid, *creases, crease_tree, trunc, params_.subspace, inst, message);
+      if (!message.empty ())
+        report ("refinement", "group " + std::to_string (result.groups.size ()) + " partial match " +
+                                  std::to_string (gi) + ": " + message);
       if (!keep) {
         ++group.partial_rejected;
         continue;
       }
       ++accepted;
-      DetectedInstance inst;
       inst.id = static_cast<int> (group.instances.size ());
       inst.graph_instance = gi;
-      inst.transform = fit.transformation.cast<double> ();
-      inst.coefficients = fit.coefficients.cast<double> ();
-      inst.mahalanobis = mahalanobis;
-      inst.complete = false;
-      inst.fitness = fit.fitness;
-      inst.iterations = fit.iterations;
-      inst.converged = fit.converged;
-      inst.samples = shape;
       collectCreasePoints (graph, group.match.instances[gi].edges, inst);
       group.instances.push_back (std::move (inst));
     }
