@@ -9,6 +9,8 @@
 #include <pcl_subsym/surface/poisson_resampling.h>
 #include <pcl_subsym/synth/scenes.h>
 
+#include <pcl/common/io.h>
+#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 
@@ -450,4 +452,32 @@ TEST_F (PoissonResampling, ResultsDoNotDependOnTheThreadCount)
   }
   for (std::size_t i = 0; i < f1.size (); ++i)
     ASSERT_EQ (f1[i].vertices, f2[i].vertices) << i;
+}
+
+TEST_F (PoissonResampling, ReconstructGivesTheSameMeshAsAPolygonMesh)
+{
+  const Facade& f = facade ();
+  Resampler pr;
+  pr.setInputCloud (f.input);
+  pcl::PolygonMesh mesh;
+  pr.reconstruct (mesh);
+  ASSERT_EQ (mesh.polygons.size (), f.polygons.size ());
+  for (std::size_t i = 0; i < f.polygons.size (); ++i)
+    ASSERT_EQ (mesh.polygons[i].vertices, f.polygons[i].vertices) << "triangle " << i;
+  Cloud vertices;
+  pcl::fromPCLPointCloud2 (mesh.cloud, vertices);
+  ASSERT_EQ (vertices.size (), f.vertices.size ());
+  for (std::size_t i = 0; i < vertices.size (); ++i) {
+    ASSERT_EQ (vertices[i].getVector3fMap (), f.vertices[i].getVector3fMap ()) << "vertex " << i;
+    ASSERT_EQ (vertices[i].getNormalVector3fMap (), f.vertices[i].getNormalVector3fMap ()) << "vertex " << i;
+  }
+  EXPECT_EQ (pr.getNearestVertices (), f.nearest);
+  EXPECT_EQ (pcl::getFieldIndex (mesh.cloud, "normal_z") >= 0, true);
+
+  // A failure leaves an empty mesh and an empty map.
+  pr.setInputCloud (Cloud::Ptr (new Cloud));
+  pr.reconstruct (mesh);
+  EXPECT_TRUE (mesh.polygons.empty ());
+  EXPECT_EQ (mesh.cloud.width * mesh.cloud.height, 0u);
+  EXPECT_TRUE (pr.getNearestVertices ().empty ());
 }

@@ -1,6 +1,7 @@
 #include <pcl_subsym/surface/poisson_resampling.h>
 
 #include <pcl/common/common.h>
+#include <pcl/conversions.h>
 #include <pcl/common/point_tests.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/surface/poisson.h>
@@ -27,6 +28,16 @@ PoissonResampling::depthForSpacing (double longest_side, double spacing, double 
   // Smallest d with 2^d >= cells; the tiny slack keeps exact powers of two exact.
   const int d = cells <= 1.0 ? 0 : static_cast<int> (std::ceil (std::log2 (cells) - 1e-9));
   return std::clamp (d, min_depth, max_depth);
+}
+
+void
+PoissonResampling::reconstruct (pcl::PolygonMesh& mesh)
+{
+  PointCloud vertices;
+  mesh.polygons.clear ();
+  compute (vertices, mesh.polygons, nearest_vertex_);
+  pcl::toPCLPointCloud2 (vertices, mesh.cloud);
+  mesh.header = input_ ? input_->header : pcl::PCLHeader ();
 }
 
 void

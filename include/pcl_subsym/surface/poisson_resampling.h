@@ -12,6 +12,7 @@
 
 #include <pcl_subsym/io/cloud_io.h>
 
+#include <pcl/PolygonMesh.h>
 #include <pcl/Vertices.h>
 #include <pcl/pcl_base.h>
 #include <pcl/point_cloud.h>
@@ -232,6 +233,23 @@ public:
   void
   compute (PointCloud& vertices, std::vector<pcl::Vertices>& polygons, std::vector<int>& nearest_vertex);
 
+  /** \brief The same as a pcl::PolygonMesh, the way PCL's surface reconstructions return
+    * theirs (pcl::Poisson::reconstruct): mesh.cloud holds the kept vertices as x y z
+    * normal_x normal_y normal_z curvature, mesh.polygons the triangles. The map from the
+    * input points to the vertices is kept for getNearestVertices. On failure (as compute)
+    * PCL_ERROR and an empty mesh. compute is the faster call when the vertices are wanted
+    * as points: this one converts them to the mesh's blob. */
+  void
+  reconstruct (pcl::PolygonMesh& mesh);
+
+  /** \brief Per input point, its nearest vertex of the last reconstruct (−1 for a
+    * non-finite point; empty before, or after a failure). */
+  const std::vector<int>&
+  getNearestVertices () const
+  {
+    return nearest_vertex_;
+  }
+
   /** \brief Depth used by the last compute (0 before). */
   int
   getUsedDepth () const
@@ -286,6 +304,7 @@ private:
   double used_trim_ = 0.0;
   std::size_t poisson_vertices_ = 0;
   std::size_t trimmed_vertices_ = 0;
+  std::vector<int> nearest_vertex_;
 };
 
 /** \brief Resample a loaded cloud (stage 1) and keep the file-row mapping.
