@@ -237,7 +237,7 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   Eigen::MatrixXd y (k, 2);
   for (int i = 0; i < k; ++i) {
     const auto& inst = g.instances[i];
-    x.row (i).head (g.modelDimension ()) = inst.coefficients.transpose ();
+    x.row (i).head (g.modelDimension ()) = inst.modelCoefficients ().transpose ();
     x (i, g.modelDimension ()) = 1.0;
     const auto& latent = r.scene.instances[truth.at (inst.label).dominant - 1].latent;
     y.row (i) << latent[0], latent[1];
@@ -254,10 +254,10 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   int complete = 0;
   for (const auto& inst : g.instances) {
     complete += inst.complete;
-    EXPECT_EQ (inst.coefficients.size (), g.modelDimension ());
-    EXPECT_TRUE (inst.transform.allFinite ());
+    EXPECT_EQ (inst.modelCoefficients ().size (), g.modelDimension ());
+    EXPECT_TRUE (inst.modelTransform ().allFinite ());
     if (!inst.complete)
-      EXPECT_LE (inst.mahalanobis, 3.0);
+      EXPECT_LE (inst.modelMahalanobis (), 3.0);
   }
   EXPECT_GE (complete, 2);
   EXPECT_EQ (g.instances[g.reference_instance].complete, true);
@@ -440,11 +440,30 @@ TEST (Detection, SameSeedSameDetection)
   DetectionResult b = pipeline.detectSymmetries (a.in, a.features);
   // The dense stages keep their model apart: the discrete model's dimension and
   // eigenvalues are what detectSymmetries found, whatever the dense model's are.
+  // So are the instances' T, β and Mahalanobis distances.
   std::vector<std::pair<int, Eigen::VectorXd>> discrete;
-  for (const auto& g : b.groups)
+  std::vector<DetectedInstance> discrete_instances;
+  for (const auto& g : b.groups) {
     discrete.emplace_back (g.dimension, g.all_eigenvalues);
+    discrete_instances.insert (discrete_instances.end (), g.instances.begin (), g.instances.end ());
+  }
   pipeline.computeDense (a.in, a.features, b);
-  int dense_models = 0;
+  int dense_models = 0, dense_fits = 0;
+  for (const auto& g : b.groups)
+    for (const auto& inst : g.instances) {
+      const auto before = std::find_if (discrete_instances.begin (), discrete_instances.end (),
+                                        [&] (const DetectedInstance& d) { return d.label == inst.label; });
+      ASSERT_NE (before, discrete_instances.end ());
+      EXPECT_EQ (inst.transform, before->transform);
+      EXPECT_EQ (inst.coefficients, before->coefficients);
+      EXPECT_EQ (inst.mahalanobis, before->mahalanobis);
+      if (!inst.dense_fit)
+        continue;
+      ++dense_fits;
+      EXPECT_EQ (inst.modelCoefficients ().size (), g.dense_dimension);
+      EXPECT_EQ (&inst.modelTransform (), &inst.dense_transform);
+    }
+  EXPECT_GE (dense_fits, 3);
   for (std::size_t gi = 0; gi < b.groups.size (); ++gi) {
     EXPECT_EQ (b.groups[gi].dimension, discrete[gi].first);
     EXPECT_EQ (b.groups[gi].all_eigenvalues, discrete[gi].second);
@@ -527,11 +546,11 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
   std::map<std::uint32_t, std::size_t> reported;
   for (const auto& g : noisy->detection.groups)
     for (const auto& inst : g.instances) {
-      EXPECT_EQ (inst.coefficients.size (), g.modelDimension ());
-      EXPECT_TRUE (inst.coefficients.allFinite ()) << "label " << inst.label;
-      EXPECT_TRUE (inst.transform.allFinite ()) << "label " << inst.label;
+      EXPECT_EQ (inst.modelCoefficients ().size (), g.modelDimension ());
+      EXPECT_TRUE (inst.modelCoefficients ().allFinite ()) << "label " << inst.label;
+      EXPECT_TRUE (inst.modelTransform ().allFinite ()) << "label " << inst.label;
       if (!inst.complete)
-        EXPECT_LE (inst.mahalanobis, 3.0) << "label " << inst.label;
+        EXPECT_LE (inst.modelMahalanobis (), 3.0) << "label " << inst.label;
       EXPECT_TRUE (reported.emplace (static_cast<std::uint32_t> (inst.label), inst.num_points).second)
           << "label " << inst.label << " twice";
     }

@@ -134,10 +134,10 @@ groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
       ji["id"] = inst.id;
       ji["label"] = inst.label;
       ji["num_points"] = inst.num_points;
-      ji["transform"] = matrixJson (inst.transform, offset);
-      ji["coefficients"] =
-          std::vector<double> (inst.coefficients.data (), inst.coefficients.data () + inst.coefficients.size ());
-      ji["mahalanobis"] = inst.mahalanobis;
+      ji["transform"] = matrixJson (inst.modelTransform (), offset);
+      const Eigen::VectorXd& beta = inst.modelCoefficients ();
+      ji["coefficients"] = std::vector<double> (beta.data (), beta.data () + beta.size ());
+      ji["mahalanobis"] = inst.modelMahalanobis ();
       ji["complete"] = inst.complete;
       instances.push_back (ji);
     }

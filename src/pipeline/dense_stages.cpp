@@ -508,9 +508,10 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       if (shapes[inst.id].cols () == 0)
         continue;
       const SubspaceModel::Projection p = model->project (shapes[inst.id]);
-      inst.transform = p.transformation;
-      inst.coefficients = p.coefficients;
-      inst.mahalanobis = p.mahalanobis;
+      inst.dense_fit = true;
+      inst.dense_transform = p.transformation;
+      inst.dense_coefficients = p.coefficients;
+      inst.dense_mahalanobis = p.mahalanobis;
     }
     dims << (models ? ", " : " (dimensions ") << g.dense_dimension;
     ++models;

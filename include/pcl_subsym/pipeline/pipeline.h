@@ -74,12 +74,13 @@ struct DetectedInstance
   int label = 0;
   /** \brief -1 for the reference, else the index in GraphMatchGroup::instances. */
   int graph_instance = -1;
-  /** \brief Rigid T (model frame → input frame): the instance ≈ T (b0 + B β). */
+  /** \brief In the group's discrete model (stages 6–7): rigid T (model frame → input
+    * frame) with the instance ≈ T (b0 + B β), the coefficients β (size = the group's
+    * dimension), and the Mahalanobis distance (σ²I added): of the example for complete
+    * instances, of the observed fitted shape for refined partial ones. The dense stages
+    * leave them as they are. */
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity ();
-  /** \brief Subspace coefficients β (size = the group's dimension). */
   Eigen::VectorXd coefficients;
-  /** \brief Mahalanobis distance to the group's model (σ²I added): of the example for
-    * complete instances, of the observed fitted shape for refined partial ones. */
   double mahalanobis = 0.0;
   /** \brief True when the graph match covered the whole reference subgraph; false for
     * partial matches kept by the refinement. */
@@ -119,6 +120,31 @@ struct DetectedInstance
   double warp_data_rms = 0.0;
   double warp_inlier_fraction = 1.0;
   int warp_iterations = 0;
+  /** \brief The same three in the group's dense model (stage 9), of the instance's warped
+    * reference region; set (dense_fit) when the group has a dense model and the instance
+    * a warp. */
+  bool dense_fit = false;
+  Eigen::Matrix4d dense_transform = Eigen::Matrix4d::Identity ();
+  Eigen::VectorXd dense_coefficients;
+  double dense_mahalanobis = 0.0;
+
+  /** \brief T, β and the Mahalanobis distance in the group's final model: the dense one
+    * where dense_fit, else the discrete one (what report.json gives). */
+  const Eigen::Matrix4d&
+  modelTransform () const
+  {
+    return dense_fit ? dense_transform : transform;
+  }
+  const Eigen::VectorXd&
+  modelCoefficients () const
+  {
+    return dense_fit ? dense_coefficients : coefficients;
+  }
+  double
+  modelMahalanobis () const
+  {
+    return dense_fit ? dense_mahalanobis : mahalanobis;
+  }
 };
 
 /** \brief One symmetry group: a discrete subspace model and its instances. */
@@ -386,8 +412,8 @@ public:
     *    model (Procrustes + PCA) of the reference region and its warps onto the complete
     *    instances, σ as for the discrete model, kept in the group's dense_* fields (the
     *    discrete model's dimension and eigenvalues stay as they were), and every
-    *    instance's T, β and Mahalanobis distance are those of its warped reference in the
-    *    dense model.
+    *    instance's dense_transform, dense_coefficients and dense_mahalanobis those of its
+    *    warped reference in the dense model (its discrete T, β and distance stay).
     * \throws std::runtime_error when a stage fails internally.
     * \note Berner et al. 2011, §4.2 */
   void
