@@ -441,9 +441,69 @@ protected:
   initCompute ();
 
 private:
+  /** \brief The state of one fit (defined in the impl). */
+  struct FitState;
+
   /** \brief Reset the result to "nothing fitted" and clear the output. */
   void
   fail (PointCloudSource& output);
+
+  /** \brief Check the model, the parameters, the guess and the indices against each other.
+    * \return false (PCL_ERROR printed) if the fit cannot run */
+  bool
+  checkInputs (const Matrix4& guess) const;
+
+  /** \brief Unit target normals into fit.normals (empty: point-to-point).
+    * \return false (PCL_ERROR printed) if the normal cloud does not match the target */
+  bool
+  loadTargetNormals (FitState& fit) const;
+
+  /** \brief The fixed data of the fit (model size, prior, truncation, trust region) and the
+    * starting instance (T = guess, β = the initial coefficients). */
+  void
+  initialiseFit (const Matrix4& guess, FitState& fit) const;
+
+  /** \brief x = b0 + Bβ at the indices, from fit.beta. */
+  void
+  updatePoints (FitState& fit) const;
+
+  /** \brief Correspondence estimation: the nearest target point of every current model
+    * point, truncated, as residual rows and inlier correspondences. */
+  void
+  findCorrespondences (FitState& fit) const;
+
+  /** \brief Mean squared residual of the current rows (0 without rows). */
+  double
+  meanSquaredResidual (const FitState& fit) const;
+
+  /** \brief Transformation estimation: one iteration's update of (R, t) and β on the current
+    * correspondences (Solver::Joint: one joint step about centroid; Solver::Alternating:
+    * the inner rigid and β sweeps); updates fit.x. */
+  void
+  estimateTransformation (FitState& fit, const Eigen::Vector3d& centroid) const;
+
+  /** \brief One damped, linearised least-squares step for the rigid unknowns (rotation ω
+    * about c, translation τ), the coefficient change Δβ, or both; the others stay 0. */
+  void
+  solveStep (const FitState& fit, bool rigid, bool coefficients, Eigen::Vector3d& omega, Eigen::Vector3d& tau,
+             Eigen::VectorXd& dbeta, const Eigen::Vector3d& c) const;
+
+  /** \brief Scale a step down so that no model point moves farther than fit.max_step. */
+  void
+  limitStep (const FitState& fit, bool rigid, bool coefficients, const Eigen::Vector3d& c,
+             Eigen::VectorXd& delta) const;
+
+  /** \brief Apply a rigid increment to (fit.rot, fit.trans). */
+  void
+  applyRigid (FitState& fit, const Eigen::Vector3d& omega, const Eigen::Vector3d& tau, const Eigen::Vector3d& c) const;
+
+  /** \brief Hand the current instance and correspondences to the visualisation callback. */
+  void
+  showIteration (const FitState& fit) const;
+
+  /** \brief Final transforms, correspondences, result and output from the last state. */
+  void
+  storeResult (FitState& fit, const Eigen::Matrix4d& previous, PointCloudSource& output);
 
   SubspaceModel::ConstPtr model_;
   NormalCloudConstPtr target_normals_;
