@@ -696,3 +696,74 @@ TEST (SubspaceRegistration, ConvergesForManyPoses)
     }
   }
 }
+
+namespace
+{
+
+using XyzRegistration = pcl_subsym::SubspaceRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+
+/** Four model points 10 apart (the origin and the ends of the three axes) and one mode that
+  * moves point 0 along x: small integers, so every coordinate and squared distance of the
+  * fits below is exact in float and double. */
+SubspaceModel::Ptr
+cornerModel ()
+{
+  SubspaceModel::Shape b0 (3, 4);
+  b0 << 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 10.0;
+  Eigen::MatrixXd basis = Eigen::MatrixXd::Zero (12, 1);
+  basis (0, 0) = 1.0;
+  SubspaceModel::Ptr model (new SubspaceModel);
+  EXPECT_TRUE (model->setFromBasis (b0, basis, Eigen::VectorXd::Ones (1)));
+  return (model);
+}
+
+/** The instance of cornerModel at β = 2 (point 0 at x = 2) translated by (1, 2, 3), with a
+  * target point 0.5, 1, 1.5 and 2 above each of its points: squared distances 0.25, 1, 2.25
+  * and 4. */
+struct CornerScene
+{
+  SubspaceModel::Ptr model = cornerModel ();
+  Eigen::Matrix4f guess = Eigen::Matrix4f::Identity ();
+  Eigen::VectorXf beta0 = Eigen::VectorXf::Constant (1, 2.0f);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr target{new pcl::PointCloud<pcl::PointXYZ>};
+
+  CornerScene ()
+  {
+    guess.topRightCorner<3, 1> () << 1.0f, 2.0f, 3.0f;
+    target->push_back (pcl::PointXYZ (3.0f, 2.0f, 3.5f));
+    target->push_back (pcl::PointXYZ (11.0f, 2.0f, 4.0f));
+    target->push_back (pcl::PointXYZ (1.0f, 12.0f, 4.5f));
+    target->push_back (pcl::PointXYZ (1.0f, 2.0f, 15.0f));
+  }
+};
+
+} // namespace
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, FitnessScoreIsPclsMeanSquaredDistance)
+{
+  // Nothing fitted (0 iterations), so the instance is exactly the one CornerScene describes.
+  const CornerScene scene;
+  XyzRegistration reg;
+  reg.setModel (scene.model);
+  reg.setInputTarget (scene.target);
+  reg.setInitialCoefficients (scene.beta0);
+  reg.setMaximumIterations (0);
+  pcl::PointCloud<pcl::PointXYZ> output;
+  reg.align (output, scene.guess);
+  ASSERT_EQ (output.size (), 4u);
+  EXPECT_EQ (output[0].getVector3fMap (), Eigen::Vector3f (3.0f, 2.0f, 3.0f));
+  EXPECT_EQ (output[3].getVector3fMap (), Eigen::Vector3f (1.0f, 2.0f, 13.0f));
+
+  EXPECT_EQ (reg.getFitnessScore (), (0.25 + 1.0 + 2.25 + 4.0) / 4.0);
+  // max_range is a squared distance, as in PCL: 2.25 keeps the points up to distance 1.5.
+  EXPECT_EQ (reg.getFitnessScore (2.25), (0.25 + 1.0 + 2.25) / 3.0);
+  EXPECT_EQ (reg.getFitnessScore (1.0), (0.25 + 1.0) / 2.0);
+  EXPECT_EQ (reg.getFitnessScore (0.2), std::numeric_limits<double>::max ());
+
+  // The base class's score (not virtual) scores the source cloud under the final transform:
+  // setModel's source holds the mean shape, whose point 0 sits at (1, 2, 3), at squared
+  // distance 2² + 0.5² from its target point.
+  pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>& base = reg;
+  EXPECT_EQ (base.getFitnessScore (), (4.25 + 1.0 + 2.25 + 4.0) / 4.0);
+}

@@ -415,11 +415,16 @@ public:
 
   using Base::getFitnessScore;
 
-  /** \brief PCL's fitness score of the fitted instance: the mean squared distance from the
-    * fitted model points (the indices) to their nearest target points, over those within
-    * max_range. Unlike the base class, it uses the fitted shape, not the source cloud,
-    * and max_range is a distance, not a squared distance.
-    * \param[in] max_range the largest distance taken into account (default: all)
+  /** \brief PCL's fitness score (pcl::Registration::getFitnessScore) of the output: the
+    * mean squared distance from the fitted model points (the fitted instance at the
+    * indices) to their nearest target points, over the points whose squared distance is at
+    * most max_range. As in PCL, max_range is compared with the squared distance: pass r² to
+    * score the points within distance r. Unlike the base class, it scores the fitted
+    * instance and not the source cloud under getFinalTransformation (): here the source
+    * positions are not the points being fitted (see the class description). The base-class
+    * version, which is not virtual, is what a call through a pcl::Registration pointer
+    * gets.
+    * \param[in] max_range the largest squared distance taken into account (default: all)
     * \return the score, or std::numeric_limits<double>::max () if no point is in range
     */
   double

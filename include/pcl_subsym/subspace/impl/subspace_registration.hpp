@@ -311,7 +311,7 @@ SubspaceRegistration<PointSource, PointTarget>::getFitnessScore (double max_rang
     if (tree_->nearestKSearch (query, 1, nn_indices, nn_dists) < 1)
       continue;
     const double d2 = static_cast<double> (nn_dists[0]);
-    if (std::sqrt (d2) <= max_range) {
+    if (d2 <= max_range) {
       sum += d2;
       ++nr;
     }
