@@ -767,3 +767,151 @@ TEST (SubspaceRegistration, FitnessScoreIsPclsMeanSquaredDistance)
   pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>& base = reg;
   EXPECT_EQ (base.getFitnessScore (), (4.25 + 1.0 + 2.25 + 4.0) / 4.0);
 }
+
+namespace
+{
+
+/** The family member of a scene as a PointXYZ target and its normals, and a registration on
+  * them with point types that pcl::Registration::align accepts (PointSource = PointTarget). */
+struct XyzTarget
+{
+  pcl::PointCloud<pcl::PointXYZ>::Ptr points{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
+
+  XyzTarget (const Scene& scene, std::size_t m)
+  {
+    for (const auto& p : *scene.family.target (scene.beta_true, scene.t_true, m)) {
+      points->push_back (pcl::PointXYZ (p.x, p.y, p.z));
+      normals->push_back (pcl::Normal (p.normal_x, p.normal_y, p.normal_z));
+    }
+  }
+
+  void
+  configure (XyzRegistration& reg, const Scene& scene) const
+  {
+    reg.setModel (scene.family.model);
+    reg.setInputTarget (points);
+    reg.setInputTargetNormals (normals);
+    reg.setMaxCorrespondenceDistance (0.1 * scene.family.size);
+  }
+};
+
+} // namespace
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, AlignThroughARegistrationPointerIsTheSameFit)
+{
+  const Scene scene (11);
+  const XyzTarget target (scene, 8000);
+  XyzRegistration direct;
+  target.configure (direct, scene);
+  pcl::PointCloud<pcl::PointXYZ> out_direct;
+  direct.align (out_direct, scene.guess);
+
+  // pcl::Registration::align (not virtual) runs here, then this class's computeTransformation.
+  const XyzRegistration::Ptr derived (new XyzRegistration);
+  target.configure (*derived, scene);
+  const pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>::Ptr base = derived;
+  pcl::PointCloud<pcl::PointXYZ> out_base;
+  base->align (out_base, scene.guess);
+
+  EXPECT_TRUE (direct.hasConverged ());
+  EXPECT_TRUE (base->hasConverged ());
+  EXPECT_EQ (base->getFinalTransformation (), direct.getFinalTransformation ());
+  EXPECT_EQ (derived->getFinalCoefficients (), direct.getFinalCoefficients ());
+  EXPECT_EQ (derived->getResult ().iterations, direct.getResult ().iterations);
+  EXPECT_EQ (derived->getResult ().observed_mahalanobis, direct.getResult ().observed_mahalanobis);
+  ASSERT_EQ (out_base.size (), scene.family.n);
+  ASSERT_EQ (out_direct.size (), scene.family.n);
+  for (std::size_t j = 0; j < out_base.size (); ++j)
+    EXPECT_EQ (out_base[j].getVector3fMap (), out_direct[j].getVector3fMap ()) << "point " << j;
+
+  // The one-argument overload: from the identity, in both.
+  base->align (out_base);
+  direct.align (out_direct);
+  EXPECT_EQ (base->getFinalTransformation (), direct.getFinalTransformation ());
+  EXPECT_EQ (base->hasConverged (), direct.hasConverged ());
+
+  // The model-specific checks run inside computeTransformation, so the base's align fails
+  // as this class's does: output cleared, not converged.
+  derived->setModel (SubspaceModel::ConstPtr ());
+  base->align (out_base, scene.guess);
+  EXPECT_FALSE (base->hasConverged ());
+  EXPECT_TRUE (out_base.empty ());
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, IterationLimitIsNotConvergence)
+{
+  const Scene scene (12);
+  const XyzTarget target (scene, 8000);
+  const XyzRegistration::Ptr derived (new XyzRegistration);
+  target.configure (*derived, scene);
+  const pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>::Ptr reg = derived;
+  pcl::PointCloud<pcl::PointXYZ> output;
+  reg->align (output, scene.guess);
+  ASSERT_TRUE (reg->hasConverged ());
+  const int needed = derived->getResult ().iterations;
+  ASSERT_GT (needed, 1);
+  ASSERT_LT (needed, reg->getMaximumIterations ());
+  const Eigen::Matrix4f converged_t = reg->getFinalTransformation ();
+
+  // Allowed exactly the iterations it needs: the criterion is met on the last one.
+  reg->setMaximumIterations (needed);
+  reg->align (output, scene.guess);
+  EXPECT_TRUE (reg->hasConverged ());
+  EXPECT_EQ (derived->getResult ().iterations, needed);
+  EXPECT_EQ (reg->getFinalTransformation (), converged_t);
+
+  // One fewer: the limit ends the fit before the criterion is met, which is not convergence
+  // (pcl::IterativeClosestPoint would report it as converged). The state after the last
+  // iteration is still the result.
+  reg->setMaximumIterations (needed - 1);
+  reg->align (output, scene.guess);
+  EXPECT_FALSE (reg->hasConverged ());
+  EXPECT_FALSE (derived->getResult ().converged);
+  EXPECT_EQ (derived->getResult ().iterations, needed - 1);
+  EXPECT_EQ (output.size (), scene.family.n);
+  EXPECT_NE (reg->getFinalTransformation (), converged_t);
+  EXPECT_NE (reg->getFinalTransformation (), scene.guess);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, SourcePositionsAreNotUsed)
+{
+  const Scene scene (13);
+  const auto target = scene.family.target (scene.beta_true, scene.t_true, 8000);
+  Registration installed;
+  installed.setModel (scene.family.model);
+  installed.setInputTarget (target);
+  pcl::PointCloud<pcl::PointXYZ> out_installed;
+  installed.align (out_installed, scene.guess);
+  // setModel's source holds the mean shape, rounded to float.
+  const SubspaceModel::Shape& b0 = scene.family.model->getMean ();
+  ASSERT_EQ (installed.getInputSource ()->size (), scene.family.n);
+  for (std::size_t j = 0; j < scene.family.n; ++j)
+    EXPECT_EQ ((*installed.getInputSource ())[j].getVector3fMap (),
+               b0.col (static_cast<Eigen::Index> (j)).cast<float> ());
+
+  // A source with other positions (far away, one of them NaN) gives the same fit.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr junk (new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t j = 0; j < scene.family.n; ++j)
+    junk->push_back (pcl::PointXYZ (1000.0f + static_cast<float> (j), -7.0f, 3.0f));
+  (*junk)[5].y = std::numeric_limits<float>::quiet_NaN ();
+  junk->is_dense = false;
+  Registration user;
+  user.setInputSource (junk);
+  user.setModel (scene.family.model);
+  user.setInputTarget (target);
+  pcl::PointCloud<pcl::PointXYZ> out_user;
+  user.align (out_user, scene.guess);
+  EXPECT_TRUE (installed.hasConverged ());
+  EXPECT_TRUE (user.hasConverged ());
+  EXPECT_EQ (user.getFinalTransformation (), installed.getFinalTransformation ());
+  EXPECT_EQ (user.getFinalCoefficients (), installed.getFinalCoefficients ());
+  EXPECT_EQ (user.getResult ().iterations, installed.getResult ().iterations);
+  ASSERT_EQ (out_user.size (), scene.family.n);
+  for (std::size_t j = 0; j < out_user.size (); ++j)
+    EXPECT_EQ (out_user[j].getVector3fMap (), out_installed[j].getVector3fMap ()) << "point " << j;
+  EXPECT_EQ ((*junk)[7].x, 1007.0f); // not modified
+}

@@ -108,10 +108,33 @@ struct SubspaceFitResult
   * Inputs: setModel (required); setInputTarget; target normals from the PointTarget
   * fields normal_x/y/z or, overriding them, setInputTargetNormals; initial guess
   * through align (output, guess); initial coefficients (setInitialCoefficients, default
-  * 0). The source cloud is optional: setModel installs one with the mean shape's
-  * positions; a source cloud the user sets (setInputSource) must have one point per model
-  * point and only carries the other fields (colour, …) to the output. setIndices selects
-  * the model points that take part in the fit (e.g. the matched part of a partial match).
+  * 0). setIndices selects the model points that take part in the fit (e.g. the matched
+  * part of a partial match).
+  *
+  * The source cloud and its positions: in pcl::Registration the source positions are the
+  * points being aligned and the output is the source under the final transform. Here the
+  * points being fitted are the model's, x_i(β) = b0_i + B_i β, which change shape as well
+  * as pose, and the fit never reads the source positions. Source point i stands for model
+  * point i: a source cloud the user sets (setInputSource) must have one point per model
+  * point, in model order, and only its other fields (colour, normals, …) reach the output;
+  * its positions may be anything. The source is optional: setModel installs one whose
+  * positions are b0 (rounded to float), so that PCL code which does read the source
+  * positions sees the mean shape. That code is pcl::Registration::getFitnessScore called
+  * through a base-class pointer or reference (it is not virtual; it scores the source under
+  * getFinalTransformation (), i.e. the mean shape rigidly placed, over all source points
+  * rather than the indices) and the first call of a callback registered with
+  * registerVisualizationCallback (the later ones show the fitted instance).
+  *
+  * Use through a pcl::Registration pointer: align () is not virtual in PCL, so such a call
+  * runs pcl::Registration::align, which calls computeTransformation () here and gives the
+  * same fit, bit for bit, as this class's align (). Two differences remain, both PCL's: it
+  * applies a point representation set with setPointRepresentation () to the target search
+  * (this class's align () searches on x, y, z), and when PCL's own checks fail (no source
+  * or no target) it returns leaving the output and the previous result as they were (this
+  * class's align () clears them). PCL 1.13's Registration::initCompute, which that align
+  * runs, does not compile when PointSource ≠ PointTarget (it passes a source k-d tree
+  * where a target one is expected), so this use needs equal point types: PointXYZ →
+  * PointXYZ with setInputTargetNormals, PointNormal → PointNormal, ….
   *
   * Output of align (output, guess): the fitted instance T (b0 + Bβ) at the indices, other
   * fields copied from the source cloud, normals (if PointSource has them) rotated by R;
@@ -180,6 +203,10 @@ public:
     */
   SubspaceRegistration ();
 
+  // The two overloads below have the base's signatures and replace them; the
+  // using-declaration keeps in view any other overload the base may have.
+  using Base::align;
+
   /** \brief Fit the model to the target, starting from T = identity.
     * \param[out] output the fitted instance at the indices (cleared on failure)
     * \note Berner et al. 2011, §3 (Eq. 2)
@@ -191,11 +218,12 @@ public:
   }
 
   /** \brief Fit the model to the target, starting from T = guess and β = the initial
-    * coefficients. Same contract as pcl::Registration::align, which it hides: PCL 1.13's
-    * Registration::initCompute does not compile when PointSource ≠ PointTarget (it
-    * passes a source k-d tree where a target one is expected), so this class brings its
-    * own. Consequently setPointRepresentation () of the base is not used (the search is
-    * on x, y, z).
+    * coefficients. The same fit as pcl::Registration::align, which a call through a
+    * base-class pointer runs; this class has its own because PCL 1.13's
+    * Registration::initCompute, which the base's align runs, does not compile when
+    * PointSource ≠ PointTarget (it passes a source k-d tree where a target one is
+    * expected). Consequently setPointRepresentation () of the base is not used (the search
+    * is on x, y, z).
     * \param[out] output the fitted instance at the indices (cleared on failure)
     * \param[in] guess the initial rigid transform T (model frame → target frame)
     * \note Berner et al. 2011, §3 (Eq. 2), §4.1
@@ -219,7 +247,8 @@ public:
   }
 
   /** \brief Set a source cloud: one point per model point, in model order. Its positions
-    * are ignored (the model supplies them); its other fields are copied to the output.
+    * are not used by the fit (the model supplies the points; see the class description);
+    * its other fields are copied to the output.
     * \param[in] cloud the source cloud
     */
   void
