@@ -81,9 +81,9 @@ struct SubspaceRow
 class SubspaceConvergenceCriteria
 {
 public:
-  /** Thresholds ≤ 0 are automatic: (1e-6 model_size)² for the squared centroid motion,
-    * cos 1e-6 for the rotation, 1e-6 model_norm for the coefficient change; the residual
-    * test is off. */
+  /** Motion thresholds ≤ 0 are automatic: (1e-6 model_size)² for the squared centroid
+    * motion, cos 1e-6 for the rotation, 1e-6 model_norm for the coefficient change; a
+    * fitness_epsilon ≤ 0 turns the residual test off. */
   SubspaceConvergenceCriteria (double model_size, double model_norm, double transformation_epsilon,
                                double rotation_epsilon, double coefficient_epsilon, double fitness_epsilon)
     : trans_eps2_ ((transformation_epsilon > 0.0) ? transformation_epsilon
