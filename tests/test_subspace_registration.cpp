@@ -780,7 +780,8 @@ struct XyzTarget
 
   XyzTarget (const Scene& scene, std::size_t m)
   {
-    for (const auto& p : *scene.family.target (scene.beta_true, scene.t_true, m)) {
+    const auto with_normals = scene.family.target (scene.beta_true, scene.t_true, m);
+    for (const auto& p : *with_normals) {
       points->push_back (pcl::PointXYZ (p.x, p.y, p.z));
       normals->push_back (pcl::Normal (p.normal_x, p.normal_y, p.normal_z));
     }
