@@ -696,3 +696,223 @@ TEST (SubspaceRegistration, ConvergesForManyPoses)
     }
   }
 }
+
+namespace
+{
+
+using XyzRegistration = pcl_subsym::SubspaceRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+
+/** Four model points 10 apart (the origin and the ends of the three axes) and one mode that
+  * moves point 0 along x: small integers, so every coordinate and squared distance of the
+  * fits below is exact in float and double. */
+SubspaceModel::Ptr
+cornerModel ()
+{
+  SubspaceModel::Shape b0 (3, 4);
+  b0 << 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 10.0;
+  Eigen::MatrixXd basis = Eigen::MatrixXd::Zero (12, 1);
+  basis (0, 0) = 1.0;
+  SubspaceModel::Ptr model (new SubspaceModel);
+  EXPECT_TRUE (model->setFromBasis (b0, basis, Eigen::VectorXd::Ones (1)));
+  return (model);
+}
+
+/** The instance of cornerModel at β = 2 (point 0 at x = 2) translated by (1, 2, 3), with a
+  * target point 0.5, 1, 1.5 and 2 above each of its points: squared distances 0.25, 1, 2.25
+  * and 4. */
+struct CornerScene
+{
+  SubspaceModel::Ptr model = cornerModel ();
+  Eigen::Matrix4f guess = Eigen::Matrix4f::Identity ();
+  Eigen::VectorXf beta0 = Eigen::VectorXf::Constant (1, 2.0f);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr target{new pcl::PointCloud<pcl::PointXYZ>};
+
+  CornerScene ()
+  {
+    guess.topRightCorner<3, 1> () << 1.0f, 2.0f, 3.0f;
+    target->push_back (pcl::PointXYZ (3.0f, 2.0f, 3.5f));
+    target->push_back (pcl::PointXYZ (11.0f, 2.0f, 4.0f));
+    target->push_back (pcl::PointXYZ (1.0f, 12.0f, 4.5f));
+    target->push_back (pcl::PointXYZ (1.0f, 2.0f, 15.0f));
+  }
+};
+
+} // namespace
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, FitnessScoreIsPclsMeanSquaredDistance)
+{
+  // Nothing fitted (0 iterations), so the instance is exactly the one CornerScene describes.
+  const CornerScene scene;
+  XyzRegistration reg;
+  reg.setModel (scene.model);
+  reg.setInputTarget (scene.target);
+  reg.setInitialCoefficients (scene.beta0);
+  reg.setMaximumIterations (0);
+  pcl::PointCloud<pcl::PointXYZ> output;
+  reg.align (output, scene.guess);
+  ASSERT_EQ (output.size (), 4u);
+  EXPECT_EQ (output[0].getVector3fMap (), Eigen::Vector3f (3.0f, 2.0f, 3.0f));
+  EXPECT_EQ (output[3].getVector3fMap (), Eigen::Vector3f (1.0f, 2.0f, 13.0f));
+
+  EXPECT_EQ (reg.getFitnessScore (), (0.25 + 1.0 + 2.25 + 4.0) / 4.0);
+  // max_range is a squared distance, as in PCL: 2.25 keeps the points up to distance 1.5.
+  EXPECT_EQ (reg.getFitnessScore (2.25), (0.25 + 1.0 + 2.25) / 3.0);
+  EXPECT_EQ (reg.getFitnessScore (1.0), (0.25 + 1.0) / 2.0);
+  EXPECT_EQ (reg.getFitnessScore (0.2), std::numeric_limits<double>::max ());
+
+  // The base class's score (not virtual) scores the source cloud under the final transform:
+  // setModel's source holds the mean shape, whose point 0 sits at (1, 2, 3), at squared
+  // distance 2² + 0.5² from its target point.
+  pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>& base = reg;
+  EXPECT_EQ (base.getFitnessScore (), (4.25 + 1.0 + 2.25 + 4.0) / 4.0);
+}
+
+namespace
+{
+
+/** The family member of a scene as a PointXYZ target and its normals, and a registration on
+  * them with point types that pcl::Registration::align accepts (PointSource = PointTarget). */
+struct XyzTarget
+{
+  pcl::PointCloud<pcl::PointXYZ>::Ptr points{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
+
+  XyzTarget (const Scene& scene, std::size_t m)
+  {
+    const auto with_normals = scene.family.target (scene.beta_true, scene.t_true, m);
+    for (const auto& p : *with_normals) {
+      points->push_back (pcl::PointXYZ (p.x, p.y, p.z));
+      normals->push_back (pcl::Normal (p.normal_x, p.normal_y, p.normal_z));
+    }
+  }
+
+  void
+  configure (XyzRegistration& reg, const Scene& scene) const
+  {
+    reg.setModel (scene.family.model);
+    reg.setInputTarget (points);
+    reg.setInputTargetNormals (normals);
+    reg.setMaxCorrespondenceDistance (0.1 * scene.family.size);
+  }
+};
+
+} // namespace
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, AlignThroughARegistrationPointerIsTheSameFit)
+{
+  const Scene scene (11);
+  const XyzTarget target (scene, 8000);
+  XyzRegistration direct;
+  target.configure (direct, scene);
+  pcl::PointCloud<pcl::PointXYZ> out_direct;
+  direct.align (out_direct, scene.guess);
+
+  // pcl::Registration::align (not virtual) runs here, then this class's computeTransformation.
+  const XyzRegistration::Ptr derived (new XyzRegistration);
+  target.configure (*derived, scene);
+  const pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>::Ptr base = derived;
+  pcl::PointCloud<pcl::PointXYZ> out_base;
+  base->align (out_base, scene.guess);
+
+  EXPECT_TRUE (direct.hasConverged ());
+  EXPECT_TRUE (base->hasConverged ());
+  EXPECT_EQ (base->getFinalTransformation (), direct.getFinalTransformation ());
+  EXPECT_EQ (derived->getFinalCoefficients (), direct.getFinalCoefficients ());
+  EXPECT_EQ (derived->getResult ().iterations, direct.getResult ().iterations);
+  EXPECT_EQ (derived->getResult ().observed_mahalanobis, direct.getResult ().observed_mahalanobis);
+  ASSERT_EQ (out_base.size (), scene.family.n);
+  ASSERT_EQ (out_direct.size (), scene.family.n);
+  for (std::size_t j = 0; j < out_base.size (); ++j)
+    EXPECT_EQ (out_base[j].getVector3fMap (), out_direct[j].getVector3fMap ()) << "point " << j;
+
+  // The one-argument overload: from the identity, in both.
+  base->align (out_base);
+  direct.align (out_direct);
+  EXPECT_EQ (base->getFinalTransformation (), direct.getFinalTransformation ());
+  EXPECT_EQ (base->hasConverged (), direct.hasConverged ());
+
+  // The model-specific checks run inside computeTransformation, so the base's align fails
+  // as this class's does: output cleared, not converged.
+  derived->setModel (SubspaceModel::ConstPtr ());
+  base->align (out_base, scene.guess);
+  EXPECT_FALSE (base->hasConverged ());
+  EXPECT_TRUE (out_base.empty ());
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, IterationLimitIsNotConvergence)
+{
+  const Scene scene (12);
+  const XyzTarget target (scene, 8000);
+  const XyzRegistration::Ptr derived (new XyzRegistration);
+  target.configure (*derived, scene);
+  const pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>::Ptr reg = derived;
+  pcl::PointCloud<pcl::PointXYZ> output;
+  reg->align (output, scene.guess);
+  ASSERT_TRUE (reg->hasConverged ());
+  const int needed = derived->getResult ().iterations;
+  ASSERT_GT (needed, 1);
+  ASSERT_LT (needed, reg->getMaximumIterations ());
+  const Eigen::Matrix4f converged_t = reg->getFinalTransformation ();
+
+  // Allowed exactly the iterations it needs: the criterion is met on the last one.
+  reg->setMaximumIterations (needed);
+  reg->align (output, scene.guess);
+  EXPECT_TRUE (reg->hasConverged ());
+  EXPECT_EQ (derived->getResult ().iterations, needed);
+  EXPECT_EQ (reg->getFinalTransformation (), converged_t);
+
+  // One fewer: the limit ends the fit before the criterion is met, which is not convergence
+  // (pcl::IterativeClosestPoint would report it as converged). The state after the last
+  // iteration is still the result.
+  reg->setMaximumIterations (needed - 1);
+  reg->align (output, scene.guess);
+  EXPECT_FALSE (reg->hasConverged ());
+  EXPECT_FALSE (derived->getResult ().converged);
+  EXPECT_EQ (derived->getResult ().iterations, needed - 1);
+  EXPECT_EQ (output.size (), scene.family.n);
+  EXPECT_NE (reg->getFinalTransformation (), converged_t);
+  EXPECT_NE (reg->getFinalTransformation (), scene.guess);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+TEST (SubspaceRegistration, SourcePositionsAreNotUsed)
+{
+  const Scene scene (13);
+  const auto target = scene.family.target (scene.beta_true, scene.t_true, 8000);
+  Registration installed;
+  installed.setModel (scene.family.model);
+  installed.setInputTarget (target);
+  pcl::PointCloud<pcl::PointXYZ> out_installed;
+  installed.align (out_installed, scene.guess);
+  // setModel's source holds the mean shape, rounded to float.
+  const SubspaceModel::Shape& b0 = scene.family.model->getMean ();
+  ASSERT_EQ (installed.getInputSource ()->size (), scene.family.n);
+  for (std::size_t j = 0; j < scene.family.n; ++j)
+    EXPECT_EQ ((*installed.getInputSource ())[j].getVector3fMap (),
+               b0.col (static_cast<Eigen::Index> (j)).cast<float> ());
+
+  // A source with other positions (far away, one of them NaN) gives the same fit.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr junk (new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t j = 0; j < scene.family.n; ++j)
+    junk->push_back (pcl::PointXYZ (1000.0f + static_cast<float> (j), -7.0f, 3.0f));
+  (*junk)[5].y = std::numeric_limits<float>::quiet_NaN ();
+  junk->is_dense = false;
+  Registration user;
+  user.setInputSource (junk);
+  user.setModel (scene.family.model);
+  user.setInputTarget (target);
+  pcl::PointCloud<pcl::PointXYZ> out_user;
+  user.align (out_user, scene.guess);
+  EXPECT_TRUE (installed.hasConverged ());
+  EXPECT_TRUE (user.hasConverged ());
+  EXPECT_EQ (user.getFinalTransformation (), installed.getFinalTransformation ());
+  EXPECT_EQ (user.getFinalCoefficients (), installed.getFinalCoefficients ());
+  EXPECT_EQ (user.getResult ().iterations, installed.getResult ().iterations);
+  ASSERT_EQ (out_user.size (), scene.family.n);
+  for (std::size_t j = 0; j < out_user.size (); ++j)
+    EXPECT_EQ (out_user[j].getVector3fMap (), out_installed[j].getVector3fMap ()) << "point " << j;
+  EXPECT_EQ ((*junk)[7].x, 1007.0f); // not modified
+}
