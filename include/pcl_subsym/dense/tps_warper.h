@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -525,6 +526,29 @@ private:
   /** \brief Forget the grid and the result (failure). */
   void
   resetState ();
+
+  /** \brief What the steps of one process () share: the inputs in double precision, the
+    * grid's extent, the system matrix with its constant part, the source points' trilinear
+    * stencils and the solver. Defined in impl/tps_warper.hpp, which has the sparse types,
+    * so that this header needs only Eigen/Core. */
+  struct WarpSystem;
+
+  /** \brief Gather the finite source points (the indices) and the finite correspondences.
+    * \return false (error printed) if there are none */
+  bool
+  collectInputs (WarpSystem& sys) const;
+
+  /** \brief Build the target search tree on the target's finite points with finite normals,
+    * unless it was handed over ready.
+    * \return false (error printed) if there is no usable target point or tree */
+  bool
+  prepareTargetTree ();
+
+  /** \brief Size the grid to the bounding box of the source and correspondence points, set
+    * origin_, h_ and dims_, and the truncation distance.
+    * \return false (error printed) if the box is degenerate or the grid too large */
+  bool
+  buildGrid (WarpSystem& sys);
 
   std::string name_;
   TargetCloud::ConstPtr target_;

@@ -323,120 +323,50 @@ TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 template <typename PointT>
+struct TpsWarper<PointT>::WarpSystem
+{
+  // Inputs: the finite source points (the indices) and the K finite correspondences.
+  std::vector<Eigen::Vector3d> src;
+  Eigen::Index K = 0;
+  Eigen::Matrix3Xd cx, cf;
+
+  // Grid: ℓ (diagonal of the bounding box), cell size, truncation distance, nodes.
+  double ell = 0.0;
+  double h = 0.0;
+  double tau = 0.0;
+  std::int64_t n_nodes = 0;
+  int nx = 0, ny = 0, nz = 0;
+  int N = 0;
+  Eigen::Index n3 = 0;
+};
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
 void
 TpsWarper<PointT>::performProcessing (PointCloud& output)
 {
-  const char* cls = getClassName ().c_str ();
   auto fail = [&output, this] () {
     resetState ();
     output.width = output.height = 0;
     output.clear ();
   };
   const PointCloud& input = *input_;
-  const pcl::Indices& indices = *indices_;
-
-  // ---------------------------------------------------------------- inputs
-  std::vector<Eigen::Vector3d> src;
-  src.reserve (indices.size ());
-  for (const auto& idx : indices)
-    if (pcl::isFinite (input[idx]))
-      src.emplace_back (input[idx].getVector3fMap ().template cast<double> ());
-  if (src.empty ()) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The input cloud has no finite point.\n", cls);
+  WarpSystem sys;
+  if (!collectInputs (sys) || !prepareTargetTree () || !buildGrid (sys)) {
     fail ();
     return;
   }
-  std::vector<Eigen::Index> valid_corr;
-  for (Eigen::Index i = 0; i < corr_source_.cols (); ++i)
-    if (corr_source_.col (i).allFinite () && corr_target_.col (i).allFinite ())
-      valid_corr.push_back (i);
-  if (valid_corr.empty ()) {
-    PCL_ERROR ("[pcl_subsym::%s::process] No correspondence is finite.\n", cls);
-    fail ();
-    return;
-  }
-  const Eigen::Index K = static_cast<Eigen::Index> (valid_corr.size ());
-  Eigen::Matrix3Xd cx (3, K), cf (3, K);
-  for (Eigen::Index i = 0; i < K; ++i) {
-    cx.col (i) = corr_source_.col (valid_corr[i]);
-    cf.col (i) = corr_target_.col (valid_corr[i]);
-  }
-
-  // Target search tree on the points with finite positions and normals.
-  if (!tree_) {
-    tree_.reset (new TargetTree (false));
-    force_no_recompute_ = false;
-    tree_dirty_ = true;
-  }
-  if (tree_dirty_ && !force_no_recompute_) {
-    auto valid = std::make_shared<pcl::Indices> ();
-    valid->reserve (target_->size ());
-    for (std::size_t i = 0; i < target_->size (); ++i) {
-      const pcl::PointNormal& q = (*target_)[i];
-      if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) && std::isfinite (q.normal_z))
-        valid->push_back (static_cast<pcl::index_t> (i));
-    }
-    if (valid->empty ()) {
-      PCL_ERROR ("[pcl_subsym::%s::process] The target has no finite point with a finite normal.\n", cls);
-      fail ();
-      return;
-    }
-    tree_->setInputCloud (target_, valid);
-  }
-  tree_dirty_ = false;
-  if (!tree_->getInputCloud ()) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The target search method has no input cloud.\n", cls);
-    fail ();
-    return;
-  }
-
-  // ---------------------------------------------------------------- grid
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
-  Eigen::Vector3d hi = -lo;
-  for (const auto& p : src) {
-    lo = lo.cwiseMin (p);
-    hi = hi.cwiseMax (p);
-  }
-  for (Eigen::Index i = 0; i < K; ++i) {
-    lo = lo.cwiseMin (cx.col (i));
-    hi = hi.cwiseMax (cx.col (i));
-  }
-  const Eigen::Vector3d ext = hi - lo;
-  const double ell = ext.norm ();
-  const double h = (cell_size_ > 0.0) ? cell_size_ : ext.maxCoeff () / grid_resolution_;
-  if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell)) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The source and correspondence points span no volume.\n", cls);
-    fail ();
-    return;
-  }
-  std::int64_t n_nodes = 1;
-  Eigen::Vector3i dims;
-  Eigen::Vector3d origin;
-  for (int a = 0; a < 3; ++a) {
-    const double cells_inner = std::max (0.0, std::ceil (ext[a] / h - 1e-9));
-    const double cells = cells_inner + 2.0; // one margin cell on each side
-    if (cells + 1.0 > static_cast<double> (detail::kTpsMaxGridNodes)) {
-      n_nodes = detail::kTpsMaxGridNodes + 1;
-      break;
-    }
-    dims[a] = static_cast<int> (cells) + 1;
-    origin[a] = lo[a] - 0.5 * (cells * h - ext[a]);
-    n_nodes *= dims[a];
-  }
-  if (n_nodes > detail::kTpsMaxGridNodes) {
-    PCL_ERROR ("[pcl_subsym::%s::process] The grid would have more than %ld nodes; increase the "
-               "cell size (is %g).\n",
-               cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
-    fail ();
-    return;
-  }
-  origin_ = origin;
-  h_ = h;
-  dims_ = dims;
-  const int nx = dims[0], ny = dims[1], nz = dims[2];
-  const int N = static_cast<int> (n_nodes);
-  const Eigen::Index n3 = 3 * static_cast<Eigen::Index> (N);
-  const double tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
+  const std::vector<Eigen::Vector3d>& src = sys.src;
+  const Eigen::Index K = sys.K;
+  const Eigen::Matrix3Xd& cx = sys.cx;
+  const Eigen::Matrix3Xd& cf = sys.cf;
+  const double ell = sys.ell, h = sys.h, tau = sys.tau;
+  const std::int64_t n_nodes = sys.n_nodes;
+  const Eigen::Vector3i dims = dims_;
+  const Eigen::Vector3d origin = origin_;
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const int N = sys.N;
+  const Eigen::Index n3 = sys.n3;
 
   // ---------------------------------------------------------------- sparsity pattern
   // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
@@ -834,6 +764,133 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     }
   }
   output.is_dense = dense && input.is_dense;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::collectInputs (WarpSystem& sys) const
+{
+  const char* cls = getClassName ().c_str ();
+  const PointCloud& input = *input_;
+  const pcl::Indices& indices = *indices_;
+  std::vector<Eigen::Vector3d>& src = sys.src;
+  src.reserve (indices.size ());
+  for (const auto& idx : indices)
+    if (pcl::isFinite (input[idx]))
+      src.emplace_back (input[idx].getVector3fMap ().template cast<double> ());
+  if (src.empty ()) {
+    PCL_ERROR ("[pcl_subsym::%s::process] The input cloud has no finite point.\n", cls);
+    return (false);
+  }
+  std::vector<Eigen::Index> valid_corr;
+  for (Eigen::Index i = 0; i < corr_source_.cols (); ++i)
+    if (corr_source_.col (i).allFinite () && corr_target_.col (i).allFinite ())
+      valid_corr.push_back (i);
+  if (valid_corr.empty ()) {
+    PCL_ERROR ("[pcl_subsym::%s::process] No correspondence is finite.\n", cls);
+    return (false);
+  }
+  const Eigen::Index K = static_cast<Eigen::Index> (valid_corr.size ());
+  sys.K = K;
+  sys.cx.resize (3, K);
+  sys.cf.resize (3, K);
+  for (Eigen::Index i = 0; i < K; ++i) {
+    sys.cx.col (i) = corr_source_.col (valid_corr[i]);
+    sys.cf.col (i) = corr_target_.col (valid_corr[i]);
+  }
+  return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::prepareTargetTree ()
+{
+  const char* cls = getClassName ().c_str ();
+  if (!tree_) {
+    tree_.reset (new TargetTree (false));
+    force_no_recompute_ = false;
+    tree_dirty_ = true;
+  }
+  if (tree_dirty_ && !force_no_recompute_) {
+    auto valid = std::make_shared<pcl::Indices> ();
+    valid->reserve (target_->size ());
+    for (std::size_t i = 0; i < target_->size (); ++i) {
+      const pcl::PointNormal& q = (*target_)[i];
+      if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) && std::isfinite (q.normal_z))
+        valid->push_back (static_cast<pcl::index_t> (i));
+    }
+    if (valid->empty ()) {
+      PCL_ERROR ("[pcl_subsym::%s::process] The target has no finite point with a finite normal.\n", cls);
+      return (false);
+    }
+    tree_->setInputCloud (target_, valid);
+  }
+  tree_dirty_ = false;
+  if (!tree_->getInputCloud ()) {
+    PCL_ERROR ("[pcl_subsym::%s::process] The target search method has no input cloud.\n", cls);
+    return (false);
+  }
+  return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::buildGrid (WarpSystem& sys)
+{
+  const char* cls = getClassName ().c_str ();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& p : sys.src) {
+    lo = lo.cwiseMin (p);
+    hi = hi.cwiseMax (p);
+  }
+  for (Eigen::Index i = 0; i < sys.K; ++i) {
+    lo = lo.cwiseMin (sys.cx.col (i));
+    hi = hi.cwiseMax (sys.cx.col (i));
+  }
+  const Eigen::Vector3d ext = hi - lo;
+  const double ell = ext.norm ();
+  const double h = (cell_size_ > 0.0) ? cell_size_ : ext.maxCoeff () / grid_resolution_;
+  if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell)) {
+    PCL_ERROR ("[pcl_subsym::%s::process] The source and correspondence points span no volume.\n", cls);
+    return (false);
+  }
+  std::int64_t n_nodes = 1;
+  Eigen::Vector3i dims;
+  Eigen::Vector3d origin;
+  for (int a = 0; a < 3; ++a) {
+    const double cells_inner = std::max (0.0, std::ceil (ext[a] / h - 1e-9));
+    const double cells = cells_inner + 2.0; // one margin cell on each side
+    if (cells + 1.0 > static_cast<double> (detail::kTpsMaxGridNodes)) {
+      n_nodes = detail::kTpsMaxGridNodes + 1;
+      break;
+    }
+    dims[a] = static_cast<int> (cells) + 1;
+    origin[a] = lo[a] - 0.5 * (cells * h - ext[a]);
+    n_nodes *= dims[a];
+  }
+  if (n_nodes > detail::kTpsMaxGridNodes) {
+    PCL_ERROR ("[pcl_subsym::%s::process] The grid would have more than %ld nodes; increase the "
+               "cell size (is %g).\n",
+               cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
+    return (false);
+  }
+  origin_ = origin;
+  h_ = h;
+  dims_ = dims;
+  sys.ell = ell;
+  sys.h = h;
+  sys.n_nodes = n_nodes;
+  sys.nx = dims[0];
+  sys.ny = dims[1];
+  sys.nz = dims[2];
+  sys.N = static_cast<int> (n_nodes);
+  sys.n3 = 3 * static_cast<Eigen::Index> (sys.N);
+  sys.tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
+  return (true);
 }
 
 } // namespace pcl_subsym
