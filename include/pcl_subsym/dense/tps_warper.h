@@ -550,6 +550,35 @@ private:
   bool
   buildGrid (WarpSystem& sys);
 
+  /** \brief Number the lower-triangle entries of every node's columns: the neighbours that
+    * follow it, and where its columns start. */
+  void
+  countMatrixEntries (WarpSystem& sys) const;
+
+  /** \brief Write the system matrix's row indices from the stencils (the values zeroed) and
+    * the corner offset codes of a cell. */
+  void
+  buildSparsityPattern (WarpSystem& sys) const;
+
+  /** \brief Add λ_r ℓ² ‖H‖²_F (pure and mixed second differences) to the matrix. */
+  void
+  assembleRegularizer (WarpSystem& sys) const;
+
+  /** \brief Add the boundary term of the correspondences to the matrix and the right-hand
+    * side. */
+  void
+  assembleBoundaryTerm (WarpSystem& sys) const;
+
+  /** \brief Fit the affine map d₀ to the correspondences and add the Tikhonov term towards
+    * it. */
+  void
+  assembleTikhonovTerm (WarpSystem& sys) const;
+
+  /** \brief The trilinear stencil of every source point (computed once: f(x_j) is linear
+    * in the node displacements with these weights). */
+  void
+  computeSourceStencils (WarpSystem& sys) const;
+
   std::string name_;
   TargetCloud::ConstPtr target_;
   TargetTree::Ptr tree_;

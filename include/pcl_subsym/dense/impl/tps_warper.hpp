@@ -48,7 +48,7 @@ constexpr double kTpsAffineRank = 1e-4;
 constexpr int kTpsCodes = 33;
 
 /** Offset code of the 3 × 3 × 3 neighbour (dx, dy, dz) ∈ {−1, 0, 1}³. */
-inline int
+constexpr int
 tpsBlockCode (int dx, int dy, int dz)
 {
   return ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
@@ -67,6 +67,14 @@ tpsOffsetCode (int dx, int dy, int dz)
   if (dx == 0 && dy == 0 && std::abs (dz) == 2)
     return (dz > 0 ? 31 : 32);
   return (-1);
+}
+
+/** Whether the node at offset (dx, dy, dz) has a larger linear index (the lexicographic
+  * order of (dz, dy, dx)): the lower triangle stores only those neighbours. */
+inline bool
+tpsFollows (int dx, int dy, int dz)
+{
+  return (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0))));
 }
 
 /** \brief Least-squares affine map f ≈ A x + t of the correspondences (columns), with the
@@ -325,6 +333,11 @@ TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
 template <typename PointT>
 struct TpsWarper<PointT>::WarpSystem
 {
+  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+  /** Offset code of a node's own entries (offset (0, 0, 0)). */
+  static constexpr int self_code = detail::tpsBlockCode (0, 0, 0);
+
   // Inputs: the finite source points (the indices) and the K finite correspondences.
   std::vector<Eigen::Vector3d> src;
   Eigen::Index K = 0;
@@ -338,6 +351,48 @@ struct TpsWarper<PointT>::WarpSystem
   int nx = 0, ny = 0, nz = 0;
   int N = 0;
   Eigen::Index n3 = 0;
+
+  // Lower-triangle layout: slot of each (node, offset code) among the node's neighbour
+  // entries, entries of the neighbours per column, first entry of each node's columns.
+  std::vector<int> local;
+  std::vector<int> count;
+  std::vector<Eigen::Index> node_start;
+  Eigen::Index nnz = 0;
+  /** Offset code of corner c relative to corner d of a cell. */
+  int corner_code[8][8];
+
+  // The system: matrix, the part of matrix and right-hand side that does not change
+  // between iterations, and the affine fit d₀.
+  SpMat A;
+  std::vector<double> values_base;
+  Eigen::VectorXd rhs_base;
+  Eigen::VectorXd u0;
+
+  // Data term: trilinear stencils of the source points, their warped positions and the
+  // index of their closest target point (−1 if none).
+  std::vector<std::array<int, 8>> src_nodes;
+  std::vector<std::array<double, 8>> src_w;
+  std::vector<Eigen::Vector3d> warped;
+  std::vector<int> nn_index;
+
+  Eigen::Index
+  colStart (int b, int s) const
+  {
+    static constexpr int self_offset[3] = {0, 3, 5};
+    return (node_start[b] + s * count[b] + self_offset[s]);
+  }
+
+  // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
+  // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
+  Eigen::Index
+  entry (int b, int code, int r, int s) const
+  {
+    const Eigen::Index c0 = colStart (b, s);
+    if (code == self_code)
+      return (c0 + r - s);
+    const Eigen::Index l = local[static_cast<std::size_t> (b) * detail::kTpsCodes + code];
+    return (c0 + 3 - s + l + ((code < 27) ? r : 0));
+  }
 };
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -356,223 +411,37 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     fail ();
     return;
   }
+  countMatrixEntries (sys);
+  buildSparsityPattern (sys);
+  assembleRegularizer (sys);
+  assembleBoundaryTerm (sys);
+  assembleTikhonovTerm (sys);
+  // What every iteration starts from; the data term is added to a copy.
+  const double* values_start = sys.A.valuePtr ();
+  sys.values_base.assign (values_start, values_start + sys.nnz);
+  computeSourceStencils (sys);
   const std::vector<Eigen::Vector3d>& src = sys.src;
   const Eigen::Index K = sys.K;
   const Eigen::Matrix3Xd& cx = sys.cx;
   const Eigen::Matrix3Xd& cf = sys.cf;
   const double ell = sys.ell, h = sys.h, tau = sys.tau;
-  const std::int64_t n_nodes = sys.n_nodes;
   const Eigen::Vector3i dims = dims_;
-  const Eigen::Vector3d origin = origin_;
-  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
   const int N = sys.N;
   const Eigen::Index n3 = sys.n3;
-
-  // ---------------------------------------------------------------- sparsity pattern
-  // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
-  // then, for every neighbour a > b in increasing order, the rows 3a, 3a+1, 3a+2
-  // (3 × 3 × 3 neighbours) or 3a + s (±2 along an axis). The lexicographic order of the
-  // offsets (dz, dy, dx) is the order of the linear node indices.
-  auto after = [] (int dx, int dy, int dz) { return (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0)))); };
-  const int self_code = detail::tpsBlockCode (0, 0, 0);
-  std::vector<int> local (static_cast<std::size_t> (N) * detail::kTpsCodes, -1);
-  std::vector<int> count (N); // entries of the neighbours a > b in each column of b
-  std::vector<Eigen::Index> node_start (static_cast<std::size_t> (N) + 1, 0);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const int b = i + nx * (j + ny * k);
-        int pos = 0;
-        for (int dz = 0; dz <= 2; ++dz)
-          for (int dy = -2; dy <= 2; ++dy)
-            for (int dx = -2; dx <= 2; ++dx) {
-              const int code = detail::tpsOffsetCode (dx, dy, dz);
-              if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
-                  k + dz >= nz)
-                continue;
-              local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
-              pos += (code < 27) ? 3 : 1;
-            }
-        count[b] = pos;
-        node_start[b + 1] = node_start[b] + 3 * pos + 6;
-      }
-  const Eigen::Index nnz = node_start[N];
-  static constexpr int self_offset[3] = {0, 3, 5};
-  auto col_start = [&] (int b, int s) -> Eigen::Index { return (node_start[b] + s * count[b] + self_offset[s]); };
-  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-  SpMat A (n3, n3);
-  A.resizeNonZeros (nnz);
-  {
-    int* outer = A.outerIndexPtr ();
-    int* inner = A.innerIndexPtr ();
-    for (int k = 0; k < nz; ++k)
-      for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i) {
-          const int b = i + nx * (j + ny * k);
-          for (int s = 0; s < 3; ++s) {
-            Eigen::Index pos = col_start (b, s);
-            outer[3 * b + s] = static_cast<int> (pos);
-            for (int r = s; r < 3; ++r)
-              inner[pos++] = 3 * b + r;
-            for (int dz = 0; dz <= 2; ++dz)
-              for (int dy = -2; dy <= 2; ++dy)
-                for (int dx = -2; dx <= 2; ++dx) {
-                  const int code = detail::tpsOffsetCode (dx, dy, dz);
-                  if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
-                      k + dz >= nz)
-                    continue;
-                  const int a = (i + dx) + nx * ((j + dy) + ny * (k + dz));
-                  if (code < 27) {
-                    inner[pos++] = 3 * a;
-                    inner[pos++] = 3 * a + 1;
-                    inner[pos++] = 3 * a + 2;
-                  }
-                  else
-                    inner[pos++] = 3 * a + s;
-                }
-          }
-        }
-    outer[n3] = static_cast<int> (nnz);
-  }
+  using SpMat = typename WarpSystem::SpMat;
+  SpMat& A = sys.A;
   double* values = A.valuePtr ();
-  std::fill (values, values + nnz, 0.0);
-  // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
-  // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
-  auto entry = [&] (int b, int code, int r, int s) -> Eigen::Index {
-    const Eigen::Index c0 = col_start (b, s);
-    if (code == self_code)
-      return (c0 + r - s);
-    const Eigen::Index l = local[static_cast<std::size_t> (b) * detail::kTpsCodes + code];
-    return (c0 + 3 - s + l + ((code < 27) ? r : 0));
-  };
-  // Corner c relative to corner d of a cell.
-  int corner_code[8][8];
-  for (int c = 0; c < 8; ++c)
-    for (int d = 0; d < 8; ++d)
-      corner_code[c][d] =
-          detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1), ((c >> 2) & 1) - ((d >> 2) & 1));
-
-  // ---------------------------------------------------------------- regulariser
-  // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
-  {
-    struct Node
-    {
-      int i, j, k;
-      double c;
-    };
-    auto add_stencil = [&] (const Node* st, int n, double weight) {
-      for (int p = 0; p < n; ++p)
-        for (int q = 0; q < n; ++q) {
-          const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
-          const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
-          if (a < b)
-            continue; // the upper triangle is implied
-          const int code = detail::tpsOffsetCode (st[p].i - st[q].i, st[p].j - st[q].j, st[p].k - st[q].k);
-          const double v = weight * st[p].c * st[q].c;
-          for (int s = 0; s < 3; ++s)
-            values[entry (b, code, s, s)] += v;
-        }
-    };
-    const double scale = lambda_r_ * ell * ell / (h * h * h * h);
-    const int dim[3] = {nx, ny, nz};
-    // Pure second differences along axis a.
-    for (int a = 0; a < 3; ++a) {
-      if (dim[a] < 3)
-        continue;
-      const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
-      const double w = scale / m;
-      for (int k = 0; k < nz; ++k)
-        for (int j = 0; j < ny; ++j)
-          for (int i = 0; i < nx; ++i) {
-            int c[3] = {i, j, k};
-            if (c[a] < 1 || c[a] > dim[a] - 2)
-              continue;
-            Node st[3];
-            for (int q = 0; q < 3; ++q) {
-              int e[3] = {i, j, k};
-              e[a] += q - 1;
-              st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
-            }
-            add_stencil (st, 3, w);
-          }
-    }
-    // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
-    for (int a = 0; a < 3; ++a)
-      for (int b = a + 1; b < 3; ++b) {
-        const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
-        const double w = 2.0 * scale / m;
-        for (int k = 0; k < nz; ++k)
-          for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i) {
-              int c[3] = {i, j, k};
-              if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
-                continue;
-              Node st[4];
-              for (int q = 0; q < 4; ++q) {
-                int e[3] = {i, j, k};
-                e[a] += q & 1;
-                e[b] += (q >> 1) & 1;
-                st[q] = Node{e[0], e[1], e[2], (q == 0 || q == 3) ? 1.0 : -1.0};
-              }
-              add_stencil (st, 4, w);
-            }
-      }
-  }
-
-  // ---------------------------------------------------------------- boundary + Tikhonov
-  Eigen::VectorXd rhs_base = Eigen::VectorXd::Zero (n3);
-  {
-    const double alpha = lambda_b_ / (static_cast<double> (K) * ell * ell);
-    int nodes[8];
-    double w[8];
-    Eigen::Vector3d t;
-    for (Eigen::Index i = 0; i < K; ++i) {
-      stencil (cx.col (i), nodes, w, t);
-      const Eigen::Vector3d r = cf.col (i) - cx.col (i);
-      for (int c = 0; c < 8; ++c) {
-        rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
-        for (int d = 0; d < 8; ++d) {
-          if (nodes[c] < nodes[d])
-            continue;
-          const double v = alpha * w[c] * w[d];
-          for (int s = 0; s < 3; ++s)
-            values[entry (nodes[d], corner_code[c][d], s, s)] += v;
-        }
-      }
-    }
-  }
-  Eigen::Matrix3d aff_A;
-  Eigen::Vector3d aff_t;
-  detail::fitTpsAffine (cx, cf, aff_A, aff_t);
-  Eigen::VectorXd u0 (n3);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const Eigen::Vector3d g = origin + h * Eigen::Vector3d (i, j, k);
-        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) = aff_A * g + aff_t - g;
-      }
-  {
-    const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
-    // Keep the system definite even for λ_b = λ_d = 0.
-    const double alpha = (eps > 0.0) ? eps : detail::kTpsTikhonov / (static_cast<double> (N) * ell * ell);
-    for (int b = 0; b < N; ++b)
-      for (int s = 0; s < 3; ++s)
-        values[entry (b, self_code, s, s)] += alpha;
-    rhs_base += alpha * u0;
-  }
-  const std::vector<double> values_base (values, values + nnz);
-
-  // ---------------------------------------------------------------- data points
+  const std::vector<double>& values_base = sys.values_base;
+  const Eigen::VectorXd& rhs_base = sys.rhs_base;
+  const Eigen::VectorXd& u0 = sys.u0;
+  const int self_code = WarpSystem::self_code;
+  const auto& corner_code = sys.corner_code;
+  auto entry = [&sys] (int b, int code, int r, int s) { return (sys.entry (b, code, r, s)); };
   const std::size_t n_src = src.size ();
-  std::vector<std::array<int, 8>> src_nodes (n_src);
-  std::vector<std::array<double, 8>> src_w (n_src);
-  {
-    Eigen::Vector3d t;
-    for (std::size_t j = 0; j < n_src; ++j)
-      stencil (src[j], src_nodes[j].data (), src_w[j].data (), t);
-  }
-  std::vector<Eigen::Vector3d> warped (n_src);
-  std::vector<int> nn_index (n_src);
+  const std::vector<std::array<int, 8>>& src_nodes = sys.src_nodes;
+  const std::vector<std::array<double, 8>>& src_w = sys.src_w;
+  std::vector<Eigen::Vector3d>& warped = sys.warped;
+  std::vector<int>& nn_index = sys.nn_index;
   auto closest_points = [&] (const Eigen::VectorXd& u) {
     for (std::size_t j = 0; j < n_src; ++j) {
       Eigen::Vector3d p = src[j];
@@ -891,6 +760,240 @@ TpsWarper<PointT>::buildGrid (WarpSystem& sys)
   sys.n3 = 3 * static_cast<Eigen::Index> (sys.N);
   sys.tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
   return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::countMatrixEntries (WarpSystem& sys) const
+{
+  // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
+  // then, for every neighbour a > b in increasing order, the rows 3a, 3a+1, 3a+2
+  // (3 × 3 × 3 neighbours) or 3a + s (±2 along an axis). The lexicographic order of the
+  // offsets (dz, dy, dx) is the order of the linear node indices.
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const int N = sys.N;
+  sys.local.assign (static_cast<std::size_t> (N) * detail::kTpsCodes, -1);
+  sys.count.assign (N, 0); // entries of the neighbours a > b in each column of b
+  sys.node_start.assign (static_cast<std::size_t> (N) + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const int b = i + nx * (j + ny * k);
+        int pos = 0;
+        for (int dz = 0; dz <= 2; ++dz)
+          for (int dy = -2; dy <= 2; ++dy)
+            for (int dx = -2; dx <= 2; ++dx) {
+              const int code = detail::tpsOffsetCode (dx, dy, dz);
+              if (code < 0 || !detail::tpsFollows (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                  j + dy >= ny || k + dz >= nz)
+                continue;
+              sys.local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
+              pos += (code < 27) ? 3 : 1;
+            }
+        sys.count[b] = pos;
+        sys.node_start[b + 1] = sys.node_start[b] + 3 * pos + 6;
+      }
+  sys.nnz = sys.node_start[N];
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::buildSparsityPattern (WarpSystem& sys) const
+{
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const Eigen::Index n3 = sys.n3;
+  const Eigen::Index nnz = sys.nnz;
+  typename WarpSystem::SpMat& A = sys.A;
+  A.resize (n3, n3);
+  A.resizeNonZeros (nnz);
+  {
+    int* outer = A.outerIndexPtr ();
+    int* inner = A.innerIndexPtr ();
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          const int b = i + nx * (j + ny * k);
+          for (int s = 0; s < 3; ++s) {
+            Eigen::Index pos = sys.colStart (b, s);
+            outer[3 * b + s] = static_cast<int> (pos);
+            for (int r = s; r < 3; ++r)
+              inner[pos++] = 3 * b + r;
+            for (int dz = 0; dz <= 2; ++dz)
+              for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                  const int code = detail::tpsOffsetCode (dx, dy, dz);
+                  if (code < 0 || !detail::tpsFollows (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                      j + dy >= ny || k + dz >= nz)
+                    continue;
+                  const int a = (i + dx) + nx * ((j + dy) + ny * (k + dz));
+                  if (code < 27) {
+                    inner[pos++] = 3 * a;
+                    inner[pos++] = 3 * a + 1;
+                    inner[pos++] = 3 * a + 2;
+                  }
+                  else
+                    inner[pos++] = 3 * a + s;
+                }
+          }
+        }
+    outer[n3] = static_cast<int> (nnz);
+  }
+  double* values = A.valuePtr ();
+  std::fill (values, values + nnz, 0.0);
+  for (int c = 0; c < 8; ++c)
+    for (int d = 0; d < 8; ++d)
+      sys.corner_code[c][d] =
+          detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1), ((c >> 2) & 1) - ((d >> 2) & 1));
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleRegularizer (WarpSystem& sys) const
+{
+  // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const std::int64_t n_nodes = sys.n_nodes;
+  const double ell = sys.ell, h = sys.h;
+  double* values = sys.A.valuePtr ();
+  struct Node
+  {
+    int i, j, k;
+    double c;
+  };
+  auto add_stencil = [&] (const Node* st, int n, double weight) {
+    for (int p = 0; p < n; ++p)
+      for (int q = 0; q < n; ++q) {
+        const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
+        const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
+        if (a < b)
+          continue; // the upper triangle is implied
+        const int code = detail::tpsOffsetCode (st[p].i - st[q].i, st[p].j - st[q].j, st[p].k - st[q].k);
+        const double v = weight * st[p].c * st[q].c;
+        for (int s = 0; s < 3; ++s)
+          values[sys.entry (b, code, s, s)] += v;
+      }
+  };
+  const double scale = lambda_r_ * ell * ell / (h * h * h * h);
+  const int dim[3] = {nx, ny, nz};
+  // Pure second differences along axis a.
+  for (int a = 0; a < 3; ++a) {
+    if (dim[a] < 3)
+      continue;
+    const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
+    const double w = scale / m;
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          int c[3] = {i, j, k};
+          if (c[a] < 1 || c[a] > dim[a] - 2)
+            continue;
+          Node st[3];
+          for (int q = 0; q < 3; ++q) {
+            int e[3] = {i, j, k};
+            e[a] += q - 1;
+            st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
+          }
+          add_stencil (st, 3, w);
+        }
+  }
+  // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
+  for (int a = 0; a < 3; ++a)
+    for (int b = a + 1; b < 3; ++b) {
+      const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
+      const double w = 2.0 * scale / m;
+      for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+          for (int i = 0; i < nx; ++i) {
+            int c[3] = {i, j, k};
+            if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
+              continue;
+            Node st[4];
+            for (int q = 0; q < 4; ++q) {
+              int e[3] = {i, j, k};
+              e[a] += q & 1;
+              e[b] += (q >> 1) & 1;
+              st[q] = Node{e[0], e[1], e[2], (q == 0 || q == 3) ? 1.0 : -1.0};
+            }
+            add_stencil (st, 4, w);
+          }
+    }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleBoundaryTerm (WarpSystem& sys) const
+{
+  const Eigen::Index K = sys.K;
+  const double ell = sys.ell;
+  double* values = sys.A.valuePtr ();
+  Eigen::VectorXd& rhs_base = sys.rhs_base;
+  rhs_base = Eigen::VectorXd::Zero (sys.n3);
+  const double alpha = lambda_b_ / (static_cast<double> (K) * ell * ell);
+  int nodes[8];
+  double w[8];
+  Eigen::Vector3d t;
+  for (Eigen::Index i = 0; i < K; ++i) {
+    stencil (sys.cx.col (i), nodes, w, t);
+    const Eigen::Vector3d r = sys.cf.col (i) - sys.cx.col (i);
+    for (int c = 0; c < 8; ++c) {
+      rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
+      for (int d = 0; d < 8; ++d) {
+        if (nodes[c] < nodes[d])
+          continue;
+        const double v = alpha * w[c] * w[d];
+        for (int s = 0; s < 3; ++s)
+          values[sys.entry (nodes[d], sys.corner_code[c][d], s, s)] += v;
+      }
+    }
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleTikhonovTerm (WarpSystem& sys) const
+{
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const int N = sys.N;
+  const double ell = sys.ell, h = sys.h;
+  double* values = sys.A.valuePtr ();
+  Eigen::Matrix3d aff_A;
+  Eigen::Vector3d aff_t;
+  detail::fitTpsAffine (sys.cx, sys.cf, aff_A, aff_t);
+  Eigen::VectorXd& u0 = sys.u0;
+  u0.resize (sys.n3);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Eigen::Vector3d g = origin_ + h * Eigen::Vector3d (i, j, k);
+        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) = aff_A * g + aff_t - g;
+      }
+  const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
+  // Keep the system definite even for λ_b = λ_d = 0.
+  const double alpha = (eps > 0.0) ? eps : detail::kTpsTikhonov / (static_cast<double> (N) * ell * ell);
+  for (int b = 0; b < N; ++b)
+    for (int s = 0; s < 3; ++s)
+      values[sys.entry (b, WarpSystem::self_code, s, s)] += alpha;
+  sys.rhs_base += alpha * u0;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::computeSourceStencils (WarpSystem& sys) const
+{
+  const std::size_t n_src = sys.src.size ();
+  sys.src_nodes.resize (n_src);
+  sys.src_w.resize (n_src);
+  Eigen::Vector3d t;
+  for (std::size_t j = 0; j < n_src; ++j)
+    stencil (sys.src[j], sys.src_nodes[j].data (), sys.src_w[j].data (), t);
+  sys.warped.resize (n_src);
+  sys.nn_index.resize (n_src);
 }
 
 } // namespace pcl_subsym
