@@ -533,6 +533,18 @@ private:
     * so that this header needs only Eigen/Core. */
   struct WarpSystem;
 
+  /** \brief The outer iterations' running state: the node displacements and what the
+    * result reports about the solves. */
+  struct WarpIterations
+  {
+    Eigen::VectorXd u;
+    bool outer_converged = false;
+    bool cg_ok = false;
+    int iterations = 0;
+    int cg_iterations = 0;
+    double last_change = 0.0;
+  };
+
   /** \brief Gather the finite source points (the indices) and the finite correspondences.
     * \return false (error printed) if there are none */
   bool
@@ -578,6 +590,38 @@ private:
     * in the node displacements with these weights). */
   void
   computeSourceStencils (WarpSystem& sys) const;
+
+  /** \brief Warp the source points by u and find the closest target point of each. */
+  void
+  findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const;
+
+  /** \brief Target point q and unit normal n of source point j.
+    * \return false if it has none within the truncation distance */
+  bool
+  closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) const;
+
+  /** \brief Add the point-to-plane data term at weight lambda_d to the matrix and to rhs
+    * (the closest points must be current). */
+  void
+  assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const;
+
+  /** \brief One CG solve in increment form from st.u; counts the CG iterations in st.
+    * \return the new displacements */
+  Eigen::VectorXd
+  solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const;
+
+  /** \brief \return the largest change of a node displacement from u to u_new */
+  double
+  largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new, const Eigen::VectorXd& u) const;
+
+  /** \brief \return true if the outer iterations stop after an iteration at ramp fraction
+    * frac whose largest node change was last_change */
+  bool
+  outerConverged (const WarpSystem& sys, double frac, double last_change) const;
+
+  /** \brief The annealed outer iterations, from the affine fit d₀. */
+  void
+  runIterations (WarpSystem& sys, WarpIterations& st) const;
 
   std::string name_;
   TargetCloud::ConstPtr target_;

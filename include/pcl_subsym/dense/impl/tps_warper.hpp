@@ -334,6 +334,7 @@ template <typename PointT>
 struct TpsWarper<PointT>::WarpSystem
 {
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  using Solver = Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>>;
 
   /** Offset code of a node's own entries (offset (0, 0, 0)). */
   static constexpr int self_code = detail::tpsBlockCode (0, 0, 0);
@@ -374,6 +375,8 @@ struct TpsWarper<PointT>::WarpSystem
   std::vector<std::array<double, 8>> src_w;
   std::vector<Eigen::Vector3d> warped;
   std::vector<int> nn_index;
+
+  Solver cg;
 
   Eigen::Index
   colStart (int b, int s) const
@@ -417,169 +420,27 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
   assembleBoundaryTerm (sys);
   assembleTikhonovTerm (sys);
   // What every iteration starts from; the data term is added to a copy.
-  const double* values_start = sys.A.valuePtr ();
-  sys.values_base.assign (values_start, values_start + sys.nnz);
+  const double* values = sys.A.valuePtr ();
+  sys.values_base.assign (values, values + sys.nnz);
   computeSourceStencils (sys);
-  const std::vector<Eigen::Vector3d>& src = sys.src;
   const Eigen::Index K = sys.K;
   const Eigen::Matrix3Xd& cx = sys.cx;
   const Eigen::Matrix3Xd& cf = sys.cf;
-  const double ell = sys.ell, h = sys.h, tau = sys.tau;
-  const Eigen::Vector3i dims = dims_;
-  const int N = sys.N;
-  const Eigen::Index n3 = sys.n3;
-  using SpMat = typename WarpSystem::SpMat;
-  SpMat& A = sys.A;
-  double* values = A.valuePtr ();
-  const std::vector<double>& values_base = sys.values_base;
-  const Eigen::VectorXd& rhs_base = sys.rhs_base;
-  const Eigen::VectorXd& u0 = sys.u0;
-  const int self_code = WarpSystem::self_code;
-  const auto& corner_code = sys.corner_code;
-  auto entry = [&sys] (int b, int code, int r, int s) { return (sys.entry (b, code, r, s)); };
-  const std::size_t n_src = src.size ();
-  const std::vector<std::array<int, 8>>& src_nodes = sys.src_nodes;
-  const std::vector<std::array<double, 8>>& src_w = sys.src_w;
-  std::vector<Eigen::Vector3d>& warped = sys.warped;
-  std::vector<int>& nn_index = sys.nn_index;
-  auto closest_points = [&] (const Eigen::VectorXd& u) {
-    for (std::size_t j = 0; j < n_src; ++j) {
-      Eigen::Vector3d p = src[j];
-      for (int c = 0; c < 8; ++c)
-        p += src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (src_nodes[j][c]));
-      warped[j] = p;
-    }
-    const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
-    const TargetTree& tree = *tree_;
-    pcl::Indices k_idx (1);
-    std::vector<float> k_d2 (1);
-#pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
-    schedule(static, 512) num_threads(threads_)
-    for (std::ptrdiff_t j = 0; j < n; ++j) {
-      pcl::PointNormal q;
-      q.x = static_cast<float> (warped[j][0]);
-      q.y = static_cast<float> (warped[j][1]);
-      q.z = static_cast<float> (warped[j][2]);
-      if (!pcl::isFinite (q) || tree.nearestKSearch (q, 1, k_idx, k_d2) < 1)
-        nn_index[j] = -1;
-      else
-        nn_index[j] = static_cast<int> (k_idx[0]);
-    }
-  };
-  // Target point and normal of source point j if within τ, else false.
-  const TargetCloud& target = *target_;
-  auto target_of = [&] (std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) -> bool {
-    if (nn_index[j] < 0 || static_cast<std::size_t> (nn_index[j]) >= target.size ())
-      return (false);
-    const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn_index[j])];
-    q = pt.getVector3fMap ().template cast<double> ();
-    n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
-    const double n_norm = n.norm ();
-    if (!q.allFinite () || !(n_norm > 0.0) || !std::isfinite (n_norm) || (q - warped[j]).norm () > tau)
-      return (false);
-    n /= n_norm;
-    return (true);
-  };
+  const std::size_t n_src = sys.src.size ();
 
-  // ---------------------------------------------------------------- iterations
-  Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> cg;
-  cg.setMaxIterations (cg_max_iterations_);
-  Eigen::VectorXd u = u0;
-  Eigen::VectorXd rhs (n3);
-  const int ramp = std::max (1, (max_iterations_ - 1) / 2);
-  bool outer_converged = false;
-  bool cg_ok = false;
-  int iterations = 0;
-  int cg_iterations = 0;
-  double last_change = 0.0;
-  for (int it = 0; it < max_iterations_; ++it) {
-    const double frac = (it == 0) ? 0.0 : std::min (1.0, static_cast<double> (it) / ramp);
-    const double lambda_d = lambda_d_ * frac;
-    if (it > 0 && !(lambda_d > 0.0))
-      break;
-    std::copy (values_base.begin (), values_base.end (), values);
-    rhs = rhs_base;
-    if (lambda_d > 0.0) {
-      closest_points (u);
-      const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
-      Eigen::Vector3d q, n;
-      for (std::size_t j = 0; j < n_src; ++j) {
-        if (!target_of (j, q, n))
-          continue;
-        const double r0 = n.dot (q - src[j]);
-        const Eigen::Matrix3d nn = alpha * n * n.transpose ();
-        const int* nodes = src_nodes[j].data ();
-        const double* w = src_w[j].data ();
-        for (int c = 0; c < 8; ++c) {
-          rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
-          for (int d = 0; d < 8; ++d) {
-            const int b = nodes[d];
-            if (nodes[c] < b)
-              continue; // the upper triangle is implied
-            const double wcd = w[c] * w[d];
-            if (c == d) {
-              for (int s = 0; s < 3; ++s)
-                for (int r = s; r < 3; ++r)
-                  values[entry (b, self_code, r, s)] += wcd * nn (r, s);
-            }
-            else {
-              for (int s = 0; s < 3; ++s) {
-                const Eigen::Index col0 = entry (b, corner_code[c][d], 0, s);
-                for (int r = 0; r < 3; ++r)
-                  values[col0 + r] += wcd * nn (r, s);
-              }
-            }
-          }
-        }
-      }
-    }
-    // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
-    // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
-    // criterion ignores the (exactly represented) affine part of the warp, so a far
-    // translation or a large rotation does not loosen it.
-    const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
-    const double r_norm = r.norm ();
-    const double r_ref =
-        std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * u0).norm (), 1e-8 * rhs.norm ());
-    Eigen::VectorXd u_new = u;
-    int its = 0;
-    if (r_norm > cg_tolerance_ * r_ref) {
-      cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
-      cg.compute (A);
-      u_new += cg.solve (r);
-      its = static_cast<int> (cg.iterations ());
-      cg_ok = (cg.info () == Eigen::Success);
-    }
-    else
-      cg_ok = true;
-    cg_iterations += its;
-    last_change = 0.0;
-    for (int b = 0; b < N; ++b)
-      last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
-                                            u.template segment<3> (3 * static_cast<Eigen::Index> (b)))
-                                               .norm ());
-    u.swap (u_new);
-    iterations = it + 1;
-    if (!(lambda_d_ > 0.0)) {
-      outer_converged = true;
-      break;
-    }
-    if (frac >= 1.0 && last_change <= convergence_threshold_ * h) {
-      outer_converged = true;
-      break;
-    }
-  }
-  displacement_ = u;
+  WarpIterations st;
+  runIterations (sys, st);
+  displacement_ = st.u;
 
   // ---------------------------------------------------------------- result
-  result_.iterations = iterations;
-  result_.cg_iterations = cg_iterations;
-  result_.converged = outer_converged && cg_ok;
+  result_.iterations = st.iterations;
+  result_.cg_iterations = st.cg_iterations;
+  result_.converged = st.outer_converged && st.cg_ok;
   result_.num_correspondences = static_cast<int> (K);
-  result_.cell_size = h;
-  result_.grid_size = dims;
-  result_.max_correspondence_distance = tau;
-  result_.last_change = last_change;
+  result_.cell_size = sys.h;
+  result_.grid_size = dims_;
+  result_.max_correspondence_distance = sys.tau;
+  result_.last_change = st.last_change;
   {
     double sum = 0.0;
     for (Eigen::Index i = 0; i < K; ++i)
@@ -587,14 +448,14 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     result_.boundary_rms = std::sqrt (sum / static_cast<double> (K));
   }
   {
-    closest_points (u);
+    findClosestPoints (sys, st.u);
     double sum = 0.0;
     std::size_t inliers = 0;
     Eigen::Vector3d q, n;
     for (std::size_t j = 0; j < n_src; ++j) {
-      if (!target_of (j, q, n))
+      if (!closestTargetOf (sys, j, q, n))
         continue;
-      const double r = n.dot (warped[j] - q);
+      const double r = n.dot (sys.warped[j] - q);
       sum += r * r;
       ++inliers;
     }
@@ -994,6 +855,184 @@ TpsWarper<PointT>::computeSourceStencils (WarpSystem& sys) const
     stencil (sys.src[j], sys.src_nodes[j].data (), sys.src_w[j].data (), t);
   sys.warped.resize (n_src);
   sys.nn_index.resize (n_src);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const
+{
+  const std::size_t n_src = sys.src.size ();
+  std::vector<Eigen::Vector3d>& warped = sys.warped;
+  std::vector<int>& nn_index = sys.nn_index;
+  for (std::size_t j = 0; j < n_src; ++j) {
+    Eigen::Vector3d p = sys.src[j];
+    for (int c = 0; c < 8; ++c)
+      p += sys.src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (sys.src_nodes[j][c]));
+    warped[j] = p;
+  }
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
+  const TargetTree& tree = *tree_;
+  pcl::Indices k_idx (1);
+  std::vector<float> k_d2 (1);
+#pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
+    schedule(static, 512) num_threads(threads_)
+  for (std::ptrdiff_t j = 0; j < n; ++j) {
+    pcl::PointNormal q;
+    q.x = static_cast<float> (warped[j][0]);
+    q.y = static_cast<float> (warped[j][1]);
+    q.z = static_cast<float> (warped[j][2]);
+    if (!pcl::isFinite (q) || tree.nearestKSearch (q, 1, k_idx, k_d2) < 1)
+      nn_index[j] = -1;
+    else
+      nn_index[j] = static_cast<int> (k_idx[0]);
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) const
+{
+  const TargetCloud& target = *target_;
+  const int nn = sys.nn_index[j];
+  if (nn < 0 || static_cast<std::size_t> (nn) >= target.size ())
+    return (false);
+  const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn)];
+  q = pt.getVector3fMap ().template cast<double> ();
+  n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
+  const double n_norm = n.norm ();
+  if (!q.allFinite () || !(n_norm > 0.0) || !std::isfinite (n_norm) || (q - sys.warped[j]).norm () > sys.tau)
+    return (false);
+  n /= n_norm;
+  return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const
+{
+  const std::size_t n_src = sys.src.size ();
+  const double ell = sys.ell;
+  double* values = sys.A.valuePtr ();
+  const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
+  Eigen::Vector3d q, n;
+  for (std::size_t j = 0; j < n_src; ++j) {
+    if (!closestTargetOf (sys, j, q, n))
+      continue;
+    const double r0 = n.dot (q - sys.src[j]);
+    const Eigen::Matrix3d nn = alpha * n * n.transpose ();
+    const int* nodes = sys.src_nodes[j].data ();
+    const double* w = sys.src_w[j].data ();
+    for (int c = 0; c < 8; ++c) {
+      rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
+      for (int d = 0; d < 8; ++d) {
+        const int b = nodes[d];
+        if (nodes[c] < b)
+          continue; // the upper triangle is implied
+        const double wcd = w[c] * w[d];
+        if (c == d) {
+          for (int s = 0; s < 3; ++s)
+            for (int r = s; r < 3; ++r)
+              values[sys.entry (b, WarpSystem::self_code, r, s)] += wcd * nn (r, s);
+        }
+        else {
+          for (int s = 0; s < 3; ++s) {
+            const Eigen::Index col0 = sys.entry (b, sys.corner_code[c][d], 0, s);
+            for (int r = 0; r < 3; ++r)
+              values[col0 + r] += wcd * nn (r, s);
+          }
+        }
+      }
+    }
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+Eigen::VectorXd
+TpsWarper<PointT>::solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const
+{
+  // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
+  // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
+  // criterion ignores the (exactly represented) affine part of the warp, so a far
+  // translation or a large rotation does not loosen it.
+  const typename WarpSystem::SpMat& A = sys.A;
+  const Eigen::VectorXd& u = st.u;
+  const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
+  const double r_norm = r.norm ();
+  const double r_ref =
+      std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * sys.u0).norm (), 1e-8 * rhs.norm ());
+  Eigen::VectorXd u_new = u;
+  int its = 0;
+  if (r_norm > cg_tolerance_ * r_ref) {
+    sys.cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
+    sys.cg.compute (A);
+    u_new += sys.cg.solve (r);
+    its = static_cast<int> (sys.cg.iterations ());
+    st.cg_ok = (sys.cg.info () == Eigen::Success);
+  }
+  else
+    st.cg_ok = true;
+  st.cg_iterations += its;
+  return (u_new);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+double
+TpsWarper<PointT>::largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new,
+                                      const Eigen::VectorXd& u) const
+{
+  double last_change = 0.0;
+  for (int b = 0; b < sys.N; ++b)
+    last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
+                                          u.template segment<3> (3 * static_cast<Eigen::Index> (b)))
+                                             .norm ());
+  return (last_change);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::outerConverged (const WarpSystem& sys, double frac, double last_change) const
+{
+  // Without a data term the first solve is already the global optimum.
+  if (!(lambda_d_ > 0.0))
+    return (true);
+  return (frac >= 1.0 && last_change <= convergence_threshold_ * sys.h);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::runIterations (WarpSystem& sys, WarpIterations& st) const
+{
+  sys.cg.setMaxIterations (cg_max_iterations_);
+  st.u = sys.u0;
+  Eigen::VectorXd rhs (sys.n3);
+  const int ramp = std::max (1, (max_iterations_ - 1) / 2);
+  for (int it = 0; it < max_iterations_; ++it) {
+    const double frac = (it == 0) ? 0.0 : std::min (1.0, static_cast<double> (it) / ramp);
+    const double lambda_d = lambda_d_ * frac;
+    if (it > 0 && !(lambda_d > 0.0))
+      break;
+    std::copy (sys.values_base.begin (), sys.values_base.end (), sys.A.valuePtr ());
+    rhs = sys.rhs_base;
+    if (lambda_d > 0.0) {
+      findClosestPoints (sys, st.u);
+      assembleDataTerm (sys, lambda_d, rhs);
+    }
+    Eigen::VectorXd u_new = solveIncrement (sys, rhs, st);
+    st.last_change = largestNodeChange (sys, u_new, st.u);
+    st.u.swap (u_new);
+    st.iterations = it + 1;
+    if (outerConverged (sys, frac, st.last_change)) {
+      st.outer_converged = true;
+      break;
+    }
+  }
 }
 
 } // namespace pcl_subsym
