@@ -623,6 +623,15 @@ private:
   void
   runIterations (WarpSystem& sys, WarpIterations& st) const;
 
+  /** \brief Fill result_ from the solves and the fit of the final warp (displacement_ must
+    * be set). */
+  void
+  fillResult (WarpSystem& sys, const WarpIterations& st);
+
+  /** \brief Write every input point warped, with its normal mapped if PointT has one. */
+  void
+  writeOutput (PointCloud& output) const;
+
   std::string name_;
   TargetCloud::ConstPtr target_;
   TargetTree::Ptr tree_;

@@ -408,7 +408,6 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     output.width = output.height = 0;
     output.clear ();
   };
-  const PointCloud& input = *input_;
   WarpSystem sys;
   if (!collectInputs (sys) || !prepareTargetTree () || !buildGrid (sys)) {
     fail ();
@@ -423,77 +422,12 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
   const double* values = sys.A.valuePtr ();
   sys.values_base.assign (values, values + sys.nnz);
   computeSourceStencils (sys);
-  const Eigen::Index K = sys.K;
-  const Eigen::Matrix3Xd& cx = sys.cx;
-  const Eigen::Matrix3Xd& cf = sys.cf;
-  const std::size_t n_src = sys.src.size ();
 
   WarpIterations st;
   runIterations (sys, st);
   displacement_ = st.u;
-
-  // ---------------------------------------------------------------- result
-  result_.iterations = st.iterations;
-  result_.cg_iterations = st.cg_iterations;
-  result_.converged = st.outer_converged && st.cg_ok;
-  result_.num_correspondences = static_cast<int> (K);
-  result_.cell_size = sys.h;
-  result_.grid_size = dims_;
-  result_.max_correspondence_distance = sys.tau;
-  result_.last_change = st.last_change;
-  {
-    double sum = 0.0;
-    for (Eigen::Index i = 0; i < K; ++i)
-      sum += (warpPoint (cx.col (i)) - cf.col (i)).squaredNorm ();
-    result_.boundary_rms = std::sqrt (sum / static_cast<double> (K));
-  }
-  {
-    findClosestPoints (sys, st.u);
-    double sum = 0.0;
-    std::size_t inliers = 0;
-    Eigen::Vector3d q, n;
-    for (std::size_t j = 0; j < n_src; ++j) {
-      if (!closestTargetOf (sys, j, q, n))
-        continue;
-      const double r = n.dot (sys.warped[j] - q);
-      sum += r * r;
-      ++inliers;
-    }
-    result_.data_rms = inliers > 0 ? std::sqrt (sum / static_cast<double> (inliers)) : 0.0;
-    result_.data_inlier_fraction = static_cast<double> (inliers) / static_cast<double> (n_src);
-  }
-
-  // ---------------------------------------------------------------- output
-  output = input;
-  output.header = input.header;
-  bool dense = true;
-  for (auto& pt : output.points) {
-    if (!pcl::isFinite (pt)) {
-      dense = false;
-      continue;
-    }
-    const Eigen::Vector3d p = pt.getVector3fMap ().template cast<double> ();
-    const Eigen::Vector3d fp = warpPoint (p);
-    pt.x = static_cast<float> (fp[0]);
-    pt.y = static_cast<float> (fp[1]);
-    pt.z = static_cast<float> (fp[2]);
-    if constexpr (pcl::traits::has_normal_v<PointT>) {
-      const Eigen::Vector3d n (pt.normal_x, pt.normal_y, pt.normal_z);
-      if (n.allFinite ()) {
-        const Eigen::Matrix3d J = warpJacobian (p);
-        Eigen::Vector3d m = J.inverse ().transpose () * n;
-        const double m_norm = m.norm ();
-        const double n_norm = n.norm ();
-        m = (m_norm > 0.0 && std::isfinite (m_norm))
-                ? Eigen::Vector3d (m * (n_norm / m_norm))
-                : Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ());
-        pt.normal_x = static_cast<float> (m[0]);
-        pt.normal_y = static_cast<float> (m[1]);
-        pt.normal_z = static_cast<float> (m[2]);
-      }
-    }
-  }
-  output.is_dense = dense && input.is_dense;
+  fillResult (sys, st);
+  writeOutput (output);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -1033,6 +967,82 @@ TpsWarper<PointT>::runIterations (WarpSystem& sys, WarpIterations& st) const
       break;
     }
   }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::fillResult (WarpSystem& sys, const WarpIterations& st)
+{
+  const Eigen::Index K = sys.K;
+  const std::size_t n_src = sys.src.size ();
+  result_.iterations = st.iterations;
+  result_.cg_iterations = st.cg_iterations;
+  result_.converged = st.outer_converged && st.cg_ok;
+  result_.num_correspondences = static_cast<int> (K);
+  result_.cell_size = sys.h;
+  result_.grid_size = dims_;
+  result_.max_correspondence_distance = sys.tau;
+  result_.last_change = st.last_change;
+  {
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < K; ++i)
+      sum += (warpPoint (sys.cx.col (i)) - sys.cf.col (i)).squaredNorm ();
+    result_.boundary_rms = std::sqrt (sum / static_cast<double> (K));
+  }
+  {
+    findClosestPoints (sys, st.u);
+    double sum = 0.0;
+    std::size_t inliers = 0;
+    Eigen::Vector3d q, n;
+    for (std::size_t j = 0; j < n_src; ++j) {
+      if (!closestTargetOf (sys, j, q, n))
+        continue;
+      const double r = n.dot (sys.warped[j] - q);
+      sum += r * r;
+      ++inliers;
+    }
+    result_.data_rms = inliers > 0 ? std::sqrt (sum / static_cast<double> (inliers)) : 0.0;
+    result_.data_inlier_fraction = static_cast<double> (inliers) / static_cast<double> (n_src);
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::writeOutput (PointCloud& output) const
+{
+  const PointCloud& input = *input_;
+  output = input;
+  output.header = input.header;
+  bool dense = true;
+  for (auto& pt : output.points) {
+    if (!pcl::isFinite (pt)) {
+      dense = false;
+      continue;
+    }
+    const Eigen::Vector3d p = pt.getVector3fMap ().template cast<double> ();
+    const Eigen::Vector3d fp = warpPoint (p);
+    pt.x = static_cast<float> (fp[0]);
+    pt.y = static_cast<float> (fp[1]);
+    pt.z = static_cast<float> (fp[2]);
+    if constexpr (pcl::traits::has_normal_v<PointT>) {
+      const Eigen::Vector3d n (pt.normal_x, pt.normal_y, pt.normal_z);
+      if (n.allFinite ()) {
+        const Eigen::Matrix3d J = warpJacobian (p);
+        Eigen::Vector3d m = J.inverse ().transpose () * n;
+        const double m_norm = m.norm ();
+        const double n_norm = n.norm ();
+        m = (m_norm > 0.0 && std::isfinite (m_norm))
+                ? Eigen::Vector3d (m * (n_norm / m_norm))
+                : Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ());
+        pt.normal_x = static_cast<float> (m[0]);
+        pt.normal_y = static_cast<float> (m[1]);
+        pt.normal_z = static_cast<float> (m[2]);
+      }
+    }
+  }
+  output.is_dense = dense && input.is_dense;
 }
 
 } // namespace pcl_subsym
