@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -525,6 +526,111 @@ private:
   /** \brief Forget the grid and the result (failure). */
   void
   resetState ();
+
+  /** \brief What the steps of one process () share: the inputs in double precision, the
+    * grid's extent, the system matrix with its constant part, the source points' trilinear
+    * stencils and the solver. Defined in impl/tps_warper.hpp, which has the sparse types,
+    * so that this header needs only Eigen/Core. */
+  struct WarpSystem;
+
+  /** \brief The outer iterations' running state: the node displacements and what the
+    * result reports about the solves. */
+  struct WarpIterations
+  {
+    Eigen::VectorXd u;
+    bool outer_converged = false;
+    bool cg_ok = false;
+    int iterations = 0;
+    int cg_iterations = 0;
+    double last_change = 0.0;
+  };
+
+  /** \brief Gather the finite source points (the indices) and the finite correspondences.
+    * \return false (error printed) if there are none */
+  bool
+  collectInputs (WarpSystem& sys) const;
+
+  /** \brief Build the target search tree on the target's finite points with finite normals,
+    * unless it was handed over ready.
+    * \return false (error printed) if there is no usable target point or tree */
+  bool
+  prepareTargetTree ();
+
+  /** \brief Size the grid to the bounding box of the source and correspondence points, set
+    * origin_, h_ and dims_, and the truncation distance.
+    * \return false (error printed) if the box is degenerate or the grid too large */
+  bool
+  buildGrid (WarpSystem& sys);
+
+  /** \brief Number the lower-triangle entries of every node's columns: the neighbours that
+    * follow it, and where its columns start. */
+  void
+  countMatrixEntries (WarpSystem& sys) const;
+
+  /** \brief Write the system matrix's row indices from the stencils (the values zeroed) and
+    * the corner offset codes of a cell. */
+  void
+  buildSparsityPattern (WarpSystem& sys) const;
+
+  /** \brief Add λ_r ℓ² ‖H‖²_F (pure and mixed second differences) to the matrix. */
+  void
+  assembleRegularizer (WarpSystem& sys) const;
+
+  /** \brief Add the boundary term of the correspondences to the matrix and the right-hand
+    * side. */
+  void
+  assembleBoundaryTerm (WarpSystem& sys) const;
+
+  /** \brief Fit the affine map d₀ to the correspondences and add the Tikhonov term towards
+    * it. */
+  void
+  assembleTikhonovTerm (WarpSystem& sys) const;
+
+  /** \brief The trilinear stencil of every source point (computed once: f(x_j) is linear
+    * in the node displacements with these weights). */
+  void
+  computeSourceStencils (WarpSystem& sys) const;
+
+  /** \brief Warp the source points by u and find the closest target point of each. */
+  void
+  findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const;
+
+  /** \brief Target point q and unit normal n of source point j.
+    * \return false if it has none within the truncation distance */
+  bool
+  closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) const;
+
+  /** \brief Add the point-to-plane data term at weight lambda_d to the matrix and to rhs
+    * (the closest points must be current). */
+  void
+  assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const;
+
+  /** \brief One CG solve in increment form from st.u; counts the CG iterations in st.
+    * \return the new displacements */
+  Eigen::VectorXd
+  solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const;
+
+  /** \brief \return the largest change of a node displacement from u to u_new */
+  double
+  largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new, const Eigen::VectorXd& u) const;
+
+  /** \brief \return true if the outer iterations stop after an iteration at ramp fraction
+    * frac whose largest node change was last_change */
+  bool
+  outerConverged (const WarpSystem& sys, double frac, double last_change) const;
+
+  /** \brief The annealed outer iterations, from the affine fit d₀. */
+  void
+  runIterations (WarpSystem& sys, WarpIterations& st) const;
+
+  /** \brief Fill result_ from the solves and the fit of the final warp (displacement_ must
+    * be set). */
+  void
+  fillResult (WarpSystem& sys, const WarpIterations& st);
+
+  /** \brief Write every input point warped, with its normal mapped if PointT has one. */
+  void
+  writeOutput (PointCloud& output) const;
 
   std::string name_;
   TargetCloud::ConstPtr target_;

@@ -48,7 +48,7 @@ constexpr double kTpsAffineRank = 1e-4;
 constexpr int kTpsCodes = 33;
 
 /** Offset code of the 3 × 3 × 3 neighbour (dx, dy, dz) ∈ {−1, 0, 1}³. */
-inline int
+constexpr int
 tpsBlockCode (int dx, int dy, int dz)
 {
   return ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
@@ -67,6 +67,14 @@ tpsOffsetCode (int dx, int dy, int dz)
   if (dx == 0 && dy == 0 && std::abs (dz) == 2)
     return (dz > 0 ? 31 : 32);
   return (-1);
+}
+
+/** Whether the node at offset (dx, dy, dz) has a larger linear index (the lexicographic
+  * order of (dz, dy, dx)): the lower triangle stores only those neighbours. */
+inline bool
+tpsFollows (int dx, int dy, int dz)
+{
+  return (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0))));
 }
 
 /** \brief Least-squares affine map f ≈ A x + t of the correspondences (columns), with the
@@ -323,28 +331,121 @@ TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
 
 //////////////////////////////////////////////////////////////////////////////////////////////
 template <typename PointT>
+struct TpsWarper<PointT>::WarpSystem
+{
+  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  using Solver = Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>>;
+
+  /** Offset code of a node's own entries (offset (0, 0, 0)). */
+  static constexpr int self_code = detail::tpsBlockCode (0, 0, 0);
+
+  // Inputs: the finite source points (the indices) and the K finite correspondences.
+  std::vector<Eigen::Vector3d> src;
+  Eigen::Index K = 0;
+  Eigen::Matrix3Xd cx, cf;
+
+  // Grid: ℓ (diagonal of the bounding box), cell size, truncation distance, nodes.
+  double ell = 0.0;
+  double h = 0.0;
+  double tau = 0.0;
+  std::int64_t n_nodes = 0;
+  int nx = 0, ny = 0, nz = 0;
+  int N = 0;
+  Eigen::Index n3 = 0;
+
+  // Lower-triangle layout: slot of each (node, offset code) among the node's neighbour
+  // entries, entries of the neighbours per column, first entry of each node's columns.
+  std::vector<int> local;
+  std::vector<int> count;
+  std::vector<Eigen::Index> node_start;
+  Eigen::Index nnz = 0;
+  /** Offset code of corner c relative to corner d of a cell. */
+  int corner_code[8][8];
+
+  // The system: matrix, the part of matrix and right-hand side that does not change
+  // between iterations, and the affine fit d₀.
+  SpMat A;
+  std::vector<double> values_base;
+  Eigen::VectorXd rhs_base;
+  Eigen::VectorXd u0;
+
+  // Data term: trilinear stencils of the source points, their warped positions and the
+  // index of their closest target point (−1 if none).
+  std::vector<std::array<int, 8>> src_nodes;
+  std::vector<std::array<double, 8>> src_w;
+  std::vector<Eigen::Vector3d> warped;
+  std::vector<int> nn_index;
+
+  Solver cg;
+
+  Eigen::Index
+  colStart (int b, int s) const
+  {
+    static constexpr int self_offset[3] = {0, 3, 5};
+    return (node_start[b] + s * count[b] + self_offset[s]);
+  }
+
+  // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
+  // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
+  Eigen::Index
+  entry (int b, int code, int r, int s) const
+  {
+    const Eigen::Index c0 = colStart (b, s);
+    if (code == self_code)
+      return (c0 + r - s);
+    const Eigen::Index l = local[static_cast<std::size_t> (b) * detail::kTpsCodes + code];
+    return (c0 + 3 - s + l + ((code < 27) ? r : 0));
+  }
+};
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
 void
 TpsWarper<PointT>::performProcessing (PointCloud& output)
 {
-  const char* cls = getClassName ().c_str ();
   auto fail = [&output, this] () {
     resetState ();
     output.width = output.height = 0;
     output.clear ();
   };
+  WarpSystem sys;
+  if (!collectInputs (sys) || !prepareTargetTree () || !buildGrid (sys)) {
+    fail ();
+    return;
+  }
+  countMatrixEntries (sys);
+  buildSparsityPattern (sys);
+  assembleRegularizer (sys);
+  assembleBoundaryTerm (sys);
+  assembleTikhonovTerm (sys);
+  // What every iteration starts from; the data term is added to a copy.
+  const double* values = sys.A.valuePtr ();
+  sys.values_base.assign (values, values + sys.nnz);
+  computeSourceStencils (sys);
+
+  WarpIterations st;
+  runIterations (sys, st);
+  displacement_ = st.u;
+  fillResult (sys, st);
+  writeOutput (output);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::collectInputs (WarpSystem& sys) const
+{
+  const char* cls = getClassName ().c_str ();
   const PointCloud& input = *input_;
   const pcl::Indices& indices = *indices_;
-
-  // ---------------------------------------------------------------- inputs
-  std::vector<Eigen::Vector3d> src;
+  std::vector<Eigen::Vector3d>& src = sys.src;
   src.reserve (indices.size ());
   for (const auto& idx : indices)
     if (pcl::isFinite (input[idx]))
       src.emplace_back (input[idx].getVector3fMap ().template cast<double> ());
   if (src.empty ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] The input cloud has no finite point.\n", cls);
-    fail ();
-    return;
+    return (false);
   }
   std::vector<Eigen::Index> valid_corr;
   for (Eigen::Index i = 0; i < corr_source_.cols (); ++i)
@@ -352,17 +453,25 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
       valid_corr.push_back (i);
   if (valid_corr.empty ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] No correspondence is finite.\n", cls);
-    fail ();
-    return;
+    return (false);
   }
   const Eigen::Index K = static_cast<Eigen::Index> (valid_corr.size ());
-  Eigen::Matrix3Xd cx (3, K), cf (3, K);
+  sys.K = K;
+  sys.cx.resize (3, K);
+  sys.cf.resize (3, K);
   for (Eigen::Index i = 0; i < K; ++i) {
-    cx.col (i) = corr_source_.col (valid_corr[i]);
-    cf.col (i) = corr_target_.col (valid_corr[i]);
+    sys.cx.col (i) = corr_source_.col (valid_corr[i]);
+    sys.cf.col (i) = corr_target_.col (valid_corr[i]);
   }
+  return (true);
+}
 
-  // Target search tree on the points with finite positions and normals.
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::prepareTargetTree ()
+{
+  const char* cls = getClassName ().c_str ();
   if (!tree_) {
     tree_.reset (new TargetTree (false));
     force_no_recompute_ = false;
@@ -378,36 +487,40 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     }
     if (valid->empty ()) {
       PCL_ERROR ("[pcl_subsym::%s::process] The target has no finite point with a finite normal.\n", cls);
-      fail ();
-      return;
+      return (false);
     }
     tree_->setInputCloud (target_, valid);
   }
   tree_dirty_ = false;
   if (!tree_->getInputCloud ()) {
     PCL_ERROR ("[pcl_subsym::%s::process] The target search method has no input cloud.\n", cls);
-    fail ();
-    return;
+    return (false);
   }
+  return (true);
+}
 
-  // ---------------------------------------------------------------- grid
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::buildGrid (WarpSystem& sys)
+{
+  const char* cls = getClassName ().c_str ();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
   Eigen::Vector3d hi = -lo;
-  for (const auto& p : src) {
+  for (const auto& p : sys.src) {
     lo = lo.cwiseMin (p);
     hi = hi.cwiseMax (p);
   }
-  for (Eigen::Index i = 0; i < K; ++i) {
-    lo = lo.cwiseMin (cx.col (i));
-    hi = hi.cwiseMax (cx.col (i));
+  for (Eigen::Index i = 0; i < sys.K; ++i) {
+    lo = lo.cwiseMin (sys.cx.col (i));
+    hi = hi.cwiseMax (sys.cx.col (i));
   }
   const Eigen::Vector3d ext = hi - lo;
   const double ell = ext.norm ();
   const double h = (cell_size_ > 0.0) ? cell_size_ : ext.maxCoeff () / grid_resolution_;
   if (!(ell > 0.0) || !(h > 0.0) || !std::isfinite (ell)) {
     PCL_ERROR ("[pcl_subsym::%s::process] The source and correspondence points span no volume.\n", cls);
-    fail ();
-    return;
+    return (false);
   }
   std::int64_t n_nodes = 1;
   Eigen::Vector3i dims;
@@ -427,27 +540,37 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
     PCL_ERROR ("[pcl_subsym::%s::process] The grid would have more than %ld nodes; increase the "
                "cell size (is %g).\n",
                cls, static_cast<long> (detail::kTpsMaxGridNodes), h);
-    fail ();
-    return;
+    return (false);
   }
   origin_ = origin;
   h_ = h;
   dims_ = dims;
-  const int nx = dims[0], ny = dims[1], nz = dims[2];
-  const int N = static_cast<int> (n_nodes);
-  const Eigen::Index n3 = 3 * static_cast<Eigen::Index> (N);
-  const double tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
+  sys.ell = ell;
+  sys.h = h;
+  sys.n_nodes = n_nodes;
+  sys.nx = dims[0];
+  sys.ny = dims[1];
+  sys.nz = dims[2];
+  sys.N = static_cast<int> (n_nodes);
+  sys.n3 = 3 * static_cast<Eigen::Index> (sys.N);
+  sys.tau = (max_corr_dist_ > 0.0) ? max_corr_dist_ : detail::kTpsAutoTruncation * ell;
+  return (true);
+}
 
-  // ---------------------------------------------------------------- sparsity pattern
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::countMatrixEntries (WarpSystem& sys) const
+{
   // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
   // then, for every neighbour a > b in increasing order, the rows 3a, 3a+1, 3a+2
   // (3 × 3 × 3 neighbours) or 3a + s (±2 along an axis). The lexicographic order of the
   // offsets (dz, dy, dx) is the order of the linear node indices.
-  auto after = [] (int dx, int dy, int dz) { return (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0)))); };
-  const int self_code = detail::tpsBlockCode (0, 0, 0);
-  std::vector<int> local (static_cast<std::size_t> (N) * detail::kTpsCodes, -1);
-  std::vector<int> count (N); // entries of the neighbours a > b in each column of b
-  std::vector<Eigen::Index> node_start (static_cast<std::size_t> (N) + 1, 0);
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const int N = sys.N;
+  sys.local.assign (static_cast<std::size_t> (N) * detail::kTpsCodes, -1);
+  sys.count.assign (N, 0); // entries of the neighbours a > b in each column of b
+  sys.node_start.assign (static_cast<std::size_t> (N) + 1, 0);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
@@ -457,20 +580,28 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
           for (int dy = -2; dy <= 2; ++dy)
             for (int dx = -2; dx <= 2; ++dx) {
               const int code = detail::tpsOffsetCode (dx, dy, dz);
-              if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
-                  k + dz >= nz)
+              if (code < 0 || !detail::tpsFollows (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                  j + dy >= ny || k + dz >= nz)
                 continue;
-              local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
+              sys.local[static_cast<std::size_t> (b) * detail::kTpsCodes + code] = pos;
               pos += (code < 27) ? 3 : 1;
             }
-        count[b] = pos;
-        node_start[b + 1] = node_start[b] + 3 * pos + 6;
+        sys.count[b] = pos;
+        sys.node_start[b + 1] = sys.node_start[b] + 3 * pos + 6;
       }
-  const Eigen::Index nnz = node_start[N];
-  static constexpr int self_offset[3] = {0, 3, 5};
-  auto col_start = [&] (int b, int s) -> Eigen::Index { return (node_start[b] + s * count[b] + self_offset[s]); };
-  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-  SpMat A (n3, n3);
+  sys.nnz = sys.node_start[N];
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::buildSparsityPattern (WarpSystem& sys) const
+{
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const Eigen::Index n3 = sys.n3;
+  const Eigen::Index nnz = sys.nnz;
+  typename WarpSystem::SpMat& A = sys.A;
+  A.resize (n3, n3);
   A.resizeNonZeros (nnz);
   {
     int* outer = A.outerIndexPtr ();
@@ -480,7 +611,7 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
         for (int i = 0; i < nx; ++i) {
           const int b = i + nx * (j + ny * k);
           for (int s = 0; s < 3; ++s) {
-            Eigen::Index pos = col_start (b, s);
+            Eigen::Index pos = sys.colStart (b, s);
             outer[3 * b + s] = static_cast<int> (pos);
             for (int r = s; r < 3; ++r)
               inner[pos++] = 3 * b + r;
@@ -488,8 +619,8 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
               for (int dy = -2; dy <= 2; ++dy)
                 for (int dx = -2; dx <= 2; ++dx) {
                   const int code = detail::tpsOffsetCode (dx, dy, dz);
-                  if (code < 0 || !after (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny ||
-                      k + dz >= nz)
+                  if (code < 0 || !detail::tpsFollows (dx, dy, dz) || i + dx < 0 || i + dx >= nx || j + dy < 0 ||
+                      j + dy >= ny || k + dz >= nz)
                     continue;
                   const int a = (i + dx) + nx * ((j + dy) + ny * (k + dz));
                   if (code < 27) {
@@ -506,304 +637,382 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
   }
   double* values = A.valuePtr ();
   std::fill (values, values + nnz, 0.0);
-  // Position of entry (3a + r, 3b + s), a = b + offset(code), in the lower triangle:
-  // a > b (any r, s; r = s for the ±2 neighbours) or a = b with r ≥ s.
-  auto entry = [&] (int b, int code, int r, int s) -> Eigen::Index {
-    const Eigen::Index c0 = col_start (b, s);
-    if (code == self_code)
-      return (c0 + r - s);
-    const Eigen::Index l = local[static_cast<std::size_t> (b) * detail::kTpsCodes + code];
-    return (c0 + 3 - s + l + ((code < 27) ? r : 0));
-  };
-  // Corner c relative to corner d of a cell.
-  int corner_code[8][8];
   for (int c = 0; c < 8; ++c)
     for (int d = 0; d < 8; ++d)
-      corner_code[c][d] =
+      sys.corner_code[c][d] =
           detail::tpsBlockCode ((c & 1) - (d & 1), ((c >> 1) & 1) - ((d >> 1) & 1), ((c >> 2) & 1) - ((d >> 2) & 1));
+}
 
-  // ---------------------------------------------------------------- regulariser
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleRegularizer (WarpSystem& sys) const
+{
   // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const std::int64_t n_nodes = sys.n_nodes;
+  const double ell = sys.ell, h = sys.h;
+  double* values = sys.A.valuePtr ();
+  struct Node
   {
-    struct Node
-    {
-      int i, j, k;
-      double c;
-    };
-    auto add_stencil = [&] (const Node* st, int n, double weight) {
-      for (int p = 0; p < n; ++p)
-        for (int q = 0; q < n; ++q) {
-          const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
-          const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
-          if (a < b)
-            continue; // the upper triangle is implied
-          const int code = detail::tpsOffsetCode (st[p].i - st[q].i, st[p].j - st[q].j, st[p].k - st[q].k);
-          const double v = weight * st[p].c * st[q].c;
-          for (int s = 0; s < 3; ++s)
-            values[entry (b, code, s, s)] += v;
+    int i, j, k;
+    double c;
+  };
+  auto add_stencil = [&] (const Node* st, int n, double weight) {
+    for (int p = 0; p < n; ++p)
+      for (int q = 0; q < n; ++q) {
+        const int a = st[p].i + nx * (st[p].j + ny * st[p].k);
+        const int b = st[q].i + nx * (st[q].j + ny * st[q].k);
+        if (a < b)
+          continue; // the upper triangle is implied
+        const int code = detail::tpsOffsetCode (st[p].i - st[q].i, st[p].j - st[q].j, st[p].k - st[q].k);
+        const double v = weight * st[p].c * st[q].c;
+        for (int s = 0; s < 3; ++s)
+          values[sys.entry (b, code, s, s)] += v;
+      }
+  };
+  const double scale = lambda_r_ * ell * ell / (h * h * h * h);
+  const int dim[3] = {nx, ny, nz};
+  // Pure second differences along axis a.
+  for (int a = 0; a < 3; ++a) {
+    if (dim[a] < 3)
+      continue;
+    const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
+    const double w = scale / m;
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          int c[3] = {i, j, k};
+          if (c[a] < 1 || c[a] > dim[a] - 2)
+            continue;
+          Node st[3];
+          for (int q = 0; q < 3; ++q) {
+            int e[3] = {i, j, k};
+            e[a] += q - 1;
+            st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
+          }
+          add_stencil (st, 3, w);
         }
-    };
-    const double scale = lambda_r_ * ell * ell / (h * h * h * h);
-    const int dim[3] = {nx, ny, nz};
-    // Pure second differences along axis a.
-    for (int a = 0; a < 3; ++a) {
-      if (dim[a] < 3)
-        continue;
-      const double m = static_cast<double> (n_nodes) / dim[a] * (dim[a] - 2);
-      const double w = scale / m;
+  }
+  // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
+  for (int a = 0; a < 3; ++a)
+    for (int b = a + 1; b < 3; ++b) {
+      const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
+      const double w = 2.0 * scale / m;
       for (int k = 0; k < nz; ++k)
         for (int j = 0; j < ny; ++j)
           for (int i = 0; i < nx; ++i) {
             int c[3] = {i, j, k};
-            if (c[a] < 1 || c[a] > dim[a] - 2)
+            if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
               continue;
-            Node st[3];
-            for (int q = 0; q < 3; ++q) {
+            Node st[4];
+            for (int q = 0; q < 4; ++q) {
               int e[3] = {i, j, k};
-              e[a] += q - 1;
-              st[q] = Node{e[0], e[1], e[2], q == 1 ? -2.0 : 1.0};
+              e[a] += q & 1;
+              e[b] += (q >> 1) & 1;
+              st[q] = Node{e[0], e[1], e[2], (q == 0 || q == 3) ? 1.0 : -1.0};
             }
-            add_stencil (st, 3, w);
+            add_stencil (st, 4, w);
           }
     }
-    // Mixed differences in the plane of axes (a, b), at the face centres, counted twice.
-    for (int a = 0; a < 3; ++a)
-      for (int b = a + 1; b < 3; ++b) {
-        const double m = static_cast<double> (n_nodes) / (dim[a] * dim[b]) * (dim[a] - 1) * (dim[b] - 1);
-        const double w = 2.0 * scale / m;
-        for (int k = 0; k < nz; ++k)
-          for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i) {
-              int c[3] = {i, j, k};
-              if (c[a] > dim[a] - 2 || c[b] > dim[b] - 2)
-                continue;
-              Node st[4];
-              for (int q = 0; q < 4; ++q) {
-                int e[3] = {i, j, k};
-                e[a] += q & 1;
-                e[b] += (q >> 1) & 1;
-                st[q] = Node{e[0], e[1], e[2], (q == 0 || q == 3) ? 1.0 : -1.0};
-              }
-              add_stencil (st, 4, w);
-            }
-      }
-  }
+}
 
-  // ---------------------------------------------------------------- boundary + Tikhonov
-  Eigen::VectorXd rhs_base = Eigen::VectorXd::Zero (n3);
-  {
-    const double alpha = lambda_b_ / (static_cast<double> (K) * ell * ell);
-    int nodes[8];
-    double w[8];
-    Eigen::Vector3d t;
-    for (Eigen::Index i = 0; i < K; ++i) {
-      stencil (cx.col (i), nodes, w, t);
-      const Eigen::Vector3d r = cf.col (i) - cx.col (i);
-      for (int c = 0; c < 8; ++c) {
-        rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
-        for (int d = 0; d < 8; ++d) {
-          if (nodes[c] < nodes[d])
-            continue;
-          const double v = alpha * w[c] * w[d];
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleBoundaryTerm (WarpSystem& sys) const
+{
+  const Eigen::Index K = sys.K;
+  const double ell = sys.ell;
+  double* values = sys.A.valuePtr ();
+  Eigen::VectorXd& rhs_base = sys.rhs_base;
+  rhs_base = Eigen::VectorXd::Zero (sys.n3);
+  const double alpha = lambda_b_ / (static_cast<double> (K) * ell * ell);
+  int nodes[8];
+  double w[8];
+  Eigen::Vector3d t;
+  for (Eigen::Index i = 0; i < K; ++i) {
+    stencil (sys.cx.col (i), nodes, w, t);
+    const Eigen::Vector3d r = sys.cf.col (i) - sys.cx.col (i);
+    for (int c = 0; c < 8; ++c) {
+      rhs_base.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += alpha * w[c] * r;
+      for (int d = 0; d < 8; ++d) {
+        if (nodes[c] < nodes[d])
+          continue;
+        const double v = alpha * w[c] * w[d];
+        for (int s = 0; s < 3; ++s)
+          values[sys.entry (nodes[d], sys.corner_code[c][d], s, s)] += v;
+      }
+    }
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleTikhonovTerm (WarpSystem& sys) const
+{
+  const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
+  const int N = sys.N;
+  const double ell = sys.ell, h = sys.h;
+  double* values = sys.A.valuePtr ();
+  Eigen::Matrix3d aff_A;
+  Eigen::Vector3d aff_t;
+  detail::fitTpsAffine (sys.cx, sys.cf, aff_A, aff_t);
+  Eigen::VectorXd& u0 = sys.u0;
+  u0.resize (sys.n3);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Eigen::Vector3d g = origin_ + h * Eigen::Vector3d (i, j, k);
+        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) = aff_A * g + aff_t - g;
+      }
+  const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
+  // Keep the system definite even for λ_b = λ_d = 0.
+  const double alpha = (eps > 0.0) ? eps : detail::kTpsTikhonov / (static_cast<double> (N) * ell * ell);
+  for (int b = 0; b < N; ++b)
+    for (int s = 0; s < 3; ++s)
+      values[sys.entry (b, WarpSystem::self_code, s, s)] += alpha;
+  sys.rhs_base += alpha * u0;
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::computeSourceStencils (WarpSystem& sys) const
+{
+  const std::size_t n_src = sys.src.size ();
+  sys.src_nodes.resize (n_src);
+  sys.src_w.resize (n_src);
+  Eigen::Vector3d t;
+  for (std::size_t j = 0; j < n_src; ++j)
+    stencil (sys.src[j], sys.src_nodes[j].data (), sys.src_w[j].data (), t);
+  sys.warped.resize (n_src);
+  sys.nn_index.resize (n_src);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const
+{
+  const std::size_t n_src = sys.src.size ();
+  std::vector<Eigen::Vector3d>& warped = sys.warped;
+  std::vector<int>& nn_index = sys.nn_index;
+  for (std::size_t j = 0; j < n_src; ++j) {
+    Eigen::Vector3d p = sys.src[j];
+    for (int c = 0; c < 8; ++c)
+      p += sys.src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (sys.src_nodes[j][c]));
+    warped[j] = p;
+  }
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
+  const TargetTree& tree = *tree_;
+  pcl::Indices k_idx (1);
+  std::vector<float> k_d2 (1);
+#pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
+    schedule(static, 512) num_threads(threads_)
+  for (std::ptrdiff_t j = 0; j < n; ++j) {
+    pcl::PointNormal q;
+    q.x = static_cast<float> (warped[j][0]);
+    q.y = static_cast<float> (warped[j][1]);
+    q.z = static_cast<float> (warped[j][2]);
+    if (!pcl::isFinite (q) || tree.nearestKSearch (q, 1, k_idx, k_d2) < 1)
+      nn_index[j] = -1;
+    else
+      nn_index[j] = static_cast<int> (k_idx[0]);
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) const
+{
+  const TargetCloud& target = *target_;
+  const int nn = sys.nn_index[j];
+  if (nn < 0 || static_cast<std::size_t> (nn) >= target.size ())
+    return (false);
+  const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn)];
+  q = pt.getVector3fMap ().template cast<double> ();
+  n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
+  const double n_norm = n.norm ();
+  if (!q.allFinite () || !(n_norm > 0.0) || !std::isfinite (n_norm) || (q - sys.warped[j]).norm () > sys.tau)
+    return (false);
+  n /= n_norm;
+  return (true);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const
+{
+  const std::size_t n_src = sys.src.size ();
+  const double ell = sys.ell;
+  double* values = sys.A.valuePtr ();
+  const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
+  Eigen::Vector3d q, n;
+  for (std::size_t j = 0; j < n_src; ++j) {
+    if (!closestTargetOf (sys, j, q, n))
+      continue;
+    const double r0 = n.dot (q - sys.src[j]);
+    const Eigen::Matrix3d nn = alpha * n * n.transpose ();
+    const int* nodes = sys.src_nodes[j].data ();
+    const double* w = sys.src_w[j].data ();
+    for (int c = 0; c < 8; ++c) {
+      rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
+      for (int d = 0; d < 8; ++d) {
+        const int b = nodes[d];
+        if (nodes[c] < b)
+          continue; // the upper triangle is implied
+        const double wcd = w[c] * w[d];
+        if (c == d) {
           for (int s = 0; s < 3; ++s)
-            values[entry (nodes[d], corner_code[c][d], s, s)] += v;
+            for (int r = s; r < 3; ++r)
+              values[sys.entry (b, WarpSystem::self_code, r, s)] += wcd * nn (r, s);
+        }
+        else {
+          for (int s = 0; s < 3; ++s) {
+            const Eigen::Index col0 = sys.entry (b, sys.corner_code[c][d], 0, s);
+            for (int r = 0; r < 3; ++r)
+              values[col0 + r] += wcd * nn (r, s);
+          }
         }
       }
     }
   }
-  Eigen::Matrix3d aff_A;
-  Eigen::Vector3d aff_t;
-  detail::fitTpsAffine (cx, cf, aff_A, aff_t);
-  Eigen::VectorXd u0 (n3);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const Eigen::Vector3d g = origin + h * Eigen::Vector3d (i, j, k);
-        u0.template segment<3> (3 * static_cast<Eigen::Index> (i + nx * (j + ny * k))) = aff_A * g + aff_t - g;
-      }
-  {
-    const double eps = detail::kTpsTikhonov * std::max (lambda_b_, lambda_d_) / (static_cast<double> (N) * ell * ell);
-    // Keep the system definite even for λ_b = λ_d = 0.
-    const double alpha = (eps > 0.0) ? eps : detail::kTpsTikhonov / (static_cast<double> (N) * ell * ell);
-    for (int b = 0; b < N; ++b)
-      for (int s = 0; s < 3; ++s)
-        values[entry (b, self_code, s, s)] += alpha;
-    rhs_base += alpha * u0;
-  }
-  const std::vector<double> values_base (values, values + nnz);
+}
 
-  // ---------------------------------------------------------------- data points
-  const std::size_t n_src = src.size ();
-  std::vector<std::array<int, 8>> src_nodes (n_src);
-  std::vector<std::array<double, 8>> src_w (n_src);
-  {
-    Eigen::Vector3d t;
-    for (std::size_t j = 0; j < n_src; ++j)
-      stencil (src[j], src_nodes[j].data (), src_w[j].data (), t);
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+Eigen::VectorXd
+TpsWarper<PointT>::solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const
+{
+  // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
+  // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
+  // criterion ignores the (exactly represented) affine part of the warp, so a far
+  // translation or a large rotation does not loosen it.
+  const typename WarpSystem::SpMat& A = sys.A;
+  const Eigen::VectorXd& u = st.u;
+  const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
+  const double r_norm = r.norm ();
+  const double r_ref =
+      std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * sys.u0).norm (), 1e-8 * rhs.norm ());
+  Eigen::VectorXd u_new = u;
+  int its = 0;
+  if (r_norm > cg_tolerance_ * r_ref) {
+    sys.cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
+    sys.cg.compute (A);
+    u_new += sys.cg.solve (r);
+    its = static_cast<int> (sys.cg.iterations ());
+    st.cg_ok = (sys.cg.info () == Eigen::Success);
   }
-  std::vector<Eigen::Vector3d> warped (n_src);
-  std::vector<int> nn_index (n_src);
-  auto closest_points = [&] (const Eigen::VectorXd& u) {
-    for (std::size_t j = 0; j < n_src; ++j) {
-      Eigen::Vector3d p = src[j];
-      for (int c = 0; c < 8; ++c)
-        p += src_w[j][c] * u.template segment<3> (3 * static_cast<Eigen::Index> (src_nodes[j][c]));
-      warped[j] = p;
-    }
-    const std::ptrdiff_t n = static_cast<std::ptrdiff_t> (n_src);
-    const TargetTree& tree = *tree_;
-    pcl::Indices k_idx (1);
-    std::vector<float> k_d2 (1);
-#pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
-    schedule(static, 512) num_threads(threads_)
-    for (std::ptrdiff_t j = 0; j < n; ++j) {
-      pcl::PointNormal q;
-      q.x = static_cast<float> (warped[j][0]);
-      q.y = static_cast<float> (warped[j][1]);
-      q.z = static_cast<float> (warped[j][2]);
-      if (!pcl::isFinite (q) || tree.nearestKSearch (q, 1, k_idx, k_d2) < 1)
-        nn_index[j] = -1;
-      else
-        nn_index[j] = static_cast<int> (k_idx[0]);
-    }
-  };
-  // Target point and normal of source point j if within τ, else false.
-  const TargetCloud& target = *target_;
-  auto target_of = [&] (std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) -> bool {
-    if (nn_index[j] < 0 || static_cast<std::size_t> (nn_index[j]) >= target.size ())
-      return (false);
-    const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn_index[j])];
-    q = pt.getVector3fMap ().template cast<double> ();
-    n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
-    const double n_norm = n.norm ();
-    if (!q.allFinite () || !(n_norm > 0.0) || !std::isfinite (n_norm) || (q - warped[j]).norm () > tau)
-      return (false);
-    n /= n_norm;
-    return (true);
-  };
+  else
+    st.cg_ok = true;
+  st.cg_iterations += its;
+  return (u_new);
+}
 
-  // ---------------------------------------------------------------- iterations
-  Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> cg;
-  cg.setMaxIterations (cg_max_iterations_);
-  Eigen::VectorXd u = u0;
-  Eigen::VectorXd rhs (n3);
-  const int ramp = std::max (1, (max_iterations_ - 1) / 2);
-  bool outer_converged = false;
-  bool cg_ok = false;
-  int iterations = 0;
-  int cg_iterations = 0;
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+double
+TpsWarper<PointT>::largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new,
+                                      const Eigen::VectorXd& u) const
+{
   double last_change = 0.0;
+  for (int b = 0; b < sys.N; ++b)
+    last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
+                                          u.template segment<3> (3 * static_cast<Eigen::Index> (b)))
+                                             .norm ());
+  return (last_change);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+bool
+TpsWarper<PointT>::outerConverged (const WarpSystem& sys, double frac, double last_change) const
+{
+  // Without a data term the first solve is already the global optimum.
+  if (!(lambda_d_ > 0.0))
+    return (true);
+  return (frac >= 1.0 && last_change <= convergence_threshold_ * sys.h);
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::runIterations (WarpSystem& sys, WarpIterations& st) const
+{
+  sys.cg.setMaxIterations (cg_max_iterations_);
+  st.u = sys.u0;
+  Eigen::VectorXd rhs (sys.n3);
+  const int ramp = std::max (1, (max_iterations_ - 1) / 2);
   for (int it = 0; it < max_iterations_; ++it) {
     const double frac = (it == 0) ? 0.0 : std::min (1.0, static_cast<double> (it) / ramp);
     const double lambda_d = lambda_d_ * frac;
     if (it > 0 && !(lambda_d > 0.0))
       break;
-    std::copy (values_base.begin (), values_base.end (), values);
-    rhs = rhs_base;
+    std::copy (sys.values_base.begin (), sys.values_base.end (), sys.A.valuePtr ());
+    rhs = sys.rhs_base;
     if (lambda_d > 0.0) {
-      closest_points (u);
-      const double alpha = lambda_d / (static_cast<double> (n_src) * ell * ell);
-      Eigen::Vector3d q, n;
-      for (std::size_t j = 0; j < n_src; ++j) {
-        if (!target_of (j, q, n))
-          continue;
-        const double r0 = n.dot (q - src[j]);
-        const Eigen::Matrix3d nn = alpha * n * n.transpose ();
-        const int* nodes = src_nodes[j].data ();
-        const double* w = src_w[j].data ();
-        for (int c = 0; c < 8; ++c) {
-          rhs.template segment<3> (3 * static_cast<Eigen::Index> (nodes[c])) += (alpha * w[c] * r0) * n;
-          for (int d = 0; d < 8; ++d) {
-            const int b = nodes[d];
-            if (nodes[c] < b)
-              continue; // the upper triangle is implied
-            const double wcd = w[c] * w[d];
-            if (c == d) {
-              for (int s = 0; s < 3; ++s)
-                for (int r = s; r < 3; ++r)
-                  values[entry (b, self_code, r, s)] += wcd * nn (r, s);
-            }
-            else {
-              for (int s = 0; s < 3; ++s) {
-                const Eigen::Index col0 = entry (b, corner_code[c][d], 0, s);
-                for (int r = 0; r < 3; ++r)
-                  values[col0 + r] += wcd * nn (r, s);
-              }
-            }
-          }
-        }
-      }
+      findClosestPoints (sys, st.u);
+      assembleDataTerm (sys, lambda_d, rhs);
     }
-    // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
-    // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
-    // criterion ignores the (exactly represented) affine part of the warp, so a far
-    // translation or a large rotation does not loosen it.
-    const Eigen::VectorXd r = rhs - A.template selfadjointView<Eigen::Lower> () * u;
-    const double r_norm = r.norm ();
-    const double r_ref =
-        std::max ((rhs - A.template selfadjointView<Eigen::Lower> () * u0).norm (), 1e-8 * rhs.norm ());
-    Eigen::VectorXd u_new = u;
-    int its = 0;
-    if (r_norm > cg_tolerance_ * r_ref) {
-      cg.setTolerance (cg_tolerance_ * r_ref / r_norm);
-      cg.compute (A);
-      u_new += cg.solve (r);
-      its = static_cast<int> (cg.iterations ());
-      cg_ok = (cg.info () == Eigen::Success);
-    }
-    else
-      cg_ok = true;
-    cg_iterations += its;
-    last_change = 0.0;
-    for (int b = 0; b < N; ++b)
-      last_change = std::max (last_change, (u_new.template segment<3> (3 * static_cast<Eigen::Index> (b)) -
-                                            u.template segment<3> (3 * static_cast<Eigen::Index> (b)))
-                                               .norm ());
-    u.swap (u_new);
-    iterations = it + 1;
-    if (!(lambda_d_ > 0.0)) {
-      outer_converged = true;
-      break;
-    }
-    if (frac >= 1.0 && last_change <= convergence_threshold_ * h) {
-      outer_converged = true;
+    Eigen::VectorXd u_new = solveIncrement (sys, rhs, st);
+    st.last_change = largestNodeChange (sys, u_new, st.u);
+    st.u.swap (u_new);
+    st.iterations = it + 1;
+    if (outerConverged (sys, frac, st.last_change)) {
+      st.outer_converged = true;
       break;
     }
   }
-  displacement_ = u;
+}
 
-  // ---------------------------------------------------------------- result
-  result_.iterations = iterations;
-  result_.cg_iterations = cg_iterations;
-  result_.converged = outer_converged && cg_ok;
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::fillResult (WarpSystem& sys, const WarpIterations& st)
+{
+  const Eigen::Index K = sys.K;
+  const std::size_t n_src = sys.src.size ();
+  result_.iterations = st.iterations;
+  result_.cg_iterations = st.cg_iterations;
+  result_.converged = st.outer_converged && st.cg_ok;
   result_.num_correspondences = static_cast<int> (K);
-  result_.cell_size = h;
-  result_.grid_size = dims;
-  result_.max_correspondence_distance = tau;
-  result_.last_change = last_change;
+  result_.cell_size = sys.h;
+  result_.grid_size = dims_;
+  result_.max_correspondence_distance = sys.tau;
+  result_.last_change = st.last_change;
   {
     double sum = 0.0;
     for (Eigen::Index i = 0; i < K; ++i)
-      sum += (warpPoint (cx.col (i)) - cf.col (i)).squaredNorm ();
+      sum += (warpPoint (sys.cx.col (i)) - sys.cf.col (i)).squaredNorm ();
     result_.boundary_rms = std::sqrt (sum / static_cast<double> (K));
   }
   {
-    closest_points (u);
+    findClosestPoints (sys, st.u);
     double sum = 0.0;
     std::size_t inliers = 0;
     Eigen::Vector3d q, n;
     for (std::size_t j = 0; j < n_src; ++j) {
-      if (!target_of (j, q, n))
+      if (!closestTargetOf (sys, j, q, n))
         continue;
-      const double r = n.dot (warped[j] - q);
+      const double r = n.dot (sys.warped[j] - q);
       sum += r * r;
       ++inliers;
     }
     result_.data_rms = inliers > 0 ? std::sqrt (sum / static_cast<double> (inliers)) : 0.0;
     result_.data_inlier_fraction = static_cast<double> (inliers) / static_cast<double> (n_src);
   }
+}
 
-  // ---------------------------------------------------------------- output
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
+TpsWarper<PointT>::writeOutput (PointCloud& output) const
+{
+  const PointCloud& input = *input_;
   output = input;
   output.header = input.header;
   bool dense = true;
