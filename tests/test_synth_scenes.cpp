@@ -1466,7 +1466,7 @@ TEST (SynthScenesStreet, HoleOnAnyOfThe180Windows)
   o.hole = 0.3;
   o.hole_instance = 181;
   EXPECT_NE (o.check ().find ("[1, 180]"), std::string::npos) << o.check ();
-  EXPECT_THROW (generateScene (o), std::invalid_argument);
+  EXPECT_THROW (generateScene (o), ParameterError);
   // A hole chosen from the seed is on one of the 180.
   o.hole_instance = 0;
   const Scene any = generateScene (o);
@@ -1502,7 +1502,7 @@ TEST (SynthScenesOptions, BadOptionsAreRejected)
     SceneOptions x;
     change (x);
     EXPECT_NE (x.check (), "");
-    EXPECT_THROW (generateScene (x), std::invalid_argument);
+    EXPECT_THROW (generateScene (x), ParameterError);
   };
   bad ([] (SceneOptions& x) { x.scene = "cathedral"; });
   bad ([] (SceneOptions& x) { x.num_points = 0; });

@@ -71,7 +71,7 @@ isLasFile (const std::string& path);
 
 /** \brief Run the detection (noise estimate, optional resampling, features, automatic or
   * seeded matching, model, refinement, dense stages, labels) on a loaded input.
-  * \throws InputError for bad seeds, std::runtime_error on internal failure */
+  * \throws InputError for bad seeds, StageError on an internal failure */
 DetectionRun
 runDetection (const std::string& input_path, const LoadedCloud& input, const Parameters& params,
               const DetectOptions& options);

@@ -47,6 +47,10 @@ runTool (const std::function<int ()>& body)
     std::cerr << "error: " << e.what () << std::endl;
     return 2;
   }
+  catch (const OutputError& e) {
+    std::cerr << "error: " << e.what () << std::endl;
+    return 2;
+  }
   catch (const UsageError& e) {
     std::cerr << "error: " << e.what () << std::endl;
     return 2;
@@ -63,6 +67,8 @@ runTool (const std::function<int ()>& body)
     std::cerr << "error: internal: out of memory" << std::endl;
     return 1;
   }
+  // StageError, PreconditionError and whatever else is left are failures of ours, not
+  // of the user's input: std::exception takes them.
   catch (const std::exception& e) {
     std::cerr << "error: internal: " << e.what () << std::endl;
     return 1;
@@ -749,6 +755,9 @@ OutputFiles::write (const std::string& final_path, const std::function<bool (con
   }
   catch (const InputError&) {
     throw;
+  }
+  catch (const OutputError&) {
+    throw; // writeLas refusing what it cannot store
   }
   catch (const std::exception& e) {
     // PCL's PCD writer throws pcl::IOException when it cannot open or allocate the file.

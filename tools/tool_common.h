@@ -5,6 +5,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/pipeline/parameters.h>
 
@@ -22,17 +23,17 @@ namespace tools
 {
 
 /** \brief Bad usage or bad input found by a tool: printed as `error: <what>`, exit 2. */
-class UsageError : public std::runtime_error
+class UsageError : public Error
 {
 public:
-  explicit UsageError (const std::string& what) : std::runtime_error (what) {}
+  explicit UsageError (const std::string& what) : Error (what) {}
 };
 
 /** \brief Run a tool's body under the tools' error contract:
-  *  - pcl_subsym::InputError, UsageError, json::Error, ParameterError → `error: …` on
-  *    stderr, exit 2;
+  *  - pcl_subsym::InputError, OutputError, UsageError, json::Error, ParameterError →
+  *    `error: …` on stderr, exit 2;
   *  - std::bad_alloc → `error: internal: out of memory`, exit 1;
-  *  - any other exception → `error: internal: …`, exit 1;
+  *  - any other exception (StageError, PreconditionError) → `error: internal: …`, exit 1;
   *  - otherwise the body's return value.
   * PCL's own console output is limited to errors unless the body raises it (-v). A file
   * size limit (ulimit -f) makes writes fail with EFBIG instead of killing the process

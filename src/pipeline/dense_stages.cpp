@@ -5,6 +5,7 @@
  * thin-plate warp of the reference region onto every instance, the dense subspace model,
  * and labels.pcd's rows (see pipeline.h).
  */
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/dense/instance_regions.h>
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/pipeline/pipeline.h>
@@ -21,7 +22,6 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
-#include <stdexcept>
 #include <utility>
 
 #ifdef _OPENMP
@@ -334,7 +334,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     regions.setNumberOfThreads (threads);
     regions.extract (cut);
     if (cut.size () != outlines.size ())
-      throw std::runtime_error ("cutting out the instances' dense regions failed");
+      throw StageError ("cutting out the instances' dense regions failed");
     frames = regions.getFrames ();
   };
   cutRegions ();
@@ -531,7 +531,7 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
                        pcl::PointCloud<PointInstanceLabel>& labels)
 {
   if (!detection.dense)
-    throw std::logic_error ("Pipeline::labelPoints needs the dense stages (computeDense) run first");
+    throw PreconditionError ("Pipeline::labelPoints needs the dense stages (computeDense) run first");
   pcl::console::TicToc clock;
   clock.tic ();
   const float nan = std::numeric_limits<float>::quiet_NaN ();
@@ -588,7 +588,7 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
       analysis_of_row[input.input_index[i]] = static_cast<int> (i);
   }
   if (analysis_of_row.size () != labels.size ())
-    throw std::logic_error ("Pipeline::labelPoints: the row map does not cover the file's rows");
+    throw PreconditionError ("Pipeline::labelPoints: the row map does not cover the file's rows");
   std::size_t labelled = 0;
   for (std::size_t row = 0; row < labels.size (); ++row) {
     const int a = analysis_of_row[row];

@@ -1,3 +1,4 @@
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/features/boundary_lines.h>
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/signed_curvature.h>
@@ -20,7 +21,6 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <stdexcept>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -278,7 +278,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     matching.setInputGraph (FeatureGraph::ConstPtr (&graph, [] (const FeatureGraph*) {}));
     matching.setParameters (matchingParameters (params_));
     if (!matching.compute (matches))
-      throw std::runtime_error ("graph matching failed on the feature graph");
+      throw StageError ("graph matching failed on the feature graph");
   }
   timings_.emplace_back ("matching", clock.toc () / 1000.0);
   {
@@ -323,7 +323,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   for (const auto& match : matches.groups) {
     Pending p;
     if (!computeArcLengthSamples (graph, match, arc, p.samples))
-      throw std::runtime_error ("arc-length sampling failed on a graph-matching group");
+      throw StageError ("arc-length sampling failed on a graph-matching group");
     const ReferenceSymmetryAlignment aligned =
         alignToReferenceSymmetries (graph, match, p.samples, params_.matching.max_length_ratio);
     p.group.rematched = aligned.rematched;

@@ -6,6 +6,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/pipeline/parameters.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 
@@ -13,7 +14,6 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
-#include <stdexcept>
 #include <string>
 
 namespace pcl_subsym
@@ -42,7 +42,7 @@ struct ModelSigma
 
 /** Build a group's subspace model (Eq. 1) from k ≥ 2 example shapes with the subspace
   * parameters; its σ is automatic (SubspaceModel::getEffectiveSigma).
-  * \throws std::runtime_error when the build fails (what names the model). */
+  * \throws StageError when the build fails (what names the model). */
 inline SubspaceModel::Ptr
 buildGroupModel (const SubspaceModel::ShapeList& shapes, const Parameters::Subspace& params, const std::string& what,
                  ModelSigma& sigma)
@@ -52,7 +52,7 @@ buildGroupModel (const SubspaceModel::ShapeList& shapes, const Parameters::Subsp
   model->setMaxDimension (params.max_dimension);
   model->setRelativeSigmaFloor (params.sigma);
   if (!model->build (shapes))
-    throw std::runtime_error ("building the " + what + " of a group failed");
+    throw StageError ("building the " + what + " of a group failed");
   sigma.floor = params.sigma * model->getMean ().norm ();
   sigma.estimate = model->getResidualSigma ();
   sigma.value = model->getEffectiveSigma ();

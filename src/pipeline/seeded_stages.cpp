@@ -4,6 +4,7 @@
  * The semi-supervised mode's stages (Berner et al. 2011, §4.3): the seeded feature graph
  * and the match of the clicked pattern (see Pipeline::computeSeeded).
  */
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/features/seeded_graph.h>
 #include <pcl_subsym/matching/seeded_matching.h>
 #include <pcl_subsym/pipeline/pipeline.h>
@@ -16,7 +17,6 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
-#include <stdexcept>
 
 namespace pcl_subsym
 {
@@ -66,7 +66,7 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   builder.setParameters (gp);
   SeededGraphResult seeded;
   if (!builder.compute (seeded))
-    throw std::runtime_error ("the seeded feature graph failed");
+    throw StageError ("the seeded feature graph failed");
   out.samples = seeded.samples;
   out.candidates = seeded.candidates;
   out.feature_points = seeded.graph.nodes.size ();
@@ -96,7 +96,7 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   matching.setParameters (mp);
   SeededMatchingResult matched;
   if (!matching.compute (matched))
-    throw std::runtime_error ("the seeded matching failed");
+    throw StageError ("the seeded matching failed");
   out.pattern = matched.pattern;
   out.anchors = matched.anchors;
   out.matches_found = matched.matches_found;

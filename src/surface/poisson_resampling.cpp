@@ -1,4 +1,5 @@
 #include <pcl_subsym/surface/poisson_resampling.h>
+#include <pcl_subsym/error.h>
 
 #include <pcl/common/common.h>
 #include <pcl/common/point_tests.h>
@@ -9,7 +10,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 #include <omp.h>
 
@@ -256,7 +256,7 @@ poissonResample (const LoadedCloud& in, const PoissonOptions& opts, std::vector<
 {
   row_to_analysis.clear ();
   if (!in.cloud || in.cloud->empty ())
-    throw std::runtime_error ("Poisson resampling: the input cloud is empty");
+    throw StageError ("Poisson resampling: the input cloud is empty");
   PoissonResampling poisson;
   poisson.setOptions (opts);
   poisson.setPointSpacing (in.scale.spacing);
@@ -266,7 +266,7 @@ poissonResample (const LoadedCloud& in, const PoissonOptions& opts, std::vector<
   std::vector<int> nearest;
   poisson.compute (*out.cloud, out.polygons, nearest);
   if (out.cloud->empty ())
-    throw std::runtime_error ("Poisson resampling failed (see the PCL error above)");
+    throw StageError ("Poisson resampling failed (see the PCL error above)");
 
   // For each vertex, the file row of its nearest input point.
   pcl::KdTreeFLANN<pcl::PointNormal> input_tree;

@@ -2,6 +2,7 @@
  * pcl_subsym — synthetic scenes with ground truth (see include/pcl_subsym/synth/scenes.h).
  */
 #include <pcl_subsym/synth/scenes.h>
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/io/json_util.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
@@ -18,7 +19,6 @@
 #include <queue>
 #include <random>
 #include <sstream>
-#include <stdexcept>
 #include <utility>
 
 namespace pcl_subsym
@@ -382,7 +382,7 @@ samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>
     if (accept (u, v))
       uv.emplace_back (u, v);
     else if (++attempts > 1000000 + 1000 * n)
-      throw std::runtime_error ("synth: cannot sample a surface piece (empty domain)");
+      throw StageError ("synth: cannot sample a surface piece (empty domain)");
   }
   for (const auto& q : uv) {
     Sample s;
@@ -404,7 +404,7 @@ samplePatchRandom (const Patch& patch, std::size_t n, Random& rng, std::vector<S
     const bool in = !patch.inside || patch.inside (u, v);
     if (!in || (patch.density && rng.uniform () * patch.density_max >= patch.density (u, v))) {
       if (++attempts > 1000000 + 1000 * n)
-        throw std::runtime_error ("synth: cannot sample a surface piece (empty domain)");
+        throw StageError ("synth: cannot sample a surface piece (empty domain)");
       continue;
     }
     Sample s;
@@ -446,7 +446,7 @@ samplePatchGridWeighted (const Patch& patch, std::size_t n, Random& rng, std::ve
     if (accept (u, v))
       uv.emplace_back (u, v);
     else if (++attempts > 1000000 + 1000 * n)
-      throw std::runtime_error ("synth: cannot sample a surface piece (empty domain)");
+      throw StageError ("synth: cannot sample a surface piece (empty domain)");
   }
   for (const auto& q : uv) {
     Sample s;
@@ -1406,7 +1406,7 @@ buildGeometry (const std::string& name, std::uint64_t seed)
     return buildOrnaments (seed);
   if (name == "street")
     return buildStreet (seed);
-  throw std::invalid_argument ("unknown scene '" + name + "'");
+  throw ParameterError ("unknown scene '" + name + "'");
 }
 
 /** Counts per patch proportional to area, summing to exactly n (largest remainder). */
@@ -1836,13 +1836,13 @@ scanlineSample (const Geometry& g, std::size_t n, Random& rng, ScanStation& st)
             st.position, stationRay (st, phi0 + (i + 0.5) * (phi1 - phi0) / m, th0 + (j + 0.5) * (th1 - th0) / m), h);
     fraction = static_cast<double> (hits) / (m * m);
     if (hits == 0)
-      throw std::runtime_error ("synth: the scan station sees nothing of the scene");
+      throw StageError ("synth: the scan station sees nothing of the scene");
   }
   double step = std::sqrt (fraction * (phi1 - phi0) * (th1 - th0) / (kScanOversample * static_cast<double> (n)));
   std::vector<RayHit> hits;
   for (int attempt = 0;; ++attempt) {
     if (attempt == 60 || step < 1e-9 * (phi1 - phi0))
-      throw std::runtime_error ("synth: the scan grid cannot reach the requested number of points");
+      throw StageError ("synth: the scan grid cannot reach the requested number of points");
     st.step = step;
     st.azimuth0 = phi0 - rng.uniform () * step;
     st.elevation0 = th0 - rng.uniform () * step;
@@ -1850,7 +1850,7 @@ scanlineSample (const Geometry& g, std::size_t n, Random& rng, ScanStation& st)
     st.rows = static_cast<long long> (std::floor ((th1 - st.elevation0) / step)) + 1;
     const long long rays = st.columns * st.rows;
     if (rays > 40 * static_cast<long long> (SceneOptions::kMaxPoints))
-      throw std::runtime_error ("synth: the scan grid would need too many rays");
+      throw StageError ("synth: the scan grid would need too many rays");
     std::vector<double> jitter (2 * static_cast<std::size_t> (rays));
     for (auto& x : jitter)
       x = (2.0 * rng.uniform () - 1.0) * kScanJitter * step;
@@ -2301,7 +2301,7 @@ generateScene (const SceneOptions& options)
 {
   const std::string problem = options.check ();
   if (!problem.empty ())
-    throw std::invalid_argument (problem);
+    throw ParameterError (problem);
 
   Geometry g = buildGeometry (options.scene, options.seed);
   const std::size_t N = static_cast<std::size_t> (options.num_points);

@@ -24,11 +24,12 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
+
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstddef>
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 
 namespace pcl_subsym
@@ -39,10 +40,10 @@ namespace json
 /** \brief Thrown by parse on malformed text, and by the checked accessors on a missing
   * member or a type mismatch. what() says where ("line 3, column 14: …") or what was
   * expected. */
-class Error : public std::runtime_error
+class Error : public pcl_subsym::Error
 {
 public:
-  explicit Error (const std::string& what) : std::runtime_error (what) {}
+  explicit Error (const std::string& what) : pcl_subsym::Error (what) {}
 };
 
 /** \brief Parse text. \throws Error "line L, column C: …" on malformed input, trailing

@@ -12,25 +12,17 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h> // ParameterError
 #include <pcl_subsym/io/json_util.h>
 
 #include <nlohmann/json_fwd.hpp>
 
 #include <limits>
-#include <stdexcept>
 #include <string>
 #include <type_traits>
 
 namespace pcl_subsym
 {
-
-/** \brief An unknown parameter name, a value of the wrong type, or a value out of
-  * range. what() names the parameter (and the file, when read from one). */
-class ParameterError : public std::runtime_error
-{
-public:
-  explicit ParameterError (const std::string& what) : std::runtime_error (what) {}
-};
 
 /** \brief Every tunable value of the pipeline, grouped by stage.
   *

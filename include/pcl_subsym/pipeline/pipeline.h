@@ -12,6 +12,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/seeds_io.h>
@@ -280,7 +281,7 @@ public:
     * \param[in] seeds clicked examples (loadSeeds), or null for the automatic mode
     * \param[in] poisson resample first whatever the noise
     * \throws InputError for seeds off the surface, or whose first example's clicks are not
-    * connected on it; std::runtime_error on an internal failure */
+    * connected on it; StageError on an internal failure */
   PipelineRun
   run (const LoadedCloud& input, const SeedExamples* seeds = nullptr, bool poisson = false);
 
@@ -324,7 +325,7 @@ public:
     * shape, like a key's half turn, fits as well as the identity; repeated parts are
     * taken to correspond in the orientation they share).
     * Labels are assigned in order (groups, then instances), starting at 1.
-    * \throws std::runtime_error when a stage fails internally (inconsistent inputs).
+    * \throws StageError when a stage fails internally (inconsistent inputs).
     * \note Berner et al. 2011, §4.1 ("Multiple instances", "Building a discrete subspace
     * model", "Discrete refinement"). */
   DetectionResult
@@ -345,7 +346,7 @@ public:
     *    group's length ratio and angle tolerance.
     * \param[in] clicks clicks[e][k]: the analysis-cloud index of the k-th click of
     * example e
-    * \throws std::runtime_error when a stage fails internally. */
+    * \throws StageError when a stage fails internally. */
   SeededFeatures
   computeSeeded (const LoadedCloud& input, const FeatureResult& features, const std::vector<std::vector<int>>& clicks);
 
@@ -367,7 +368,7 @@ public:
     *    become the dense model's (the discrete ones are kept in discrete_*), and every
     *    instance's T, β and Mahalanobis distance are those of its warped reference in the
     *    dense model.
-    * \throws std::runtime_error when a stage fails internally.
+    * \throws StageError when a stage fails internally.
     * \note Berner et al. 2011, §4.2 */
   void
   computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection);
@@ -383,7 +384,8 @@ public:
     * \param[in] input the loaded cloud
     * \param[in,out] detection its detection, dense stages run (num_points filled)
     * \param[out] labels the rows of labels.pcd
-    * \throws std::logic_error when computeDense has not run on the detection */
+    * \throws PreconditionError when computeDense has not run on the detection, or when the
+    * input's row map does not cover its file rows */
   void
   labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
 

@@ -10,6 +10,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/io/cloud_io.h>
 
 #include <pcl/Vertices.h>
@@ -304,7 +305,7 @@ private:
   * \param[in] in a loaded cloud (normals required, as loadCloud gives)
   * \param[in] opts the Poisson parameters
   * \param[out] row_to_analysis the same vector as the result's row_to_analysis
-  * \throws std::runtime_error when the resampling fails (PoissonResampling cleared its
+  * \throws StageError when the resampling fails (PoissonResampling cleared its
   * output: no normals, or nothing left after trimming). */
 LoadedCloud
 poissonResample (const LoadedCloud& in, const PoissonOptions& opts, std::vector<int>& row_to_analysis);

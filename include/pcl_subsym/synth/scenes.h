@@ -167,6 +167,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
@@ -481,7 +482,9 @@ sceneInstanceCount (const std::string& name);
   * from several threads are safe.
   * \param[in] options scene name, N, noise, hole, seed, sampling
   * \return the scene with its truth
-  * \throws std::invalid_argument when options.check () fails. */
+  * \throws ParameterError when options.check () fails (what () is its message); StageError
+  * when the scene cannot be sampled as asked (the scan grid cannot reach the number of
+  * points). */
 Scene
 generateScene (const SceneOptions& options);
 
