@@ -91,9 +91,9 @@ LLVMFuzzerTestOneInput (const std::uint8_t* data, std::size_t size)
   if (!read || blob.width == 0)
     return 0;
 
-  // writeLas refuses (InputError) what it cannot store, e.g. non-finite coordinates
+  // writeLas refuses (OutputError) what it cannot store, e.g. non-finite coordinates
   // from a huge scale factor; whatever it writes must read back with every point.
-  bool written = pcl_subsym_fuzz::expect<pcl_subsym::InputError> (
+  bool written = pcl_subsym_fuzz::expect<pcl_subsym::OutputError> (
       "writeLas", [&] { pcl_subsym::writeLas (rewritten ().path (), blob); });
   if (written) {
     pcl_subsym_fuzz::expect<> ("readLas of writeLas's output", [&] {

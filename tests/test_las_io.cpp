@@ -226,16 +226,17 @@ expectedNames (int format)
   return n;
 }
 
-/** The call must throw InputError whose problem contains needle. */
-template <typename Call>
+/** The call must throw E (InputError from the reader, OutputError from the writer) whose
+  * problem contains needle. */
+template <typename E, typename Call>
 void
-expectInputError (Call call, const std::string& needle)
+expectFileError (Call call, const std::string& needle, const char* kind)
 {
   try {
     call ();
-    ADD_FAILURE () << "no InputError; expected one saying '" << needle << "'";
+    ADD_FAILURE () << "no " << kind << "; expected one saying '" << needle << "'";
   }
-  catch (const InputError& e) {
+  catch (const E& e) {
     EXPECT_NE (e.problem ().find (needle), std::string::npos)
         << "message '" << e.what () << "' does not contain '" << needle << "'";
     EXPECT_FALSE (e.problem ().empty ());
@@ -244,8 +245,22 @@ expectInputError (Call call, const std::string& needle)
     EXPECT_NE (e.problem ().back (), '.') << e.what ();
   }
   catch (const std::exception& e) {
-    ADD_FAILURE () << "expected InputError, got: " << e.what ();
+    ADD_FAILURE () << "expected " << kind << ", got: " << e.what ();
   }
+}
+
+template <typename Call>
+void
+expectInputError (Call call, const std::string& needle)
+{
+  expectFileError<InputError> (call, needle, "InputError");
+}
+
+template <typename Call>
+void
+expectOutputError (Call call, const std::string& needle)
+{
+  expectFileError<OutputError> (call, needle, "OutputError");
 }
 
 #define EXPECT_LAS_ERROR(path, needle)                                                                                 \
@@ -807,17 +822,17 @@ TEST (LasWrite, Errors)
   ScratchDir dir ("las");
   const pcl::PCLPointCloud2 good = richCloud ();
   const std::string path = dir.file ("a.las");
-  expectInputError ([&] { writeLas (path, good, 11); }, "cannot write");
-  expectInputError ([&] { writeLas (path, good, 6, 2); }, "cannot write");
-  expectInputError ([&] { writeLas (path, good, 0, 5); }, "cannot write");
-  expectInputError ([&] { writeLas (dir.file ("no/such/dir/a.las"), good, 0); }, "cannot write");
+  expectOutputError ([&] { writeLas (path, good, 11); }, "cannot write");
+  expectOutputError ([&] { writeLas (path, good, 6, 2); }, "cannot write");
+  expectOutputError ([&] { writeLas (path, good, 0, 5); }, "cannot write");
+  expectOutputError ([&] { writeLas (dir.file ("no/such/dir/a.las"), good, 0); }, "cannot write");
   pcl::PCLPointCloud2 no_xyz = good;
   no_xyz.fields[2].name = "w";
-  expectInputError ([&] { writeLas (path, no_xyz, 0); }, "cannot write");
+  expectOutputError ([&] { writeLas (path, no_xyz, 0); }, "cannot write");
   pcl::PCLPointCloud2 nan = good;
   const double q = std::numeric_limits<double>::quiet_NaN ();
   std::memcpy (nan.data.data () + nan.point_step + 8, &q, 8);
-  expectInputError ([&] { writeLas (path, nan, 0); }, "cannot write");
+  expectOutputError ([&] { writeLas (path, nan, 0); }, "cannot write");
 }
 
 TEST (LasRead, BlobSavesAsPcd)
@@ -1461,13 +1476,13 @@ TEST (LasWrite, ExtraFieldErrors)
   writeLas (path, blob); // 31 characters fit
   EXPECT_EQ (fieldNames (readLas (path)).back (), name31);
   blob.fields[3].name = name32;
-  expectInputError ([&] { writeLas (path, blob); },
-                    "cannot write LAS: the extra bytes name '" + name32 + "' is longer than 31 characters");
+  expectOutputError ([&] { writeLas (path, blob); },
+                     "cannot write LAS: the extra bytes name '" + name32 + "' is longer than 31 characters");
   // Elements of an array are named name_k: 29 characters + "_0" is too long for 31.
   blob.fields[3].name = std::string (30, 'a');
   blob.fields[3].datatype = F::UINT16;
   blob.fields[3].count = 2;
-  expectInputError ([&] { writeLas (path, blob); }, "longer than 31 characters");
+  expectOutputError ([&] { writeLas (path, blob); }, "longer than 31 characters");
   blob.fields[3].name = "label";
   blob.fields[3].datatype = F::UINT32;
   blob.fields[3].count = 1;
@@ -1476,30 +1491,31 @@ TEST (LasWrite, ExtraFieldErrors)
   pcl::PCLPointCloud2 with_intensity = blob;
   with_intensity.fields.push_back (with_intensity.fields[0]);
   with_intensity.fields.back ().name = "intensity";
-  expectInputError ([&] { writeLas (path, blob, 6, 4, &missing); }, "cannot write LAS: no field 'nope'");
-  expectInputError ([&] { writeLas (path, with_intensity, 6, 4, &standard); },
-                    "cannot write LAS: 'intensity' is a standard LAS field");
-  expectInputError ([&] { writeLas (path, blob, 6, 4, &twice); }, "two extra bytes dimensions are named 'label'");
+  expectOutputError ([&] { writeLas (path, blob, 6, 4, &missing); }, "cannot write LAS: no field 'nope'");
+  expectOutputError ([&] { writeLas (path, with_intensity, 6, 4, &standard); },
+                     "cannot write LAS: 'intensity' is a standard LAS field");
+  expectOutputError ([&] { writeLas (path, blob, 6, 4, &twice); }, "two extra bytes dimensions are named 'label'");
   pcl::PCLPointCloud2 clash = blob; // label (count 2) gives label_1, as does the field label_1
   clash.fields[3].datatype = F::UINT16;
   clash.fields[3].count = 2;
   clash.fields.push_back (clash.fields[3]);
   clash.fields.back ().name = "label_1";
   clash.fields.back ().count = 1;
-  expectInputError ([&] { writeLas (path, clash); }, "two extra bytes dimensions are named 'label_1'");
+  expectOutputError ([&] { writeLas (path, clash); }, "two extra bytes dimensions are named 'label_1'");
   pcl::PCLPointCloud2 outside = blob;
   outside.fields[3].count = 4;
-  expectInputError ([&] { writeLas (path, outside); }, "cannot write LAS: field 'label' lies beyond the 28-byte point");
+  expectOutputError ([&] { writeLas (path, outside); },
+                     "cannot write LAS: field 'label' lies beyond the 28-byte point");
   pcl::PCLPointCloud2 unknown = blob;
   unknown.fields[3].datatype = 0;
-  expectInputError ([&] { writeLas (path, unknown); }, "field 'label' has the datatype 0");
+  expectOutputError ([&] { writeLas (path, unknown); }, "field 'label' has the datatype 0");
   pcl::PCLPointCloud2 wide = blob; // 400 dimensions: more than one Extra Bytes record holds
   wide.fields[3].datatype = F::UINT8;
   wide.fields[3].count = 400;
   wide.point_step = 24 + 400;
   wide.row_step = 2 * wide.point_step;
   wide.data.assign (wide.row_step, 0);
-  expectInputError ([&] { writeLas (path, wide); }, "do not fit one record (at most 341)");
+  expectOutputError ([&] { writeLas (path, wide); }, "do not fit one record (at most 341)");
 }
 
 TEST (LasMalformed, VariableLengthRecordBeyondThePointData)

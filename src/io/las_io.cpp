@@ -807,9 +807,9 @@ chooseExtras (const std::string& path, const pcl::PCLPointCloud2& blob, const st
     for (const std::string& name : *chosen) {
       const pcl::PCLPointField* f = blobField (blob, name);
       if (!f)
-        throw InputError (path, "cannot write LAS: no field '" + name + "' for the extra bytes");
+        throw OutputError (path, "cannot write LAS: no field '" + name + "' for the extra bytes");
       if (isStandardLasField (name))
-        throw InputError (path, "cannot write LAS: '" + name + "' is a standard LAS field, not an extra bytes one");
+        throw OutputError (path, "cannot write LAS: '" + name + "' is a standard LAS field, not an extra bytes one");
       fields.push_back (f);
     }
   }
@@ -822,12 +822,12 @@ chooseExtras (const std::string& path, const pcl::PCLPointCloud2& blob, const st
   for (const pcl::PCLPointField* f : fields) {
     const std::uint8_t type = extraTypeOf (f->datatype);
     if (type == 0)
-      throw InputError (path, "cannot write LAS: field '" + f->name + "' has the datatype " +
-                                  std::to_string (f->datatype) + ", which has no extra bytes type");
+      throw OutputError (path, "cannot write LAS: field '" + f->name + "' has the datatype " +
+                                   std::to_string (f->datatype) + ", which has no extra bytes type");
     const std::size_t size = kExtraTypeSize[type];
     if (static_cast<std::uint64_t> (f->offset) + static_cast<std::uint64_t> (f->count) * size > blob.point_step)
-      throw InputError (path, "cannot write LAS: field '" + f->name + "' lies beyond the " +
-                                  std::to_string (blob.point_step) + "-byte point");
+      throw OutputError (path, "cannot write LAS: field '" + f->name + "' lies beyond the " +
+                                   std::to_string (blob.point_step) + "-byte point");
     for (std::uint32_t k = 0; k < f->count; ++k) {
       ExtraOut e;
       e.name = f->count == 1 ? f->name : f->name + "_" + std::to_string (k);
@@ -835,11 +835,11 @@ chooseExtras (const std::string& path, const pcl::PCLPointCloud2& blob, const st
       e.type = type;
       e.size = size;
       if (e.name.size () >= kDescNameSize)
-        throw InputError (path, "cannot write LAS: the extra bytes name '" + e.name + "' is longer than " +
-                                    std::to_string (kDescNameSize - 1) + " characters");
+        throw OutputError (path, "cannot write LAS: the extra bytes name '" + e.name + "' is longer than " +
+                                     std::to_string (kDescNameSize - 1) + " characters");
       for (const ExtraOut& o : out)
         if (o.name == e.name)
-          throw InputError (path, "cannot write LAS: two extra bytes dimensions are named '" + e.name + "'");
+          throw OutputError (path, "cannot write LAS: two extra bytes dimensions are named '" + e.name + "'");
       out.push_back (e);
     }
   }
@@ -908,25 +908,25 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
           const std::vector<std::string>* extra_fields)
 {
   if (point_format < 0 || point_format > 10)
-    throw InputError (path,
-                      "cannot write LAS point format " + std::to_string (point_format) + " (formats 0 to 10 exist)");
+    throw OutputError (path,
+                       "cannot write LAS point format " + std::to_string (point_format) + " (formats 0 to 10 exist)");
   if (minor_version < 0 || minor_version > 4)
-    throw InputError (path,
-                      "cannot write LAS version 1." + std::to_string (minor_version) + " (versions 1.0 to 1.4 exist)");
+    throw OutputError (path,
+                       "cannot write LAS version 1." + std::to_string (minor_version) + " (versions 1.0 to 1.4 exist)");
   if (point_format > 5 && minor_version < 4)
-    throw InputError (path, "cannot write point format " + std::to_string (point_format) + " in LAS 1." +
-                                std::to_string (minor_version) + " (formats 6 to 10 need LAS 1.4)");
+    throw OutputError (path, "cannot write point format " + std::to_string (point_format) + " in LAS 1." +
+                                 std::to_string (minor_version) + " (formats 6 to 10 need LAS 1.4)");
   const pcl::PCLPointField *fx = blobField (blob, "x"), *fy = blobField (blob, "y"), *fz = blobField (blob, "z");
   if (!fx || !fy || !fz)
-    throw InputError (path, "cannot write LAS: the cloud has no x, y, z fields");
+    throw OutputError (path, "cannot write LAS: the cloud has no x, y, z fields");
   const std::size_t n = static_cast<std::size_t> (blob.width) * blob.height;
   const std::size_t row_step = blob.row_step ? blob.row_step : static_cast<std::size_t> (blob.width) * blob.point_step;
   if (n > 0 &&
       blob.data.size () < (blob.height - 1) * row_step + static_cast<std::size_t> (blob.width) * blob.point_step)
-    throw InputError (path, "cannot write LAS: the cloud's data is shorter than its points");
+    throw OutputError (path, "cannot write LAS: the cloud's data is shorter than its points");
   if (minor_version < 4 && n > std::numeric_limits<std::uint32_t>::max ())
-    throw InputError (path, "cannot write " + std::to_string (n) + " points in LAS 1." +
-                                std::to_string (minor_version) + " (at most 2^32 - 1)");
+    throw OutputError (path, "cannot write " + std::to_string (n) + " points in LAS 1." +
+                                 std::to_string (minor_version) + " (at most 2^32 - 1)");
 
   // Coordinates: offset = minimum rounded down, scale from the range (see the header).
   const pcl::PCLPointField* fxyz[3] = {fx, fy, fz};
@@ -937,7 +937,7 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
     for (std::size_t i = 0; i < n; ++i) {
       const double v = blobFieldValue (blob, *fxyz[a], i);
       if (!std::isfinite (v))
-        throw InputError (path, "cannot write LAS: point " + std::to_string (i) + " has a non-finite coordinate");
+        throw OutputError (path, "cannot write LAS: point " + std::to_string (i) + " has a non-finite coordinate");
       lo[a] = std::min (lo[a], v);
       hi[a] = std::max (hi[a], v);
     }
@@ -946,7 +946,7 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
     offset[a] = std::floor (lo[a]);
     scale[a] = chooseScale (hi[a] - offset[a]);
     if (scale[a] == 0.0)
-      throw InputError (path, "cannot write LAS: the coordinate range is too wide for any scale");
+      throw OutputError (path, "cannot write LAS: the coordinate range is too wide for any scale");
   }
 
   const RecordLayout rec = recordLayout (point_format);
@@ -955,13 +955,13 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
   for (const ExtraOut& e : extras)
     record_size += e.size;
   if (record_size > std::numeric_limits<std::uint16_t>::max ())
-    throw InputError (path, "cannot write LAS: the extra bytes make records of " + std::to_string (record_size) +
-                                " bytes (at most 65535)");
+    throw OutputError (path, "cannot write LAS: the extra bytes make records of " + std::to_string (record_size) +
+                                 " bytes (at most 65535)");
   const std::size_t vlr_body = extras.size () * kDescriptorSize;
   if (vlr_body > std::numeric_limits<std::uint16_t>::max ())
-    throw InputError (path, "cannot write LAS: " + std::to_string (extras.size ()) +
-                                " extra bytes dimensions do not fit one record (at most " +
-                                std::to_string (std::numeric_limits<std::uint16_t>::max () / kDescriptorSize) + ")");
+    throw OutputError (path, "cannot write LAS: " + std::to_string (extras.size ()) +
+                                 " extra bytes dimensions do not fit one record (at most " +
+                                 std::to_string (std::numeric_limits<std::uint16_t>::max () / kDescriptorSize) + ")");
   // The Extra Bytes record is standard from LAS 1.4 on; it is written into 1.0–1.3 files
   // too, where PDAL and LAStools read it (and other readers skip an unknown record and
   // the bytes beyond the standard record).
@@ -1009,7 +1009,7 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
 
   std::ofstream out (path, std::ios::binary | std::ios::trunc);
   if (!out)
-    throw InputError (path, "cannot write the LAS file (cannot open it for writing)");
+    throw OutputError (path, "cannot write the LAS file (cannot open it for writing)");
   out.write (reinterpret_cast<const char*> (h.data ()), static_cast<std::streamsize> (h.size ()));
   out.write (reinterpret_cast<const char*> (vlr.data ()), static_cast<std::streamsize> (vlr.size ()));
 
@@ -1102,7 +1102,7 @@ writeLas (const std::string& path, const pcl::PCLPointCloud2& blob, int point_fo
   out.write (reinterpret_cast<const char*> (h.data ()), static_cast<std::streamsize> (h.size ()));
   out.close ();
   if (!out)
-    throw InputError (path, "cannot write the LAS file (write error)");
+    throw OutputError (path, "cannot write the LAS file (write error)");
 }
 
 } // namespace pcl_subsym

@@ -6,7 +6,7 @@
  */
 #pragma once
 
-#include <pcl_subsym/io/input_error.h>
+#include <pcl_subsym/error.h>
 
 #include <pcl/PCLPointCloud2.h>
 
@@ -99,7 +99,7 @@ readLas (const std::string& path);
   * Version 1.0–1.3 files take formats 0–5 only and have the 227-byte (1.0–1.2) or
   * 235-byte (1.3) header; 1.4 files take all formats and have the 375-byte header.
   *
-  * \throws InputError(path, "cannot write …") for an unsupported format or version, a
+  * \throws OutputError(path, "cannot write …") for an unsupported format or version, a
   * blob without x y z or with non-finite coordinates, too many points for the version,
   * an extra field that is missing, standard, of another datatype, outside the point,
   * named with more than 31 characters or like another dimension, too many extra bytes
