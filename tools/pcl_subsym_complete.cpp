@@ -42,7 +42,7 @@ main (int argc, char** argv)
     const std::string& output = run.output;
     const bool verbose = run.verbose;
 
-    tools::OutputFiles out;
+    OutputFiles out;
     out.path (output); // fails now, before the work, when OUTPUT cannot be written
 
     pcl::console::TicToc total, stage;

@@ -49,7 +49,7 @@ main (int argc, char** argv)
     if (args.has ("radius") && !(given_radius > 0.0))
       throw tools::UsageError ("--radius must be positive");
 
-    tools::OutputFiles out;
+    OutputFiles out;
     out.path (output); // fails now, before the work, when OUTPUT cannot be written
 
     pcl::console::TicToc total, stage;

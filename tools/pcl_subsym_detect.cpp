@@ -14,7 +14,7 @@
  * instance, and the dense subspace model; labels.pcd gives every region point its
  * instance and, as u v w, the reference point it corresponds to.
  *
- * OUTDIR is written as one transaction (tools::OutputFiles): report.json is removed first
+ * OUTDIR is written as one transaction (OutputFiles): report.json is removed first
  * and written last, so report.json present means the result is complete and the labels
  * beside it come from the same run; a failed or killed run leaves the previous result.
  * OUTDIR is locked for the run: a second run into it fails at once.
@@ -61,7 +61,7 @@ main (int argc, char** argv)
     const tools::DetectOptions options = tools::readDetectOptions (args, verbose);
     // Lock OUTDIR and create the temporaries before the work: a directory we cannot
     // write into, or another run writing there, fails now.
-    tools::OutputFiles out;
+    OutputFiles out;
     tools::prepareDetectionFiles (outdir, input, options, out);
 
     pcl::console::TicToc total, stage;

@@ -4,7 +4,7 @@
  * Stages 2–4 alone (signed curvature, crease lines, feature graph), for inspection and
  * for PCL users who want only the crease graph. Writes curvature.pcd, creases.pcd,
  * graph.json and graph.ply. graph.json is written last: present, it marks a
- * complete result (tools::OutputFiles).
+ * complete result (OutputFiles).
  */
 #include "tool_common.h"
 
@@ -72,7 +72,7 @@ main (int argc, char** argv)
     const bool verbose = run.verbose;
     // Lock OUTDIR and create the temporaries before the work; graph.json, written last,
     // marks a complete result (OutputFiles).
-    tools::OutputFiles out;
+    OutputFiles out;
     out.makeDirectory (outdir);
     for (const char* name : {"/curvature.pcd", "/creases.pcd", "/graph.ply"})
       out.path (outdir + name);

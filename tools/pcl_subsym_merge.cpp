@@ -360,7 +360,7 @@ main (int argc, char** argv)
                                      " first");
     }
 
-    tools::OutputFiles out;
+    OutputFiles out;
     out.makeDirectory (outdir);
     out.path (outdir + "/labels.pcd");
     out.path (outdir + "/labels.ply");

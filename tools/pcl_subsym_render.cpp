@@ -420,7 +420,7 @@ main (int argc, char** argv)
       throw tools::UsageError ("option '--point-size': " + args.get ("point-size") + " must be in 1.." +
                                std::to_string (kMaxPointSize) + " pixels");
     const Eigen::Matrix3f rot = viewRotation (args.get ("view", "z"));
-    tools::OutputFiles out;
+    OutputFiles out;
     out.path (output); // fails now, before the work, when OUTPUT cannot be written
     const std::string graph_path = args.get ("graph");
     if (!graph_path.empty ())

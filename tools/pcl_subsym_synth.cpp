@@ -73,7 +73,7 @@ sameFile (const std::string& a, const std::string& b)
 
 template <typename PointT>
 void
-savePcd (tools::OutputFiles& out, const std::string& final_path, const pcl::PointCloud<PointT>& cloud)
+savePcd (OutputFiles& out, const std::string& final_path, const pcl::PointCloud<PointT>& cloud)
 {
   out.write (
       final_path,
@@ -155,7 +155,7 @@ main (int argc, char** argv)
         throw tools::UsageError (out_path + ": -o and --truth " + prefix + " name the same file");
 
     // Register the outputs first: a missing output directory fails before any work.
-    tools::OutputFiles out;
+    OutputFiles out;
     out.path (out_path);
     out.path (truth_pcd);
     out.path (truth_json);

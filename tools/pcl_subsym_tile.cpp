@@ -206,7 +206,7 @@ main (int argc, char** argv)
     // The output directory, before any work: locked, empty (but for what our own killed
     // runs left: their staging folders and manifest temporaries, removed here), tiles
     // staged in a hidden folder and moved beside the manifest at the end.
-    tools::OutputFiles out;
+    OutputFiles out;
     out.makeDirectory (tiledir);
     const std::string manifest_path = tiledir + "/manifest.json";
     std::error_code ec;

@@ -363,7 +363,7 @@ main (int argc, char** argv)
     const double max_spacings = args.getDouble ("max-distance", kDefaultMaxDistanceSpacings);
     if (!(max_spacings >= 0.0) || !std::isfinite (max_spacings))
       throw tools::UsageError ("option '--max-distance': must be a number of spacings >= 0 (0 = no limit)");
-    tools::OutputFiles out;
+    OutputFiles out;
     out.path (output); // fails now, before the work, when OUTPUT cannot be written
 
     pcl::console::TicToc total, stage;

@@ -1,12 +1,14 @@
 /*
  * pcl_subsym — the plumbing every command-line tool shares (not installed, not part of
- * the library): strict option parsing, the tools' error/exit-code contract, and
- * transactional output files so a failed run leaves nothing behind.
+ * the library): strict option parsing, the tools' error/exit-code contract, and reading
+ * the inputs and parameters a command line names. The tools write their files through
+ * the library's OutputFiles (io/output_files.h).
  */
 #pragma once
 
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/io/cloud_io.h>
+#include <pcl_subsym/io/output_files.h>
 #include <pcl_subsym/pipeline/parameters.h>
 
 #include <cstdint>
@@ -94,96 +96,6 @@ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::vector<std::string> positionals_;
-};
-
-/** \brief Output files written as one transaction.
-  *
-  * `path (final)` checks the target (it must not exist, or be a regular file or a symlink
-  * to one), creates its temporary `stem.tmp.<pid>.ext` beside it at once (so a run that
-  * cannot write fails before any work) and removes the temporaries of our earlier runs
-  * that were killed before they could. `write` / `writeText` fill a temporary and make
-  * sure every byte reached the disk (a full disk or a file size limit is a UsageError
-  * `PATH: cannot write (No space left on device)`, even where PCL's writers do not report
-  * it). `commit ()` renames the temporaries to their final names. If the object dies
-  * without commit (an error was thrown), the temporaries are deleted, and so is an output
-  * directory that `makeDirectory` created and that is left empty: a failed run leaves no
-  * partial output and the previous result as it was.
-  *
-  * The completion rule of an output directory: a marker file (`path (final, true)`;
-  * report.json of pcl_subsym_detect, graph.json of pcl_subsym_features) is present if and
-  * only if the result is complete and every other file beside it comes from the same run.
-  * commit removes the old marker first, then moves the data files into place, and the
-  * new marker last; a run killed in between leaves no marker (an incomplete result),
-  * never an old marker beside new data or a new marker beside old data.
-  *
-  * `makeDirectory` also locks the directory (flock on OUTDIR/.pcl_subsym.lock, held until
-  * the object dies): a second run into the same directory fails at once instead of
-  * mixing its files with the first one's.
-  */
-class OutputFiles
-{
-public:
-  OutputFiles () = default;
-  OutputFiles (const OutputFiles&) = delete;
-  OutputFiles&
-  operator= (const OutputFiles&) = delete;
-  ~OutputFiles ();
-
-  /** \brief Create the directory (and parents) if missing and lock it.
-    * \throws UsageError if it cannot be created, is a file, cannot be written, or another
-    * run holds its lock ("DIR: another pcl_subsym run is writing here (pid N)") */
-  void
-  makeDirectory (const std::string& dir);
-  /** \brief Register a final output path; returns the temporary path to write to (the
-    * same one when registered before). The temporary keeps the final extension (PCL
-    * picks writers by extension). marker: the directory's completion marker, renamed last.
-    * \throws UsageError when the target is not a regular file or cannot be written */
-  std::string
-  path (const std::string& final_path, bool marker = false);
-  /** \brief Fill the temporary of final_path with writer (given the temporary's path; it
-    * returns false or throws on failure, as PCL's writers do), then check that the file
-    * is complete (the size a PCD or PLY header announces, a PNG's end chunk) and flush it
-    * to the disk. size_hint: about the bytes the file needs, to tell a full disk from a
-    * writer's failure.
-    * \throws UsageError("PATH: cannot write (REASON)") when the system refuses the bytes
-    * (full disk, file size limit, I/O error); std::runtime_error on another failure */
-  void
-  write (const std::string& final_path, const std::function<bool (const std::string&)>& writer,
-         std::uintmax_t size_hint = 0);
-  /** \brief Fill the temporary of final_path with text (any bytes), checking every write,
-    * the flush and the close. \throws UsageError as write does */
-  void
-  writeText (const std::string& final_path, const std::string& text);
-  /** \brief A file of an earlier result that this one does not have: removed at commit
-    * (with the old marker), so the directory holds one run's files. */
-  void
-  removeOnCommit (const std::string& final_path);
-  /** \brief Move every temporary into place (the completion rule above).
-    * \throws UsageError when a target became unusable; std::runtime_error when a
-    * registered file was never written */
-  void
-  commit ();
-
-private:
-  struct File
-  {
-    std::string tmp, final;
-    bool marker = false;
-    bool written = false;
-  };
-  File&
-  file (const std::string& final_path);
-  void
-  lockDirectory (const std::string& dir);
-  void
-  removeStaleTemporaries (const std::string& dir, const std::string& stem, const std::string& ext) const;
-
-  std::vector<File> files_;
-  std::vector<std::string> removed_;
-  std::vector<std::string> created_dirs_;
-  std::string lock_dir_, lock_path_;
-  int lock_fd_ = -1;
-  bool committed_ = false;
 };
 
 /** \brief Largest --config or --seeds file read (they are a few lines; this keeps a wrong
