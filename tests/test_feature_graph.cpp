@@ -979,15 +979,20 @@ TEST (FeatureGraph, JsonRoundTripKeepsTheGraph)
   // Files: saveGraphJson writes the same text, atomically (no temporary left behind).
   const std::string dir = makeTempDir ();
   const std::string path = dir + "/graph.json";
-  std::string error;
-  ASSERT_TRUE (pcl_subsym::saveGraphJson (path, g, &error)) << error;
+  pcl_subsym::saveGraphJson (path, g);
   EXPECT_EQ (listDir (dir), (std::vector<std::string>{"graph.json"}));
   const FeatureGraph file = pcl_subsym::graphFromJson (pcl_subsym::json::parseFile (path));
   EXPECT_EQ (file.edges.size (), g.edges.size ());
   std::remove (path.c_str ());
   ::rmdir (dir.c_str ());
-  EXPECT_FALSE (pcl_subsym::saveGraphJson ("/nonexistent_dir_pcl_subsym/graph.json", g, &error));
-  EXPECT_NE (error.find ("/nonexistent_dir_pcl_subsym/graph.json"), std::string::npos) << error;
+  try {
+    pcl_subsym::saveGraphJson ("/nonexistent_dir_pcl_subsym/graph.json", g);
+    ADD_FAILURE () << "no OutputError for a directory that does not exist";
+  }
+  catch (const pcl_subsym::OutputError& e) {
+    EXPECT_EQ (e.file (), "/nonexistent_dir_pcl_subsym/graph.json");
+    EXPECT_NE (e.problem ().find ("does not exist"), std::string::npos) << e.what ();
+  }
 }
 
 TEST (FeatureGraph, MalformedJsonIsRejected)
@@ -1076,8 +1081,7 @@ TEST (FeatureGraph, PlyHasAWellFormedHeaderAndEdgeElements)
 
   const std::string dir = makeTempDir ();
   const std::string path = dir + "/graph.ply";
-  std::string error;
-  ASSERT_TRUE (pcl_subsym::saveGraphPly (path, g, &error)) << error;
+  pcl_subsym::saveGraphPly (path, g);
   EXPECT_EQ (readFile (path), ply);
   EXPECT_EQ (listDir (dir), (std::vector<std::string>{"graph.ply"}));
   std::remove (path.c_str ());

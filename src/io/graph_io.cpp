@@ -4,25 +4,20 @@
  * graph.json, graph.ply and creases.pcd rows of a FeatureGraph.
  */
 #include <pcl_subsym/io/graph_io.h>
+#include <pcl_subsym/io/output_files.h>
 #include <pcl_subsym/point_types.h>
 
 #include <pcl/point_cloud.h>
 
 #include <nlohmann/json.hpp>
 
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
-#include <cstring>
 #include <iomanip>
 #include <limits>
 #include <locale>
 #include <sstream>
-
-#include <fcntl.h>
-#include <unistd.h>
 
 namespace pcl_subsym
 {
@@ -192,54 +187,22 @@ graphFromJson (const ordered_json& value, float tangent_length)
 namespace
 {
 
-bool
-writeAtomically (const std::string& path, const std::string& text, std::string* error)
+/** A graph file on its own is a transaction of one: written whole or not at all. */
+void
+writeTextFile (const std::string& path, const std::string& text)
 {
-  const std::string tmp = path + ".tmp." + std::to_string (static_cast<long> (::getpid ()));
-  const auto fail = [&] (const std::string& what, int e) {
-    if (error)
-      *error = path + ": " + what + " (" + std::strerror (e) + ")";
-    ::unlink (tmp.c_str ());
-    return (false);
-  };
-  const int fd = ::open (tmp.c_str (), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0)
-    return (fail ("cannot open for writing", errno));
-  // Every write, the flush to the disk and the close can fail (a full disk, a file size
-  // limit); each is checked so that a cut file never replaces a good one.
-  const char* data = text.data ();
-  std::size_t left = text.size ();
-  while (left > 0) {
-    const ssize_t n = ::write (fd, data, left);
-    if (n < 0 && errno == EINTR)
-      continue;
-    if (n < 0) {
-      const int e = errno;
-      ::close (fd);
-      return (fail ("cannot write", e));
-    }
-    data += n;
-    left -= static_cast<std::size_t> (n);
-  }
-  if (::fsync (fd) != 0 && errno != EINVAL) {
-    const int e = errno;
-    ::close (fd);
-    return (fail ("cannot write", e));
-  }
-  if (::close (fd) != 0)
-    return (fail ("cannot write", errno));
-  if (std::rename (tmp.c_str (), path.c_str ()) != 0)
-    return (fail ("cannot rename the temporary file into place", errno));
-  return (true);
+  OutputFiles out;
+  out.writeText (path, text);
+  out.commit ();
 }
 
 } // namespace
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-bool
-saveGraphJson (const std::string& path, const FeatureGraph& graph, std::string* error)
+void
+saveGraphJson (const std::string& path, const FeatureGraph& graph)
 {
-  return (writeAtomically (path, json::dump (graphToJson (graph), 2) + "\n", error));
+  writeTextFile (path, json::dump (graphToJson (graph), 2) + "\n");
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
@@ -288,9 +251,9 @@ graphToPly (const FeatureGraph& graph)
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-bool
-saveGraphPly (const std::string& path, const FeatureGraph& graph, std::string* error)
+void
+saveGraphPly (const std::string& path, const FeatureGraph& graph)
 {
-  return (writeAtomically (path, graphToPly (graph), error));
+  writeTextFile (path, graphToPly (graph));
 }
 } // namespace pcl_subsym

@@ -39,10 +39,11 @@ graphToJson (const FeatureGraph& graph);
 FeatureGraph
 graphFromJson (const nlohmann::ordered_json& value, float tangent_length = 0.0f);
 
-/** \brief Write graphToJson(graph) to path (through a temporary file renamed at the end).
-  * \return false, with the reason in *error when given, on I/O failure. */
-bool
-saveGraphJson (const std::string& path, const FeatureGraph& graph, std::string* error = nullptr);
+/** \brief Write graphToJson(graph) to path, whole or not at all (OutputFiles: a temporary
+  * beside it, flushed, renamed at the end).
+  * \throws OutputError("PATH: problem") when the file cannot be written */
+void
+saveGraphJson (const std::string& path, const FeatureGraph& graph);
 
 /** \brief ASCII PLY of the graph for viewers (MeshLab, CloudCompare): element vertex
   * (x y z, red green blue: nodes white, ridge points red, valley points blue, border
@@ -52,8 +53,9 @@ saveGraphJson (const std::string& path, const FeatureGraph& graph, std::string* 
 std::string
 graphToPly (const FeatureGraph& graph);
 
-/** \brief Write graphToPly(graph) to path (through a temporary file renamed at the end). */
-bool
-saveGraphPly (const std::string& path, const FeatureGraph& graph, std::string* error = nullptr);
+/** \brief Write graphToPly(graph) to path, as saveGraphJson does.
+  * \throws OutputError("PATH: problem") when the file cannot be written */
+void
+saveGraphPly (const std::string& path, const FeatureGraph& graph);
 
 } // namespace pcl_subsym
