@@ -20,6 +20,7 @@
 
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/json_util.h>
+#include <pcl_subsym/io/output_files.h>
 #include <pcl_subsym/io/point_stream.h>
 
 #include <pcl/console/time.h>
@@ -27,17 +28,13 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
-#include <fcntl.h>
 #include <unistd.h>
 
 using namespace pcl_subsym;
@@ -88,25 +85,7 @@ public:
   {
     if (buffers_[k].empty ())
       return;
-    const int fd = ::open (paths_[k].c_str (), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0)
-      throw tools::UsageError (paths_[k] + ": cannot write (" + std::strerror (errno) + ")");
-    const char* p = buffers_[k].data ();
-    std::size_t left = buffers_[k].size ();
-    while (left > 0) {
-      const ssize_t w = ::write (fd, p, left);
-      if (w < 0 && errno == EINTR)
-        continue;
-      if (w <= 0) {
-        const int e = errno;
-        ::close (fd);
-        throw tools::UsageError (paths_[k] + ": cannot write (" + std::strerror (e) + ")");
-      }
-      p += w;
-      left -= static_cast<std::size_t> (w);
-    }
-    if (::close (fd) != 0)
-      throw tools::UsageError (paths_[k] + ": cannot write (" + std::strerror (errno) + ")");
+    appendToFile (paths_[k], buffers_[k].data (), buffers_[k].size ());
     buffers_[k].clear ();
     buffers_[k].shrink_to_fit ();
   }
@@ -360,11 +339,7 @@ main (int argc, char** argv)
       // Headers first (their counts are known), then the records.
       for (std::size_t u = 0; u < used.size (); ++u) {
         const std::string h = stream.header (grid[used[u]].stats);
-        std::ofstream f (paths[2 * u], std::ios::binary);
-        f.write (h.data (), static_cast<std::streamsize> (h.size ()));
-        f.close ();
-        if (!f)
-          throw tools::UsageError (paths[2 * u] + ": cannot write");
+        appendToFile (paths[2 * u], h.data (), h.size ());
       }
       // 64 MiB of buffers in all (at least 16 KiB and at most 1 MiB a file): the memory
       // does not grow with the input.
@@ -424,21 +399,21 @@ main (int argc, char** argv)
     }
     manifest["tiles"] = tiles;
 
-    // Into place: the tiles, then the manifest (the completion marker).
-    std::vector<std::string> placed;
+    // Into place in one commit: the tiles, then the manifest (the completion marker).
+    std::vector<std::string> finals;
+    for (const std::string& p : paths) {
+      finals.push_back (tiledir + "/" + fs::path (p).filename ().string ());
+      out.adopt (p, finals.back ());
+    }
     try {
-      for (const std::string& p : paths) {
-        const std::string final_path = tiledir + "/" + fs::path (p).filename ().string ();
-        if (std::rename (p.c_str (), final_path.c_str ()) != 0)
-          throw tools::UsageError (final_path + ": cannot write (" + std::strerror (errno) + ")");
-        placed.push_back (final_path);
-      }
       out.writeText (manifest_path, json::dump (manifest, 2) + "\n");
       out.commit ();
     }
     catch (...) {
-      for (const std::string& p : placed)
-        std::remove (p.c_str ()); // no tile without its manifest
+      // No tile without its manifest. TILEDIR held no tile when the run began (checked
+      // above, under its lock), so a tile at a final name is one this commit moved there.
+      for (const std::string& f : finals)
+        std::remove (f.c_str ());
       throw;
     }
 
