@@ -12,6 +12,7 @@
  */
 #pragma once
 
+#include <pcl_subsym/error.h>
 #include <pcl_subsym/features/feature_graph.h>
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/seeds_io.h>
@@ -327,7 +328,7 @@ public:
     * \param[in] seeds clicked examples (loadSeeds), or null for the automatic mode
     * \param[in] poisson resample first whatever the noise
     * \throws InputError for seeds off the surface, or whose first example's clicks are not
-    * connected on it; std::runtime_error on an internal failure */
+    * connected on it; StageError on an internal failure */
   PipelineRun
   run (const LoadedCloud& input, const SeedExamples* seeds = nullptr, bool poisson = false);
 
@@ -371,7 +372,7 @@ public:
     * shape, like a key's half turn, fits as well as the identity; repeated parts are
     * taken to correspond in the orientation they share).
     * Labels are assigned in order (groups, then instances), starting at 1.
-    * \throws std::runtime_error when a stage fails internally (inconsistent inputs).
+    * \throws StageError when a stage fails internally (inconsistent inputs).
     * \note Berner et al. 2011, §4.1 ("Multiple instances", "Building a discrete subspace
     * model", "Discrete refinement"). */
   DetectionResult
@@ -392,7 +393,7 @@ public:
     *    group's length ratio and angle tolerance.
     * \param[in] clicks clicks[e][k]: the analysis-cloud index of the k-th click of
     * example e
-    * \throws std::runtime_error when a stage fails internally. */
+    * \throws StageError when a stage fails internally. */
   SeededFeatures
   computeSeeded (const LoadedCloud& input, const FeatureResult& features, const std::vector<std::vector<int>>& clicks);
 
@@ -414,7 +415,7 @@ public:
     *    discrete model's dimension and eigenvalues stay as they were), and every
     *    instance's dense_transform, dense_coefficients and dense_mahalanobis those of its
     *    warped reference in the dense model (its discrete T, β and distance stay).
-    * \throws std::runtime_error when a stage fails internally.
+    * \throws StageError when a stage fails internally.
     * \note Berner et al. 2011, §4.2 */
   void
   computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection);
@@ -430,7 +431,8 @@ public:
     * \param[in] input the loaded cloud
     * \param[in,out] detection its detection, dense stages run (num_points filled)
     * \param[out] labels the rows of labels.pcd
-    * \throws std::logic_error when computeDense has not run on the detection */
+    * \throws PreconditionError when computeDense has not run on the detection, or when the
+    * input's row map does not cover its file rows */
   void
   labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
 
