@@ -400,25 +400,16 @@ bool
 parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& output_value,
                      const std::string& output_help, ApplicationRun& run)
 {
-  args.addOption ("-o,--output", output_value, output_help);
-  addApplicationOptions (args);
-  addConfigOptions (args);
-  args.addFlag ("-v,--verbose", "progress on stderr");
-  args.setPositionals ("INPUT", 0, 1);
-  if (!args.parse (argc, argv))
+  RunLine line;
+  if (!parseRunLine (
+          args, argc, argv, output_value, output_help, [&args] { addApplicationOptions (args); }, "progress on stderr",
+          "missing -o " + output_value + " (see --help)", line))
     return false;
-  bool print_only = false;
-  run.params = readParameters (args, print_only);
-  if (print_only)
-    return false;
-  if (args.positionals ().empty ())
-    throw UsageError ("missing INPUT (see --help)");
-  if (!args.has ("output"))
-    throw UsageError ("missing -o " + output_value + " (see --help)");
-  run.input = args.positionals ()[0];
-  run.output = args.get ("output");
+  run.params = line.params;
+  run.input = line.input;
+  run.output = line.output;
   checkCloudOutputPath (run.output);
-  run.verbose = args.has ("verbose");
+  run.verbose = line.verbose;
   checkInputFile (run.input);
   readDetectOptions (args, run.verbose); // checks --seeds
   if (args.has ("result"))

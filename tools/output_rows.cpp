@@ -1,6 +1,8 @@
 #include "output_rows.h"
 #include "tool_common.h"
 
+#include <pcl_subsym/io/output_files.h>
+
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
@@ -175,6 +177,18 @@ saveRows (const pcl::PCLPointCloud2& blob, const std::string& path)
     throw std::runtime_error ("cannot write " + path + ": unknown extension");
   if (rc < 0)
     throw std::runtime_error ("cannot write " + path);
+}
+
+void
+writeRows (OutputFiles& out, const std::string& final_path, const pcl::PCLPointCloud2& blob)
+{
+  out.write (
+      final_path,
+      [&blob] (const std::string& tmp) {
+        saveRows (blob, tmp);
+        return true;
+      },
+      blob.data.size () + 65536);
 }
 
 void

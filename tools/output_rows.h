@@ -14,6 +14,8 @@
 
 namespace pcl_subsym
 {
+class OutputFiles;
+
 namespace tools
 {
 
@@ -40,6 +42,11 @@ addField (pcl::PCLPointCloud2& blob, const std::string& name, std::uint8_t datat
   * \throws std::runtime_error when writing fails */
 void
 saveRows (const pcl::PCLPointCloud2& blob, const std::string& path);
+
+/** \brief Write blob to final_path through out (saveRows into its temporary, checked
+  * against the size the header announces); out.commit () publishes it. */
+void
+writeRows (OutputFiles& out, const std::string& final_path, const pcl::PCLPointCloud2& blob);
 
 /** \brief Throws UsageError unless path ends in .pcd or .ply (case-insensitive). */
 void

@@ -88,13 +88,7 @@ main (int argc, char** argv)
       tools::setRowValue (rows, "added", row, 1.0);
       tools::setRowValue (rows, "completed_label", row, added_labels[k]);
     }
-    out.write (
-        output,
-        [&rows] (const std::string& tmp) {
-          tools::saveRows (rows, tmp);
-          return true;
-        },
-        rows.data.size () + 65536);
+    tools::writeRows (out, output, rows);
     out.commit ();
 
     const CompletionStatistics& s = completion.getStatistics ();

@@ -87,13 +87,7 @@ main (int argc, char** argv)
       throw std::runtime_error ("the file's rows changed while reading");
     for (std::size_t i = 0; i < denoised.size (); ++i)
       tools::setRowPosition (rows, in.input_index[i], denoised[i].getVector3fMap ().cast<double> () + in.offset);
-    out.write (
-        output,
-        [&rows] (const std::string& tmp) {
-          tools::saveRows (rows, tmp);
-          return true;
-        },
-        rows.data.size () + 65536);
+    tools::writeRows (out, output, rows);
     out.commit ();
 
     const DenoisingStatistics& s = denoiser.getStatistics ();

@@ -282,25 +282,43 @@ readParameters (const ArgParser& args, bool& print_only)
 }
 
 bool
-parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run)
+parseRunLine (ArgParser& args, int argc, char** argv, const std::string& output_value, const std::string& output_help,
+              const std::function<void ()>& add_options, const std::string& verbose_help,
+              const std::string& missing_output, RunLine& line)
 {
-  args.addOption ("-o,--output", "OUTDIR", "output directory (created if missing)");
+  args.addOption ("-o,--output", output_value, output_help);
+  if (add_options)
+    add_options ();
   addConfigOptions (args);
-  args.addFlag ("-v,--verbose", "progress per stage with counts and times (on stderr)");
+  args.addFlag ("-v,--verbose", verbose_help);
   args.setPositionals ("INPUT", 0, 1);
   if (!args.parse (argc, argv))
     return false;
   bool print_only = false;
-  run.params = readParameters (args, print_only);
+  line.params = readParameters (args, print_only);
   if (print_only)
     return false;
   if (args.positionals ().empty ())
     throw UsageError ("missing INPUT (see --help)");
   if (!args.has ("output"))
-    throw UsageError ("missing -o OUTDIR");
-  run.input = args.positionals ()[0];
-  run.outdir = args.get ("output");
-  run.verbose = args.has ("verbose");
+    throw UsageError (missing_output);
+  line.input = args.positionals ()[0];
+  line.output = args.get ("output");
+  line.verbose = args.has ("verbose");
+  return true;
+}
+
+bool
+parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run)
+{
+  RunLine line;
+  if (!parseRunLine (args, argc, argv, "OUTDIR", "output directory (created if missing)", nullptr,
+                     "progress per stage with counts and times (on stderr)", "missing -o OUTDIR", line))
+    return false;
+  run.params = line.params;
+  run.input = line.input;
+  run.outdir = line.output;
+  run.verbose = line.verbose;
   if (run.outdir.empty ())
     throw UsageError ("'': not a valid output directory (an empty name after -o)");
   checkInputFile (run.input);

@@ -130,6 +130,24 @@ struct StandardRun
   bool verbose = false;
 };
 
+/** \brief What every run's command line has: -o/--output (output_value, output_help),
+  * the tool's own options (add_options, may be empty), --config, --print-config,
+  * -v/--verbose (verbose_help) and INPUT. Parses, reads the parameters, and fills
+  * params, input, output and verbose. Returns false when the tool has nothing more to do
+  * (--help or --print-config printed); throws UsageError on a missing INPUT, or with
+  * missing_output on a missing -o. */
+struct RunLine
+{
+  Parameters params;
+  std::string input;
+  std::string output;
+  bool verbose = false;
+};
+bool
+parseRunLine (ArgParser& args, int argc, char** argv, const std::string& output_value, const std::string& output_help,
+              const std::function<void ()>& add_options, const std::string& verbose_help,
+              const std::string& missing_output, RunLine& line);
+
 /** \brief Declare -o/--output, --config, --print-config, -v/--verbose and INPUT on args,
   * parse, and read the parameters. Returns false when the tool has nothing more to do
   * (--help or --print-config printed); throws UsageError on a missing INPUT or -o, and
