@@ -1,6 +1,11 @@
 /*
  * pcl_subsym_render: runs headless (no display) and draws something.
  */
+#include "../tools/palette.h"
+
+#include <algorithm>
+#include <array>
+#include <set>
 #include <gtest/gtest.h>
 
 #include "tool_runner.h"
@@ -135,4 +140,18 @@ TEST (RenderTool, TextureTravelsThroughTheCorrespondences)
   EXPECT_EQ (runTool ("pcl_subsym_render", "--color-by texture " + quote (truth) + " -o " + quote (dir.file ("u.png")))
                  .exit_code,
              2);
+}
+
+TEST (RenderTool, EveryLabelColourIsToldFromTheUnlabelledGrey)
+{
+  const auto grey = pcl_subsym::tools::labelColour (0);
+  EXPECT_EQ (grey, (std::array<std::uint8_t, 3>{160, 160, 160}));
+  std::set<std::array<std::uint8_t, 3>> seen;
+  for (long id = 1; id <= 200; ++id) {
+    const auto c = pcl_subsym::tools::labelColour (id);
+    EXPECT_GE (*std::max_element (c.begin (), c.end ()) - *std::min_element (c.begin (), c.end ()), 40) << "id " << id;
+    seen.insert (c);
+  }
+  EXPECT_EQ (seen.size (), 200u) << "the first 200 labels have 200 colours";
+  EXPECT_EQ (pcl_subsym::tools::labelColour (1), (std::array<std::uint8_t, 3>{77, 175, 74})); // Glasbey's first
 }
