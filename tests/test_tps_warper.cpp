@@ -556,3 +556,40 @@ TEST (TpsWarper, SharedTargetTree)
   for (std::size_t j = 0; j < out1.size (); ++j)
     ASSERT_EQ (out1[j].getVector3fMap (), out2[j].getVector3fMap ());
 }
+
+// The matches given as PCL index pairs warp exactly as the same matches given as points;
+// a pair out of range is skipped, like a non-finite column.
+TEST (TpsWarper, CorrespondencesAsIndexPairsGiveTheSameWarp)
+{
+  ShapeCloud::Ptr plane = pcl_subsym::test::makeHeightField (1.0, 0.04, relief);
+  const KnownWarp g (0.3);
+  ShapeCloud::Ptr target = g.apply (*plane); // target point i = g (input point i)
+  pcl::Correspondences pairs;
+  for (std::size_t i = 0; i < plane->size (); i += 37)
+    pairs.emplace_back (static_cast<int> (i), static_cast<int> (i), 0.0f);
+  Eigen::Matrix3Xd xs (3, pairs.size ()), fs (3, pairs.size ());
+  for (std::size_t j = 0; j < pairs.size (); ++j) {
+    xs.col (j) = (*plane)[pairs[j].index_query].getVector3fMap ().cast<double> ();
+    fs.col (j) = (*target)[pairs[j].index_match].getVector3fMap ().cast<double> ();
+  }
+  ShapeCloud by_points, by_pairs;
+  Warper a, b;
+  a.setInputCloud (plane);
+  a.setInputTarget (target);
+  a.setCorrespondences (xs, fs);
+  a.process (by_points);
+  b.setInputCloud (plane);
+  b.setInputTarget (target);
+  pcl::Correspondences with_bad = pairs;
+  with_bad.emplace_back (static_cast<int> (plane->size ()), 0, 0.0f); // past the input's end
+  with_bad.emplace_back (0, -1, 0.0f);
+  b.setCorrespondences (with_bad);
+  EXPECT_EQ (b.getCorrespondenceSourcePoints ().cols (), static_cast<Eigen::Index> (pairs.size () + 2));
+  EXPECT_FALSE (b.getCorrespondenceSourcePoints ().col (pairs.size ()).allFinite ());
+  b.process (by_pairs);
+  ASSERT_EQ (by_pairs.size (), by_points.size ());
+  ASSERT_GT (by_points.size (), 0u);
+  for (std::size_t i = 0; i < by_points.size (); ++i)
+    ASSERT_EQ (by_pairs[i].getVector3fMap (), by_points[i].getVector3fMap ()) << "point " << i;
+  EXPECT_EQ (b.getResult ().boundary_rms, a.getResult ().boundary_rms);
+}

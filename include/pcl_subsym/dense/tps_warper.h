@@ -7,6 +7,7 @@
  */
 #pragma once
 
+#include <pcl/correspondence.h>
 #include <pcl/pcl_base.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -250,6 +251,13 @@ public:
     */
   void
   setCorrespondences (const Eigen::Matrix3Xd& source_points, const Eigen::Matrix3Xd& target_points);
+
+  /** \brief The same matches as index pairs, the way PCL's registration classes take
+    * them: each pairs input point index_query (setInputCloud) with target point
+    * index_match (setInputTarget), both set before this call. A pair with an index outside
+    * either cloud becomes a non-finite column, skipped like any other. */
+  void
+  setCorrespondences (const pcl::Correspondences& correspondences);
 
   /** \brief \return the correspondence source points x_i as set. */
   const Eigen::Matrix3Xd&

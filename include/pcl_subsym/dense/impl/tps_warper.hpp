@@ -191,6 +191,27 @@ TpsWarper<PointT>::setCorrespondences (const Eigen::Matrix3Xd& source_points, co
 //////////////////////////////////////////////////////////////////////////////////////////////
 template <typename PointT>
 void
+TpsWarper<PointT>::setCorrespondences (const pcl::Correspondences& correspondences)
+{
+  const Eigen::Index n = static_cast<Eigen::Index> (correspondences.size ());
+  corr_source_.setConstant (3, n, std::numeric_limits<double>::quiet_NaN ());
+  corr_target_.setConstant (3, n, std::numeric_limits<double>::quiet_NaN ());
+  const std::size_t num_source = input_ ? input_->size () : 0, num_target = target_ ? target_->size () : 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const pcl::Correspondence& c = correspondences[static_cast<std::size_t> (j)];
+    if (c.index_query < 0 || c.index_match < 0 || static_cast<std::size_t> (c.index_query) >= num_source ||
+        static_cast<std::size_t> (c.index_match) >= num_target)
+      continue;
+    corr_source_.col (j) =
+        (*input_)[static_cast<std::size_t> (c.index_query)].getVector3fMap ().template cast<double> ();
+    corr_target_.col (j) =
+        (*target_)[static_cast<std::size_t> (c.index_match)].getVector3fMap ().template cast<double> ();
+  }
+}
+
+//////////////////////////////////////////////////////////////////////////////////////////////
+template <typename PointT>
+void
 TpsWarper<PointT>::resetState ()
 {
   origin_.setZero ();
