@@ -178,6 +178,15 @@ struct TpsWarpResult
   * energy ‖H_f‖²_F, discrete matches as boundary conditions, λ_d annealed from 0,
   * finite-differences grid, conjugate gradients).
   * \ingroup surface
+  *
+  * \code
+  * pcl_subsym::TpsWarper<pcl::PointNormal> warper;
+  * warper.setInputCloud (reference);  // the region to deform
+  * warper.setInputTarget (instance);  // pcl::PointCloud<pcl::PointNormal>, normals needed
+  * warper.setCorrespondences (pairs); // pcl::Correspondences, reference -> instance
+  * pcl::PointCloud<pcl::PointNormal> warped;
+  * warper.process (warped); // getResult (): RMS residuals, iterations, convergence
+  * \endcode
   */
 template <typename PointT>
 class TpsWarper : public pcl::CloudSurfaceProcessing<PointT, PointT>

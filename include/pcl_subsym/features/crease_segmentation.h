@@ -214,6 +214,16 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   * threads and the result does not depend on their number; one instance must not run
   * extract() from two threads at once.
   * \note Berner et al. 2011, §4.1
+  *
+  * \code
+  * pcl_subsym::CreaseSegmentation<pcl::PointNormal, pcl::PointNormal> creases;
+  * creases.setInputCloud (cloud);
+  * creases.setInputNormals (cloud);
+  * creases.setInputCurvature (k); // SignedCurvatureEstimation's output
+  * creases.setRadius (2.1 * spacing);
+  * std::vector<pcl::PointIndices> lines;
+  * creases.extract (lines); // getLineKinds (): +1 ridge, -1 valley; getSkeleton () for the graph
+  * \endcode
   */
 template <typename PointT, typename PointNT = pcl::Normal>
 class CreaseSegmentation : public pcl::PCLBase<PointT>

@@ -243,6 +243,15 @@ struct FeatureGraph
   * Holds a shared reference to the input skeleton; not thread-safe while computing.
   * \note Berner et al. 2011, §4.1 ("We place feature points at each line end and at each
   * intersection ... the intermediate line segments acting as edges").
+  *
+  * \code
+  * pcl_subsym::FeatureGraphExtraction extraction;
+  * extraction.setInputSkeleton (creases.getSkeleton ());
+  * extraction.setMinEdgeLength (2.0f * neighbour_radius);
+  * extraction.setResolution (curvature_radius);
+  * pcl_subsym::FeatureGraph graph;
+  * extraction.compute (graph); // nodes at crossings, ends and corners; edges with attributes
+  * \endcode
   */
 class FeatureGraphExtraction
 {

@@ -64,6 +64,15 @@ namespace pcl_subsym
   * \note Berner et al. 2011, §4.1 ("principal curvature values and directions at every
   * point of the model using moving-least-squares fitting [DB02]").
   * \ingroup features
+  *
+  * \code
+  * pcl_subsym::SignedCurvatureEstimation<pcl::PointNormal, pcl::PointNormal> curvature;
+  * curvature.setInputCloud (cloud);   // pcl::PointCloud<pcl::PointNormal>::Ptr
+  * curvature.setInputNormals (cloud); // consistently oriented (orientNormalsConsistently)
+  * curvature.setRadiusSearch (3.1 * spacing);
+  * pcl::PointCloud<pcl_subsym::SignedCurvature> k;
+  * curvature.compute (k); // k[i].kmax, k[i].kmin, kmax's direction; NaN where the fit failed
+  * \endcode
   */
 template <typename PointInT, typename PointNT, typename PointOutT = pcl_subsym::SignedCurvature>
 class SignedCurvatureEstimation : public pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>

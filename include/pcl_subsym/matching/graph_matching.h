@@ -292,6 +292,15 @@ struct GraphMatchingResult
   * Results are independent of the thread count. Holds a shared reference to the input
   * graph; not thread-safe while computing; const getters are thread-safe.
   * \note Berner et al. 2011, §4.1.
+  *
+  * \code
+  * pcl_subsym::GraphMatching matching; // the paper's rules by default
+  * matching.setInputGraph (std::make_shared<const pcl_subsym::FeatureGraph> (graph));
+  * pcl_subsym::GraphMatchingResult matches;
+  * if (matching.compute (matches))
+  *   for (const auto& group : matches.groups) // source_edges: the reference; instances: its copies
+  *     std::cout << group.instances.size () + 1 << " instances\n";
+  * \endcode
   */
 class GraphMatching
 {

@@ -289,6 +289,15 @@ struct PipelineRun
   * Holds a copy of the parameters; not thread-safe (one run at a time per object).
   * Progress messages go to the callback set with setProgress (the tools print them
   * with -v).
+  *
+  * \code
+  * pcl_subsym::Parameters params; // the paper's defaults, lengths relative to the spacing
+  * pcl_subsym::Pipeline pipeline (params);
+  * const pcl_subsym::PipelineRun run = pipeline.run (pcl_subsym::loadCloud ("facade.pcd"));
+  * for (const auto& g : run.detection.groups)
+  *   std::cout << g.instances.size () << " instances, dimension " << g.modelDimension () << "\n";
+  * // run.labels: one PointInstanceLabel per row of the file
+  * \endcode
   */
 class Pipeline
 {

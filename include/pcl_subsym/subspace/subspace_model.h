@@ -103,6 +103,15 @@ estimateRigidTransform (const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to
   * \note Berner et al. 2011, §3 (Eq. 1) and §4.1 ("Building a discrete subspace model";
   * "discard matches with a distance larger than three times the standard deviation";
   * "we assume a small uniform covariance of σ²I in all directions").
+  *
+  * \code
+  * pcl_subsym::SubspaceModel::ShapeList shapes; // 3 x n each, column j corresponding across shapes
+  * pcl_subsym::SubspaceModel model;
+  * if (model.build (shapes)) {
+  *   const auto p = model.project (shapes[0]); // T, beta and the Mahalanobis distance of a shape
+  *   std::cout << "dimension " << model.getDimension () << ", beta " << p.coefficients.transpose () << "\n";
+  * }
+  * \endcode
   */
 class SubspaceModel
 {

@@ -107,6 +107,14 @@ struct PoissonOptions
   * Holds a shared pointer to the input cloud (PCLBase); not thread-safe, one instance per
   * thread.
   * \note Berner et al. 2011, §6.
+  *
+  * \code
+  * pcl_subsym::PoissonResampling poisson;
+  * poisson.setInputCloud (cloud); // pcl::PointCloud<pcl::PointNormal>::Ptr, oriented normals
+  * poisson.setPointSpacing (spacing);
+  * pcl::PolygonMesh mesh;
+  * poisson.reconstruct (mesh); // getNearestVertices (): each input point's vertex
+  * \endcode
   */
 class PoissonResampling : public pcl::PCLBase<pcl::PointNormal>
 {
