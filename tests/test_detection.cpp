@@ -923,3 +923,34 @@ TEST (DetectTool, NoGroupIsASuccess)
   for (const auto& p : labels)
     EXPECT_EQ (p.label, 0u);
 }
+
+// ====================================================================== other families
+
+TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
+{
+  // Two families whose crease topology the detector was not designed on: windows with a
+  // cross of bars (26 crease edges each, contracted into hubs) and rhombus tiles on a
+  // cylinder. Their matches are fragments (a bar, a corner); the regions snapped to the
+  // smooth pieces and objects of the surface make each fragment cover its whole window
+  // or tile, and a second fragment on the same object a duplicate. Measured with
+  // pcl_subsym_detect (normals estimated from the file) before the snapping: mullions
+  // seeds 1-3 F1 0.04 / 0.00 / 0.37 (41, 50, 6 predicted), ornaments 0.48 / 0.21 / 0.57;
+  // after: 0.50 / 1.00 / 0.37 and 0.84 / 0.90 / 0.84. Here, with the scene's exact
+  // normals: mullions 0.84 / 0.61 (10 of 10 found, 23 predicted) / 0.95, ornaments
+  // 0.84 / 0.90 / 0.90. That the two differ by up to 0.6 on one seed says how marginal
+  // the mullion windows' matches still are.
+  struct Case
+  {
+    const char* scene;
+    std::uint64_t seed;
+    double min_f1;
+  };
+  for (const Case& c : {Case{"mullions", 1, 0.75}, Case{"mullions", 2, 0.55}, Case{"mullions", 3, 0.85},
+                        Case{"ornaments", 1, 0.75}, Case{"ornaments", 2, 0.8}, Case{"ornaments", 3, 0.8}}) {
+    SCOPED_TRACE (std::string (c.scene) + " seed " + std::to_string (c.seed));
+    const auto r = runScene (c.scene, 100000, 0.0, c.seed, "random");
+    const auto s = scoreRun (*r);
+    EXPECT_GE (s.f1, c.min_f1);
+    EXPECT_GE (s.mean_best_iou, 0.55);
+  }
+}

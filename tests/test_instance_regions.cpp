@@ -356,6 +356,9 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   };
   pcl_subsym::Parameters params;
   params.general.threads = 1;
+  // The nested rule alone: snapping the regions to smooth pieces would find the inner
+  // squares' pieces taken by the recesses and drop them as duplicates as well.
+  params.dense.snap_pieces = false;
   {
     pcl_subsym::DetectionResult d = detection ();
     pcl_subsym::Pipeline (params).computeDense (input, features, d);

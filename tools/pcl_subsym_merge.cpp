@@ -691,6 +691,59 @@ main (int argc, char** argv)
       std::cerr << comparisons << " group pairs compared, " << joined << " joined (" << clock.toc () / 1000.0
                 << " s)\n";
 
+    // A window in the overlap of two tiles is found in both, and its rows carry u v w on
+    // both groups' references: exact correspondences between the two references, which
+    // the registration above only estimates (and on flat parts, where nearest points
+    // slide, poorly). Where such shared rows reach every base column within two
+    // spacings, they replace the registration's match.
+    std::size_t carried_by_shared = 0;
+    for (const std::vector<std::size_t>& members : sets)
+      for (std::size_t mi = 1; mi < members.size (); ++mi) {
+        const std::size_t g = members[mi], base = members.front ();
+        const TileGroup& B = groups[base];
+        if (B.columns.cols () == 0)
+          continue;
+        std::map<std::uint64_t, Eigen::Vector3f> on_base;
+        for (std::size_t k : groups[base].members)
+          for (std::size_t q = 0; q < cands[k].rows.size (); ++q)
+            if (cands[k].uvw[q].allFinite ())
+              on_base[cands[k].rows[q]] = cands[k].uvw[q];
+        pcl::PointCloud<pcl::PointXYZ>::Ptr ub (new pcl::PointCloud<pcl::PointXYZ>);
+        std::vector<Eigen::Vector3f> ug;
+        for (std::size_t k : groups[g].members)
+          for (std::size_t q = 0; q < cands[k].rows.size (); ++q) {
+            const auto it = on_base.find (cands[k].rows[q]);
+            if (it == on_base.end () || !cands[k].uvw[q].allFinite ())
+              continue;
+            ub->push_back (pcl::PointXYZ (it->second.x (), it->second.y (), it->second.z ()));
+            ug.push_back (cands[k].uvw[q]);
+          }
+        if (ub->size () < static_cast<std::size_t> (B.columns.cols ()))
+          continue;
+        pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+        tree.setInputCloud (ub);
+        const double tolerance2 = 4.0 * B.spacing * B.spacing;
+        Eigen::Matrix3Xd matched (3, B.columns.cols ());
+        bool all = true;
+        pcl::Indices nn (1);
+        std::vector<float> d2 (1);
+        for (Eigen::Index j = 0; j < B.columns.cols () && all; ++j) {
+          const Eigen::Vector3d c = B.columns.col (j);
+          all = tree.nearestKSearch (pcl::PointXYZ (static_cast<float> (c.x ()), static_cast<float> (c.y ()),
+                                                    static_cast<float> (c.z ())),
+                                     1, nn, d2) == 1 &&
+                d2[0] <= tolerance2;
+          if (all)
+            matched.col (j) = ug[nn[0]].cast<double> ();
+        }
+        if (all) {
+          to_base[g] = matched;
+          ++carried_by_shared;
+        }
+      }
+    if (verbose && joined)
+      std::cerr << carried_by_shared << " of " << joined << " joined groups carried onto their base by instances both found\n";
+
     // ---------------------------------------------------------------- 3. merged groups
     pcl::PointCloud<PointInstanceLabel> labels;
     labels.resize (num_rows);

@@ -7,6 +7,7 @@
  */
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/dense/instance_regions.h>
+#include <pcl_subsym/dense/smooth_segments.h>
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 
@@ -21,6 +22,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <utility>
 
@@ -297,6 +299,233 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   return true;
 }
 
+/** Groups renumbered after some were dropped or thinned: ids are positions, instance
+  * ids positions in their group, labels 1.. over the whole detection. */
+void
+renumberGroups (DetectionResult& detection)
+{
+  int label = 0;
+  for (std::size_t gi = 0; gi < detection.groups.size (); ++gi) {
+    auto& g = detection.groups[gi];
+    g.id = static_cast<int> (gi);
+    for (std::size_t i = 0; i < g.instances.size (); ++i) {
+      g.instances[i].id = static_cast<int> (i);
+      g.instances[i].label = ++label;
+    }
+  }
+}
+
+/** What snapping the regions to smooth pieces did. */
+struct SnapOutcome
+{
+  int pieces = 0;
+  int snapped = 0;
+  int duplicates = 0;
+  int groups_dropped = 0;
+};
+
+/** Snap the cut regions (one per instance, in group order) to the smooth pieces of the
+  * surface they cover (see Parameters::Dense::snap_pieces). A piece goes to the first
+  * instance that takes it: groups come in the matching's order (larger patterns first),
+  * so a fragment of a window found by a later group, or a second match on the same
+  * window, finds its pieces taken and is dropped as a duplicate. Every point ends in one
+  * region at most. Groups left with fewer than two complete instances are dropped. */
+SnapOutcome
+snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResult& features, double spacing,
+              const Parameters& params, DetectionResult& detection, std::vector<pcl::PointIndices>& cut)
+{
+  SnapOutcome out;
+  SmoothSegmentParameters sp;
+  sp.radius = params.dense.piece_radius_spacing * spacing;
+  sp.max_angle_deg = params.dense.piece_angle;
+  sp.barrier_curvature = static_cast<float> (params.dense.piece_barrier * features.crease_threshold);
+  sp.attach_radius = features.curvature_radius;
+  std::vector<float> kmax (cloud.size (), std::numeric_limits<float>::quiet_NaN ());
+  if (features.curvature)
+    for (std::size_t i = 0; i < cloud.size () && i < features.curvature->size (); ++i)
+      kmax[i] = std::abs ((*features.curvature)[i].kmax);
+  const std::vector<int> pieces = segmentSmoothPieces (cloud, kmax, sp, out.pieces);
+  std::vector<int> sizes (out.pieces, 0);
+  for (const int p : pieces)
+    if (p >= 0)
+      ++sizes[p];
+
+  // Host pieces (the wall, a keyboard's base) and the objects standing on them.
+  std::vector<char> crease (cloud.size (), 0);
+  for (std::size_t i = 0; i < cloud.size (); ++i)
+    crease[i] = !(kmax[i] < sp.barrier_curvature);
+  std::size_t total = 0;
+  for (const int z : sizes)
+    total += z;
+  std::vector<char> host (out.pieces, 0);
+  for (int p = 0; p < out.pieces; ++p)
+    host[p] = sizes[p] >= params.dense.host_fraction * static_cast<double> (total);
+  extendHost (cloud, pieces, crease, host, params.dense.host_offset_spacing * spacing, params.dense.piece_angle);
+  const std::vector<int> object =
+      linkPiecesIntoObjects (cloud, pieces, crease, host, params.dense.link_radii * features.curvature_radius,
+                             params.dense.host_radii * features.curvature_radius);
+  std::vector<std::vector<int>> members (out.pieces);
+  std::vector<std::size_t> object_size (out.pieces, 0);
+  for (int p = 0; p < out.pieces; ++p)
+    if (object[p] >= 0) {
+      members[object[p]].push_back (p);
+      object_size[object[p]] += sizes[p];
+    }
+
+  // The objects a matched pattern's crease lines border: what has points within the
+  // link radius of them, on the non-host pieces.
+  auto object_points = std::make_shared<pcl::Indices> ();
+  for (std::size_t i = 0; i < cloud.size (); ++i)
+    if (pieces[i] >= 0 && object[pieces[i]] >= 0 && !crease[i])
+      object_points->push_back (static_cast<int> (i));
+  pcl::KdTreeFLANN<pcl::PointNormal> object_tree (false);
+  if (!object_points->empty ())
+    object_tree.setInputCloud (cloud.makeShared (), object_points);
+  std::vector<const std::vector<int>*> crease_of;
+  for (const auto& g : detection.groups)
+    for (const auto& inst : g.instances)
+      crease_of.push_back (&inst.crease_indices);
+  const double link_radius = params.dense.link_radii * features.curvature_radius;
+  auto borderedObjects = [&] (const std::vector<int>& creases) {
+    std::map<int, int> count;
+    if (object_points->empty ())
+      return std::vector<int> ();
+    pcl::Indices found;
+    std::vector<float> d2;
+    for (const int c : creases) {
+      object_tree.radiusSearch (cloud[c], link_radius, found, d2);
+      std::vector<int> seen;
+      for (const int j : found)
+        seen.push_back (object[pieces[j]]);
+      std::sort (seen.begin (), seen.end ());
+      seen.erase (std::unique (seen.begin (), seen.end ()), seen.end ());
+      for (const int o : seen)
+        ++count[o];
+    }
+    std::vector<int> objects;
+    for (const auto& [o, c] : count)
+      if (c >= params.dense.border_fraction * static_cast<double> (creases.size ()))
+        objects.push_back (o);
+    return objects;
+  };
+
+  // The largest region of each group: an object may be at most object_growth times as
+  // large. Fragments of one pattern (a bar, a corner) have small prisms, but the group's
+  // whole matches show how large its objects are; a longer object is several objects
+  // linked across a gap (a row of windows and the plaque between them).
+  std::vector<std::size_t> group_of_cut, largest;
+  for (const auto& g : detection.groups) {
+    largest.push_back (0);
+    for (std::size_t i = 0; i < g.instances.size (); ++i) {
+      largest.back () = std::max (largest.back (), cut[group_of_cut.size ()].indices.size ());
+      group_of_cut.push_back (largest.size () - 1);
+    }
+  }
+  std::vector<int> piece_owner (out.pieces, -1);
+  std::vector<char> point_taken (cloud.size (), 0);
+  std::vector<char> keep (cut.size (), 1);
+  for (std::size_t k = 0; k < cut.size (); ++k) {
+    const std::vector<int> region (cut[k].indices.begin (), cut[k].indices.end ());
+    const double limit = params.dense.object_growth * static_cast<double> (largest[group_of_cut[k]]);
+    // A taken piece brings its whole object, a bordered object comes whole, within the
+    // limit; past it a taken piece comes alone.
+    std::vector<char> accept (out.pieces, 0);
+    bool any_taken = false;
+    auto takeObject = [&] (int o) {
+      if (o < 0 || static_cast<double> (object_size[o]) > limit)
+        return false;
+      for (const int q : members[o])
+        accept[q] = 1;
+      return true;
+    };
+    for (const int p : piecesTakenBy (region, pieces, sizes, params.dense.piece_fraction))
+      if (!host[p]) {
+        accept[p] = 1;
+        takeObject (object[p]);
+        any_taken = true;
+      }
+    for (const int o : borderedObjects (*crease_of[k]))
+      any_taken = takeObject (o) || any_taken;
+    if (!any_taken)
+      continue; // keeps its prism, less what earlier regions own
+    std::vector<char> mine (out.pieces, 0);
+    bool any = false;
+    for (int p = 0; p < out.pieces; ++p)
+      if (accept[p] && piece_owner[p] < 0) {
+        piece_owner[p] = static_cast<int> (k);
+        mine[p] = 1;
+        any = true;
+      }
+    if (!any) {
+      keep[k] = 0;
+      ++out.duplicates;
+      continue;
+    }
+    // The pieces taken, and the crease points of the prism whose piece nobody else
+    // took: the crease bands between the pieces (a window's reveal, a key's sides) are
+    // a fit radius wide on each side of a crease and belong to the object they bound.
+    std::vector<char> in_prism (cloud.size (), 0);
+    for (const int i : region)
+      in_prism[i] = 1;
+    cut[k].indices.clear ();
+    for (std::size_t i = 0; i < pieces.size (); ++i) {
+      const int p = pieces[i];
+      const bool taken_piece = p >= 0 && mine[p];
+      const bool free_crease = in_prism[i] && !(kmax[i] < sp.barrier_curvature) && (p < 0 || piece_owner[p] < 0);
+      if (taken_piece || free_crease)
+        cut[k].indices.push_back (static_cast<int> (i));
+    }
+    ++out.snapped;
+  }
+  // Snapped regions own their pieces; a prism kept as it was loses the points of pieces
+  // that other regions took.
+  for (std::size_t k = 0; k < cut.size (); ++k) {
+    if (!keep[k])
+      continue;
+    auto& idx = cut[k].indices;
+    idx.erase (std::remove_if (idx.begin (), idx.end (),
+                               [&] (int i) {
+                                 const bool other = pieces[i] >= 0 && piece_owner[pieces[i]] >= 0 &&
+                                                    piece_owner[pieces[i]] != static_cast<int> (k);
+                                 const bool dup = point_taken[i];
+                                 point_taken[i] = 1;
+                                 return other || dup;
+                               }),
+               idx.end ());
+  }
+
+  // Drop the duplicates and the groups they leave without two complete instances.
+  std::vector<DetectedGroup> groups;
+  std::vector<pcl::PointIndices> kept_cut;
+  std::size_t k = 0;
+  for (auto& g : detection.groups) {
+    std::vector<DetectedInstance> instances;
+    std::vector<pcl::PointIndices> group_cut;
+    int complete = 0;
+    for (auto& inst : g.instances) {
+      if (keep[k] && !cut[k].indices.empty ()) {
+        complete += inst.complete && inst.samples.allFinite ();
+        instances.push_back (std::move (inst));
+        group_cut.push_back (std::move (cut[k]));
+      }
+      ++k;
+    }
+    if (complete < 2) {
+      ++out.groups_dropped;
+      continue;
+    }
+    g.instances = std::move (instances);
+    g.reference_instance = 0;
+    groups.push_back (std::move (g));
+    for (auto& c : group_cut)
+      kept_cut.push_back (std::move (c));
+  }
+  detection.groups = std::move (groups);
+  cut = std::move (kept_cut);
+  renumberGroups (detection);
+  return out;
+}
+
 } // namespace
 
 void
@@ -389,15 +618,18 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
         if (!drop[gi])
           kept.push_back (std::move (detection.groups[gi]));
       detection.groups = std::move (kept);
-      int label = 0;
-      for (std::size_t gi = 0; gi < detection.groups.size (); ++gi) {
-        detection.groups[gi].id = static_cast<int> (gi);
-        for (auto& inst : detection.groups[gi].instances)
-          inst.label = ++label;
-      }
+      renumberGroups (detection);
       detection.groups_nested = nested;
       cutRegions ();
     }
+  }
+  SnapOutcome snap;
+  if (params_.dense.snap_pieces && !cut.empty ()) {
+    snap = snapToPieces (*cloud, features, input.scale.spacing, params_, detection, cut);
+    owners.clear ();
+    for (auto& g : detection.groups)
+      for (auto& inst : g.instances)
+        owners.push_back (&inst);
   }
   std::size_t in_regions = 0;
   for (std::size_t k = 0; k < cut.size (); ++k) {
@@ -411,7 +643,11 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   {
     std::ostringstream msg;
     msg << in_regions << " points in " << outlines.size () << " instance regions (margin " << detection.region_margin
-        << ")" << (nested ? ", " + std::to_string (nested) + " nested groups dropped" : "") << ", "
+        << ")" << (nested ? ", " + std::to_string (nested) + " nested groups dropped" : "");
+    if (params_.dense.snap_pieces)
+      msg << ", " << snap.snapped << " snapped to " << snap.pieces << " smooth pieces (" << snap.duplicates
+          << " duplicates, " << snap.groups_dropped << " groups dropped)";
+    msg << ", "
         << seconds (timings_.back ().second);
     report ("regions", msg.str ());
   }

@@ -325,6 +325,44 @@ struct Parameters
       * their outline inside an instance of a group found before it (the rest of a
       * repeated object once its first group is matched: a part of that pattern). */
     bool drop_nested = true;
+    /** \brief Snap each instance region to the smooth pieces of the surface it covers:
+      * the surface is cut along its crease points (|kmax| at least piece_barrier times
+      * the crease threshold) into pieces by a flood fill over neighbours within
+      * piece_radius_spacing spacings whose normals differ by at most piece_angle degrees;
+      * a region takes every piece of which at least piece_fraction lies in its prism,
+      * with the whole object the piece belongs to, and the crease points of its prism
+      * that no other region's pieces claim. A pattern matched on a corner of a window
+      * then still covers the window's glass and reveals, not the triangle its crease
+      * lines span. A piece goes to the first region that takes it (groups in the
+      * matching's order): a later instance all of whose pieces are taken is the same
+      * object found again and is dropped, and a group left with fewer than two complete
+      * instances with it. An instance that takes no piece keeps its prism. */
+    bool snap_pieces = true;
+    double piece_fraction = 0.5;
+    // 2 spacings hold about 12 neighbours on any sampling of one density: at 1.5 (7) an
+    // i.i.d. sampling leaves small clusters cut off from their piece.
+    double piece_radius_spacing = 2.0;
+    double piece_angle = 25.0;
+    double piece_barrier = 0.5;
+    /** \brief A piece holding at least this fraction of all pieces' points is a host (the
+      * surface the repeated objects stand on). Other pieces that one crease point has
+      * points of within link_radii fit radii are one object, unless that crease point
+      * has host points within host_radii fit radii (it lies on an object's border, or in
+      * a narrow strip of host between two objects). A region that takes one of an
+      * object's pieces takes the whole object when the object has at most object_growth
+      * times the points of the group's largest region. */
+    double host_fraction = 0.05;
+    /** \brief ... and a smaller piece lying on the host's surface (median offset from the
+      * nearest host point's tangent plane at most this many spacings, normals agreeing)
+      * is host too: wall cut off between two objects' crease bands. */
+    double host_offset_spacing = 1.0;
+    double link_radii = 2.0;
+    double host_radii = 2.0;
+    double object_growth = 4.0;
+    /** \brief A region also takes the objects that at least this fraction of its matched
+      * crease points border (within link_radii fit radii): a pattern matched on one bar
+      * of a window still lies on the window. */
+    double border_fraction = 0.25;
     int iterations = 6;
     double truncation_radii = 0.0;
 
@@ -351,6 +389,28 @@ struct Parameters
          "instance's crease lines (false = raw samples)");
       v ("drop_nested", s.drop_nested, 0, 1,
          "drop a group most of whose instances lie inside instances of a group found before it");
+      v ("snap_pieces", s.snap_pieces, 0, 1,
+         "snap instance regions to the smooth pieces of the surface between crease points that they cover");
+      v ("piece_fraction", s.piece_fraction, 0, 1,
+         "a region takes a smooth piece when at least this fraction of the piece lies in its prism");
+      v ("piece_radius_spacing", s.piece_radius_spacing, 0.5, 100,
+         "neighbour radius of the smooth pieces' flood fill, in point spacings");
+      v ("piece_angle", s.piece_angle, 0, 180,
+         "neighbours join one smooth piece when their normals differ by at most this many degrees");
+      v ("piece_barrier", s.piece_barrier, 0, 100,
+         "points with |kmax| at least this fraction of the crease threshold bound the smooth pieces");
+      v ("host_fraction", s.host_fraction, 0, 1,
+         "a smooth piece with at least this fraction of all pieces' points is a host surface, not part of an object");
+      v ("host_offset_spacing", s.host_offset_spacing, 0, 1000,
+         "a smaller piece within this many spacings of the host's tangent plane, normals agreeing, is host too");
+      v ("link_radii", s.link_radii, 0, 100,
+         "non-host pieces with points within this many fit radii of one crease point form one object");
+      v ("host_radii", s.host_radii, 0, 100,
+         "a crease point with host points within this many fit radii links no pieces");
+      v ("object_growth", s.object_growth, 0, 1e6,
+         "a region takes the whole object of a piece it takes when the object has at most this many times its points");
+      v ("border_fraction", s.border_fraction, 0, 1,
+         "a region takes the objects that at least this fraction of its matched crease points border");
       v ("iterations", s.iterations, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0");
       v ("truncation_radii", s.truncation_radii, 0, 1000,
          "closest points farther than this many crease-graph radii are ignored by the warp's data term, "
