@@ -14,6 +14,13 @@
 namespace pcl_subsym
 {
 
+namespace
+{
+/** Core points a crease point looks at for the piece it joins (more than a speck holds
+  * is not needed: a speck has fewer than SmoothSegmentParameters::min_piece_points). */
+constexpr int kAttachCandidates = 4;
+} // namespace
+
 std::vector<int>
 segmentSmoothPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::vector<float>& abs_kmax,
                      const SmoothSegmentParameters& params, int& num_pieces)
@@ -96,25 +103,27 @@ segmentSmoothPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::
     label[i] = renumber[p];
   }
 
-  // Crease points (and dissolved ones) take the piece of their nearest labelled point.
-  auto labelled = std::make_shared<pcl::Indices> ();
-  for (const int i : *indices)
-    if (label[i] >= 0)
-      labelled->push_back (i);
-  if (labelled->empty () || !(params.attach_radius > 0.0))
+  // Crease points (and dissolved ones) take the piece of their nearest core point, when
+  // that point kept its piece (the core tree serves: a second tree over the labelled
+  // points would cost as much as the flood fill's searches).
+  if (num_pieces == 0 || !(params.attach_radius > 0.0))
     return label;
-  pcl::KdTreeFLANN<pcl::PointNormal> near (false);
-  near.setInputCloud (cloud.makeShared (), labelled);
-  const double attach2 = params.attach_radius * params.attach_radius;
+  const float attach2 = static_cast<float> (params.attach_radius * params.attach_radius);
   std::vector<int> attached (n, -1);
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t> (n); ++i) {
     if (!finite[i] || label[i] >= 0)
       continue;
-    pcl::Indices k (1);
-    std::vector<float> d2 (1);
-    if (near.nearestKSearch (cloud[i], 1, k, d2) == 1 && d2[0] <= attach2)
-      attached[i] = label[k[0]];
+    // The nearest of a few, for a point of a dissolved speck (its own nearest core
+    // points are the speck's, without a piece).
+    pcl::Indices k (kAttachCandidates);
+    std::vector<float> d2 (kAttachCandidates);
+    const int found = tree.nearestKSearch (cloud[i], kAttachCandidates, k, d2);
+    for (int f = 0; f < found && d2[f] <= attach2; ++f)
+      if (label[k[f]] >= 0) {
+        attached[i] = label[k[f]];
+        break;
+      }
   }
   for (std::size_t i = 0; i < n; ++i)
     if (attached[i] >= 0)
