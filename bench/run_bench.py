@@ -35,7 +35,7 @@ With --apps (the default), the applications are benchmarked too and the JSON gai
 file (its other content is kept) instead of overwriting it.
 
 usage: bench/run_bench.py [--build build] [--sizes 25000,100000,400000]
-                          [--scenes facade] [--out bench/results.json]
+                          [--scenes facade] [--out bench/results.json] [--config F]
                           [--noise-levels 0.002,0.005] [--noise-points 100000]
                           [--apps | --no-apps] [--only-apps]
 """
@@ -333,6 +333,8 @@ def main():
     ap.add_argument("--scenes", default="facade")
     ap.add_argument("--out", default="bench/results.json")
     ap.add_argument("--seed", default="1")
+    ap.add_argument("--config", default=None,
+                    help="a parameter file passed to every pcl_subsym_detect run (--config), e.g. to time a stage off")
     ap.add_argument("--noise-levels", default="0.002,0.005",
                     help="noise of the extra scored facade runs (fractions of the longest side); '' for none")
     ap.add_argument("--noise-points", type=int, default=100000)
@@ -354,6 +356,7 @@ def main():
     result = {
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "config": args.config,
         "runs": [],
     }
     apps_tools = [os.path.join(bindir, t) for t in ("pcl_subsym_denoise", "pcl_subsym_complete",
@@ -391,7 +394,8 @@ def bench_sections(args, bindir, synth, tools, detect, scorer, result, tmp):
                  "--points", str(n), "--seed", args.seed])
             for tool in tools:
                 outdir = os.path.join(tmp, "%s_%s_%d" % (tool, scene, n))
-                wall, rss, _ = run_measured([os.path.join(bindir, tool), cloud, "-o", outdir])
+                extra = ["--config", args.config] if args.config and tool == "pcl_subsym_detect" else []
+                wall, rss, _ = run_measured([os.path.join(bindir, tool), cloud, "-o", outdir] + extra)
                 entry = {"tool": tool, "scene": scene, "points": n, "wall_s": round(wall, 4),
                          "peak_rss_mib": round(rss, 1)}
                 report = os.path.join(outdir, "report.json")
@@ -425,7 +429,7 @@ def bench_sections(args, bindir, synth, tools, detect, scorer, result, tmp):
             run([synth, "--scene", "facade", "-o", cloud, "--truth", cloud[:-4] + "_truth",
                  "--points", str(n), "--seed", args.seed, "--noise", repr(noise)])
             outdir = cloud[:-4] + "_detect"
-            wall, rss, _ = run_measured([detect, cloud, "-o", outdir])
+            wall, rss, _ = run_measured([detect, cloud, "-o", outdir] + (["--config", args.config] if args.config else []))
             entry = {"tool": "pcl_subsym_detect", "scene": "facade", "points": n, "noise": noise,
                      "wall_s": round(wall, 4), "peak_rss_mib": round(rss, 1)}
             with open(os.path.join(outdir, "report.json")) as f:
