@@ -954,3 +954,23 @@ TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
     EXPECT_GE (s.mean_best_iou, 0.55);
   }
 }
+
+TEST (Detection, ScanLineFacadeWindowsAreWholeWhereTheyAreMatched)
+{
+  // A scan-line station sees one side of each reveal, so every window's crease graph is a
+  // different half and the matching finds 3 of the 15 windows. Where it does, the
+  // region snapped to the surface's pieces and objects is the window (glass and the
+  // reveal it sees), where the prism over the matched half-graph was a sliver of it:
+  // measured with pcl_subsym_detect, F1 0.11 (1 window at IoU 0.5) with prism regions,
+  // 0.33 (3 of 15) snapped; here, with the scene's exact normals, 0.33 on seeds 1 and 2.
+  // The other 12 windows are the open case: the matching does not find them (fitting the
+  // group's model to the unmatched objects like the group's found 3 more on seed 1, but
+  // also took the door of the grid-sampled 400k facade for a window, and was not kept).
+  for (const std::uint64_t seed : {1u, 2u}) {
+    SCOPED_TRACE (seed);
+    const auto r = runScene ("facade", 100000, 0.0, seed, "scanline");
+    const auto s = scoreRun (*r);
+    EXPECT_GE (s.true_positives, 3);
+    EXPECT_EQ (s.predicted_instances, s.true_positives) << "nothing that is not a window";
+  }
+}
