@@ -364,6 +364,10 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
   const std::vector<int> object =
       linkPiecesIntoObjects (cloud, pieces, crease, host, params.dense.link_radii * features.curvature_radius,
                              params.dense.host_radii * features.curvature_radius);
+  std::vector<std::vector<int>> piece_points (out.pieces); // ascending
+  for (std::size_t i = 0; i < pieces.size (); ++i)
+    if (pieces[i] >= 0)
+      piece_points[pieces[i]].push_back (static_cast<int> (i));
   std::vector<std::vector<int>> members (out.pieces);
   std::vector<std::size_t> object_size (out.pieces, 0);
   for (int p = 0; p < out.pieces; ++p)
@@ -464,17 +468,17 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
     // The pieces taken, and the crease points of the prism whose piece nobody else
     // took: the crease bands between the pieces (a window's reveal, a key's sides) are
     // a fit radius wide on each side of a crease and belong to the object they bound.
-    std::vector<char> in_prism (cloud.size (), 0);
-    for (const int i : region)
-      in_prism[i] = 1;
-    cut[k].indices.clear ();
-    for (std::size_t i = 0; i < pieces.size (); ++i) {
+    auto& snapped = cut[k].indices;
+    snapped.clear ();
+    for (int p = 0; p < out.pieces; ++p)
+      if (mine[p])
+        snapped.insert (snapped.end (), piece_points[p].begin (), piece_points[p].end ());
+    for (const int i : region) {
       const int p = pieces[i];
-      const bool taken_piece = p >= 0 && mine[p];
-      const bool free_crease = in_prism[i] && !(kmax[i] < sp.barrier_curvature) && (p < 0 || piece_owner[p] < 0);
-      if (taken_piece || free_crease)
-        cut[k].indices.push_back (static_cast<int> (i));
+      if (crease[i] && (p < 0 || piece_owner[p] < 0))
+        snapped.push_back (i);
     }
+    std::sort (snapped.begin (), snapped.end ());
     ++out.snapped;
   }
   // Snapped regions own their pieces; a prism kept as it was loses the points of pieces
