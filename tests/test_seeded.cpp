@@ -368,7 +368,7 @@ namespace
 /** The seeded tool on a generated facade (random sampling) with the corners of two
   * windows clicked from its truth; the score. */
 scoring::DetectionScore
-seededFacade (double noise, const std::string& tag)
+seededFacade (double noise, const std::string& tag, const std::string& config = "")
 {
   ScratchDir dir (tag);
   synth::SceneOptions o;
@@ -382,9 +382,15 @@ seededFacade (double noise, const std::string& tag)
     std::ofstream s (dir.file ("seeds.txt"));
     s << seedsFromTruth (scene.truth);
   }
+  std::string options;
+  if (!config.empty ()) {
+    std::ofstream c (dir.file ("config.json"));
+    c << config;
+    options = " --config " + quote (dir.file ("config.json"));
+  }
   const RunResult r =
       runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " --seeds " +
-                                        quote (dir.file ("seeds.txt")));
+                                        quote (dir.file ("seeds.txt")) + options);
   EXPECT_EQ (r.exit_code, 0) << r.err;
   const nlohmann::ordered_json report = json::parseFile (dir.file ("out/report.json"));
   EXPECT_EQ (json::asString (report.at ("mode")), "seeded");
@@ -394,7 +400,8 @@ seededFacade (double noise, const std::string& tag)
   EXPECT_EQ (pcl::io::loadPCDFile (dir.file ("out/labels.pcd"), labels), 0);
   const auto s = scoring::scoreDetection (labels, scene.truth, scoring::sceneDiagonals (scene));
   std::cout << "[ seeded ] facade, noise " << noise << ": " << s.true_positives << " of " << s.truth_instances << ", "
-            << s.predicted_instances << " predicted, F1 " << s.f1 << std::endl;
+            << s.predicted_instances << " predicted, F1 " << s.f1 << ", correspondence median "
+            << s.median_correspondence_error << (config.empty () ? "" : " with " + config) << std::endl;
   return s;
 }
 
@@ -402,10 +409,22 @@ seededFacade (double noise, const std::string& tag)
 
 TEST (DetectTool, SeededFacadeFindsTheWindowsFromTwoClickedExamples)
 {
-  // Clean: this revision finds 13 of the 15 windows (14 predicted, F1 0.90).
+  // Clean: this revision finds 14 of the 15 windows (15 predicted, F1 0.93), with dense
+  // correspondences within 3.0 % of a window's diagonal (median).
   const auto s = seededFacade (0.0, "seeded_facade");
-  EXPECT_GE (s.true_positives, 12);
+  EXPECT_GE (s.true_positives, 13);
   EXPECT_GE (s.f1, 0.85);
+  EXPECT_LE (s.median_correspondence_error, 0.035);
+}
+
+TEST (DetectTool, SeededFacadeCorrespondencesNeedTheRegisteredParts)
+{
+  // Without registering each instance's corners and part onto the reference, its
+  // corners are the feature points that stand for them (within the suppression radius),
+  // the outline a geodesic of its own, and the dense map inherits both: median 9.8 %.
+  const auto s = seededFacade (0.0, "seeded_facade_unregistered",
+                               R"({"seeds": {"register_corners": false, "register_parts": false, "map_outlines": false}})");
+  EXPECT_GE (s.median_correspondence_error, 0.07);
 }
 
 TEST (DetectTool, SeededNoisyFacadeFindsTheWindows)

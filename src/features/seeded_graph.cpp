@@ -466,6 +466,39 @@ SeededFeatureGraph::addNode (FeatureGraph& graph, const Eigen::Vector3f& positio
   return static_cast<int> (graph.nodes.size ()) - 1;
 }
 
+int
+SeededFeatureGraph::addPolylineEdge (FeatureGraph& graph, int node_a, int node_b,
+                                     const std::vector<Eigen::Vector3f>& polyline, double max_offset) const
+{
+  if (!work_ || !work_->tree || node_a < 0 || node_b < 0 || node_a >= static_cast<int> (graph.nodes.size ()) ||
+      node_b >= static_cast<int> (graph.nodes.size ()) || node_a == node_b || polyline.size () < 2)
+    return -1;
+  FeatureGraph::Edge edge;
+  edge.source = node_a;
+  edge.target = node_b;
+  pcl::Indices nn;
+  std::vector<float> d2;
+  double offset = 0.0;
+  for (std::size_t j = 0; j < polyline.size (); ++j) {
+    const bool end = j == 0 || j + 1 == polyline.size ();
+    const Eigen::Vector3f x = j == 0 ? graph.nodes[node_a].position
+                              : j + 1 == polyline.size () ? graph.nodes[node_b].position
+                                                          : polyline[j];
+    pcl::PointNormal q;
+    q.getVector3fMap () = x;
+    if (work_->tree->nearestKSearch (q, 1, nn, d2) < 1)
+      return -1;
+    if (!end)
+      offset += std::sqrt (d2[0]);
+    edge.indices.push_back (end ? graph.nodes[j == 0 ? node_a : node_b].point_index : work_->index[nn[0]]);
+    edge.polyline.push_back (x);
+  }
+  if (polyline.size () > 2 && offset / static_cast<double> (polyline.size () - 2) > max_offset)
+    return -1;
+  graph.edges.push_back (std::move (edge));
+  return static_cast<int> (graph.edges.size ()) - 1;
+}
+
 SeededFeatureGraph::Cloud::ConstPtr
 SeededFeatureGraph::getWorkingCloud () const
 {

@@ -667,6 +667,291 @@ private:
     return Outline (pts);
   }
 
+  /** Corner k of every instance but the reference moved to where the reference's
+    * neighbourhood of corner k fits the surface: a rigid point-to-plane ICP (with a
+    * small point-to-point term, so that a hole's border, which point-to-plane lets slide,
+    * still holds) of the working points within R of the reference's corner, started
+    * from the instance's rotation (its corners' rigid fit onto the reference's) at its
+    * corner. A feature point only lies within the suppression radius of the corner it
+    * stands for, and the dense stages inherit that offset as their boundary
+    * constraints; the neighbourhood's geometry (a reveal's walls, a hole's border) pins
+    * the corner to a fraction of a spacing. A corner is moved only when the fit lowers
+    * the patch's residual and stays within R. */
+  void
+  registerCorners (const std::vector<std::vector<int>>& chosen, std::vector<std::vector<Eigen::Vector3d>>& refined)
+  {
+    const auto cloud = builder_.getWorkingCloud ();
+    if (!cloud || cloud->size () < 10 || !(params_.register_corners || params_.register_parts))
+      return;
+    const double radius = builder_.getTangentLength ();
+    if (!(radius > 0.0))
+      return;
+    // Points per corner patch and per part: the kd-tree queries of 30 ICP iterations on
+    // every instance are this stage's cost (a 12-unknown affine fit wants far fewer).
+    constexpr std::size_t kMaxPatch = 200, kMaxPart = 600;
+    constexpr int kIterations = 30;
+    pcl::KdTreeFLANN<pcl::PointNormal> tree;
+    tree.setInputCloud (cloud);
+    const std::vector<Eigen::Vector3d> ref = cornersOf (chosen[0]);
+    // The reference's patches, relative to their corners.
+    std::vector<std::vector<Eigen::Vector3d>> patch (K_);
+    for (int k = 0; k < K_; ++k) {
+      if (!ref[k].allFinite ())
+        continue;
+      pcl::PointNormal q;
+      q.getVector3fMap () = ref[k].cast<float> ();
+      pcl::Indices idx;
+      std::vector<float> d2;
+      tree.radiusSearch (q, radius, idx, d2);
+      // At most kMaxPatch points, evenly strided: a rigid fit needs far fewer.
+      const std::size_t stride = std::max<std::size_t> (1, (idx.size () + kMaxPatch - 1) / kMaxPatch);
+      for (std::size_t j = 0; j < idx.size (); j += stride)
+        patch[k].push_back ((*cloud)[idx[j]].getVector3fMap ().cast<double> () - ref[k]);
+    }
+    const double reach2 = 0.25 * radius * radius; // correspondences within R/2
+    constexpr double point_weight = 0.3;
+    // Residual of a patch placed by (R, x): RMS over its points with a correspondence,
+    // and the count of those.
+    auto residual = [&] (const std::vector<Eigen::Vector3d>& P, const Eigen::Matrix3d& R, const Eigen::Vector3d& x,
+                         Eigen::Matrix<double, 6, 6>* A, Eigen::Matrix<double, 6, 1>* b) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      pcl::Indices idx (1);
+      std::vector<float> d2 (1);
+      for (const auto& p : P) {
+        const Eigen::Vector3d y0 = R * p + x;
+        pcl::PointNormal q;
+        q.getVector3fMap () = y0.cast<float> ();
+        if (tree.nearestKSearch (q, 1, idx, d2) < 1 || d2[0] > reach2)
+          continue;
+        const Eigen::Vector3d y = (*cloud)[idx[0]].getVector3fMap ().cast<double> ();
+        const Eigen::Vector3d nrm = (*cloud)[idx[0]].getNormalVector3fMap ().cast<double> ();
+        const Eigen::Vector3d d = y0 - y;
+        const double plane = nrm.allFinite () ? nrm.dot (d) : 0.0;
+        sum += plane * plane + point_weight * d.squaredNorm ();
+        ++n;
+        if (A) {
+          // Linearised in (small rotation w about the corner, shift t): y0' = y0 + w × (R p) + t.
+          const Eigen::Vector3d rp = R * p;
+          Eigen::Matrix<double, 3, 6> J;
+          J.leftCols<3> () = -skew (rp);
+          J.rightCols<3> () = Eigen::Matrix3d::Identity ();
+          if (nrm.allFinite ()) {
+            const Eigen::Matrix<double, 1, 6> jn = nrm.transpose () * J;
+            *A += jn.transpose () * jn;
+            *b -= jn.transpose () * plane;
+          }
+          *A += point_weight * J.transpose () * J;
+          *b -= point_weight * J.transpose () * d;
+        }
+      }
+      return std::make_pair (n ? std::sqrt (sum / static_cast<double> (n)) : std::numeric_limits<double>::infinity (),
+                             n);
+    };
+    // The reference's part: its working points within the corners' reach (plus half of
+    // R) of their centroid.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero ();
+    int placed_refs = 0;
+    for (int k = 0; k < K_; ++k)
+      if (ref[k].allFinite ()) {
+        centre += ref[k];
+        ++placed_refs;
+      }
+    std::vector<Eigen::Vector3d> part;
+    if (placed_refs > 0) {
+      centre /= placed_refs;
+      double reach = 0.0;
+      for (int k = 0; k < K_; ++k)
+        if (ref[k].allFinite ())
+          reach = std::max (reach, (ref[k] - centre).norm ());
+      pcl::PointNormal q;
+      q.getVector3fMap () = centre.cast<float> ();
+      pcl::Indices idx;
+      std::vector<float> d2;
+      tree.radiusSearch (q, reach + 0.5 * radius, idx, d2);
+      const std::size_t stride = std::max<std::size_t> (1, (idx.size () + kMaxPart - 1) / kMaxPart);
+      for (std::size_t j = 0; j < idx.size (); j += stride)
+        part.push_back ((*cloud)[idx[j]].getVector3fMap ().cast<double> ());
+    }
+    // Affine point-to-plane ICP of the part (same objective as the corners', linear in
+    // the 12 unknowns; a weak pull towards the start keeps stretches along a flat wall
+    // in check). Kept when the residual falls and the map stretches within the
+    // matching's length ratio.
+    auto registerPart = [&] (Eigen::Matrix3d& A, Eigen::Vector3d& b) {
+      const double r2 = [&] {
+        double m = 0.0;
+        for (const auto& p : part)
+          m += (p - centre).squaredNorm () / static_cast<double> (part.size ());
+        return m;
+      }();
+      auto evaluate = [&] (const Eigen::Matrix3d& M, const Eigen::Vector3d& t, Eigen::Matrix<double, 12, 12>* H,
+                           Eigen::Matrix<double, 12, 1>* g) {
+        double sum = 0.0;
+        std::size_t n = 0;
+        pcl::Indices idx (1);
+        std::vector<float> d2 (1);
+        for (const auto& p0 : part) {
+          const Eigen::Vector3d p = p0 - centre;
+          const Eigen::Vector3d y0 = M * p + t;
+          pcl::PointNormal q;
+          q.getVector3fMap () = y0.cast<float> ();
+          if (tree.nearestKSearch (q, 1, idx, d2) < 1 || d2[0] > reach2)
+            continue;
+          const Eigen::Vector3d y = (*cloud)[idx[0]].getVector3fMap ().cast<double> ();
+          const Eigen::Vector3d nrm = (*cloud)[idx[0]].getNormalVector3fMap ().cast<double> ();
+          const Eigen::Vector3d d = y0 - y;
+          const double plane = nrm.allFinite () ? nrm.dot (d) : 0.0;
+          sum += plane * plane + point_weight * d.squaredNorm ();
+          ++n;
+          if (H) {
+            Eigen::Matrix<double, 3, 12> J = Eigen::Matrix<double, 3, 12>::Zero ();
+            for (int r = 0; r < 3; ++r) {
+              J.block<1, 3> (r, 3 * r) = p.transpose ();
+              J (r, 9 + r) = 1.0;
+            }
+            if (nrm.allFinite ()) {
+              const Eigen::Matrix<double, 1, 12> jn = nrm.transpose () * J;
+              *H += jn.transpose () * jn;
+              *g += jn.transpose () * nrm.dot (y);
+            }
+            *H += point_weight * J.transpose () * J;
+            *g += point_weight * J.transpose () * y;
+          }
+        }
+        return std::make_pair (n ? std::sqrt (sum / static_cast<double> (n)) : std::numeric_limits<double>::infinity (),
+                               n);
+      };
+      // In centred coordinates: y = M (p - centre) + t, t = A centre + b.
+      Eigen::Matrix3d M = A;
+      Eigen::Vector3d t = A * centre + b;
+      const Eigen::Matrix3d M0 = M;
+      const auto start = evaluate (M, t, nullptr, nullptr);
+      for (int it = 0; it < kIterations; ++it) {
+        Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero ();
+        Eigen::Matrix<double, 12, 1> g = Eigen::Matrix<double, 12, 1>::Zero ();
+        const auto now = evaluate (M, t, &H, &g);
+        if (now.second < 20)
+          return false;
+        const double lambda = 0.01 * static_cast<double> (now.second) * r2;
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) {
+            H (3 * r + c, 3 * r + c) += lambda;
+            g (3 * r + c) += lambda * M0 (r, c);
+          }
+        const Eigen::Matrix<double, 12, 1> x = H.ldlt ().solve (g);
+        if (!x.allFinite ())
+          return false;
+        Eigen::Matrix3d M1;
+        for (int r = 0; r < 3; ++r)
+          M1.row (r) = x.segment<3> (3 * r).transpose ();
+        const Eigen::Vector3d t1 = x.tail<3> ();
+        const double change = (M1 - M).norm () * std::sqrt (r2) + (t1 - t).norm ();
+        M = M1;
+        t = t1;
+        if (change < 1e-3 * radius)
+          break;
+      }
+      const auto end = evaluate (M, t, nullptr, nullptr);
+      const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d> (M).singularValues ();
+      const double ratio = std::max<double> (params_.max_length_ratio, 1.0);
+      if (!(end.first <= start.first) || end.second < part.size () / 2 || !(sv (2) >= sv (0) / ratio) ||
+          !(sv (0) <= ratio) || !(sv (2) >= 1.0 / ratio) || M.determinant () <= 0.0)
+        return false;
+      A = M;
+      b = t - M * centre;
+      return true;
+    };
+    maps_.assign (chosen.size (), {Eigen::Matrix3d::Constant (std::numeric_limits<double>::quiet_NaN ()),
+                                   Eigen::Vector3d::Zero ()});
+    int corners_registered = 0, parts_registered = 0;
+    // Instances are independent (each writes its own refined[i] and maps_[i]).
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : corners_registered, parts_registered)
+    for (std::ptrdiff_t ii = 1; ii < static_cast<std::ptrdiff_t> (chosen.size ()); ++ii) {
+      const std::size_t i = static_cast<std::size_t> (ii);
+      std::vector<Eigen::Vector3d> cur =
+          refined[i].size () == static_cast<std::size_t> (K_) ? refined[i] : cornersOf (chosen[i]);
+      for (int k = 0; k < K_; ++k)
+        if (!cur[k].allFinite () && chosen[i][k] >= 0)
+          cur[k] = pos (chosen[i][k]);
+      // The instance's rotation: its corners' rigid fit onto the reference's.
+      std::vector<int> both;
+      for (int k = 0; k < K_; ++k)
+        if (cur[k].allFinite () && ref[k].allFinite ())
+          both.push_back (k);
+      if (both.size () < 3)
+        continue;
+      Eigen::Matrix3Xd a (3, both.size ()), c (3, both.size ());
+      for (std::size_t j = 0; j < both.size (); ++j) {
+        a.col (j) = ref[both[j]];
+        c.col (j) = cur[both[j]];
+      }
+      const Eigen::Matrix3d R0 = Eigen::umeyama (a, c, false).topLeftCorner<3, 3> ();
+      std::vector<Eigen::Vector3d> out (K_, Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
+      bool moved = false;
+      for (const int k : both) {
+        if (patch[k].size () < 10 || !params_.register_corners)
+          continue;
+        Eigen::Matrix3d R = R0;
+        Eigen::Vector3d x = cur[k];
+        const auto start = residual (patch[k], R, x, nullptr, nullptr);
+        for (int it = 0; it < kIterations; ++it) {
+          Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero ();
+          Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero ();
+          if (residual (patch[k], R, x, &A, &b).second < 10)
+            break;
+          const Eigen::Matrix<double, 6, 1> step = A.ldlt ().solve (b);
+          if (!step.allFinite ())
+            break;
+          const Eigen::Vector3d w = step.head<3> ();
+          const double angle = w.norm ();
+          if (angle > 0.0)
+            R = Eigen::AngleAxisd (angle, w / angle).toRotationMatrix () * R;
+          x += step.tail<3> ();
+          if (step.tail<3> ().norm () < 1e-3 * radius && angle < 1e-4)
+            break;
+        }
+        const auto end = residual (patch[k], R, x, nullptr, nullptr);
+        if (end.second >= patch[k].size () / 2 && end.first <= start.first && (x - cur[k]).norm () <= radius) {
+          out[k] = x;
+          moved = true;
+        }
+        else
+          out[k] = cur[k];
+      }
+      if (moved) {
+        for (int k = 0; k < K_; ++k)
+          if (!out[k].allFinite ())
+            out[k] = cur[k];
+        refined[i] = std::move (out);
+        ++corners_registered;
+      }
+      // Then the whole part at once, started from its corners' map: the corners'
+      // patches only see a corner each, the part's walls and borders pin them together.
+      Eigen::Matrix3d A;
+      Eigen::Vector3d b;
+      if (params_.register_parts && part.size () >= 20 &&
+          cornerMap (ref, moved ? refined[i] : cur, A, b) && registerPart (A, b)) {
+        maps_[i] = {A, b};
+        std::vector<Eigen::Vector3d> placed (K_, Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
+        for (int k = 0; k < K_; ++k)
+          if (ref[k].allFinite () && chosen[i][k] >= 0)
+            placed[k] = A * ref[k] + b;
+        refined[i] = std::move (placed);
+        ++parts_registered;
+      }
+    }
+    result_.corners_registered = corners_registered;
+    result_.parts_registered = parts_registered;
+  }
+
+  static Eigen::Matrix3d
+  skew (const Eigen::Vector3d& v)
+  {
+    Eigen::Matrix3d m;
+    m << 0, -v.z (), v.y (), v.z (), 0, -v.x (), -v.y (), v.x (), 0;
+    return m;
+  }
+
   /** The examples, then the sorted matches that overlap none taken before: sharing a
     * feature point, or the centroid of either's corners inside the other's polygon, or
     * the centroids closer than the shortest pattern edge (such matches share a good part
@@ -709,7 +994,8 @@ private:
       chosen.push_back (t.nodes);
       refined.push_back (t.corners);
     }
-    for (std::size_t i = examples_.size (); i < chosen.size (); ++i)
+    registerCorners (chosen, refined);
+    for (std::size_t i = 1; i < chosen.size (); ++i)
       for (int k = 0; k < K_; ++k)
         if (chosen[i][k] >= 0 && refined[i].size () == static_cast<std::size_t> (K_) && refined[i][k].allFinite () &&
             (refined[i][k] - pos (chosen[i][k])).norm () > 0.0) {
@@ -754,6 +1040,59 @@ private:
     return inst;
   }
 
+  /** The map of the reference's corners onto instance i's: their rigid fit, then an
+    * affine stretch in the plane of the reference's corners (a part varies in width and
+    * height; along the normal only the mean offset). False with fewer than 3 corners in
+    * common or corners on a line. */
+  static bool
+  cornerMap (const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to, Eigen::Matrix3d& A,
+             Eigen::Vector3d& b)
+  {
+    std::vector<int> both;
+    for (std::size_t k = 0; k < from.size () && k < to.size (); ++k)
+      if (from[k].allFinite () && to[k].allFinite ())
+        both.push_back (static_cast<int> (k));
+    if (both.size () < 3)
+      return false;
+    std::vector<Eigen::Vector3d> ref;
+    Eigen::Matrix3Xd a (3, both.size ()), c (3, both.size ());
+    for (std::size_t j = 0; j < both.size (); ++j) {
+      a.col (j) = from[both[j]];
+      c.col (j) = to[both[j]];
+      ref.push_back (a.col (j));
+    }
+    const Eigen::Matrix4d T = Eigen::umeyama (a, c, false);
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3> ();
+    const Eigen::Vector3d t = T.topRightCorner<3, 1> ();
+    const detail::PointsPlane plane = detail::fitPlane (ref);
+    Eigen::Matrix<double, 3, 2> U;
+    U.col (0) = plane.major;
+    U.col (1) = plane.normal.cross (plane.major);
+    // 2D affine fit beta = M alpha + d over the common corners, in the reference's frame.
+    Eigen::MatrixXd X (both.size (), 3), Y (both.size (), 2);
+    double h = 0.0;
+    for (std::size_t j = 0; j < both.size (); ++j) {
+      const Eigen::Vector3d da = a.col (j) - plane.centroid;
+      const Eigen::Vector3d db = R.transpose () * (c.col (j) - t) - plane.centroid;
+      X.row (j) << (U.transpose () * da).transpose (), 1.0;
+      Y.row (j) = (U.transpose () * db).transpose ();
+      h += plane.normal.dot (db - da) / static_cast<double> (both.size ());
+    }
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd (X, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const Eigen::VectorXd sv = svd.singularValues ();
+    if (!(sv (sv.size () - 1) > 1e-6 * sv (0)))
+      return false;
+    const Eigen::MatrixXd Md = svd.solve (Y); // 3 x 2: rows alpha_u, alpha_v, 1
+    const Eigen::Matrix2d M = Md.topRows<2> ().transpose ();
+    const Eigen::Vector2d d = Md.row (2).transpose ();
+    // p -> R (centroid + U (M U^T (p - centroid) + d) + n (n^T (p - centroid) + h)) + t
+    const Eigen::Vector3d n = plane.normal;
+    const Eigen::Matrix3d L = U * M * U.transpose () + n * n.transpose ();
+    A = R * L;
+    b = R * (plane.centroid - L * plane.centroid + U * d + n * h) + t;
+    return A.allFinite () && b.allFinite ();
+  }
+
   /** Realise the chosen instances' outline edges as graph edges (the dual's where it has
     * one, else a geodesic path) and emit the group. */
   void
@@ -761,11 +1100,41 @@ private:
   {
     const int PR = static_cast<int> (realised_.size ());
     std::vector<std::vector<int>> edge_of (chosen.size (), std::vector<int> (PR, -1));
-    for (std::size_t i = 0; i < chosen.size (); ++i)
+    const double max_offset = 0.25 * builder_.getTangentLength ();
+    for (std::size_t i = 0; i < chosen.size (); ++i) {
+      // An instance's outline edges are the reference's mapped onto it by its corners
+      // (params_.map_outlines): a geodesic path of its own runs through the working
+      // points its own way (over the wall or down a reveal), and the dense stages take
+      // the arc-length samples along the edges as corresponding.
+      Eigen::Matrix3d A;
+      Eigen::Vector3d t;
+      bool mapped = false;
+      if (i > 0 && params_.map_outlines) {
+        if (i < maps_.size () && maps_[i].first.allFinite ()) {
+          A = maps_[i].first;
+          t = maps_[i].second;
+          mapped = true;
+        }
+        else
+          mapped = cornerMap (cornersOf (chosen[0]), cornersOf (chosen[i]), A, t);
+      }
       for (int p = 0; p < PR; ++p) {
         const int a = chosen[i][realised_[p].first], b = chosen[i][realised_[p].second];
         if (a < 0 || b < 0)
           continue;
+        if (mapped && edge_of[0][p] >= 0) {
+          const auto& e0 = g_.edges[edge_of[0][p]];
+          const bool forward = e0.source == chosen[0][realised_[p].first];
+          std::vector<Eigen::Vector3f> line;
+          for (const auto& x : e0.polyline)
+            line.push_back ((A * x.cast<double> () + t).cast<float> ());
+          const int e = builder_.addPolylineEdge (g_, forward ? a : b, forward ? b : a, line, max_offset);
+          if (e >= 0) {
+            edge_of[i][p] = e;
+            ++result_.outlines_mapped;
+            continue;
+          }
+        }
         const auto it = dual_edge_.find ({std::min (a, b), std::max (a, b)});
         if (it != dual_edge_.end ()) {
           edge_of[i][p] = it->second;
@@ -780,6 +1149,7 @@ private:
           dual_edge_.emplace (std::make_pair (std::min (a, b), std::max (a, b)), e);
         }
       }
+    }
     g_.updateAttributes (builder_.getTangentLength ());
     for (int p = 0; p < PR; ++p)
       if (edge_of[0][p] < 0) {
@@ -836,6 +1206,9 @@ private:
   std::vector<std::vector<int>> near_;
   std::vector<std::vector<float>> near_d2_;
   std::vector<char> in_example_;
+  /** Per chosen instance, the affine map of the reference onto it that registerCorners
+    * found (NaN where none). */
+  std::vector<std::pair<Eigen::Matrix3d, Eigen::Vector3d>> maps_;
   std::vector<float> tree_reach2_;
   double max_log_ratio_ = 0.0;
   int min_mapped_ = 3;

@@ -91,6 +91,9 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   mp.position_tolerance = 0.5 * gp.suppression_radius;
   mp.min_region_correlation = ps.min_region_correlation;
   mp.refine_regions = ps.refine;
+  mp.register_corners = ps.register_corners;
+  mp.map_outlines = ps.map_outlines;
+  mp.register_parts = ps.register_parts;
   SeededMatching matching;
   matching.setInput (&seeded, &builder);
   matching.setParameters (mp);
@@ -112,7 +115,8 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
       msg << "no group";
     else {
       const auto& g = out.matches.groups.front ();
-      msg << g.instances.size () + 1 << " instances (" << g.num_complete << " complete)";
+      msg << g.instances.size () + 1 << " instances (" << g.num_complete << " complete, corners of "
+          << matched.corners_registered << " and parts of " << matched.parts_registered << " registered, " << matched.outlines_mapped << " outline edges mapped)";
     }
     msg << ", " << seconds (timings_.back ().second);
     report ("seeded_matching", msg.str ());

@@ -167,6 +167,17 @@ public:
   int
   addNode (FeatureGraph& graph, const Eigen::Vector3f& position) const;
 
+  /** \brief Add to graph an edge from node_a to node_b along the given polyline (its
+    * first and last points are replaced by the nodes' positions; every point's index is
+    * its nearest working point's). The graph's attributes are left for the caller to
+    * update, as with addGeodesicEdge (…, false).
+    * \return the new edge's id, or -1 before compute, on bad nodes, or when the
+    * polyline's inner points lie on average farther than max_offset from the working
+    * points (it does not run on the surface). */
+  int
+  addPolylineEdge (FeatureGraph& graph, int node_a, int node_b, const std::vector<Eigen::Vector3f>& polyline,
+                   double max_offset) const;
+
   /** \brief The working subsample (after compute; null before). */
   Cloud::ConstPtr
   getWorkingCloud () const;

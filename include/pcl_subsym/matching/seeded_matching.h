@@ -64,6 +64,21 @@ struct SeededMatchingParameters
     * examples' (the feature points are only as precise as their suppression radius);
     * default false: on the facade it added false matches and no precision. */
   bool refine_regions = false;
+  /** \brief After the selection, move every instance's corners (the other examples'
+    * clicks included) to where the reference's neighbourhood of each corner fits the
+    * surface by a rigid ICP (default true): feature points lie only within the
+    * suppression radius of their corners, and the dense stages take the corners as
+    * boundary constraints. */
+  bool register_corners = true;
+  /** \brief Realise an instance's outline edges as the reference's polylines mapped by
+    * its corners (a rigid fit and an affine stretch in the corners' plane; default
+    * true), where they run on the surface; else the dual's edge or a geodesic. */
+  bool map_outlines = true;
+  /** \brief After the corners, register the reference's whole part (its working points
+    * around the corners) onto each instance by an affine point-to-plane ICP started from
+    * the corners' map (default true); the instance's corners and outline then follow
+    * that map. */
+  bool register_parts = true;
 };
 
 /** \brief What SeededMatching::compute produces. */
@@ -83,6 +98,12 @@ struct SeededMatchingResult
   int anchors = 0;
   int matches_found = 0;
   int regions_rejected = 0;
+  /** \brief Instances whose corners the registration moved. */
+  int corners_registered = 0;
+  /** \brief Instances whose whole part the affine registration placed. */
+  int parts_registered = 0;
+  /** \brief Outline edges realised as the reference's mapped polylines. */
+  int outlines_mapped = 0;
   /** \brief The examples' own agreement: the smallest correlation of an example's region
     * image with the mean of the others'. */
   double example_correlation = 0.0;

@@ -439,6 +439,15 @@ struct Parameters
       * (default false: measured on the 100k facade it found the same 13 windows with 2
       * more false ones and no better correspondences). */
     bool refine = false;
+    /** \brief Move every instance's corners to where the reference's neighbourhood of
+      * each corner fits the surface (a rigid ICP of that patch; see SeededMatching). */
+    bool register_corners = true;
+    /** \brief Realise an instance's outline as the reference's, mapped by its corners
+      * (see SeededMatching), where it runs on the surface. */
+    bool map_outlines = true;
+    /** \brief Register the reference's whole part onto each instance (affine ICP from
+      * the corners' map; see SeededMatching). */
+    bool register_parts = true;
 
     template <typename Self, typename Visitor>
     static void
@@ -464,6 +473,12 @@ struct Parameters
          "a match's region image must correlate with the examples' mean at least this fraction of their own agreement");
       v ("refine", s.refine, 0, 1,
          "move each match's corners (shift and stretch in their plane) to where its region correlates best");
+      v ("register_corners", s.register_corners, 0, 1,
+         "move every instance's corners to where the reference's neighbourhood of each corner fits the surface (rigid ICP)");
+      v ("map_outlines", s.map_outlines, 0, 1,
+         "an instance's outline edges are the reference's mapped by its corners (rigid fit, affine stretch in their plane)");
+      v ("register_parts", s.register_parts, 0, 1,
+         "register the reference's whole part onto each instance (affine point-to-plane ICP from the corners' map)");
     }
   } seeds;
 
