@@ -149,6 +149,50 @@ struct Outline
   }
 };
 
+/** The closest-point objective of points moved onto a cloud: per point p, move (p, y, J)
+  * gives its moved position y and the 3 × D Jacobian of y in the D unknowns; its nearest
+  * cloud point (within sqrt (reach2), else it is left out) contributes the squared
+  * point-to-plane distance plus point_weight × the squared distance. With H and g it
+  * also adds the Gauss–Newton normal equations of the increment (H δ = g).
+  * \return the RMS of the contributions and their count. */
+template <int D, typename Move>
+std::pair<double, std::size_t>
+closestPointObjective (const std::vector<Eigen::Vector3d>& points, const Move& move,
+                       const pcl::PointCloud<pcl::PointNormal>& cloud, const pcl::KdTreeFLANN<pcl::PointNormal>& tree,
+                       double reach2, double point_weight, Eigen::Matrix<double, D, D>* H,
+                       Eigen::Matrix<double, D, 1>* g)
+{
+  double sum = 0.0;
+  std::size_t n = 0;
+  pcl::Indices idx (1);
+  std::vector<float> d2 (1);
+  Eigen::Vector3d y0;
+  Eigen::Matrix<double, 3, D> J;
+  for (const auto& p : points) {
+    move (p, y0, J);
+    pcl::PointNormal q;
+    q.getVector3fMap () = y0.cast<float> ();
+    if (tree.nearestKSearch (q, 1, idx, d2) < 1 || d2[0] > reach2)
+      continue;
+    const Eigen::Vector3d y = cloud[idx[0]].getVector3fMap ().cast<double> ();
+    const Eigen::Vector3d nrm = cloud[idx[0]].getNormalVector3fMap ().cast<double> ();
+    const Eigen::Vector3d d = y0 - y;
+    const double plane = nrm.allFinite () ? nrm.dot (d) : 0.0;
+    sum += plane * plane + point_weight * d.squaredNorm ();
+    ++n;
+    if (H) {
+      if (nrm.allFinite ()) {
+        const Eigen::Matrix<double, 1, D> jn = nrm.transpose () * J;
+        *H += jn.transpose () * jn;
+        *g -= jn.transpose () * plane;
+      }
+      *H += point_weight * J.transpose () * J;
+      *g -= point_weight * J.transpose () * d;
+    }
+  }
+  return {n ? std::sqrt (sum / static_cast<double> (n)) : std::numeric_limits<double>::infinity (), n};
+}
+
 /** The search of SeededMatching::compute, in its named steps (see seeded_matching.h):
   * orient the normals, build the pattern, the neighbourhoods, grow the matches, verify
   * their regions, select, and emit the group. */
@@ -712,41 +756,17 @@ private:
     constexpr double point_weight = 0.3;
     // Residual of a patch placed by (R, x): RMS over its points with a correspondence,
     // and the count of those.
+    // A corner patch placed by (R, x); linearised in a small rotation w about the corner
+    // and a shift t: y' = y + w × (R p) + t.
     auto residual = [&] (const std::vector<Eigen::Vector3d>& P, const Eigen::Matrix3d& R, const Eigen::Vector3d& x,
                          Eigen::Matrix<double, 6, 6>* A, Eigen::Matrix<double, 6, 1>* b) {
-      double sum = 0.0;
-      std::size_t n = 0;
-      pcl::Indices idx (1);
-      std::vector<float> d2 (1);
-      for (const auto& p : P) {
-        const Eigen::Vector3d y0 = R * p + x;
-        pcl::PointNormal q;
-        q.getVector3fMap () = y0.cast<float> ();
-        if (tree.nearestKSearch (q, 1, idx, d2) < 1 || d2[0] > reach2)
-          continue;
-        const Eigen::Vector3d y = (*cloud)[idx[0]].getVector3fMap ().cast<double> ();
-        const Eigen::Vector3d nrm = (*cloud)[idx[0]].getNormalVector3fMap ().cast<double> ();
-        const Eigen::Vector3d d = y0 - y;
-        const double plane = nrm.allFinite () ? nrm.dot (d) : 0.0;
-        sum += plane * plane + point_weight * d.squaredNorm ();
-        ++n;
-        if (A) {
-          // Linearised in (small rotation w about the corner, shift t): y0' = y0 + w × (R p) + t.
-          const Eigen::Vector3d rp = R * p;
-          Eigen::Matrix<double, 3, 6> J;
-          J.leftCols<3> () = -skew (rp);
-          J.rightCols<3> () = Eigen::Matrix3d::Identity ();
-          if (nrm.allFinite ()) {
-            const Eigen::Matrix<double, 1, 6> jn = nrm.transpose () * J;
-            *A += jn.transpose () * jn;
-            *b -= jn.transpose () * plane;
-          }
-          *A += point_weight * J.transpose () * J;
-          *b -= point_weight * J.transpose () * d;
-        }
-      }
-      return std::make_pair (n ? std::sqrt (sum / static_cast<double> (n)) : std::numeric_limits<double>::infinity (),
-                             n);
+      auto move = [&R, &x] (const Eigen::Vector3d& p, Eigen::Vector3d& y, Eigen::Matrix<double, 3, 6>& J) {
+        const Eigen::Vector3d rp = R * p;
+        y = rp + x;
+        J.leftCols<3> () = -skew (rp);
+        J.rightCols<3> () = Eigen::Matrix3d::Identity ();
+      };
+      return closestPointObjective<6> (P, move, *cloud, tree, reach2, point_weight, A, b);
     };
     // The reference's part: its working points within the corners' reach (plus half of
     // R) of their centroid.
@@ -784,42 +804,19 @@ private:
           m += (p - centre).squaredNorm () / static_cast<double> (part.size ());
         return m;
       }();
+      // The part placed by y = M (p - centre) + t: linear in the 12 unknowns (M's rows, t).
       auto evaluate = [&] (const Eigen::Matrix3d& M, const Eigen::Vector3d& t, Eigen::Matrix<double, 12, 12>* H,
                            Eigen::Matrix<double, 12, 1>* g) {
-        double sum = 0.0;
-        std::size_t n = 0;
-        pcl::Indices idx (1);
-        std::vector<float> d2 (1);
-        for (const auto& p0 : part) {
+        auto move = [&] (const Eigen::Vector3d& p0, Eigen::Vector3d& y, Eigen::Matrix<double, 3, 12>& J) {
           const Eigen::Vector3d p = p0 - centre;
-          const Eigen::Vector3d y0 = M * p + t;
-          pcl::PointNormal q;
-          q.getVector3fMap () = y0.cast<float> ();
-          if (tree.nearestKSearch (q, 1, idx, d2) < 1 || d2[0] > reach2)
-            continue;
-          const Eigen::Vector3d y = (*cloud)[idx[0]].getVector3fMap ().cast<double> ();
-          const Eigen::Vector3d nrm = (*cloud)[idx[0]].getNormalVector3fMap ().cast<double> ();
-          const Eigen::Vector3d d = y0 - y;
-          const double plane = nrm.allFinite () ? nrm.dot (d) : 0.0;
-          sum += plane * plane + point_weight * d.squaredNorm ();
-          ++n;
-          if (H) {
-            Eigen::Matrix<double, 3, 12> J = Eigen::Matrix<double, 3, 12>::Zero ();
-            for (int r = 0; r < 3; ++r) {
-              J.block<1, 3> (r, 3 * r) = p.transpose ();
-              J (r, 9 + r) = 1.0;
-            }
-            if (nrm.allFinite ()) {
-              const Eigen::Matrix<double, 1, 12> jn = nrm.transpose () * J;
-              *H += jn.transpose () * jn;
-              *g += jn.transpose () * nrm.dot (y);
-            }
-            *H += point_weight * J.transpose () * J;
-            *g += point_weight * J.transpose () * y;
+          y = M * p + t;
+          J.setZero ();
+          for (int r = 0; r < 3; ++r) {
+            J.block<1, 3> (r, 3 * r) = p.transpose ();
+            J (r, 9 + r) = 1.0;
           }
-        }
-        return std::make_pair (n ? std::sqrt (sum / static_cast<double> (n)) : std::numeric_limits<double>::infinity (),
-                               n);
+        };
+        return closestPointObjective<12> (part, move, *cloud, tree, reach2, point_weight, H, g);
       };
       // In centred coordinates: y = M (p - centre) + t, t = A centre + b.
       Eigen::Matrix3d M = A;
@@ -836,18 +833,17 @@ private:
         for (int r = 0; r < 3; ++r)
           for (int c = 0; c < 3; ++c) {
             H (3 * r + c, 3 * r + c) += lambda;
-            g (3 * r + c) += lambda * M0 (r, c);
+            g (3 * r + c) -= lambda * (M (r, c) - M0 (r, c));
           }
         const Eigen::Matrix<double, 12, 1> x = H.ldlt ().solve (g);
         if (!x.allFinite ())
           return false;
-        Eigen::Matrix3d M1;
+        Eigen::Matrix3d dM;
         for (int r = 0; r < 3; ++r)
-          M1.row (r) = x.segment<3> (3 * r).transpose ();
-        const Eigen::Vector3d t1 = x.tail<3> ();
-        const double change = (M1 - M).norm () * std::sqrt (r2) + (t1 - t).norm ();
-        M = M1;
-        t = t1;
+          dM.row (r) = x.segment<3> (3 * r).transpose ();
+        const double change = dM.norm () * std::sqrt (r2) + x.tail<3> ().norm ();
+        M += dM;
+        t += x.tail<3> ();
         if (change < 1e-3 * radius)
           break;
       }
