@@ -7,6 +7,8 @@
 
 #include <pcl_subsym/dense/smooth_segments.h>
 
+#include "analytic_shapes.h"
+
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -21,18 +23,7 @@ using namespace pcl_subsym;
 namespace
 {
 
-pcl::PointNormal
-point (double x, double y, double z, double nx = 0.0, double ny = 0.0, double nz = 1.0)
-{
-  pcl::PointNormal p;
-  p.x = static_cast<float> (x);
-  p.y = static_cast<float> (y);
-  p.z = static_cast<float> (z);
-  p.normal_x = static_cast<float> (nx);
-  p.normal_y = static_cast<float> (ny);
-  p.normal_z = static_cast<float> (nz);
-  return p;
-}
+using test::addPoint;
 
 /** i.i.d. uniform points on [x0, x1] × [y0, y1] at height z, normal +z. */
 void
@@ -41,7 +32,7 @@ samplePlane (pcl::PointCloud<pcl::PointNormal>& c, std::mt19937& rng, int n, dou
 {
   std::uniform_real_distribution<double> ux (x0, x1), uy (y0, y1);
   for (int i = 0; i < n; ++i)
-    c.push_back (point (ux (rng), uy (rng), z));
+    addPoint (c, Eigen::Vector3d (ux (rng), uy (rng), z), Eigen::Vector3d::UnitZ ());
 }
 
 /** Distance of (x, y) to the outline of the square [a, b]², negative inside. */
@@ -113,9 +104,9 @@ TEST (SmoothSegments, AFoldWithoutCreasePointsSplitsByTheNormals)
   std::uniform_real_distribution<double> u (0.0, 4.0);
   pcl::PointCloud<pcl::PointNormal> c;
   for (int i = 0; i < 8000; ++i)
-    c.push_back (point (-u (rng), u (rng), 0.0));
+    addPoint (c, Eigen::Vector3d (-u (rng), u (rng), 0.0), Eigen::Vector3d::UnitZ ());
   for (int i = 0; i < 8000; ++i)
-    c.push_back (point (0.0, u (rng), u (rng), -1.0, 0.0, 0.0));
+    addPoint (c, Eigen::Vector3d (0.0, u (rng), u (rng)), -Eigen::Vector3d::UnitX ());
   const std::vector<float> kmax (c.size (), 0.0f);
   int n = 0;
   const auto label = segmentSmoothPieces (c, kmax, settings (0.045), n);
@@ -197,7 +188,7 @@ TEST (SmoothSegments, AStripOfWallCutOffByCreaseBandsIsHostAndARecessIsNot)
   while (c.size () < 40000) {
     const double x = u (rng), y = u (rng);
     if (!(x > 3.0 && x < 5.0 && y > 3.0 && y < 5.0))
-      c.push_back (point (x, y, 0.0));
+      addPoint (c, Eigen::Vector3d (x, y, 0.0), Eigen::Vector3d::UnitZ ());
   }
   const std::size_t wall_points = c.size ();
   samplePlane (c, rng, 1600, 3.0, 5.0, 3.0, 5.0, -0.5);

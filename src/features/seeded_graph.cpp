@@ -499,6 +499,12 @@ SeededFeatureGraph::addPolylineEdge (FeatureGraph& graph, int node_a, int node_b
   return static_cast<int> (graph.edges.size ()) - 1;
 }
 
+pcl::search::KdTree<pcl::PointNormal>::ConstPtr
+SeededFeatureGraph::getWorkingSearch () const
+{
+  return work_ ? work_->tree : pcl::search::KdTree<pcl::PointNormal>::ConstPtr ();
+}
+
 SeededFeatureGraph::Cloud::ConstPtr
 SeededFeatureGraph::getWorkingCloud () const
 {

@@ -158,7 +158,7 @@ struct Outline
 template <int D, typename Move>
 std::pair<double, std::size_t>
 closestPointObjective (const std::vector<Eigen::Vector3d>& points, const Move& move,
-                       const pcl::PointCloud<pcl::PointNormal>& cloud, const pcl::KdTreeFLANN<pcl::PointNormal>& tree,
+                       const pcl::PointCloud<pcl::PointNormal>& cloud, const pcl::search::Search<pcl::PointNormal>& tree,
                        double reach2, double point_weight, Eigen::Matrix<double, D, D>* H,
                        Eigen::Matrix<double, D, 1>* g)
 {
@@ -734,8 +734,11 @@ private:
     // every instance are this stage's cost (a 12-unknown affine fit wants far fewer).
     constexpr std::size_t kMaxPatch = 200, kMaxPart = 600;
     constexpr int kIterations = 30;
-    pcl::KdTreeFLANN<pcl::PointNormal> tree;
-    tree.setInputCloud (cloud);
+    // The builder's kd-tree over the working points (built once, when it subsampled them).
+    const auto search = builder_.getWorkingSearch ();
+    if (!search)
+      return;
+    const pcl::search::Search<pcl::PointNormal>& tree = *search;
     const std::vector<Eigen::Vector3d> ref = cornersOf (chosen[0]);
     // The reference's patches, relative to their corners.
     std::vector<std::vector<Eigen::Vector3d>> patch (K_);

@@ -11,6 +11,7 @@
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
 
 #include <memory>
 #include <string>
@@ -181,6 +182,10 @@ public:
   /** \brief The working subsample (after compute; null before). */
   Cloud::ConstPtr
   getWorkingCloud () const;
+
+  /** \brief The kd-tree over the working subsample (after compute; null before). */
+  pcl::search::KdTree<pcl::PointNormal>::ConstPtr
+  getWorkingSearch () const;
 
   const std::string&
   getClassName () const
