@@ -27,7 +27,7 @@ constexpr double kRegionMargin = 0.25;
 bool
 regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d& e1_from, const Eigen::Vector3d& e1_to,
              const Eigen::Vector3d& reference_normal, double unit, const pcl::PointCloud<pcl::PointNormal>& cloud,
-             pcl::KdTreeFLANN<pcl::PointNormal>& tree, Eigen::VectorXd& image)
+             const pcl::search::Search<pcl::PointNormal>& tree, Eigen::VectorXd& image)
 {
   if (corners.size () < 3 || !(unit > 0.0))
     return false;

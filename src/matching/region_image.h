@@ -7,7 +7,7 @@
  */
 #pragma once
 
-#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/search/search.h>
 #include <pcl/point_types.h>
 
 #include <Eigen/Core>
@@ -54,7 +54,7 @@ fitPlane (const std::vector<Eigen::Vector3d>& points)
 bool
 regionImage (const std::vector<Eigen::Vector3d>& corners, const Eigen::Vector3d& e1_from, const Eigen::Vector3d& e1_to,
              const Eigen::Vector3d& reference_normal, double unit, const pcl::PointCloud<pcl::PointNormal>& cloud,
-             pcl::KdTreeFLANN<pcl::PointNormal>& tree, Eigen::VectorXd& image);
+             const pcl::search::Search<pcl::PointNormal>& tree, Eigen::VectorXd& image);
 
 /** Normalised cross-correlation of two region images, each channel (occupancy, height)
   * standardised on its own so both count alike; a constant channel contributes 0. */

@@ -609,7 +609,7 @@ private:
     * the first two placed corners). */
   bool
   describe (const std::vector<Eigen::Vector3d>& by_type, double unit, const pcl::PointCloud<pcl::PointNormal>& cloud,
-            pcl::KdTreeFLANN<pcl::PointNormal>& tree, Eigen::VectorXd& image) const
+            const pcl::search::Search<pcl::PointNormal>& tree, Eigen::VectorXd& image) const
   {
     std::vector<Eigen::Vector3d> corners;
     for (const auto& x : by_type)
@@ -642,8 +642,10 @@ private:
     double unit = std::numeric_limits<double>::infinity ();
     for (const double l : pat_.length)
       unit = std::min (unit, l);
-    pcl::KdTreeFLANN<pcl::PointNormal> tree;
-    tree.setInputCloud (cloud);
+    const auto search = builder_.getWorkingSearch ();
+    if (!search)
+      return;
+    const pcl::search::Search<pcl::PointNormal>& tree = *search;
     std::vector<Eigen::VectorXd> described;
     for (const auto& ex : examples_) {
       Eigen::VectorXd image;
