@@ -116,8 +116,10 @@ struct Context
   const FeatureGraph& g;
   const GraphMatchingParameters& p;
   /** \brief The ratio bounds with a relative slack of 1e-9 for round-off. */
-  const double length_bound_ = static_cast<double> (p.max_length_ratio) * (1.0 + 1e-9);
-  const double curvature_bound_ = static_cast<double> (p.max_curvature_factor) * (1.0 + 1e-9);
+  const double length_bound_ = p.max_length_ratio * (1.0 + 1e-9);
+  const double curvature_bound_ = p.max_curvature_factor * (1.0 + 1e-9);
+  /** \brief The angle tolerance in radians, compared with the float angles of the edge ends. */
+  const float max_angle_ = static_cast<float> (p.max_angle_difference_deg * (M_PI / 180.0));
   /** \brief Packed edge ends at every node, in node.edges order (self-loop: source end
     * first), as in FeatureGraph::updateAttributes. */
   std::vector<std::vector<int>> node_ends;
@@ -240,7 +242,7 @@ struct Context
         for (const auto& y : ys) {
           if (y.edge == e || y.edge == x.edge || !valid[y.edge])
             continue;
-          if (!(std::abs (x.angle - y.angle) <= p.max_angle_difference))
+          if (!(std::abs (x.angle - y.angle) <= max_angle_))
             continue;
           if (p.over_segmentation &&
               (degree (farNode (packEnd (x.edge, x.end))) == 2 || degree (farNode (packEnd (y.edge, y.end))) == 2))
@@ -560,7 +562,7 @@ private:
     if (s_loop) {
       const float d = std::abs (c_.angle (packEnd (seed, 0), packEnd (seed, 1)) -
                                 c_.angle (packEnd (cand.edge, o), packEnd (cand.edge, 1 - o)));
-      if (!(d <= p_.max_angle_difference))
+      if (!(d <= c_.max_angle_))
         return (false);
       dev += d;
     }
@@ -685,7 +687,7 @@ private:
       if (img < 0)
         continue;
       const float d = std::abs (x.angle - c_.angle (tgt_end, img));
-      if (!(d <= p_.max_angle_difference))
+      if (!(d <= c_.max_angle_))
         return (false);
       dev += d;
     }
@@ -732,7 +734,7 @@ private:
     for (const auto& x : xs) {
       bool found = false;
       for (const auto& y : ys)
-        found = found || std::abs (x.angle - y.angle) <= p_.max_angle_difference;
+        found = found || std::abs (x.angle - y.angle) <= c_.max_angle_;
       misses += found ? 0 : 1;
     }
     return (misses);
@@ -1328,16 +1330,16 @@ GraphMatching::initCompute ()
   }
   const auto& p = params_;
   const char* bad = nullptr;
-  if (!(p.max_length_ratio >= 1.0f) || !std::isfinite (p.max_length_ratio))
+  if (!(p.max_length_ratio >= 1.0) || !std::isfinite (p.max_length_ratio))
     bad = "max_length_ratio must be finite and >= 1";
-  else if (!(p.max_curvature_factor >= 1.0f) || !std::isfinite (p.max_curvature_factor))
+  else if (!(p.max_curvature_factor >= 1.0) || !std::isfinite (p.max_curvature_factor))
     bad = "max_curvature_factor must be finite and >= 1";
   else if (!(p.zero_curvature >= 0.0f))
     bad = "zero_curvature must be >= 0";
   else if (p.max_degree_difference < 0)
     bad = "max_degree_difference must be >= 0";
-  else if (!(p.max_angle_difference >= 0.0f))
-    bad = "max_angle_difference must be >= 0";
+  else if (!(p.max_angle_difference_deg >= 0.0))
+    bad = "max_angle_difference_deg must be >= 0";
   else if (p.max_skipped_nodes < 0)
     bad = "max_skipped_nodes must be >= 0";
   else if (!(p.max_skip_turn_angle >= 0.0f))
@@ -1346,7 +1348,7 @@ GraphMatching::initCompute ()
     bad = "min_elements must be >= 1";
   else if (p.rounds < 1 || p.outer_iterations < 1)
     bad = "rounds and outer_iterations must be >= 1";
-  else if (!(p.min_overlap >= 0.0f && p.min_overlap <= 1.0f))
+  else if (!(p.min_overlap >= 0.0 && p.min_overlap <= 1.0))
     bad = "min_overlap must be in [0, 1]";
   else if (p.min_complete_instances < 2)
     bad = "min_complete_instances must be >= 2";

@@ -178,25 +178,10 @@ Pipeline::computeFeatures (const LoadedCloud& input)
 namespace
 {
 
-constexpr double kPiDeg = M_PI / 180.0;
-
 GraphMatchingParameters
 matchingParameters (const Parameters& p)
 {
-  GraphMatchingParameters m;
-  m.max_length_ratio = static_cast<float> (p.matching.max_length_ratio);
-  m.max_curvature_factor = static_cast<float> (p.matching.max_curvature_factor);
-  m.max_degree_difference = p.matching.max_degree_difference;
-  m.max_angle_difference = static_cast<float> (p.matching.max_angle_difference_deg * kPiDeg);
-  m.over_segmentation = p.matching.over_segmentation;
-  m.min_elements = p.matching.min_elements;
-  m.rounds = p.matching.rounds;
-  m.outer_iterations = p.matching.outer_iterations;
-  m.min_overlap = static_cast<float> (p.matching.min_overlap);
-  m.min_complete_instances = p.matching.min_complete_instances;
-  m.max_groups = p.matching.max_groups;
-  m.max_work = p.matching.max_work;
-  m.max_total_work = p.matching.max_total_work;
+  GraphMatchingParameters m = p.matching;
   m.seed = static_cast<std::uint64_t> (p.general.seed);
   m.threads = p.general.threads;
   return m;

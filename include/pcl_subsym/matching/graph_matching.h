@@ -20,6 +20,7 @@
 #pragma once
 
 #include <pcl_subsym/features/feature_graph.h>
+#include <pcl_subsym/matching/graph_matching_parameters.h>
 
 #include <pcl/correspondence.h>
 
@@ -33,90 +34,6 @@
 
 namespace pcl_subsym
 {
-
-/** \brief Every tunable value of GraphMatching, with the paper's values as defaults
-  * (Open3D-style parameter struct; GraphMatching also has a setter per value).
-  * Angles are in radians; lengths are ratios, so nothing depends on the model's units.
-  * \note Berner et al. 2011, §4.1 ("Pairwise graph matching", "Multiple instances").
-  */
-struct GraphMatchingParameters
-{
-  /** \brief Two edges (or chains) match only if max(l, l') / min(l, l') ≤ this
-    * (paper: 3). */
-  float max_length_ratio = 3.0f;
-  /** \brief ... and their mean signed crease curvatures have the same sign and
-    * max(|k|, |k'|) / min(|k|, |k'|) ≤ this (paper: 3). */
-  float max_curvature_factor = 3.0f;
-  /** \brief Curvatures with |k| ≤ this count as zero: two such edges match each other
-    * (and nothing else) in curvature. Default 0 (only exact zeros). */
-  float zero_curvature = 0.0f;
-  /** \brief ... and the degrees of corresponding end nodes differ by at most this
-    * (paper: ±1). */
-  int max_degree_difference = 1;
-  /** \brief ... and the angle between a new edge and every already matched edge at a
-    * shared node agrees with its counterpart up to this (paper: ±10°). */
-  float max_angle_difference = 0.17453292519943295f;
-  /** \brief Skip over degree-2 nodes (over-segmented edges), on the target side and on
-    * the source side (paper: "we allow for over-segmentation of edges"). */
-  bool over_segmentation = true;
-  /** \brief At most this many degree-2 nodes skipped per matched edge. */
-  int max_skipped_nodes = 3;
-  /** \brief A degree-2 node is skipped only if the line continues through it almost
-    * straight: π − (angle between its two edges) ≤ this (not in the paper; default 45°).
-    * Keeps a chain from turning round a corner. */
-  float max_skip_turn_angle = 0.78539816339744831f;
-  /** \brief One-step lookahead: when a tested pair would map a source node onto a new
-    * target node, every edge end at either node without an angle counterpart (within
-    * max_angle_difference) at the other adds this to the pair's deviation (not in the
-    * paper; default 0.5, comparable to |ln l/l'| ≤ ln 3). It tells a corner from a
-    * skipped straight node when the lengths alone cannot. 0 disables it. */
-  float lookahead_penalty = 0.5f;
-  /** \brief A pairwise match is kept only with at least this many graph elements
-    * (matched source edges + covered source nodes) (paper: 5). A solution's source
-    * subgraph needs as many. */
-  int min_elements = 5;
-  /** \brief Random seed edges per outer iteration (paper: 200 rounds). */
-  int rounds = 200;
-  /** \brief Outer iterations, each with fresh random seed edges; the best solution over
-    * all is kept (paper: 100). */
-  int outer_iterations = 100;
-  /** \brief A match is kept in a solution only if it covers at least this fraction of
-    * the largest match's source edges (paper: 60 %), counted in segment units (see
-    * GraphMatching). */
-  float min_overlap = 0.6f;
-  /** \brief A solution (group) is accepted only with at least this many complete
-    * instances, the source counted (2 = at least one complete copy). Default 3: a shape
-    * space from two examples is the line through them, so any two similar pieces would
-    * qualify (the two end caps of a cornice), and they are rarely a repeated part. */
-  int min_complete_instances = 3;
-  /** \brief At most this many groups; after each accepted group its edges are removed
-    * and the search repeated. 0 = no cap. */
-  int max_groups = 16;
-  /** \brief Skip a seed edge that lies in the reference or a complete instance of the
-    * best solution found so far in the same search: it would rebuild that group from
-    * another reference. Seeds skipped for a best solution that is superseded later are
-    * evaluated after all. An acceleration, not in the paper; false = evaluate every
-    * drawn seed edge (up to the budget). */
-  bool skip_explained_seeds = true;
-  /** \brief Work budget of one search (one group), in elementary match tests (one
-    * candidate edge or chain tested against a source edge, or one pairwise growth
-    * started); 0 = unlimited. Seed edges are evaluated in draw order until the budget is
-    * spent, so the result does not depend on the thread count. One unit costs about
-    * 0.1 µs; a 2000-edge graph needs ~3e6 for its first search. */
-  double max_work = 4.0e6;
-  /** \brief Work budget of all searches together (no further group is searched once it
-    * is spent; each search gets at most what is left); 0 = unlimited. */
-  double max_total_work = 8.0e6;
-  /** \brief Tie-break between otherwise equal matches (e.g. a mirror-symmetric pattern
-    * matched straight and mirrored): a match's cost is the RMS residual of the best
-    * rigid fit of its node positions (relative to the target's spread) plus this × the
-    * fitted rotation angle / π; the cheaper one wins. */
-  float rotation_preference = 0.05f;
-  /** \brief Seed of the random seed-edge draws (same seed, same result). */
-  std::uint64_t seed = 1;
-  /** \brief Worker threads; 0 = all cores. The result does not depend on it. */
-  int threads = 0;
-};
 
 /** \brief An edge walked in a given direction: reversed = from its target node to its
   * source node. */
@@ -348,22 +265,22 @@ public:
 
   /** \brief Length ratio bound (paper: 3). */
   void
-  setMaxLengthRatio (float v)
+  setMaxLengthRatio (double v)
   {
     params_.max_length_ratio = v;
   }
-  float
+  double
   getMaxLengthRatio () const
   {
     return params_.max_length_ratio;
   }
   /** \brief Curvature factor bound (paper: 3). */
   void
-  setMaxCurvatureFactor (float v)
+  setMaxCurvatureFactor (double v)
   {
     params_.max_curvature_factor = v;
   }
-  float
+  double
   getMaxCurvatureFactor () const
   {
     return params_.max_curvature_factor;
@@ -390,16 +307,16 @@ public:
   {
     return params_.max_degree_difference;
   }
-  /** \brief Angle tolerance in radians (paper: 10°). */
+  /** \brief Angle tolerance in degrees (paper: 10). */
   void
-  setMaxAngleDifference (float v)
+  setMaxAngleDifferenceDeg (double v)
   {
-    params_.max_angle_difference = v;
+    params_.max_angle_difference_deg = v;
   }
-  float
-  getMaxAngleDifference () const
+  double
+  getMaxAngleDifferenceDeg () const
   {
-    return params_.max_angle_difference;
+    return params_.max_angle_difference_deg;
   }
   /** \brief Skip over-segmentation nodes (default true). */
   void
@@ -469,11 +386,11 @@ public:
   }
   /** \brief Overlap with the largest match (paper: 60 %). */
   void
-  setMinOverlap (float v)
+  setMinOverlap (double v)
   {
     params_.min_overlap = v;
   }
-  float
+  double
   getMinOverlap () const
   {
     return params_.min_overlap;

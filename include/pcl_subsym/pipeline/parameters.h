@@ -14,6 +14,7 @@
 
 #include <pcl_subsym/error.h> // ParameterError
 #include <pcl_subsym/io/json_util.h>
+#include <pcl_subsym/matching/graph_matching_parameters.h>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -204,54 +205,10 @@ struct Parameters
     }
   } graph;
 
-  /** \brief Stage 5: randomized greedy graph matching (§4.1), mapped onto
-    * GraphMatchingParameters (general.seed and general.threads are passed through).
-    * Only the ratios and counts are exposed; they do not depend on the units. */
-  struct Matching
-  {
-    double max_length_ratio = 3.0;
-    double max_curvature_factor = 3.0;
-    int max_degree_difference = 1;
-    double max_angle_difference_deg = 10.0;
-    bool over_segmentation = true;
-    int min_elements = 5;
-    int rounds = 200;
-    int outer_iterations = 100;
-    double min_overlap = 0.6;
-    /** \brief Complete instances (the reference counted) a group needs. 3, not the
-      * matcher's minimum of 2: a shape space from two examples is the line through them,
-      * so any two similar pieces qualify — the two end caps of a cornice, the two ends of
-      * a bench — and they are rarely what a user means by a repeated part. */
-    int min_complete_instances = 3;
-    int max_groups = 16;
-    double max_work = 4.0e6;
-    double max_total_work = 8.0e6;
-
-    template <typename Self, typename Visitor>
-    static void
-    visit (Self& s, Visitor&& v)
-    {
-      v ("max_length_ratio", s.max_length_ratio, 1, 1000, "edges match only within this length ratio (paper: 3)");
-      v ("max_curvature_factor", s.max_curvature_factor, 1, 1000,
-         "... and mean crease curvatures of one sign within this factor (paper: 3)");
-      v ("max_degree_difference", s.max_degree_difference, 0, 100,
-         "... and end-node degrees within this difference (paper: 1)");
-      v ("max_angle_difference_deg", s.max_angle_difference_deg, 0, 180,
-         "... and angles to matched neighbouring edges within this, degrees (paper: 10)");
-      v ("over_segmentation", s.over_segmentation, 0, 1, "skip degree-2 nodes of over-segmented edges (paper: yes)");
-      v ("min_elements", s.min_elements, 1, 100000, "graph elements a match needs at least (paper: 5)");
-      v ("rounds", s.rounds, 1, 1000000, "random seed edges per outer iteration (paper: 200)");
-      v ("outer_iterations", s.outer_iterations, 1, 1000000, "outer iterations of the matching (paper: 100)");
-      v ("min_overlap", s.min_overlap, 0, 1,
-         "matches must cover this fraction of the largest match's edges (paper: 0.6)");
-      v ("min_complete_instances", s.min_complete_instances, 2, 1000000,
-         "complete instances, the reference counted, a group needs");
-      v ("max_groups", s.max_groups, 0, 1000000, "at most this many groups, 0 = no cap");
-      v ("max_work", s.max_work, 0, kInf,
-         "work budget of one group's search in elementary match tests (~0.1 us each), 0 = unlimited");
-      v ("max_total_work", s.max_total_work, 0, kInf, "work budget of all searches together, 0 = unlimited");
-    }
-  } matching;
+  /** \brief Stage 5: randomized greedy graph matching (§4.1): GraphMatching's own
+    * parameters and defaults, its visit the list of what a file may set (seed and
+    * threads are general's; the pipeline passes those through). */
+  GraphMatchingParameters matching;
 
   /** \brief Stages 6–7: the discrete subspace model of each group (Eq. 1) and the
     * refinement of its partial matches (Eq. 2), §4.1. */
