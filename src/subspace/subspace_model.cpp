@@ -10,7 +10,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
+#include <Eigen/Geometry> // umeyama
 
 #include <algorithm>
 #include <cmath>
@@ -21,19 +21,12 @@ namespace pcl_subsym
 namespace
 {
 
-/** The rotation R ∈ SO(3) minimising |R a − b|² for centred 3×n point sets a and b
-  * (reflections excluded: the singular vector of the smallest singular value is flipped
-  * when the best orthogonal matrix has det −1). */
+/** The rotation R ∈ SO(3) minimising |R a − b|² for centred 3×n point sets a and b:
+  * Umeyama's least-squares fit without scaling (reflections excluded). */
 Eigen::Matrix3d
 bestRotation (const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b)
 {
-  const Eigen::Matrix3d h = a * b.transpose ();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd (h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Matrix3d& u = svd.matrixU ();
-  Eigen::Matrix3d v = svd.matrixV ();
-  if ((v * u.transpose ()).determinant () < 0.0)
-    v.col (2) = -v.col (2);
-  return (v * u.transpose ());
+  return (Eigen::umeyama (a, b, false).topLeftCorner<3, 3> ());
 }
 
 /** The long vector (x1 y1 z1 x2 …) of a 3×n shape, as a read-only map. */
@@ -58,15 +51,9 @@ constexpr double kDefaultRelativeSigma = 0.01;
 Eigen::Matrix4d
 estimateRigidTransform (const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to)
 {
-  Eigen::Matrix4d t = Eigen::Matrix4d::Identity ();
   if (from.cols () == 0 || from.cols () != to.cols ())
-    return (t);
-  const Eigen::Vector3d cf = from.rowwise ().mean ();
-  const Eigen::Vector3d ct = to.rowwise ().mean ();
-  const Eigen::Matrix3d r = bestRotation (from.colwise () - cf, to.colwise () - ct);
-  t.topLeftCorner<3, 3> () = r;
-  t.topRightCorner<3, 1> () = ct - r * cf;
-  return (t);
+    return (Eigen::Matrix4d::Identity ());
+  return (Eigen::umeyama (from, to, false));
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
