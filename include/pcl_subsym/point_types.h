@@ -160,3 +160,15 @@ POINT_CLOUD_REGISTER_POINT_STRUCT (pcl_subsym::PointInstanceLabel,
 POINT_CLOUD_REGISTER_POINT_STRUCT (pcl_subsym::IntrinsicDescriptor,
   (float[19], descriptor, descriptor))
 // clang-format on
+
+/** \brief The point types the library's templates are compiled for, as Boost.PP sequences
+  * in the manner of PCL's PCL_XYZ_POINT_TYPES, for PCL_INSTANTIATE and
+  * PCL_INSTANTIATE_PRODUCT (pcl/impl/instantiate.hpp). They are a curated subset: the
+  * plain, coloured, intensity and normal variants a pipeline carries; PCL's full products
+  * are well over a hundred instantiations a class and would dominate the build. Another
+  * type needs the class's impl/<class>.hpp included (or PCL_NO_PRECOMPILE defined). */
+#define PCL_SUBSYM_XYZ_POINT_TYPES                                                                                     \
+  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
+      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+/** \brief ... and the types that carry normals (PCL_NORMAL_POINT_TYPES' subset). */
+#define PCL_SUBSYM_NORMAL_POINT_TYPES (pcl::Normal) (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)

@@ -7,14 +7,10 @@
 #include <pcl_subsym/apps/nonlocal_denoising.h>
 #include <pcl_subsym/apps/impl/nonlocal_denoising.hpp>
 
-#ifndef PCL_NO_PRECOMPILE
-#include <boost/preprocessor/seq/for_each.hpp>
+#include <pcl_subsym/point_types.h>
 
-#define PCL_SUBSYM_DENOISE_POINT_TYPES                                                                                 \
-  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
-      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#include <pcl/impl/instantiate.hpp>
 
-#define PCL_SUBSYM_DENOISE_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_NonLocalDenoising (T)
-
-BOOST_PP_SEQ_FOR_EACH (PCL_SUBSYM_DENOISE_INSTANTIATE_IMPL, _, PCL_SUBSYM_DENOISE_POINT_TYPES)
-#endif // PCL_NO_PRECOMPILE
+// PCL_INSTANTIATE names the instantiation macro PCL_INSTANTIATE_<template>.
+#define PCL_INSTANTIATE_NonLocalDenoising PCL_SUBSYM_INSTANTIATE_NonLocalDenoising
+PCL_INSTANTIATE (NonLocalDenoising, PCL_SUBSYM_XYZ_POINT_TYPES)

@@ -7,16 +7,10 @@
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/dense/impl/tps_warper.hpp>
 
-#ifndef PCL_NO_PRECOMPILE
-#include <boost/preprocessor/seq/for_each.hpp>
+#include <pcl_subsym/point_types.h>
 
-// A curated subset of PCL_XYZ_POINT_TYPES: the plain, coloured, intensity and normal
-// variants a pipeline carries.
-#define PCL_SUBSYM_TPS_POINT_TYPES                                                                                     \
-  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
-      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#include <pcl/impl/instantiate.hpp>
 
-#define PCL_SUBSYM_TPS_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_TpsWarper (T)
-
-BOOST_PP_SEQ_FOR_EACH (PCL_SUBSYM_TPS_INSTANTIATE_IMPL, _, PCL_SUBSYM_TPS_POINT_TYPES)
-#endif // PCL_NO_PRECOMPILE
+// PCL_INSTANTIATE names the instantiation macro PCL_INSTANTIATE_<template>.
+#define PCL_INSTANTIATE_TpsWarper PCL_SUBSYM_INSTANTIATE_TpsWarper
+PCL_INSTANTIATE (TpsWarper, PCL_SUBSYM_XYZ_POINT_TYPES)

@@ -342,16 +342,13 @@ mergeSkeletons (const CreaseSkeleton& a, const CreaseSkeleton& b)
 
 } // namespace pcl_subsym
 
-#ifndef PCL_NO_PRECOMPILE
-#include <boost/preprocessor/expand.hpp>
-#include <boost/preprocessor/seq/for_each_product.hpp>
-#include <boost/preprocessor/seq/to_tuple.hpp>
+#include <pcl_subsym/point_types.h>
 
+#include <pcl/impl/instantiate.hpp>
+
+// A smaller set than the other classes': the border test runs on the scan's own points.
+// PCL_INSTANTIATE_PRODUCT names the instantiation macro PCL_INSTANTIATE_<template>.
 #define PCL_SUBSYM_BOUNDARY_XYZ_TYPES (pcl::PointXYZ) (pcl::PointXYZRGB) (pcl::PointNormal) (pcl::PointXYZRGBNormal)
 #define PCL_SUBSYM_BOUNDARY_NORMAL_TYPES (pcl::Normal) (pcl::PointNormal)
-#define PCL_SUBSYM_BOUNDARY_INSTANTIATE_IMPL(r, product)                                                               \
-  BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_BoundaryLines BOOST_PP_SEQ_TO_TUPLE (product))
-
-BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_BOUNDARY_INSTANTIATE_IMPL,
-                               (PCL_SUBSYM_BOUNDARY_XYZ_TYPES)(PCL_SUBSYM_BOUNDARY_NORMAL_TYPES))
-#endif // PCL_NO_PRECOMPILE
+#define PCL_INSTANTIATE_BoundaryLines PCL_SUBSYM_INSTANTIATE_BoundaryLines
+PCL_INSTANTIATE_PRODUCT (BoundaryLines, (PCL_SUBSYM_BOUNDARY_XYZ_TYPES)(PCL_SUBSYM_BOUNDARY_NORMAL_TYPES))

@@ -1072,21 +1072,10 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 } // namespace detail
 } // namespace pcl_subsym
 
-#ifndef PCL_NO_PRECOMPILE
-#include <boost/preprocessor/expand.hpp>
-#include <boost/preprocessor/seq/for_each_product.hpp>
-#include <boost/preprocessor/seq/to_tuple.hpp>
+#include <pcl_subsym/point_types.h>
 
-// The same curated subset of PCL_XYZ_POINT_TYPES x PCL_NORMAL_POINT_TYPES as
-// SignedCurvatureEstimation (the full product is over a hundred instantiations).
-#define PCL_SUBSYM_CREASE_XYZ_TYPES                                                                                    \
-  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
-      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
-#define PCL_SUBSYM_CREASE_NORMAL_TYPES (pcl::Normal) (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#include <pcl/impl/instantiate.hpp>
 
-#define PCL_SUBSYM_CREASE_INSTANTIATE_IMPL(r, product)                                                                 \
-  BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_CreaseSegmentation BOOST_PP_SEQ_TO_TUPLE (product))
-
-BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_CREASE_INSTANTIATE_IMPL,
-                               (PCL_SUBSYM_CREASE_XYZ_TYPES)(PCL_SUBSYM_CREASE_NORMAL_TYPES))
-#endif // PCL_NO_PRECOMPILE
+// PCL_INSTANTIATE_PRODUCT names the instantiation macro PCL_INSTANTIATE_<template>.
+#define PCL_INSTANTIATE_CreaseSegmentation PCL_SUBSYM_INSTANTIATE_CreaseSegmentation
+PCL_INSTANTIATE_PRODUCT (CreaseSegmentation, (PCL_SUBSYM_XYZ_POINT_TYPES)(PCL_SUBSYM_NORMAL_POINT_TYPES))

@@ -175,10 +175,6 @@ groupRadiusAdjacency (const std::vector<Eigen::Vector3f>& positions, const std::
 } // namespace detail
 } // namespace pcl_subsym
 
-#ifndef PCL_NO_PRECOMPILE
-#define PCL_SUBSYM_SKELETON_XYZ_TYPES                                                                                  \
-  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
-      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
-#define PCL_SUBSYM_SKELETON_INSTANTIATE_IMPL(r, data, T) PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton (T)
-BOOST_PP_SEQ_FOR_EACH (PCL_SUBSYM_SKELETON_INSTANTIATE_IMPL, _, PCL_SUBSYM_SKELETON_XYZ_TYPES)
-#endif // PCL_NO_PRECOMPILE
+// PCL_INSTANTIATE names the instantiation macro PCL_INSTANTIATE_<template>.
+#define PCL_INSTANTIATE_buildCreaseSkeleton PCL_SUBSYM_INSTANTIATE_buildCreaseSkeleton
+PCL_INSTANTIATE (buildCreaseSkeleton, PCL_SUBSYM_XYZ_POINT_TYPES)

@@ -8,22 +8,14 @@
 #include <pcl_subsym/subspace/subspace_registration.h>
 #include <pcl_subsym/subspace/impl/subspace_registration.hpp>
 
-#ifndef PCL_NO_PRECOMPILE
-#include <boost/preprocessor/expand.hpp>
-#include <boost/preprocessor/seq/for_each_product.hpp>
-#include <boost/preprocessor/seq/to_tuple.hpp>
+#include <pcl_subsym/point_types.h>
 
-// A curated subset of PCL_XYZ_POINT_TYPES (sources: any XYZ type, whose other fields ride
-// along) × the XYZ and normal types (targets: with normals for point-to-plane).
-#define PCL_SUBSYM_SUBSPACE_SOURCE_TYPES                                                                               \
-  (pcl::PointXYZ) (pcl::PointXYZI) (pcl::PointXYZRGB) (pcl::PointXYZRGBA) (pcl::PointNormal) (                         \
-      pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
+#include <pcl/impl/instantiate.hpp>
+
+// Sources: any XYZ type (its other fields ride along); targets: the XYZ and normal types
+// (with normals for point-to-plane). PCL_INSTANTIATE_PRODUCT names the instantiation
+// macro PCL_INSTANTIATE_<template>.
 #define PCL_SUBSYM_SUBSPACE_TARGET_TYPES                                                                               \
   (pcl::PointXYZ) (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
-
-#define PCL_SUBSYM_SUBSPACE_INSTANTIATE_IMPL(r, product)                                                               \
-  BOOST_PP_EXPAND (PCL_SUBSYM_INSTANTIATE_SubspaceRegistration BOOST_PP_SEQ_TO_TUPLE (product))
-
-BOOST_PP_SEQ_FOR_EACH_PRODUCT (PCL_SUBSYM_SUBSPACE_INSTANTIATE_IMPL,
-                               (PCL_SUBSYM_SUBSPACE_SOURCE_TYPES)(PCL_SUBSYM_SUBSPACE_TARGET_TYPES))
-#endif // PCL_NO_PRECOMPILE
+#define PCL_INSTANTIATE_SubspaceRegistration PCL_SUBSYM_INSTANTIATE_SubspaceRegistration
+PCL_INSTANTIATE_PRODUCT (SubspaceRegistration, (PCL_SUBSYM_XYZ_POINT_TYPES)(PCL_SUBSYM_SUBSPACE_TARGET_TYPES))
