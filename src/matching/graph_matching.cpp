@@ -17,6 +17,7 @@
  *   edgePairs, nodeCorrespondences   flat views of an instance.
  */
 #include <pcl_subsym/matching/graph_matching.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/console/print.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -33,10 +34,6 @@
 #include <limits>
 #include <numeric>
 #include <random>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace pcl_subsym
 {
@@ -1417,12 +1414,7 @@ GraphMatching::compute (GraphMatchingResult& result)
     return (false);
   const FeatureGraph& g = *graph_;
   const GraphMatchingParameters& p = params_;
-  int threads = p.threads;
-#ifdef _OPENMP
-  if (threads == 0)
-    threads = omp_get_num_procs ();
-#endif
-  threads = std::max (1, threads);
+  const int threads = threadCount (p.threads);
 
   Context ctx (g, p);
   ctx.prepare (edge_indices_);

@@ -1,5 +1,6 @@
-#include <pcl_subsym/surface/poisson_resampling.h>
 #include <pcl_subsym/error.h>
+#include <pcl_subsym/surface/poisson_resampling.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/common/common.h>
 #include <pcl/conversions.h>
@@ -117,7 +118,7 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
   used_depth_ = options_.depth > 0
                     ? options_.depth
                     : depthForSpacing (scale.longest_side, cell, 1.0, options_.min_depth, options_.max_depth);
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_num_procs ();
+  const int threads = threadCount (options_.threads);
 
   PointCloud mesh_points;
   std::vector<pcl::Vertices> mesh_faces;
@@ -131,7 +132,7 @@ PoissonResampling::compute (PointCloud& vertices, std::vector<pcl::Vertices>& po
     poisson.setIsoDivide (std::min (8, used_depth_));
     poisson.setSamplesPerNode (options_.samples_per_node);
     poisson.setPointWeight (options_.point_weight);
-    poisson.setThreads (options_.poisson_threads > 0 ? options_.poisson_threads : omp_get_num_procs ());
+    poisson.setThreads (threadCount (options_.poisson_threads));
     poisson.setManifold (true);
     poisson.setOutputPolygons (false);
     // performReconstruction directly: reconstruct () would also build a kd-tree that

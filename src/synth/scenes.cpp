@@ -127,19 +127,13 @@ private:
 
 // ------------------------------------------------------------------ geometry helpers
 
+/** Distance of q to the segment [a, b], in 2D or 3D. */
+template <int Dim>
 double
-segmentDistance2D (const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b)
+segmentDistance (const Eigen::Matrix<double, Dim, 1>& q, const Eigen::Matrix<double, Dim, 1>& a,
+                 const Eigen::Matrix<double, Dim, 1>& b)
 {
-  const Eigen::Vector2d ab = b - a;
-  const double len2 = ab.squaredNorm ();
-  const double f = len2 > 0.0 ? std::clamp ((q - a).dot (ab) / len2, 0.0, 1.0) : 0.0;
-  return (q - (a + f * ab)).norm ();
-}
-
-double
-segmentDistance3D (const Eigen::Vector3d& q, const Eigen::Vector3d& a, const Eigen::Vector3d& b)
-{
-  const Eigen::Vector3d ab = b - a;
+  const Eigen::Matrix<double, Dim, 1> ab = b - a;
   const double len2 = ab.squaredNorm ();
   const double f = len2 > 0.0 ? std::clamp ((q - a).dot (ab) / len2, 0.0, 1.0) : 0.0;
   return (q - (a + f * ab)).norm ();
@@ -161,7 +155,7 @@ convexPolygonDistance (const Eigen::Vector3d& q, const std::vector<Eigen::Vector
     return std::abs ((q - v[0]).dot (n));
   double d = std::numeric_limits<double>::infinity ();
   for (std::size_t i = 0; i < v.size (); ++i)
-    d = std::min (d, segmentDistance3D (q, v[i], v[(i + 1) % v.size ()]));
+    d = std::min (d, segmentDistance<3> (q, v[i], v[(i + 1) % v.size ()]));
   return d;
 }
 
@@ -1932,9 +1926,9 @@ WindowShape::distance (const Eigen::Vector3d& p) const
   const Eigen::Vector2d q (p.x (), p.y ());
   const bool inside = (std::abs (q.x ()) <= r && q.y () >= 0.0 && q.y () <= hs) ||
                       (q.y () > hs && q.x () * q.x () + (q.y () - hs) * (q.y () - hs) <= r * r);
-  double d_outline = std::min ({segmentDistance2D (q, Eigen::Vector2d (-r, 0.0), Eigen::Vector2d (r, 0.0)),
-                                segmentDistance2D (q, Eigen::Vector2d (r, 0.0), Eigen::Vector2d (r, hs)),
-                                segmentDistance2D (q, Eigen::Vector2d (-r, hs), Eigen::Vector2d (-r, 0.0))});
+  double d_outline = std::min ({segmentDistance<2> (q, Eigen::Vector2d (-r, 0.0), Eigen::Vector2d (r, 0.0)),
+                                segmentDistance<2> (q, Eigen::Vector2d (r, 0.0), Eigen::Vector2d (r, hs)),
+                                segmentDistance<2> (q, Eigen::Vector2d (-r, hs), Eigen::Vector2d (-r, 0.0))});
   const Eigen::Vector2d v = q - Eigen::Vector2d (0.0, hs);
   if (v.y () >= 0.0)
     d_outline = std::min (d_outline, std::abs (v.norm () - r));

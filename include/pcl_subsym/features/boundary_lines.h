@@ -11,16 +11,13 @@
 #pragma once
 
 #include <pcl_subsym/features/feature_graph.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/pcl_base.h>
 #include <pcl/point_cloud.h>
 #include <pcl/search/search.h>
 
 #include <Eigen/Core>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 #include <string>
 #include <vector>
@@ -165,12 +162,7 @@ public:
   void
   setNumberOfThreads (unsigned int threads)
   {
-#ifdef _OPENMP
-    threads_ = threads == 0 ? static_cast<unsigned int> (omp_get_num_procs ()) : threads;
-#else
-    threads_ = 1;
-    (void)threads;
-#endif
+    threads_ = threadCount (threads);
   }
 
   /** \brief Find and trace the border lines.

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <pcl_subsym/dense/tps_warper.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/common/point_tests.h> // for pcl::isFinite
 #include <pcl/surface/impl/processing.hpp>
@@ -23,10 +24,6 @@
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace pcl_subsym
 {
@@ -150,14 +147,7 @@ template <typename PointT>
 void
 TpsWarper<PointT>::setNumberOfThreads (unsigned int nr_threads)
 {
-  if (nr_threads == 0)
-#ifdef _OPENMP
-    threads_ = static_cast<unsigned int> (omp_get_num_procs ());
-#else
-    threads_ = 1;
-#endif
-  else
-    threads_ = nr_threads;
+  threads_ = threadCount (nr_threads);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <pcl_subsym/features/crease_segmentation.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/common/point_tests.h> // for pcl::isFinite
 #include <pcl/console/print.h>
@@ -20,10 +21,6 @@
 #include <cstddef>
 #include <limits>
 #include <vector>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 ///////////////////////////////////////////////////////////////////////////////////////////
 template <typename PointT, typename PointNT>
@@ -116,11 +113,7 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
     return;
   }
 
-#ifdef _OPENMP
-  const int threads = threads_ == 0 ? omp_get_num_procs () : static_cast<int> (threads_);
-#else
-  const int threads = 1;
-#endif
+  const int threads = static_cast<int> (threadCount (threads_));
 
   const std::size_t n = input_->size ();
   const float nan = std::numeric_limits<float>::quiet_NaN ();

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <pcl_subsym/features/signed_curvature.h>
+#include <pcl_subsym/threads.h>
 
 #include <pcl/common/point_tests.h> // for pcl::isFinite
 
@@ -16,10 +17,6 @@
 #include <cstddef>
 #include <limits>
 #include <vector>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace pcl_subsym
 {
@@ -94,14 +91,7 @@ template <typename PointInT, typename PointNT, typename PointOutT>
 void
 SignedCurvatureEstimation<PointInT, PointNT, PointOutT>::setNumberOfThreads (unsigned int nr_threads)
 {
-  if (nr_threads == 0)
-#ifdef _OPENMP
-    threads_ = static_cast<unsigned int> (omp_get_num_procs ());
-#else
-    threads_ = 1;
-#endif
-  else
-    threads_ = nr_threads;
+  threads_ = threadCount (nr_threads);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
