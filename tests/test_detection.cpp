@@ -79,7 +79,7 @@ detectOn (SceneRun& r)
   Pipeline pipeline;
   r.features = pipeline.computeFeatures (r.in);
   r.detection = pipeline.detectSymmetries (r.in, r.features);
-  pipeline.computeDense (r.in, r.features, r.detection);
+  r.detection = pipeline.computeDense (r.in, r.features, r.detection);
   pipeline.labelPoints (r.in, r.detection, r.labels);
 }
 
@@ -437,17 +437,27 @@ TEST (Detection, SameSeedSameDetection)
 {
   const SceneRun& a = cleanFacade ();
   Pipeline pipeline;
-  DetectionResult b = pipeline.detectSymmetries (a.in, a.features);
+  const DetectionResult discrete_result = pipeline.detectSymmetries (a.in, a.features);
   // The dense stages keep their model apart: the discrete model's dimension and
   // eigenvalues are what detectSymmetries found, whatever the dense model's are.
   // So are the instances' T, β and Mahalanobis distances.
   std::vector<std::pair<int, Eigen::VectorXd>> discrete;
   std::vector<DetectedInstance> discrete_instances;
-  for (const auto& g : b.groups) {
+  for (const auto& g : discrete_result.groups) {
     discrete.emplace_back (g.dimension, g.all_eigenvalues);
     discrete_instances.insert (discrete_instances.end (), g.instances.begin (), g.instances.end ());
   }
-  pipeline.computeDense (a.in, a.features, b);
+  DetectionResult b = pipeline.computeDense (a.in, a.features, discrete_result);
+  // ... and the discrete result it read is left as it was: no dense field is set on it.
+  EXPECT_FALSE (discrete_result.dense);
+  ASSERT_EQ (discrete_result.groups.size (), discrete.size ());
+  for (const auto& g : discrete_result.groups) {
+    EXPECT_FALSE (g.dense_model);
+    for (const auto& inst : g.instances) {
+      EXPECT_TRUE (inst.dense_indices.empty ());
+      EXPECT_FALSE (inst.dense_fit);
+    }
+  }
   int dense_models = 0, dense_fits = 0;
   for (const auto& g : b.groups)
     for (const auto& inst : g.instances) {

@@ -360,8 +360,7 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   // squares' pieces taken by the recesses and drop them as duplicates as well.
   params.dense.snap_pieces = false;
   {
-    pcl_subsym::DetectionResult d = detection ();
-    pcl_subsym::Pipeline (params).computeDense (input, features, d);
+    const pcl_subsym::DetectionResult d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
     ASSERT_EQ (d.groups.size (), 2u);
     EXPECT_EQ (d.groups_nested, 1);
     EXPECT_NEAR (d.groups[1].instances[0].samples (1, 0), 7.0 - 0.3, 1e-9); // the wall squares
@@ -379,8 +378,7 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   }
   {
     params.dense.drop_nested = false;
-    pcl_subsym::DetectionResult d = detection ();
-    pcl_subsym::Pipeline (params).computeDense (input, features, d);
+    const pcl_subsym::DetectionResult d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
     EXPECT_EQ (d.groups.size (), 3u);
     EXPECT_EQ (d.groups_nested, 0);
   }

@@ -532,9 +532,11 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
 
 } // namespace
 
-void
-Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection)
+DetectionResult
+Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features, const DetectionResult& discrete)
 {
+  // The dense stages add to a copy: the discrete result stays as detectSymmetries made it.
+  DetectionResult detection = discrete;
   pcl::console::TicToc clock;
   const auto& cloud = input.cloud;
   const unsigned threads = static_cast<unsigned> (params_.general.threads);
@@ -651,8 +653,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     if (params_.dense.snap_pieces)
       msg << ", " << snap.snapped << " snapped to " << snap.pieces << " smooth pieces (" << snap.duplicates
           << " duplicates, " << snap.groups_dropped << " groups dropped)";
-    msg << ", "
-        << seconds (timings_.back ().second);
+    msg << ", " << seconds (timings_.back ().second);
     report ("regions", msg.str ());
   }
 
@@ -763,6 +764,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     msg << models << " dense models" << (models ? dims.str () + ")" : "") << ", " << seconds (timings_.back ().second);
     report ("dense_model", msg.str ());
   }
+  return (detection);
 }
 
 void

@@ -94,14 +94,14 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
     if (run.seeded_features.matches.groups.empty ())
       throw InputError (seeds->file, "the first example's clicks are not connected on the surface");
     run.features = run.seeded_features.features;
-    run.detection = detectSymmetries (in, run.features, run.seeded_features.matches);
+    run.discrete = detectSymmetries (in, run.features, run.seeded_features.matches);
   }
   else {
     run.features = computeFeatures (in);
-    run.detection = detectSymmetries (in, run.features);
+    run.discrete = detectSymmetries (in, run.features);
   }
   // (On a volume the detection is empty: the dense stage has nothing to do.)
-  computeDense (in, run.features, run.detection);
+  run.detection = computeDense (in, run.features, run.discrete);
   labelPoints (in, run.detection, run.labels);
   run.analysis = std::move (in);
   return run;

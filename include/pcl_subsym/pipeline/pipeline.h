@@ -276,6 +276,10 @@ struct PipelineRun
     * poisson.auto_noise_spacing × spacing in the automatic mode). */
   bool resampled = false;
   FeatureResult features;
+  /** \brief The discrete detection (detectSymmetries), as that stage left it. */
+  DetectionResult discrete;
+  /** \brief The final detection: the discrete one with the dense stages' regions,
+    * correspondences and models (computeDense). */
   DetectionResult detection;
   /** \brief One row per input file row (PointInstanceLabel). */
   pcl::PointCloud<PointInstanceLabel> labels;
@@ -424,10 +428,12 @@ public:
     *    discrete model's dimension and eigenvalues stay as they were), and every
     *    instance's dense_transform, dense_coefficients and dense_mahalanobis those of its
     *    warped reference in the dense model (its discrete T, β and distance stay).
+    * The discrete detection is not changed: the result is a copy of it with the dense
+    * fields added (and the groups dropped above removed).
     * \throws StageError when a stage fails internally.
     * \note Berner et al. 2011, §4.2 */
-  void
-  computeDense (const LoadedCloud& input, const FeatureResult& features, DetectionResult& detection);
+  DetectionResult
+  computeDense (const LoadedCloud& input, const FeatureResult& features, const DetectionResult& discrete);
 
   /** \brief Labels from the dense regions (run computeDense first): every point of an
     * instance's region gets its label and group, and u v w = the position of the reference
