@@ -207,7 +207,6 @@ public:
   /** \brief Constructor, with the defaults listed in the class documentation.
     * \param[in] nr_threads the number of threads of the closest-point queries (0 = all
     * cores, the default)
-    * \note Berner et al. 2011, §4.2
     */
   explicit TpsWarper (unsigned int nr_threads = 0);
 
@@ -474,7 +473,6 @@ public:
   /** \brief Warp the input cloud; see the class documentation.
     * \param[out] output every input point warped, same size and order (cleared on
     * failure)
-    * \note Berner et al. 2011, §4.2
     */
   void
   process (PointCloud& output) override;
@@ -529,7 +527,6 @@ protected:
 
   /** \brief Build the grid, run the iterations, write the warped cloud.
     * \param[out] output the warped input cloud (cleared on failure)
-    * \note Berner et al. 2011, §4.2
     */
   void
   performProcessing (PointCloud& output) override;

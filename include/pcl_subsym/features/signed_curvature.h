@@ -96,7 +96,6 @@ public:
 
   /** \brief Constructor.
     * \param[in] nr_threads the number of threads compute() uses (0 = all cores)
-    * \note Berner et al. 2011, §4.1
     */
   explicit SignedCurvatureEstimation (unsigned int nr_threads = 0)
     : gaussian_scale_ (0.5f), refine_normal_ (false), min_neighbors_ (6), threads_ (1)
@@ -187,7 +186,6 @@ public:
     * \param[out] direction the unit principal direction of kmax, orthogonal to n
     * \return false (outputs NaN) if the neighbourhood is too small or degenerate or an
     * input is not finite
-    * \note Berner et al. 2011, §4.1
     */
   bool
   computePointSignedCurvature (const PointCloudIn& surface, const Eigen::Vector3f& point, const Eigen::Vector3f& normal,
@@ -205,7 +203,6 @@ protected:
     * setIndices ()> using the surface in setSearchSurface () and the spatial locator in
     * setSearchMethod ().
     * \param[out] output one estimate per index
-    * \note Berner et al. 2011, §4.1
     */
   void
   computeFeature (PointCloudOut& output) override;

@@ -348,8 +348,7 @@ public:
   /** \brief Stages 2–4: signed curvature (radius = curvature.radius_spacing × spacing),
     * crease segmentation (threshold creases.threshold / diagonal, or automatic; graph
     * radius creases.neighbour_radius_spacing × spacing), feature graph (spurs shorter
-    * than graph.min_edge_length_radii × that radius pruned).
-    * \note Berner et al. 2011, §4.1 */
+    * than graph.min_edge_length_radii × that radius pruned). */
   FeatureResult
   computeFeatures (const LoadedCloud& input);
 
@@ -430,8 +429,7 @@ public:
     *    warped reference in the dense model (its discrete T, β and distance stay).
     * The discrete detection is not changed: the result is a copy of it with the dense
     * fields added (and the groups dropped above removed).
-    * \throws StageError when a stage fails internally.
-    * \note Berner et al. 2011, §4.2 */
+    * \throws StageError when a stage fails internally. */
   DetectionResult
   computeDense (const LoadedCloud& input, const FeatureResult& features, const DetectionResult& discrete);
 

@@ -148,7 +148,6 @@ public:
   };
 
   /** \brief Constructor: an empty model (getNumberOfPoints () == 0), paper defaults.
-    * \note Berner et al. 2011, §4.1
     */
   SubspaceModel ();
 
@@ -294,7 +293,6 @@ public:
     * \param[in] shapes k shapes, each 3×n with the same n ≥ 1, all coordinates finite
     * \return false (PCL_ERROR printed, model emptied) on empty input, differing sizes,
     * non-finite coordinates or invalid parameters
-    * \note Berner et al. 2011, §3 (Eq. 1), §4.1
     */
   bool
   build (const ShapeList& shapes);
@@ -302,7 +300,6 @@ public:
   /** \brief Build the model from long vectors.
     * \param[in] vectors 3n×k, column i = example i flattened (x1 y1 z1 x2 …)
     * \return as build (const ShapeList&)
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   bool
   buildFromVectors (const Eigen::MatrixXd& vectors);
@@ -312,7 +309,6 @@ public:
     * pcl::PointCloud<PointT>::ConstPtr.
     * \param[in] clouds k clouds (or shared pointers to clouds) of n points each
     * \return as build (const ShapeList&); non-finite points make it fail
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   template <typename CloudOrPtrT>
   bool
@@ -333,7 +329,6 @@ public:
     * \param[in] basis 3n×d with orthonormal columns (|BᵀB − I| ≤ 1e-6)
     * \param[in] eigenvalues d variances λ_k ≥ 0
     * \return false (PCL_ERROR printed, model emptied) on inconsistent or non-finite input
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   bool
   setFromBasis (const Shape& mean, const Eigen::MatrixXd& basis, const Eigen::VectorXd& eigenvalues);
@@ -445,7 +440,6 @@ public:
   /** \brief Sample the shape space: b0 + Σ_k β_k b_k.
     * \param[in] coefficients β, size getDimension () (an empty vector means β = 0)
     * \return the shape in the model frame (empty 3×0 on a size mismatch)
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   Shape
   reconstruct (const Eigen::VectorXd& coefficients) const;
@@ -454,7 +448,6 @@ public:
     * \param[in] coefficients β, size getDimension () (empty = 0)
     * \param[in] transformation rigid T (model frame → output frame)
     * \return the placed shape (empty 3×0 on a size mismatch)
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   Shape
   reconstruct (const Eigen::VectorXd& coefficients, const Eigen::Matrix4d& transformation) const;
@@ -489,7 +482,6 @@ public:
   /** \brief Coefficients of a shape already in the model frame: β = Bᵀ (y − b0).
     * \param[in] shape y, 3×n, in the model frame
     * \return β (empty on a size mismatch)
-    * \note Berner et al. 2011, §3
     */
   Eigen::VectorXd
   projectAligned (const Shape& shape) const;
@@ -497,7 +489,6 @@ public:
   /** \brief Mahalanobis distance D of a shape in any pose (aligned first, see project ()).
     * \param[in] shape y, 3×n
     * \return D (+inf on a size mismatch)
-    * \note Berner et al. 2011, §4.1
     */
   double
   mahalanobisDistance (const Shape& shape) const;
@@ -505,7 +496,6 @@ public:
   /** \brief Mahalanobis distance D of a shape already in the model frame (no alignment).
     * \param[in] shape y, 3×n, in the model frame
     * \return D (+inf on a size mismatch)
-    * \note Berner et al. 2011, §4.1
     */
   double
   mahalanobisDistanceAligned (const Shape& shape) const;
@@ -516,7 +506,6 @@ public:
     * \param[in] residual_norm |r|, the norm of the out-of-span part (default 0: a shape
     * of the space)
     * \return D (+inf on a size mismatch)
-    * \note Berner et al. 2011, §4.1
     */
   double
   mahalanobisDistanceOfCoefficients (const Eigen::VectorXd& coefficients, double residual_norm = 0.0) const;

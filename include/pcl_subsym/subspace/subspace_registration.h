@@ -199,7 +199,6 @@ public:
 
   /** \brief Constructor: at most 100 iterations, no truncation, point-to-plane when
     * normals exist, alternating solver with 5 inner sweeps, damping 0.01.
-    * \note Berner et al. 2011, §3 (Eq. 2)
     */
   SubspaceRegistration ();
 
@@ -209,7 +208,6 @@ public:
 
   /** \brief Fit the model to the target, starting from T = identity.
     * \param[out] output the fitted instance at the indices (cleared on failure)
-    * \note Berner et al. 2011, §3 (Eq. 2)
     */
   void
   align (PointCloudSource& output)
@@ -226,7 +224,6 @@ public:
     * is on x, y, z).
     * \param[out] output the fitted instance at the indices (cleared on failure)
     * \param[in] guess the initial rigid transform T (model frame → target frame)
-    * \note Berner et al. 2011, §3 (Eq. 2), §4.1
     */
   void
   align (PointCloudSource& output, const Matrix4& guess);
@@ -234,7 +231,6 @@ public:
   /** \brief Set the subspace model to fit (required). Installs a source cloud with the
     * mean shape's positions unless the user set one (setInputSource).
     * \param[in] model the model (shared, not modified; must outlive align ())
-    * \note Berner et al. 2011, §3 (Eq. 1)
     */
   void
   setModel (const SubspaceModel::ConstPtr& model);
@@ -291,7 +287,6 @@ public:
 
   /** \brief Set the initial subspace coefficients β (default: empty = 0).
     * \param[in] coefficients size getModel ()->getDimension (), or empty
-    * \note Berner et al. 2011, §3 (Eq. 2)
     */
   void
   setInitialCoefficients (const Eigen::VectorXf& coefficients)
@@ -365,7 +360,6 @@ public:
     * and modes on a partial target) an undamped joint step can slide far and diverge.
     * \param[in] damping μ ≥ 0 (default 0.01: motion along a plane costs 1 % of motion
     * across it; 0 = plain Gauss–Newton)
-    * \note Berner et al. 2011, §3 (Eq. 2)
     */
   void
   setDamping (double damping)
@@ -463,7 +457,6 @@ protected:
   /** \brief The fit (called by align ()).
     * \param[out] output the fitted instance at the indices
     * \param[in] guess the initial T
-    * \note Berner et al. 2011, §3 (Eq. 2), §4.1
     */
   void
   computeTransformation (PointCloudSource& output, const Matrix4& guess) override;
