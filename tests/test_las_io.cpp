@@ -9,6 +9,7 @@
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/las_io.h>
 
+#include <pcl/common/io.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
@@ -20,6 +21,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -181,6 +183,19 @@ readFile (const std::string& path)
   return b;
 }
 
+std::uint32_t
+u32At (const Bytes& raw, std::size_t off)
+{
+  return std::uint32_t (raw.b[off]) | (std::uint32_t (raw.b[off + 1]) << 8) | (std::uint32_t (raw.b[off + 2]) << 16) |
+         (std::uint32_t (raw.b[off + 3]) << 24);
+}
+
+std::uint16_t
+u16At (const Bytes& raw, std::size_t off)
+{
+  return static_cast<std::uint16_t> (raw.b[off] | (raw.b[off + 1] << 8));
+}
+
 double
 value (const pcl::PCLPointCloud2& blob, const std::string& name, std::size_t i)
 {
@@ -201,6 +216,16 @@ fieldNames (const pcl::PCLPointCloud2& blob)
   return names;
 }
 
+bool
+hasGps (int format)
+{
+  return format != 0 && format != 2;
+}
+bool
+hasRgb (int format)
+{
+  return format == 2 || format == 3 || format == 5 || format == 7 || format == 8 || format == 10;
+}
 std::vector<std::string>
 expectedNames (int format)
 {
@@ -214,9 +239,9 @@ expectedNames (int format)
                                 "scan_angle",
                                 "user_data",
                                 "point_source_id"};
-  if (format != 0 && format != 2)
+  if (hasGps (format))
     n.push_back ("gps_time");
-  if (format == 2 || format == 3 || format == 5 || format == 7 || format == 8 || format == 10) {
+  if (hasRgb (format)) {
     n.push_back ("red");
     n.push_back ("green");
     n.push_back ("blue");
@@ -625,21 +650,7 @@ const double kX0 = 500000.1234, kY0 = 4500000.5678, kZ0 = 12.3456;
 pcl::PCLPointCloud2
 richCloud ()
 {
-  const std::vector<std::string> names = {"x",
-                                          "y",
-                                          "z",
-                                          "intensity",
-                                          "return_number",
-                                          "number_of_returns",
-                                          "classification",
-                                          "scan_angle",
-                                          "user_data",
-                                          "point_source_id",
-                                          "gps_time",
-                                          "red",
-                                          "green",
-                                          "blue",
-                                          "nir"};
+  const std::vector<std::string> names = expectedNames (10);
   pcl::PCLPointCloud2 blob;
   for (std::size_t k = 0; k < names.size (); ++k) {
     pcl::PCLPointField f;
@@ -664,16 +675,6 @@ richCloud ()
   return blob;
 }
 
-bool
-hasGps (int format)
-{
-  return format != 0 && format != 2;
-}
-bool
-hasRgb (int format)
-{
-  return format == 2 || format == 3 || format == 5 || format == 7 || format == 8 || format == 10;
-}
 } // namespace
 
 TEST (LasWrite, RoundTripEveryFormatAndVersion)
@@ -739,10 +740,6 @@ TEST (LasWrite, HeaderCountsBoundsAndScale)
     std::memcpy (&v, &u, 8);
     return v;
   };
-  auto u32 = [&] (std::size_t off) {
-    return std::uint32_t (raw.b[off]) | (std::uint32_t (raw.b[off + 1]) << 8) | (std::uint32_t (raw.b[off + 2]) << 16) |
-           (std::uint32_t (raw.b[off + 3]) << 24);
-  };
   for (int a = 0; a < 3; ++a)
     EXPECT_DOUBLE_EQ (f64 (131 + 8 * a), 1e-4);
   EXPECT_EQ (f64 (155), 500000.0);
@@ -750,16 +747,16 @@ TEST (LasWrite, HeaderCountsBoundsAndScale)
   EXPECT_EQ (f64 (171), 12.0);
   EXPECT_NEAR (f64 (179), kX0 + 6.0, 1e-6); // max x
   EXPECT_NEAR (f64 (187), kX0, 1e-6);       // min x
-  EXPECT_EQ (u32 (96), 375u);               // points right after the header
-  EXPECT_EQ (u32 (107), 5u);                // format 1 in 1.4 keeps the legacy count
-  EXPECT_EQ (u32 (111), 2u);                // returns 1, 2, 3: points 0 and 3, 1 and 4, 2
-  EXPECT_EQ (u32 (115), 2u);
-  EXPECT_EQ (u32 (119), 1u);
-  EXPECT_EQ (u32 (247), 5u);
+  EXPECT_EQ (u32At (raw, 96), 375u);        // points right after the header
+  EXPECT_EQ (u32At (raw, 107), 5u);         // format 1 in 1.4 keeps the legacy count
+  EXPECT_EQ (u32At (raw, 111), 2u);         // returns 1, 2, 3: points 0 and 3, 1 and 4, 2
+  EXPECT_EQ (u32At (raw, 115), 2u);
+  EXPECT_EQ (u32At (raw, 119), 1u);
+  EXPECT_EQ (u32At (raw, 247), 5u);
   writeLas (dir.file ("b.las"), richCloud (), 6, 4);
   raw = readFile (dir.file ("b.las"));
-  EXPECT_EQ (u32 (107), 0u); // formats 6–10 leave the legacy count 0
-  EXPECT_EQ (u32 (247), 5u);
+  EXPECT_EQ (u32At (raw, 107), 0u); // formats 6–10 leave the legacy count 0
+  EXPECT_EQ (u32At (raw, 247), 5u);
 }
 
 TEST (LasWrite, ScaleCoarsensWhenTheRangeNeedsIt)
@@ -870,165 +867,159 @@ TEST (LasMalformed, MissingFile)
   EXPECT_LAS_ERROR (dir.file ("none.las"), "no such file");
 }
 
-TEST (LasMalformed, NoSignature)
+namespace
 {
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  std::memcpy (f.b.data (), "LASX", 4);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "not a LAS file (no LASF signature)");
-  writeFile (dir.file ("empty.las"), Bytes ());
-  EXPECT_LAS_ERROR (dir.file ("empty.las"), "no LASF signature");
-  Bytes three;
-  three.b = {'L', 'A', 'S'};
-  writeFile (dir.file ("three.las"), three);
-  EXPECT_LAS_ERROR (dir.file ("three.las"), "no LASF signature");
+/** A malformed file: its name, its bytes and what the InputError must say. */
+struct MalformedFile
+{
+  std::string name;
+  Bytes bytes;
+  std::string needle;
+};
+
+/** Every file, written to dir, must be refused with its message. */
+void
+expectRefused (const ScratchDir& dir, const std::vector<MalformedFile>& files)
+{
+  for (const MalformedFile& m : files) {
+    SCOPED_TRACE (m.name);
+    writeFile (dir.file (m.name), m.bytes);
+    EXPECT_LAS_ERROR (dir.file (m.name), m.needle);
+  }
 }
 
-TEST (LasMalformed, UnsupportedVersion)
+/** 500 corruptions of valid (corrupt is given the iteration): each must be read, and then
+  * hold its points and pass check, or be refused with an InputError; some of both. */
+void
+expectReadOrRefused (const ScratchDir& dir, const Bytes& valid, const std::function<void (Bytes&, int)>& corrupt,
+                     const std::function<void (const pcl::PCLPointCloud2&, const Bytes&)>& check)
 {
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u8 (24, 2);
-  f.u8 (25, 0);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "unsupported LAS version 2.0 (versions 1.0 to 1.4 are accepted)");
-  f.u8 (24, 1);
-  f.u8 (25, 5);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "unsupported LAS version 1.5");
+  int read = 0, refused = 0;
+  for (int it = 0; it < 500; ++it) {
+    Bytes f = valid;
+    corrupt (f, it);
+    writeFile (dir.file ("a.las"), f);
+    try {
+      const pcl::PCLPointCloud2 blob = readLas (dir.file ("a.las"));
+      EXPECT_EQ (blob.data.size (), static_cast<std::size_t> (blob.width) * blob.point_step);
+      check (blob, f);
+      ++read;
+    }
+    catch (const InputError&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT (read, 0);
+  EXPECT_GT (refused, 0);
 }
 
-TEST (LasMalformed, ShorterThanTheHeader)
+/** validFormat1 () with change made to it. */
+Bytes
+format1With (const std::function<void (Bytes&)>& change)
 {
-  ScratchDir dir ("las");
-  Bytes f = lasHeader (4, 0, 20, 0, 0, {1, 1, 1}, {0, 0, 0});
-  f.b.resize (300);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "truncated LAS header (the file has 300 bytes, a LAS 1.4 header needs 375)");
-  Bytes g = lasHeader (3, 0, 20, 0, 0, {1, 1, 1}, {0, 0, 0});
-  g.b.resize (230);
-  writeFile (dir.file ("b.las"), g);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "truncated LAS header");
-  g.b.resize (20);
-  writeFile (dir.file ("c.las"), g);
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "truncated LAS header");
+  Bytes f = validFormat1 ();
+  change (f);
+  return f;
 }
 
-TEST (LasMalformed, HeaderSizeFieldTooSmall)
+/** A LAS 1.minor header of format 0 and no points, cut or padded to size bytes. */
+Bytes
+headerOfSize (int minor, std::size_t size)
 {
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u16 (94, 200);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "invalid LAS header size 200");
+  Bytes h = lasHeader (minor, 0, 20, 0, 0, {1, 1, 1}, {0, 0, 0});
+  h.b.resize (size);
+  return h;
+}
+
+/** One header field got wrong in several ways. */
+struct MalformedHeader
+{
+  const char* name;
+  std::vector<MalformedFile> files;
+};
+
+void
+PrintTo (const MalformedHeader& c, std::ostream* os)
+{
+  *os << c.name;
+}
+
+std::vector<MalformedHeader>
+malformedHeaders ()
+{
+  const double nan = std::numeric_limits<double>::quiet_NaN (), inf = std::numeric_limits<double>::infinity ();
   // A 1.2-sized header in a file that says 1.4.
-  Bytes g = lasHeader (4, 0, 20, 0, 0, {1, 1, 1}, {0, 0, 0});
-  g.u16 (94, 227);
-  g.u32 (96, 227);
-  writeFile (dir.file ("b.las"), g);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "invalid LAS header size 227");
+  Bytes small14 = lasHeader (4, 0, 20, 0, 0, {1, 1, 1}, {0, 0, 0});
+  small14.u16 (94, 227);
+  small14.u32 (96, 227);
+  Bytes huge64 = lasHeader (4, 6, 30, 0, std::uint64_t (1) << 62, {1, 1, 1}, {0, 0, 0});
+  huge64.append (45, 0); // one and a half records
+  return {
+      {"NoSignature",
+       {{"a.las", format1With ([] (Bytes& f) { std::memcpy (f.b.data (), "LASX", 4); }),
+         "not a LAS file (no LASF signature)"},
+        {"empty.las", Bytes (), "no LASF signature"},
+        {"three.las", Bytes{{'L', 'A', 'S'}}, "no LASF signature"}}},
+      {"UnsupportedVersion",
+       {{"a.las", format1With ([] (Bytes& f) {
+           f.u8 (24, 2);
+           f.u8 (25, 0);
+         }),
+         "unsupported LAS version 2.0 (versions 1.0 to 1.4 are accepted)"},
+        {"b.las", format1With ([] (Bytes& f) { f.u8 (25, 5); }), "unsupported LAS version 1.5"}}},
+      {"ShorterThanTheHeader",
+       {{"a.las", headerOfSize (4, 300), "truncated LAS header (the file has 300 bytes, a LAS 1.4 header needs 375)"},
+        {"b.las", headerOfSize (3, 230), "truncated LAS header"},
+        {"c.las", headerOfSize (3, 20), "truncated LAS header"}}},
+      {"HeaderSizeFieldTooSmall",
+       {{"a.las", format1With ([] (Bytes& f) { f.u16 (94, 200); }), "invalid LAS header size 200"},
+        {"b.las", small14, "invalid LAS header size 227"}}},
+      {"OffsetToPointData",
+       {{"a.las", format1With ([] (Bytes& f) { f.u32 (96, 100000); }),
+         "invalid offset to point data 100000 (beyond the end"},
+        {"b.las", format1With ([] (Bytes& f) { f.u32 (96, 0xffffffffu); }), "invalid offset to point data 4294967295"},
+        {"c.las", format1With ([] (Bytes& f) { f.u32 (96, 100); }), "invalid offset to point data 100 (inside"}}},
+      {"HugeLegacyCountWithAShortBody",
+       {{"a.las", format1With ([] (Bytes& f) { f.u32 (107, 0xffffffffu); }),
+         "truncated LAS data (the header announces 4294967295 points, the file holds 2)"}}},
+      {"Huge64BitCountWithAShortBody",
+       {{"a.las", huge64, "truncated LAS data (the header announces 4611686018427387904 points, the file holds 1)"},
+        {"b.las", lasHeader (4, 0, 20, 0, ~std::uint64_t (0), {1, 1, 1}, {0, 0, 0}), "the file holds 0"}}},
+      {"RecordLengthShorterThanTheFormat",
+       {{"a.las", format1With ([] (Bytes& f) { f.u16 (105, 27); }),
+         "point data record length 27 is shorter than the 28 bytes of point format 1"},
+        {"b.las", format1With ([] (Bytes& f) { f.u16 (105, 0); }), "point data record length 0"}}},
+      {"UnknownPointFormat",
+       {{"a.las", format1With ([] (Bytes& f) { f.u8 (104, 11); }),
+         "unsupported point data format 11 (formats 0 to 10 are supported)"},
+        {"b.las", format1With ([] (Bytes& f) { f.u8 (104, 63); }), "unsupported point data format 63"}}},
+      {"CompressedLaz",
+       {{"a.las", format1With ([] (Bytes& f) { f.u8 (104, 0x80 | 1); }), // what LASzip writes
+         "LAZ (compressed LAS) is not supported; decompress it first (laszip -i"},
+        {"b.las", format1With ([] (Bytes& f) { f.u8 (104, 0x40 | 6); }), "LAZ (compressed LAS) is not supported"},
+        // A .laz name is refused whatever it holds (here a valid uncompressed file).
+        {"c.laz", validFormat1 (), "LAZ (compressed LAS) is not supported"},
+        {"d.LAZ", validFormat1 (), "pdal translate"}}},
+      {"BadScaleOrOffset",
+       {{"a.las", format1With ([] (Bytes& f) { f.f64 (139, 0.0); }), "invalid y scale factor 0"},
+        {"b.las", format1With ([nan] (Bytes& f) { f.f64 (131, nan); }), "invalid x scale factor"},
+        {"c.las", format1With ([inf] (Bytes& f) { f.f64 (147, inf); }), "invalid z scale factor"},
+        {"d.las", format1With ([inf] (Bytes& f) { f.f64 (171, -inf); }), "invalid z offset"}}},
+  };
 }
 
-TEST (LasMalformed, OffsetToPointData)
+class LasMalformedHeader : public ::testing::TestWithParam<MalformedHeader>
+{};
+} // namespace
+
+TEST_P (LasMalformedHeader, IsRefused)
 {
   ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u32 (96, 100000);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "invalid offset to point data 100000 (beyond the end");
-  f.u32 (96, 0xffffffffu);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "invalid offset to point data 4294967295");
-  f.u32 (96, 100);
-  writeFile (dir.file ("c.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "invalid offset to point data 100 (inside");
+  expectRefused (dir, GetParam ().files);
 }
 
-TEST (LasMalformed, HugeLegacyCountWithAShortBody)
-{
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u32 (107, 0xffffffffu);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"),
-                    "truncated LAS data (the header announces 4294967295 points, the file holds 2)");
-}
-
-TEST (LasMalformed, Huge64BitCountWithAShortBody)
-{
-  ScratchDir dir ("las");
-  Bytes f = lasHeader (4, 6, 30, 0, std::uint64_t (1) << 62, {1, 1, 1}, {0, 0, 0});
-  f.append (45, 0); // one and a half records
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"),
-                    "truncated LAS data (the header announces 4611686018427387904 points, the file holds 1)");
-  Bytes g = lasHeader (4, 0, 20, 0, ~std::uint64_t (0), {1, 1, 1}, {0, 0, 0});
-  writeFile (dir.file ("b.las"), g);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "the file holds 0");
-}
-
-TEST (LasMalformed, RecordLengthShorterThanTheFormat)
-{
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u16 (105, 27);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "point data record length 27 is shorter than the 28 bytes of point format 1");
-  f.u16 (105, 0);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "point data record length 0");
-}
-
-TEST (LasMalformed, UnknownPointFormat)
-{
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u8 (104, 11);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "unsupported point data format 11 (formats 0 to 10 are supported)");
-  f.u8 (104, 63);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "unsupported point data format 63");
-}
-
-TEST (LasMalformed, CompressedLaz)
-{
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.u8 (104, 0x80 | 1); // what LASzip writes
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "LAZ (compressed LAS) is not supported; decompress it first (laszip -i");
-  f.u8 (104, 0x40 | 6);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "LAZ (compressed LAS) is not supported");
-  // A .laz name is refused whatever it holds (here a valid uncompressed file).
-  writeFile (dir.file ("c.laz"), validFormat1 ());
-  EXPECT_LAS_ERROR (dir.file ("c.laz"), "LAZ (compressed LAS) is not supported");
-  writeFile (dir.file ("d.LAZ"), validFormat1 ());
-  EXPECT_LAS_ERROR (dir.file ("d.LAZ"), "pdal translate");
-}
-
-TEST (LasMalformed, BadScaleOrOffset)
-{
-  ScratchDir dir ("las");
-  Bytes f = validFormat1 ();
-  f.f64 (139, 0.0); // y scale
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "invalid y scale factor 0");
-  f = validFormat1 ();
-  f.f64 (131, std::numeric_limits<double>::quiet_NaN ());
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "invalid x scale factor");
-  f = validFormat1 ();
-  f.f64 (147, std::numeric_limits<double>::infinity ());
-  writeFile (dir.file ("c.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "invalid z scale factor");
-  f = validFormat1 ();
-  f.f64 (171, -std::numeric_limits<double>::infinity ());
-  writeFile (dir.file ("d.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("d.las"), "invalid z offset");
-}
+INSTANTIATE_TEST_SUITE_P (LasMalformed, LasMalformedHeader, ::testing::ValuesIn (malformedHeaders ()),
+                          [] (const ::testing::TestParamInfo<MalformedHeader>& info) { return info.param.name; });
 
 TEST (LasMalformed, EveryTruncationIsAnInputError)
 {
@@ -1056,27 +1047,18 @@ TEST (LasMalformed, CorruptedBytesNeverEscapeInputError)
   std::mt19937 rng (7);
   std::uniform_int_distribution<std::size_t> header_pos (0, 374), any_pos (0, valid.b.size () - 1);
   std::uniform_int_distribution<int> byte (0, 255), flips (1, 4);
-  int read = 0, refused = 0;
-  for (int it = 0; it < 500; ++it) {
-    Bytes f = valid;
-    const int k = flips (rng);
-    for (int j = 0; j < k; ++j)
-      f.b[(it % 4 == 0) ? any_pos (rng) : header_pos (rng)] = static_cast<std::uint8_t> (byte (rng));
-    if (it % 5 == 0)
-      f.b.resize (any_pos (rng));
-    writeFile (dir.file ("a.las"), f);
-    try {
-      const pcl::PCLPointCloud2 blob = readLas (dir.file ("a.las"));
-      EXPECT_EQ (blob.data.size (), static_cast<std::size_t> (blob.width) * blob.point_step);
-      EXPECT_LE (static_cast<std::size_t> (blob.width) * 20, f.b.size ());
-      ++read;
-    }
-    catch (const InputError&) {
-      ++refused;
-    }
-  }
-  EXPECT_GT (read, 0);
-  EXPECT_GT (refused, 0);
+  expectReadOrRefused (
+      dir, valid,
+      [&] (Bytes& f, int it) {
+        const int k = flips (rng);
+        for (int j = 0; j < k; ++j)
+          f.b[(it % 4 == 0) ? any_pos (rng) : header_pos (rng)] = static_cast<std::uint8_t> (byte (rng));
+        if (it % 5 == 0)
+          f.b.resize (any_pos (rng));
+      },
+      [] (const pcl::PCLPointCloud2& blob, const Bytes& f) {
+        EXPECT_LE (static_cast<std::size_t> (blob.width) * 20, f.b.size ());
+      });
 }
 
 // ---------------------------------------------------------------- extra bytes
@@ -1089,24 +1071,6 @@ struct FieldSpec
   std::uint8_t datatype;
   std::uint32_t count;
 };
-
-std::uint32_t
-typeSize (std::uint8_t datatype)
-{
-  using F = pcl::PCLPointField;
-  switch (datatype) {
-  case F::INT8:
-  case F::UINT8:
-    return 1;
-  case F::INT16:
-  case F::UINT16:
-    return 2;
-  case F::FLOAT64:
-    return 8;
-  default:
-    return 4;
-  }
-}
 
 /** A zeroed blob of n points with the given fields, packed in order. */
 pcl::PCLPointCloud2
@@ -1121,7 +1085,7 @@ makeBlob (const std::vector<FieldSpec>& specs, std::uint32_t n)
     f.datatype = s.datatype;
     f.count = s.count;
     blob.fields.push_back (f);
-    step += typeSize (s.datatype) * s.count;
+    step += pcl::getFieldSize (s.datatype) * s.count;
   }
   blob.width = n;
   blob.height = 1;
@@ -1137,7 +1101,7 @@ set (pcl::PCLPointCloud2& blob, const std::string& name, std::size_t i, T v, std
 {
   const pcl::PCLPointField* f = blobField (blob, name);
   ASSERT_NE (f, nullptr) << name;
-  ASSERT_EQ (typeSize (f->datatype), sizeof (T)) << name;
+  ASSERT_EQ (pcl::getFieldSize (f->datatype), static_cast<int> (sizeof (T))) << name;
   std::memcpy (blob.data.data () + i * blob.point_step + f->offset + k * sizeof (T), &v, sizeof (T));
 }
 
@@ -1148,7 +1112,7 @@ get (const pcl::PCLPointCloud2& blob, const std::string& name, std::size_t i)
 {
   T v{};
   const pcl::PCLPointField* f = blobField (blob, name);
-  if (!f || typeSize (f->datatype) != sizeof (T)) {
+  if (!f || pcl::getFieldSize (f->datatype) != static_cast<int> (sizeof (T))) {
     ADD_FAILURE () << "no field " << name << " of " << sizeof (T) << " bytes";
     return v;
   }
@@ -1212,19 +1176,6 @@ extraCloud ()
     set<double> (blob, "score", i, i == 0 ? std::numeric_limits<double>::quiet_NaN () : 1e300 / i);
   }
   return blob;
-}
-
-std::uint32_t
-u32At (const Bytes& raw, std::size_t off)
-{
-  return std::uint32_t (raw.b[off]) | (std::uint32_t (raw.b[off + 1]) << 8) | (std::uint32_t (raw.b[off + 2]) << 16) |
-         (std::uint32_t (raw.b[off + 3]) << 24);
-}
-
-std::uint16_t
-u16At (const Bytes& raw, std::size_t off)
-{
-  return static_cast<std::uint16_t> (raw.b[off] | (raw.b[off + 1] << 8));
 }
 
 std::string
@@ -1527,20 +1478,17 @@ TEST (LasMalformed, VariableLengthRecordBeyondThePointData)
   f.b.insert (f.b.begin () + 227, v.b.begin (), v.b.end ());
   f.u32 (96, 227 + 60);
   f.u32 (100, 1);
-  writeFile (dir.file ("a.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("a.las"),
-                    "invalid variable length record 1 of 1 (its 100 bytes from byte 281 run past the point data "
-                    "at byte 287)");
   // One more record than the space before the points holds.
-  f.u16 (227 + 20, 6);
-  f.u32 (100, 2);
-  writeFile (dir.file ("b.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "truncated variable length record 2 of 2 (its 54-byte header at byte 287");
-  // A hostile count with no space at all.
-  Bytes g = validFormat1 ();
-  g.u32 (100, 0xffffffffu);
-  writeFile (dir.file ("c.las"), g);
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "truncated variable length record 1 of 4294967295");
+  Bytes two = f;
+  two.u16 (227 + 20, 6);
+  two.u32 (100, 2);
+  expectRefused (dir, {{"a.las", f,
+                        "invalid variable length record 1 of 1 (its 100 bytes from byte 281 run past the point data "
+                        "at byte 287)"},
+                       {"b.las", two, "truncated variable length record 2 of 2 (its 54-byte header at byte 287"},
+                       // A hostile count with no space at all.
+                       {"c.las", format1With ([] (Bytes& g) { g.u32 (100, 0xffffffffu); }),
+                        "truncated variable length record 1 of 4294967295"}});
 }
 
 TEST (LasMalformed, ExtraBytesNeedMoreThanTheRecordHas)
@@ -1549,15 +1497,13 @@ TEST (LasMalformed, ExtraBytesNeedMoreThanTheRecordHas)
   Bytes body;
   body.append (descriptor (10, 0, "a"));
   body.append (descriptor (3, 0, "b"));
-  writeFile (dir.file ("a.las"), withExtraBytes (body, 36));
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "corrupt Extra Bytes record (dimensions need 10 bytes, records have 8)");
-  // Undocumented and deprecated dimensions count too.
-  writeFile (dir.file ("b.las"), withExtraBytes (descriptor (0, 9, "pad"), 36));
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "dimensions need 9 bytes, records have 8");
-  writeFile (dir.file ("c.las"), withExtraBytes (descriptor (30, 0, "triple"), 28 + 23));
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "dimensions need 24 bytes, records have 23");
-  writeFile (dir.file ("d.las"), withExtraBytes (descriptor (1, 0, "a"), 28));
-  EXPECT_LAS_ERROR (dir.file ("d.las"), "dimensions need 1 bytes, records have 0");
+  expectRefused (
+      dir,
+      {{"a.las", withExtraBytes (body, 36), "corrupt Extra Bytes record (dimensions need 10 bytes, records have 8)"},
+       // Undocumented and deprecated dimensions count too.
+       {"b.las", withExtraBytes (descriptor (0, 9, "pad"), 36), "dimensions need 9 bytes, records have 8"},
+       {"c.las", withExtraBytes (descriptor (30, 0, "triple"), 28 + 23), "dimensions need 24 bytes, records have 23"},
+       {"d.las", withExtraBytes (descriptor (1, 0, "a"), 28), "dimensions need 1 bytes, records have 0"}});
   // Exactly enough is fine.
   writeFile (dir.file ("e.las"), withExtraBytes (body, 38));
   EXPECT_EQ (readLas (dir.file ("e.las")).fields.size (), expectedNames (1).size () + 2);
@@ -1568,11 +1514,9 @@ TEST (LasMalformed, ExtraBytesDescriptorsNotAWholeNumber)
   ScratchDir dir ("las");
   Bytes body = descriptor (1, 0, "a");
   body.append (100, 0);
-  writeFile (dir.file ("a.las"), withExtraBytes (body, 29));
-  EXPECT_LAS_ERROR (dir.file ("a.las"),
-                    "corrupt Extra Bytes record (its 292 bytes are not a whole number of 192-byte descriptors)");
-  writeFile (dir.file ("b.las"), withExtraBytes (Bytes::filled (191, 0), 29));
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "its 191 bytes are not a whole number");
+  expectRefused (dir, {{"a.las", withExtraBytes (body, 29),
+                        "corrupt Extra Bytes record (its 292 bytes are not a whole number of 192-byte descriptors)"},
+                       {"b.las", withExtraBytes (Bytes::filled (191, 0), 29), "its 191 bytes are not a whole number"}});
   // An empty record describes nothing.
   writeFile (dir.file ("c.las"), withExtraBytes (Bytes (), 29));
   EXPECT_EQ (fieldNames (readLas (dir.file ("c.las"))), expectedNames (1));
@@ -1581,27 +1525,25 @@ TEST (LasMalformed, ExtraBytesDescriptorsNotAWholeNumber)
 TEST (LasMalformed, ExtraBytesBadDescriptors)
 {
   ScratchDir dir ("las");
-  writeFile (dir.file ("a.las"), withExtraBytes (descriptor (31, 0, "a"), 40));
-  EXPECT_LAS_ERROR (dir.file ("a.las"), "corrupt Extra Bytes record (dimension 1 has the unknown data type 31)");
-  writeFile (dir.file ("b.las"),
-             withExtraBytes (descriptor (4, 0x08, "h", std::numeric_limits<double>::quiet_NaN ()), 40));
-  EXPECT_LAS_ERROR (dir.file ("b.las"), "corrupt Extra Bytes record (dimension h has the scale");
-  writeFile (dir.file ("c.las"), withExtraBytes (descriptor (4, 0x08, "h", 0.0), 40));
-  EXPECT_LAS_ERROR (dir.file ("c.las"), "has the scale 0; it must be finite and non-zero");
-  writeFile (dir.file ("d.las"),
-             withExtraBytes (descriptor (4, 0x10, "h", 0.0, std::numeric_limits<double>::infinity ()), 40));
-  EXPECT_LAS_ERROR (dir.file ("d.las"), "dimension h has the offset inf");
+  const double nan = std::numeric_limits<double>::quiet_NaN (), inf = std::numeric_limits<double>::infinity ();
+  // Two Extra Bytes records.
+  Bytes two = withExtraBytes (descriptor (1, 0, "a"), 40);
+  const Bytes second = vlr ("LASF_Spec", 4, descriptor (1, 0, "b"));
+  two.b.insert (two.b.begin () + 227, second.b.begin (), second.b.end ());
+  two.u32 (96, static_cast<std::uint32_t> (227 + 2 * second.b.size ()));
+  two.u32 (100, 2);
+  expectRefused (dir,
+                 {{"a.las", withExtraBytes (descriptor (31, 0, "a"), 40),
+                   "corrupt Extra Bytes record (dimension 1 has the unknown data type 31)"},
+                  {"b.las", withExtraBytes (descriptor (4, 0x08, "h", nan), 40),
+                   "corrupt Extra Bytes record (dimension h has the scale"},
+                  {"c.las", withExtraBytes (descriptor (4, 0x08, "h", 0.0), 40),
+                   "has the scale 0; it must be finite and non-zero"},
+                  {"d.las", withExtraBytes (descriptor (4, 0x10, "h", 0.0, inf), 40), "dimension h has the offset inf"},
+                  {"f.las", two, "corrupt Extra Bytes record (the file has more than one)"}});
   // Without the option bits, the scale and offset are not looked at.
   writeFile (dir.file ("e.las"), withExtraBytes (descriptor (4, 0x00, "h", 0.0, std::nan ("")), 40));
   EXPECT_EQ (blobField (readLas (dir.file ("e.las")), "h")->datatype, pcl::PCLPointField::INT16);
-  // Two Extra Bytes records.
-  Bytes f = withExtraBytes (descriptor (1, 0, "a"), 40);
-  const Bytes second = vlr ("LASF_Spec", 4, descriptor (1, 0, "b"));
-  f.b.insert (f.b.begin () + 227, second.b.begin (), second.b.end ());
-  f.u32 (96, static_cast<std::uint32_t> (227 + 2 * second.b.size ()));
-  f.u32 (100, 2);
-  writeFile (dir.file ("f.las"), f);
-  EXPECT_LAS_ERROR (dir.file ("f.las"), "corrupt Extra Bytes record (the file has more than one)");
 }
 
 TEST (LasMalformed, CorruptedExtraBytesNeverEscapeInputError)
@@ -1613,33 +1555,24 @@ TEST (LasMalformed, CorruptedExtraBytesNeverEscapeInputError)
   std::mt19937 rng (11);
   std::uniform_int_distribution<std::size_t> vlr_pos (375, points - 1), any_pos (0, valid.b.size () - 1);
   std::uniform_int_distribution<int> byte (0, 255), flips (1, 4);
-  int read = 0, refused = 0;
-  for (int it = 0; it < 500; ++it) {
-    Bytes f = valid;
-    const int k = flips (rng);
-    for (int j = 0; j < k; ++j) {
-      // Mostly the type, options and size bytes of the descriptors and the record header.
-      std::size_t pos = vlr_pos (rng);
-      if (it % 3 == 0)
-        pos = 375 + 54 + 192 * (pos % 6) + 2 + (pos % 2);
-      else if (it % 3 == 1)
-        pos = 375 + 18 + pos % 4;
-      f.b[pos] = static_cast<std::uint8_t> (byte (rng));
-    }
-    if (it % 7 == 0)
-      f.b.resize (any_pos (rng));
-    writeFile (dir.file ("a.las"), f);
-    try {
-      const pcl::PCLPointCloud2 blob = readLas (dir.file ("a.las"));
-      EXPECT_EQ (blob.data.size (), static_cast<std::size_t> (blob.width) * blob.point_step);
-      for (const auto& field : blob.fields)
-        EXPECT_LE (field.offset + typeSize (field.datatype), blob.point_step) << field.name;
-      ++read;
-    }
-    catch (const InputError&) {
-      ++refused;
-    }
-  }
-  EXPECT_GT (read, 0);
-  EXPECT_GT (refused, 0);
+  expectReadOrRefused (
+      dir, valid,
+      [&] (Bytes& f, int it) {
+        const int k = flips (rng);
+        for (int j = 0; j < k; ++j) {
+          // Mostly the type, options and size bytes of the descriptors and the record header.
+          std::size_t pos = vlr_pos (rng);
+          if (it % 3 == 0)
+            pos = 375 + 54 + 192 * (pos % 6) + 2 + (pos % 2);
+          else if (it % 3 == 1)
+            pos = 375 + 18 + pos % 4;
+          f.b[pos] = static_cast<std::uint8_t> (byte (rng));
+        }
+        if (it % 7 == 0)
+          f.b.resize (any_pos (rng));
+      },
+      [] (const pcl::PCLPointCloud2& blob, const Bytes&) {
+        for (const auto& field : blob.fields)
+          EXPECT_LE (field.offset + pcl::getFieldSize (field.datatype), blob.point_step) << field.name;
+      });
 }
