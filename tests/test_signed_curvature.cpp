@@ -430,11 +430,8 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
   pcl::IndicesPtr subset (new pcl::Indices);
   for (int i = 0; i < static_cast<int> (cloud->size ()); i += 7)
     subset->push_back (i);
-  {
-    Estimator est;
-    est.setInputCloud (cloud);
-    est.setInputNormals (cloud);
-    est.setIndices (subset);
+  // est, given its input but not its radius, gives at the subset what the full estimate has there.
+  const auto expectAsFull = [&] (auto& est) {
     est.setRadiusSearch (opt.radius);
     CurvatureCloud out;
     est.compute (out);
@@ -443,6 +440,13 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
       EXPECT_FLOAT_EQ (out[j].kmax, full[(*subset)[j]].kmax);
       EXPECT_FLOAT_EQ (out[j].kmin, full[(*subset)[j]].kmin);
     }
+  };
+  {
+    Estimator est;
+    est.setInputCloud (cloud);
+    est.setInputNormals (cloud);
+    est.setIndices (subset);
+    expectAsFull (est);
   }
   {
     // Input = the subset's points (no normals of their own), surface = the full cloud.
@@ -459,14 +463,7 @@ TEST (SignedCurvature, IndicesAndSearchSurfaceGiveTheSameEstimates)
     est.setInputCloud (queries);
     est.setSearchSurface (surface);
     est.setInputNormals (normals);
-    est.setRadiusSearch (opt.radius);
-    CurvatureCloud out;
-    est.compute (out);
-    ASSERT_EQ (out.size (), subset->size ());
-    for (std::size_t j = 0; j < subset->size (); ++j) {
-      EXPECT_FLOAT_EQ (out[j].kmax, full[(*subset)[j]].kmax);
-      EXPECT_FLOAT_EQ (out[j].kmin, full[(*subset)[j]].kmin);
-    }
+    expectAsFull (est);
   }
 }
 
