@@ -214,6 +214,39 @@ nearestNeighbourDistances (const pcl::PointCloud<PointSynthTruth>& truth)
   return d;
 }
 
+/** N points i.i.d. uniform by area: the count on a piece of area A is binomial with mean λA
+  * (λ = N / total area). λ is estimated from all instances together (area A_I); the
+  * tolerance is 4 standard deviations of n − λ̂A, whose variance is at most λA (1 + A / A_I)
+  * (the estimate's own error included). */
+struct UniformByArea
+{
+  double lambda = 0.0, area = 0.0;
+
+  double
+  tolerance (double a) const
+  {
+    return 4.0 * std::sqrt (lambda * a * (1.0 + a / area)) + 1.0;
+  }
+};
+
+/** λ estimated from the instances of s, each of which must get λ × its area. */
+UniformByArea
+expectInstancesUniformByArea (const Scene& s)
+{
+  UniformByArea u;
+  std::size_t points = 0;
+  for (const auto& inst : s.instances) {
+    u.area += instanceArea (inst);
+    points += inst.num_points;
+  }
+  u.lambda = points / u.area;
+  for (const auto& inst : s.instances)
+    EXPECT_NEAR (static_cast<double> (inst.num_points), u.lambda * instanceArea (inst),
+                 u.tolerance (instanceArea (inst)))
+        << "instance " << inst.id;
+  return u;
+}
+
 double
 coefficientOfVariation (const std::vector<double>& v)
 {
@@ -638,27 +671,14 @@ TEST_P (SynthScenes, GridDensityIsUniformWithBlueNoiseSpacing)
 
 TEST_P (SynthScenes, RandomDensityIsUniformByArea)
 {
-  // N i.i.d. points uniform by area: the count on a piece of area A is binomial with mean
-  // λA (λ = N / total area); estimate λ from all instances together (area A_I) and check
-  // each instance and background pieces against it, at 4 standard deviations of
-  // n − λ̂A, whose variance is at most λA (1 + A / A_I) (the estimate's own error included).
+  // N i.i.d. points uniform by area: each instance and background pieces get λ × their area.
   const Scene s = make (GetParam (), 40000);
-  double area = 0.0;
-  std::size_t points = 0;
-  for (const auto& inst : s.instances) {
-    area += instanceArea (inst);
-    points += inst.num_points;
-  }
-  const double lambda = points / area;
-  const auto tolerance = [lambda, area] (double a) { return 4.0 * std::sqrt (lambda * a * (1.0 + a / area)) + 1.0; };
-  for (const auto& inst : s.instances)
-    EXPECT_NEAR (static_cast<double> (inst.num_points), lambda * instanceArea (inst), tolerance (instanceArea (inst)))
-        << "instance " << inst.id;
+  const UniformByArea u = expectInstancesUniformByArea (s);
   const double plane = mainPlaneArea (s);
-  EXPECT_NEAR (static_cast<double> (countOnMainPlane (s)), lambda * plane, tolerance (plane));
+  EXPECT_NEAR (static_cast<double> (countOnMainPlane (s)), u.lambda * plane, u.tolerance (plane));
   const Strip r = freeStrip (GetParam ());
-  const double strip = (r.x1 - r.x0) * (r.y1 - r.y0), expected = lambda * strip;
-  EXPECT_NEAR (static_cast<double> (countInStrip (s, r)), expected, tolerance (strip));
+  const double strip = (r.x1 - r.x0) * (r.y1 - r.y0), expected = u.lambda * strip;
+  EXPECT_NEAR (static_cast<double> (countInStrip (s, r)), expected, u.tolerance (strip));
   // On the strip, the points are uniform: the four quarters along y get a quarter each.
   std::vector<double> quarter (4, 0.0);
   for (const auto& t : s.truth)
@@ -1399,21 +1419,12 @@ TEST (SynthScenesStreet, PointsCoverTheWholeStreetByAreaOnTheExactSurface)
   EXPECT_GT (cap_right, 0u);
   // Uniform by area over the whole street (see RandomDensityIsUniformByArea): every window
   // and every facade's wall gets λ × its area, λ estimated from all windows together.
-  double area = 0.0;
-  std::size_t points = 0;
-  for (const auto& w : s.instances) {
-    area += instanceArea (w);
-    points += w.num_points;
-  }
-  const double lambda = points / area;
-  const auto tolerance = [lambda, area] (double a) { return 4.0 * std::sqrt (lambda * a * (1.0 + a / area)) + 1.0; };
-  for (const auto& w : s.instances)
-    EXPECT_NEAR (static_cast<double> (w.num_points), lambda * instanceArea (w), tolerance (instanceArea (w)))
-        << "instance " << w.id;
+  const UniformByArea u = expectInstancesUniformByArea (s);
   for (int k = 0; k < 12; ++k) {
     const double a = streetWallArea (s, k);
-    EXPECT_NEAR (static_cast<double> (wall[k]), lambda * a, tolerance (a)) << "wall of facade " << k;
-    EXPECT_NEAR (static_cast<double> (door[k]), lambda * 1.4 * 2.6, tolerance (1.4 * 2.6)) << "door of facade " << k;
+    EXPECT_NEAR (static_cast<double> (wall[k]), u.lambda * a, u.tolerance (a)) << "wall of facade " << k;
+    EXPECT_NEAR (static_cast<double> (door[k]), u.lambda * 1.4 * 2.6, u.tolerance (1.4 * 2.6))
+        << "door of facade " << k;
   }
 }
 
