@@ -48,6 +48,13 @@ public:
     return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53);
   }
 
+  /** \return a uniform double in [a, b). */
+  double
+  uniform (double a, double b)
+  {
+    return (a + (b - a) * uniform ());
+  }
+
   /** \return a standard normal double (Box–Muller, both values used). */
   double
   gaussian ()

@@ -20,12 +20,13 @@
 
 #include <pcl_subsym/features/feature_graph.h>
 
+#include "analytic_shapes.h"
+
 #include <Eigen/Geometry>
 
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <random>
 #include <vector>
 
 namespace pcl_subsym
@@ -223,26 +224,6 @@ addDoor (GraphBuilder& b, const Eigen::Vector3f& o, float w, float h, float step
           b.addEdge (nd, ne, +1, 1.0f, segmentPoints (d, e, I, step)),
           b.addEdge (ne, na, +1, 1.0f, segmentPoints (e, a, I, step))};
 }
-
-/** \brief Deterministic uniform numbers (mt19937_64, own transform). */
-class GraphRng
-{
-public:
-  explicit GraphRng (std::uint64_t seed) : engine_ (seed) {}
-  double
-  uniform ()
-  {
-    return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53);
-  }
-  double
-  uniform (double a, double b)
-  {
-    return (a + (b - a) * uniform ());
-  }
-
-private:
-  std::mt19937_64 engine_;
-};
 
 /** \brief Axis-aligned scale, then rotation, then translation. */
 inline Eigen::Affine3f

@@ -362,7 +362,7 @@ TEST (GraphMatching, DeterministicAcrossRunsAndThreads)
   Facade f = makeFacade (
       12, 4, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); });
   // Clutter: random short lines and small stars to the right.
-  GraphRng rng (7);
+  Rng rng (7);
   for (int i = 0; i < 40; ++i) {
     const Eigen::Vector3f c (static_cast<float> (rng.uniform (15.0, 25.0)),
                              static_cast<float> (rng.uniform (0.0, 12.0)), 0.0f);
@@ -420,7 +420,7 @@ TEST (GraphMatching, DeterministicAcrossRunsAndThreads)
 
 TEST (GraphMatching, RotatedCopiesMatch)
 {
-  GraphRng rng (3);
+  Rng rng (3);
   std::vector<Eigen::Matrix3f> rotations;
   for (int i = 0; i < 12; ++i) {
     Eigen::Vector3f axis (static_cast<float> (rng.uniform (-1, 1)), static_cast<float> (rng.uniform (-1, 1)),
@@ -553,7 +553,7 @@ addArchedOutline (GraphBuilder& b, float r, float hs, const Eigen::Affine3f& F, 
   pts.push_back (F * Eigen::Vector3f (-r, hs, 0.0f));
   for (const auto& p : segmentPoints ({-r, hs, 0.0f}, {-r, 0.0f, 0.0f}, F, step))
     pts.push_back (p);
-  GraphRng rng (seed);
+  Rng rng (seed);
   for (auto& p : pts)
     p += jitter * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5), static_cast<float> (rng.uniform () - 0.5),
                                    static_cast<float> (rng.uniform () - 0.5));
@@ -638,7 +638,7 @@ TEST (ChainAlignment, ClosedLoopsOfSimilarShapeKeepArcLength)
     const Eigen::Affine3f F (Eigen::Translation3f (3.0f * r, 0.0f, 0.0f));
     std::vector<Eigen::Vector3f> pts =
         arcPoints ({0.0f, 0.0f, 0.0f}, r, 0.0f, static_cast<float> (2.0 * kGraphPi), F, 0.01f);
-    GraphRng rng (static_cast<std::uint64_t> (10.0f * r));
+    Rng rng (static_cast<std::uint64_t> (10.0f * r));
     for (auto& p : pts)
       p += 0.002f * Eigen::Vector3f (static_cast<float> (rng.uniform () - 0.5),
                                      static_cast<float> (rng.uniform () - 0.5),
@@ -747,7 +747,7 @@ TEST (GraphMatching, LargeFacadeTiming)
   // 100 windows (700 edges) + ~1300 clutter edges; reports the time (no assertion on it).
   Facade f = makeFacade (
       100, 10, [] (int) { return (WindowOptions ()); }, [] (int) { return (identity3 ()); }, false);
-  GraphRng rng (11);
+  Rng rng (11);
   int clutter = 0;
   while (clutter < 1300) {
     // A random walk of 4 edges with random turns, plus a side branch.
