@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "scoring/scorer.h"
+#include "scene_fixtures.h"
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/json_util.h>
@@ -88,16 +89,10 @@ runScene (const std::string& name, long long points, double noise, std::uint64_t
           const std::string& sampling = "grid")
 {
   auto r = std::make_shared<SceneRun> ();
-  synth::SceneOptions o;
-  o.scene = name;
-  o.num_points = points;
-  o.noise = noise;
-  o.seed = seed;
   // The floors below were set on the jittered grid (the synthetic scenes' sampling when
   // they were written) and are kept on it; the i.i.d. sampling scanners produce has tests
   // of its own (RandomlySampled*).
-  o.sampling = sampling;
-  r->scene = synth::generateScene (o);
+  r->scene = makeScene (name, points, noise, seed, sampling);
   detectOn (*r);
   return r;
 }
@@ -642,10 +637,7 @@ withoutTimings (const nlohmann::ordered_json& report)
 TEST (DetectTool, ReportAndLabelsFollowTheContract)
 {
   ScratchDir dir ("detect_tool");
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 100000;
-  const auto scene = synth::generateScene (o);
+  const auto scene = makeScene ("facade", 100000);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   const RunResult r =
       runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
@@ -737,11 +729,7 @@ TEST (DetectTool, NoisyFacadeIsResampledAndItsWindowsFound)
   // the labels back to the input rows. Measured: all 15 windows, F1 1, mean best IoU
   // 0.84, median correspondence error 4.4 % of a window's diagonal.
   ScratchDir dir ("detect_noisy");
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 100000;
-  o.noise = 0.002;
-  const auto scene = synth::generateScene (o);
+  const auto scene = makeScene ("facade", 100000, 0.002);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("noisy.pcd"), scene.cloud), 0);
   const RunResult r =
       runTool ("pcl_subsym_detect", quote (dir.file ("noisy.pcd")) + " -o " + quote (dir.file ("out")) + " -v");
@@ -778,13 +766,7 @@ TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
   {
     synth::Scene scene;
   } r;
-  {
-    synth::SceneOptions o;
-    o.scene = "facade";
-    o.num_points = 300000;
-    o.sampling = "random";
-    r.scene = synth::generateScene (o);
-  }
+  r.scene = makeScene ("facade", 300000, 0.0, 1, "random");
   ScratchDir dir ("detect_georef");
   const Eigen::Vector3d offset (512345.0, 4012345.0, 120.0);
   {
@@ -848,10 +830,7 @@ TEST (DetectTool, GeoreferencedCoordinatesGiveTheSameDetectionInTheFilesFrame)
 TEST (DetectTool, SameSeedSameReport)
 {
   ScratchDir dir ("detect_seed");
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 300000;
-  const auto scene = synth::generateScene (o);
+  const auto scene = makeScene ("facade", 300000);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   const std::string in = quote (dir.file ("facade.pcd"));
   std::ofstream (dir.file ("one_thread.json")) << R"({"general": {"threads": 1}})";

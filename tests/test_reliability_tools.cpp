@@ -4,6 +4,7 @@
  */
 #include <gtest/gtest.h>
 
+#include "scene_fixtures.h"
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/cloud_io.h>
@@ -73,10 +74,7 @@ lasBlob (const pcl::PointCloud<pcl::PointNormal>& cloud, const Eigen::Vector3d& 
 TEST (LasDetect, GeoreferencedLasGivesLabelsLasWithItsFieldsKept)
 {
   ScratchDir dir ("las_detect");
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 100000;
-  const auto scene = synth::generateScene (o);
+  const auto scene = pcl_subsym::test::makeScene ("facade", 100000);
   const Eigen::Vector3d offset (512345.0, 4012345.0, 120.0);
   writeLas (dir.file ("facade.las"), lasBlob (scene.cloud, offset), 1, 2);
   const auto r = runTool ("pcl_subsym_detect", quote (dir.file ("facade.las")) + " -o " + quote (dir.file ("out")));
@@ -150,11 +148,9 @@ TEST (NoSurface, PointsFillingAVolumeGiveNothingFoundWithoutTheStages)
     ASSERT_EQ (p.label, 0u);
 
   // A surface (the facade) measures far below the limit and runs the stages.
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 60000;
-  o.noise = 0.005;
-  ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), synth::generateScene (o).cloud), 0);
+  ASSERT_EQ (
+      pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), pcl_subsym::test::makeScene ("facade", 60000, 0.005).cloud),
+      0);
   const auto f = runTool ("pcl_subsym_detect", quote (dir.file ("facade.pcd")) + " -o " + quote (dir.file ("facade")));
   ASSERT_EQ (f.exit_code, 0) << f.err;
   const nlohmann::ordered_json fr = json::parseFile (dir.file ("facade/report.json"));

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "scoring/scorer.h"
+#include "scene_fixtures.h"
 #include "tool_runner.h"
 
 #include <pcl_subsym/io/input_error.h>
@@ -149,15 +150,6 @@ perfectLabels (const synth::Scene& scene, bool mirrored = false)
     labels.push_back (l);
   }
   return labels;
-}
-
-synth::Scene
-makeScene (const std::string& name, long long points)
-{
-  synth::SceneOptions o;
-  o.scene = name;
-  o.num_points = points;
-  return synth::generateScene (o);
 }
 
 } // namespace

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "scoring/scorer.h"
+#include "scene_fixtures.h"
 #include "tool_runner.h"
 
 #include <pcl_subsym/features/intrinsic_descriptor.h>
@@ -371,12 +372,7 @@ scoring::DetectionScore
 seededFacade (double noise, const std::string& tag, const std::string& config = "")
 {
   ScratchDir dir (tag);
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 100000;
-  o.seed = 1;
-  o.noise = noise;
-  const synth::Scene scene = synth::generateScene (o);
+  const synth::Scene scene = makeScene ("facade", 100000, noise, 1);
   EXPECT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   {
     std::ofstream s (dir.file ("seeds.txt"));
@@ -422,8 +418,9 @@ TEST (DetectTool, SeededFacadeCorrespondencesNeedTheRegisteredParts)
   // Without registering each instance's corners and part onto the reference, its
   // corners are the feature points that stand for them (within the suppression radius),
   // the outline a geodesic of its own, and the dense map inherits both: median 9.8 %.
-  const auto s = seededFacade (0.0, "seeded_facade_unregistered",
-                               R"({"seeds": {"register_corners": false, "register_parts": false, "map_outlines": false}})");
+  const auto s =
+      seededFacade (0.0, "seeded_facade_unregistered",
+                    R"({"seeds": {"register_corners": false, "register_parts": false, "map_outlines": false}})");
   EXPECT_GE (s.median_correspondence_error, 0.07);
 }
 
@@ -439,11 +436,7 @@ TEST (DetectTool, SeededNoisyFacadeFindsTheWindows)
 TEST (DetectTool, BadSeedsAreExit2WithoutOutput)
 {
   ScratchDir dir ("seeded_bad");
-  synth::SceneOptions o;
-  o.scene = "facade";
-  o.num_points = 20000;
-  o.seed = 1;
-  const synth::Scene scene = synth::generateScene (o);
+  const synth::Scene scene = makeScene ("facade", 20000, 0.0, 1);
   ASSERT_EQ (pcl::io::savePCDFileBinary (dir.file ("facade.pcd"), scene.cloud), 0);
   const auto& p = scene.cloud;
   auto line = [&] (int i, const std::string& tag) {
