@@ -167,6 +167,23 @@ makeSaddle (double half_extent, double spacing)
   return (makeHeightField (half_extent, spacing, saddle));
 }
 
+/** \brief The open V-groove patch z = -d (1 - |y - y0| / a) for |y - y0| < a, else 0, on
+  * [-1, 1]^2 sampled every `spacing`; the groove bottom is off the grid (y0 = spacing/4). */
+inline ShapeCloud::Ptr
+makeGroovePatch (double spacing, double a, double d)
+{
+  const double y0 = 0.25 * spacing;
+  return (makeHeightField (1.0, spacing, [&] (double, double y) {
+    HeightField f{0, 0, 0, 0, 0, 0};
+    const double t = std::abs (y - y0);
+    if (t < a) {
+      f.f = -d * (1.0 - t / a);
+      f.fy = (y > y0 ? 1.0 : -1.0) * d / a;
+    }
+    return (f);
+  }));
+}
+
 /** \brief A wavy height field z = A sin(2πx/λ) cos(2πy/λ) (ridges, valleys and saddles). */
 struct WavyField
 {
@@ -227,6 +244,23 @@ makeCube (double side, double spacing)
         }
     }
   return (cloud);
+}
+
+/** \brief cube (makeCube (side, …)) with every point moved along its face by up to
+  * fraction × spacing on each in-face axis, kept on the cube. */
+inline ShapeCloud::Ptr
+jitteredCube (const ShapeCloud& cube, double side, double spacing, double fraction, std::uint64_t seed)
+{
+  ShapeCloud::Ptr out (new ShapeCloud (cube));
+  Rng rng (seed);
+  for (auto& p : *out)
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs (p.getNormalVector3fMap ()[k]) > 0.5f)
+        continue;
+      const double v = p.getVector3fMap ()[k] + fraction * spacing * (2.0 * rng.uniform () - 1.0);
+      p.getVector3fMap ()[k] = static_cast<float> (std::max (-0.5 * side, std::min (0.5 * side, v)));
+    }
+  return (out);
 }
 
 /** \brief Surface of the axis-aligned cube [-side/2, side/2]³ sampled i.i.d. uniformly by

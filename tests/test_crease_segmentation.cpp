@@ -209,38 +209,6 @@ expectTracedCubeRidges (const Segmented& s, const Eigen::Affine3d& to_cube, doub
         }
 }
 
-ShapeCloud::Ptr
-jittered (const ShapeCloud& cube, double side, double spacing, double fraction, std::uint64_t seed)
-{
-  ShapeCloud::Ptr out (new ShapeCloud (cube));
-  pcl_subsym::test::Rng rng (seed);
-  for (auto& p : *out)
-    for (int k = 0; k < 3; ++k) {
-      if (std::abs (p.getNormalVector3fMap ()[k]) > 0.5f)
-        continue;
-      const double v = p.getVector3fMap ()[k] + fraction * spacing * (2.0 * rng.uniform () - 1.0);
-      p.getVector3fMap ()[k] = static_cast<float> (std::max (-0.5 * side, std::min (0.5 * side, v)));
-    }
-  return (out);
-}
-
-/** The open V-groove patch z = -d (1 - |y - y0| / a) for |y - y0| < a, else 0, on
-  * [-1, 1]^2 sampled every `spacing`; the groove bottom is off the grid (y0 = spacing/4). */
-ShapeCloud::Ptr
-makeGroovePatch (double spacing, double a, double d)
-{
-  const double y0 = 0.25 * spacing;
-  return (pcl_subsym::test::makeHeightField (1.0, spacing, [&] (double, double y) {
-    pcl_subsym::test::HeightField f{0, 0, 0, 0, 0, 0};
-    const double t = std::abs (y - y0);
-    if (t < a) {
-      f.f = -d * (1.0 - t / a);
-      f.fy = (y > y0 ? 1.0 : -1.0) * d / a;
-    }
-    return (f);
-  }));
-}
-
 } // namespace
 
 TEST (CreaseSegmentation, CubeEdgesTraceToOneConnectedLineOnTheEdges)
@@ -307,7 +275,7 @@ TEST (CreaseSegmentation, RotatedJitteredAndNoisyCubesStayThinAndOnTheEdges)
     expectTracedCubeRidges (segment (rotated, curvature), t.inverse (), kSide, kSpacing, 0.6, 1.6);
   }
   // Jittered grid (±0.45 spacing) with noise of 0.1 % of the side.
-  auto rough = jittered (*cube, kSide, kSpacing, 0.45, 7);
+  auto rough = pcl_subsym::test::jitteredCube (*cube, kSide, kSpacing, 0.45, 7);
   pcl_subsym::test::addGaussianNoise (*rough, 0.001 * kSide, 11);
   const auto curvature = curvatureOf (rough, 3 * kSpacing);
   const Segmented s = segment (rough, curvature, 0.0, 0, false);
@@ -344,7 +312,7 @@ TEST (CreaseSegmentation, InvertedNormalsTurnTheRidgesIntoValleys)
 TEST (CreaseSegmentation, VGrooveGivesOneValleyAndTwoRidgesAcrossThePatch)
 {
   const double spacing = 0.02, a = 0.2, d = 0.2;
-  const auto patch = makeGroovePatch (spacing, a, d);
+  const auto patch = pcl_subsym::test::makeGroovePatch (spacing, a, d);
   const auto curvature = curvatureOf (patch, 3 * spacing);
   for (const bool tracing : {true, false}) {
     SCOPED_TRACE (tracing ? "traced" : "thinned");
@@ -488,7 +456,7 @@ TEST (CreaseSegmentation, IndicesRestrictTheLinesToTheSelectedPoints)
 TEST (CreaseSegmentation, MeshPolygonsGiveTheSameGrooveLines)
 {
   const double spacing = 0.02;
-  const auto patch = makeGroovePatch (spacing, 0.2, 0.2);
+  const auto patch = pcl_subsym::test::makeGroovePatch (spacing, 0.2, 0.2);
   const auto curvature = curvatureOf (patch, 3 * spacing);
   // The grid triangulated: (2m + 1)^2 vertices row by row.
   const int side = static_cast<int> (std::lround (std::sqrt (static_cast<double> (patch->size ()))));

@@ -684,13 +684,7 @@ TEST (FeatureGraph, RotatedJitteredAndScaledCubesGiveTheSameGraph)
   }
   {
     SCOPED_TRACE ("jittered and noisy");
-    ShapeCloud::Ptr rough (new ShapeCloud (*cube));
-    pcl_subsym::test::Rng rng (7);
-    for (auto& p : *rough)
-      for (int k = 0; k < 3; ++k)
-        if (std::abs (p.getNormalVector3fMap ()[k]) < 0.5f)
-          p.getVector3fMap ()[k] = static_cast<float> (
-              std::max (-1.0, std::min (1.0, p.getVector3fMap ()[k] + 0.45 * kSpacing * (2 * rng.uniform () - 1))));
+    const ShapeCloud::Ptr rough = pcl_subsym::test::jitteredCube (*cube, kSide, kSpacing, 0.45, 7);
     pcl_subsym::test::addGaussianNoise (*rough, 0.001 * kSide, 11);
     expectCubeGraph (features (rough, kSpacing).graph, Eigen::Affine3d::Identity (), kSide, 1.5 * kSpacing);
   }
@@ -715,15 +709,7 @@ TEST (FeatureGraph, RotatedJitteredAndScaledCubesGiveTheSameGraph)
 TEST (FeatureGraph, VGroovePatchGivesOneValleyEdgeAcrossThePatch)
 {
   const double spacing = 0.02, a = 0.2, d = 0.2, y0 = 0.25 * spacing;
-  const auto patch = pcl_subsym::test::makeHeightField (1.0, spacing, [&] (double, double y) {
-    pcl_subsym::test::HeightField f{0, 0, 0, 0, 0, 0};
-    const double t = std::abs (y - y0);
-    if (t < a) {
-      f.f = -d * (1.0 - t / a);
-      f.fy = (y > y0 ? 1.0 : -1.0) * d / a;
-    }
-    return (f);
-  });
+  const auto patch = pcl_subsym::test::makeGroovePatch (spacing, a, d);
   const Features f = features (patch, spacing);
   expectConsistent (f.graph);
   ASSERT_EQ (f.graph.edges.size (), 3u);
