@@ -185,6 +185,16 @@ struct Scene
   }
 };
 
+/** Two warps give the same positions, point for point and bit for bit. */
+template <typename CloudA, typename CloudB>
+void
+expectSamePositions (const CloudA& a, const CloudB& b)
+{
+  ASSERT_EQ (a.size (), b.size ());
+  for (std::size_t j = 0; j < a.size (); ++j)
+    ASSERT_EQ (a[j].getVector3fMap (), b[j].getVector3fMap ()) << "point " << j;
+}
+
 } // namespace
 
 // A smooth warp (affine + bend) from 100 random matches and the data term.
@@ -354,12 +364,7 @@ TEST (TpsWarper, ThreadCountInvariant)
   scene.setUp (w2);
   w1.process (out1);
   w2.process (out2);
-  ASSERT_EQ (out1.size (), out2.size ());
-  for (std::size_t j = 0; j < out1.size (); ++j) {
-    ASSERT_EQ (out1[j].x, out2[j].x);
-    ASSERT_EQ (out1[j].y, out2[j].y);
-    ASSERT_EQ (out1[j].z, out2[j].z);
-  }
+  ASSERT_NO_FATAL_FAILURE (expectSamePositions (out1, out2));
   EXPECT_EQ (w1.getResult ().cg_iterations, w2.getResult ().cg_iterations);
 }
 
@@ -409,9 +414,7 @@ TEST (TpsWarper, PointXYZMatchesPointNormal)
   ShapeCloud out2;
   w1.process (out1);
   w2.process (out2);
-  ASSERT_EQ (out1.size (), out2.size ());
-  for (std::size_t j = 0; j < out1.size (); ++j)
-    ASSERT_EQ (out1[j].getVector3fMap (), out2[j].getVector3fMap ());
+  expectSamePositions (out1, out2);
 }
 
 // The result struct after a warp.
@@ -552,9 +555,7 @@ TEST (TpsWarper, SharedTargetTree)
   ShapeCloud out1, out2;
   w1.process (out1);
   w2.process (out2);
-  ASSERT_EQ (out1.size (), out2.size ());
-  for (std::size_t j = 0; j < out1.size (); ++j)
-    ASSERT_EQ (out1[j].getVector3fMap (), out2[j].getVector3fMap ());
+  expectSamePositions (out1, out2);
 }
 
 // The matches given as PCL index pairs warp exactly as the same matches given as points;
@@ -587,9 +588,7 @@ TEST (TpsWarper, CorrespondencesAsIndexPairsGiveTheSameWarp)
   EXPECT_EQ (b.getCorrespondenceSourcePoints ().cols (), static_cast<Eigen::Index> (pairs.size () + 2));
   EXPECT_FALSE (b.getCorrespondenceSourcePoints ().col (pairs.size ()).allFinite ());
   b.process (by_pairs);
-  ASSERT_EQ (by_pairs.size (), by_points.size ());
   ASSERT_GT (by_points.size (), 0u);
-  for (std::size_t i = 0; i < by_points.size (); ++i)
-    ASSERT_EQ (by_pairs[i].getVector3fMap (), by_points[i].getVector3fMap ()) << "point " << i;
+  ASSERT_NO_FATAL_FAILURE (expectSamePositions (by_pairs, by_points));
   EXPECT_EQ (b.getResult ().boundary_rms, a.getResult ().boundary_rms);
 }
