@@ -104,6 +104,17 @@ asSet (const pcl::PointIndices& r)
   return std::set<int> (r.indices.begin (), r.indices.end ());
 }
 
+/** ext on cloud (its own normals) with the outlines and the margin. */
+void
+setUp (InstanceRegionExtraction<pcl::PointNormal>& ext, const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
+       const std::vector<Eigen::Matrix3Xd>& outlines, double margin)
+{
+  ext.setInputCloud (cloud);
+  ext.setInputNormals (cloud);
+  ext.setOutlines (outlines);
+  ext.setMargin (margin);
+}
+
 } // namespace
 
 TEST (InstanceRegions, ConvexHullAndSignedDistance)
@@ -128,10 +139,7 @@ TEST (InstanceRegions, RecessIsExactlyItsPoints)
 {
   const RecessWall w = recessWall ({2.0});
   InstanceRegionExtraction<pcl::PointNormal> ext;
-  ext.setInputCloud (w.cloud);
-  ext.setInputNormals (w.cloud);
-  ext.setOutlines (w.outlines);
-  ext.setMargin (0.02); // wall points are 0.05 from the rim: all outside
+  setUp (ext, w.cloud, w.outlines, 0.02); // wall points are 0.05 from the rim: all outside
   std::vector<pcl::PointIndices> regions;
   ext.extract (regions);
   ASSERT_EQ (regions.size (), 1u);
@@ -156,10 +164,7 @@ TEST (InstanceRegions, MarginTakesTheRingOfWallAroundTheRim)
 {
   const RecessWall w = recessWall ({2.0});
   InstanceRegionExtraction<pcl::PointNormal> ext;
-  ext.setInputCloud (w.cloud);
-  ext.setInputNormals (w.cloud);
-  ext.setOutlines (w.outlines);
-  ext.setMargin (0.08); // the first ring of wall points (0.05 away; corners 0.0707)
+  setUp (ext, w.cloud, w.outlines, 0.08); // the first ring of wall points (0.05 away; corners 0.0707)
   std::vector<pcl::PointIndices> regions;
   ext.extract (regions);
   ASSERT_EQ (regions.size (), 1u);
@@ -182,10 +187,7 @@ TEST (InstanceRegions, NeighboursShareNothingAndThreadsDoNotMatter)
   std::vector<std::vector<pcl::PointIndices>> runs;
   for (unsigned threads : {1u, 2u}) {
     InstanceRegionExtraction<pcl::PointNormal> ext;
-    ext.setInputCloud (w.cloud);
-    ext.setInputNormals (w.cloud);
-    ext.setOutlines (w.outlines);
-    ext.setMargin (0.2);
+    setUp (ext, w.cloud, w.outlines, 0.2);
     ext.setNumberOfThreads (threads);
     runs.emplace_back ();
     ext.extract (runs.back ());
@@ -233,10 +235,7 @@ TEST (InstanceRegions, BumpKeepsItsTopThroughTheDepthExtension)
   for (int k = 0; k < 64; ++k)
     foot.col (k) << std::cos (k * M_PI / 32), std::sin (k * M_PI / 32), 0.0;
   InstanceRegionExtraction<pcl::PointNormal> ext;
-  ext.setInputCloud (cloud);
-  ext.setInputNormals (cloud);
-  ext.setOutlines ({foot});
-  ext.setMargin (0.01);
+  setUp (ext, cloud, {foot}, 0.01);
   std::vector<pcl::PointIndices> regions;
   ext.extract (regions);
   ASSERT_EQ (regions.size (), 1u);
@@ -276,10 +275,7 @@ TEST (InstanceRegions, UnusableOutlinesGiveEmptyRegions)
   Eigen::Matrix3Xd line (3, 3), nan = Eigen::Matrix3Xd::Constant (3, 5, std::nan (""));
   line << 0, 1, 2, 0, 1, 2, 0, 0, 0; // collinear in any projection along z
   InstanceRegionExtraction<pcl::PointNormal> ext;
-  ext.setInputCloud (w.cloud);
-  ext.setInputNormals (w.cloud);
-  ext.setOutlines ({line, nan, w.outlines[0]});
-  ext.setMargin (0.02);
+  setUp (ext, w.cloud, {line, nan, w.outlines[0]}, 0.02);
   std::vector<pcl::PointIndices> regions;
   ext.extract (regions);
   ASSERT_EQ (regions.size (), 3u);
