@@ -238,6 +238,18 @@ recordErrors (const std::string& prefix, const Scene& scene, const SubspaceFitRe
   ::testing::Test::RecordProperty (prefix + "_iterations", std::to_string (r.iterations));
 }
 
+/** r (of the run called what) converged to the true pose and coefficients: within 0.5°,
+  * 0.5 % of the size and 2 % of the coefficient range. */
+void
+expectRecovered (const std::string& what, const Scene& scene, const SubspaceFitResult& r)
+{
+  SCOPED_TRACE (what);
+  EXPECT_TRUE (r.converged);
+  EXPECT_LT (scene.rotationError (r.transformation), 0.5);
+  EXPECT_LT (scene.translationError (r.transformation), 0.005);
+  EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
+}
+
 using Registration = pcl_subsym::SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal>;
 
 } // namespace
@@ -373,10 +385,7 @@ TEST (SubspaceRegistration, MissingPartNeedsTruncation)
   truncated.align (output, scene.guess);
   const SubspaceFitResult& r = truncated.getResult ();
   recordErrors ("missing_part_truncated", scene, r);
-  EXPECT_TRUE (r.converged);
-  EXPECT_LT (scene.rotationError (r.transformation), 0.5);
-  EXPECT_LT (scene.translationError (r.transformation), 0.005);
-  EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
+  expectRecovered ("missing_part_truncated", scene, r);
   EXPECT_GT (r.fitness, 0.6); // the model points over the hole have no correspondence
   EXPECT_LT (r.fitness, 0.8);
 
@@ -495,10 +504,7 @@ TEST (SubspaceRegistration, JointSolverConverges)
   reg.align (output, scene.guess);
   const SubspaceFitResult& r = reg.getResult ();
   recordErrors ("joint", scene, r);
-  EXPECT_TRUE (r.converged);
-  EXPECT_LT (scene.rotationError (r.transformation), 0.5);
-  EXPECT_LT (scene.translationError (r.transformation), 0.005);
-  EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
+  expectRecovered ("joint", scene, r);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -544,10 +550,7 @@ TEST (SubspaceRegistration, IndicesFitAPartOfTheModelToAPartialTarget)
     const SubspaceFitResult& r = reg.getResult ();
     recordErrors (solver == Registration::Solver::Joint ? "partial_joint" : "partial", scene, r);
     ASSERT_EQ (output.size (), indices->size ());
-    EXPECT_TRUE (r.converged);
-    EXPECT_LT (scene.rotationError (r.transformation), 0.5);
-    EXPECT_LT (scene.translationError (r.transformation), 0.005);
-    EXPECT_LT (scene.coefficientError (r.coefficients), 0.02);
+    expectRecovered (solver == Registration::Solver::Joint ? "partial_joint" : "partial", scene, r);
     for (const auto& c : reg.getCorrespondences ())
       EXPECT_GT (scene.family.samples[static_cast<std::size_t> (c.index_query)].x (), 0.0);
   }
