@@ -204,6 +204,22 @@ basisInTrueFrame (const SubspaceModel& model, const Eigen::Matrix4d& g)
   return (b);
 }
 
+/** The same shapes through the Gram, the covariance and the automatic PCA path. */
+struct PcaPaths
+{
+  SubspaceModel gram, covariance, automatic;
+
+  void
+  build (const SubspaceModel::ShapeList& shapes)
+  {
+    gram.setPcaMethod (SubspaceModel::PcaMethod::Gram);
+    covariance.setPcaMethod (SubspaceModel::PcaMethod::Covariance);
+    ASSERT_TRUE (gram.build (shapes));
+    ASSERT_TRUE (covariance.build (shapes));
+    ASSERT_TRUE (automatic.build (shapes));
+  }
+};
+
 } // namespace
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -301,12 +317,9 @@ TEST (SubspaceModel, RecoversDimensionSpanTransformsAndCoefficients)
 TEST (SubspaceModel, GramPathEqualsCovariancePath)
 {
   const Synthetic truth (5);
-  SubspaceModel gram, covariance, automatic;
-  gram.setPcaMethod (SubspaceModel::PcaMethod::Gram);
-  covariance.setPcaMethod (SubspaceModel::PcaMethod::Covariance);
-  ASSERT_TRUE (gram.build (truth.shapes));
-  ASSERT_TRUE (covariance.build (truth.shapes));
-  ASSERT_TRUE (automatic.build (truth.shapes));
+  PcaPaths paths;
+  ASSERT_NO_FATAL_FAILURE (paths.build (truth.shapes));
+  const SubspaceModel &gram = paths.gram, &covariance = paths.covariance, &automatic = paths.automatic;
   ASSERT_EQ (gram.getDimension (), covariance.getDimension ());
   ASSERT_EQ (gram.getDimension (), 2);
   const double scale = gram.getAllEigenvalues ()[0];
@@ -318,12 +331,9 @@ TEST (SubspaceModel, GramPathEqualsCovariancePath)
 
   // More examples than coordinates (k > 3n): automatic takes the covariance path.
   const Synthetic wide (6, 40, 10);
-  SubspaceModel g2, c2, a2;
-  g2.setPcaMethod (SubspaceModel::PcaMethod::Gram);
-  c2.setPcaMethod (SubspaceModel::PcaMethod::Covariance);
-  ASSERT_TRUE (g2.build (wide.shapes));
-  ASSERT_TRUE (c2.build (wide.shapes));
-  ASSERT_TRUE (a2.build (wide.shapes));
+  PcaPaths wide_paths;
+  ASSERT_NO_FATAL_FAILURE (wide_paths.build (wide.shapes));
+  const SubspaceModel &g2 = wide_paths.gram, &c2 = wide_paths.covariance, &a2 = wide_paths.automatic;
   ASSERT_EQ (g2.getDimension (), 2);
   ASSERT_EQ (c2.getDimension (), 2);
   EXPECT_EQ (g2.getAllEigenvalues ().size (), 30); // min(k, 3n)
