@@ -93,6 +93,15 @@ class RunTilesTest(unittest.TestCase):
         shutil.copytree(self.source, path)
         return path
 
+    def flaky_detect(self, name: str, fail_times: int) -> tuple[str, str]:
+        """A wrapper of pcl_subsym_detect whose first FAIL_TIMES attempts per tile fail; its
+        counter directory (one file per tile holding the attempts) and its path."""
+        counters = os.path.join(self.tmp, f"counters_{name}")
+        os.makedirs(counters)
+        wrapper = os.path.join(self.tmp, f"{name}.sh")
+        write_wrapper(wrapper, counters, fail_times, tool("pcl_subsym_detect"))
+        return counters, wrapper
+
     def run_cli(self, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
         """Run run_tiles.py with this interpreter; output captured as text."""
         return subprocess.run([sys.executable, RUNNER, *args], capture_output=True, text=True,
@@ -186,10 +195,7 @@ class RunTilesTest(unittest.TestCase):
 
     def test_retry_then_success(self):
         tiledir = self.fresh_tiledir()
-        counters = os.path.join(self.tmp, "counters_retry")
-        os.makedirs(counters)
-        wrapper = os.path.join(self.tmp, "flaky.sh")
-        write_wrapper(wrapper, counters, 1, tool("pcl_subsym_detect"))
+        counters, wrapper = self.flaky_detect("retry", 1)
         proc = self.run_cli(tiledir, "--workers", "2", "--detect", wrapper)
         self.assertEqual(proc.returncode, 0, proc.stderr)
         self.assert_results(tiledir)
@@ -202,10 +208,7 @@ class RunTilesTest(unittest.TestCase):
 
     def test_failure_after_retries(self):
         tiledir = self.fresh_tiledir()
-        counters = os.path.join(self.tmp, "counters_fail")
-        os.makedirs(counters)
-        wrapper = os.path.join(self.tmp, "failing.sh")
-        write_wrapper(wrapper, counters, 99, tool("pcl_subsym_detect"))
+        counters, wrapper = self.flaky_detect("fail", 99)
         proc = self.run_cli(tiledir, "--workers", "1", "--retries", "1", "--detect", wrapper)
         self.assertEqual(proc.returncode, 1, proc.stderr)
         self.assertIn("3 failed after retries", proc.stdout)
