@@ -183,6 +183,18 @@ struct Scene
     w.setInputTarget (target);
     w.setCorrespondences (xs, fs);
   }
+
+  /** Warps the source with the default settings into out, one point per source point,
+    * and prints the result. */
+  void
+  warpWithDefaults (ShapeCloud& out) const
+  {
+    Warper w;
+    setUp (w);
+    w.process (out);
+    ASSERT_EQ (out.size (), source->size ());
+    printResult (w.getResult ());
+  }
 };
 
 /** Two warps give the same positions, point for point and bit for bit. */
@@ -201,12 +213,8 @@ expectSamePositions (const CloudA& a, const CloudB& b)
 TEST (TpsWarper, RecoversSmoothWarp)
 {
   const Scene scene (0.3, 100, false);
-  Warper w;
-  scene.setUp (w);
   ShapeCloud out;
-  w.process (out);
-  ASSERT_EQ (out.size (), scene.source->size ());
-  printResult (w.getResult ());
+  ASSERT_NO_FATAL_FAILURE (scene.warpWithDefaults (out));
   // Median and p95 over all points below 0.5 % of the diagonal (median well below); the
   // max is reached at the patch corners, where the tangential position is extrapolated
   // from the nearest matches (the data term only fixes the normal component): bounded
@@ -314,12 +322,8 @@ TEST (TpsWarper, SmoothOverTargetHole)
     }
   scene.target = holed;
 
-  Warper w;
-  scene.setUp (w);
   ShapeCloud out;
-  w.process (out);
-  ASSERT_EQ (out.size (), scene.source->size ());
-  printResult (w.getResult ());
+  ASSERT_NO_FATAL_FAILURE (scene.warpWithDefaults (out));
 
   // Distance of the warped points to the true (complete) warped surface, point-to-plane
   // against a dense sample of it.
