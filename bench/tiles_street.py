@@ -22,37 +22,20 @@ import os
 import platform
 import resource
 import shutil
-import struct
 import subprocess
 import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def read_column(path, name):
-    """One field of a binary PCD as a list (x y z label group u v w or the truth's fields)."""
-    with open(path, "rb") as f:
-        header = {}
-        while True:
-            key, *vals = f.readline().decode().split()
-            header[key] = vals
-            if key == "DATA":
-                break
-        assert header["DATA"][0] == "binary", path
-        names, sizes, types = header["FIELDS"], list(map(int, header["SIZE"])), header["TYPE"]
-        codes = {("F", 4): "f", ("F", 8): "d", ("I", 4): "i", ("U", 4): "I", ("I", 2): "h", ("U", 2): "H",
-                 ("I", 1): "b", ("U", 1): "B"}
-        fmt = "<" + "".join(codes[(t, z)] for t, z in zip(types, sizes))
-        k = names.index(name)
-        n = int(header["POINTS"][0])
-        return [row[k] for row in struct.iter_unpack(fmt, f.read(n * struct.calcsize(fmt)))]
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from pcd_columns import read_pcd_columns  # noqa: E402
 
 
 def split_windows(labels_pcd, truth_pcd):
     """Truth windows that more than one predicted instance covers (each at least a tenth of
     the window's points): a window cut into pieces, e.g. by tiles."""
-    labels, truth = read_column(labels_pcd, "label"), read_column(truth_pcd, "instance")
+    labels = read_pcd_columns(labels_pcd, ["label"])["label"]
+    truth = read_pcd_columns(truth_pcd, ["instance"])["instance"]
     size = collections.Counter(t for t in truth if t > 0)
     inter = collections.Counter((t, l) for t, l in zip(truth, labels) if t > 0 and l > 0)
     pieces = collections.Counter(t for (t, l), n in inter.items() if n >= 0.1 * size[t])

@@ -3,27 +3,12 @@
 usage: crop_rgb.py IN.pcd OUT.pcd --box x0 x1 y0 y1 z0 z1 [--labels labels.pcd] [--added]"""
 import argparse, struct, sys
 
-CODES = {("F", 4): "f", ("F", 8): "d", ("I", 4): "i", ("U", 4): "I", ("I", 2): "h",
-         ("U", 2): "H", ("I", 1): "b", ("U", 1): "B"}
+from pcd_columns import read_pcd_columns
 
 def read(path):
-    with open(path, "rb") as f:
-        h = {}
-        while True:
-            line = f.readline().decode().strip()
-            if not line or line.startswith("#"):
-                continue
-            k, _, v = line.partition(" ")
-            h[k] = v.split()
-            if k == "DATA":
-                break
-        assert h["DATA"][0] == "binary", path
-        fields = h["FIELDS"]
-        fmt = "<" + "".join(CODES[(t, int(s))] for t, s in zip(h["TYPE"], h["SIZE"]))
-        n = int(h["POINTS"][0])
-        size = struct.calcsize(fmt)
-        blob = f.read(n * size)
-        return fields, [dict(zip(fields, r)) for r in struct.iter_unpack(fmt, blob)]
+    """(field names, rows as dicts) of a PCD file."""
+    cols = read_pcd_columns(path)
+    return list(cols), [dict(zip(cols, r)) for r in zip(*cols.values())]
 
 def pack(r, g, b):
     return (r << 16) | (g << 8) | b

@@ -22,54 +22,9 @@ import argparse
 import json
 import math
 import os
-import struct
 import sys
 
-
-def read_pcd(path):
-    """The fields of a PCD file (binary or ascii) as a dict of lists."""
-    with open(path, "rb") as f:
-        header = {}
-        while True:
-            raw = f.readline()
-            if not raw:
-                sys.exit(f"error: {path}: truncated PCD header")
-            line = raw.decode("ascii", "replace").strip()
-            if not line or line.startswith("#"):
-                continue
-            key, _, value = line.partition(" ")
-            header[key] = value.split()
-            if key == "DATA":
-                break
-        fields = header["FIELDS"]
-        sizes = [int(s) for s in header["SIZE"]]
-        types = header["TYPE"]
-        counts = [int(c) for c in header.get("COUNT", ["1"] * len(fields))]
-        n = int(header["POINTS"][0])
-        codes = {("F", 4): "f", ("F", 8): "d", ("I", 4): "i", ("U", 4): "I", ("I", 2): "h",
-                 ("U", 2): "H", ("I", 1): "b", ("U", 1): "B"}
-        columns = {name: [] for name in fields}
-        if header["DATA"][0] == "binary":
-            fmt = "<" + "".join(codes[(types[i], sizes[i])] * counts[i] for i in range(len(fields)))
-            size = struct.calcsize(fmt)
-            blob = f.read(n * size)
-            if len(blob) < n * size:
-                sys.exit(f"error: {path}: truncated PCD data")
-            for row in struct.iter_unpack(fmt, blob):
-                c = 0
-                for i, name in enumerate(fields):
-                    columns[name].append(row[c])
-                    c += counts[i]
-        elif header["DATA"][0] == "ascii":
-            for raw in f:
-                vals = raw.split()
-                if len(vals) < len(fields):
-                    continue
-                for i, name in enumerate(fields):
-                    columns[name].append(float(vals[sum(counts[:i])]))
-        else:
-            sys.exit(f"error: {path}: PCD DATA {header['DATA'][0]} is not supported by this script")
-    return columns
+from pcd_columns import PcdError, read_pcd_columns
 
 
 def smallest_eigenvector(m):
@@ -136,7 +91,10 @@ def main():
     ap.add_argument("--offset", type=float, nargs=3, default=[0.0, 0.0, 0.0],
                     help="added to every click (to reach a georeferenced input's coordinates)")
     a = ap.parse_args()
-    d = read_pcd(a.truth)
+    try:
+        d = read_pcd_columns(a.truth)
+    except PcdError as e:
+        sys.exit(f"error: {e}")
     n = len(d["x"])
     inst = [int(i) for i in d["instance"]]
     keep = [i > 0 for i in inst]
