@@ -44,11 +44,13 @@ import json
 import os
 import platform
 import re
-import struct
 import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+from pcd_columns import read_pcd_columns  # noqa: E402
 
 
 def run(cmd):
@@ -142,52 +144,6 @@ def run_app(cmd, measured=True):
         time.sleep(30.0)
 
 
-def read_pcd_columns(path, names):
-    """The named fields of a binary or ascii PCD file as lists (first element of each)."""
-    with open(path, "rb") as f:
-        header = {}
-        while True:
-            raw = f.readline()
-            if not raw:
-                raise RuntimeError("%s: truncated PCD header" % path)
-            line = raw.decode("ascii", "replace").strip()
-            if not line or line.startswith("#"):
-                continue
-            key, _, value = line.partition(" ")
-            header[key] = value.split()
-            if key == "DATA":
-                break
-        fields = header["FIELDS"]
-        sizes = [int(x) for x in header["SIZE"]]
-        types = header["TYPE"]
-        counts = [int(c) for c in header.get("COUNT", ["1"] * len(fields))]
-        n = int(header["POINTS"][0])
-        codes = {("F", 4): "f", ("F", 8): "d", ("I", 4): "i", ("U", 4): "I", ("I", 2): "h",
-                 ("U", 2): "H", ("I", 1): "b", ("U", 1): "B", ("I", 8): "q", ("U", 8): "Q"}
-        offsets = [sum(counts[:i]) for i in range(len(fields))]
-        want = [(name, offsets[fields.index(name)]) for name in names]
-        columns = {name: [] for name in names}
-        if header["DATA"][0] == "binary":
-            fmt = "<" + "".join(codes[(types[i], sizes[i])] * counts[i] for i in range(len(fields)))
-            size = struct.calcsize(fmt)
-            blob = f.read(n * size)
-            if len(blob) < n * size:
-                raise RuntimeError("%s: truncated PCD data" % path)
-            for row in struct.iter_unpack(fmt, blob):
-                for name, c in want:
-                    columns[name].append(row[c])
-        elif header["DATA"][0] == "ascii":
-            for raw in f:
-                vals = raw.split()
-                if len(vals) < len(fields):
-                    continue
-                for name, c in want:
-                    columns[name].append(float(vals[c]))
-        else:
-            raise RuntimeError("%s: PCD DATA %s is not handled here" % (path, header["DATA"][0]))
-    return columns
-
-
 def hole_detection(truth_prefix, labels_pcd):
     """For a holed synth scene: the holed truth instance, its (remaining) point count, the label
     of the majority of its points in labels.pcd and whether that label is nonzero."""
@@ -238,18 +194,28 @@ def run_apps(bindir, tmp, seeds_script, depth=9):
     complete = os.path.join(bindir, "pcl_subsym_complete")
     apply_ = os.path.join(bindir, "pcl_subsym_bench_apply")
     apps = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "denoise": [], "complete": []}
+
+    def make_scene(base, scene, n, seed, extra):
+        """pcl_subsym_synth's scene as base.pcd; returns its truth prefix."""
+        truth = base + "_truth"
+        run_app([synth, "--scene", scene, "-o", base + ".pcd", "--truth", truth, "--points", str(n),
+                 "--seed", str(seed)] + extra, measured=False)
+        return truth
+
+    def detect_into(base, det, extra=()):
+        """pcl_subsym_detect of base.pcd into det: (wall s, peak RSS MiB, groups, instances)."""
+        dwall, drss, _ = run_app([detect, base + ".pcd", "-o", det] + list(extra))
+        return (dwall, drss) + detected_instances(det)
+
     start = time.monotonic()
     for scene, n, seed, noise in APPS_DENOISE:
         base = os.path.join(tmp, "apps_denoise_%s_%d_s%d_n%g" % (scene, n, seed, noise))
-        truth = base + "_truth"
-        run_app([synth, "--scene", scene, "-o", base + ".pcd", "--truth", truth, "--points", str(n),
-                 "--seed", str(seed), "--noise", repr(noise)], measured=False)
+        truth = make_scene(base, scene, n, seed, ["--noise", repr(noise)])
         seeds = base + "_seeds.txt"
         run([sys.executable, seeds_script, truth + ".pcd", "-o", seeds])
         for mode, extra in (("auto", []), ("seeded", ["--seeds", seeds])):
             det = base + "_detect_" + mode
-            dwall, drss, _ = run_app([detect, base + ".pcd", "-o", det] + extra)
-            groups, instances = detected_instances(det)
+            dwall, drss, groups, instances = detect_into(base, det, extra)
             out_pcd = det + "_denoised.pcd"
             wall, rss, out = run_app([denoise, base + ".pcd", "-o", out_pcd, "--result", det])
             m = re.search(r"MLS radius ([-+0-9.eE]+)", out)
@@ -286,12 +252,9 @@ def run_apps(bindir, tmp, seeds_script, depth=9):
                       wall, rss, dwall, awall), flush=True)
     for scene, n, seed, hole in APPS_COMPLETE:
         base = os.path.join(tmp, "apps_complete_%s_%d_s%d_h%g" % (scene, n, seed, hole))
-        truth = base + "_truth"
-        run_app([synth, "--scene", scene, "-o", base + ".pcd", "--truth", truth, "--points", str(n),
-                 "--seed", str(seed), "--hole", repr(hole)], measured=False)
+        truth = make_scene(base, scene, n, seed, ["--hole", repr(hole)])
         det = base + "_detect"
-        dwall, drss, _ = run_app([detect, base + ".pcd", "-o", det])
-        groups, instances = detected_instances(det)
+        dwall, drss, groups, instances = detect_into(base, det)
         holed = hole_detection(truth, os.path.join(det, "labels.pcd"))
         out_pcd = base + "_completed.pcd"
         wall, rss, out = run_app([complete, base + ".pcd", "-o", out_pcd, "--result", det])
