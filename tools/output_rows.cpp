@@ -164,7 +164,7 @@ addField (pcl::PCLPointCloud2& blob, const std::string& name, std::uint8_t datat
   blob.data.swap (data);
 }
 
-void
+bool
 saveRows (const pcl::PCLPointCloud2& blob, const std::string& path)
 {
   const std::string ext = lowerExtension (path);
@@ -175,8 +175,7 @@ saveRows (const pcl::PCLPointCloud2& blob, const std::string& path)
     rc = pcl::io::savePLYFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true, false);
   else
     throw std::runtime_error ("cannot write " + path + ": unknown extension");
-  if (rc < 0)
-    throw std::runtime_error ("cannot write " + path);
+  return rc >= 0;
 }
 
 void
@@ -185,7 +184,8 @@ writeRows (OutputFiles& out, const std::string& final_path, const pcl::PCLPointC
   out.write (
       final_path,
       [&blob] (const std::string& tmp) {
-        saveRows (blob, tmp);
+        if (!saveRows (blob, tmp))
+          throw std::runtime_error ("cannot write " + tmp);
         return true;
       },
       blob.data.size () + 65536);

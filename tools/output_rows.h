@@ -38,9 +38,9 @@ void
 addField (pcl::PCLPointCloud2& blob, const std::string& name, std::uint8_t datatype);
 
 /** \brief Write a blob as binary PCD or binary PLY, by the extension of path (which may
-  * be a temporary name keeping the final extension).
-  * \throws std::runtime_error when writing fails */
-void
+  * be a temporary name keeping the final extension). \return false when PCL's writer fails
+  * \throws std::runtime_error on another extension */
+bool
 saveRows (const pcl::PCLPointCloud2& blob, const std::string& path);
 
 /** \brief Write blob to final_path through out (saveRows into its temporary, checked

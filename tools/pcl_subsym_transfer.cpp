@@ -10,6 +10,7 @@
  * Writes every input row, in order: x y z, the field, and the row's instance label.
  */
 #include "detection_run.h"
+#include "output_rows.h"
 #include "tool_common.h"
 
 #include <pcl_subsym/apps/attribute_transfer.h>
@@ -17,8 +18,6 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/time.h>
-#include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 
 #include <algorithm>
 #include <cmath>
@@ -196,115 +195,40 @@ outputBlob (const pcl::PCLPointCloud2& input, const FieldValues& field, const Ei
   const pcl::PCLPointField* xf = blobField (input, "x");
   const pcl::PCLPointField* yf = blobField (input, "y");
   const pcl::PCLPointField* zf = blobField (input, "z");
-  const bool wide = xf->datatype == pcl::PCLPointField::FLOAT64;
-  const std::uint32_t coord = wide ? 8 : 4;
-  const std::uint8_t coord_type = wide ? pcl::PCLPointField::FLOAT64 : pcl::PCLPointField::FLOAT32;
+  const std::uint8_t coord_type =
+      xf->datatype == pcl::PCLPointField::FLOAT64 ? pcl::PCLPointField::FLOAT64 : pcl::PCLPointField::FLOAT32;
   pcl::PCLPointCloud2 out;
-  std::uint32_t offset = 0;
-  const auto add = [&] (const std::string& name, std::uint8_t type, std::uint32_t size) {
-    pcl::PCLPointField f;
-    f.name = name;
-    f.offset = offset;
-    f.datatype = type;
-    f.count = 1;
-    out.fields.push_back (f);
-    offset += size;
-  };
-  add ("x", coord_type, coord);
-  add ("y", coord_type, coord);
-  add ("z", coord_type, coord);
+  for (const char* name : {"x", "y", "z"})
+    tools::addField (out, name, coord_type);
+  const std::string value_name = field.colour ? "rgb" : field.name;
   const std::uint8_t value_type =
       field.colour ? static_cast<std::uint8_t> (pcl::PCLPointField::FLOAT32) : field.datatype;
-  const std::uint32_t value_size = pcl::getFieldSize (value_type);
-  const std::uint32_t value_offset = offset;
-  add (field.colour ? "rgb" : field.name, value_type, value_size);
+  tools::addField (out, value_name, value_type);
   const bool with_label = field.name != "label";
-  const std::uint32_t label_offset = offset;
   if (with_label)
-    add ("label", pcl::PCLPointField::UINT32, 4);
-  out.point_step = offset;
-  out.width = static_cast<std::uint32_t> (n);
-  out.height = 1;
-  out.row_step = out.point_step * out.width;
-  out.is_dense = false;
-  out.data.assign (static_cast<std::size_t> (out.row_step), 0);
-  const auto put = [] (std::uint8_t* p, std::uint8_t type, double v) {
-    switch (type) {
-    case pcl::PCLPointField::INT8: {
-      const auto c = static_cast<std::int8_t> (std::lround (v));
-      std::memcpy (p, &c, 1);
-      break;
-    }
-    case pcl::PCLPointField::UINT8: {
-      const auto c = static_cast<std::uint8_t> (std::lround (v));
-      std::memcpy (p, &c, 1);
-      break;
-    }
-    case pcl::PCLPointField::INT16: {
-      const auto c = static_cast<std::int16_t> (std::lround (v));
-      std::memcpy (p, &c, 2);
-      break;
-    }
-    case pcl::PCLPointField::UINT16: {
-      const auto c = static_cast<std::uint16_t> (std::lround (v));
-      std::memcpy (p, &c, 2);
-      break;
-    }
-    case pcl::PCLPointField::INT32: {
-      const auto c = static_cast<std::int32_t> (std::llround (v));
-      std::memcpy (p, &c, 4);
-      break;
-    }
-    case pcl::PCLPointField::UINT32: {
-      const auto c = static_cast<std::uint32_t> (std::llround (v));
-      std::memcpy (p, &c, 4);
-      break;
-    }
-    case pcl::PCLPointField::FLOAT64: {
-      std::memcpy (p, &v, 8);
-      break;
-    }
-    default: {
-      const auto c = static_cast<float> (v);
-      std::memcpy (p, &c, 4);
-      break;
-    }
-    }
-  };
+    tools::addField (out, "label", pcl::PCLPointField::UINT32);
+  tools::appendRows (out, n);
+  const std::uint32_t value_offset = blobField (out, value_name)->offset;
   for (std::size_t i = 0; i < n; ++i) {
-    std::uint8_t* row = out.data.data () + i * out.point_step;
-    put (row, coord_type, blobFieldValue (input, *xf, i));
-    put (row + coord, coord_type, blobFieldValue (input, *yf, i));
-    put (row + 2 * coord, coord_type, blobFieldValue (input, *zf, i));
+    tools::setRowPosition (out, i,
+                           Eigen::Vector3d (blobFieldValue (input, *xf, i), blobFieldValue (input, *yf, i),
+                                            blobFieldValue (input, *zf, i)));
     if (field.colour) {
+      // PCL's rgb: the bits of 0x00RRGGBB in a float field, not a number.
       std::uint32_t packed = 0;
       for (int c = 0; c < 3; ++c) {
         const float v = values (i, c);
         const auto byte = static_cast<std::uint32_t> (std::isfinite (v) ? std::clamp (std::lround (v), 0L, 255L) : 0L);
         packed |= byte << (8 * (2 - c));
       }
-      std::memcpy (row + value_offset, &packed, 4);
+      std::memcpy (out.data.data () + i * out.point_step + value_offset, &packed, 4);
     }
     else
-      put (row + value_offset, value_type, values (i, 0));
+      tools::setRowValue (out, value_name, i, values (i, 0));
     if (with_label)
-      put (row + label_offset, pcl::PCLPointField::UINT32, labels[i].label);
+      tools::setRowValue (out, "label", i, labels[i].label);
   }
   return out;
-}
-
-/** Write the output by its extension (.ply binary: rgb as uchar red green blue; .pcd binary). */
-bool
-writeOutput (const pcl::PCLPointCloud2& blob, const std::string& path)
-{
-  std::string ext = std::filesystem::path (path).extension ().string ();
-  std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-  int rc = -1;
-  if (ext == ".ply")
-    rc = pcl::io::savePLYFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true, false);
-  else
-    rc = pcl::io::savePCDFile (path, blob, Eigen::Vector4f::Zero (), Eigen::Quaternionf::Identity (), true);
-  return rc >= 0;
 }
 
 } // namespace
@@ -408,7 +332,8 @@ main (int argc, char** argv)
 
     const pcl::PCLPointCloud2 result = outputBlob (blob, field, values, *labels);
     out.write (
-        output, [&result] (const std::string& tmp) { return writeOutput (result, tmp); }, result.data.size () + 65536);
+        output, [&result] (const std::string& tmp) { return tools::saveRows (result, tmp); },
+        result.data.size () + 65536);
     out.commit ();
     std::cout << "pcl_subsym_transfer: " << input << ": " << field.name << " of label " << source << " (group "
               << r.group << ", " << r.source_points << " points) onto " << r.changed << " points of "
