@@ -23,6 +23,18 @@ namespace pcl_subsym
 namespace tools
 {
 
+namespace
+{
+/** The user's mistakes (bad usage, input, output or parameters, a malformed JSON file), as
+  * opposed to failures of ours (StageError, PreconditionError and whatever else is left). */
+bool
+isUserError (const std::exception& e)
+{
+  return dynamic_cast<const FileError*> (&e) || dynamic_cast<const UsageError*> (&e) ||
+         dynamic_cast<const ParameterError*> (&e) || dynamic_cast<const json::Error*> (&e);
+}
+} // namespace
+
 int
 runTool (const std::function<int ()>& body)
 {
@@ -32,35 +44,14 @@ runTool (const std::function<int ()>& body)
   try {
     return body ();
   }
-  catch (const InputError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const OutputError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const UsageError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const ParameterError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const json::Error& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
   catch (const std::bad_alloc&) {
     std::cerr << "error: internal: out of memory" << std::endl;
     return 1;
   }
-  // StageError, PreconditionError and whatever else is left are failures of ours, not
-  // of the user's input: std::exception takes them.
   catch (const std::exception& e) {
-    std::cerr << "error: internal: " << e.what () << std::endl;
-    return 1;
+    const bool user = isUserError (e);
+    std::cerr << (user ? "error: " : "error: internal: ") << e.what () << std::endl;
+    return user ? 2 : 1;
   }
   catch (...) {
     std::cerr << "error: internal: unknown exception" << std::endl;
