@@ -398,18 +398,13 @@ addApplicationOptions (ArgParser& args)
 
 bool
 parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& output_value,
-                     const std::string& output_help, ApplicationRun& run)
+                     const std::string& output_help, RunLine& run)
 {
-  RunLine line;
   if (!parseRunLine (
           args, argc, argv, output_value, output_help, [&args] { addApplicationOptions (args); }, "progress on stderr",
-          "missing -o " + output_value + " (see --help)", line))
+          "missing -o " + output_value + " (see --help)", run))
     return false;
-  run.params = line.params;
-  run.input = line.input;
-  run.output = line.output;
   checkCloudOutputPath (run.output);
-  run.verbose = line.verbose;
   checkInputFile (run.input);
   readDetectOptions (args, run.verbose); // checks --seeds
   if (args.has ("result"))

@@ -161,26 +161,18 @@ estimateInputNoise (const LoadedCloud& input, const Parameters& params);
 void
 addApplicationOptions (ArgParser& args);
 
-/** \brief What every `TOOL INPUT -o OUTPUT(.pcd|.ply) [--result OUTDIR] ...` application tool
-  * is given. */
-struct ApplicationRun
-{
-  Parameters params;
-  std::string input;
-  std::string output;
-  bool verbose = false;
-};
-
-/** \brief Declare -o/--output (output_value, output_help), the application options, --config,
-  * --print-config, -v/--verbose and INPUT on args (after the tool's own options), parse, read
-  * the parameters, and check INPUT, -o and the output's extension (.pcd or .ply), and that
-  * INPUT, --seeds and --result are regular files (checkInputFile, checkDetectionDirectory).
+/** \brief The command line of every `TOOL INPUT -o OUTPUT(.pcd|.ply) [--result OUTDIR] ...`
+  * application tool: declare -o/--output (output_value, output_help), the application
+  * options, --config, --print-config, -v/--verbose and INPUT on args (after the tool's own
+  * options), parse, read the parameters, and check INPUT, -o and the output's extension
+  * (.pcd or .ply), and that INPUT, --seeds and --result are regular files (checkInputFile,
+  * checkDetectionDirectory).
   * Returns false when the tool has nothing more to do (--help or --print-config printed).
   * \throws UsageError on a missing INPUT or -o, or another output extension; InputError on
   * an input that is not a regular file */
 bool
 parseApplicationRun (ArgParser& args, int argc, char** argv, const std::string& output_value,
-                     const std::string& output_help, ApplicationRun& run);
+                     const std::string& output_help, RunLine& run);
 
 /** \brief Load INPUT and take its detection from --result OUTDIR, or run it.
   * \throws InputError on bad input, a bad OUTDIR or bad seeds */

@@ -34,7 +34,7 @@ main (int argc, char** argv)
         "rows) and 'completed_label' (the instance an added point completes, 0 for input rows); added points\n"
         "carry the model's normal where INPUT has normals, 0 in the other fields.\n"
         "Without --result the detection runs first (with --seeds / --poisson as pcl_subsym_detect).");
-    tools::ApplicationRun run;
+    tools::RunLine run;
     if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT", "completed cloud, .pcd or .ply (required)", run))
       return 0;
     const Parameters& params = run.params;

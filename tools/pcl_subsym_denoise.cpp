@@ -36,7 +36,7 @@ main (int argc, char** argv)
         "Without --result the detection runs first (with --seeds / --poisson as pcl_subsym_detect).");
     args.addFlag ("--local", "also smooth the points outside the instances (plain MLS; denoise.local)");
     args.addOption ("--radius", "R", "MLS radius (absolute, file units), instead of the derived one");
-    tools::ApplicationRun run;
+    tools::RunLine run;
     if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT", "denoised cloud, .pcd or .ply (required)", run))
       return 0;
     Parameters& params = run.params;

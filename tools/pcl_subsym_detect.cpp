@@ -51,12 +51,12 @@ main (int argc, char** argv)
         "Parameters (--print-config lists them with their values): general, normals,\n"
         "poisson, curvature, creases, graph, matching, subspace, dense; see the README's parameter table.");
     tools::addDetectOptions (args);
-    tools::StandardRun run;
+    tools::RunLine run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
     const Parameters& params = run.params;
     const std::string& input = run.input;
-    const std::string& outdir = run.outdir;
+    const std::string& outdir = run.output;
     const bool verbose = run.verbose;
     const tools::DetectOptions options = tools::readDetectOptions (args, verbose);
     // Lock OUTDIR and create the temporaries before the work: a directory we cannot

@@ -63,12 +63,12 @@ main (int argc, char** argv)
         "Signed principal curvature, crease lines and the feature graph of a point cloud or mesh\n"
         "(PCD, PLY or OBJ), paper section 4.1. Writes OUTDIR/curvature.pcd (x y z kmax kmin dx dy dz,\n"
         "one row per input point), creases.pcd (x y z kind edge), graph.json and graph.ply.");
-    tools::StandardRun run;
+    tools::RunLine run;
     if (!tools::parseStandardRun (args, argc, argv, run))
       return 0;
     const Parameters& params = run.params;
     const std::string& input = run.input;
-    const std::string& outdir = run.outdir;
+    const std::string& outdir = run.output;
     const bool verbose = run.verbose;
     // Lock OUTDIR and create the temporaries before the work; graph.json, written last,
     // marks a complete result (OutputFiles).

@@ -265,7 +265,7 @@ main (int argc, char** argv)
                     "targets farther than S source point spacings (in u v w) from every source point keep their value; "
                     "0 = no limit",
                     "3");
-    tools::ApplicationRun run;
+    tools::RunLine run;
     if (!tools::parseApplicationRun (args, argc, argv, "OUTPUT.ply", "output cloud (.ply binary, or .pcd)", run))
       return 0;
     const Parameters& params = run.params;

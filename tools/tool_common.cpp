@@ -300,17 +300,12 @@ parseRunLine (ArgParser& args, int argc, char** argv, const std::string& output_
 }
 
 bool
-parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run)
+parseStandardRun (ArgParser& args, int argc, char** argv, RunLine& run)
 {
-  RunLine line;
   if (!parseRunLine (args, argc, argv, "OUTDIR", "output directory (created if missing)", nullptr,
-                     "progress per stage with counts and times (on stderr)", "missing -o OUTDIR", line))
+                     "progress per stage with counts and times (on stderr)", "missing -o OUTDIR", run))
     return false;
-  run.params = line.params;
-  run.input = line.input;
-  run.outdir = line.output;
-  run.verbose = line.verbose;
-  if (run.outdir.empty ())
+  if (run.output.empty ())
     throw UsageError ("'': not a valid output directory (an empty name after -o)");
   checkInputFile (run.input);
   return true;

@@ -121,12 +121,13 @@ addConfigOptions (ArgParser& args);
 Parameters
 readParameters (const ArgParser& args, bool& print_only);
 
-/** \brief What every `TOOL INPUT -o OUTDIR [--config F] [-v]` tool is given. */
-struct StandardRun
+/** \brief What a run's command line gives a tool: the parameters in force, INPUT, the -o
+  * value (an OUTDIR, or an output file) and -v. */
+struct RunLine
 {
   Parameters params;
   std::string input;
-  std::string outdir;
+  std::string output;
   bool verbose = false;
 };
 
@@ -136,24 +137,18 @@ struct StandardRun
   * params, input, output and verbose. Returns false when the tool has nothing more to do
   * (--help or --print-config printed); throws UsageError on a missing INPUT, or with
   * missing_output on a missing -o. */
-struct RunLine
-{
-  Parameters params;
-  std::string input;
-  std::string output;
-  bool verbose = false;
-};
 bool
 parseRunLine (ArgParser& args, int argc, char** argv, const std::string& output_value, const std::string& output_help,
               const std::function<void ()>& add_options, const std::string& verbose_help,
               const std::string& missing_output, RunLine& line);
 
-/** \brief Declare -o/--output, --config, --print-config, -v/--verbose and INPUT on args,
+/** \brief The command line of every `TOOL INPUT -o OUTDIR [--config F] [-v]` tool (output:
+  * OUTDIR): declare -o/--output, --config, --print-config, -v/--verbose and INPUT on args,
   * parse, and read the parameters. Returns false when the tool has nothing more to do
   * (--help or --print-config printed); throws UsageError on a missing INPUT or -o, and
   * InputError on an INPUT that is not a regular file (checkInputFile). */
 bool
-parseStandardRun (ArgParser& args, int argc, char** argv, StandardRun& run);
+parseStandardRun (ArgParser& args, int argc, char** argv, RunLine& run);
 
 /** \brief Load the tool's input with the parameters' loading options; warns on stderr
   * (`warning: FILE: …`) about dropped non-finite points. */
