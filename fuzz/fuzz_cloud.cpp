@@ -11,8 +11,6 @@
 
 #include <pcl_subsym/io/cloud_io.h>
 
-#include <omp.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -58,10 +56,7 @@ checkLoaded (const pcl_subsym::LoadedCloud& c)
 extern "C" int
 LLVMFuzzerInitialize (int*, char***)
 {
-  pcl_subsym_fuzz::quietPcl ();
-  // One thread: the fuzzer runs one input at a time, and a thread pool per input only
-  // costs time (and hides which thread faulted).
-  omp_set_num_threads (1);
+  pcl_subsym_fuzz::initialiseCloudHarness ();
   return 0;
 }
 
@@ -70,11 +65,8 @@ LLVMFuzzerTestOneInput (const std::uint8_t* data, std::size_t size)
 {
   const std::string& path = scratch ().write (data, size);
 
-  pcl_subsym::LoadOptions options;
-  options.threads = 1;
   std::size_t loaded_rows = 0;
-  const bool loaded = pcl_subsym_fuzz::expect<pcl_subsym::InputError> ("loadCloud", [&] {
-    const pcl_subsym::LoadedCloud c = pcl_subsym::loadCloud (path, options);
+  const bool loaded = pcl_subsym_fuzz::expectLoadCloud (path, [&] (const pcl_subsym::LoadedCloud& c) {
     checkLoaded (c);
     loaded_rows = c.num_input_points;
   });

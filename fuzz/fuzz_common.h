@@ -2,11 +2,16 @@
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  *
  * Shared pieces of the libFuzzer harnesses: a scratch file per process for the loaders
- * that take a path, and the rule that tells correct rejections from findings.
+ * that take a path, the rule that tells correct rejections from findings, and how the
+ * cloud harnesses run loadCloud.
  */
 #pragma once
 
+#include <pcl_subsym/io/cloud_io.h>
+
 #include <pcl/console/print.h>
+
+#include <omp.h>
 
 #include <cxxabi.h>
 #include <unistd.h>
@@ -172,6 +177,28 @@ inline void
 quietPcl ()
 {
   pcl::console::setVerbosityLevel (pcl::console::L_ALWAYS);
+}
+
+/** \brief LLVMFuzzerInitialize of the harnesses that load clouds: PCL quiet, and one
+  * OpenMP thread: the fuzzer runs one input at a time, and a thread pool per input only
+  * costs time (and hides which thread faulted). */
+inline void
+initialiseCloudHarness ()
+{
+  quietPcl ();
+  omp_set_num_threads (1);
+}
+
+/** \brief loadCloud of path on one thread; InputError is the documented rejection, and
+  * check (called with the LoadedCloud) tests what loadCloud returned for a file it accepts.
+  * \return whether loadCloud accepted the file */
+template <typename F>
+bool
+expectLoadCloud (const std::string& path, F&& check)
+{
+  pcl_subsym::LoadOptions options;
+  options.threads = 1;
+  return expect<pcl_subsym::InputError> ("loadCloud", [&] { check (pcl_subsym::loadCloud (path, options)); });
 }
 
 } // namespace pcl_subsym_fuzz

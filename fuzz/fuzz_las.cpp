@@ -17,8 +17,6 @@
 #include <pcl/PCLPointField.h>
 #include <pcl/common/io.h>
 
-#include <omp.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -63,8 +61,7 @@ checkBlob (const pcl::PCLPointCloud2& blob)
 extern "C" int
 LLVMFuzzerInitialize (int*, char***)
 {
-  pcl_subsym_fuzz::quietPcl ();
-  omp_set_num_threads (1);
+  pcl_subsym_fuzz::initialiseCloudHarness ();
   return 0;
 }
 
@@ -77,16 +74,12 @@ LLVMFuzzerTestOneInput (const std::uint8_t* data, std::size_t size)
     blob = pcl_subsym::readLas (path);
     checkBlob (blob);
   });
-  if (read) {
-    pcl_subsym::LoadOptions options;
-    options.threads = 1;
-    pcl_subsym_fuzz::expect<pcl_subsym::InputError> ("loadCloud", [&] {
-      const pcl_subsym::LoadedCloud c = pcl_subsym::loadCloud (path, options);
+  if (read)
+    pcl_subsym_fuzz::expectLoadCloud (path, [&] (const pcl_subsym::LoadedCloud& c) {
       if (c.num_input_points != blob.width)
         pcl_subsym_fuzz::finding ("loadCloud counted " + std::to_string (c.num_input_points) + " rows, readLas read " +
                                   std::to_string (blob.width));
     });
-  }
   scratch ().remove ();
   if (!read || blob.width == 0)
     return 0;
