@@ -17,6 +17,8 @@
  *    vertices farther than 2 mean spacings from every input point.
  * Prints JSON (and writes it to -o). Exit 0, 2 on bad usage or input, 1 otherwise.
  */
+#include "bench_common.h"
+
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/json_util.h>
@@ -47,10 +49,7 @@ namespace
 const char* kUsage = "usage: pcl_subsym_bench_apply denoise NOISY.pcd DENOISED.pcd TRUTH_PREFIX --radius R [-o F]\n"
                      "       pcl_subsym_bench_apply complete INPUT.pcd COMPLETED.pcd TRUTH_PREFIX [--depth D] [-o F]\n";
 
-struct Usage : std::runtime_error
-{
-  explicit Usage (const std::string& w) : std::runtime_error (w) {}
-};
+using bench::Usage;
 
 pcl::PCLPointCloud2
 readBlob (const std::string& path)
@@ -288,7 +287,7 @@ int
 main (int argc, char** argv)
 {
   pcl::console::setVerbosityLevel (pcl::console::L_ERROR);
-  try {
+  return bench::runScoring (kUsage, [&] {
     if (argc < 2)
       throw Usage ("missing command");
     const std::string command = argv[1];
@@ -331,17 +330,5 @@ main (int argc, char** argv)
     if (!out.empty ())
       std::ofstream (out) << text;
     return 0;
-  }
-  catch (const Usage& e) {
-    std::cerr << "error: " << e.what () << "\n" << kUsage;
-    return 2;
-  }
-  catch (const InputError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::cerr << "error: internal: " << e.what () << std::endl;
-    return 1;
-  }
+  });
 }

@@ -13,6 +13,7 @@
  *
  * Exit 0 on success, 2 with `error: FILE: problem` on bad usage or input, 1 otherwise.
  */
+#include "bench_common.h"
 #include "scoring/scorer.h"
 
 #include <pcl_subsym/io/input_error.h>
@@ -52,10 +53,7 @@ const char* kUsage = "usage: pcl_subsym_bench_score LABELS.pcd TRUTH_PREFIX [--r
                      "  --max-pairs N   ordered instance pairs per group (default 1000; 0 = all)\n"
                      "  --seed S        seed of the sample subsets (default 1)\n";
 
-struct Usage : std::runtime_error
-{
-  explicit Usage (const std::string& w) : std::runtime_error (w) {}
-};
+using bench::Usage;
 
 double
 number (const std::string& option, const std::string& text)
@@ -226,19 +224,5 @@ int
 main (int argc, char** argv)
 {
   pcl::console::setVerbosityLevel (pcl::console::L_ALWAYS);
-  try {
-    return run (argc, argv);
-  }
-  catch (const Usage& e) {
-    std::cerr << "error: " << e.what () << "\n" << kUsage;
-    return 2;
-  }
-  catch (const InputError& e) {
-    std::cerr << "error: " << e.what () << std::endl;
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::cerr << "error: internal: " << e.what () << std::endl;
-    return 1;
-  }
+  return bench::runScoring (kUsage, [&] { return run (argc, argv); });
 }
