@@ -421,6 +421,28 @@ TEST (TpsWarper, PointXYZMatchesPointNormal)
   expectSamePositions (out1, out2);
 }
 
+// The target's point type only carries the positions and normals: a coloured target with
+// the same positions and normals gives the same warp, bit for bit.
+TEST (TpsWarper, ColouredTargetMatchesPointNormal)
+{
+  const Scene scene (0.3, 100, false);
+  pcl::PointCloud<pcl::PointXYZRGBNormal>::Ptr coloured (new pcl::PointCloud<pcl::PointXYZRGBNormal>);
+  pcl::copyPointCloud (*scene.target, *coloured);
+  for (std::size_t i = 0; i < coloured->size (); ++i)
+    (*coloured)[i].rgba = static_cast<std::uint32_t> (0xff000000u | (i * 2654435761u & 0xffffffu));
+  pcl_subsym::TpsWarper<pcl::PointNormal, pcl::PointXYZRGBNormal> w1;
+  w1.setInputCloud (scene.source);
+  w1.setInputTarget (coloured);
+  w1.setCorrespondences (scene.xs, scene.fs);
+  Warper w2;
+  scene.setUp (w2);
+  ShapeCloud out1, out2;
+  w1.process (out1);
+  w2.process (out2);
+  EXPECT_GT (w1.getResult ().data_inlier_fraction, 0.9);
+  ASSERT_NO_FATAL_FAILURE (expectSamePositions (out1, out2));
+}
+
 // The result struct after a warp.
 TEST (TpsWarper, ResultIsFilled)
 {

@@ -11,6 +11,8 @@
 
 #include <pcl/impl/instantiate.hpp>
 
-// PCL_INSTANTIATE names the instantiation macro PCL_INSTANTIATE_<template>.
+// Every source type against the point types with normals as targets (pcl::Normal has no
+// position). PCL_INSTANTIATE_PRODUCT names the instantiation macro PCL_INSTANTIATE_<template>.
+#define PCL_SUBSYM_TPS_TARGET_TYPES (pcl::PointNormal) (pcl::PointXYZRGBNormal) (pcl::PointXYZINormal)
 #define PCL_INSTANTIATE_TpsWarper PCL_SUBSYM_INSTANTIATE_TpsWarper
-PCL_INSTANTIATE (TpsWarper, PCL_SUBSYM_XYZ_POINT_TYPES)
+PCL_INSTANTIATE_PRODUCT (TpsWarper, (PCL_SUBSYM_XYZ_POINT_TYPES)(PCL_SUBSYM_TPS_TARGET_TYPES))

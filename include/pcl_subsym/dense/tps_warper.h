@@ -179,6 +179,9 @@ struct TpsWarpResult
   * finite-differences grid, conjugate gradients).
   * \ingroup surface
   *
+  * \tparam PointT the source (reference) points, and the output's
+  * \tparam PointTargetT the target's, which need normals (default pcl::PointNormal)
+  *
   * \code
   * pcl_subsym::TpsWarper<pcl::PointNormal> warper;
   * warper.setInputCloud (reference);  // the region to deform
@@ -188,21 +191,22 @@ struct TpsWarpResult
   * warper.process (warped); // getResult (): RMS residuals, iterations, convergence
   * \endcode
   */
-template <typename PointT>
+template <typename PointT, typename PointTargetT = pcl::PointNormal>
 class TpsWarper : public pcl::CloudSurfaceProcessing<PointT, PointT>
 {
 public:
-  using Ptr = std::shared_ptr<TpsWarper<PointT>>;
-  using ConstPtr = std::shared_ptr<const TpsWarper<PointT>>;
+  using Ptr = std::shared_ptr<TpsWarper<PointT, PointTargetT>>;
+  using ConstPtr = std::shared_ptr<const TpsWarper<PointT, PointTargetT>>;
   using Base = pcl::CloudSurfaceProcessing<PointT, PointT>;
   using Base::deinitCompute;
   using Base::indices_;
   using Base::input_;
 
   using PointCloud = pcl::PointCloud<PointT>;
-  /** \brief The target surface S1 (needs normals). */
-  using TargetCloud = pcl::PointCloud<pcl::PointNormal>;
-  using TargetTree = pcl::search::KdTree<pcl::PointNormal>;
+  /** \brief The target surface S1: any point type with a position and a normal
+    * (PointNormal, PointXYZRGBNormal, PointXYZINormal, ...). */
+  using TargetCloud = pcl::PointCloud<PointTargetT>;
+  using TargetTree = pcl::search::KdTree<PointTargetT>;
 
   /** \brief Constructor, with the defaults listed in the class documentation.
     * \param[in] nr_threads the number of threads of the closest-point queries (0 = all
@@ -223,10 +227,10 @@ public:
     * \note Berner et al. 2011, §4.2 (S1)
     */
   void
-  setInputTarget (const TargetCloud::ConstPtr& target);
+  setInputTarget (const typename TargetCloud::ConstPtr& target);
 
   /** \brief \return the target surface. */
-  const TargetCloud::ConstPtr&
+  const typename TargetCloud::ConstPtr&
   getInputTarget () const
   {
     return (target_);
@@ -242,10 +246,10 @@ public:
     * \note Berner et al. 2011, §4.2 ("closest model point")
     */
   void
-  setTargetSearchMethod (const TargetTree::Ptr& tree, bool force_no_recompute = false);
+  setTargetSearchMethod (const typename TargetTree::Ptr& tree, bool force_no_recompute = false);
 
   /** \brief \return the target search tree (null until set or built). */
-  const TargetTree::Ptr&
+  const typename TargetTree::Ptr&
   getTargetSearchMethod () const
   {
     return (tree_);
@@ -647,8 +651,8 @@ private:
   writeOutput (PointCloud& output) const;
 
   std::string name_;
-  TargetCloud::ConstPtr target_;
-  TargetTree::Ptr tree_;
+  typename TargetCloud::ConstPtr target_;
+  typename TargetTree::Ptr tree_;
   bool force_no_recompute_;
   bool tree_dirty_;
   Eigen::Matrix3Xd corr_source_;

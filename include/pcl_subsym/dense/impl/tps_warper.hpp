@@ -119,8 +119,8 @@ fitTpsAffine (const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& f, Eigen::Matri
 } // namespace detail
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
-TpsWarper<PointT>::TpsWarper (unsigned int nr_threads)
+template <typename PointT, typename PointTargetT>
+TpsWarper<PointT, PointTargetT>::TpsWarper (unsigned int nr_threads)
   : name_ ("TpsWarper")
   , force_no_recompute_ (false)
   , tree_dirty_ (true)
@@ -143,26 +143,26 @@ TpsWarper<PointT>::TpsWarper (unsigned int nr_threads)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::setNumberOfThreads (unsigned int nr_threads)
+TpsWarper<PointT, PointTargetT>::setNumberOfThreads (unsigned int nr_threads)
 {
   threads_ = threadCount (nr_threads);
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::setInputTarget (const TargetCloud::ConstPtr& target)
+TpsWarper<PointT, PointTargetT>::setInputTarget (const typename TargetCloud::ConstPtr& target)
 {
   target_ = target;
   tree_dirty_ = true;
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr& tree, bool force_no_recompute)
+TpsWarper<PointT, PointTargetT>::setTargetSearchMethod (const typename TargetTree::Ptr& tree, bool force_no_recompute)
 {
   tree_ = tree;
   force_no_recompute_ = force_no_recompute;
@@ -170,18 +170,19 @@ TpsWarper<PointT>::setTargetSearchMethod (const TargetTree::Ptr& tree, bool forc
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::setCorrespondences (const Eigen::Matrix3Xd& source_points, const Eigen::Matrix3Xd& target_points)
+TpsWarper<PointT, PointTargetT>::setCorrespondences (const Eigen::Matrix3Xd& source_points,
+                                                     const Eigen::Matrix3Xd& target_points)
 {
   corr_source_ = source_points;
   corr_target_ = target_points;
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::setCorrespondences (const pcl::Correspondences& correspondences)
+TpsWarper<PointT, PointTargetT>::setCorrespondences (const pcl::Correspondences& correspondences)
 {
   const Eigen::Index n = static_cast<Eigen::Index> (correspondences.size ());
   corr_source_.setConstant (3, n, std::numeric_limits<double>::quiet_NaN ());
@@ -200,9 +201,9 @@ TpsWarper<PointT>::setCorrespondences (const pcl::Correspondences& correspondenc
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::resetState ()
+TpsWarper<PointT, PointTargetT>::resetState ()
 {
   origin_.setZero ();
   h_ = 0.0;
@@ -212,9 +213,9 @@ TpsWarper<PointT>::resetState ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::initCompute ()
+TpsWarper<PointT, PointTargetT>::initCompute ()
 {
   const char* cls = getClassName ().c_str ();
   if (!input_) {
@@ -264,9 +265,9 @@ TpsWarper<PointT>::initCompute ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::process (PointCloud& output)
+TpsWarper<PointT, PointTargetT>::process (PointCloud& output)
 {
   resetState ();
   if (!initCompute ()) {
@@ -280,9 +281,10 @@ TpsWarper<PointT>::process (PointCloud& output)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::stencil (const Eigen::Vector3d& p, int nodes[8], double weights[8], Eigen::Vector3d& t) const
+TpsWarper<PointT, PointTargetT>::stencil (const Eigen::Vector3d& p, int nodes[8], double weights[8],
+                                          Eigen::Vector3d& t) const
 {
   const Eigen::Vector3d g = (p - origin_) / h_;
   int base[3];
@@ -302,9 +304,9 @@ TpsWarper<PointT>::stencil (const Eigen::Vector3d& p, int nodes[8], double weigh
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 Eigen::Vector3d
-TpsWarper<PointT>::warpPoint (const Eigen::Vector3d& p) const
+TpsWarper<PointT, PointTargetT>::warpPoint (const Eigen::Vector3d& p) const
 {
   if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
     return (Eigen::Vector3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
@@ -319,9 +321,9 @@ TpsWarper<PointT>::warpPoint (const Eigen::Vector3d& p) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 Eigen::Matrix3d
-TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
+TpsWarper<PointT, PointTargetT>::warpJacobian (const Eigen::Vector3d& p) const
 {
   if (dims_[0] < 2 || displacement_.size () == 0 || !p.allFinite ())
     return (Eigen::Matrix3d::Constant (std::numeric_limits<double>::quiet_NaN ()));
@@ -341,8 +343,8 @@ TpsWarper<PointT>::warpJacobian (const Eigen::Vector3d& p) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
-struct TpsWarper<PointT>::WarpSystem
+template <typename PointT, typename PointTargetT>
+struct TpsWarper<PointT, PointTargetT>::WarpSystem
 {
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
   using Solver = Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::DiagonalPreconditioner<double>>;
@@ -410,9 +412,9 @@ struct TpsWarper<PointT>::WarpSystem
 };
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::performProcessing (PointCloud& output)
+TpsWarper<PointT, PointTargetT>::performProcessing (PointCloud& output)
 {
   auto fail = [&output, this] () {
     resetState ();
@@ -442,9 +444,9 @@ TpsWarper<PointT>::performProcessing (PointCloud& output)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::collectInputs (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::collectInputs (WarpSystem& sys) const
 {
   const char* cls = getClassName ().c_str ();
   const PointCloud& input = *input_;
@@ -478,9 +480,9 @@ TpsWarper<PointT>::collectInputs (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::prepareTargetTree ()
+TpsWarper<PointT, PointTargetT>::prepareTargetTree ()
 {
   const char* cls = getClassName ().c_str ();
   if (!tree_) {
@@ -492,7 +494,7 @@ TpsWarper<PointT>::prepareTargetTree ()
     auto valid = std::make_shared<pcl::Indices> ();
     valid->reserve (target_->size ());
     for (std::size_t i = 0; i < target_->size (); ++i) {
-      const pcl::PointNormal& q = (*target_)[i];
+      const PointTargetT& q = (*target_)[i];
       if (pcl::isFinite (q) && std::isfinite (q.normal_x) && std::isfinite (q.normal_y) && std::isfinite (q.normal_z))
         valid->push_back (static_cast<pcl::index_t> (i));
     }
@@ -511,9 +513,9 @@ TpsWarper<PointT>::prepareTargetTree ()
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::buildGrid (WarpSystem& sys)
+TpsWarper<PointT, PointTargetT>::buildGrid (WarpSystem& sys)
 {
   const char* cls = getClassName ().c_str ();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
@@ -569,9 +571,9 @@ TpsWarper<PointT>::buildGrid (WarpSystem& sys)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::countMatrixEntries (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::countMatrixEntries (WarpSystem& sys) const
 {
   // Lower triangle only. Column 3b + s holds the rows 3b + s … 3b + 2 of node b itself,
   // then, for every neighbour a > b in increasing order, the rows 3a, 3a+1, 3a+2
@@ -604,9 +606,9 @@ TpsWarper<PointT>::countMatrixEntries (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::buildSparsityPattern (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::buildSparsityPattern (WarpSystem& sys) const
 {
   const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
   const Eigen::Index n3 = sys.n3;
@@ -655,9 +657,9 @@ TpsWarper<PointT>::buildSparsityPattern (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::assembleRegularizer (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::assembleRegularizer (WarpSystem& sys) const
 {
   // λ_r ℓ² Σ_kinds w_kind / (M_kind h⁴) Σ_stencils (Σ c_p u_p)², for each component.
   const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
@@ -729,9 +731,9 @@ TpsWarper<PointT>::assembleRegularizer (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::assembleBoundaryTerm (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::assembleBoundaryTerm (WarpSystem& sys) const
 {
   const Eigen::Index K = sys.K;
   const double ell = sys.ell;
@@ -759,9 +761,9 @@ TpsWarper<PointT>::assembleBoundaryTerm (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::assembleTikhonovTerm (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::assembleTikhonovTerm (WarpSystem& sys) const
 {
   const int nx = sys.nx, ny = sys.ny, nz = sys.nz;
   const int N = sys.N;
@@ -788,9 +790,9 @@ TpsWarper<PointT>::assembleTikhonovTerm (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::computeSourceStencils (WarpSystem& sys) const
+TpsWarper<PointT, PointTargetT>::computeSourceStencils (WarpSystem& sys) const
 {
   const std::size_t n_src = sys.src.size ();
   sys.src_nodes.resize (n_src);
@@ -803,9 +805,9 @@ TpsWarper<PointT>::computeSourceStencils (WarpSystem& sys) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const
+TpsWarper<PointT, PointTargetT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u) const
 {
   const std::size_t n_src = sys.src.size ();
   std::vector<Eigen::Vector3d>& warped = sys.warped;
@@ -823,7 +825,7 @@ TpsWarper<PointT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u)
 #pragma omp parallel for default(none) shared(tree, n, warped, nn_index) firstprivate(k_idx, k_d2)                     \
     schedule(static, 512) num_threads(threads_)
   for (std::ptrdiff_t j = 0; j < n; ++j) {
-    pcl::PointNormal q;
+    PointTargetT q;
     q.x = static_cast<float> (warped[j][0]);
     q.y = static_cast<float> (warped[j][1]);
     q.z = static_cast<float> (warped[j][2]);
@@ -835,15 +837,16 @@ TpsWarper<PointT>::findClosestPoints (WarpSystem& sys, const Eigen::VectorXd& u)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q, Eigen::Vector3d& n) const
+TpsWarper<PointT, PointTargetT>::closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen::Vector3d& q,
+                                                  Eigen::Vector3d& n) const
 {
   const TargetCloud& target = *target_;
   const int nn = sys.nn_index[j];
   if (nn < 0 || static_cast<std::size_t> (nn) >= target.size ())
     return (false);
-  const pcl::PointNormal& pt = target[static_cast<std::size_t> (nn)];
+  const PointTargetT& pt = target[static_cast<std::size_t> (nn)];
   q = pt.getVector3fMap ().template cast<double> ();
   n = Eigen::Vector3d (pt.normal_x, pt.normal_y, pt.normal_z);
   const double n_norm = n.norm ();
@@ -854,9 +857,9 @@ TpsWarper<PointT>::closestTargetOf (const WarpSystem& sys, std::size_t j, Eigen:
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const
+TpsWarper<PointT, PointTargetT>::assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::VectorXd& rhs) const
 {
   const std::size_t n_src = sys.src.size ();
   const double ell = sys.ell;
@@ -895,9 +898,9 @@ TpsWarper<PointT>::assembleDataTerm (WarpSystem& sys, double lambda_d, Eigen::Ve
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 Eigen::VectorXd
-TpsWarper<PointT>::solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const
+TpsWarper<PointT, PointTargetT>::solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, WarpIterations& st) const
 {
   // Increment form A δ = b − A u, stopped at ‖b − A u‖ ≤ tol · r_ref with r_ref the
   // residual of the affine fit d₀ (floored at 1e-8 ‖b‖, above rounding noise): the
@@ -925,10 +928,10 @@ TpsWarper<PointT>::solveIncrement (WarpSystem& sys, const Eigen::VectorXd& rhs, 
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 double
-TpsWarper<PointT>::largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new,
-                                      const Eigen::VectorXd& u) const
+TpsWarper<PointT, PointTargetT>::largestNodeChange (const WarpSystem& sys, const Eigen::VectorXd& u_new,
+                                                    const Eigen::VectorXd& u) const
 {
   double last_change = 0.0;
   for (int b = 0; b < sys.N; ++b)
@@ -939,9 +942,9 @@ TpsWarper<PointT>::largestNodeChange (const WarpSystem& sys, const Eigen::Vector
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 bool
-TpsWarper<PointT>::outerConverged (const WarpSystem& sys, double frac, double last_change) const
+TpsWarper<PointT, PointTargetT>::outerConverged (const WarpSystem& sys, double frac, double last_change) const
 {
   // Without a data term the first solve is already the global optimum.
   if (!(lambda_d_ > 0.0))
@@ -950,9 +953,9 @@ TpsWarper<PointT>::outerConverged (const WarpSystem& sys, double frac, double la
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::runIterations (WarpSystem& sys, WarpIterations& st) const
+TpsWarper<PointT, PointTargetT>::runIterations (WarpSystem& sys, WarpIterations& st) const
 {
   sys.cg.setMaxIterations (cg_max_iterations_);
   st.u = sys.u0;
@@ -981,9 +984,9 @@ TpsWarper<PointT>::runIterations (WarpSystem& sys, WarpIterations& st) const
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::fillResult (WarpSystem& sys, const WarpIterations& st)
+TpsWarper<PointT, PointTargetT>::fillResult (WarpSystem& sys, const WarpIterations& st)
 {
   const Eigen::Index K = sys.K;
   const std::size_t n_src = sys.src.size ();
@@ -1019,9 +1022,9 @@ TpsWarper<PointT>::fillResult (WarpSystem& sys, const WarpIterations& st)
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT>
+template <typename PointT, typename PointTargetT>
 void
-TpsWarper<PointT>::writeOutput (PointCloud& output) const
+TpsWarper<PointT, PointTargetT>::writeOutput (PointCloud& output) const
 {
   const PointCloud& input = *input_;
   output = input;
@@ -1058,4 +1061,4 @@ TpsWarper<PointT>::writeOutput (PointCloud& output) const
 
 } // namespace pcl_subsym
 
-#define PCL_SUBSYM_INSTANTIATE_TpsWarper(T) template class pcl_subsym::TpsWarper<T>;
+#define PCL_SUBSYM_INSTANTIATE_TpsWarper(T, TT) template class pcl_subsym::TpsWarper<T, TT>;
