@@ -332,22 +332,15 @@ makeExtrusion (const Path2D& path, bool left_normal, const Eigen::Vector3d& o, c
   return p;
 }
 
-/** Exactly n samples on a patch: a jittered grid of cell area = area / n in the (u, v)
-  * rectangle, clipped to the domain, then topped up or thinned at random to n. */
+/** The half-jittered grid of step h over a patch's (u, v) rectangle (a random offset,
+  * then one jittered point per cell), keeping the points `accept` takes. */
+template <typename Accept>
 void
-samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>& out)
+jitteredGrid (const Patch& patch, double h, Random& rng, const Accept& accept, std::vector<Eigen::Vector2d>& uv)
 {
-  if (n == 0)
-    return;
-  const double h = std::sqrt (patch.area / static_cast<double> (n));
   const double ox = rng.uniform () * h, oy = rng.uniform () * h;
   const long long nx = static_cast<long long> (std::ceil ((patch.U + ox) / h));
   const long long ny = static_cast<long long> (std::ceil ((patch.V + oy) / h));
-  std::vector<Eigen::Vector2d> uv;
-  uv.reserve (n + n / 8 + 16);
-  const auto accept = [&] (double u, double v) {
-    return u >= 0.0 && u <= patch.U && v >= 0.0 && v <= patch.V && (!patch.inside || patch.inside (u, v));
-  };
   for (long long j = 0; j < ny; ++j)
     for (long long i = 0; i < nx; ++i) {
       const double u = (static_cast<double> (i) + 0.5 + kJitter * (rng.uniform () - 0.5)) * h - ox;
@@ -355,6 +348,43 @@ samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>
       if (accept (u, v))
         uv.emplace_back (u, v);
     }
+}
+
+/** Tops uv up to n with uniform samples of the (u, v) rectangle that `accept` takes, then
+  * evaluates every (u, v) of the patch into out. */
+template <typename Accept>
+void
+topUpAndEvaluate (const Patch& patch, std::size_t n, Random& rng, const Accept& accept,
+                  std::vector<Eigen::Vector2d>& uv, std::vector<Sample>& out)
+{
+  std::size_t attempts = 0;
+  while (uv.size () < n) {
+    const double u = rng.uniform () * patch.U, v = rng.uniform () * patch.V;
+    if (accept (u, v))
+      uv.emplace_back (u, v);
+    else if (++attempts > 1000000 + 1000 * n)
+      throw StageError ("synth: cannot sample a surface piece (empty domain)");
+  }
+  for (const auto& q : uv) {
+    Sample s;
+    patch.eval (q.x (), q.y (), s);
+    out.push_back (s);
+  }
+}
+
+/** Exactly n samples on a patch: a jittered grid of cell area = area / n in the (u, v)
+  * rectangle, clipped to the domain, then topped up or thinned at random to n. */
+void
+samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>& out)
+{
+  if (n == 0)
+    return;
+  const auto accept = [&] (double u, double v) {
+    return u >= 0.0 && u <= patch.U && v >= 0.0 && v <= patch.V && (!patch.inside || patch.inside (u, v));
+  };
+  std::vector<Eigen::Vector2d> uv;
+  uv.reserve (n + n / 8 + 16);
+  jitteredGrid (patch, std::sqrt (patch.area / static_cast<double> (n)), rng, accept, uv);
   if (uv.size () > n) { // thin: drop a random subset, keep the grid order of the rest
     const std::size_t excess = uv.size () - n;
     std::vector<std::size_t> idx (uv.size ());
@@ -370,19 +400,7 @@ samplePatch (const Patch& patch, std::size_t n, Random& rng, std::vector<Sample>
         uv[k++] = uv[i];
     uv.resize (k);
   }
-  std::size_t attempts = 0;
-  while (uv.size () < n) { // top up with uniform samples of the domain
-    const double u = rng.uniform () * patch.U, v = rng.uniform () * patch.V;
-    if (accept (u, v))
-      uv.emplace_back (u, v);
-    else if (++attempts > 1000000 + 1000 * n)
-      throw StageError ("synth: cannot sample a surface piece (empty domain)");
-  }
-  for (const auto& q : uv) {
-    Sample s;
-    patch.eval (q.x (), q.y (), s);
-    out.push_back (s);
-  }
+  topUpAndEvaluate (patch, n, rng, accept, uv, out);
 }
 
 /** Exactly n i.i.d. uniform samples of a patch: rejection from its (u, v) rectangle,
@@ -416,37 +434,15 @@ samplePatchGridWeighted (const Patch& patch, std::size_t n, Random& rng, std::ve
 {
   if (n == 0)
     return;
-  const double h = std::sqrt (patch.area / (static_cast<double> (n) * patch.density_max));
-  const double ox = rng.uniform () * h, oy = rng.uniform () * h;
-  const long long nx = static_cast<long long> (std::ceil ((patch.U + ox) / h));
-  const long long ny = static_cast<long long> (std::ceil ((patch.V + oy) / h));
-  std::vector<Eigen::Vector2d> uv;
   const auto accept = [&] (double u, double v) {
     return u >= 0.0 && u <= patch.U && v >= 0.0 && v <= patch.V && (!patch.inside || patch.inside (u, v)) &&
            rng.uniform () * patch.density_max < patch.density (u, v);
   };
-  for (long long j = 0; j < ny; ++j)
-    for (long long i = 0; i < nx; ++i) {
-      const double u = (static_cast<double> (i) + 0.5 + kJitter * (rng.uniform () - 0.5)) * h - ox;
-      const double v = (static_cast<double> (j) + 0.5 + kJitter * (rng.uniform () - 0.5)) * h - oy;
-      if (accept (u, v))
-        uv.emplace_back (u, v);
-    }
+  std::vector<Eigen::Vector2d> uv;
+  jitteredGrid (patch, std::sqrt (patch.area / (static_cast<double> (n) * patch.density_max)), rng, accept, uv);
   while (uv.size () > n) // thin: drop random points, keep the grid order of the rest
     uv.erase (uv.begin () + static_cast<std::ptrdiff_t> (rng.index (uv.size ())));
-  std::size_t attempts = 0;
-  while (uv.size () < n) {
-    const double u = rng.uniform () * patch.U, v = rng.uniform () * patch.V;
-    if (accept (u, v))
-      uv.emplace_back (u, v);
-    else if (++attempts > 1000000 + 1000 * n)
-      throw StageError ("synth: cannot sample a surface piece (empty domain)");
-  }
-  for (const auto& q : uv) {
-    Sample s;
-    patch.eval (q.x (), q.y (), s);
-    out.push_back (s);
-  }
+  topUpAndEvaluate (patch, n, rng, accept, uv, out);
 }
 
 // ------------------------------------------------------------------ scene geometry
