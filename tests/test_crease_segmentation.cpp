@@ -11,6 +11,7 @@
 #include <analytic_shapes.h>
 #include <curvature_helpers.h>
 #include <pcl_subsym/features/crease_segmentation.h>
+#include <pcl_subsym/features/impl/crease_segmentation.hpp> // a curvature type the library is not compiled for
 #include <pcl_subsym/features/signed_curvature.h>
 
 #include <pcl/search/kdtree.h>
@@ -374,6 +375,38 @@ TEST (CreaseSegmentation, ResultDoesNotDependOnTheThreadCount)
   for (std::size_t l = 0; l < one.lines.size (); ++l)
     EXPECT_EQ (one.lines[l].indices, two.lines[l].indices);
   EXPECT_EQ (one.skeleton->neighbours, two.skeleton->neighbours);
+}
+
+// The curvature cloud's type only has to carry kmax and its direction: a cloud of
+// PointSignedCurvature (positions besides) gives the same lines as SignedCurvature.
+TEST (CreaseSegmentation, AnyCurvatureTypeWithTheFieldsGivesTheSameLines)
+{
+  const auto cube = pcl_subsym::test::makeCube (kSide, kSpacing);
+  const auto curvature = curvatureOf (cube, 3 * kSpacing);
+  pcl::PointCloud<pcl_subsym::PointSignedCurvature>::Ptr located (
+      new pcl::PointCloud<pcl_subsym::PointSignedCurvature>);
+  located->resize (curvature->size ());
+  for (std::size_t i = 0; i < curvature->size (); ++i) {
+    auto& p = (*located)[i];
+    p.getVector3fMap () = (*cube)[i].getVector3fMap ();
+    p.kmax = (*curvature)[i].kmax;
+    p.kmin = (*curvature)[i].kmin;
+    p.dx = (*curvature)[i].dx;
+    p.dy = (*curvature)[i].dy;
+    p.dz = (*curvature)[i].dz;
+  }
+  CreaseSegmentation<pcl::PointNormal, pcl::PointNormal, pcl_subsym::PointSignedCurvature> seg;
+  seg.setInputCloud (cube);
+  seg.setInputNormals (cube);
+  seg.setInputCurvature (located);
+  std::vector<pcl::PointIndices> lines;
+  seg.extract (lines);
+  const Segmented reference = segment (cube, curvature);
+  ASSERT_FALSE (reference.lines.empty ());
+  ASSERT_EQ (lines.size (), reference.lines.size ());
+  for (std::size_t l = 0; l < lines.size (); ++l)
+    EXPECT_EQ (lines[l].indices, reference.lines[l].indices) << "line " << l;
+  EXPECT_EQ (seg.getLineKinds (), reference.kinds);
 }
 
 TEST (CreaseSegmentation, SphereHasNoCreasesAndUserThresholdOverrides)

@@ -1078,4 +1078,5 @@ traceCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<f
 
 // PCL_INSTANTIATE_PRODUCT names the instantiation macro PCL_INSTANTIATE_<template>.
 #define PCL_INSTANTIATE_CreaseSegmentation PCL_SUBSYM_INSTANTIATE_CreaseSegmentation
-PCL_INSTANTIATE_PRODUCT (CreaseSegmentation, (PCL_SUBSYM_XYZ_POINT_TYPES)(PCL_SUBSYM_NORMAL_POINT_TYPES))
+PCL_INSTANTIATE_PRODUCT (CreaseSegmentation,
+                         (PCL_SUBSYM_XYZ_POINT_TYPES)(PCL_SUBSYM_NORMAL_POINT_TYPES)((pcl_subsym::SignedCurvature)))

@@ -225,16 +225,18 @@ thinCreases (const std::vector<Eigen::Vector3f>& positions, const std::vector<fl
   * creases.extract (lines); // getLineKinds (): +1 ridge, -1 valley; getSkeleton () for the graph
   * \endcode
   */
-template <typename PointT, typename PointNT = pcl::Normal>
+template <typename PointT, typename PointNT = pcl::Normal, typename PointCurvatureT = SignedCurvature>
 class CreaseSegmentation : public pcl::PCLBase<PointT>
 {
 public:
-  using Ptr = std::shared_ptr<CreaseSegmentation<PointT, PointNT>>;
-  using ConstPtr = std::shared_ptr<const CreaseSegmentation<PointT, PointNT>>;
+  using Ptr = std::shared_ptr<CreaseSegmentation<PointT, PointNT, PointCurvatureT>>;
+  using ConstPtr = std::shared_ptr<const CreaseSegmentation<PointT, PointNT, PointCurvatureT>>;
   using PointCloud = pcl::PointCloud<PointT>;
   using PointCloudN = pcl::PointCloud<PointNT>;
   using PointCloudNConstPtr = typename PointCloudN::ConstPtr;
-  using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
+  /** \brief Per point its signed principal curvatures: kmax and the unit direction of
+    * kmax (dx dy dz), as SignedCurvature and PointSignedCurvature have them. */
+  using CurvatureCloud = pcl::PointCloud<PointCurvatureT>;
   using CurvatureCloudConstPtr = typename CurvatureCloud::ConstPtr;
   using KdTree = pcl::search::Search<PointT>;
   using KdTreePtr = typename KdTree::Ptr;
@@ -551,6 +553,6 @@ protected:
 #include <pcl_subsym/features/impl/crease_segmentation.hpp>
 #endif
 
-/** \brief Instantiate CreaseSegmentation for a point type and a normal type. */
-#define PCL_SUBSYM_INSTANTIATE_CreaseSegmentation(T, NT)                                                               \
-  template class PCL_EXPORTS pcl_subsym::CreaseSegmentation<T, NT>;
+/** \brief Instantiate CreaseSegmentation for a point type, a normal type and a curvature type. */
+#define PCL_SUBSYM_INSTANTIATE_CreaseSegmentation(T, NT, CT)                                                           \
+  template class PCL_EXPORTS pcl_subsym::CreaseSegmentation<T, NT, CT>;

@@ -23,8 +23,8 @@
 #include <vector>
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT>
-pcl_subsym::CreaseSegmentation<PointT, PointNT>::CreaseSegmentation ()
+template <typename PointT, typename PointNT, typename PointCurvatureT>
+pcl_subsym::CreaseSegmentation<PointT, PointNT, PointCurvatureT>::CreaseSegmentation ()
   : radius_ (0.0)
   , threshold_ (0.0f)
   , mad_factor_ (3.0f)
@@ -43,9 +43,9 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::CreaseSegmentation ()
 {}
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT>
+template <typename PointT, typename PointNT, typename PointCurvatureT>
 bool
-pcl_subsym::CreaseSegmentation<PointT, PointNT>::prepare ()
+pcl_subsym::CreaseSegmentation<PointT, PointNT, PointCurvatureT>::prepare ()
 {
   if (!curvature_) {
     PCL_ERROR ("[pcl_subsym::%s::extract] No input curvature given!\n", class_name_.c_str ());
@@ -95,9 +95,9 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::prepare ()
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT>
+template <typename PointT, typename PointNT, typename PointCurvatureT>
 void
-pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::PointIndices>& lines)
+pcl_subsym::CreaseSegmentation<PointT, PointNT, PointCurvatureT>::extract (std::vector<pcl::PointIndices>& lines)
 {
   lines.clear ();
   result_ = detail::CreaseThinningResult ();
@@ -255,7 +255,7 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
         const auto& c = (*curvature_)[i];
         const PointNT& nn = (*normals_)[i];
         normal[i] = Eigen::Vector3f (nn.normal_x, nn.normal_y, nn.normal_z);
-        along[i] = normal[i].cross (Eigen::Vector3f (c.direction[0], c.direction[1], c.direction[2]));
+        along[i] = normal[i].cross (Eigen::Vector3f (c.dx, c.dy, c.dz));
       }
     }
     detail::TraceParameters params;
@@ -283,9 +283,9 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::extract (std::vector<pcl::Point
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT>
+template <typename PointT, typename PointNT, typename PointCurvatureT>
 pcl::PointIndices
-pcl_subsym::CreaseSegmentation<PointT, PointNT>::getThinnedIndices () const
+pcl_subsym::CreaseSegmentation<PointT, PointNT, PointCurvatureT>::getThinnedIndices () const
 {
   pcl::PointIndices out;
   if (result_.skeleton)
@@ -294,9 +294,10 @@ pcl_subsym::CreaseSegmentation<PointT, PointNT>::getThinnedIndices () const
 }
 
 ///////////////////////////////////////////////////////////////////////////////////////////
-template <typename PointT, typename PointNT>
+template <typename PointT, typename PointNT, typename PointCurvatureT>
 void
-pcl_subsym::CreaseSegmentation<PointT, PointNT>::getCreaseCloud (pcl::PointCloud<CreasePoint>& cloud) const
+pcl_subsym::CreaseSegmentation<PointT, PointNT, PointCurvatureT>::getCreaseCloud (
+    pcl::PointCloud<CreasePoint>& cloud) const
 {
   cloud.clear ();
   if (!result_.skeleton)
