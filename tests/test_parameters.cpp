@@ -135,13 +135,13 @@ TEST (Parameters, JsonRoundTripsThroughApply)
   Parameters p;
   p.curvature.radius_spacing = 4.25;
   p.matching.rounds = 17;
-  p.seeds.refine = true;
+  p.seeds.matching.refine_regions = true;
   Parameters q;
   q.apply (p.toJson ());
   EXPECT_EQ (q.toJson ().dump (), p.toJson ().dump ());
   EXPECT_EQ (q.curvature.radius_spacing, 4.25);
   EXPECT_EQ (q.matching.rounds, 17);
-  EXPECT_TRUE (q.seeds.refine);
+  EXPECT_TRUE (q.seeds.matching.refine_regions);
   // Integers print as integers, so a printed configuration reads back as one.
   EXPECT_TRUE (p.toJson ().at ("matching").at ("rounds").is_number_integer ());
   EXPECT_TRUE (p.toJson ().at ("curvature").at ("radius_spacing").is_number_float ());

@@ -84,16 +84,10 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   }
 
   clock.tic ();
-  SeededMatchingParameters mp;
+  SeededMatchingParameters mp = ps.matching;
   mp.max_length_ratio = static_cast<float> (params_.matching.max_length_ratio);
   mp.max_angle_difference = static_cast<float> (params_.matching.max_angle_difference_deg * M_PI / 180.0);
-  mp.max_missing_fraction = ps.max_missing_fraction;
   mp.position_tolerance = 0.5 * gp.suppression_radius;
-  mp.min_region_correlation = ps.min_region_correlation;
-  mp.refine_regions = ps.refine;
-  mp.register_corners = ps.register_corners;
-  mp.map_outlines = ps.map_outlines;
-  mp.register_parts = ps.register_parts;
   SeededMatching matching;
   matching.setInput (&seeded, &builder);
   matching.setParameters (mp);
@@ -116,7 +110,8 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
     else {
       const auto& g = out.matches.groups.front ();
       msg << g.instances.size () + 1 << " instances (" << g.num_complete << " complete, corners of "
-          << matched.corners_registered << " and parts of " << matched.parts_registered << " registered, " << matched.outlines_mapped << " outline edges mapped)";
+          << matched.corners_registered << " and parts of " << matched.parts_registered << " registered, "
+          << matched.outlines_mapped << " outline edges mapped)";
     }
     msg << ", " << seconds (timings_.back ().second);
     report ("seeded_matching", msg.str ());

@@ -15,6 +15,7 @@
 #include <pcl_subsym/error.h> // ParameterError
 #include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/matching/graph_matching_parameters.h>
+#include <pcl_subsym/matching/seeded_matching_parameters.h>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -390,21 +391,10 @@ struct Parameters
     double sigma_scale = 1.0;
     double max_mahalanobis = 3.0;
     double suppression_fraction = 1.0;
-    double max_missing_fraction = 0.25;
-    double min_region_correlation = 0.65;
-    /** \brief Move each match's corners to where its region correlates best first
-      * (default false: measured on the 100k facade it found the same 13 windows with 2
-      * more false ones and no better correspondences). */
-    bool refine = false;
-    /** \brief Move every instance's corners to where the reference's neighbourhood of
-      * each corner fits the surface (a rigid ICP of that patch; see SeededMatching). */
-    bool register_corners = true;
-    /** \brief Realise an instance's outline as the reference's, mapped by its corners
-      * (see SeededMatching), where it runs on the surface. */
-    bool map_outlines = true;
-    /** \brief Register the reference's whole part onto each instance (affine ICP from
-      * the corners' map; see SeededMatching). */
-    bool register_parts = true;
+    /** \brief SeededMatching's own parameters and defaults (its visit lists what a file
+      * sets here: max_missing_fraction, min_region_correlation, refine, register_corners,
+      * map_outlines, register_parts). */
+    SeededMatchingParameters matching;
 
     template <typename Self, typename Visitor>
     static void
@@ -424,18 +414,7 @@ struct Parameters
          "candidate feature points: Mahalanobis distance to a clicked type's model at most this (paper: 3)");
       v ("suppression_fraction", s.suppression_fraction, 0, 10,
          "non-maximum suppression radius among the candidates, as a fraction of R");
-      v ("max_missing_fraction", s.max_missing_fraction, 0, 1,
-         "a match may miss at most this fraction of the clicked pattern's points (then it is partial)");
-      v ("min_region_correlation", s.min_region_correlation, -1, 1,
-         "a match's region image must correlate with the examples' mean at least this fraction of their own agreement");
-      v ("refine", s.refine, 0, 1,
-         "move each match's corners (shift and stretch in their plane) to where its region correlates best");
-      v ("register_corners", s.register_corners, 0, 1,
-         "move every instance's corners to where the reference's neighbourhood of each corner fits the surface (rigid ICP)");
-      v ("map_outlines", s.map_outlines, 0, 1,
-         "an instance's outline edges are the reference's mapped by its corners (rigid fit, affine stretch in their plane)");
-      v ("register_parts", s.register_parts, 0, 1,
-         "register the reference's whole part onto each instance (affine point-to-plane ICP from the corners' map)");
+      SeededMatchingParameters::visit (s.matching, v);
     }
   } seeds;
 
