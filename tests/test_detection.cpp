@@ -442,7 +442,7 @@ TEST (Detection, SameSeedSameDetection)
     discrete.emplace_back (g.dimension, g.all_eigenvalues);
     discrete_instances.insert (discrete_instances.end (), g.instances.begin (), g.instances.end ());
   }
-  DetectionResult b = pipeline.computeDense (a.in, a.features, discrete_result);
+  const DetectionResult b = pipeline.computeDense (a.in, a.features, discrete_result);
   // ... and the discrete result it read is left as it was: no dense field is set on it.
   EXPECT_FALSE (discrete_result.dense);
   ASSERT_EQ (discrete_result.groups.size (), discrete.size ());
@@ -546,9 +546,9 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
             << noisy->scene.instances.size () << std::endl;
   // Whatever it finds, the outputs keep the contract: every instance has a finite pose
   // and finite coefficients, a refined partial one passed the Mahalanobis test, labels
-  // are unique over the detection, and each instance labels exactly the points it
-  // reports (num_points), no label in labels.pcd without an instance.
-  std::map<std::uint32_t, std::size_t> reported;
+  // are unique over the detection, no label in labels.pcd without an instance, and
+  // countLabelledRows (report.json's num_points) counts each instance's rows.
+  std::set<std::uint32_t> reported;
   for (const auto& g : noisy->detection.groups)
     for (const auto& inst : g.instances) {
       EXPECT_EQ (inst.modelCoefficients ().size (), g.modelDimension ());
@@ -556,7 +556,7 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
       EXPECT_TRUE (inst.modelTransform ().allFinite ()) << "label " << inst.label;
       if (!inst.complete)
         EXPECT_LE (inst.modelMahalanobis (), 3.0) << "label " << inst.label;
-      EXPECT_TRUE (reported.emplace (static_cast<std::uint32_t> (inst.label), inst.num_points).second)
+      EXPECT_TRUE (reported.insert (static_cast<std::uint32_t> (inst.label)).second)
           << "label " << inst.label << " twice";
     }
   std::map<std::uint32_t, std::size_t> counted;
@@ -565,8 +565,7 @@ TEST (Detection, NoisyFacadeKeepsTheContract)
       ++counted[p.label];
   for (const auto& kv : counted)
     EXPECT_TRUE (reported.count (kv.first)) << "label " << kv.first << " in the labels without an instance";
-  for (const auto& kv : reported)
-    EXPECT_EQ (counted[kv.first], kv.second) << "label " << kv.first;
+  EXPECT_EQ (pcl_subsym::countLabelledRows (noisy->labels), counted);
 }
 
 // ====================================================================== keyboard

@@ -117,7 +117,8 @@ namespace
 
 /** The "groups" array of report.json (the README describes its fields). */
 nlohmann::ordered_json
-groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
+groupsJson (const DetectionResult& detection, const std::map<std::uint32_t, std::size_t>& rows,
+            const Eigen::Vector3d& offset)
 {
   nlohmann::ordered_json groups = nlohmann::ordered_json::array ();
   for (const auto& g : detection.groups) {
@@ -133,7 +134,8 @@ groupsJson (const DetectionResult& detection, const Eigen::Vector3d& offset)
       nlohmann::ordered_json ji = nlohmann::ordered_json::object ();
       ji["id"] = inst.id;
       ji["label"] = inst.label;
-      ji["num_points"] = inst.num_points;
+      const auto r = rows.find (static_cast<std::uint32_t> (inst.label));
+      ji["num_points"] = r == rows.end () ? std::size_t (0) : r->second;
       ji["transform"] = matrixJson (inst.modelTransform (), offset);
       const Eigen::VectorXd& beta = inst.modelCoefficients ();
       ji["coefficients"] = std::vector<double> (beta.data (), beta.data () + beta.size ());
@@ -231,7 +233,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   if (run.seeded)
     report["seeded"] = seeded_report;
   report["parameters"] = params.toJson ();
-  report["groups"] = groupsJson (run.detection, in.offset);
+  report["groups"] = groupsJson (run.detection, countLabelledRows (run.labels), in.offset);
   run.analysis = std::move (in);
   return run;
 }
@@ -292,12 +294,14 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
               << "): nothing to detect\n";
   if (run.detection.groups.empty ())
     std::cout << "no symmetry groups found\n";
+  const std::map<std::uint32_t, std::size_t> rows = countLabelledRows (run.labels);
   for (const auto& g : run.detection.groups) {
     int complete = 0;
     std::size_t points = 0;
     for (const auto& inst : g.instances) {
       complete += inst.complete;
-      points += inst.num_points;
+      const auto r = rows.find (static_cast<std::uint32_t> (inst.label));
+      points += r == rows.end () ? 0 : r->second;
     }
     std::cout << "group " << g.id << ": " << g.instances.size () << " instances (" << complete << " complete, "
               << g.instances.size () - complete << " refined partial), dimension " << g.modelDimension () << ", "

@@ -768,7 +768,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
 }
 
 void
-Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
+Pipeline::labelPoints (const LoadedCloud& input, const DetectionResult& detection,
                        pcl::PointCloud<PointInstanceLabel>& labels)
 {
   if (!detection.dense)
@@ -786,14 +786,13 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
   struct Owner
   {
     int group;
-    DetectedInstance* instance;
+    const DetectedInstance* instance;
   };
   std::vector<Owner> owners;
   std::vector<int> owner_of (cloud.size (), -1);
   std::vector<Eigen::Vector3f> uvw (cloud.size (), Eigen::Vector3f::Constant (nan));
-  for (auto& g : detection.groups)
-    for (auto& inst : g.instances) {
-      inst.num_points = 0;
+  for (const auto& g : detection.groups)
+    for (const auto& inst : g.instances) {
       const int o = static_cast<int> (owners.size ());
       owners.push_back ({g.id, &inst});
       for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
@@ -842,7 +841,6 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
     p.u = uvw[a].x ();
     p.v = uvw[a].y ();
     p.w = uvw[a].z ();
-    ++o.instance->num_points;
     ++labelled;
   }
   timings_.emplace_back ("labels", clock.toc () / 1000.0);
@@ -850,6 +848,16 @@ Pipeline::labelPoints (const LoadedCloud& input, DetectionResult& detection,
   msg << labelled << " of " << labels.size () << " rows labelled"
       << (input.resampled_from ? " (through the resampling)" : "") << ", " << seconds (timings_.back ().second);
   report ("labels", msg.str ());
+}
+
+std::map<std::uint32_t, std::size_t>
+countLabelledRows (const pcl::PointCloud<PointInstanceLabel>& labels)
+{
+  std::map<std::uint32_t, std::size_t> rows;
+  for (const auto& p : labels)
+    if (p.label != 0)
+      ++rows[p.label];
+  return (rows);
 }
 
 } // namespace pcl_subsym

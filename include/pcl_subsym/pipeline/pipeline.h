@@ -25,7 +25,9 @@
 
 #include <Eigen/Core>
 
+#include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -101,8 +103,6 @@ struct DetectedInstance
     * j of every other instance of the group (NaN columns where a partial match does not
     * cover the reference). */
   Eigen::Matrix3Xd samples;
-  /** \brief Points labelled with this instance (set by Pipeline::labelPoints). */
-  std::size_t num_points = 0;
   /** \brief Dense region (stage 8): the analysis-cloud indices this instance owns,
     * ascending (set by Pipeline::computeDense). */
   std::vector<int> dense_indices;
@@ -288,6 +288,11 @@ struct PipelineRun
   SeededFeatures seeded_features;
 };
 
+/** \brief The rows of labels (labelPoints' output) per instance label; rows of no instance
+  * (label 0) are not counted. */
+std::map<std::uint32_t, std::size_t>
+countLabelledRows (const pcl::PointCloud<PointInstanceLabel>& labels);
+
 /** \brief Runs the pipeline's stages on a loaded cloud.
   *
   * Holds a copy of the parameters; not thread-safe (one run at a time per object).
@@ -439,15 +444,15 @@ public:
     * the file, in file order (points the loader dropped keep NaN coordinates and no
     * label); for a Poisson-resampled input (poissonResample) each row takes the results of
     * its nearest mesh vertex and keeps its own position. Positions and u v w are written
-    * in the file's frame (LoadedCloud::offset added back). Sets
-    * DetectedInstance::num_points (rows); timed as stage "labels".
+    * in the file's frame (LoadedCloud::offset added back); countLabelledRows gives each
+    * instance's rows. Timed as stage "labels".
     * \param[in] input the loaded cloud
-    * \param[in,out] detection its detection, dense stages run (num_points filled)
+    * \param[in] detection its detection, dense stages run
     * \param[out] labels the rows of labels.pcd
     * \throws PreconditionError when computeDense has not run on the detection, or when the
     * input's row map does not cover its file rows */
   void
-  labelPoints (const LoadedCloud& input, DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
+  labelPoints (const LoadedCloud& input, const DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
 
   /** \brief Stage times of the runs so far, in order. */
   const StageTimings&
