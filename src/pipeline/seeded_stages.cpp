@@ -52,12 +52,10 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
   if (out.sample_spacing < spacing)
     out.sample_spacing = 0.0;
 
-  SeededGraphParameters gp;
+  SeededGraphParameters gp = ps.graph;
   gp.descriptor_radius = out.descriptor_radius;
   gp.sample_spacing = out.sample_spacing;
   gp.click_radius = ps.click_radius_fraction * out.descriptor_radius;
-  gp.sigma_scale = ps.sigma_scale;
-  gp.max_mahalanobis = ps.max_mahalanobis;
   gp.suppression_radius = ps.suppression_fraction * out.descriptor_radius;
   gp.threads = params_.general.threads;
   SeededFeatureGraph builder;

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <pcl_subsym/error.h> // ParameterError
+#include <pcl_subsym/features/seeded_graph_parameters.h>
 #include <pcl_subsym/io/json_util.h>
 #include <pcl_subsym/matching/graph_matching_parameters.h>
 #include <pcl_subsym/matching/seeded_matching_parameters.h>
@@ -387,10 +388,12 @@ struct Parameters
     double sample_spacing_fraction = 0.2;
     // A click is only so precise.
     double click_radius_fraction = 0.34;
-    // The paper asks the user for σ_descr; the clicked examples' spread is the data-driven default.
-    double sigma_scale = 1.0;
-    double max_mahalanobis = 3.0;
     double suppression_fraction = 1.0;
+    /** \brief SeededFeatureGraph's own parameters and defaults; a file sets sigma_scale and
+      * max_mahalanobis here, the pipeline derives its lengths from the examples' size. The
+      * paper asks the user for σ_descr; the clicked examples' spread is the data-driven
+      * default. */
+    SeededGraphParameters graph;
     /** \brief SeededMatching's own parameters and defaults (its visit lists what a file
       * sets here: max_missing_fraction, min_region_correlation, refine, register_corners,
       * map_outlines, register_parts). */
@@ -408,9 +411,9 @@ struct Parameters
          "spacing of the subsample the descriptors and geodesics run on, as a fraction of R (0 = all points)");
       v ("click_radius_fraction", s.click_radius_fraction, 0, 1,
          "points within this fraction of R of a click enter its feature type's descriptor model");
-      v ("sigma_scale", s.sigma_scale, 1e-3, 1e3,
+      v ("sigma_scale", s.graph.sigma_scale, 1e-3, 1e3,
          "sigma_descr as a multiple of the clicked examples' RMS descriptor spread");
-      v ("max_mahalanobis", s.max_mahalanobis, 0, kInf,
+      v ("max_mahalanobis", s.graph.max_mahalanobis, 0, kInf,
          "candidate feature points: Mahalanobis distance to a clicked type's model at most this (paper: 3)");
       v ("suppression_fraction", s.suppression_fraction, 0, 10,
          "non-maximum suppression radius among the candidates, as a fraction of R");
