@@ -160,7 +160,7 @@ struct GraphMatchingResult
   * order), and every unmatched source edge at a visited node v (in node.edges order) is
   * tested against every unused target edge at the image v' of v. A test accepts when the
   * pair is compatible, the angle between the new edge and every already matched edge at
-  * v agrees with the target's within max_angle_difference, and the loop topology agrees:
+  * v agrees with the target's within max_angle_difference_deg, and the loop topology agrees:
   * if the source edge's far node is mapped, the target's far node must be its image (and
   * the angles there agree too), otherwise the target's far node must be unmapped (the
   * node map stays injective). Among the accepted targets the one with the smallest

@@ -46,7 +46,7 @@ struct GraphMatchingParameters
   float max_skip_turn_angle = 0.78539816339744831f;
   /** \brief One-step lookahead: when a tested pair would map a source node onto a new
     * target node, every edge end at either node without an angle counterpart (within
-    * max_angle_difference) at the other adds this to the pair's deviation (not in the
+    * max_angle_difference_deg) at the other adds this to the pair's deviation (not in the
     * paper; default 0.5, comparable to |ln l/l'| ≤ ln 3). It tells a corner from a
     * skipped straight node when the lengths alone cannot. 0 disables it. */
   float lookahead_penalty = 0.5f;
