@@ -116,7 +116,8 @@ struct GraphMatchingParameters
     v ("min_elements", s.min_elements, 1, 100000, "graph elements a match needs at least (paper: 5)");
     v ("rounds", s.rounds, 1, 1000000, "random seed edges per outer iteration (paper: 200)");
     v ("outer_iterations", s.outer_iterations, 1, 1000000, "outer iterations of the matching (paper: 100)");
-    v ("min_overlap", s.min_overlap, 0, 1, "matches must cover this fraction of the largest match's edges (paper: 0.6)");
+    v ("min_overlap", s.min_overlap, 0, 1,
+       "matches must cover this fraction of the largest match's edges (paper: 0.6)");
     v ("min_complete_instances", s.min_complete_instances, 2, 1000000,
        "complete instances, the reference counted, a group needs");
     v ("max_groups", s.max_groups, 0, 1000000, "at most this many groups, 0 = no cap");
