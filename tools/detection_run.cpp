@@ -206,6 +206,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   run.features = std::move (result.features);
   run.detection = std::move (result.detection);
   run.labels = std::move (result.labels);
+  run.rows_per_label = countLabelledRows (run.labels);
   LoadedCloud& in = result.analysis;
   const double noise = result.noise;
   const bool resample = result.resampled;
@@ -233,7 +234,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   if (run.seeded)
     report["seeded"] = seeded_report;
   report["parameters"] = params.toJson ();
-  report["groups"] = groupsJson (run.detection, countLabelledRows (run.labels), in.offset);
+  report["groups"] = groupsJson (run.detection, run.rows_per_label, in.offset);
   run.analysis = std::move (in);
   return run;
 }
@@ -294,14 +295,13 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
               << "): nothing to detect\n";
   if (run.detection.groups.empty ())
     std::cout << "no symmetry groups found\n";
-  const std::map<std::uint32_t, std::size_t> rows = countLabelledRows (run.labels);
   for (const auto& g : run.detection.groups) {
     int complete = 0;
     std::size_t points = 0;
     for (const auto& inst : g.instances) {
       complete += inst.complete;
-      const auto r = rows.find (static_cast<std::uint32_t> (inst.label));
-      points += r == rows.end () ? 0 : r->second;
+      const auto r = run.rows_per_label.find (static_cast<std::uint32_t> (inst.label));
+      points += r == run.rows_per_label.end () ? 0 : r->second;
     }
     std::cout << "group " << g.id << ": " << g.instances.size () << " instances (" << complete << " complete, "
               << g.instances.size () - complete << " refined partial), dimension " << g.modelDimension () << ", "

@@ -54,6 +54,8 @@ struct DetectionRun
   DetectionResult detection;
   /** \brief One row per input file row (labels.pcd). */
   pcl::PointCloud<PointInstanceLabel> labels;
+  /** \brief The rows of labels per instance label (countLabelledRows). */
+  std::map<std::uint32_t, std::size_t> rows_per_label;
   /** \brief report.json without "timings_s". */
   nlohmann::ordered_json report = nlohmann::ordered_json::object ();
   /** \brief Stage times in run order ("noise", "poisson", the pipeline's stages). */
