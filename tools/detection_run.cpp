@@ -141,6 +141,11 @@ groupsJson (const DetectionResult& detection, const std::map<std::uint32_t, std:
       ji["coefficients"] = std::vector<double> (beta.data (), beta.data () + beta.size ());
       ji["mahalanobis"] = inst.modelMahalanobis ();
       ji["complete"] = inst.complete;
+      // How it was found: a complete graph match, a partial one kept by the refinement,
+      // or the group's model placed where no graph match reached.
+      ji["found_by"] = inst.graph_instance == DetectedInstance::kModelPlacement ? "placement"
+                       : inst.complete                                          ? "graph_match"
+                                                                                : "partial_match";
       instances.push_back (ji);
     }
     jg["instances"] = instances;

@@ -181,7 +181,7 @@ modelBoundary (const DetectedGroup& g, const FeatureGraph& graph, const Detected
   Eigen::Matrix3Xd y = g.model->reconstruct (p.coefficients, p.transformation);
   if (!y.allFinite ())
     return x.samples;
-  const auto& edges = x.graph_instance < 0 ? g.match.source_edges : g.match.instances[x.graph_instance].edges;
+  const auto& edges = x.graph_edges;
   for (Eigen::Index c = 0; c < y.cols (); ++c)
     y.col (c) = nearestOnEdges (graph, edges, y.col (c));
   return y;
@@ -228,7 +228,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   pcl::PointCloud<pcl::PointNormal> warped;
   if (dense.slide_iterations > 0) {
     std::vector<std::vector<Eigen::Vector3d>> lines;
-    const auto& edges = inst.graph_instance < 0 ? g.match.source_edges : g.match.instances[inst.graph_instance].edges;
+    const auto& edges = inst.graph_edges;
     for (const int e : edges) {
       if (e < 0 || e >= static_cast<int> (features.graph.edges.size ()))
         continue;

@@ -187,10 +187,13 @@ matchingParameters (const Parameters& p)
   return m;
 }
 
-/** The matched crease points of an instance: every polyline point of its edges. */
+/** The graph edges of an instance and its matched crease points: every polyline point of
+  * those edges. */
 void
 collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, DetectedInstance& inst)
 {
+  inst.graph_edges = edges;
+  std::sort (inst.graph_edges.begin (), inst.graph_edges.end ());
   inst.crease_indices.clear ();
   inst.crease_positions.clear ();
   for (const int e : edges) {
@@ -350,6 +353,31 @@ creasesNear (const Eigen::Matrix3Xd& placed, const pcl::PointCloud<pcl::PointNor
   return target;
 }
 
+/** The fit of a group's model from an initial pose and coefficients to the crease points
+  * near the shape placed there (SubspaceRegistration, Eq. 2). False, with no fit, when
+  * fewer than three crease points lie near it; target_size is how many do. */
+bool
+fitModel (const DetectedGroup& group, const Eigen::Matrix4d& guess, const Eigen::VectorXd& beta0,
+          const pcl::PointCloud<pcl::PointNormal>& creases, const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree,
+          double trunc, int max_iterations, SubspaceFitResult& fit, std::size_t& target_size)
+{
+  const pcl::PointCloud<pcl::PointNormal>::Ptr target =
+      creasesNear (group.model->reconstruct (beta0, guess), creases, crease_tree, trunc);
+  target_size = target->size ();
+  if (target->size () < 3)
+    return false;
+  SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal> reg;
+  reg.setModel (group.model);
+  reg.setInputTarget (target);
+  reg.setMaxCorrespondenceDistance (trunc);
+  reg.setMaximumIterations (max_iterations);
+  reg.setInitialCoefficients (beta0.cast<float> ());
+  pcl::PointCloud<pcl::PointXYZ> fitted;
+  reg.align (fitted, guess.cast<float> ());
+  fit = reg.getResult ();
+  return true;
+}
+
 /** Stage 7 on one partial match (shape, its finite columns valid): the fit of the group's
   * model to the crease points near it (SubspaceRegistration, Eq. 2), kept when the fitness
   * reaches subspace.min_fitness and both Mahalanobis distances are at most
@@ -368,22 +396,10 @@ refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, c
   Eigen::Matrix4d guess;
   Eigen::VectorXd beta0;
   initialFit (model, shape, valid, group.sigma, guess, beta0);
-
-  // The crease points near the placed initial shape.
-  const pcl::PointCloud<pcl::PointNormal>::Ptr target =
-      creasesNear (model.reconstruct (beta0, guess), creases, crease_tree, trunc);
-  if (target->size () < 3)
+  SubspaceFitResult fit;
+  std::size_t target_size = 0;
+  if (!fitModel (group, guess, beta0, creases, crease_tree, trunc, params.max_iterations, fit, target_size))
     return false;
-
-  SubspaceRegistration<pcl::PointXYZ, pcl::PointNormal> reg;
-  reg.setModel (group.model);
-  reg.setInputTarget (target);
-  reg.setMaxCorrespondenceDistance (trunc);
-  reg.setMaximumIterations (params.max_iterations);
-  reg.setInitialCoefficients (beta0.cast<float> ());
-  pcl::PointCloud<pcl::PointXYZ> fitted;
-  reg.align (fitted, guess.cast<float> ());
-  const SubspaceFitResult& fit = reg.getResult ();
   // The matched samples themselves in a pose, completed by the model there.
   auto sampleMahalanobis = [&] (const Eigen::Matrix4d& t, const Eigen::VectorXd& beta) {
     Eigen::Matrix3Xd observed = model.reconstruct (beta);
@@ -399,7 +415,7 @@ refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, c
       std::isfinite (mahalanobis) && mahalanobis <= params.max_mahalanobis && fit.fitness >= params.min_fitness;
   {
     std::ostringstream msg;
-    msg << valid.size () << " of " << shape.cols () << " samples matched, " << target->size () << " crease points, "
+    msg << valid.size () << " of " << shape.cols () << " samples matched, " << target_size << " crease points, "
         << fit.iterations << " iterations" << (fit.converged ? "" : " (not converged)") << ", fitness " << fit.fitness
         << ", Mahalanobis " << fit.observed_mahalanobis << " (in span " << fit.mahalanobis
         << ", of the matched samples " << sample_mahalanobis << ") -> " << (keep ? "kept" : "rejected");
@@ -416,6 +432,390 @@ refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, c
   inst.converged = fit.converged;
   inst.samples = shape;
   return true;
+}
+
+/** An edge end at a node: the edge, its kind and its unit tangent leaving the node. */
+struct CornerEnd
+{
+  int edge = -1;
+  int kind = 0;
+  Eigen::Vector3d tangent = Eigen::Vector3d::Zero ();
+};
+
+/** A rigid frame at a graph corner: a node and two of its edge ends, origin the node, x the
+  * first tangent, z = x × the second. Frames of two corners that agree in their ends'
+  * kinds and in the angle between them give the rigid map of one corner onto the other. */
+struct CornerFrame
+{
+  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity ();
+  int kind_a = 0, kind_b = 0;
+  double angle = 0.0;
+  /** Which side of the surface z points to: the sign of z · the mean normal there (0 when
+    * the corner's plane is within 30° of perpendicular to the surface). A left corner of a
+    * window maps onto a right one only by a rotation that turns the window inside out. */
+  int side = 0;
+};
+
+/** The corner frames of a node over the edges use_edge allows: every ordered pair of its
+  * edge ends whose tangents are at least min_angle from parallel and antiparallel (a
+  * frame from almost parallel tangents has no reliable normal); normal is the surface's
+  * unit normal there. */
+std::vector<CornerFrame>
+cornerFrames (const FeatureGraph& g, int node, const std::function<bool (int)>& use_edge, double min_angle,
+              const Eigen::Vector3d& normal)
+{
+  std::vector<CornerEnd> ends;
+  std::vector<int> edges = g.nodes[node].edges;
+  std::sort (edges.begin (), edges.end ());
+  edges.erase (std::unique (edges.begin (), edges.end ()), edges.end ());
+  for (const int e : edges) {
+    if (!use_edge (e))
+      continue;
+    const auto& edge = g.edges[e];
+    for (const auto& end : edge.ends)
+      if (end.node == node && end.tangent.squaredNorm () > 0.5f)
+        ends.push_back ({e, edge.kind, end.tangent.cast<double> ().normalized ()});
+  }
+  std::vector<CornerFrame> frames;
+  const Eigen::Vector3d origin = g.nodes[node].position.cast<double> ();
+  for (std::size_t a = 0; a < ends.size (); ++a)
+    for (std::size_t b = 0; b < ends.size (); ++b) {
+      if (a == b)
+        continue;
+      const double angle = std::acos (std::clamp (ends[a].tangent.dot (ends[b].tangent), -1.0, 1.0));
+      if (angle < min_angle || angle > M_PI - min_angle)
+        continue;
+      CornerFrame f;
+      const Eigen::Vector3d x = ends[a].tangent;
+      const Eigen::Vector3d z = x.cross (ends[b].tangent).normalized ();
+      f.frame.block<3, 1> (0, 0) = x;
+      f.frame.block<3, 1> (0, 1) = z.cross (x);
+      f.frame.block<3, 1> (0, 2) = z;
+      f.frame.block<3, 1> (0, 3) = origin;
+      f.kind_a = ends[a].kind;
+      f.kind_b = ends[b].kind;
+      f.angle = angle;
+      const double facing = z.dot (normal);
+      f.side = facing > 0.5 ? 1 : facing < -0.5 ? -1 : 0;
+      frames.push_back (f);
+    }
+  return frames;
+}
+
+/** Mark the crease points within the truncation distance of a shape's finite columns. */
+void
+claimCreasesNear (const Eigen::Matrix3Xd& shape, const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc,
+                  std::vector<char>& claimed)
+{
+  pcl::Indices nn;
+  std::vector<float> d2;
+  for (Eigen::Index c = 0; c < shape.cols (); ++c) {
+    if (!shape.col (c).allFinite ())
+      continue;
+    pcl::PointNormal q;
+    q.getVector3fMap () = shape.col (c).cast<float> ();
+    if (crease_tree.radiusSearch (q, trunc, nn, d2) > 0)
+      for (const auto i : nn)
+        claimed[i] = 1;
+  }
+}
+
+/** A model placement on its way: the fit, and where its inlier crease points are. */
+struct Placement
+{
+  SubspaceFitResult fit;
+  Eigen::Matrix3Xd fitted;
+  /** Per model sample: the nearest crease point within the truncation distance, or -1. */
+  std::vector<int> nearest;
+  double fitness = 0.0;
+};
+
+/** Stage 7, second part (not in the paper): instances the graph matching cannot see.
+  * A window whose corner a hole or an occlusion removes has a graph of another topology
+  * (its lines end in open nodes, its loop is cut), so no partial match covers enough of
+  * the pattern for the refinement to try it. Here the group's model is placed at every
+  * corner of the graph that no instance explains: a node and two of its unclaimed edge
+  * ends, mapped onto every reference corner with the same edge kinds and the same angle
+  * between them (within the matching's angle tolerance), the reference's pose and
+  * coefficients carried along, unless it turns the pattern farther from every instance
+  * than the instances' orientations spread (see max_turn below). A placement stands in
+  * for a partial match, so it must cover as much of the pattern as one: min_coverage
+  * (the larger of the refinement's min_fitness and the matching's min_overlap) of its
+  * samples must reach a crease point, within twice the truncation distance before the
+  * fit and within it, on a crease of the reference's kind there, after. Those that do are
+  * fitted like a partial match (fitModel) and kept under the refinement's Mahalanobis
+  * test (of the observed shape and of the coefficients) when their inlier crease points
+  * are new: at most a quarter of them may belong to an instance already found (a pattern
+  * found again, or shifted onto a neighbour, shares most of them; a new instance at most
+  * a line with a neighbour). Kept placements are taken best fitness first, each claiming
+  * its crease points and the edges it covers before the next is checked. Measured on the
+  * facade's door, which the arched window's model fits upright at fitness 0.52 and upside
+  * down at 0.73-0.86 (Mahalanobis 1.7-3.0): the coverage turns the first down, the
+  * orientation the second. Returns the instances to append. */
+std::vector<DetectedInstance>
+placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::PointCloud<pcl::PointNormal>& creases,
+            const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, const std::vector<int>& crease_index,
+            const std::vector<int>& crease_kind, std::vector<char>& claimed_edge, std::vector<char>& claimed_crease,
+            double trunc, double max_angle_difference, double min_coverage, const Parameters::Subspace& params,
+            int& tried, int& fitted_count)
+{
+  std::vector<DetectedInstance> found;
+  tried = fitted_count = 0;
+  if (!group.model || group.model->empty () || creases.empty () || group.instances.empty ())
+    return found;
+  // A placement stands in for a partial match, so a pattern that has none has no
+  // placements either: one whose every part covering min_coverage of its edges is the
+  // whole (two edges at the matching's 60 %). Such a pattern is also too simple to be
+  // told from chance on a cluttered scan, where crease points lie within the truncation
+  // distance of almost any placement.
+  const auto source_edges = static_cast<double> (group.match.source_edges.size ());
+  if (std::ceil (min_coverage * source_edges - 1e-9) >= source_edges)
+    return found;
+  const SubspaceModel& model = *group.model;
+  const DetectedInstance& ref = group.instances[0];
+  constexpr double kMinCornerAngle = 20.0 * M_PI / 180.0;
+  constexpr double kMaxClaimedFraction = 0.25;
+
+  // The mean normal of the crease points near a node (each is the mean of the faces that
+  // meet there, so their mean points out of the surface at a corner).
+  const auto normalAt = [&] (int node) {
+    pcl::PointNormal q;
+    q.getVector3fMap () = graph.nodes[node].position;
+    pcl::Indices nn;
+    std::vector<float> d2;
+    Eigen::Vector3d n = Eigen::Vector3d::Zero ();
+    if (crease_tree.radiusSearch (q, trunc, nn, d2) > 0)
+      for (const auto i : nn)
+        if (std::isfinite (creases[i].normal_x))
+          n += creases[i].getNormalVector3fMap ().cast<double> ();
+    return n.norm () > 0.0 ? Eigen::Vector3d (n.normalized ()) : n;
+  };
+  // The kind of the crease point nearest to a position (0 when none is within trunc).
+  const auto kindNear = [&] (const Eigen::Vector3d& x, int& nearest) {
+    pcl::PointNormal q;
+    q.getVector3fMap () = x.cast<float> ();
+    pcl::Indices nn (1);
+    std::vector<float> d2 (1);
+    nearest = -1;
+    if (crease_tree.nearestKSearch (q, 1, nn, d2) > 0 && d2[0] <= trunc * trunc)
+      nearest = nn[0];
+    return nearest >= 0 && static_cast<std::size_t> (nearest) < crease_kind.size () ? crease_kind[nearest] : 0;
+  };
+
+  // The reference's corners, over its own edges, and the kind of each of its samples.
+  std::vector<char> is_source (graph.edges.size (), 0);
+  for (const int e : group.match.source_edges)
+    is_source[e] = 1;
+  std::vector<CornerFrame> source_frames;
+  for (const int n : group.match.source_nodes)
+    for (const auto& f : cornerFrames (
+             graph, n, [&] (int e) { return is_source[e] != 0; }, kMinCornerAngle, normalAt (n)))
+      source_frames.push_back (f);
+  std::vector<int> sample_kind (static_cast<std::size_t> (ref.samples.cols ()), 0);
+  for (Eigen::Index c = 0; c < ref.samples.cols (); ++c) {
+    int k = -1;
+    if (ref.samples.col (c).allFinite ())
+      sample_kind[c] = kindNear (ref.samples.col (c), k);
+  }
+  if (source_frames.empty ())
+    return found;
+
+  // The orientations the group's instances show: a placement must turn by at most the
+  // largest gap between an instance and its nearest (in rotation) other instance, plus
+  // the angle tolerance, from some instance. Windows of a facade share one orientation,
+  // so a placement that turns the pattern upside down onto a door is not one of them;
+  // ornaments round a column are a few degrees apart, and the next one fits in the gap.
+  const auto turnBetween = [] (const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+    return std::acos (std::clamp (((a.transpose () * b).trace () - 1.0) / 2.0, -1.0, 1.0));
+  };
+  double max_turn = 0.0;
+  for (std::size_t i = 0; i < group.instances.size (); ++i) {
+    double nearest = M_PI;
+    for (std::size_t j = 0; j < group.instances.size (); ++j)
+      if (j != i)
+        nearest = std::min (nearest, turnBetween (group.instances[i].transform.topLeftCorner<3, 3> (),
+                                                  group.instances[j].transform.topLeftCorner<3, 3> ()));
+    max_turn = std::max (max_turn, nearest);
+  }
+  max_turn += max_angle_difference;
+  const auto nearestTurn = [&] (const Eigen::Matrix3d& r) {
+    double nearest = M_PI;
+    for (const auto& inst : group.instances)
+      nearest = std::min (nearest, turnBetween (inst.transform.topLeftCorner<3, 3> (), r));
+    return nearest;
+  };
+
+  // Candidate poses: every unexplained corner onto every compatible reference corner.
+  struct Candidate
+  {
+    Eigen::Matrix4d pose;
+    double support = 0.0;
+    Eigen::Vector3d centre;
+  };
+  std::vector<Candidate> candidates;
+  const Eigen::Matrix3Xd reference_shape = model.reconstruct (ref.coefficients);
+  // The fraction of a placed shape's samples with a crease point of the reference's kind
+  // there among their few nearest within radius (a ridge and the valley beside it are
+  // often closer than the radius, so not only the nearest one is looked at).
+  const auto support = [&] (const Eigen::Matrix3Xd& placed, double radius) {
+    constexpr int kNeighbours = 4;
+    int near = 0;
+    pcl::Indices nn (kNeighbours);
+    std::vector<float> d2 (kNeighbours);
+    for (Eigen::Index c = 0; c < placed.cols (); ++c) {
+      pcl::PointNormal q;
+      q.getVector3fMap () = placed.col (c).cast<float> ();
+      const int found_near = crease_tree.nearestKSearch (q, kNeighbours, nn, d2);
+      for (int k = 0; k < found_near; ++k)
+        if (d2[k] <= radius * radius &&
+            (sample_kind[c] == 0 || static_cast<std::size_t> (nn[k]) >= crease_kind.size () ||
+             crease_kind[nn[k]] == 0 || crease_kind[nn[k]] == sample_kind[c])) {
+          ++near;
+          break;
+        }
+    }
+    return static_cast<double> (near) / static_cast<double> (std::max<Eigen::Index> (placed.cols (), 1));
+  };
+  for (std::size_t n = 0; n < graph.nodes.size (); ++n) {
+    bool open = false;
+    for (const int e : graph.nodes[n].edges)
+      open = open || claimed_edge[e] == 0;
+    if (!open)
+      continue;
+    const auto frames = cornerFrames (
+        graph, static_cast<int> (n), [&] (int e) { return claimed_edge[e] == 0; }, kMinCornerAngle,
+        normalAt (static_cast<int> (n)));
+    for (const auto& t : frames)
+      for (const auto& s : source_frames) {
+        if (t.kind_a != s.kind_a || t.kind_b != s.kind_b || std::abs (t.angle - s.angle) > max_angle_difference ||
+            t.side * s.side < 0)
+          continue;
+        ++tried;
+        Candidate c;
+        c.pose = t.frame * s.frame.inverse () * ref.transform;
+        if (nearestTurn (c.pose.topLeftCorner<3, 3> ()) > max_turn)
+          continue;
+        const Eigen::Matrix3Xd placed =
+            (c.pose.topLeftCorner<3, 3> () * reference_shape).colwise () + c.pose.topRightCorner<3, 1> ();
+        c.support = support (placed, trunc);
+        if (c.support < min_coverage)
+          continue;
+        c.centre = placed.rowwise ().mean ();
+        candidates.push_back (c);
+      }
+  }
+  std::stable_sort (candidates.begin (), candidates.end (),
+                    [] (const Candidate& a, const Candidate& b) { return a.support > b.support; });
+
+  // Fit them, skipping a pose close to one already fitted (the same corner through
+  // another pair of its ends, or a neighbouring node of the same corner).
+  std::vector<Placement> kept;
+  std::vector<Candidate> done;
+  for (const auto& c : candidates) {
+    if (params.max_placements > 0 && fitted_count >= params.max_placements)
+      break;
+    bool seen = false;
+    for (const auto& d : done) {
+      const Eigen::Matrix3d dr = c.pose.topLeftCorner<3, 3> ().transpose () * d.pose.topLeftCorner<3, 3> ();
+      const double angle = std::acos (std::clamp ((dr.trace () - 1.0) / 2.0, -1.0, 1.0));
+      if ((c.centre - d.centre).norm () <= trunc && angle <= max_angle_difference) {
+        seen = true;
+        break;
+      }
+    }
+    if (seen)
+      continue;
+    done.push_back (c);
+    ++fitted_count;
+    Placement p;
+    std::size_t target_size = 0;
+    if (!fitModel (group, c.pose, ref.coefficients, creases, crease_tree, trunc, params.max_iterations, p.fit,
+                   target_size))
+      continue;
+    // Both distances, as for a partial match: of the observed shape, and of the fitted
+    // coefficients themselves (a fit far outside the examples' span that the residuals
+    // happen to pull back in is still far outside).
+    const double mahalanobis = std::max (p.fit.observed_mahalanobis, p.fit.mahalanobis);
+    if (!std::isfinite (mahalanobis) || mahalanobis > params.max_mahalanobis || p.fit.fitness < min_coverage)
+      continue;
+    p.fitted = model.reconstruct (p.fit.coefficients.cast<double> (), p.fit.transformation.cast<double> ());
+    p.nearest.assign (static_cast<std::size_t> (p.fitted.cols ()), -1);
+    // Inliers: samples whose nearest crease point is within trunc and of the kind the
+    // reference has there (a pose that swaps ridges and valleys, e.g. a window turned
+    // inside out, fits the positions but not the kinds).
+    int inliers = 0;
+    for (Eigen::Index col = 0; col < p.fitted.cols (); ++col) {
+      int k = -1;
+      const int kind = kindNear (p.fitted.col (col), k);
+      if (k >= 0 && (sample_kind[col] == 0 || kind == 0 || kind == sample_kind[col])) {
+        p.nearest[col] = k;
+        ++inliers;
+      }
+    }
+    p.fitness = static_cast<double> (inliers) / static_cast<double> (std::max<Eigen::Index> (p.fitted.cols (), 1));
+    if (p.fitness >= min_coverage)
+      kept.push_back (std::move (p));
+  }
+  std::stable_sort (kept.begin (), kept.end (), [] (const Placement& a, const Placement& b) {
+    return a.fitness != b.fitness ? a.fitness > b.fitness
+                                  : std::max (a.fit.observed_mahalanobis, a.fit.mahalanobis) <
+                                        std::max (b.fit.observed_mahalanobis, b.fit.mahalanobis);
+  });
+
+  for (auto& p : kept) {
+    int inliers = 0, taken = 0;
+    for (const int k : p.nearest)
+      if (k >= 0) {
+        ++inliers;
+        taken += claimed_crease[k] != 0;
+      }
+    if (inliers == 0 || static_cast<double> (taken) > kMaxClaimedFraction * inliers)
+      continue;
+    if (nearestTurn (p.fit.transformation.topLeftCorner<3, 3> ().cast<double> ()) > max_turn)
+      continue;
+    DetectedInstance inst;
+    inst.graph_instance = DetectedInstance::kModelPlacement;
+    inst.transform = p.fit.transformation.cast<double> ();
+    inst.coefficients = p.fit.coefficients.cast<double> ();
+    inst.mahalanobis = std::max (p.fit.observed_mahalanobis, p.fit.mahalanobis);
+    inst.complete = false;
+    inst.fitness = p.fitness;
+    inst.iterations = p.fit.iterations;
+    inst.converged = p.fit.converged;
+    // Samples where the fitted model meets a crease point, at that point (as a partial
+    // match has them: observed positions, NaN where nothing was seen).
+    inst.samples = Eigen::Matrix3Xd::Constant (3, p.fitted.cols (), std::numeric_limits<double>::quiet_NaN ());
+    for (Eigen::Index col = 0; col < p.fitted.cols (); ++col)
+      if (p.nearest[col] >= 0)
+        inst.samples.col (col) = creases[p.nearest[col]].getVector3fMap ().cast<double> ();
+    // The unclaimed edges it covers: at least half of their polyline within the
+    // truncation distance of a fitted sample.
+    std::vector<int> edges;
+    for (std::size_t e = 0; e < graph.edges.size (); ++e) {
+      if (claimed_edge[e])
+        continue;
+      const auto& line = graph.edges[e].polyline;
+      std::size_t near = 0;
+      for (const auto& x : line)
+        if (((p.fitted.colwise () - x.cast<double> ()).colwise ().squaredNorm ().minCoeff ()) <= trunc * trunc)
+          ++near;
+      if (!line.empty () && 2 * near >= line.size ())
+        edges.push_back (static_cast<int> (e));
+    }
+    collectCreasePoints (graph, edges, inst);
+    // Its crease points: those of its edges and the crease points its samples reached.
+    for (const int k : p.nearest)
+      if (k >= 0)
+        inst.crease_indices.push_back (crease_index[k]);
+    std::sort (inst.crease_indices.begin (), inst.crease_indices.end ());
+    inst.crease_indices.erase (std::unique (inst.crease_indices.begin (), inst.crease_indices.end ()),
+                               inst.crease_indices.end ());
+    for (const int e : edges)
+      claimed_edge[e] = 1;
+    claimCreasesNear (p.fitted, crease_tree, trunc, claimed_crease);
+    found.push_back (std::move (inst));
+  }
+  return found;
 }
 
 using detail::seconds;
@@ -543,6 +943,53 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
     group.id = static_cast<int> (result.groups.size ());
     result.groups.push_back (std::move (group));
   }
+  // Instances no graph match found: the groups' models placed at unexplained corners.
+  int placements_tried = 0, placements_fitted = 0, placed = 0;
+  if (params_.subspace.place_model && !creases->empty () && !result.groups.empty ()) {
+    std::vector<char> claimed_edge (graph.edges.size (), 0), claimed_crease (creases->size (), 0);
+    for (const auto& g : result.groups)
+      for (const auto& inst : g.instances) {
+        for (const int e : inst.graph_edges)
+          claimed_edge[e] = 1;
+        Eigen::Matrix3Xd outline = inst.samples;
+        if (!outline.allFinite () && g.model && !g.model->empty ()) {
+          const Eigen::Matrix3Xd fitted = g.model->reconstruct (inst.coefficients, inst.transform);
+          for (Eigen::Index c = 0; c < outline.cols () && c < fitted.cols (); ++c)
+            if (!outline.col (c).allFinite ())
+              outline.col (c) = fitted.col (c);
+        }
+        claimCreasesNear (outline, crease_tree, trunc, claimed_crease);
+      }
+    std::vector<int> crease_index (creases->size (), -1), crease_kind (creases->size (), 0);
+    if (features.skeleton && features.skeleton->size () == creases->size ()) {
+      crease_index = features.skeleton->indices;
+      if (features.skeleton->kinds.size () == creases->size ())
+        crease_kind = features.skeleton->kinds;
+    }
+    const double max_angle = params_.matching.max_angle_difference_deg * M_PI / 180.0;
+    for (auto& g : result.groups) {
+      int tried_g = 0, fitted_g = 0;
+      auto found = placeModel (graph, g, *creases, crease_tree, crease_index, crease_kind, claimed_edge, claimed_crease,
+                               trunc, max_angle, std::max (params_.subspace.min_fitness, params_.matching.min_overlap),
+                               params_.subspace, tried_g, fitted_g);
+      placements_tried += tried_g;
+      placements_fitted += fitted_g;
+      for (auto& inst : found) {
+        inst.id = static_cast<int> (g.instances.size ());
+        std::ostringstream msg;
+        double worst = 0.0;
+        for (const auto& x : g.instances)
+          worst = std::max (worst, x.mahalanobis);
+        msg << "group " << g.id << " model placement " << inst.id << ": fitness " << inst.fitness << ", Mahalanobis "
+            << inst.mahalanobis << " (instances' worst " << worst << "), " << inst.iterations << " iterations, "
+            << inst.graph_edges.size () << " graph edges -> kept";
+        report ("refinement", msg.str ());
+        g.instances.push_back (std::move (inst));
+        ++g.placed;
+        ++placed;
+      }
+    }
+  }
   int label = 0;
   for (auto& g : result.groups)
     for (auto& inst : g.instances)
@@ -551,8 +998,9 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   {
     std::ostringstream msg;
     msg << tested << " partial matches fitted to " << creases->size () << " crease points (truncation " << trunc
-        << "), " << accepted << " kept (Mahalanobis <= " << params_.subspace.max_mahalanobis << "), "
-        << seconds (timings_.back ().second);
+        << "), " << accepted << " kept (Mahalanobis <= " << params_.subspace.max_mahalanobis
+        << "); model placements: " << placements_tried << " corners tried, " << placements_fitted << " fitted, "
+        << placed << " kept, " << seconds (timings_.back ().second);
     report ("refinement", msg.str ());
   }
   return result;

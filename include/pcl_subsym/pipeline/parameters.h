@@ -233,6 +233,15 @@ struct Parameters
     int max_iterations = 50;
     double max_mahalanobis = 3.0;
     double min_fitness = 0.5;
+    /** \brief Also look for instances no graph match covers well enough (a hole or an
+      * occlusion cuts a window's loop, so its graph has another topology): the model is
+      * placed at every graph corner no instance explains, onto each reference corner of
+      * the same edge kinds and angle, fitted like a partial match and kept under the same
+      * rules when its crease points are new (not in the paper). */
+    bool place_model = true;
+    /** \brief At most this many placements fitted per group (best supported first; 0 = no
+      * cap): bounds the time on a cluttered scan. */
+    int max_placements = 50;
 
     template <typename Self, typename Visitor>
     static void
@@ -254,6 +263,11 @@ struct Parameters
          "partial matches are kept only with a Mahalanobis distance <= this (paper: 3)");
       v ("min_fitness", s.min_fitness, 0, 1,
          "... and with this fraction of the model's samples near a crease point after the fit");
+      v ("place_model", s.place_model, 0, 1,
+         "also place each group's model at graph corners no instance explains and keep the fits that pass the "
+         "same tests on new crease points (instances whose graph a hole or an occlusion cut)");
+      v ("max_placements", s.max_placements, 0, 1000000,
+         "most model placements fitted per group, best supported first, 0 = no cap");
     }
   } subspace;
 

@@ -75,8 +75,13 @@ struct DetectedInstance
   int id = 0;
   /** \brief Label, unique over the whole detection, starting at 1 (labels.pcd). */
   int label = 0;
-  /** \brief -1 for the reference, else the index in GraphMatchGroup::instances. */
+  /** \brief -1 for the reference, else the index in GraphMatchGroup::instances;
+    * kModelPlacement for an instance found by placing the group's model (no graph match). */
   int graph_instance = -1;
+  static constexpr int kModelPlacement = -2;
+  /** \brief The feature-graph edges of the instance: its graph match's target edges (the
+    * source subgraph for the reference), or the edges a model placement covers (sorted). */
+  std::vector<int> graph_edges;
   /** \brief In the group's discrete model (stages 6–7): rigid T (model frame → input
     * frame) with the instance ≈ T (b0 + B β), the coefficients β (size = the group's
     * dimension), and the Mahalanobis distance (σ²I added): of the example for complete
@@ -86,7 +91,7 @@ struct DetectedInstance
   Eigen::VectorXd coefficients;
   double mahalanobis = 0.0;
   /** \brief True when the graph match covered the whole reference subgraph; false for
-    * partial matches kept by the refinement. */
+    * partial matches kept by the refinement and for model placements. */
   bool complete = true;
   /** \brief Refinement only (partial instances): fraction of the model's samples with a
     * crease point within the truncation distance, ICP iterations, convergence. */
@@ -182,6 +187,9 @@ struct DetectedGroup
   /** \brief Partial matches tested by the refinement, and rejected by it. */
   int partial_tested = 0;
   int partial_rejected = 0;
+  /** \brief Instances found by placing the model at unexplained graph corners (the
+    * last ones in instances). */
+  int placed = 0;
   /** \brief The graph match the group came from. */
   GraphMatchGroup match;
   /** \brief The dense subspace model S = {S1, f2(S1), …} (stage 9; null until built):
