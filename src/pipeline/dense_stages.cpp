@@ -36,24 +36,8 @@ namespace pcl_subsym
 namespace
 {
 
+using detail::instanceOutline;
 using detail::seconds;
-
-/** The outline of an instance: its arc-length samples, with the columns a partial match
-  * misses taken from the fitted model shape T (b0 + B β). */
-Eigen::Matrix3Xd
-instanceOutline (const DetectedGroup& g, const DetectedInstance& inst)
-{
-  Eigen::Matrix3Xd outline = inst.samples;
-  if (outline.allFinite () || !g.model || g.model->empty ())
-    return outline;
-  const Eigen::Matrix3Xd fitted = g.model->reconstruct (inst.coefficients, inst.transform);
-  if (fitted.cols () != outline.cols ())
-    return outline;
-  for (Eigen::Index c = 0; c < outline.cols (); ++c)
-    if (!outline.col (c).allFinite ())
-      outline.col (c) = fitted.col (c);
-  return outline;
-}
 
 /** The positions of a cloud as a 3×n shape. */
 Eigen::Matrix3Xd

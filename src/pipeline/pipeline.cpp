@@ -14,6 +14,7 @@
 #include <pcl/search/kdtree.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -187,6 +188,14 @@ matchingParameters (const Parameters& p)
   return m;
 }
 
+/** Sort v and drop its repeats. */
+void
+sortUnique (std::vector<int>& v)
+{
+  std::sort (v.begin (), v.end ());
+  v.erase (std::unique (v.begin (), v.end ()), v.end ());
+}
+
 /** The graph edges of an instance and its matched crease points: every polyline point of
   * those edges. */
 void
@@ -204,9 +213,7 @@ collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, Detec
         inst.crease_indices.push_back (edge.indices[k]);
     }
   }
-  std::sort (inst.crease_indices.begin (), inst.crease_indices.end ());
-  inst.crease_indices.erase (std::unique (inst.crease_indices.begin (), inst.crease_indices.end ()),
-                             inst.crease_indices.end ());
+  sortUnique (inst.crease_indices);
 }
 
 /** Initial pose and coefficients of a partial shape: alternate the rigid fit of the
@@ -466,8 +473,7 @@ cornerFrames (const FeatureGraph& g, int node, const std::function<bool (int)>& 
 {
   std::vector<CornerEnd> ends;
   std::vector<int> edges = g.nodes[node].edges;
-  std::sort (edges.begin (), edges.end ());
-  edges.erase (std::unique (edges.begin (), edges.end ()), edges.end ());
+  sortUnique (edges);
   for (const int e : edges) {
     if (!use_edge (e))
       continue;
@@ -590,16 +596,20 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
           n += creases[i].getNormalVector3fMap ().cast<double> ();
     return n.norm () > 0.0 ? Eigen::Vector3d (n.normalized ()) : n;
   };
-  // The kind of the crease point nearest to a position (0 when none is within trunc).
-  const auto kindNear = [&] (const Eigen::Vector3d& x, int& nearest) {
+  // The kind of a crease point (0 when unknown).
+  const auto kindOf = [&] (int i) { return static_cast<std::size_t> (i) < crease_kind.size () ? crease_kind[i] : 0; };
+  // The crease points nearest to a position: at most k, within trunc, nearest first.
+  const auto creasesAround = [&] (const Eigen::Vector3d& x, int k, pcl::Indices& nn) {
     pcl::PointNormal q;
     q.getVector3fMap () = x.cast<float> ();
-    pcl::Indices nn (1);
-    std::vector<float> d2 (1);
-    nearest = -1;
-    if (crease_tree.nearestKSearch (q, 1, nn, d2) > 0 && d2[0] <= trunc * trunc)
-      nearest = nn[0];
-    return nearest >= 0 && static_cast<std::size_t> (nearest) < crease_kind.size () ? crease_kind[nearest] : 0;
+    std::vector<float> d2;
+    nn.clear ();
+    if (crease_tree.nearestKSearch (q, k, nn, d2) <= 0)
+      nn.clear ();
+    std::size_t within = 0;
+    while (within < nn.size () && d2[within] <= trunc * trunc)
+      ++within;
+    nn.resize (within);
   };
 
   // The reference's corners, over its own edges, and the kind of each of its samples.
@@ -612,13 +622,24 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
              graph, n, [&] (int e) { return is_source[e] != 0; }, kMinCornerAngle, normalAt (n)))
       source_frames.push_back (f);
   std::vector<int> sample_kind (static_cast<std::size_t> (ref.samples.cols ()), 0);
-  for (Eigen::Index c = 0; c < ref.samples.cols (); ++c) {
-    int k = -1;
-    if (ref.samples.col (c).allFinite ())
-      sample_kind[c] = kindNear (ref.samples.col (c), k);
-  }
+  pcl::Indices near;
+  for (Eigen::Index c = 0; c < ref.samples.cols (); ++c)
+    if (ref.samples.col (c).allFinite ()) {
+      creasesAround (ref.samples.col (c), 1, near);
+      sample_kind[c] = near.empty () ? 0 : kindOf (near[0]);
+    }
   if (source_frames.empty ())
     return found;
+  // The crease point that supports sample c placed at x: of its k nearest within trunc,
+  // the first of the kind the reference has there (any kind where either is unknown);
+  // -1 when there is none.
+  const auto supportingCrease = [&] (const Eigen::Vector3d& x, Eigen::Index c, int k) {
+    creasesAround (x, k, near);
+    for (const auto i : near)
+      if (sample_kind[c] == 0 || kindOf (i) == 0 || kindOf (i) == sample_kind[c])
+        return static_cast<int> (i);
+    return -1;
+  };
 
   // The orientations the group's instances show: a placement must turn by at most the
   // largest gap between an instance and its nearest (in rotation) other instance, plus
@@ -626,7 +647,7 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
   // so a placement that turns the pattern upside down onto a door is not one of them;
   // ornaments round a column are a few degrees apart, and the next one fits in the gap.
   const auto turnBetween = [] (const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-    return std::acos (std::clamp (((a.transpose () * b).trace () - 1.0) / 2.0, -1.0, 1.0));
+    return Eigen::AngleAxisd (a.transpose () * b).angle ();
   };
   double max_turn = 0.0;
   for (std::size_t i = 0; i < group.instances.size (); ++i) {
@@ -654,27 +675,14 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
   };
   std::vector<Candidate> candidates;
   const Eigen::Matrix3Xd reference_shape = model.reconstruct (ref.coefficients);
-  // The fraction of a placed shape's samples with a crease point of the reference's kind
-  // there among their few nearest within radius (a ridge and the valley beside it are
-  // often closer than the radius, so not only the nearest one is looked at).
-  const auto support = [&] (const Eigen::Matrix3Xd& placed, double radius) {
-    constexpr int kNeighbours = 4;
-    int near = 0;
-    pcl::Indices nn (kNeighbours);
-    std::vector<float> d2 (kNeighbours);
-    for (Eigen::Index c = 0; c < placed.cols (); ++c) {
-      pcl::PointNormal q;
-      q.getVector3fMap () = placed.col (c).cast<float> ();
-      const int found_near = crease_tree.nearestKSearch (q, kNeighbours, nn, d2);
-      for (int k = 0; k < found_near; ++k)
-        if (d2[k] <= radius * radius &&
-            (sample_kind[c] == 0 || static_cast<std::size_t> (nn[k]) >= crease_kind.size () ||
-             crease_kind[nn[k]] == 0 || crease_kind[nn[k]] == sample_kind[c])) {
-          ++near;
-          break;
-        }
-    }
-    return static_cast<double> (near) / static_cast<double> (std::max<Eigen::Index> (placed.cols (), 1));
+  // The fraction of a placed shape's samples with a supporting crease point among their
+  // few nearest (a ridge and the valley beside it are often closer than trunc, so not
+  // only the nearest one is looked at).
+  const auto support = [&] (const Eigen::Matrix3Xd& placed) {
+    int supported = 0;
+    for (Eigen::Index c = 0; c < placed.cols (); ++c)
+      supported += supportingCrease (placed.col (c), c, 4) >= 0;
+    return static_cast<double> (supported) / static_cast<double> (std::max<Eigen::Index> (placed.cols (), 1));
   };
   for (std::size_t n = 0; n < graph.nodes.size (); ++n) {
     bool open = false;
@@ -697,7 +705,7 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
           continue;
         const Eigen::Matrix3Xd placed =
             (c.pose.topLeftCorner<3, 3> () * reference_shape).colwise () + c.pose.topRightCorner<3, 1> ();
-        c.support = support (placed, trunc);
+        c.support = support (placed);
         if (c.support < min_coverage)
           continue;
         c.centre = placed.rowwise ().mean ();
@@ -716,9 +724,8 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
       break;
     bool seen = false;
     for (const auto& d : done) {
-      const Eigen::Matrix3d dr = c.pose.topLeftCorner<3, 3> ().transpose () * d.pose.topLeftCorner<3, 3> ();
-      const double angle = std::acos (std::clamp ((dr.trace () - 1.0) / 2.0, -1.0, 1.0));
-      if ((c.centre - d.centre).norm () <= trunc && angle <= max_angle_difference) {
+      if ((c.centre - d.centre).norm () <= trunc &&
+          turnBetween (c.pose.topLeftCorner<3, 3> (), d.pose.topLeftCorner<3, 3> ()) <= max_angle_difference) {
         seen = true;
         break;
       }
@@ -745,12 +752,8 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
     // inside out, fits the positions but not the kinds).
     int inliers = 0;
     for (Eigen::Index col = 0; col < p.fitted.cols (); ++col) {
-      int k = -1;
-      const int kind = kindNear (p.fitted.col (col), k);
-      if (k >= 0 && (sample_kind[col] == 0 || kind == 0 || kind == sample_kind[col])) {
-        p.nearest[col] = k;
-        ++inliers;
-      }
+      p.nearest[col] = supportingCrease (p.fitted.col (col), col, 1);
+      inliers += p.nearest[col] >= 0;
     }
     p.fitness = static_cast<double> (inliers) / static_cast<double> (std::max<Eigen::Index> (p.fitted.cols (), 1));
     if (p.fitness >= min_coverage)
@@ -807,9 +810,7 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
     for (const int k : p.nearest)
       if (k >= 0)
         inst.crease_indices.push_back (crease_index[k]);
-    std::sort (inst.crease_indices.begin (), inst.crease_indices.end ());
-    inst.crease_indices.erase (std::unique (inst.crease_indices.begin (), inst.crease_indices.end ()),
-                               inst.crease_indices.end ());
+    sortUnique (inst.crease_indices);
     for (const int e : edges)
       claimed_edge[e] = 1;
     claimCreasesNear (p.fitted, crease_tree, trunc, claimed_crease);
@@ -951,14 +952,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
       for (const auto& inst : g.instances) {
         for (const int e : inst.graph_edges)
           claimed_edge[e] = 1;
-        Eigen::Matrix3Xd outline = inst.samples;
-        if (!outline.allFinite () && g.model && !g.model->empty ()) {
-          const Eigen::Matrix3Xd fitted = g.model->reconstruct (inst.coefficients, inst.transform);
-          for (Eigen::Index c = 0; c < outline.cols () && c < fitted.cols (); ++c)
-            if (!outline.col (c).allFinite ())
-              outline.col (c) = fitted.col (c);
-        }
-        claimCreasesNear (outline, crease_tree, trunc, claimed_crease);
+        claimCreasesNear (detail::instanceOutline (g, inst), crease_tree, trunc, claimed_crease);
       }
     std::vector<int> crease_index (creases->size (), -1), crease_kind (creases->size (), 0);
     if (features.skeleton && features.skeleton->size () == creases->size ()) {

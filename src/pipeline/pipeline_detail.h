@@ -8,6 +8,7 @@
 
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/pipeline/parameters.h>
+#include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 
 #include <algorithm>
@@ -28,6 +29,23 @@ seconds (double s)
   std::ostringstream o;
   o << s << " s";
   return o.str ();
+}
+
+/** The outline of an instance: its arc-length samples, with the columns a partial match
+  * misses taken from the fitted model shape T (b0 + B β). */
+inline Eigen::Matrix3Xd
+instanceOutline (const DetectedGroup& g, const DetectedInstance& inst)
+{
+  Eigen::Matrix3Xd outline = inst.samples;
+  if (outline.allFinite () || !g.model || g.model->empty ())
+    return outline;
+  const Eigen::Matrix3Xd fitted = g.model->reconstruct (inst.coefficients, inst.transform);
+  if (fitted.cols () != outline.cols ())
+    return outline;
+  for (Eigen::Index c = 0; c < outline.cols (); ++c)
+    if (!outline.col (c).allFinite ())
+      outline.col (c) = fitted.col (c);
+  return outline;
 }
 
 /** σ of a group's model (SubspaceModel's automatic σ): the floor subspace.sigma × |b0|,
