@@ -205,13 +205,13 @@ def synth(bindir, scene, points, sampling, seed, noise, prefix):
          "--seed", seed, "--noise", repr(noise), "-o", prefix + ".pcd", "--truth", prefix + "_truth"])
 
 
-def measure_generalisation(bindir, out):
+def measure_generalisation(bindir, out, extra=()):
     runs = []
 
     def one(entry, cloud, truth):
         outdir = os.path.join(out, entry["name"])
         shutil.rmtree(outdir, ignore_errors=True)
-        entry.update(detect(bindir, cloud, outdir))
+        entry.update(detect(bindir, cloud, outdir, extra))
         entry["score"] = score(bindir, outdir, truth)
         runs.append(entry)
         s = entry["score"]
@@ -496,7 +496,14 @@ def measure(args):
             json.dump(doc, f, indent=2)
             f.write("\n")
     if "generalisation" in only:
-        save("generalisation.json", measure_generalisation(bindir, args.out))
+        if args.config:  # a trial of other parameters: saved beside the outputs, not as the README's figures
+            runs = measure_generalisation(bindir, args.out, ["--config", os.path.abspath(args.config)])
+            doc = {"commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%S"), "config": args.config, "runs": runs}
+            with open(os.path.join(args.out, "generalisation.json"), "w") as f:
+                json.dump(doc, f, indent=1)
+            table_generalisation(doc)
+        else:
+            save("generalisation.json", measure_generalisation(bindir, args.out))
     if "real" in only and os.path.isdir(args.real):
         names = set(args.scans.split(",")) if args.scans else None
         runs = measure_real(bindir, args.out, args.real, names)
@@ -517,6 +524,8 @@ def main():
     m.add_argument("--out", default=os.path.join(ROOT, "out", "figures"))
     m.add_argument("--real", default=os.path.join(os.path.dirname(ROOT), "shared", "real"))
     m.add_argument("--only", default="bench,generalisation,real,seeded")
+    m.add_argument("--config", help="parameter overrides (JSON) for the generalisation runs; the results go to "
+                   "OUT/generalisation.json and the saved figures stay as they are")
     m.add_argument("--scans", default="", help="real scans to run (names, comma separated; a partial run is "
                    "printed, not saved); default all")
     t = sub.add_parser("tables", help="print the tables from the saved JSON files")

@@ -1021,6 +1021,37 @@ TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
   }
 }
 
+TEST (Detection, MullionWindowsCorrespondTheRightWayRoundWhereTheMatchIsACorner)
+{
+  // The mullion windows' group is matched on a two-edge corner, which pairs the top-left
+  // corner of one window with another corner of the next: the warp it seeds turns or
+  // mirrors the window, and u v w are off by the window's size (median error 0.33-0.42 of
+  // a diagonal with pcl_subsym_detect). The regions' own rigid fit (dense.align_regions)
+  // re-poses those instances (0.048 / 0.048 / 0.084 with the tool). The same discrete
+  // detection is densified with and without it.
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE (seed);
+    SceneRun r;
+    r.scene = makeScene ("mullions", 100000, 0.0, seed, "random");
+    r.in = fromScene (r.scene);
+    Pipeline pipeline;
+    r.features = pipeline.computeFeatures (r.in);
+    const DetectionResult discrete = pipeline.detectSymmetries (r.in, r.features);
+    Parameters off;
+    off.dense.align_regions = false;
+    Pipeline unaligned (off);
+    SceneRun before = r;
+    before.detection = unaligned.computeDense (before.in, before.features, discrete);
+    unaligned.labelPoints (before.in, before.detection, before.labels);
+    r.detection = pipeline.computeDense (r.in, r.features, discrete);
+    pipeline.labelPoints (r.in, r.detection, r.labels);
+    const auto s0 = scoreRun (before), s1 = scoreRun (r);
+    EXPECT_EQ (s1.true_positives, s0.true_positives) << "the pose changes correspondences, not regions";
+    EXPECT_GT (s0.median_correspondence_error, 0.2);
+    EXPECT_LT (s1.median_correspondence_error, 0.1);
+  }
+}
+
 TEST (Detection, ScanLineFacadeWindowsAreWholeWhereTheyAreMatched)
 {
   // A scan-line station sees one side of each reveal, so every window's crease graph is a

@@ -7,12 +7,15 @@
  */
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/dense/instance_regions.h>
+#include <pcl_subsym/dense/region_alignment.h>
 #include <pcl_subsym/dense/smooth_segments.h>
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/subspace/subspace_model.h>
 
 #include "pipeline_detail.h"
 
+#include <pcl/common/common.h>
 #include <pcl/common/io.h>
 #include <pcl/console/time.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -171,6 +174,82 @@ modelBoundary (const DetectedGroup& g, const FeatureGraph& graph, const Detected
   return y;
 }
 
+/** Diagonal of the bounding box of a 3×n shape's columns. */
+double
+extent (const Eigen::Matrix3Xd& x)
+{
+  return x.cols () ? (x.rowwise ().maxCoeff () - x.rowwise ().minCoeff ()).norm () : 0.0;
+}
+
+/** The warp's boundary constraints, checked against the two regions (alignRegion,
+  * fitRegionAffine).
+  * - Pose. A match of a few edges pairs edges correctly but may pair the wrong corners
+  *   of two windows; when it turns the reference by more than the matching's 10°, the
+  *   regions' own rigid fit decides, and if it chooses another pose, `to` becomes the
+  *   reference samples `from` mapped onto the instance (below). A match that keeps the
+  *   reference's orientation is the smallest turn there is, and is left as it is.
+  * - Reach. Samples of a fragment (a corner, one bar) pin the warp near the fragment
+  *   only; beyond it the warp extrapolates, and where the copies differ in size the
+  *   far side lands beyond the data term's truncation. When the samples span less than
+  *   half the reference region's bounding-box diagonal, or the pose was replaced, 64
+  *   points of the reference region (an even stride over its rows) are added as
+  *   constraints, mapped onto the instance.
+  * Mapped means: moved by the affine map of the regions from the pose (fitRegionAffine),
+  * then onto the nearest instance point.
+  * \return true when the pose was replaced */
+bool
+regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source, const pcl::PointCloud<pcl::PointNormal>& target,
+                Eigen::Matrix3Xd& from, Eigen::Matrix3Xd& to)
+{
+  constexpr double kSamePose = 10.0 * M_PI / 180.0;
+  constexpr int kRegionConstraints = 64;
+  if (target.empty () || source.empty ())
+    return false;
+  Eigen::Matrix4d pose = from.cols () >= 3 ? estimateRigidTransform (from, to) : Eigen::Matrix4d::Identity ().eval ();
+  if (!pose.allFinite ())
+    pose.setIdentity ();
+  RegionAlignmentParameters ap;
+  Eigen::Vector4f lo, hi;
+  pcl::getMinMax3D (source, lo, hi);
+  const double diagonal = (hi - lo).head<3> ().norm ();
+  ap.truncation = 0.1 * diagonal; // the copies' own variation is within it
+  bool reposed = false;
+  if (rotationBetween (pose, Eigen::Matrix4d::Identity ()) > kSamePose) {
+    const RegionAlignment aligned = alignRegion (source, target, pose, ap);
+    if (aligned.chosen != 0 && rotationBetween (aligned.pose.transform, aligned.starts[0].transform) > kSamePose) {
+      pose = aligned.pose.transform;
+      reposed = true;
+    }
+  }
+  const bool fragment = extent (from) < 0.5 * diagonal;
+  if (!reposed && !fragment)
+    return false;
+  ap.iterations = 50; // point-to-point affine steps settle slowly along a stretch
+  const Eigen::Matrix4d map = fitRegionAffine (source, target, pose, ap);
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud (target.makeShared ());
+  pcl::Indices nn (1);
+  std::vector<float> d2 (1);
+  auto onto = [&] (const Eigen::Vector3d& x) {
+    pcl::PointNormal q;
+    q.getVector3fMap () = (map.topLeftCorner<3, 3> () * x + map.topRightCorner<3, 1> ()).cast<float> ();
+    return tree.nearestKSearch (q, 1, nn, d2) == 1 ? target[nn[0]].getVector3fMap ().cast<double> ().eval ()
+                                                   : q.getVector3fMap ().cast<double> ().eval ();
+  };
+  if (reposed)
+    for (Eigen::Index c = 0; c < from.cols (); ++c)
+      to.col (c) = onto (from.col (c));
+  const Eigen::Index n = from.cols (), extra = std::min<Eigen::Index> (kRegionConstraints, source.size ());
+  from.conservativeResize (3, n + extra);
+  to.conservativeResize (3, n + extra);
+  const double step = static_cast<double> (source.size ()) / static_cast<double> (extra);
+  for (Eigen::Index k = 0; k < extra; ++k) {
+    from.col (n + k) = source[static_cast<std::size_t> (k * step)].getVector3fMap ().cast<double> ();
+    to.col (n + k) = onto (from.col (n + k));
+  }
+  return reposed;
+}
+
 /** Warp a group's reference region (source) onto one instance's region: boundary
   * constraints from the sample columns both have (modelBoundary unless
   * dense.model_boundary is off; slid along the instance's matched
@@ -184,8 +263,10 @@ bool
 warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResult& features,
                    const Parameters::Dense& dense, const DetectedGroup& g,
                    const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, DetectedInstance& inst,
-                   Eigen::Matrix3Xd& warped_shape)
+                   Eigen::Matrix3Xd& warped_shape, bool* reposed = nullptr)
 {
+  if (reposed)
+    *reposed = false;
   const DetectedInstance& ref = g.instances[g.reference_instance];
   std::vector<Eigen::Index> cols;
   for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
@@ -201,6 +282,8 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
     to.col (static_cast<Eigen::Index> (j)) = inst_samples.col (cols[j]);
   }
   const auto target = subset (cloud, inst.dense_indices);
+  if (dense.align_regions && regionBoundary (*source, *target, from, to) && reposed)
+    *reposed = true;
   TpsWarper<pcl::PointNormal> warper (1);
   warper.setInputCloud (source);
   warper.setInputTarget (target);
@@ -650,13 +733,31 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     warped_shapes[g.id].assign (g.instances.size (), Eigen::Matrix3Xd ());
     // The dense reference: the complete instance nearest to the discrete model's mean
     // (smallest Mahalanobis distance), so that the warps onto the others deform as little
-    // as possible and their errors do not pile up on one side of the shape space.
-    double nearest = std::numeric_limits<double>::infinity ();
+    // as possible and their errors do not pile up on one side of the shape space; but
+    // not one whose region has less than half the points of the group's median region
+    // (the snapping left it a part of its object, and a warp from a part does not reach
+    // the rest of the others), unless every complete one is such.
+    std::vector<std::size_t> sizes;
     for (const auto& inst : g.instances)
-      if (inst.complete && !inst.dense_indices.empty () && inst.samples.allFinite () && inst.mahalanobis < nearest) {
-        nearest = inst.mahalanobis;
-        g.reference_instance = inst.id;
-      }
+      if (!inst.dense_indices.empty ())
+        sizes.push_back (inst.dense_indices.size ());
+    std::size_t median = 0;
+    if (!sizes.empty ()) {
+      std::nth_element (sizes.begin (), sizes.begin () + sizes.size () / 2, sizes.end ());
+      median = sizes[sizes.size () / 2];
+    }
+    for (const bool whole_only : {true, false}) {
+      double nearest = std::numeric_limits<double>::infinity ();
+      for (const auto& inst : g.instances)
+        if (inst.complete && !inst.dense_indices.empty () && inst.samples.allFinite () &&
+            (!whole_only || !params_.dense.align_regions || 2 * inst.dense_indices.size () >= median) &&
+            inst.mahalanobis < nearest) {
+          nearest = inst.mahalanobis;
+          g.reference_instance = inst.id;
+        }
+      if (nearest < std::numeric_limits<double>::infinity ())
+        break;
+    }
     DetectedInstance& ref = g.instances[g.reference_instance];
     ref.dense_reference = ref.dense_indices;
     ref.dense_uvw.clear ();
@@ -674,7 +775,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   // One warp per task, the tasks in parallel, each warp single-threaded (TpsWarper keeps
   // Eigen's own OpenMP sparse products out of its solves: on systems of a few thousand
   // unknowns their fork-join costs more than the product).
-  std::vector<char> ok (tasks.size (), 0);
+  std::vector<char> ok (tasks.size (), 0), reposed (tasks.size (), 0);
   {
 #ifdef _OPENMP
     const int nthreads = params_.general.threads > 0 ? params_.general.threads : omp_get_max_threads ();
@@ -684,12 +785,14 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     const int count = static_cast<int> (tasks.size ());
     auto& groups = detection.groups;
     const Parameters::Dense& dense = params_.dense;
-#pragma omp parallel for default(none) shared(tasks, ok, groups, sources, warped_shapes, cloud, features, dense,       \
-                                              count) schedule(dynamic, 1) num_threads(nthreads)
+#pragma omp parallel for default(none) shared(tasks, ok, reposed, groups, sources, warped_shapes, cloud, features,     \
+                                              dense, count) schedule(dynamic, 1) num_threads(nthreads)
     for (int t = 0; t < count; ++t) {
       DetectedGroup& g = groups[tasks[t].first];
       DetectedInstance& inst = g.instances[tasks[t].second];
-      ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id]);
+      bool moved = false;
+      ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id], &moved);
+      reposed[t] = moved;
     }
   }
   int failed = 0;
@@ -704,8 +807,10 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   timings_.emplace_back ("dense_correspondence", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
+    const auto moved = std::count (reposed.begin (), reposed.end (), 1);
     msg << warps << " warps of reference regions" << (failed ? " (" + std::to_string (failed) + " failed)" : "")
-        << ", worst boundary RMS " << worst_boundary << ", " << seconds (timings_.back ().second);
+        << (moved ? ", " + std::to_string (moved) + " posed by their regions" : "") << ", worst boundary RMS "
+        << worst_boundary << ", " << seconds (timings_.back ().second);
     report ("dense_correspondence", msg.str ());
   }
 

@@ -294,6 +294,16 @@ struct Parameters
       * instances share and drops each one's sampling noise (where its nodes and crease
       * points happened to fall), which would otherwise stay in the dense map. */
     bool model_boundary = true;
+    /** \brief Check each warp's start against the two regions (alignRegion,
+      * fitRegionAffine): where the match turns the reference by more than 10°, the
+      * regions' own rigid fit chooses the pose (the smallest turn of the equally good
+      * fits); where that pose is another, or the matched samples span less than half the
+      * reference region, region points mapped by the regions' affine fit join the
+      * boundary constraints; and no dense reference has under half the group's median
+      * region points. A match of a few edges (one corner of a window) may pair the wrong
+      * corners of two copies, and the dense map then turns or mirrors one copy against
+      * the other. */
+    bool align_regions = true;
     /** \brief Drop a group when at least half its instances each have three quarters of
       * their outline inside an instance of a group found before it (the rest of a
       * repeated object once its first group is matched: a part of that pattern). */
@@ -360,6 +370,9 @@ struct Parameters
       v ("model_boundary", s.model_boundary, 0, 1,
          "boundary constraints = the crease samples as the discrete model reconstructs them, snapped onto the "
          "instance's crease lines (false = raw samples)");
+      v ("align_regions", s.align_regions, 0, 1,
+         "check each warp's start against the regions' own rigid and affine fits (a match of a corner may pair "
+         "the wrong corners of two copies)");
       v ("drop_nested", s.drop_nested, 0, 1,
          "drop a group most of whose instances lie inside instances of a group found before it");
       v ("snap_pieces", s.snap_pieces, 0, 1,
