@@ -42,6 +42,9 @@ target_include_directories(pcl_subsym SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pcl_subsym PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(pcl_subsym PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 target_compile_options(pcl_subsym PRIVATE -Wall -Wextra -Wno-unknown-pragmas)
+# FLANN opens an OpenMP team around every single-point search; the library's own k-d tree
+# (include/pcl_subsym/search/kdtree.h) is instantiated here without OpenMP.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/search/kdtree.cpp PROPERTIES COMPILE_OPTIONS -fno-openmp)
 set_target_properties(pcl_subsym PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME pcl_subsym)

@@ -8,6 +8,7 @@
  * The 2D convex hull is our own (Andrew's monotone chain): pcl::ConvexHull goes through
  * qhull and a PointCloud for what is a few dozen outline points.
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/dense/impl/instance_regions.hpp>
 #include <pcl_subsym/dense/instance_regions.h>
 
@@ -145,7 +146,7 @@ extractInstanceRegions (const std::vector<Eigen::Vector3f>& positions, const std
     const Eigen::Vector3f& p = positions[candidates[i]];
     (*cloud)[i] = pcl::PointXYZ (p.x (), p.y (), p.z ());
   }
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  pcl_subsym::KdTree<pcl::PointXYZ> tree;
   tree.setInputCloud (cloud);
 
   // Per instance: the points of its prism and their signed hull distances.

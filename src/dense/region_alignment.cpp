@@ -3,6 +3,7 @@
  *
  * Rigid pose of a reference region on an instance region (see region_alignment.h).
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/dense/region_alignment.h>
 
 #include <pcl/common/centroid.h>
@@ -47,7 +48,7 @@ strided (const pcl::PointCloud<pcl::PointNormal>& cloud, int max_points)
   * a pair whose normals disagree counted as truncated. */
 double
 truncatedSum (const pcl::PointCloud<pcl::PointNormal>& from, const Eigen::Matrix4d& t,
-              const pcl::KdTreeFLANN<pcl::PointNormal>& tree, double truncation, double min_cos)
+              const pcl_subsym::KdTree<pcl::PointNormal>& tree, double truncation, double min_cos)
 {
   const Eigen::Matrix3d r = t.topLeftCorner<3, 3> ();
   const Eigen::Vector3d shift = t.topRightCorner<3, 1> ();
@@ -207,7 +208,7 @@ alignRegion (const pcl::PointCloud<pcl::PointNormal>& reference, const pcl::Poin
   pcl::PointCloud<pcl::PointNormal>::Ptr inst_all (new pcl::PointCloud<pcl::PointNormal>);
   *ref_all = *strided (reference, 0);
   *inst_all = *strided (instance, 0);
-  pcl::KdTreeFLANN<pcl::PointNormal> ref_tree, inst_tree;
+  pcl_subsym::KdTree<pcl::PointNormal> ref_tree, inst_tree;
   ref_tree.setInputCloud (ref_all);
   inst_tree.setInputCloud (inst_all);
   const double min_cos = std::cos (params.max_normal_angle_deg * M_PI / 180.0);
@@ -272,7 +273,7 @@ fitRegionAffine (const pcl::PointCloud<pcl::PointNormal>& reference, const pcl::
   const auto inst = strided (instance, params.max_points);
   if (ref->size () < 4 || inst->size () < 4 || !(params.truncation > 0.0))
     return map;
-  pcl::KdTreeFLANN<pcl::PointNormal> ref_tree, inst_tree;
+  pcl_subsym::KdTree<pcl::PointNormal> ref_tree, inst_tree;
   ref_tree.setInputCloud (strided (reference, 0));
   inst_tree.setInputCloud (strided (instance, 0));
   const auto& ref_all = *ref_tree.getInputCloud ();
@@ -322,35 +323,30 @@ fitRegionAffine (const pcl::PointCloud<pcl::PointNormal>& reference, const pcl::
     const Eigen::Matrix4d back = map.inverse ();
     const Eigen::Matrix3d ai = back.topLeftCorner<3, 3> ();
     const Eigen::Vector3d bi = back.topRightCorner<3, 1> ();
-    std::vector<Eigen::Vector3d> xs, ys;
-    auto add = [&] (const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
-      xs.push_back (x);
-      ys.push_back (y);
+    std::vector<Eigen::Vector3d> xs, ys; // reference point, instance point
+    // Each point of `from`, moved by (r, t), paired with its nearest point of `tree`'s
+    // cloud when within the truncation and with the normals (compared in the instance's
+    // frame) agreeing; `forward` says which side is the reference.
+    auto pair = [&] (const pcl::PointCloud<pcl::PointNormal>& from, const Eigen::Matrix3d& r, const Eigen::Vector3d& t,
+                     const pcl_subsym::KdTree<pcl::PointNormal>& tree, bool forward) {
+      const auto& to = *tree.getInputCloud ();
+      for (const auto& p : from) {
+        const Eigen::Vector3d x = p.getVector3fMap ().cast<double> ();
+        pcl::PointNormal q;
+        q.getVector3fMap () = (r * x + t).cast<float> ();
+        if (tree.nearestKSearch (q, 1, nn, d2) != 1 || d2[0] > t2)
+          continue;
+        const Eigen::Vector3d y = to[nn[0]].getVector3fMap ().cast<double> ();
+        const Eigen::Vector3d n = an * (forward ? p : to[nn[0]]).getNormalVector3fMap ().cast<double> ();
+        const Eigen::Vector3d m = (forward ? to[nn[0]] : p).getNormalVector3fMap ().cast<double> ();
+        if (n.dot (m) < min_cos * n.norm () * m.norm ())
+          continue;
+        xs.push_back (forward ? x : y);
+        ys.push_back (forward ? y : x);
+      }
     };
-    for (const auto& p : *ref) {
-      const Eigen::Vector3d x = p.getVector3fMap ().cast<double> ();
-      pcl::PointNormal q;
-      q.getVector3fMap () = (a * x + b).cast<float> ();
-      if (inst_tree.nearestKSearch (q, 1, nn, d2) != 1 || d2[0] > t2)
-        continue;
-      const Eigen::Vector3d n = an * p.getNormalVector3fMap ().cast<double> ();
-      const Eigen::Vector3d m = inst_all[nn[0]].getNormalVector3fMap ().cast<double> ();
-      if (n.dot (m) < min_cos * n.norm () * m.norm ())
-        continue;
-      add (x, inst_all[nn[0]].getVector3fMap ().cast<double> ());
-    }
-    for (const auto& p : *inst) {
-      const Eigen::Vector3d y = p.getVector3fMap ().cast<double> ();
-      pcl::PointNormal q;
-      q.getVector3fMap () = (ai * y + bi).cast<float> ();
-      if (ref_tree.nearestKSearch (q, 1, nn, d2) != 1 || d2[0] > t2)
-        continue;
-      const Eigen::Vector3d n = an * ref_all[nn[0]].getNormalVector3fMap ().cast<double> ();
-      const Eigen::Vector3d m = p.getNormalVector3fMap ().cast<double> ();
-      if (n.dot (m) < min_cos * n.norm () * m.norm ())
-        continue;
-      add (ref_all[nn[0]].getVector3fMap ().cast<double> (), y);
-    }
+    pair (*ref, a, b, inst_tree, true);
+    pair (*inst, ai, bi, ref_tree, false);
     const int pairs = static_cast<int> (xs.size ());
     if (pairs < 12)
       break;

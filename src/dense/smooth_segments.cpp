@@ -3,6 +3,7 @@
  *
  * Smooth pieces of the surface between its crease lines (see smooth_segments.h).
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/dense/smooth_segments.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
@@ -47,7 +48,7 @@ segmentSmoothPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::
   if (indices->empty ())
     return label;
 
-  pcl::KdTreeFLANN<pcl::PointNormal> tree (false);
+  pcl_subsym::KdTree<pcl::PointNormal> tree (false);
   tree.setInputCloud (cloud.makeShared (), indices);
   const float cos_max = static_cast<float> (std::cos (params.max_angle_deg * M_PI / 180.0));
 
@@ -142,7 +143,7 @@ extendHost (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::vector<in
       host_points->push_back (static_cast<int> (i));
   if (host_points->empty ())
     return 0;
-  pcl::KdTreeFLANN<pcl::PointNormal> tree (false);
+  pcl_subsym::KdTree<pcl::PointNormal> tree (false);
   tree.setInputCloud (cloud.makeShared (), host_points);
   // Per non-host piece: the signed offsets of its core points from the tangent plane of
   // the nearest host point, and how many of their normals agree with that point's.
@@ -197,7 +198,7 @@ linkPiecesIntoObjects (const pcl::PointCloud<pcl::PointNormal>& cloud, const std
       core->push_back (static_cast<int> (i));
   std::vector<int> object (num_pieces, -1);
   if (!core->empty () && link_radius > 0.0) {
-    pcl::KdTreeFLANN<pcl::PointNormal> tree (false);
+    pcl_subsym::KdTree<pcl::PointNormal> tree (false);
     tree.setInputCloud (cloud.makeShared (), core);
     // Per crease point: the non-host pieces it sees, and whether it sees the host.
     std::vector<std::vector<int>> seen (cloud.size ());

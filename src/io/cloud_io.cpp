@@ -1,3 +1,4 @@
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/features/normal_orientation.h>
 #include <pcl_subsym/io/las_io.h>
@@ -919,7 +920,7 @@ medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, s
   if (cloud.size () < 4 || k < 4 || samples == 0)
     return 0.0;
   const auto shared = cloud.makeShared ();
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (shared);
   const std::size_t n = std::min (samples, cloud.size ());
   const int kk = static_cast<int> (std::min<std::size_t> (cloud.size (), static_cast<std::size_t> (k)));
@@ -970,7 +971,7 @@ computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud)
   // on an i.i.d. sampling and ~0.85 h on a jittered grid, and every radius derived from it
   // shrank by a third on random samplings.
   constexpr int kNeighbours = 16;
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (cloud.makeShared ());
   const std::size_t samples = std::min<std::size_t> (cloud.size (), 20000);
   const double stride = static_cast<double> (cloud.size ()) / static_cast<double> (samples);
@@ -1002,7 +1003,7 @@ void
 estimateNormals (pcl::PointCloud<pcl::PointNormal>& cloud, int k, int threads, const Eigen::Vector4f& sensor_origin)
 {
   const auto input = cloud.makeShared ();
-  pcl::search::KdTree<pcl::PointNormal>::Ptr tree (new pcl::search::KdTree<pcl::PointNormal>);
+  pcl_subsym::SearchKdTree<pcl::PointNormal>::Ptr tree (new pcl_subsym::SearchKdTree<pcl::PointNormal>);
   tree->setInputCloud (input);
   pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> ne (static_cast<unsigned> (std::max (threads, 0)));
   ne.setInputCloud (input);

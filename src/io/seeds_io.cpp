@@ -1,6 +1,7 @@
 /*
  * pcl_subsym — subspace symmetries on the Point Cloud Library.
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/io/cloud_io.h>
@@ -110,7 +111,7 @@ constexpr double kMaxClickDistanceSpacings = 3.0;
 std::vector<std::vector<int>>
 snapSeeds (const SeedExamples& seeds, const LoadedCloud& in, bool check)
 {
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (in.cloud);
   std::vector<std::vector<int>> clicks (seeds.numExamples ());
   pcl::Indices nn (1);

@@ -16,6 +16,7 @@
  *                  speculative parallel evaluation + sequential replay, group removal;
  *   edgePairs, nodeCorrespondences   flat views of an instance.
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/matching/graph_matching.h>
 #include <pcl_subsym/threads.h>
 
@@ -822,7 +823,7 @@ private:
 struct CreasePoints
 {
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  pcl_subsym::KdTree<pcl::PointXYZ> tree;
   float radius = 0.0f; // four median steps between consecutive polyline points
 
   explicit CreasePoints (const FeatureGraph& g) : cloud (new pcl::PointCloud<pcl::PointXYZ>)

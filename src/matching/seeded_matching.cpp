@@ -3,6 +3,7 @@
  *
  * SeededMatching (see seeded_matching.h).
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/matching/seeded_matching.h>
 
 #include "region_image.h"
@@ -395,7 +396,7 @@ private:
     for (int v = 0; v < N_; ++v)
       nodes->push_back (
           pcl::PointXYZ (g_.nodes[v].position.x (), g_.nodes[v].position.y (), g_.nodes[v].position.z ()));
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    pcl_subsym::KdTree<pcl::PointXYZ> tree;
     tree.setInputCloud (nodes);
     pcl::Indices nn;
     std::vector<float> d2;

@@ -5,6 +5,7 @@
  * thin-plate warp of the reference region onto every instance, the dense subspace model,
  * and labels.pcd's rows (see pipeline.h).
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/dense/instance_regions.h>
 #include <pcl_subsym/dense/region_alignment.h>
@@ -226,7 +227,7 @@ regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source, const pcl::Poin
     return false;
   ap.iterations = 50; // point-to-point affine steps settle slowly along a stretch
   const Eigen::Matrix4d map = fitRegionAffine (source, target, pose, ap);
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (target.makeShared ());
   pcl::Indices nn (1);
   std::vector<float> d2 (1);
@@ -329,7 +330,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   warped_shape = positions (warped);
 
   pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (std::move (warped)));
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (landed);
   inst.dense_uvw.assign (inst.dense_indices.size (),
                          Eigen::Vector3f::Constant (std::numeric_limits<float>::quiet_NaN ()));
@@ -449,7 +450,7 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
   for (std::size_t i = 0; i < cloud.size (); ++i)
     if (pieces[i] >= 0 && object[pieces[i]] >= 0 && !crease[i])
       object_points->push_back (static_cast<int> (i));
-  pcl::KdTreeFLANN<pcl::PointNormal> object_tree (false);
+  pcl_subsym::KdTree<pcl::PointNormal> object_tree (false);
   if (!object_points->empty ())
     object_tree.setInputCloud (cloud.makeShared (), object_points);
   std::vector<const std::vector<int>*> crease_of;

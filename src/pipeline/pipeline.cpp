@@ -1,3 +1,4 @@
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/features/boundary_lines.h>
 #include <pcl_subsym/features/crease_segmentation.h>
@@ -52,7 +53,7 @@ Pipeline::computeFeatures (const LoadedCloud& input)
   pcl::console::TicToc clock;
 
   clock.tic ();
-  pcl::search::KdTree<pcl::PointNormal>::Ptr tree (new pcl::search::KdTree<pcl::PointNormal>);
+  pcl_subsym::SearchKdTree<pcl::PointNormal>::Ptr tree (new pcl_subsym::SearchKdTree<pcl::PointNormal>);
   tree->setInputCloud (cloud);
   // Crease signs come from the normals' orientation (a ridge seen with flipped normals is a
   // valley): say so when they look unoriented, which no stage can detect by itself.
@@ -339,7 +340,7 @@ refinementTarget (const LoadedCloud& input, const FeatureResult& features)
 /** The crease points within twice the truncation distance of a placed model shape. */
 pcl::PointCloud<pcl::PointNormal>::Ptr
 creasesNear (const Eigen::Matrix3Xd& placed, const pcl::PointCloud<pcl::PointNormal>& creases,
-             const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc)
+             const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, double trunc)
 {
   std::vector<char> take (creases.size (), 0);
   pcl::Indices nn;
@@ -365,7 +366,7 @@ creasesNear (const Eigen::Matrix3Xd& placed, const pcl::PointCloud<pcl::PointNor
   * fewer than three crease points lie near it; target_size is how many do. */
 bool
 fitModel (const DetectedGroup& group, const Eigen::Matrix4d& guess, const Eigen::VectorXd& beta0,
-          const pcl::PointCloud<pcl::PointNormal>& creases, const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree,
+          const pcl::PointCloud<pcl::PointNormal>& creases, const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree,
           double trunc, int max_iterations, SubspaceFitResult& fit, std::size_t& target_size)
 {
   const pcl::PointCloud<pcl::PointNormal>::Ptr target =
@@ -396,7 +397,7 @@ fitModel (const DetectedGroup& group, const Eigen::Matrix4d& guess, const Eigen:
 bool
 refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
                     const pcl::PointCloud<pcl::PointNormal>& creases,
-                    const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc,
+                    const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, double trunc,
                     const Parameters::Subspace& params, DetectedInstance& inst, std::string& message)
 {
   const SubspaceModel& model = *group.model;
@@ -510,7 +511,7 @@ cornerFrames (const FeatureGraph& g, int node, const std::function<bool (int)>& 
 
 /** Mark the crease points within the truncation distance of a shape's finite columns. */
 void
-claimCreasesNear (const Eigen::Matrix3Xd& shape, const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, double trunc,
+claimCreasesNear (const Eigen::Matrix3Xd& shape, const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, double trunc,
                   std::vector<char>& claimed)
 {
   pcl::Indices nn;
@@ -560,7 +561,7 @@ struct Placement
   * orientation the second. Returns the instances to append. */
 std::vector<DetectedInstance>
 placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::PointCloud<pcl::PointNormal>& creases,
-            const pcl::KdTreeFLANN<pcl::PointNormal>& crease_tree, const std::vector<int>& crease_index,
+            const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, const std::vector<int>& crease_index,
             const std::vector<int>& crease_kind, std::vector<char>& claimed_edge, std::vector<char>& claimed_crease,
             double trunc, double max_angle_difference, double min_coverage, const Parameters::Subspace& params,
             int& tried, int& fitted_count)
@@ -905,7 +906,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   // ------------------------------------------------------------ stage 7: refinement
   clock.tic ();
   const pcl::PointCloud<pcl::PointNormal>::Ptr creases = refinementTarget (input, features);
-  pcl::KdTreeFLANN<pcl::PointNormal> crease_tree;
+  pcl_subsym::KdTree<pcl::PointNormal> crease_tree;
   if (!creases->empty ())
     crease_tree.setInputCloud (creases);
   const double trunc = result.truncation_distance;

@@ -1,3 +1,4 @@
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 #include <pcl_subsym/threads.h>
@@ -281,7 +282,7 @@ poissonResample (const LoadedCloud& in, const PoissonOptions& opts, std::vector<
     throw StageError ("Poisson resampling failed (see the PCL error above)");
 
   // For each vertex, the file row of its nearest input point.
-  pcl::KdTreeFLANN<pcl::PointNormal> input_tree;
+  pcl_subsym::KdTree<pcl::PointNormal> input_tree;
   input_tree.setInputCloud (in.cloud);
   out.input_index.resize (out.cloud->size ());
   {
@@ -328,7 +329,7 @@ estimateNoise (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, std::size_
       finite->push_back (p);
   if (k < 3 || finite->size () < static_cast<std::size_t> (k) + 1)
     return 0.0;
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  pcl_subsym::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud (finite);
   const std::size_t stride = std::max<std::size_t> (1, finite->size () / std::max<std::size_t> (1, max_samples));
   const int samples = static_cast<int> ((finite->size () + stride - 1) / stride);

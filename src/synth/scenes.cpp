@@ -1,6 +1,7 @@
 /*
  * pcl_subsym — synthetic scenes with ground truth (see include/pcl_subsym/synth/scenes.h).
  */
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/synth/scenes.h>
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/io/json_util.h>
@@ -1450,7 +1451,7 @@ growHole (const std::vector<Eigen::Vector3d>& points, std::size_t seed, std::siz
   cloud->resize (n);
   for (std::size_t i = 0; i < n; ++i)
     (*cloud)[i].getVector3fMap () = points[i].cast<float> ();
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  pcl_subsym::KdTree<pcl::PointXYZ> tree;
   tree.setInputCloud (cloud);
   const int k = static_cast<int> (std::min<std::size_t> (11, n)); // self + 10
   std::vector<double> dist (n, std::numeric_limits<double>::infinity ());

@@ -206,7 +206,8 @@ public:
   /** \brief The target surface S1: any point type with a position and a normal
     * (PointNormal, PointXYZRGBNormal, PointXYZINormal, ...). */
   using TargetCloud = pcl::PointCloud<PointTargetT>;
-  using TargetTree = pcl::search::KdTree<PointTargetT>;
+  /** \brief Any PCL search over the target (by default a k-d tree, makeSearchKdTree). */
+  using TargetTree = pcl::search::Search<PointTargetT>;
 
   /** \brief Constructor, with the defaults listed in the class documentation.
     * \param[in] nr_threads the number of threads of the closest-point queries (0 = all

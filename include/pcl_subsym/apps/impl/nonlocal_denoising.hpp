@@ -6,6 +6,7 @@
 #pragma once
 
 #include <pcl_subsym/apps/labelled_instances.h>
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/apps/nonlocal_denoising.h>
 
 #include <pcl/common/io.h>
@@ -44,7 +45,7 @@ mlsProject (const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, const pcl::In
   mls.setInputCloud (cloud);
   if (!indices.empty ())
     mls.setIndices (pcl::make_shared<pcl::Indices> (indices));
-  mls.setSearchMethod (pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>> ());
+  mls.setSearchMethod (pcl::make_shared<pcl_subsym::SearchKdTree<pcl::PointXYZ>> ());
   mls.setSearchRadius (radius);
   mls.setPolynomialOrder (order);
   mls.setComputeNormals (false);
@@ -83,7 +84,7 @@ localRigidMaps (const Eigen::Matrix3Xf& from, const Eigen::Matrix3Xf& to, int k,
   cloud->resize (static_cast<std::size_t> (n));
   for (Eigen::Index j = 0; j < n; ++j)
     (*cloud)[static_cast<std::size_t> (j)].getVector3fMap () = to.col (j);
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  pcl_subsym::KdTree<pcl::PointXYZ> tree;
   tree.setInputCloud (cloud);
   const int kk = static_cast<int> (std::min<Eigen::Index> (k, n));
   R.assign (static_cast<std::size_t> (n), Eigen::Matrix3f::Identity ());

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <pcl_subsym/apps/labelled_instances.h>
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/apps/shape_completion.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 
@@ -52,7 +53,7 @@ ShapeCompletion<PointT>::performProcessing (PointCloud& output)
       xyz->push_back (pcl::PointXYZ (p.x, p.y, p.z));
   if (xyz->empty ())
     return;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  pcl_subsym::KdTree<pcl::PointXYZ> tree;
   tree.setInputCloud (xyz);
   const float r2 = static_cast<float> (hole_distance_ * hole_distance_);
   auto covered = [&] (const Eigen::Vector3f& p) {

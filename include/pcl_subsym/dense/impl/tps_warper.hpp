@@ -7,6 +7,7 @@
 #pragma once
 
 #include <pcl_subsym/dense/tps_warper.h>
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/threads.h>
 
 #include <pcl/common/point_tests.h> // for pcl::isFinite
@@ -486,7 +487,7 @@ TpsWarper<PointT, PointTargetT>::prepareTargetTree ()
 {
   const char* cls = getClassName ().c_str ();
   if (!tree_) {
-    tree_.reset (new TargetTree (false));
+    tree_ = makeSearchKdTree<PointTargetT> (false);
     force_no_recompute_ = false;
     tree_dirty_ = true;
   }
