@@ -90,13 +90,27 @@ def run(cmd, log=None):
     """Run cmd; returns its wall time (its peak resident memory, MiB, goes to
     LAST_PEAK_RSS_MIB[0]). Raises with its stderr on failure."""
     import tempfile
+    # The child's peak memory through /usr/bin/time where it exists: Linux counts in a
+    # child's ru_maxrss the peak of the process it was forked from (exec records the old
+    # address space's high-water mark), so after this script has read a 400k-row cloud
+    # every child's own wait4 figure was this script's ~390 MiB.
+    timer = "/usr/bin/time" if os.access("/usr/bin/time", os.X_OK) else None
     start = time.monotonic()
-    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
-        proc = subprocess.Popen([str(c) for c in cmd], stdout=fo, stderr=fe, text=True)
-        _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak memory
+    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe, \
+            tempfile.NamedTemporaryFile("r", suffix=".rss") as fm:
+        argv = [str(c) for c in cmd]
+        if timer:
+            argv = [timer, "-f", "%M", "-o", fm.name] + argv
+        proc = subprocess.Popen(argv, stdout=fo, stderr=fe, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
         proc.returncode = os.waitstatus_to_exitcode(status)
         wall = time.monotonic() - start
         LAST_PEAK_RSS_MIB[0] = usage.ru_maxrss / 1024.0
+        if timer:
+            try:
+                LAST_PEAK_RSS_MIB[0] = float(open(fm.name).read().split()[-1]) / 1024.0
+            except (ValueError, IndexError):
+                pass
         fo.seek(0)
         fe.seek(0)
         out, err = fo.read(), fe.read()
