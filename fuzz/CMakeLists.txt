@@ -22,7 +22,12 @@ set(PCL_SUBSYM_FUZZ_LIB_SOURCES
   ${PROJECT_SOURCE_DIR}/src/features/normal_orientation.cpp
   ${PROJECT_SOURCE_DIR}/src/io/json_util.cpp
   ${PROJECT_SOURCE_DIR}/src/io/seeds_io.cpp
-  ${PROJECT_SOURCE_DIR}/src/pipeline/parameters.cpp)
+  ${PROJECT_SOURCE_DIR}/src/pipeline/parameters.cpp
+  ${PROJECT_SOURCE_DIR}/src/search/kdtree.cpp)
+# The loaders search through the library's k-d tree, whose one translation unit is
+# compiled without OpenMP (see include/pcl_subsym/search/kdtree.h); source properties
+# are per directory, so this directory says it again.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/search/kdtree.cpp PROPERTIES COMPILE_OPTIONS -fno-openmp)
 set(PCL_SUBSYM_FUZZ_HAVE_LAS OFF)
 if(EXISTS ${PROJECT_SOURCE_DIR}/src/io/las_io.cpp)
   list(APPEND PCL_SUBSYM_FUZZ_LIB_SOURCES ${PROJECT_SOURCE_DIR}/src/io/las_io.cpp)

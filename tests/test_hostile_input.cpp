@@ -225,6 +225,26 @@ TEST (HostileInput, PlyCountsThatWrapOrExceedTheBodyAreTruncatedErrors)
   EXPECT_TRUE (contains (rowsProblem (dir.file ("v2e62.ply")), "truncated"));
 }
 
+// A control byte in place of a header line's newline: to us one odd property name, to
+// PCL's parser another layout, whose vertex list it then sized wrongly and asserted on
+// (a libFuzzer finding: the process aborted). The header is text; such a byte is an error.
+TEST (HostileInput, PlyHeaderWithAControlCharacterIsAnError)
+{
+  ScratchDir dir ("hostile");
+  std::string body (4 * 3 + 4 + 64 * 4, '\0');
+  body[12] = 64; // the list holds 64 floats
+  write (dir.file ("ctrl.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
+                                "property float y\x06property int32 z\nproperty list uint float extra\n"
+                                "end_header\n" +
+                                    body);
+  EXPECT_TRUE (contains (problem (dir.file ("ctrl.ply")), "control character 0x06 on header line 5"))
+      << problem (dir.file ("ctrl.ply"));
+  // A tab is white space, as in any text header.
+  write (dir.file ("tab.ply"), "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty\tfloat y\n"
+                               "property float z\nend_header\n0 0 0\n");
+  EXPECT_FALSE (contains (problem (dir.file ("tab.ply")), "control character")) << problem (dir.file ("tab.ply"));
+}
+
 TEST (HostileInput, PlyAsciiRowsAreCounted)
 {
   ScratchDir dir ("hostile");

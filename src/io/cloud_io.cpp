@@ -320,6 +320,16 @@ readPlyHeader (std::istream& in, const std::string& path)
       line.pop_back ();
     if (line.find ('\0') != std::string::npos)
       throw InputError (path, "not a valid PLY file (a NUL byte on header line " + std::to_string (lineno) + ")");
+    // A PLY header is text: a control character (other than a tab) is not a word
+    // separator to us, and PCL's parser reads such a line otherwise than we do (a control
+    // byte between two property lines made PCL size a vertex list we had checked under
+    // another layout, and assert).
+    for (const char c : line)
+      if ((static_cast<unsigned char> (c) < 0x20 && c != '\t') || c == 0x7f)
+        throw InputError (path, "not a valid PLY file (control character 0x" +
+                                    std::string (1, "0123456789abcdef"[(static_cast<unsigned char> (c) >> 4) & 15]) +
+                                    std::string (1, "0123456789abcdef"[static_cast<unsigned char> (c) & 15]) +
+                                    " on header line " + std::to_string (lineno) + ")");
     std::istringstream ls (line);
     std::string key;
     ls >> key;
