@@ -199,9 +199,11 @@ extent (const Eigen::Matrix3Xd& x)
   * then onto the nearest instance point.
   * \return true when the pose was replaced */
 bool
-regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source, const pcl::PointCloud<pcl::PointNormal>& target,
-                Eigen::Matrix3Xd& from, Eigen::Matrix3Xd& to)
+regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source,
+                const pcl::PointCloud<pcl::PointNormal>::ConstPtr& target_ptr, Eigen::Matrix3Xd& from,
+                Eigen::Matrix3Xd& to)
 {
+  const auto& target = *target_ptr;
   constexpr double kSamePose = 10.0 * M_PI / 180.0;
   constexpr int kRegionConstraints = 64;
   if (target.empty () || source.empty ())
@@ -228,7 +230,7 @@ regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source, const pcl::Poin
   ap.iterations = 50; // point-to-point affine steps settle slowly along a stretch
   const Eigen::Matrix4d map = fitRegionAffine (source, target, pose, ap);
   pcl_subsym::KdTree<pcl::PointNormal> tree;
-  tree.setInputCloud (target.makeShared ());
+  tree.setInputCloud (target_ptr); // the instance's own cloud, not a copy
   pcl::Indices nn (1);
   std::vector<float> d2 (1);
   auto onto = [&] (const Eigen::Vector3d& x) {
@@ -283,7 +285,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
     to.col (static_cast<Eigen::Index> (j)) = inst_samples.col (cols[j]);
   }
   const auto target = subset (cloud, inst.dense_indices);
-  if (dense.align_regions && regionBoundary (*source, *target, from, to) && reposed)
+  if (dense.align_regions && regionBoundary (*source, target, from, to) && reposed)
     *reposed = true;
   TpsWarper<pcl::PointNormal> warper (1);
   warper.setInputCloud (source);
