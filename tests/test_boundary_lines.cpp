@@ -15,6 +15,7 @@
 #include <array>
 #include <vector>
 #include <cmath>
+#include <limits>
 #include <set>
 
 namespace
@@ -27,19 +28,30 @@ using Lines = pcl_subsym::BoundaryLines<pcl::PointNormal, pcl::PointNormal>;
 constexpr double kSide = 4.0;                // sheet [0, 4]^2 in z = 0
 constexpr double kHole0 = 1.0, kHole1 = 2.5; // hole [1, 2.5]^2
 
-/** n points uniform by area on the sheet minus the hole (random sampling), normals +z. */
+/** n points uniform by area on [0, width] × [0, depth], normals +z, where height (x, y)
+  * is finite (a NaN height is a hole): the random sampling of a sheet. */
+template <typename Height>
 ShapeCloud::Ptr
-makeHoledSheet (std::size_t n, std::uint64_t seed)
+sampleSheet (std::size_t n, std::uint64_t seed, double width, double depth, Height height)
 {
   ShapeCloud::Ptr cloud (new ShapeCloud);
   pcl_subsym::test::Rng rng (seed);
   while (cloud->size () < n) {
-    const double x = kSide * rng.uniform (), y = kSide * rng.uniform ();
-    if (x > kHole0 && x < kHole1 && y > kHole0 && y < kHole1)
-      continue;
-    pcl_subsym::test::addPoint (*cloud, Eigen::Vector3d (x, y, 0.0), Eigen::Vector3d::UnitZ ());
+    const double x = width * rng.uniform (), y = depth * rng.uniform (), z = height (x, y);
+    if (std::isfinite (z))
+      pcl_subsym::test::addPoint (*cloud, Eigen::Vector3d (x, y, z), Eigen::Vector3d::UnitZ ());
   }
   return (cloud);
+}
+
+/** n points uniform by area on the sheet minus the hole (random sampling), normals +z. */
+ShapeCloud::Ptr
+makeHoledSheet (std::size_t n, std::uint64_t seed)
+{
+  return (sampleSheet (n, seed, kSide, kSide, [] (double x, double y) {
+    const bool hole = x > kHole0 && x < kHole1 && y > kHole0 && y < kHole1;
+    return hole ? std::numeric_limits<double>::quiet_NaN () : 0.0;
+  }));
 }
 
 /** Distance of p from the outer border and from the hole's border. */
@@ -150,6 +162,111 @@ TEST (BoundaryLines, HoleBecomesASquareOfFourBorderEdgesInTheGraph)
   for (const auto& node : graph.nodes) {
     EXPECT_EQ (node.degree, 2);
     EXPECT_LE (std::min (outerDistance (node.position), holeDistance (node.position)), 2.0 * h);
+  }
+}
+
+/** A step seen by a scanner above and to the right of it, the way a scan-line station
+  * sees a window's reveal: the wall z = 0 for x in [0, 2], the glass z = -kStepDepth for
+  * x in [2 + kShadow, 4], y in [0, 2] for both; the step's face at x = 2 and the glass'
+  * strip x in (2, 2 + kShadow) were hidden from the scanner, and returned nothing.
+  * Normals +z (towards the scanner). */
+constexpr double kStepDepth = 0.06, kShadow = 0.06, kStepEdge = 2.0, kFar = 4.0, kDepth = 2.0;
+
+ShapeCloud::Ptr
+makeShadowedStep (std::size_t n, std::uint64_t seed)
+{
+  return (sampleSheet (n, seed, kFar, kDepth, [] (double x, double) {
+    if (x > kStepEdge && x < kStepEdge + kShadow)
+      return std::numeric_limits<double>::quiet_NaN ();
+    return x < kStepEdge ? 0.0 : -kStepDepth;
+  }));
+}
+
+TEST (BoundaryLines, ShadowedStepGivesAnOccludingEdgeAndAShadowEdge)
+{
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    const std::size_t n = 20000;
+    const double h = std::sqrt ((kFar - kShadow) * kDepth / static_cast<double> (n));
+    const auto cloud = makeShadowedStep (n, seed);
+    Lines lines;
+    lines.setInputCloud (cloud);
+    lines.setInputNormals (cloud);
+    lines.setRadiusSearch (static_cast<float> (3.1 * h));
+    lines.setClassifySides (true);
+    CreaseSkeleton sk;
+    ASSERT_TRUE (lines.extract (sk));
+    // Per boundary point, its side: away from the sheet's outer border (more than a
+    // radius in), the wall's edge is occluding (the glass across lies behind) and the
+    // glass' edge a shadow (the wall across lies in front); the outer border is open.
+    const auto& flags = lines.getBoundaryFlags ();
+    const auto& sides = lines.getBoundarySides ();
+    ASSERT_EQ (sides.size (), cloud->size ());
+    std::array<std::array<int, 3>, 3> count{}; // [wall edge, glass edge, outer][side + 1]
+    const double inner = 3.1 * h;
+    for (std::size_t i = 0; i < cloud->size (); ++i) {
+      if (!flags[i])
+        continue;
+      const auto& p = (*cloud)[i];
+      const double outer = std::min ({double (p.x), double (p.y), kFar - p.x, kDepth - p.y});
+      int where = 2;
+      if (p.y > inner && p.y < kDepth - inner && std::abs (p.x - kStepEdge) < 2.0 * h)
+        where = 0;
+      else if (p.y > inner && p.y < kDepth - inner && std::abs (p.x - kStepEdge - kShadow) < 2.0 * h)
+        where = 1;
+      else if (outer > 2.0 * h)
+        continue;
+      else if (p.y < inner || p.y > kDepth - inner)
+        continue; // the corners see both
+      ++count[where][sides[i] + 1];
+    }
+    const auto fraction = [&count] (int where, int side) {
+      const int total = count[where][0] + count[where][1] + count[where][2];
+      return total ? static_cast<double> (count[where][side + 1]) / total : 0.0;
+    };
+    EXPECT_GE (count[0][2], 20) << "seed " << seed;
+    EXPECT_GE (fraction (0, pcl_subsym::kOccludingEdge), 0.95) << "seed " << seed;
+    EXPECT_GE (fraction (1, pcl_subsym::kShadowEdge), 0.95) << "seed " << seed;
+    EXPECT_GE (fraction (2, pcl_subsym::kOpenBorder), 0.95) << "seed " << seed;
+
+    // The lines: the wall's edge as one ridge (kind +1) along x = 2, the shadow's edge
+    // dropped, the outer border kept as kind 0, or dropped without open borders.
+    for (const bool keep_open : {true, false}) {
+      lines.setKeepOpenBorders (keep_open);
+      ASSERT_TRUE (lines.extract (sk));
+      std::set<int> ridges, borders;
+      double ridge_length = 0.0;
+      std::vector<double> off_edge;
+      const double r = 3.1 * h;
+      for (std::size_t i = 0; i < sk.size (); ++i) {
+        const Eigen::Vector3f& p = sk.positions[i];
+        // Within 7 vertices (3.5 half-radius steps) of a corner the filter may carry a
+        // line's side round it.
+        const bool inside = p.y () > 2.0 * r && p.y () < kDepth - 2.0 * r;
+        if (inside)
+          EXPECT_GT (std::abs (p.x () - kStepEdge - kShadow), 2.0 * h) << "a shadow-edge vertex at " << p.transpose ();
+        if (sk.kinds[i] == 1) {
+          ridges.insert (sk.components[i]);
+          if (inside)
+            off_edge.push_back (std::abs (p.x () - kStepEdge));
+          for (const int j : sk.neighbours[i])
+            if (j > static_cast<int> (i))
+              ridge_length += (sk.positions[j] - p).norm ();
+        }
+        else {
+          EXPECT_EQ (sk.kinds[i], 0);
+          borders.insert (sk.components[i]);
+        }
+      }
+      EXPECT_EQ (ridges.size (), 1u) << "seed " << seed;
+      // On the edge as the border lines are on theirs (the walk may step onto a gap of
+      // the random sampling next to it).
+      ASSERT_FALSE (off_edge.empty ());
+      std::sort (off_edge.begin (), off_edge.end ());
+      EXPECT_LE (off_edge[off_edge.size () / 2], 0.7 * h) << "seed " << seed;
+      EXPECT_LE (off_edge[off_edge.size () * 9 / 10], 1.4 * h) << "seed " << seed;
+      EXPECT_NEAR (ridge_length, kDepth, 0.1 * kDepth) << "seed " << seed;
+      EXPECT_EQ (borders.empty (), !keep_open) << "seed " << seed;
+    }
   }
 }
 

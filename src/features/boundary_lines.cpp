@@ -13,6 +13,7 @@
 #include <pcl/point_types.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -257,8 +258,9 @@ joinLines (const std::vector<Eigen::Vector3f>& positions, float reach, std::vect
 ///////////////////////////////////////////////////////////////////////////////////////////
 void
 traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary, float step,
-                 int min_vertices, float radius, CreaseSkeleton& skeleton)
+                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary,
+                 const std::vector<signed char>& sides, bool keep_open, float step, int min_vertices,
+                 float radius, CreaseSkeleton& skeleton)
 {
   skeleton.clear ();
   skeleton.radius = radius;
@@ -279,18 +281,75 @@ traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vecto
     lines.push_back (std::move (line));
   }
   joinLines (positions, 4.5f * step, lines);
-  int component = 0;
+
+  // With sides: each line is cut where its side changes (a hole's outline is occluding
+  // along the wall's edge and open or a shadow elsewhere), after a majority filter over
+  // 7 vertices (a vertex or two of the other side are the test's noise at a corner);
+  // each run is a line of its own.
+  struct Run
+  {
+    std::vector<int> points;
+    bool closed;
+    int kind;
+  };
+  std::vector<Run> runs;
   for (const auto& line : lines) {
     const int count = static_cast<int> (line.points.size ());
     if (count < std::max (2, min_vertices))
       continue;
     const bool closed = line.closed && count > 2;
+    const std::vector<int> points (line.points.begin (), line.points.end ());
+    if (sides.empty ()) {
+      runs.push_back ({points, closed, 0});
+      continue;
+    }
+    std::vector<int> side (count);
+    for (int k = 0; k < count; ++k) {
+      std::array<int, 3> votes{0, 0, 0};
+      for (int o = -3; o <= 3; ++o) {
+        int q = k + o;
+        if (closed)
+          q = (q + count) % count;
+        if (q >= 0 && q < count)
+          ++votes[sides[points[q]] + 1];
+      }
+      const int own = sides[points[k]] + 1;
+      int best = own;
+      for (int v = 0; v < 3; ++v)
+        if (votes[v] > votes[best])
+          best = v;
+      side[k] = best - 1;
+    }
+    // Runs of one side; a closed line is walked from a change of side, if it has one.
+    int begin = 0;
+    if (closed)
+      for (int k = 0; k < count; ++k)
+        if (side[k] != side[(k + count - 1) % count]) {
+          begin = k;
+          break;
+        }
+    const bool uniform = std::all_of (side.begin (), side.end (), [&] (int x) { return x == side[0]; });
+    for (int k = 0; k < count;) {
+      const int s0 = side[(begin + k) % count];
+      Run run{{}, closed && uniform, s0 == kOccludingEdge ? 1 : 0};
+      while (k < count && side[(begin + k) % count] == s0)
+        run.points.push_back (points[(begin + k++) % count]);
+      if (s0 == kShadowEdge || (s0 == kOpenBorder && !keep_open) ||
+          static_cast<int> (run.points.size ()) < std::max (2, min_vertices))
+        continue;
+      runs.push_back (std::move (run));
+    }
+  }
+
+  int component = 0;
+  for (const auto& run : runs) {
+    const int count = static_cast<int> (run.points.size ());
     const int first = static_cast<int> (skeleton.size ());
     for (int k = 0; k < count; ++k) {
-      const int i = line.points[k];
+      const int i = run.points[k];
       skeleton.indices.push_back (i);
       skeleton.positions.push_back (positions[i]);
-      skeleton.kinds.push_back (0);
+      skeleton.kinds.push_back (run.kind);
       skeleton.kmax.push_back (0.0f);
       skeleton.components.push_back (component);
       std::vector<int> nb;
@@ -298,9 +357,9 @@ traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vecto
         nb.push_back (first + k - 1);
       if (k + 1 < count)
         nb.push_back (first + k + 1);
-      if (closed && k == 0)
+      if (run.closed && k == 0)
         nb.push_back (first + count - 1);
-      if (closed && k + 1 == count)
+      if (run.closed && k + 1 == count)
         nb.push_back (first);
       skeleton.neighbours.push_back (std::move (nb));
     }

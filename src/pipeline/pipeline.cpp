@@ -127,15 +127,34 @@ Pipeline::computeFeatures (const LoadedCloud& input)
     borders.setNumberOfThreads (threads);
     borders.setRadiusSearch (static_cast<float> (r.curvature_radius));
     borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * M_PI / 180.0));
+    borders.setClassifySides (params_.creases.border_sides);
+    borders.setKeepOpenBorders (params_.creases.open_borders);
     CreaseSkeleton lines;
     borders.extract (lines);
+    // An occluding edge is the ridge it hides: it takes the ridges' median kmax, so that
+    // the matching compares it with the visible ridges of the other copies.
+    {
+      std::vector<float> ridge;
+      if (r.skeleton)
+        for (std::size_t i = 0; i < r.skeleton->size (); ++i)
+          if (r.skeleton->kinds[i] > 0 && std::isfinite (r.skeleton->kmax[i]))
+            ridge.push_back (r.skeleton->kmax[i]);
+      float kmax = static_cast<float> (r.crease_threshold);
+      if (!ridge.empty ()) {
+        std::nth_element (ridge.begin (), ridge.begin () + ridge.size () / 2, ridge.end ());
+        kmax = ridge[ridge.size () / 2];
+      }
+      for (std::size_t i = 0; i < lines.size (); ++i)
+        if (lines.kinds[i] > 0)
+          lines.kmax[i] = kmax;
+    }
     // The border lines' components are numbered 0, 1, ... in order: one line each.
     const std::size_t first_line = r.lines.size ();
     for (std::size_t i = 0; i < lines.size (); ++i) {
       const std::size_t line = first_line + static_cast<std::size_t> (lines.components[i]);
       if (line == r.lines.size ()) {
         r.lines.emplace_back ();
-        r.line_kinds.push_back (0);
+        r.line_kinds.push_back (lines.kinds[i]);
       }
       r.lines[line].indices.push_back (lines.indices[i]);
     }

@@ -30,13 +30,35 @@ namespace detail
 /** \brief The non-template core of BoundaryLines: trace the flagged boundary points of a
   * cloud into lines. positions, normals, inward and boundary have one entry per point;
   * inward is the unit direction (in the tangent plane) from the point towards its
-  * neighbours' centroid. Returns the skeleton (kinds and kmax 0, no centres). */
+  * neighbours' centroid. sides is empty or one BorderSide per point: each line is cut
+  * into runs of one side (after a majority filter over 7 vertices); occluding runs are
+  * ridges (kind +1), shadow runs are dropped, open runs stay borders (kind 0) with
+  * keep_open and are dropped without it. Without sides every line is a border. Runs
+  * and lines shorter than min_vertices are dropped. Returns the skeleton (kmax 0, no
+  * centres). */
 void
 traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary, float step,
-                 int min_vertices, float radius, CreaseSkeleton& skeleton);
+                 const std::vector<Eigen::Vector3f>& inward, const std::vector<char>& boundary,
+                 const std::vector<signed char>& sides, bool keep_open, float step, int min_vertices,
+                 float radius, CreaseSkeleton& skeleton);
 
 } // namespace detail
+
+/** \brief What lies across the gap of a boundary point (BoundaryLines::getBoundarySides). */
+enum BorderSide : signed char
+{
+  /** Nothing off the tangent plane: the surface ends (the edge of the scan, glass that
+    * returned nothing). */
+  kOpenBorder = 0,
+  /** The surface across the gap lies behind: the point is on the near edge of a step
+    * whose other face the scanner did not see (a wall's edge above a hidden reveal). The
+    * crease hidden there is convex. */
+  kOccludingEdge = 1,
+  /** The surface across the gap lies in front: the point is on the edge of a shadow,
+    * where a nearer part hid this surface from the scanner. Nothing of the shape is
+    * there, and where it lies depends on the scanner's position. */
+  kShadowEdge = -1
+};
 
 /** \brief Border lines of a point cloud: its boundary points (pcl::BoundaryEstimation),
   * traced into polylines with one vertex about every step, closed where they come back
@@ -66,9 +88,26 @@ traceBoundaries (const std::vector<Eigen::Vector3f>& positions, const std::vecto
   *     its reach; a line seeded later runs on from there); a line whose ends meet is
   *     closed. Lines with fewer than the minimum number of vertices are dropped (isolated
   *     boundary points of a random sampling, small gaps).
+  *  4. Sides (setClassifySides, off by default). A gap in a scan is either where the
+  *     surface ends or where a nearer part hid it from the scanner, and a hidden part
+  *     leaves two borders: the near part's edge (occluding) and the shadow's edge on the
+  *     surface behind. Across the gap of each boundary point (its neighbours within the
+  *     across radius, default 3 search radii, whose tangential offset lies within 45° of
+  *     the gap direction), points more than a quarter search radius behind the tangent
+  *     plane make an occluding edge and points as far in front a shadow edge, when they
+  *     outnumber the other side two to one (at least 3); else the border is open. Normals
+  *     must face the scanner (outward). Each line is cut where its side changes (a
+  *     majority filter over 7 vertices first), and each run is a line of its own: an
+  *     occluding run is the convex crease it hides (kind +1, a ridge), a
+  *     shadow line is dropped (where it lies changes from copy to copy with the angle to
+  *     the scanner), and an open run stays a border (kind 0) unless
+  *     setKeepOpenBorders is off: most open borders of a facade scan are where the scan
+  *     stopped, which is no feature of the shape, and their jagged outline breaks into
+  *     corner nodes whose straight pieces match one another.
   *
-  * The result is a CreaseSkeleton whose kinds are 0 (border) and whose kmax are 0, with
-  * its radius set to the search radius. Not thread-safe while computing.
+  * The result is a CreaseSkeleton whose kinds are 0 (border) or +1 (occluding edge) and
+  * whose kmax are 0, with its radius set to the search radius. Not thread-safe while
+  * computing.
   */
 template <typename PointT, typename NormalT>
 class BoundaryLines : public pcl::PCLBase<PointT>
@@ -157,6 +196,46 @@ public:
     return min_vertices_;
   }
 
+  /** \brief Tell occluding edges and shadow edges from open borders (default false;
+    * see the class comment). Off, every line is a border of kind 0. */
+  void
+  setClassifySides (bool classify)
+  {
+    classify_sides_ = classify;
+  }
+  bool
+  getClassifySides () const
+  {
+    return classify_sides_;
+  }
+
+  /** \brief With setClassifySides: keep the open borders as lines of kind 0 (default
+    * true; see the class comment). Without the side test every line is kept. */
+  void
+  setKeepOpenBorders (bool keep)
+  {
+    keep_open_ = keep;
+  }
+  bool
+  getKeepOpenBorders () const
+  {
+    return keep_open_;
+  }
+
+  /** \brief Radius within which the side test looks across the gap; 0 (default) = 3
+    * search radii (a shadow is as wide as the hidden step is deep, times the tangent of
+    * the scanner's angle to the surface). */
+  void
+  setAcrossRadius (float radius)
+  {
+    across_radius_ = radius;
+  }
+  float
+  getAcrossRadius () const
+  {
+    return across_radius_;
+  }
+
   /** \brief Threads of the boundary test (0 = all cores; default 1). The result does
     * not depend on it. */
   void
@@ -179,6 +258,14 @@ public:
     return boundary_;
   }
 
+  /** \brief Per input point: its BorderSide where the boundary test fired, else
+    * kOpenBorder (last extract; all kOpenBorder without setClassifySides). */
+  const std::vector<signed char>&
+  getBoundarySides () const
+  {
+    return sides_;
+  }
+
   const std::string&
   getClassName () const
   {
@@ -197,8 +284,12 @@ protected:
   float angle_;
   float step_;
   int min_vertices_;
+  bool classify_sides_;
+  bool keep_open_;
+  float across_radius_;
   unsigned int threads_;
   std::vector<char> boundary_;
+  std::vector<signed char> sides_;
   std::string name_;
 };
 

@@ -140,6 +140,14 @@ struct Parameters
       * window at some seeds (see the README's border-line figures). */
     bool borders = false;
     double border_angle_deg = 126.0;
+    /** \brief Tell the border lines' sides apart (BoundaryLines::setClassifySides): a
+      * wall's edge above a reveal the scanner did not see becomes the ridge it hides, a
+      * shadow's edge on the surface behind is dropped, the end of the surface stays a
+      * border. */
+    bool border_sides = true;
+    /** \brief With border_sides: keep the open borders (nothing across the gap: the end
+      * of the scan, a hole) as lines of kind 0; off, only occluding edges enter. */
+    bool open_borders = false;
 
     template <typename Self, typename Visitor>
     static void
@@ -158,6 +166,11 @@ struct Parameters
       v ("border_angle_deg", s.border_angle_deg, 60, 179,
          "a point is on a border when its neighbours within the curvature fit radius leave an angular gap above "
          "this (degrees)");
+      v ("border_sides", s.border_sides, 0, 1,
+         "with borders: an occluding edge (the surface across the gap lies behind) becomes a ridge, a shadow's "
+         "edge (it lies in front) is dropped");
+      v ("open_borders", s.open_borders, 0, 1,
+         "with border_sides: keep the open borders (nothing across the gap) as lines of kind 0, else drop them");
     }
   } creases;
 

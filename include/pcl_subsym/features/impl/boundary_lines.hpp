@@ -22,7 +22,15 @@ namespace pcl_subsym
 
 template <typename PointT, typename NormalT>
 BoundaryLines<PointT, NormalT>::BoundaryLines ()
-  : radius_ (0.0f), angle_ (2.2f), step_ (0.0f), min_vertices_ (8), threads_ (1), name_ ("BoundaryLines")
+  : radius_ (0.0f)
+  , angle_ (2.2f)
+  , step_ (0.0f)
+  , min_vertices_ (8)
+  , classify_sides_ (false)
+  , keep_open_ (true)
+  , across_radius_ (0.0f)
+  , threads_ (1)
+  , name_ ("BoundaryLines")
 {}
 
 template <typename PointT, typename NormalT>
@@ -31,6 +39,7 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
 {
   skeleton.clear ();
   boundary_.clear ();
+  sides_.clear ();
   if (!initCompute ()) {
     PCL_ERROR ("[pcl_subsym::%s::extract] No input cloud given!\n", name_.c_str ());
     return (false);
@@ -108,9 +117,49 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
   for (std::size_t i = 0; i < n; ++i)
     boundary_[i] = inward[i].isZero () ? 0 : 1;
 
+  // 4. Sides: what lies across each boundary point's gap, behind its tangent plane
+  // (occluding edge) or in front of it (shadow edge). Again independent per point.
+  sides_.assign (n, kOpenBorder);
+  if (classify_sides_) {
+    const float across = across_radius_ > 0.0f ? across_radius_ : 3.0f * radius_;
+    const auto& flags = boundary_;
+    auto& sides = sides_;
+#pragma omp parallel num_threads(threads_) default(none)                                                               \
+    shared(positions, normals, inward, flags, sides, tree, cloud, count, across, off_plane_distance)
+    {
+      pcl::Indices neighbours;
+      std::vector<float> distances;
+#pragma omp for schedule(dynamic, 64)
+      for (long long ii = 0; ii < count; ++ii) {
+        const std::size_t i = static_cast<std::size_t> (ii);
+        if (!flags[i] || tree->radiusSearch (cloud[i], across, neighbours, distances) < 3)
+          continue;
+        const Eigen::Vector3f& p = positions[i];
+        const Eigen::Vector3f& nrm = normals[i];
+        const Eigen::Vector3f gap = -inward[i];
+        const Eigen::Vector3f along = nrm.cross (gap);
+        int behind = 0, front = 0;
+        for (const auto j : neighbours) {
+          const Eigen::Vector3f d = positions[j] - p;
+          const float t = d.dot (gap);
+          if (!(t > 0.0f) || std::abs (d.dot (along)) > t)
+            continue;
+          const float h = d.dot (nrm);
+          behind += h < -off_plane_distance;
+          front += h > off_plane_distance;
+        }
+        if (behind >= 3 && behind >= 2 * front)
+          sides[i] = kOccludingEdge;
+        else if (front >= 3 && front >= 2 * behind)
+          sides[i] = kShadowEdge;
+      }
+    }
+  }
+
   // 3. Tracing (non-template).
-  detail::traceBoundaries (positions, normals, inward, boundary_, step_ > 0.0f ? step_ : 0.5f * radius_, min_vertices_,
-                           radius_, skeleton);
+  detail::traceBoundaries (positions, normals, inward, boundary_,
+                           classify_sides_ ? sides_ : std::vector<signed char> (), keep_open_,
+                           step_ > 0.0f ? step_ : 0.5f * radius_, min_vertices_, radius_, skeleton);
   deinitCompute ();
   return (true);
 }
