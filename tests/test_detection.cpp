@@ -1071,3 +1071,64 @@ TEST (Detection, ScanLineFacadeWindowsAreWholeWhereTheyAreMatched)
     EXPECT_EQ (s.predicted_instances, s.true_positives) << "nothing that is not a window";
   }
 }
+
+TEST (Detection, ScanLineFacadeWithOccludingEdgesFindsMostWindows)
+{
+  // With border lines whose sides are told apart (creases.borders; border_sides is on
+  // with them), the wall's edge above each reveal the station did not see becomes the
+  // ridge it hides, and the windows' graphs agree again. Measured with pcl_subsym_detect:
+  // 13 and 15 of 15 found (19 and 17 predicted) against 3 of 15 without borders.
+  Parameters params;
+  params.creases.borders = true;
+  for (const std::uint64_t seed : {1u, 2u}) {
+    SCOPED_TRACE (seed);
+    SceneRun r;
+    r.scene = makeScene ("facade", 100000, 0.0, seed, "scanline");
+    r.in = fromScene (r.scene);
+    Pipeline pipeline (params);
+    PipelineRun run = pipeline.run (r.in);
+    r.detection = std::move (run.detection);
+    r.labels = std::move (run.labels);
+    const auto s = scoreRun (r);
+    EXPECT_GE (s.true_positives, 11);
+    EXPECT_GE (s.f1, 0.7);
+  }
+}
+
+TEST (Detection, KeyboardBelowTheFitResolutionIsFoundAtAFinerFit)
+{
+  // At 100k points the keyboard's keys stand 1.6 fit radii apart (3.1 spacings): the
+  // valleys between them merge into one lattice, every match overlaps its own copies and
+  // the matching spends its whole budget on nothing. The fallback runs the stages again at
+  // 0.8 and 0.65 times the fit radius and keeps the run that covers most points. Measured
+  // with pcl_subsym_detect, seeds 1-3 at 100k and seed 1 at 140k: F1 0.51, 0.49, 0.35,
+  // 0.67, all 0 without the fallback.
+  SceneRun r;
+  r.scene = makeScene ("keyboard", 100000, 0.0, 1, "random");
+  r.in = fromScene (r.scene);
+  {
+    Parameters off;
+    off.curvature.finer_fallback = false;
+    Pipeline pipeline (off);
+    const PipelineRun run = pipeline.run (r.in);
+    EXPECT_TRUE (run.detection.groups.empty ());
+    EXPECT_TRUE (run.discrete.matching.budget_exhausted);
+    EXPECT_TRUE (run.finer_runs.empty ());
+    EXPECT_EQ (run.radius_spacing, off.curvature.radius_spacing);
+  }
+  Pipeline pipeline;
+  PipelineRun run = pipeline.run (r.in);
+  ASSERT_EQ (run.finer_runs.size (), 2u);
+  EXPECT_NEAR (run.finer_runs[0].first, 0.8 * 3.1, 1e-9);
+  EXPECT_NEAR (run.finer_runs[1].first, 0.65 * 3.1, 1e-9);
+  double best = 0.0;
+  for (const auto& fr : run.finer_runs)
+    best = std::max (best, fr.second);
+  EXPECT_GT (best, 0.3) << "the chosen run's instances cover a third of the points";
+  EXPECT_LT (run.radius_spacing, 3.1);
+  r.detection = std::move (run.detection);
+  r.labels = std::move (run.labels);
+  const auto s = scoreRun (r);
+  EXPECT_GE (s.true_positives, 25);
+  EXPECT_GE (s.f1, 0.4);
+}

@@ -238,7 +238,21 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   report["mode"] = run.seeded ? "seeded" : "automatic";
   if (run.seeded)
     report["seeded"] = seeded_report;
-  report["parameters"] = params.toJson ();
+  if (!result.finer_runs.empty ()) {
+    nlohmann::ordered_json finer = nlohmann::ordered_json::object ();
+    finer["radius_spacing"] = params.curvature.radius_spacing;
+    nlohmann::ordered_json runs = nlohmann::ordered_json::array ();
+    for (const auto& [radius, coverage] : result.finer_runs)
+      runs.push_back ({{"radius_spacing", radius}, {"coverage", coverage}});
+    finer["runs"] = runs;
+    finer["chosen_radius_spacing"] = result.radius_spacing;
+    report["finer_fallback"] = finer;
+  }
+  // The parameters in force: the fallback's fit radius when it chose one.
+  Parameters in_force = params;
+  if (result.radius_spacing > 0.0)
+    in_force.curvature.radius_spacing = result.radius_spacing;
+  report["parameters"] = in_force.toJson ();
   report["groups"] = groupsJson (run.detection, run.rows_per_label, in.offset);
   run.analysis = std::move (in);
   return run;

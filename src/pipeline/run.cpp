@@ -13,6 +13,7 @@
 
 #include <pcl/console/time.h>
 
+#include <algorithm>
 #include <sstream>
 
 namespace pcl_subsym
@@ -103,8 +104,66 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   // (On a volume the detection is empty: the dense stage has nothing to do.)
   run.detection = computeDense (in, run.features, run.discrete);
   labelPoints (in, run.detection, run.labels);
+  run.radius_spacing = params_.curvature.radius_spacing;
+  if (!run.seeded && !run.volume && params_.curvature.finer_fallback && run.detection.groups.empty () &&
+      run.discrete.matching.budget_exhausted)
+    tryFinerScales (in, run);
   run.analysis = std::move (in);
   return run;
+}
+
+void
+Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
+{
+  // No group, though the matching spent its whole budget: the graph has candidates but
+  // every match overlaps its own copies, as when repeated parts stand closer together
+  // than the curvature fit resolves and their creases merge into one lattice (keys a
+  // gap of 1.6 fit radii apart). Finer fits separate them; of the runs, the one whose
+  // instances cover the most of the surface wins (on the 100k keyboards at 3.1, 2.5 and
+  // 2.0 spacings the coverage and the F1 against the truth rank the radii alike, and a
+  // still finer fit breaks the creases into noise: 1.7 spacings covered half as much).
+  pcl::console::TicToc clock;
+  clock.tic ();
+  double best_coverage = 0.0;
+  for (const double factor : {0.8, 0.65}) {
+    Parameters finer = params_;
+    finer.curvature.radius_spacing = std::max (1.5, factor * params_.curvature.radius_spacing);
+    Pipeline stages (finer);
+    if (progress_)
+      stages.setProgress ([this, &finer] (const std::string& name, const std::string& msg) {
+        std::ostringstream prefixed;
+        prefixed << "(fit radius " << finer.curvature.radius_spacing << " spacings) " << msg;
+        progress_ (name, prefixed.str ());
+      });
+    FeatureResult features = stages.computeFeatures (in);
+    DetectionResult discrete = stages.detectSymmetries (in, features);
+    DetectionResult detection = stages.computeDense (in, features, discrete);
+    std::size_t covered = 0;
+    for (const auto& g : detection.groups)
+      for (const auto& inst : g.instances)
+        covered += inst.dense_indices.size ();
+    const double coverage =
+        in.cloud->empty () ? 0.0 : static_cast<double> (covered) / static_cast<double> (in.cloud->size ());
+    run.finer_runs.emplace_back (finer.curvature.radius_spacing, coverage);
+    if (coverage > best_coverage) {
+      best_coverage = coverage;
+      pcl::PointCloud<PointInstanceLabel> labels;
+      stages.labelPoints (in, detection, labels);
+      run.features = std::move (features);
+      run.discrete = std::move (discrete);
+      run.detection = std::move (detection);
+      run.labels = std::move (labels);
+      run.radius_spacing = finer.curvature.radius_spacing;
+    }
+  }
+  timings_.emplace_back ("finer_fallback", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  msg << "no group at " << params_.curvature.radius_spacing << " spacings with the matching's budget spent; coverage";
+  for (const auto& [radius, coverage] : run.finer_runs)
+    msg << " " << coverage << " at " << radius;
+  msg << ": " << (run.radius_spacing != params_.curvature.radius_spacing ? "kept " : "kept none, ")
+      << run.radius_spacing << " spacings, " << timings_.back ().second << " s";
+  report ("finer_fallback", msg.str ());
 }
 
 } // namespace pcl_subsym

@@ -114,6 +114,12 @@ struct Parameters
   {
     // 3.1 h: 4 mean nearest-neighbour distances of the jittered grid it was first tuned on.
     double radius_spacing = 3.1;
+    /** \brief Automatic mode: when the fit radius finds no group although the matching
+      * spent its whole budget on candidates (repeated parts closer together than the fit
+      * resolves: the creases of neighbouring parts merge into one lattice, in which every
+      * match overlaps its own copies), run the stages again at 0.8 and 0.65 times the
+      * radius and keep the run whose instances cover the most points (Pipeline::run). */
+    bool finer_fallback = true;
 
     template <typename Self, typename Visitor>
     static void
@@ -121,6 +127,9 @@ struct Parameters
     {
       v ("radius_spacing", s.radius_spacing, 1.5, 100,
          "MLS quadric fit radius, in point spacings (h = sqrt(area per point))");
+      v ("finer_fallback", s.finer_fallback, 0, 1,
+         "when no group is found and the matching ran out of budget, retry at 0.8 and 0.65 times the radius and "
+         "keep the run that labels the most points");
     }
   } curvature;
 

@@ -294,6 +294,12 @@ struct PipelineRun
   /** \brief The semi-supervised mode ran (seeds given), and what its stages found. */
   bool seeded = false;
   SeededFeatures seeded_features;
+  /** \brief The curvature fit radius in force, in spacings: curvature.radius_spacing, or
+    * the finer one the fallback chose (curvature.finer_fallback). */
+  double radius_spacing = 0.0;
+  /** \brief The fallback's runs: radius (spacings) and the fraction of analysis points
+    * their instances cover; empty when it did not run. */
+  std::vector<std::pair<double, double>> finer_runs;
 };
 
 /** \brief The rows of labels (labelPoints' output) per instance label; rows of no instance
@@ -349,7 +355,11 @@ public:
     *    the mesh (the seeded mode only when asked: its descriptors average over balls,
     *    and the resampling's cell is coarse enough at 0.5 % noise to erase the parts);
     *  - computeFeatures, then detectSymmetries (automatic) or computeSeeded and
-    *    detectSymmetries on its graph (seeded: seeds given), computeDense, labelPoints.
+    *    detectSymmetries on its graph (seeded: seeds given), computeDense, labelPoints;
+    *  - "finer_fallback" (automatic mode, curvature.finer_fallback): when no group was
+    *    found and the matching spent its whole budget, the stages run again at 0.8 and
+    *    0.65 times the fit radius, and the run whose instances cover the most points is
+    *    the result (PipelineRun::radius_spacing, finer_runs).
     * \param[in] input the loaded cloud (loadCloud)
     * \param[in] seeds clicked examples (loadSeeds), or null for the automatic mode
     * \param[in] poisson resample first whatever the noise
@@ -478,6 +488,11 @@ public:
 private:
   void
   report (const std::string& stage, const std::string& message) const;
+
+  /** The finer-scale fallback of run (curvature.finer_fallback): runs the stages at
+    * finer fit radii and keeps the one whose instances cover the most points. */
+  void
+  tryFinerScales (const LoadedCloud& in, PipelineRun& run);
 
   Parameters params_;
   StageTimings timings_;
