@@ -483,24 +483,23 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
     return objects;
   };
 
-  // The largest region of each group: an object may be at most object_growth times as
-  // large. Fragments of one pattern (a bar, a corner) have small prisms, but the group's
-  // whole matches show how large its objects are; a longer object is several objects
-  // linked across a gap (a row of windows and the plaque between them).
-  std::vector<std::size_t> group_of_cut, largest;
-  for (const auto& g : detection.groups) {
-    largest.push_back (0);
-    for (std::size_t i = 0; i < g.instances.size (); ++i) {
-      largest.back () = std::max (largest.back (), cut[group_of_cut.size ()].indices.size ());
-      group_of_cut.push_back (largest.size () - 1);
-    }
-  }
+  // The largest region of any group: an object may be at most object_growth times as
+  // large. Fragments of one pattern (a bar, a corner) have small prisms, but the whole
+  // matches show how large the repeated objects are; a longer object is several objects
+  // linked across a gap (a row of windows and the plaque between them). Any group's, not
+  // the region's own group's: a later group of fragments (one bar of the windows an
+  // earlier group matched whole, a corner of a key) then takes its whole window or key,
+  // and is dropped as a duplicate where that object is taken already, instead of
+  // labelling a sliver of it as an instance of its own.
+  std::size_t largest = 0;
+  for (const auto& c : cut)
+    largest = std::max (largest, c.indices.size ());
   std::vector<int> piece_owner (out.pieces, -1);
   std::vector<char> point_taken (cloud.size (), 0);
   std::vector<char> keep (cut.size (), 1);
   for (std::size_t k = 0; k < cut.size (); ++k) {
     const std::vector<int> region (cut[k].indices.begin (), cut[k].indices.end ());
-    const double limit = params.dense.object_growth * static_cast<double> (largest[group_of_cut[k]]);
+    const double limit = params.dense.object_growth * static_cast<double> (largest);
     // A taken piece brings its whole object, a bordered object comes whole, within the
     // limit; past it a taken piece comes alone.
     std::vector<char> accept (out.pieces, 0);

@@ -355,7 +355,7 @@ struct Parameters
       * has host points within host_radii fit radii (it lies on an object's border, or in
       * a narrow strip of host between two objects). A region that takes one of an
       * object's pieces takes the whole object when the object has at most object_growth
-      * times the points of the group's largest region. */
+      * times the points of the largest region of any group. */
     double host_fraction = 0.05;
     /** \brief ... and a smaller piece lying on the host's surface (median offset from the
       * nearest host point's tangent plane at most this many spacings, normals agreeing)
@@ -416,7 +416,8 @@ struct Parameters
       v ("host_radii", s.host_radii, 0, 100,
          "a crease point with host points within this many fit radii links no pieces");
       v ("object_growth", s.object_growth, 0, 1e6,
-         "a region takes the whole object of a piece it takes when the object has at most this many times its points");
+         "a region takes the whole object of a piece it takes when the object has at most this many times the "
+         "points of the largest region (of any group)");
       v ("border_fraction", s.border_fraction, 0, 1,
          "a region takes the objects that at least this fraction of its matched crease points border");
       v ("iterations", s.iterations, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0");
