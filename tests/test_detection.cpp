@@ -1004,14 +1004,17 @@ TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
   // after: 0.50 / 1.00 / 0.37 and 0.84 / 0.90 / 0.84. Here, with the scene's exact
   // normals: mullions 0.84 / 0.61 (10 of 10 found, 23 predicted) / 0.95, ornaments
   // 0.84 / 0.90 / 0.90. That the two differ by up to 0.6 on one seed says how marginal
-  // the mullion windows' matches still are.
+  // the mullion windows' matches still are. Since a later group's fragment takes the
+  // window it lies on (the object limit from the largest region of any group) and is
+  // dropped as its duplicate: mullions 0.90 / 1.00 / 0.89, ornaments 0.84 / 1.00 / 0.90
+  // here (pcl_subsym_detect: mullions 0.84 / 1.00 / 0.95).
   struct Case
   {
     const char* scene;
     std::uint64_t seed;
     double min_f1;
   };
-  for (const Case& c : {Case{"mullions", 1, 0.75}, Case{"mullions", 2, 0.55}, Case{"mullions", 3, 0.85},
+  for (const Case& c : {Case{"mullions", 1, 0.85}, Case{"mullions", 2, 0.9}, Case{"mullions", 3, 0.85},
                         Case{"ornaments", 1, 0.75}, Case{"ornaments", 2, 0.8}, Case{"ornaments", 3, 0.8}}) {
     SCOPED_TRACE (std::string (c.scene) + " seed " + std::to_string (c.seed));
     const auto r = runScene (c.scene, 100000, 0.0, c.seed, "random");
