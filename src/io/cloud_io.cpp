@@ -18,6 +18,7 @@
 #include <pcl/kdtree/kdtree_flann.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -325,11 +326,12 @@ readPlyHeader (std::istream& in, const std::string& path)
     // byte between two property lines made PCL size a vertex list we had checked under
     // another layout, and assert).
     for (const char c : line)
-      if ((static_cast<unsigned char> (c) < 0x20 && c != '\t') || c == 0x7f)
-        throw InputError (path, "not a valid PLY file (control character 0x" +
-                                    std::string (1, "0123456789abcdef"[(static_cast<unsigned char> (c) >> 4) & 15]) +
-                                    std::string (1, "0123456789abcdef"[static_cast<unsigned char> (c) & 15]) +
-                                    " on header line " + std::to_string (lineno) + ")");
+      if ((static_cast<unsigned char> (c) < 0x20 && c != '\t') || c == 0x7f) {
+        char code[8];
+        std::snprintf (code, sizeof (code), "0x%02x", static_cast<unsigned> (static_cast<unsigned char> (c)));
+        throw InputError (path, "not a valid PLY file (control character " + std::string (code) + " on header line " +
+                                    std::to_string (lineno) + ")");
+      }
     std::istringstream ls (line);
     std::string key;
     ls >> key;
