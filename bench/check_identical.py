@@ -8,7 +8,7 @@
 
 The runs: pcl_subsym_detect on the facade at 25k, 100k and 400k points, the facade at
 0.2 % and 0.5 % noise (Poisson resampling), the mullion windows (several groups), the
-keyboard at 400k, the seeded mode on the facade, NUIST area 6 (a real scan) and a LAS
+keyboard at 400k and at 100k (the finer-radius fallback), the seeded mode on the facade, NUIST area 6 (a real scan) and a LAS
 copy of the 100k facade (labels.las); pcl_subsym_denoise and pcl_subsym_complete on the
 noisy and holed facades from those results. A restructuring that is meant to change no
 output passes when, for every run:
@@ -41,6 +41,8 @@ SCENES = [
     ("facade_100k_hole", "facade", 100000, 0.0, ["--hole", "0.4"]),
     ("mullions_100k", "mullions", 100000, 0.0, []),
     ("keyboard_400k", "keyboard", 400000, 0.0, []),
+    # Below the fit's resolution: no group at the default radius, found by the finer fallback.
+    ("keyboard_100k", "keyboard", 100000, 0.0, []),
 ]
 
 

@@ -12,6 +12,8 @@
  */
 #pragma once
 
+#include <pcl_subsym/synth/random.h>
+
 #include <pcl/common/transforms.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -33,51 +35,20 @@ namespace test
 
 using ShapeCloud = pcl::PointCloud<pcl::PointNormal>;
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 
-/** \brief Deterministic random numbers (same seed, same sequence, on every platform). */
-class Rng
+/** \brief Deterministic random numbers (same seed, same sequence, on every platform):
+  * the synthetic scenes' own generator. */
+using Rng = pcl_subsym::synth::Random;
+
+/** \brief A uniformly random rotation (a normalised Gaussian quaternion). */
+inline Eigen::Matrix3d
+randomRotation (Rng& rng)
 {
-public:
-  explicit Rng (std::uint64_t seed) : engine_ (seed) {}
-
-  /** \return a uniform double in [0, 1). */
-  double
-  uniform ()
-  {
-    return (static_cast<double> (engine_ () >> 11) * 0x1.0p-53);
-  }
-
-  /** \return a uniform double in [a, b). */
-  double
-  uniform (double a, double b)
-  {
-    return (a + (b - a) * uniform ());
-  }
-
-  /** \return a standard normal double (Box–Muller, both values used). */
-  double
-  gaussian ()
-  {
-    if (has_spare_) {
-      has_spare_ = false;
-      return (spare_);
-    }
-    double u1 = uniform ();
-    while (u1 <= 0.0)
-      u1 = uniform ();
-    const double u2 = uniform ();
-    const double mag = std::sqrt (-2.0 * std::log (u1));
-    spare_ = mag * std::sin (2.0 * kPi * u2);
-    has_spare_ = true;
-    return (mag * std::cos (2.0 * kPi * u2));
-  }
-
-private:
-  std::mt19937_64 engine_;
-  double spare_ = 0.0;
-  bool has_spare_ = false;
-};
+  Eigen::Quaterniond q (rng.gaussian (), rng.gaussian (), rng.gaussian (), rng.gaussian ());
+  q.normalize ();
+  return (q.toRotationMatrix ());
+}
 
 /** \brief Appends a point with its normal (the normal is normalised). */
 inline void

@@ -34,7 +34,7 @@ namespace pcl_subsym
 namespace test
 {
 
-constexpr double kGraphPi = 3.14159265358979323846;
+constexpr double kGraphPi = M_PI;
 
 /** \brief Builds a FeatureGraph by hand; point indices are allocated consecutively and
   * their positions remembered. */

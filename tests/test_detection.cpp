@@ -54,9 +54,10 @@ struct SceneRun
 {
   synth::Scene scene;
   LoadedCloud in;
-  FeatureResult features;
-  DetectionResult detection;
-  pcl::PointCloud<PointInstanceLabel> labels;
+  Features features;
+  DiscreteDetection discrete;
+  DenseDetection detection;
+  Labels labels;
 };
 
 LoadedCloud
@@ -79,9 +80,9 @@ detectOn (SceneRun& r)
   r.in = fromScene (r.scene);
   Pipeline pipeline;
   r.features = pipeline.computeFeatures (r.in);
-  r.detection = pipeline.detectSymmetries (r.in, r.features);
-  r.detection = pipeline.computeDense (r.in, r.features, r.detection);
-  pipeline.labelPoints (r.in, r.detection, r.labels);
+  r.discrete = pipeline.detectSymmetries (r.in, r.features);
+  r.detection = pipeline.computeDense (r.in, r.features, r.discrete);
+  r.labels = pipeline.labelPoints (r.in, r.detection);
 }
 
 std::shared_ptr<SceneRun>
@@ -189,7 +190,7 @@ expectOneGroupOfAllWindows (const SceneRun& r, const std::string& name)
   const auto truth = instanceTruth (r);
   const std::set<int> on_windows = groupsOnInstances (truth);
   ASSERT_EQ (on_windows.size (), 1u) << "the windows must form exactly one group";
-  const DetectedGroup& g = r.detection.groups[*on_windows.begin ()];
+  const DenseGroup& g = r.detection.groups[*on_windows.begin ()];
   std::cout << "[ detection ] " << name << ": " << r.detection.groups.size () << " groups; window group " << g.id
             << ": " << g.instances.size () << " instances, dimension " << g.modelDimension () << ", eigenvalues";
   for (Eigen::Index k = 0; k < g.modelAllEigenvalues ().size () && k < 4; ++k)
@@ -358,13 +359,13 @@ TEST (Detection, HoledWindowIsFoundByPlacingTheModel)
       params.subspace.place_model = place;
       Pipeline pipeline (params);
       r.features = pipeline.computeFeatures (r.in);
-      r.detection = pipeline.detectSymmetries (r.in, r.features);
-      r.detection = pipeline.computeDense (r.in, r.features, r.detection);
-      pipeline.labelPoints (r.in, r.detection, r.labels);
+      r.discrete = pipeline.detectSymmetries (r.in, r.features);
+      r.detection = pipeline.computeDense (r.in, r.features, r.discrete);
+      r.labels = pipeline.labelPoints (r.in, r.detection);
       const auto s = scoreRun (r);
       // The detected instance that holds the holed window, if any.
       const auto truth = instanceTruth (r);
-      const DetectedInstance* holed = nullptr;
+      const DenseInstance* holed = nullptr;
       for (const auto& [label, t] : truth)
         if (t.dominant == r.scene.hole_instance)
           for (const auto& g : r.detection.groups)
@@ -382,7 +383,7 @@ TEST (Detection, HoledWindowIsFoundByPlacingTheModel)
       EXPECT_GE (s.true_positives, found_without);
       // Every placement is a window.
       for (const auto& inst : r.detection.groups[0].instances)
-        if (inst.graph_instance == DetectedInstance::kModelPlacement) {
+        if (inst.graph_instance == DenseInstance::kModelPlacement) {
           const auto t = truth.find (static_cast<std::uint32_t> (inst.label));
           ASSERT_NE (t, truth.end ());
           EXPECT_GT (t->second.dominant, 0);
@@ -393,7 +394,7 @@ TEST (Detection, HoledWindowIsFoundByPlacingTheModel)
         continue;
       EXPECT_EQ (s.true_positives, 15);
       ASSERT_NE (holed, nullptr);
-      EXPECT_EQ (holed->graph_instance, DetectedInstance::kModelPlacement);
+      EXPECT_EQ (holed->graph_instance, DenseInstance::kModelPlacement);
       // Upright, not inside out: turned by a few degrees at most from the reference.
       const Eigen::Matrix3d turn = holed->transform.topLeftCorner<3, 3> ().transpose () *
                                    r.detection.groups[0].instances[0].transform.topLeftCorner<3, 3> ();
@@ -415,7 +416,7 @@ TEST (Detection, RandomFacadeInMillimetresAndRotatedGivesTheSameDetection)
   SceneRun copy;
   copy.scene = base->scene;
   const Eigen::Matrix3f rotation =
-      Eigen::AngleAxisf (37.0f * 3.14159265f / 180.0f, Eigen::Vector3f (1.0f, 2.0f, 3.0f).normalized ())
+      Eigen::AngleAxisf (37.0f * static_cast<float> (M_PI) / 180.0f, Eigen::Vector3f (1.0f, 2.0f, 3.0f).normalized ())
           .toRotationMatrix ();
   for (auto& p : copy.scene.cloud) {
     p.getVector3fMap () = rotation * (1000.0f * p.getVector3fMap ());
@@ -450,7 +451,7 @@ TEST (Detection, CleanFacadeCorrespondencesFollowTheTemplate)
   const SceneRun& r = cleanFacade ();
   const auto truth = instanceTruth (r);
   const int gid = *groupsOnInstances (truth).begin ();
-  const DetectedGroup& g = r.detection.groups[gid];
+  const DenseGroup& g = r.detection.groups[gid];
   const int ref_window = truth.at (g.instances[g.reference_instance].label).dominant;
   const auto& ref = r.scene.instances[ref_window - 1];
   std::vector<double> errors;
@@ -507,32 +508,24 @@ TEST (Detection, SameSeedSameDetection)
 {
   const SceneRun& a = cleanFacade ();
   Pipeline pipeline;
-  const DetectionResult discrete_result = pipeline.detectSymmetries (a.in, a.features);
+  const DiscreteDetection discrete_result = pipeline.detectSymmetries (a.in, a.features);
   // The dense stages keep their model apart: the discrete model's dimension and
   // eigenvalues are what detectSymmetries found, whatever the dense model's are.
   // So are the instances' T, β and Mahalanobis distances.
   std::vector<std::pair<int, Eigen::VectorXd>> discrete;
-  std::vector<DetectedInstance> discrete_instances;
+  std::vector<DiscreteInstance> discrete_instances;
   for (const auto& g : discrete_result.groups) {
     discrete.emplace_back (g.dimension, g.all_eigenvalues);
     discrete_instances.insert (discrete_instances.end (), g.instances.begin (), g.instances.end ());
   }
-  const DetectionResult b = pipeline.computeDense (a.in, a.features, discrete_result);
-  // ... and the discrete result it read is left as it was: no dense field is set on it.
-  EXPECT_FALSE (discrete_result.dense);
-  ASSERT_EQ (discrete_result.groups.size (), discrete.size ());
-  for (const auto& g : discrete_result.groups) {
-    EXPECT_FALSE (g.dense_model);
-    for (const auto& inst : g.instances) {
-      EXPECT_TRUE (inst.dense_indices.empty ());
-      EXPECT_FALSE (inst.dense_fit);
-    }
-  }
+  // (The discrete result it reads cannot change: computeDense takes it const, and a
+  // DiscreteInstance has no dense field to set.)
+  const DenseDetection b = pipeline.computeDense (a.in, a.features, discrete_result);
   int dense_models = 0, dense_fits = 0;
   for (const auto& g : b.groups)
     for (const auto& inst : g.instances) {
       const auto before = std::find_if (discrete_instances.begin (), discrete_instances.end (),
-                                        [&] (const DetectedInstance& d) { return d.label == inst.label; });
+                                        [&] (const DiscreteInstance& d) { return d.label == inst.label; });
       ASSERT_NE (before, discrete_instances.end ());
       EXPECT_EQ (inst.transform, before->transform);
       EXPECT_EQ (inst.coefficients, before->coefficients);
@@ -555,8 +548,7 @@ TEST (Detection, SameSeedSameDetection)
     EXPECT_NE (b.groups[gi].dense_all_eigenvalues, b.groups[gi].all_eigenvalues);
   }
   EXPECT_GE (dense_models, 1);
-  pcl::PointCloud<PointInstanceLabel> labels;
-  pipeline.labelPoints (a.in, b, labels);
+  const Labels labels = pipeline.labelPoints (a.in, b);
   ASSERT_EQ (b.groups.size (), a.detection.groups.size ());
   for (std::size_t gi = 0; gi < b.groups.size (); ++gi) {
     const auto& x = a.detection.groups[gi];
@@ -657,7 +649,7 @@ TEST (Detection, DISABLED_KeyboardGroupOfKeys)
   const auto r = runScene ("keyboard", 400000, 0.0);
   const auto truth = instanceTruth (*r);
   // The largest group.
-  const DetectedGroup* keys = nullptr;
+  const DenseGroup* keys = nullptr;
   for (const auto& g : r->detection.groups)
     if (!keys || g.instances.size () > keys->instances.size ())
       keys = &g;
@@ -1039,15 +1031,15 @@ TEST (Detection, MullionWindowsCorrespondTheRightWayRoundWhereTheMatchIsACorner)
     r.in = fromScene (r.scene);
     Pipeline pipeline;
     r.features = pipeline.computeFeatures (r.in);
-    const DetectionResult discrete = pipeline.detectSymmetries (r.in, r.features);
+    const DiscreteDetection discrete = pipeline.detectSymmetries (r.in, r.features);
     Parameters off;
     off.dense.align_regions = false;
     Pipeline unaligned (off);
     SceneRun before = r;
     before.detection = unaligned.computeDense (before.in, before.features, discrete);
-    unaligned.labelPoints (before.in, before.detection, before.labels);
+    before.labels = unaligned.labelPoints (before.in, before.detection);
     r.detection = pipeline.computeDense (r.in, r.features, discrete);
-    pipeline.labelPoints (r.in, r.detection, r.labels);
+    r.labels = pipeline.labelPoints (r.in, r.detection);
     const auto s0 = scoreRun (before), s1 = scoreRun (r);
     EXPECT_EQ (s1.true_positives, s0.true_positives) << "the pose changes correspondences, not regions";
     EXPECT_GT (s0.median_correspondence_error, 0.2);

@@ -54,7 +54,7 @@ using pcl_subsym::test::curvatureOf;
 using pcl_subsym::test::ShapeCloud;
 using CurvatureCloud = pcl::PointCloud<SignedCurvature>;
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 
 // ------------------------------------------------------------------ hand-made skeletons
 
@@ -840,7 +840,7 @@ expectFacadeWindowsHaveTheCornerGraph (long long points, std::uint64_t seed, con
   in.normals_from_file = true;
   in.scale = pcl_subsym::computeScale (*in.cloud);
   pcl_subsym::Pipeline pipeline;
-  const pcl_subsym::FeatureResult f = pipeline.computeFeatures (in);
+  const pcl_subsym::Features f = pipeline.computeFeatures (in);
   const FeatureGraph& g = f.graph;
   expectConsistent (g);
 

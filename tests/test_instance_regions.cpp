@@ -306,12 +306,12 @@ squareOutline (double cx, double cy, double z, double a)
   return m;
 }
 
-pcl_subsym::DetectedGroup
+pcl_subsym::DiscreteGroup
 groupOf (const std::vector<Eigen::Matrix3Xd>& outlines)
 {
-  pcl_subsym::DetectedGroup g;
+  pcl_subsym::DiscreteGroup g;
   for (std::size_t i = 0; i < outlines.size (); ++i) {
-    pcl_subsym::DetectedInstance inst;
+    pcl_subsym::DiscreteInstance inst;
     inst.id = static_cast<int> (i);
     inst.samples = outlines[i];
     inst.complete = true;
@@ -331,11 +331,11 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   const RecessWall w = recessWall ({0.5, 3.5, 6.5});
   pcl_subsym::LoadedCloud input;
   input.cloud = w.cloud;
-  pcl_subsym::FeatureResult features;
+  pcl_subsym::Features features;
   features.neighbour_radius = 0.04; // region margin 0.5 × 0.04: wall points 0.05 from a rim stay out
   features.curvature_radius = 0.04;
   auto detection = [&] () {
-    pcl_subsym::DetectionResult d;
+    pcl_subsym::DiscreteDetection d;
     std::vector<Eigen::Matrix3Xd> inner, wall;
     for (const double x0 : {0.5, 3.5, 6.5}) {
       inner.push_back (squareOutline (x0 + 1.0, 3.0, -0.5, 0.6));
@@ -356,7 +356,7 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   // squares' pieces taken by the recesses and drop them as duplicates as well.
   params.dense.snap_pieces = false;
   {
-    const pcl_subsym::DetectionResult d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
+    const pcl_subsym::DenseDetection d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
     ASSERT_EQ (d.groups.size (), 2u);
     EXPECT_EQ (d.groups_nested, 1);
     EXPECT_NEAR (d.groups[1].instances[0].samples (1, 0), 7.0 - 0.3, 1e-9); // the wall squares
@@ -374,7 +374,7 @@ TEST (InstanceRegions, PipelineDropsAGroupNestedInAnEarlierOne)
   }
   {
     params.dense.drop_nested = false;
-    const pcl_subsym::DetectionResult d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
+    const pcl_subsym::DenseDetection d = pcl_subsym::Pipeline (params).computeDense (input, features, detection ());
     EXPECT_EQ (d.groups.size (), 3u);
     EXPECT_EQ (d.groups_nested, 0);
   }

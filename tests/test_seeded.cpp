@@ -323,12 +323,12 @@ TEST (SeededDetection, FindsEveryHoleOfAPlateWithItsCornersInOrder)
     }
   }
   Pipeline pipeline;
-  const FeatureResult automatic = pipeline.computeFeatures (in);
+  const Features automatic = pipeline.computeFeatures (in);
   const SeededFeatures seeded = pipeline.computeSeeded (in, automatic, clicks);
   ASSERT_EQ (seeded.matches.groups.size (), 1u);
-  const DetectionResult detection = pipeline.detectSymmetries (in, seeded.features, seeded.matches);
+  const DiscreteDetection detection = pipeline.detectSymmetries (in, seeded.features, seeded.matches);
   ASSERT_EQ (detection.groups.size (), 1u);
-  const DetectedGroup& group = detection.groups.front ();
+  const DiscreteGroup& group = detection.groups.front ();
   EXPECT_EQ (group.instances.size (), holes.size ());
 
   // Each instance's graph nodes, by clicked type, against the nearest hole's corners.

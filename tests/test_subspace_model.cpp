@@ -38,19 +38,11 @@ namespace
 {
 
 using pcl_subsym::SubspaceModel;
+using pcl_subsym::test::randomRotation;
 using pcl_subsym::test::Rng;
 using Shape = SubspaceModel::Shape;
 
 constexpr double kRadToDeg = 180.0 / pcl_subsym::test::kPi;
-
-/** A uniformly distributed random rotation (normalised Gaussian quaternion). */
-Eigen::Matrix3d
-randomRotation (Rng& rng)
-{
-  Eigen::Quaterniond q (rng.gaussian (), rng.gaussian (), rng.gaussian (), rng.gaussian ());
-  q.normalize ();
-  return (q.toRotationMatrix ());
-}
 
 Eigen::Matrix4d
 makeTransform (const Eigen::Matrix3d& r, const Eigen::Vector3d& t)

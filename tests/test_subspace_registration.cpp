@@ -37,18 +37,11 @@ namespace
 
 using pcl_subsym::SubspaceFitResult;
 using pcl_subsym::SubspaceModel;
+using pcl_subsym::test::randomRotation;
 using pcl_subsym::test::Rng;
 
 constexpr double kPi = pcl_subsym::test::kPi;
 constexpr double kRadToDeg = 180.0 / kPi;
-
-Eigen::Matrix3d
-randomRotation (Rng& rng)
-{
-  Eigen::Quaterniond q (rng.gaussian (), rng.gaussian (), rng.gaussian (), rng.gaussian ());
-  q.normalize ();
-  return (q.toRotationMatrix ());
-}
 
 Eigen::Vector3d
 randomUnit (Rng& rng)

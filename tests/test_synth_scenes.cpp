@@ -30,7 +30,7 @@ using namespace pcl_subsym::synth;
 namespace
 {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 
 Scene
 make (const std::string& name, long long n = 20000, double noise = 0.0, double hole = 0.0, std::uint64_t seed = 1,

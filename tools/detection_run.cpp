@@ -117,7 +117,7 @@ namespace
 
 /** The "groups" array of report.json (the README describes its fields). */
 nlohmann::ordered_json
-groupsJson (const DetectionResult& detection, const std::map<std::uint32_t, std::size_t>& rows,
+groupsJson (const DenseDetection& detection, const std::map<std::uint32_t, std::size_t>& rows,
             const Eigen::Vector3d& offset)
 {
   nlohmann::ordered_json groups = nlohmann::ordered_json::array ();
@@ -143,9 +143,9 @@ groupsJson (const DetectionResult& detection, const std::map<std::uint32_t, std:
       ji["complete"] = inst.complete;
       // How it was found: a complete graph match, a partial one kept by the refinement,
       // or the group's model placed where no graph match reached.
-      ji["found_by"] = inst.graph_instance == DetectedInstance::kModelPlacement ? "placement"
-                       : inst.complete                                          ? "graph_match"
-                                                                                : "partial_match";
+      ji["found_by"] = inst.graph_instance == DenseInstance::kModelPlacement ? "placement"
+                       : inst.complete                                       ? "graph_match"
+                                                                             : "partial_match";
       instances.push_back (ji);
     }
     jg["instances"] = instances;

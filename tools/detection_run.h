@@ -50,10 +50,10 @@ struct DetectionRun
 {
   /** \brief The cloud the stages ran on (Poisson-resampled, or the loaded input). */
   LoadedCloud analysis;
-  FeatureResult features;
-  DetectionResult detection;
+  Features features;
+  DenseDetection detection;
   /** \brief One row per input file row (labels.pcd). */
-  pcl::PointCloud<PointInstanceLabel> labels;
+  Labels labels;
   /** \brief The rows of labels per instance label (countLabelledRows). */
   std::map<std::uint32_t, std::size_t> rows_per_label;
   /** \brief report.json without "timings_s". */
@@ -110,7 +110,7 @@ printDetectionSummary (const std::string& tool, const std::string& input, const 
 struct DetectionFiles
 {
   /** \brief OUTDIR/labels.pcd: one row per input row. */
-  pcl::PointCloud<PointInstanceLabel> labels;
+  Labels labels;
   /** \brief OUTDIR/report.json (its "groups" give each group's reference label). */
   nlohmann::ordered_json report;
 };

@@ -85,7 +85,7 @@ main (int argc, char** argv)
     if (verbose)
       pipeline.setProgress (
           [] (const std::string& stage, const std::string& msg) { std::cerr << stage << ": " << msg << std::endl; });
-    const FeatureResult features = pipeline.computeFeatures (in);
+    const Features features = pipeline.computeFeatures (in);
 
     // The outputs are in the file's frame: add back the recentring offset of
     // georeferenced coordinates (zero otherwise).

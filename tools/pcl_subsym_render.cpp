@@ -12,6 +12,7 @@
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/json_util.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
@@ -204,8 +205,7 @@ loadScene (const std::string& path, const std::string& colour_by)
       mags.push_back (std::abs (v));
   float scale = 1.0f;
   if (!mags.empty ()) {
-    std::nth_element (mags.begin (), mags.begin () + mags.size () * 95 / 100, mags.end ());
-    scale = std::max (mags[mags.size () * 95 / 100], 1e-30f);
+    scale = std::max (nthSmallest (mags, mags.size () * 95 / 100), 1e-30f);
   }
   for (const float v : values)
     s.colours.push_back (std::isfinite (v) ? diverging (v / scale) : Rgb{255, 0, 255});

@@ -12,7 +12,7 @@
  *  - StageError       a stage that failed on input it had accepted (a bug, or a case
  *                     the checks before it do not cover);
  *  - PreconditionError  a call out of order or with arguments that break the documented
- *                     contract (labelPoints before computeDense).
+ *                     contract (committing OutputFiles with a registered file never written).
  *
  * The first four are the user's to fix (the tools print `error: <what()>` and exit 2),
  * the last two are ours (the tools print `error: internal: <what()>` and exit 1).

@@ -1,4 +1,5 @@
 #include <pcl_subsym/apps/labelled_instances.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include <algorithm>
 #include <cmath>
@@ -45,8 +46,7 @@ groupInstances (const pcl::PointCloud<PointInstanceLabel>& labels, const std::ma
         const PointInstanceLabel& p = labels[i];
         d.push_back (std::hypot (p.x - p.u, p.y - p.v, p.z - p.w));
       }
-      std::nth_element (d.begin (), d.begin () + d.size () / 2, d.end ());
-      const double median = d[d.size () / 2];
+      const double median = upperMedian (d);
       if (median < best) {
         best = median;
         group.reference = static_cast<int> (k);

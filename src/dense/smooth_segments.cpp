@@ -5,6 +5,7 @@
  */
 #include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/dense/smooth_segments.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
 
@@ -168,8 +169,7 @@ extendHost (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::vector<in
     auto& o = offsets[p];
     if (o.empty () || 2 * agree[p] < static_cast<int> (o.size ()))
       continue;
-    std::nth_element (o.begin (), o.begin () + o.size () / 2, o.end ());
-    if (std::abs (o[o.size () / 2]) <= max_offset) {
+    if (std::abs (upperMedian (o)) <= max_offset) {
       host[p] = 1;
       ++added;
     }

@@ -7,6 +7,7 @@
  */
 #include <pcl_subsym/features/crease_segmentation.h>
 #include <pcl_subsym/features/impl/crease_segmentation.hpp>
+#include <pcl_subsym/order_statistics.h>
 
 #include "point_grid.h"
 
@@ -35,23 +36,18 @@ automaticCreaseThreshold (std::vector<float>& abs_kmax, float mad_factor, float 
   const std::size_t n = abs_kmax.size ();
   if (n == 0)
     return (0.0f);
-  auto nth = [] (std::vector<float>& v, std::size_t k) {
-    std::nth_element (v.begin (), v.begin () + static_cast<std::ptrdiff_t> (k), v.end ());
-    return (v[k]);
-  };
   const std::size_t kq = std::min (
       n - 1, static_cast<std::size_t> (static_cast<double> (peak_quantile) * static_cast<double> (n - 1) + 0.5));
-  const float peak = nth (abs_kmax, kq);
-  const float median = nth (abs_kmax, n / 2);
-  const float background = nth (abs_kmax, n / 4);
-  // Robust spread of the lower half around the background level (after the median's
-  // nth_element the lower half is abs_kmax[0, n/2)).
+  const float peak = nthSmallest (abs_kmax, kq);
+  const float median = nthSmallest (abs_kmax, n / 2);
+  const float background = nthSmallest (abs_kmax, n / 4);
+  // Robust spread of the lower half around the background level.
   std::vector<float> deviation;
   deviation.reserve (n / 2 + 1);
   for (std::size_t i = 0; i < n; ++i)
     if (abs_kmax[i] <= median)
       deviation.push_back (std::abs (abs_kmax[i] - background));
-  const float mad = deviation.empty () ? 0.0f : nth (deviation, deviation.size () / 2);
+  const float mad = deviation.empty () ? 0.0f : upperMedian (deviation);
   const float sigma = std::max (1.4826f * mad, 0.1f * background);
   return (std::max (background + mad_factor * sigma, peak_fraction * peak));
 }

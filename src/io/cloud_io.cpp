@@ -2,6 +2,7 @@
 #include <pcl_subsym/io/cloud_io.h>
 #include <pcl_subsym/features/normal_orientation.h>
 #include <pcl_subsym/io/las_io.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include "format_detail.h"
 
@@ -905,15 +906,13 @@ checkDegenerate (const pcl::PointCloud<pcl::PointNormal>& cloud, const std::stri
   for (int d = 0; d < 3; ++d) {
     for (std::size_t i = 0; i < cloud.size (); ++i)
       coord[i] = cloud[i].getVector3fMap ().cast<double> ()[d];
-    std::nth_element (coord.begin (), coord.begin () + coord.size () / 2, coord.end ());
-    median[d] = coord[coord.size () / 2];
+    median[d] = upperMedian (coord);
   }
   for (std::size_t i = 0; i < cloud.size (); ++i)
     coord[i] = (cloud[i].getVector3fMap ().cast<double> () - median).squaredNorm ();
-  std::vector<double> sorted = coord;
   const std::size_t keep = std::max<std::size_t> (min_points, cloud.size () - cloud.size () / 50);
-  std::nth_element (sorted.begin (), sorted.begin () + (keep - 1), sorted.end ());
-  const double limit = sorted[keep - 1];
+  std::vector<double> sorted = coord;
+  const double limit = nthSmallest (sorted, keep - 1);
   std::vector<std::size_t> inner;
   for (std::size_t i = 0; i < cloud.size (); ++i)
     if (coord[i] <= limit)
@@ -956,8 +955,7 @@ medianSurfaceVariation (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, s
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> (cov, Eigen::EigenvaluesOnly).eigenvalues ().cwiseMax (0.0);
     variation[s] = ev.sum () > 0.0 ? ev[0] / ev.sum () : 0.0;
   }
-  std::nth_element (variation.begin (), variation.begin () + variation.size () / 2, variation.end ());
-  return variation[variation.size () / 2];
+  return upperMedian (variation);
 }
 
 ScaleInfo
@@ -1004,9 +1002,7 @@ computeScale (const pcl::PointCloud<pcl::PointNormal>& cloud)
       }
   }
   if (!radius2.empty ()) {
-    const auto mid = radius2.begin () + static_cast<std::ptrdiff_t> (radius2.size () / 2);
-    std::nth_element (radius2.begin (), mid, radius2.end ());
-    s.spacing = std::sqrt (M_PI * *mid / (static_cast<double> (used_k) - 1.0 / 3.0));
+    s.spacing = std::sqrt (M_PI * upperMedian (radius2) / (static_cast<double> (used_k) - 1.0 / 3.0));
   }
   return s;
 }
@@ -1286,15 +1282,12 @@ recentringOffset (const std::vector<Eigen::Vector3d>& positions)
   for (int d = 0; d < 3; ++d) {
     for (std::size_t i = 0; i < finite.size (); ++i)
       v[i] = positions[finite[i]][d];
-    std::nth_element (v.begin (), v.begin () + v.size () / 2, v.end ());
-    median[d] = v[v.size () / 2];
+    median[d] = upperMedian (v);
   }
   for (std::size_t i = 0; i < finite.size (); ++i)
     v[i] = (positions[finite[i]] - median).norm ();
   std::vector<double> sorted = v;
-  const std::size_t q = std::min (sorted.size () - 1, sorted.size () * 98 / 100);
-  std::nth_element (sorted.begin (), sorted.begin () + q, sorted.end ());
-  const double limit = 10.0 * sorted[q];
+  const double limit = 10.0 * nthSmallest (sorted, std::min (sorted.size () - 1, sorted.size () * 98 / 100));
   Eigen::Vector3d lo = Eigen::Vector3d::Constant (std::numeric_limits<double>::infinity ());
   Eigen::Vector3d hi = -lo;
   for (std::size_t i = 0; i < finite.size (); ++i)

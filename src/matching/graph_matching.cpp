@@ -19,6 +19,7 @@
 #include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/matching/graph_matching.h>
 #include <pcl_subsym/threads.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include <pcl/console/print.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -838,8 +839,7 @@ struct CreasePoints
     if (!cloud->empty ())
       tree.setInputCloud (cloud);
     if (!steps.empty ()) {
-      std::nth_element (steps.begin (), steps.begin () + steps.size () / 2, steps.end ());
-      radius = 4.0f * steps[steps.size () / 2];
+      radius = 4.0f * upperMedian (steps);
     }
   }
 };

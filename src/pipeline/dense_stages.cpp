@@ -13,6 +13,7 @@
 #include <pcl_subsym/dense/tps_warper.h>
 #include <pcl_subsym/pipeline/pipeline.h>
 #include <pcl_subsym/subspace/subspace_model.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include "pipeline_detail.h"
 
@@ -160,7 +161,7 @@ nearestOnEdges (const FeatureGraph& graph, const std::vector<int>& edges, const 
   * the snap removes the reconstruction's residual across the crease. Instances with
   * uncovered (NaN) columns keep their raw samples. */
 Eigen::Matrix3Xd
-modelBoundary (const DetectedGroup& g, const FeatureGraph& graph, const DetectedInstance& x)
+modelBoundary (const DenseGroup& g, const FeatureGraph& graph, const DenseInstance& x)
 {
   if (!g.model || g.model->empty () || !x.samples.allFinite () ||
       static_cast<std::size_t> (x.samples.cols ()) != g.model->getNumberOfPoints ())
@@ -263,19 +264,19 @@ regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source,
   * Fills the instance's dense_reference and warp figures and the warped reference shape.
   * \return false when the warp failed (the instance keeps no correspondences). */
 bool
-warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResult& features,
-                   const Parameters::Dense& dense, const DetectedGroup& g,
-                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, DetectedInstance& inst,
+warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& features,
+                   const Parameters::Dense& dense, const DenseGroup& g,
+                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, DenseInstance& inst,
                    Eigen::Matrix3Xd& warped_shape, bool* reposed = nullptr)
 {
   if (reposed)
     *reposed = false;
-  const DetectedInstance& ref = g.instances[g.reference_instance];
+  const DenseInstance& ref = g.instances[g.reference_instance];
   std::vector<Eigen::Index> cols;
   for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
     if (ref.samples.col (c).allFinite () && inst.samples.col (c).allFinite ())
       cols.push_back (c);
-  auto boundary = [&g, &features, &dense] (const DetectedInstance& x) {
+  auto boundary = [&g, &features, &dense] (const DenseInstance& x) {
     return dense.model_boundary ? modelBoundary (g, features.graph, x) : x.samples;
   };
   const Eigen::Matrix3Xd ref_samples = boundary (ref), inst_samples = boundary (inst);
@@ -372,7 +373,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
 /** Groups renumbered after some were dropped or thinned: ids are positions, instance
   * ids positions in their group, labels 1.. over the whole detection. */
 void
-renumberGroups (DetectionResult& detection)
+renumberGroups (DenseDetection& detection)
 {
   int label = 0;
   for (std::size_t gi = 0; gi < detection.groups.size (); ++gi) {
@@ -401,8 +402,8 @@ struct SnapOutcome
   * window, finds its pieces taken and is dropped as a duplicate. Every point ends in one
   * region at most. Groups left with fewer than two complete instances are dropped. */
 SnapOutcome
-snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResult& features, double spacing,
-              const Parameters& params, DetectionResult& detection, std::vector<pcl::PointIndices>& cut)
+snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& features, double spacing,
+              const Parameters& params, DenseDetection& detection, std::vector<pcl::PointIndices>& cut)
 {
   SnapOutcome out;
   SmoothSegmentParameters sp;
@@ -568,11 +569,11 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
   }
 
   // Drop the duplicates and the groups they leave without two complete instances.
-  std::vector<DetectedGroup> groups;
+  std::vector<DenseGroup> groups;
   std::vector<pcl::PointIndices> kept_cut;
   std::size_t k = 0;
   for (auto& g : detection.groups) {
-    std::vector<DetectedInstance> instances;
+    std::vector<DenseInstance> instances;
     std::vector<pcl::PointIndices> group_cut;
     int complete = 0;
     for (auto& inst : g.instances) {
@@ -601,11 +602,14 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const FeatureResul
 
 } // namespace
 
-DetectionResult
-Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features, const DetectionResult& discrete)
+DenseDetection
+Pipeline::computeDense (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete)
 {
-  // The dense stages add to a copy: the discrete result stays as detectSymmetries made it.
-  DetectionResult detection = discrete;
+  // Each group and instance starts as a copy of its discrete one, which stays as
+  // detectSymmetries made it.
+  DenseDetection detection;
+  for (const auto& g : discrete.groups)
+    detection.groups.emplace_back (g);
   pcl::console::TicToc clock;
   const auto& cloud = input.cloud;
   const unsigned threads = static_cast<unsigned> (params_.general.threads);
@@ -614,7 +618,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   clock.tic ();
   detection.region_margin = params_.dense.margin_radii * features.neighbour_radius;
   std::vector<Eigen::Matrix3Xd> outlines;
-  std::vector<DetectedInstance*> owners;
+  std::vector<DenseInstance*> owners;
   std::vector<InstanceRegionFrame> frames;
   std::vector<pcl::PointIndices> cut;
   auto cutRegions = [&] () {
@@ -688,7 +692,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     }
     nested = static_cast<int> (std::count (drop.begin (), drop.end (), 1));
     if (nested) {
-      std::vector<DetectedGroup> kept;
+      std::vector<DenseGroup> kept;
       for (std::size_t gi = 0; gi < detection.groups.size (); ++gi)
         if (!drop[gi])
           kept.push_back (std::move (detection.groups[gi]));
@@ -743,11 +747,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     for (const auto& inst : g.instances)
       if (!inst.dense_indices.empty ())
         sizes.push_back (inst.dense_indices.size ());
-    std::size_t median = 0;
-    if (!sizes.empty ()) {
-      std::nth_element (sizes.begin (), sizes.begin () + sizes.size () / 2, sizes.end ());
-      median = sizes[sizes.size () / 2];
-    }
+    const std::size_t median = sizes.empty () ? 0 : upperMedian (sizes);
     for (const bool whole_only : {true, false}) {
       double nearest = std::numeric_limits<double>::infinity ();
       for (const auto& inst : g.instances)
@@ -760,7 +760,7 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
       if (nearest < std::numeric_limits<double>::infinity ())
         break;
     }
-    DetectedInstance& ref = g.instances[g.reference_instance];
+    DenseInstance& ref = g.instances[g.reference_instance];
     ref.dense_reference = ref.dense_indices;
     ref.dense_uvw.clear ();
     for (const int i : ref.dense_indices)
@@ -790,8 +790,8 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
 #pragma omp parallel for default(none) shared(tasks, ok, reposed, groups, sources, warped_shapes, cloud, features,     \
                                               dense, count) schedule(dynamic, 1) num_threads(nthreads)
     for (int t = 0; t < count; ++t) {
-      DetectedGroup& g = groups[tasks[t].first];
-      DetectedInstance& inst = g.instances[tasks[t].second];
+      DenseGroup& g = groups[tasks[t].first];
+      DenseInstance& inst = g.instances[tasks[t].second];
       bool moved = false;
       ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id], &moved);
       reposed[t] = moved;
@@ -848,7 +848,6 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
     dims << (models ? ", " : " (dimensions ") << g.dense_dimension;
     ++models;
   }
-  detection.dense = true;
   timings_.emplace_back ("dense_model", clock.toc () / 1000.0);
   {
     std::ostringstream msg;
@@ -858,12 +857,9 @@ Pipeline::computeDense (const LoadedCloud& input, const FeatureResult& features,
   return (detection);
 }
 
-void
-Pipeline::labelPoints (const LoadedCloud& input, const DetectionResult& detection,
-                       pcl::PointCloud<PointInstanceLabel>& labels)
+Labels
+Pipeline::labelPoints (const LoadedCloud& input, const DenseDetection& detection)
 {
-  if (!detection.dense)
-    throw PreconditionError ("Pipeline::labelPoints needs the dense stages (computeDense) run first");
   pcl::console::TicToc clock;
   clock.tic ();
   const float nan = std::numeric_limits<float>::quiet_NaN ();
@@ -877,7 +873,7 @@ Pipeline::labelPoints (const LoadedCloud& input, const DetectionResult& detectio
   struct Owner
   {
     int group;
-    const DetectedInstance* instance;
+    const DenseInstance* instance;
   };
   std::vector<Owner> owners;
   std::vector<int> owner_of (cloud.size (), -1);
@@ -896,7 +892,7 @@ Pipeline::labelPoints (const LoadedCloud& input, const DetectionResult& detectio
   // One row per file point. Rows come from the analysis points through input_index, or,
   // for a resampled cloud, through row_to_analysis (positions from the cloud it was
   // resampled from).
-  labels.clear ();
+  Labels labels;
   labels.resize (input.num_input_points);
   for (auto& p : labels) {
     p.x = p.y = p.z = nan;
@@ -939,10 +935,11 @@ Pipeline::labelPoints (const LoadedCloud& input, const DetectionResult& detectio
   msg << labelled << " of " << labels.size () << " rows labelled"
       << (input.resampled_from ? " (through the resampling)" : "") << ", " << seconds (timings_.back ().second);
   report ("labels", msg.str ());
+  return (labels);
 }
 
 std::map<std::uint32_t, std::size_t>
-countLabelledRows (const pcl::PointCloud<PointInstanceLabel>& labels)
+countLabelledRows (const Labels& labels)
 {
   std::map<std::uint32_t, std::size_t> rows;
   for (const auto& p : labels)

@@ -7,6 +7,7 @@
 #include <pcl_subsym/features/normal_orientation.h>
 #include <pcl_subsym/subspace/discrete_samples.h>
 #include <pcl_subsym/subspace/subspace_registration.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include "pipeline_detail.h"
 
@@ -43,10 +44,10 @@ Pipeline::report (const std::string& stage, const std::string& message) const
     progress_ (stage, message);
 }
 
-FeatureResult
+Features
 Pipeline::computeFeatures (const LoadedCloud& input)
 {
-  FeatureResult r;
+  Features r;
   const auto& cloud = input.cloud;
   const double spacing = input.scale.spacing, diagonal = input.scale.diagonal;
   const unsigned threads = static_cast<unsigned> (params_.general.threads);
@@ -141,8 +142,7 @@ Pipeline::computeFeatures (const LoadedCloud& input)
             ridge.push_back (r.skeleton->kmax[i]);
       float kmax = static_cast<float> (r.crease_threshold);
       if (!ridge.empty ()) {
-        std::nth_element (ridge.begin (), ridge.begin () + ridge.size () / 2, ridge.end ());
-        kmax = ridge[ridge.size () / 2];
+        kmax = upperMedian (ridge);
       }
       for (std::size_t i = 0; i < lines.size (); ++i)
         if (lines.kinds[i] > 0)
@@ -219,7 +219,7 @@ sortUnique (std::vector<int>& v)
 /** The graph edges of an instance and its matched crease points: every polyline point of
   * those edges. */
 void
-collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, DetectedInstance& inst)
+collectCreasePoints (const FeatureGraph& g, const std::vector<int>& edges, DiscreteInstance& inst)
 {
   inst.graph_edges = edges;
   std::sort (inst.graph_edges.begin (), inst.graph_edges.end ());
@@ -278,7 +278,7 @@ initialFit (const SubspaceModel& model, const Eigen::Matrix3Xd& shape, const std
   * and the arc-length samples of every match (the refinement fits the partial ones). */
 struct PendingGroup
 {
-  DetectedGroup group;
+  DiscreteGroup group;
   ArcLengthSamples samples;
 };
 
@@ -320,7 +320,7 @@ buildDiscreteGroup (const FeatureGraph& graph, const GraphMatchGroup& match, con
   p.group.match = match;
   for (std::size_t c = 0; c < complete_shapes.size (); ++c) {
     const std::size_t s = complete_shapes[c];
-    DetectedInstance inst;
+    DiscreteInstance inst;
     inst.id = static_cast<int> (p.group.instances.size ());
     inst.graph_instance = p.samples.instances[s];
     inst.transform = model->getExampleTransforms ()[c];
@@ -339,7 +339,7 @@ buildDiscreteGroup (const FeatureGraph& graph, const GraphMatchGroup& match, con
   * known) with the cloud's normals; "we only use the previously extracted points of high
   * curvature". */
 pcl::PointCloud<pcl::PointNormal>::Ptr
-refinementTarget (const LoadedCloud& input, const FeatureResult& features)
+refinementTarget (const LoadedCloud& input, const Features& features)
 {
   pcl::PointCloud<pcl::PointNormal>::Ptr creases (new pcl::PointCloud<pcl::PointNormal>);
   const CreaseSkeleton* skeleton = features.skeleton.get ();
@@ -384,7 +384,7 @@ creasesNear (const Eigen::Matrix3Xd& placed, const pcl::PointCloud<pcl::PointNor
   * near the shape placed there (SubspaceRegistration, Eq. 2). False, with no fit, when
   * fewer than three crease points lie near it; target_size is how many do. */
 bool
-fitModel (const DetectedGroup& group, const Eigen::Matrix4d& guess, const Eigen::VectorXd& beta0,
+fitModel (const DiscreteGroup& group, const Eigen::Matrix4d& guess, const Eigen::VectorXd& beta0,
           const pcl::PointCloud<pcl::PointNormal>& creases, const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree,
           double trunc, int max_iterations, SubspaceFitResult& fit, std::size_t& target_size)
 {
@@ -414,10 +414,10 @@ fitModel (const DetectedGroup& group, const Eigen::Matrix4d& guess, const Eigen:
   * whether it was kept; inst is filled when it was, message says why either way (empty
   * when no fit ran). */
 bool
-refinePartialMatch (const DetectedGroup& group, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
+refinePartialMatch (const DiscreteGroup& group, const Eigen::Matrix3Xd& shape, const std::vector<int>& valid,
                     const pcl::PointCloud<pcl::PointNormal>& creases,
                     const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, double trunc,
-                    const Parameters::Subspace& params, DetectedInstance& inst, std::string& message)
+                    const Parameters::Subspace& params, DiscreteInstance& inst, std::string& message)
 {
   const SubspaceModel& model = *group.model;
   Eigen::Matrix4d guess;
@@ -578,14 +578,14 @@ struct Placement
   * facade's door, which the arched window's model fits upright at fitness 0.52 and upside
   * down at 0.73-0.86 (Mahalanobis 1.7-3.0): the coverage turns the first down, the
   * orientation the second. Returns the instances to append. */
-std::vector<DetectedInstance>
-placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::PointCloud<pcl::PointNormal>& creases,
+std::vector<DiscreteInstance>
+placeModel (const FeatureGraph& graph, const DiscreteGroup& group, const pcl::PointCloud<pcl::PointNormal>& creases,
             const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, const std::vector<int>& crease_index,
             const std::vector<int>& crease_kind, std::vector<char>& claimed_edge, std::vector<char>& claimed_crease,
             double trunc, double max_angle_difference, double min_coverage, const Parameters::Subspace& params,
             int& tried, int& fitted_count)
 {
-  std::vector<DetectedInstance> found;
+  std::vector<DiscreteInstance> found;
   tried = fitted_count = 0;
   if (!group.model || group.model->empty () || creases.empty () || group.instances.empty ())
     return found;
@@ -598,7 +598,7 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
   if (std::ceil (min_coverage * source_edges - 1e-9) >= source_edges)
     return found;
   const SubspaceModel& model = *group.model;
-  const DetectedInstance& ref = group.instances[0];
+  const DiscreteInstance& ref = group.instances[0];
   constexpr double kMinCornerAngle = 20.0 * M_PI / 180.0;
   constexpr double kMaxClaimedFraction = 0.25;
 
@@ -796,8 +796,8 @@ placeModel (const FeatureGraph& graph, const DetectedGroup& group, const pcl::Po
       continue;
     if (nearestTurn (p.fit.transformation.topLeftCorner<3, 3> ().cast<double> ()) > max_turn)
       continue;
-    DetectedInstance inst;
-    inst.graph_instance = DetectedInstance::kModelPlacement;
+    DiscreteInstance inst;
+    inst.graph_instance = DiscreteInstance::kModelPlacement;
     inst.transform = p.fit.transformation.cast<double> ();
     inst.coefficients = p.fit.coefficients.cast<double> ();
     inst.mahalanobis = std::max (p.fit.observed_mahalanobis, p.fit.mahalanobis);
@@ -843,8 +843,8 @@ using detail::seconds;
 
 } // namespace
 
-DetectionResult
-Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& features)
+DiscreteDetection
+Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features)
 {
   pcl::console::TicToc clock;
   const FeatureGraph& graph = features.graph;
@@ -877,10 +877,10 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   return detectSymmetries (input, features, matches);
 }
 
-DetectionResult
-Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& features, const GraphMatchingResult& matches)
+DiscreteDetection
+Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, const GraphMatchingResult& matches)
 {
-  DetectionResult result;
+  DiscreteDetection result;
   pcl::console::TicToc clock;
   const FeatureGraph& graph = features.graph;
   result.truncation_distance = params_.subspace.truncation_radii * features.neighbour_radius;
@@ -931,7 +931,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
   const double trunc = result.truncation_distance;
   int tested = 0, accepted = 0;
   for (auto& p : pending) {
-    DetectedGroup& group = p.group;
+    DiscreteGroup& group = p.group;
     for (std::size_t s = 0; s < p.samples.shapes.size (); ++s) {
       const int gi = p.samples.instances[s];
       if (gi < 0 || group.match.instances[gi].complete)
@@ -943,7 +943,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const FeatureResult& featu
           valid.push_back (static_cast<int> (c));
       ++group.partial_tested;
       ++tested;
-      DetectedInstance inst;
+      DiscreteInstance inst;
       std::string message;
       const bool keep =
           valid.size () >= 3 && !creases->empty () &&

@@ -34,7 +34,7 @@ seconds (double s)
 /** The outline of an instance: its arc-length samples, with the columns a partial match
   * misses taken from the fitted model shape T (b0 + B β). */
 inline Eigen::Matrix3Xd
-instanceOutline (const DetectedGroup& g, const DetectedInstance& inst)
+instanceOutline (const DiscreteGroupModel& g, const DiscreteInstance& inst)
 {
   Eigen::Matrix3Xd outline = inst.samples;
   if (outline.allFinite () || !g.model || g.model->empty ())

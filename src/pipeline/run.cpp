@@ -103,7 +103,7 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   }
   // (On a volume the detection is empty: the dense stage has nothing to do.)
   run.detection = computeDense (in, run.features, run.discrete);
-  labelPoints (in, run.detection, run.labels);
+  run.labels = labelPoints (in, run.detection);
   run.radius_spacing = params_.curvature.radius_spacing;
   if (!run.seeded && !run.volume && params_.curvature.finer_fallback && run.detection.groups.empty () &&
       run.discrete.matching.budget_exhausted)
@@ -135,9 +135,9 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
         prefixed << "(fit radius " << finer.curvature.radius_spacing << " spacings) " << msg;
         progress_ (name, prefixed.str ());
       });
-    FeatureResult features = stages.computeFeatures (in);
-    DetectionResult discrete = stages.detectSymmetries (in, features);
-    DetectionResult detection = stages.computeDense (in, features, discrete);
+    Features features = stages.computeFeatures (in);
+    DiscreteDetection discrete = stages.detectSymmetries (in, features);
+    DenseDetection detection = stages.computeDense (in, features, discrete);
     std::size_t covered = 0;
     for (const auto& g : detection.groups)
       for (const auto& inst : g.instances)
@@ -147,12 +147,10 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
     run.finer_runs.emplace_back (finer.curvature.radius_spacing, coverage);
     if (coverage > best_coverage) {
       best_coverage = coverage;
-      pcl::PointCloud<PointInstanceLabel> labels;
-      stages.labelPoints (in, detection, labels);
+      run.labels = stages.labelPoints (in, detection);
       run.features = std::move (features);
       run.discrete = std::move (discrete);
       run.detection = std::move (detection);
-      run.labels = std::move (labels);
       run.radius_spacing = finer.curvature.radius_spacing;
     }
   }

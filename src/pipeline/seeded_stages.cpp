@@ -8,6 +8,7 @@
 #include <pcl_subsym/features/seeded_graph.h>
 #include <pcl_subsym/matching/seeded_matching.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include "pipeline_detail.h"
 
@@ -22,7 +23,7 @@ namespace pcl_subsym
 {
 
 SeededFeatures
-Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features,
+Pipeline::computeSeeded (const LoadedCloud& input, const Features& features,
                          const std::vector<std::vector<int>>& clicks)
 {
   using detail::seconds;
@@ -45,8 +46,7 @@ Pipeline::computeSeeded (const LoadedCloud& input, const FeatureResult& features
                           ((*input.cloud)[ex[a]].getVector3fMap () - (*input.cloud)[ex[b]].getVector3fMap ()).norm ()));
     shortest.push_back (d);
   }
-  std::nth_element (shortest.begin (), shortest.begin () + shortest.size () / 2, shortest.end ());
-  const double size = shortest[shortest.size () / 2];
+  const double size = upperMedian (shortest);
   out.descriptor_radius = std::max (ps.descriptor_radius_fraction * size, ps.min_descriptor_radius_spacing * spacing);
   out.sample_spacing = ps.sample_spacing_fraction * out.descriptor_radius;
   if (out.sample_spacing < spacing)

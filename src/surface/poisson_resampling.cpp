@@ -2,6 +2,7 @@
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 #include <pcl_subsym/threads.h>
+#include <pcl_subsym/order_statistics.h>
 
 #include <pcl/common/common.h>
 #include <pcl/conversions.h>
@@ -363,9 +364,7 @@ estimateNoise (const pcl::PointCloud<pcl::PointNormal>& cloud, int k, std::size_
   // ignores up to three quarters of the points lying near features; for pure noise the
   // per-point figures (45 degrees of freedom at k = 48) have a spread of ~10 %, and
   // their lower quartile is 0.93 σ.
-  const std::size_t q = rms.size () / 4;
-  std::nth_element (rms.begin (), rms.begin () + q, rms.end ());
-  return rms[q] / 0.93;
+  return nthSmallest (rms, rms.size () / 4) / 0.93;
 }
 
 } // namespace pcl_subsym

@@ -2,6 +2,7 @@
  * pcl_subsym — synthetic scenes with ground truth (see include/pcl_subsym/synth/scenes.h).
  */
 #include <pcl_subsym/search/kdtree.h>
+#include <pcl_subsym/synth/random.h>
 #include <pcl_subsym/synth/scenes.h>
 #include <pcl_subsym/error.h>
 #include <pcl_subsym/io/json_util.h>
@@ -68,63 +69,6 @@ streamSeed (std::uint64_t seed, Stream stream)
 {
   return splitmix64 (splitmix64 (seed) ^ (0xD1B54A32D192ED03ULL * static_cast<std::uint64_t> (stream)));
 }
-
-/** Deterministic random numbers: std::mt19937_64 (bit-exact by the standard) with our
-  * own transforms (std::*_distribution differ between standard libraries). */
-class Random
-{
-public:
-  explicit Random (std::uint64_t seed) : engine_ (seed) {}
-
-  /** Uniform in [0, 1). */
-  double
-  uniform ()
-  {
-    return static_cast<double> (engine_ () >> 11) * 0x1.0p-53;
-  }
-
-  double
-  uniform (double a, double b)
-  {
-    return a + (b - a) * uniform ();
-  }
-
-  /** Standard normal, Box–Muller, both values used. */
-  double
-  gaussian ()
-  {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    double u1 = uniform ();
-    while (u1 <= 0.0)
-      u1 = uniform ();
-    const double u2 = uniform ();
-    const double mag = std::sqrt (-2.0 * std::log (u1));
-    spare_ = mag * std::sin (2.0 * kPi * u2);
-    has_spare_ = true;
-    return mag * std::cos (2.0 * kPi * u2);
-  }
-
-  /** Uniform integer in [0, n), n ≥ 1, without modulo bias. */
-  std::size_t
-  index (std::size_t n)
-  {
-    const std::uint64_t range = static_cast<std::uint64_t> (n);
-    const std::uint64_t limit =
-        std::numeric_limits<std::uint64_t>::max () - std::numeric_limits<std::uint64_t>::max () % range;
-    std::uint64_t x = engine_ ();
-    while (x >= limit)
-      x = engine_ ();
-    return static_cast<std::size_t> (x % range);
-  }
-
-private:
-  std::mt19937_64 engine_;
-  double spare_ = 0.0;
-  bool has_spare_ = false;
-};
 
 // ------------------------------------------------------------------ geometry helpers
 

@@ -6,6 +6,8 @@
  */
 #pragma once
 
+#include <cmath>
+
 namespace pcl_subsym
 {
 
@@ -18,7 +20,7 @@ struct SeededMatchingParameters
   /** \brief ... and the angles between pattern edges at a shared point agree with the
     * examples' up to this (radians, paper: 10°), widened to twice the examples' own
     * spread where they disagree more. */
-  float max_angle_difference = 0.17453292519943295f;
+  float max_angle_difference = static_cast<float> (10.0 * M_PI / 180.0);
   /** \brief A match may miss at most this fraction of the pattern's points (it is then
     * partial); it needs at least 3 points. */
   double max_missing_fraction = 0.25;

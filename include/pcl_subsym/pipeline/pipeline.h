@@ -18,6 +18,7 @@
 #include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/matching/graph_matching.h>
 #include <pcl_subsym/pipeline/parameters.h>
+#include <pcl_subsym/pipeline/stage_results.h>
 #include <pcl_subsym/point_types.h>
 #include <pcl_subsym/subspace/subspace_model.h>
 
@@ -38,217 +39,13 @@ namespace pcl_subsym
 /** \brief Wall time per stage, in the order the stages ran (seconds). */
 using StageTimings = std::vector<std::pair<std::string, double>>;
 
-/** \brief What the feature stages (2–4) produce. */
-struct FeatureResult
-{
-  /** \brief Signed curvature per analysis point (NaN where the fit failed). */
-  pcl::PointCloud<SignedCurvature>::Ptr curvature;
-  /** \brief The thinned crease lines (analysis-cloud indices) and their kinds. */
-  std::vector<pcl::PointIndices> lines;
-  std::vector<int> line_kinds;
-  /** \brief The thinned points as a graph (input of the feature graph). */
-  CreaseSkeleton::ConstPtr skeleton;
-  /** \brief The feature graph. */
-  FeatureGraph graph;
-  /** \brief Absolute values in force: fit radius, |kmax| threshold, graph radius,
-    * minimum edge length. */
-  double curvature_radius = 0.0;
-  double crease_threshold = 0.0;
-  double neighbour_radius = 0.0;
-  double min_edge_length = 0.0;
-  /** \brief How unoriented the input normals look (normalSignDisagreement: about 0 when
-    * consistent, 0.5 for random signs); above unoriented_normals_threshold the crease
-    * signs, and so the groups, are unreliable. */
-  double normal_sign_disagreement = 0.0;
-  static constexpr double unoriented_normals_threshold = 0.2;
-  bool
-  normalsLookUnoriented () const
-  {
-    return (normal_sign_disagreement > unoriented_normals_threshold);
-  }
-};
-
-/** \brief One detected instance of a group (stages 5–7). */
-struct DetectedInstance
-{
-  /** \brief Position in its group's instance list (the reference is 0). */
-  int id = 0;
-  /** \brief Label, unique over the whole detection, starting at 1 (labels.pcd). */
-  int label = 0;
-  /** \brief -1 for the reference, else the index in GraphMatchGroup::instances;
-    * kModelPlacement for an instance found by placing the group's model (no graph match). */
-  int graph_instance = -1;
-  static constexpr int kModelPlacement = -2;
-  /** \brief The feature-graph edges of the instance: its graph match's target edges (the
-    * source subgraph for the reference), or the edges a model placement covers (sorted). */
-  std::vector<int> graph_edges;
-  /** \brief In the group's discrete model (stages 6–7): rigid T (model frame → input
-    * frame) with the instance ≈ T (b0 + B β), the coefficients β (size = the group's
-    * dimension), and the Mahalanobis distance (σ²I added): of the example for complete
-    * instances, of the observed fitted shape for refined partial ones. The dense stages
-    * leave them as they are. */
-  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity ();
-  Eigen::VectorXd coefficients;
-  double mahalanobis = 0.0;
-  /** \brief True when the graph match covered the whole reference subgraph; false for
-    * partial matches kept by the refinement and for model placements. */
-  bool complete = true;
-  /** \brief Refinement only (partial instances): fraction of the model's samples with a
-    * crease point within the truncation distance, ICP iterations, convergence. */
-  double fitness = 1.0;
-  int iterations = 0;
-  bool converged = true;
-  /** \brief Analysis-cloud indices of the crease points of the matched edges (their
-    * polylines, nodes included; sorted, unique). */
-  std::vector<int> crease_indices;
-  /** \brief The matched crease polylines' positions (all points of the matched edges;
-    * kept for inspection). */
-  std::vector<Eigen::Vector3f> crease_positions;
-  /** \brief Arc-length samples of this instance, 3×n, column j corresponding to column
-    * j of every other instance of the group (NaN columns where a partial match does not
-    * cover the reference). */
-  Eigen::Matrix3Xd samples;
-  /** \brief Dense region (stage 8): the analysis-cloud indices this instance owns,
-    * ascending (set by Pipeline::computeDense). */
-  std::vector<int> dense_indices;
-  /** \brief Per dense point: the analysis index of the reference point it corresponds
-    * to (the reference's own index for the reference; -1 where no warp exists). */
-  std::vector<int> dense_reference;
-  /** \brief Per dense point: the point of the reference instance it corresponds to
-    * (analysis frame), between the reference's points: from the nearest warped reference
-    * point, one Newton step of inverting the warp, in the reference's tangent plane (the
-    * reference's own positions for the reference; NaN where no warp exists). */
-  std::vector<Eigen::Vector3f> dense_uvw;
-  /** \brief The warp of the reference onto this instance (not for the reference):
-    * boundary RMS (absolute), data RMS (absolute), fraction of warped reference points with
-    * a target point within the truncation distance, outer iterations. */
-  double warp_boundary_rms = 0.0;
-  double warp_data_rms = 0.0;
-  double warp_inlier_fraction = 1.0;
-  int warp_iterations = 0;
-  /** \brief The same three in the group's dense model (stage 9), of the instance's warped
-    * reference region; set (dense_fit) when the group has a dense model and the instance
-    * a warp. */
-  bool dense_fit = false;
-  Eigen::Matrix4d dense_transform = Eigen::Matrix4d::Identity ();
-  Eigen::VectorXd dense_coefficients;
-  double dense_mahalanobis = 0.0;
-
-  /** \brief T, β and the Mahalanobis distance in the group's final model: the dense one
-    * where dense_fit, else the discrete one (what report.json gives). */
-  const Eigen::Matrix4d&
-  modelTransform () const
-  {
-    return dense_fit ? dense_transform : transform;
-  }
-  const Eigen::VectorXd&
-  modelCoefficients () const
-  {
-    return dense_fit ? dense_coefficients : coefficients;
-  }
-  double
-  modelMahalanobis () const
-  {
-    return dense_fit ? dense_mahalanobis : mahalanobis;
-  }
-};
-
-/** \brief One symmetry group: a discrete subspace model and its instances. */
-struct DetectedGroup
-{
-  /** \brief Position in DetectionResult::groups. */
-  int id = 0;
-  /** \brief Dimension d of the discrete model (kept PCA modes), set by detectSymmetries;
-    * the dense stages leave it as it is and keep their own in dense_dimension. */
-  int dimension = 0;
-  /** \brief The discrete model's kept eigenvalues λ_1 ≥ … ≥ λ_d (variances in R^{3n}). */
-  Eigen::VectorXd eigenvalues;
-  /** \brief All its PCA eigenvalues before the 10 % threshold (for inspection). */
-  Eigen::VectorXd all_eigenvalues;
-  /** \brief Id of the reference instance: instances[0] (the graph match's source) after
-    * detectSymmetries; computeDense makes it the complete instance nearest to the discrete
-    * model's mean, the one whose region is warped onto the others. */
-  int reference_instance = 0;
-  /** \brief The reference first, then the complete instances, then the partial ones kept
-    * by the refinement. */
-  std::vector<DetectedInstance> instances;
-  /** \brief The model of the complete instances' arc-length samples. */
-  SubspaceModel::Ptr model;
-  /** \brief σ in use (absolute, R^{3n} norm) = max(floor, estimate): the floor
-    * subspace.sigma × |b0|, the estimate the complete examples' RMS residual outside the
-    * kept modes. */
-  double sigma = 0.0;
-  double sigma_floor = 0.0;
-  double sigma_estimate = 0.0;
-  /** \brief Symmetries of the reference subgraph found (the identity counted), and
-    * instances whose match was composed with one of them (see detectSymmetries). */
-  int symmetries = 1;
-  int rematched = 0;
-  /** \brief Partial matches tested by the refinement, and rejected by it. */
-  int partial_tested = 0;
-  int partial_rejected = 0;
-  /** \brief Instances found by placing the model at unexplained graph corners (the
-    * last ones in instances). */
-  int placed = 0;
-  /** \brief The graph match the group came from. */
-  GraphMatchGroup match;
-  /** \brief The dense subspace model S = {S1, f2(S1), …} (stage 9; null until built):
-    * the reference region's points and their warps onto the complete instances, its
-    * dimension, kept and all eigenvalues, and σ. */
-  SubspaceModel::Ptr dense_model;
-  int dense_dimension = 0;
-  Eigen::VectorXd dense_eigenvalues;
-  Eigen::VectorXd dense_all_eigenvalues;
-  double dense_sigma = 0.0;
-
-  /** \brief The dimension of the group's final model: the dense one once built, else the
-    * discrete one (what report.json calls "dimension"). */
-  int
-  modelDimension () const
-  {
-    return dense_model ? dense_dimension : dimension;
-  }
-  /** \brief The kept eigenvalues of the same model. */
-  const Eigen::VectorXd&
-  modelEigenvalues () const
-  {
-    return dense_model ? dense_eigenvalues : eigenvalues;
-  }
-  /** \brief All PCA eigenvalues of the same model. */
-  const Eigen::VectorXd&
-  modelAllEigenvalues () const
-  {
-    return dense_model ? dense_all_eigenvalues : all_eigenvalues;
-  }
-};
-
-/** \brief What the detection stages (5–7) produce. */
-struct DetectionResult
-{
-  std::vector<DetectedGroup> groups;
-  /** \brief Counters of the graph matching. */
-  GraphMatchingStatistics matching;
-  /** \brief Graph-matching groups dropped for fewer than 2 complete instances with
-    * finite samples. */
-  int groups_dropped = 0;
-  /** \brief Groups dropped by computeDense as parts of an earlier group's pattern (most
-    * of their instances inside that group's instances; dense.drop_nested). */
-  int groups_nested = 0;
-  /** \brief Absolute values in force: refinement truncation distance, labelling radius. */
-  double truncation_distance = 0.0;
-  /** \brief True once Pipeline::computeDense has run on this result; the prism margin it
-    * used (absolute). */
-  bool dense = false;
-  double region_margin = 0.0;
-};
-
 /** \brief What the semi-supervised stages produce (Pipeline::computeSeeded). */
 struct SeededFeatures
 {
   /** \brief The automatic features with the seeded feature graph in place of the crease
     * graph (radii and the crease skeleton stay: the refinement and the dense stages use
     * them). */
-  FeatureResult features;
+  Features features;
   /** \brief The clicked pattern's group (the first example its reference). */
   GraphMatchingResult matches;
   /** \brief Absolute values in force: descriptor radius R, working-sample spacing. */
@@ -283,14 +80,14 @@ struct PipelineRun
   /** \brief Poisson-resampled first (asked for, or automatic above
     * poisson.auto_noise_spacing × spacing in the automatic mode). */
   bool resampled = false;
-  FeatureResult features;
-  /** \brief The discrete detection (detectSymmetries), as that stage left it. */
-  DetectionResult discrete;
-  /** \brief The final detection: the discrete one with the dense stages' regions,
-    * correspondences and models (computeDense). */
-  DetectionResult detection;
-  /** \brief One row per input file row (PointInstanceLabel). */
-  pcl::PointCloud<PointInstanceLabel> labels;
+  Features features;
+  /** \brief The discrete detection (detectSymmetries). */
+  DiscreteDetection discrete;
+  /** \brief The final detection: the dense stages' regions, correspondences and models
+    * on the discrete one (computeDense). */
+  DenseDetection detection;
+  /** \brief One row per input file row (labelPoints). */
+  Labels labels;
   /** \brief The semi-supervised mode ran (seeds given), and what its stages found. */
   bool seeded = false;
   SeededFeatures seeded_features;
@@ -301,11 +98,6 @@ struct PipelineRun
     * their instances cover; empty when it did not run. */
   std::vector<std::pair<double, double>> finer_runs;
 };
-
-/** \brief The rows of labels (labelPoints' output) per instance label; rows of no instance
-  * (label 0) are not counted. */
-std::map<std::uint32_t, std::size_t>
-countLabelledRows (const pcl::PointCloud<PointInstanceLabel>& labels);
 
 /** \brief Runs the pipeline's stages on a loaded cloud.
   *
@@ -372,7 +164,7 @@ public:
     * crease segmentation (threshold creases.threshold / diagonal, or automatic; graph
     * radius creases.neighbour_radius_spacing × spacing), feature graph (spurs shorter
     * than graph.min_edge_length_radii × that radius pruned). */
-  FeatureResult
+  Features
   computeFeatures (const LoadedCloud& input);
 
   /** \brief Stages 5–7 on the features of the same input:
@@ -410,13 +202,13 @@ public:
     * \throws StageError when a stage fails internally (inconsistent inputs).
     * \note Berner et al. 2011, §4.1 ("Multiple instances", "Building a discrete subspace
     * model", "Discrete refinement"). */
-  DetectionResult
-  detectSymmetries (const LoadedCloud& input, const FeatureResult& features);
+  DiscreteDetection
+  detectSymmetries (const LoadedCloud& input, const Features& features);
 
   /** \brief Stages 6–7 alone (discrete model and refinement, as detectSymmetries) on
     * graph matches found elsewhere: the semi-supervised mode's clicked pattern. */
-  DetectionResult
-  detectSymmetries (const LoadedCloud& input, const FeatureResult& features, const GraphMatchingResult& matches);
+  DiscreteDetection
+  detectSymmetries (const LoadedCloud& input, const Features& features, const GraphMatchingResult& matches);
 
   /** \brief The semi-supervised mode's stages 2–5 (Berner et al. 2011, §4.3) on the
     * automatic features of the same input:
@@ -430,7 +222,7 @@ public:
     * example e
     * \throws StageError when a stage fails internally. */
   SeededFeatures
-  computeSeeded (const LoadedCloud& input, const FeatureResult& features, const std::vector<std::vector<int>>& clicks);
+  computeSeeded (const LoadedCloud& input, const Features& features, const std::vector<std::vector<int>>& clicks);
 
   /** \brief Stages 8–9 on a detection of the same input:
     *  - "regions": every instance's dense points, cut out by InstanceRegionExtraction
@@ -450,13 +242,14 @@ public:
     *    discrete model's dimension and eigenvalues stay as they were), and every
     *    instance's dense_transform, dense_coefficients and dense_mahalanobis those of its
     *    warped reference in the dense model (its discrete T, β and distance stay).
-    * The discrete detection is not changed: the result is a copy of it with the dense
-    * fields added (and the groups dropped above removed).
+    * The discrete detection is read, not changed: each DenseGroup and DenseInstance
+    * starts as a copy of its discrete one (the groups and duplicates dropped above
+    * removed, ids and labels renumbered over what is left).
     * \throws StageError when a stage fails internally. */
-  DetectionResult
-  computeDense (const LoadedCloud& input, const FeatureResult& features, const DetectionResult& discrete);
+  DenseDetection
+  computeDense (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete);
 
-  /** \brief Labels from the dense regions (run computeDense first): every point of an
+  /** \brief Labels from the dense regions: every point of an
     * instance's region gets its label and group, and u v w = the position of the reference
     * point it corresponds to (its own position on the reference). One row per point of
     * the file, in file order (points the loader dropped keep NaN coordinates and no
@@ -465,12 +258,11 @@ public:
     * in the file's frame (LoadedCloud::offset added back); countLabelledRows gives each
     * instance's rows. Timed as stage "labels".
     * \param[in] input the loaded cloud
-    * \param[in] detection its detection, dense stages run
-    * \param[out] labels the rows of labels.pcd
-    * \throws PreconditionError when computeDense has not run on the detection, or when the
-    * input's row map does not cover its file rows */
-  void
-  labelPoints (const LoadedCloud& input, const DetectionResult& detection, pcl::PointCloud<PointInstanceLabel>& labels);
+    * \param[in] detection its dense detection (computeDense)
+    * \return the rows of labels.pcd
+    * \throws PreconditionError when the input's row map does not cover its file rows */
+  Labels
+  labelPoints (const LoadedCloud& input, const DenseDetection& detection);
 
   /** \brief Stage times of the runs so far, in order. */
   const StageTimings&
