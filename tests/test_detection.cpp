@@ -1127,3 +1127,50 @@ TEST (Detection, KeyboardBelowTheFitResolutionIsFoundAtAFinerFit)
   EXPECT_GE (s.true_positives, 25);
   EXPECT_GE (s.f1, 0.4);
 }
+
+TEST (Detection, RelaxedDegreeRunIsKeptWhereItCoversMore)
+{
+  // The paper's degree rule (±1) against the same rule relaxed by one, on the same
+  // features: the run whose instances cover more of the surface is kept. On the
+  // ornaments of seed 3 a tile corner gains or loses an edge of its bevel from copy to
+  // copy, and the relaxed run finds the tiles the strict one misses (measured with
+  // pcl_subsym_detect: 8 -> 11 of 11); on the mullion windows of seed 3 it matches wrong
+  // corners and covers less (coverage 0.32 against 0.11), and the strict run stays.
+  struct Case
+  {
+    const char* scene;
+    int kept_degree;
+  };
+  for (const Case c : {Case{"ornaments", 2}, Case{"mullions", 1}}) {
+    SCOPED_TRACE (c.scene);
+    SceneRun r;
+    r.scene = makeScene (c.scene, 100000, 0.0, 3, "random");
+    r.in = fromScene (r.scene);
+    Parameters strict;
+    strict.matching.relaxed_degree = false;
+    SceneRun s = r;
+    {
+      Pipeline pipeline (strict);
+      PipelineRun run = pipeline.run (s.in);
+      EXPECT_LT (run.relaxed_coverage, 0.0) << "no relaxed run when it is off";
+      EXPECT_EQ (run.max_degree_difference, 1);
+      s.detection = std::move (run.detection);
+      s.labels = std::move (run.labels);
+    }
+    Pipeline pipeline;
+    PipelineRun run = pipeline.run (r.in);
+    ASSERT_GE (run.relaxed_coverage, 0.0);
+    EXPECT_EQ (run.max_degree_difference, c.kept_degree);
+    if (c.kept_degree == 2)
+      EXPECT_GT (run.relaxed_coverage, run.coverage);
+    else
+      EXPECT_LE (run.relaxed_coverage, run.coverage);
+    r.detection = std::move (run.detection);
+    r.labels = std::move (run.labels);
+    const auto strict_score = scoreRun (s), score = scoreRun (r);
+    if (c.kept_degree == 2)
+      EXPECT_GT (score.true_positives, strict_score.true_positives);
+    else
+      EXPECT_EQ (score.true_positives, strict_score.true_positives) << "the strict run's result, unchanged";
+  }
+}

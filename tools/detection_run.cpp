@@ -238,6 +238,15 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   report["mode"] = run.seeded ? "seeded" : "automatic";
   if (run.seeded)
     report["seeded"] = seeded_report;
+  if (result.relaxed_coverage >= 0.0) {
+    nlohmann::ordered_json relaxed = nlohmann::ordered_json::object ();
+    relaxed["max_degree_difference"] = params.matching.max_degree_difference;
+    relaxed["coverage"] = result.coverage;
+    relaxed["relaxed_max_degree_difference"] = params.matching.max_degree_difference + 1;
+    relaxed["relaxed_coverage"] = result.relaxed_coverage;
+    relaxed["chosen_max_degree_difference"] = result.max_degree_difference;
+    report["relaxed_degree"] = relaxed;
+  }
   if (!result.finer_runs.empty ()) {
     nlohmann::ordered_json finer = nlohmann::ordered_json::object ();
     finer["radius_spacing"] = params.curvature.radius_spacing;
@@ -252,6 +261,8 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   Parameters in_force = params;
   if (result.radius_spacing > 0.0)
     in_force.curvature.radius_spacing = result.radius_spacing;
+  if (result.relaxed_coverage >= 0.0)
+    in_force.matching.max_degree_difference = result.max_degree_difference;
   report["parameters"] = in_force.toJson ();
   report["groups"] = groupsJson (run.detection, run.rows_per_label, in.offset);
   run.analysis = std::move (in);

@@ -19,6 +19,24 @@
 namespace pcl_subsym
 {
 
+namespace
+{
+
+/** The fraction of the analysis cloud's points that the detection's instances cover: how
+  * much of the surface a run explains by repeated parts, the measure its alternatives
+  * (relaxed degrees, finer fits) are compared by. */
+double
+coveredFraction (const DenseDetection& detection, std::size_t points)
+{
+  std::size_t covered = 0;
+  for (const auto& g : detection.groups)
+    for (const auto& inst : g.instances)
+      covered += inst.dense_indices.size ();
+  return (points == 0 ? 0.0 : static_cast<double> (covered) / static_cast<double> (points));
+}
+
+} // namespace
+
 PipelineRun
 Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson)
 {
@@ -103,6 +121,10 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   }
   // (On a volume the detection is empty: the dense stage has nothing to do.)
   run.detection = computeDense (in, run.features, run.discrete);
+  run.max_degree_difference = params_.matching.max_degree_difference;
+  run.coverage = coveredFraction (run.detection, in.cloud->size ());
+  if (!run.seeded && !run.volume && params_.matching.relaxed_degree)
+    tryRelaxedDegree (in, run);
   run.labels = labelPoints (in, run.detection);
   run.radius_spacing = params_.curvature.radius_spacing;
   if (!run.seeded && !run.volume && params_.curvature.finer_fallback && run.detection.groups.empty () &&
@@ -110,6 +132,35 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
     tryFinerScales (in, run);
   run.analysis = std::move (in);
   return run;
+}
+
+void
+Pipeline::tryRelaxedDegree (const LoadedCloud& in, PipelineRun& run)
+{
+  pcl::console::TicToc clock;
+  clock.tic ();
+  Parameters relaxed = params_;
+  relaxed.matching.max_degree_difference = params_.matching.max_degree_difference + 1;
+  Pipeline stages (relaxed);
+  if (progress_)
+    stages.setProgress ([this, &relaxed] (const std::string& name, const std::string& msg) {
+      progress_ (name, "(degrees within " + std::to_string (relaxed.matching.max_degree_difference) + ") " + msg);
+    });
+  DiscreteDetection discrete = stages.detectSymmetries (in, run.features);
+  DenseDetection detection = stages.computeDense (in, run.features, discrete);
+  run.relaxed_coverage = coveredFraction (detection, in.cloud->size ());
+  const bool keep = run.relaxed_coverage > run.coverage;
+  if (keep) {
+    run.discrete = std::move (discrete);
+    run.detection = std::move (detection);
+    run.max_degree_difference = relaxed.matching.max_degree_difference;
+  }
+  timings_.emplace_back ("relaxed_degree", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  msg << "coverage " << run.coverage << " with degrees within " << params_.matching.max_degree_difference << ", "
+      << run.relaxed_coverage << " within " << relaxed.matching.max_degree_difference << ": kept "
+      << run.max_degree_difference << ", " << timings_.back ().second << " s";
+  report ("relaxed_degree", msg.str ());
 }
 
 void
@@ -138,12 +189,7 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
     Features features = stages.computeFeatures (in);
     DiscreteDetection discrete = stages.detectSymmetries (in, features);
     DenseDetection detection = stages.computeDense (in, features, discrete);
-    std::size_t covered = 0;
-    for (const auto& g : detection.groups)
-      for (const auto& inst : g.instances)
-        covered += inst.dense_indices.size ();
-    const double coverage =
-        in.cloud->empty () ? 0.0 : static_cast<double> (covered) / static_cast<double> (in.cloud->size ());
+    const double coverage = coveredFraction (detection, in.cloud->size ());
     run.finer_runs.emplace_back (finer.curvature.radius_spacing, coverage);
     if (coverage > best_coverage) {
       best_coverage = coverage;

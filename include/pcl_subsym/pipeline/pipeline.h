@@ -91,6 +91,13 @@ struct PipelineRun
   /** \brief The semi-supervised mode ran (seeds given), and what its stages found. */
   bool seeded = false;
   SeededFeatures seeded_features;
+  /** \brief The matching's degree tolerance in force: matching.max_degree_difference, or
+    * one more when the relaxed run (matching.relaxed_degree) covered more of the surface;
+    * the fraction of the analysis points the instances of each run cover (relaxed_coverage
+    * negative when that run did not take place). */
+  int max_degree_difference = 0;
+  double coverage = 0.0;
+  double relaxed_coverage = -1.0;
   /** \brief The curvature fit radius in force, in spacings: curvature.radius_spacing, or
     * the finer one the fallback chose (curvature.finer_fallback). */
   double radius_spacing = 0.0;
@@ -148,6 +155,9 @@ public:
     *    and the resampling's cell is coarse enough at 0.5 % noise to erase the parts);
     *  - computeFeatures, then detectSymmetries (automatic) or computeSeeded and
     *    detectSymmetries on its graph (seeded: seeds given), computeDense, labelPoints;
+    *  - "relaxed_degree" (automatic mode, matching.relaxed_degree): detectSymmetries and
+    *    computeDense again with matching.max_degree_difference + 1; the run whose
+    *    instances cover more of the analysis points is kept (the first on a tie);
     *  - "finer_fallback" (automatic mode, curvature.finer_fallback): when no group was
     *    found and the matching spent its whole budget, the stages run again at 0.8 and
     *    0.65 times the fit radius, and the run whose instances cover the most points is
@@ -280,6 +290,11 @@ public:
 private:
   void
   report (const std::string& stage, const std::string& message) const;
+
+  /** The relaxed-degree run of run (matching.relaxed_degree): stages 5–9 again with the
+    * degree rule relaxed by one on the same features; kept when it covers more. */
+  void
+  tryRelaxedDegree (const LoadedCloud& in, PipelineRun& run);
 
   /** The finer-scale fallback of run (curvature.finer_fallback): runs the stages at
     * finer fit radii and keeps the one whose instances cover the most points. */
