@@ -605,6 +605,12 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& fe
 DenseDetection
 Pipeline::computeDense (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete)
 {
+  return (computeCorrespondences (input, features, computeRegions (input, features, discrete)));
+}
+
+DenseDetection
+Pipeline::computeRegions (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete)
+{
   // Each group and instance starts as a copy of its discrete one, which stays as
   // detectSymmetries made it.
   DenseDetection detection;
@@ -729,6 +735,16 @@ Pipeline::computeDense (const LoadedCloud& input, const Features& features, cons
     msg << ", " << seconds (timings_.back ().second);
     report ("regions", msg.str ());
   }
+  return (detection);
+}
+
+DenseDetection
+Pipeline::computeCorrespondences (const LoadedCloud& input, const Features& features, const DenseDetection& regions)
+{
+  // A copy of the regions' detection, with the correspondences and dense models added.
+  DenseDetection detection = regions;
+  pcl::console::TicToc clock;
+  const auto& cloud = input.cloud;
 
   // ------------------------------------------------------------ stage 8b: warps
   clock.tic ();

@@ -846,6 +846,12 @@ using detail::seconds;
 DiscreteDetection
 Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features)
 {
+  return (detectSymmetries (input, features, matchGraph (features)));
+}
+
+GraphMatchingResult
+Pipeline::matchGraph (const Features& features)
+{
   pcl::console::TicToc clock;
   const FeatureGraph& graph = features.graph;
 
@@ -874,7 +880,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features)
         << ", " << seconds (timings_.back ().second);
     report ("matching", msg.str ());
   }
-  return detectSymmetries (input, features, matches);
+  return (matches);
 }
 
 DiscreteDetection

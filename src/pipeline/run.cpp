@@ -35,6 +35,46 @@ coveredFraction (const DenseDetection& detection, std::size_t points)
   return (points == 0 ? 0.0 : static_cast<double> (covered) / static_cast<double> (points));
 }
 
+/** Whether two graph matchings found the same groups: the same source subgraphs and
+  * every instance with the same edge and node maps and the same figures. */
+bool
+sameInstance (const GraphInstance& a, const GraphInstance& b)
+{
+  if (a.nodes != b.nodes || a.edges != b.edges || a.covered_edges != b.covered_edges || a.coverage != b.coverage ||
+      a.complete != b.complete || a.deviation != b.deviation || a.cost != b.cost ||
+      a.elements.size () != b.elements.size ())
+    return (false);
+  const auto sameChain = [] (const std::vector<OrientedEdge>& x, const std::vector<OrientedEdge>& y) {
+    return (x.size () == y.size () && std::equal (x.begin (), x.end (), y.begin (), [] (const auto& u, const auto& v) {
+              return (u.edge == v.edge && u.reversed == v.reversed);
+            }));
+  };
+  for (std::size_t k = 0; k < a.elements.size (); ++k)
+    if (!sameChain (a.elements[k].source, b.elements[k].source) ||
+        !sameChain (a.elements[k].target, b.elements[k].target))
+      return (false);
+  return (true);
+}
+
+bool
+sameGroups (const GraphMatchingResult& a, const GraphMatchingResult& b)
+{
+  if (a.groups.size () != b.groups.size ())
+    return (false);
+  for (std::size_t g = 0; g < a.groups.size (); ++g) {
+    const GraphMatchGroup& x = a.groups[g];
+    const GraphMatchGroup& y = b.groups[g];
+    if (x.source_edges != y.source_edges || x.source_nodes != y.source_nodes || x.score != y.score ||
+        x.num_complete != y.num_complete || x.instances.size () != y.instances.size () ||
+        !sameInstance (x.reference, y.reference))
+      return (false);
+    for (std::size_t i = 0; i < x.instances.size (); ++i)
+      if (!sameInstance (x.instances[i], y.instances[i]))
+        return (false);
+  }
+  return (true);
+}
+
 } // namespace
 
 PipelineRun
@@ -42,6 +82,7 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
 {
   pcl::console::TicToc stage;
   PipelineRun run;
+  GraphMatchingResult strict_matches;
   run.seeded = seeds != nullptr;
   LoadedCloud in = input;
   // Clicks off the surface are the user's mistake: refuse them before any work.
@@ -117,14 +158,17 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   }
   else {
     run.features = computeFeatures (in);
-    run.discrete = detectSymmetries (in, run.features);
+    strict_matches = matchGraph (run.features);
+    run.discrete = detectSymmetries (in, run.features, strict_matches);
   }
-  // (On a volume the detection is empty: the dense stage has nothing to do.)
-  run.detection = computeDense (in, run.features, run.discrete);
+  // (On a volume the detection is empty: the dense stage has nothing to do.) The regions
+  // decide between the strict and the relaxed degree rule; only the run kept is warped.
+  run.detection = computeRegions (in, run.features, run.discrete);
   run.max_degree_difference = params_.matching.max_degree_difference;
   run.coverage = coveredFraction (run.detection, in.cloud->size ());
   if (!run.seeded && !run.volume && params_.matching.relaxed_degree)
-    tryRelaxedDegree (in, run);
+    tryRelaxedDegree (in, strict_matches, run);
+  run.detection = computeCorrespondences (in, run.features, run.detection);
   run.labels = labelPoints (in, run.detection);
   run.radius_spacing = params_.curvature.radius_spacing;
   if (!run.seeded && !run.volume && params_.curvature.finer_fallback && run.detection.groups.empty () &&
@@ -135,7 +179,7 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
 }
 
 void
-Pipeline::tryRelaxedDegree (const LoadedCloud& in, PipelineRun& run)
+Pipeline::tryRelaxedDegree (const LoadedCloud& in, const GraphMatchingResult& strict_matches, PipelineRun& run)
 {
   pcl::console::TicToc clock;
   clock.tic ();
@@ -146,20 +190,28 @@ Pipeline::tryRelaxedDegree (const LoadedCloud& in, PipelineRun& run)
     stages.setProgress ([this, &relaxed] (const std::string& name, const std::string& msg) {
       progress_ (name, "(degrees within " + std::to_string (relaxed.matching.max_degree_difference) + ") " + msg);
     });
-  DiscreteDetection discrete = stages.detectSymmetries (in, run.features);
-  DenseDetection detection = stages.computeDense (in, run.features, discrete);
-  run.relaxed_coverage = coveredFraction (detection, in.cloud->size ());
-  const bool keep = run.relaxed_coverage > run.coverage;
-  if (keep) {
-    run.discrete = std::move (discrete);
-    run.detection = std::move (detection);
-    run.max_degree_difference = relaxed.matching.max_degree_difference;
+  const GraphMatchingResult matches = stages.matchGraph (run.features);
+  // The same groups give the same detection (the later stages do not read the degree
+  // tolerance): the strict run stands, without repeating its work.
+  const bool same = sameGroups (matches, strict_matches);
+  if (same)
+    run.relaxed_coverage = run.coverage;
+  else {
+    DiscreteDetection discrete = stages.detectSymmetries (in, run.features, matches);
+    DenseDetection detection = stages.computeRegions (in, run.features, discrete);
+    run.relaxed_coverage = coveredFraction (detection, in.cloud->size ());
+    if (run.relaxed_coverage > run.coverage) {
+      run.discrete = std::move (discrete);
+      run.detection = std::move (detection);
+      run.max_degree_difference = relaxed.matching.max_degree_difference;
+    }
   }
   timings_.emplace_back ("relaxed_degree", clock.toc () / 1000.0);
   std::ostringstream msg;
   msg << "coverage " << run.coverage << " with degrees within " << params_.matching.max_degree_difference << ", "
-      << run.relaxed_coverage << " within " << relaxed.matching.max_degree_difference << ": kept "
-      << run.max_degree_difference << ", " << timings_.back ().second << " s";
+      << run.relaxed_coverage << " within " << relaxed.matching.max_degree_difference
+      << (same ? " (the same groups)" : "") << ": kept " << run.max_degree_difference << ", " << timings_.back ().second
+      << " s";
   report ("relaxed_degree", msg.str ());
 }
 

@@ -234,7 +234,7 @@ struct Parameters
     * threads are general's; the pipeline passes those through). */
   struct Matching : GraphMatchingParameters
   {
-    /** \brief Automatic mode: run the detection stages (5–9) a second time with the
+    /** \brief Automatic mode: run the detection stages (5–7) and the regions a second time with the
       * degree rule relaxed by one (max_degree_difference + 1) and keep the run whose
       * instances cover more of the surface (Pipeline::run). The paper's ±1 assumes a
       * crease graph whose junctions are the same on every copy; on i.i.d. samples and on

@@ -156,8 +156,9 @@ public:
     *  - computeFeatures, then detectSymmetries (automatic) or computeSeeded and
     *    detectSymmetries on its graph (seeded: seeds given), computeDense, labelPoints;
     *  - "relaxed_degree" (automatic mode, matching.relaxed_degree): detectSymmetries and
-    *    computeDense again with matching.max_degree_difference + 1; the run whose
-    *    instances cover more of the analysis points is kept (the first on a tie);
+    *    computeRegions again with matching.max_degree_difference + 1; the run whose
+    *    instances' regions cover more of the analysis points is kept (the first on a tie),
+    *    and only it goes on to computeCorrespondences;
     *  - "finer_fallback" (automatic mode, curvature.finer_fallback): when no group was
     *    found and the matching spent its whole budget, the stages run again at 0.8 and
     *    0.65 times the fit radius, and the run whose instances cover the most points is
@@ -215,8 +216,15 @@ public:
   DiscreteDetection
   detectSymmetries (const LoadedCloud& input, const Features& features);
 
+  /** \brief Stage 5 alone ("matching": GraphMatching on the feature graph with the
+    * matching group of the parameters, general.seed and general.threads), the first step
+    * of detectSymmetries. */
+  GraphMatchingResult
+  matchGraph (const Features& features);
+
   /** \brief Stages 6–7 alone (discrete model and refinement, as detectSymmetries) on
-    * graph matches found elsewhere: the semi-supervised mode's clicked pattern. */
+    * graph matches found elsewhere: matchGraph's, or the semi-supervised mode's clicked
+    * pattern. */
   DiscreteDetection
   detectSymmetries (const LoadedCloud& input, const Features& features, const GraphMatchingResult& matches);
 
@@ -259,6 +267,18 @@ public:
   DenseDetection
   computeDense (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete);
 
+  /** \brief The first half of computeDense: stage "regions" alone. Every instance has its
+    * dense_indices (dense_reference -1 and dense_uvw NaN throughout), no group a dense
+    * model yet; the run's alternatives are compared on it before the warps are paid for. */
+  DenseDetection
+  computeRegions (const LoadedCloud& input, const Features& features, const DiscreteDetection& discrete);
+
+  /** \brief The second half of computeDense: stages "dense_correspondence" and
+    * "dense_model" on the result of computeRegions (of the same input and features),
+    * returned as a copy with the correspondences and dense models added. */
+  DenseDetection
+  computeCorrespondences (const LoadedCloud& input, const Features& features, const DenseDetection& regions);
+
   /** \brief Labels from the dense regions: every point of an
     * instance's region gets its label and group, and u v w = the position of the reference
     * point it corresponds to (its own position on the reference). One row per point of
@@ -291,10 +311,11 @@ private:
   void
   report (const std::string& stage, const std::string& message) const;
 
-  /** The relaxed-degree run of run (matching.relaxed_degree): stages 5–9 again with the
-    * degree rule relaxed by one on the same features; kept when it covers more. */
+  /** The relaxed-degree run of run (matching.relaxed_degree): stages 5–7 and the regions again with the
+    * degree rule relaxed by one on the same features; kept when it covers more, skipped
+    * after the matching when that finds the strict run's groups again. */
   void
-  tryRelaxedDegree (const LoadedCloud& in, PipelineRun& run);
+  tryRelaxedDegree (const LoadedCloud& in, const GraphMatchingResult& strict_matches, PipelineRun& run);
 
   /** The finer-scale fallback of run (curvature.finer_fallback): runs the stages at
     * finer fit radii and keeps the one whose instances cover the most points. */
