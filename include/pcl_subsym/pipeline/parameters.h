@@ -234,16 +234,16 @@ struct Parameters
     * threads are general's; the pipeline passes those through). */
   struct Matching : GraphMatchingParameters
   {
-    /** \brief Automatic mode: run the detection stages (5–7) and the regions a second time with the
-      * degree rule relaxed by one (max_degree_difference + 1) and keep the run whose
-      * instances cover more of the surface (Pipeline::run). The paper's ±1 assumes a
-      * crease graph whose junctions are the same on every copy; on i.i.d. samples and on
-      * scans they are not: a key's top corner touches the valley lattice around it or
-      * not, a window corner keeps or loses a spur of its sill, and true copies then
-      * differ by 2 in degree. Relaxing the rule everywhere finds those (the 100k keyboard
-      * of seed 3: 16 → 56 of 62 keys, the NUIST streets: 2 → 5 of 8 and 5 → 6 of 9
-      * parts) but lets wrong corners match on other shapes (mullion windows of seed 3: 9
-      * → 3 of 10); the run that explains more of the surface by repeated parts is the
+    /** \brief Automatic mode: run the detection stages (5–7) and the regions a second
+      * time with the degree rule relaxed by one (max_degree_difference + 1) and keep the
+      * run whose instances cover more of the surface (Pipeline::run). The paper's ±1
+      * assumes a crease graph whose junctions are the same on every copy; on i.i.d.
+      * samples and on scans they are not: a key's top corner touches the valley lattice
+      * around it or not, a window corner keeps or loses a spur of its sill, and true
+      * copies then differ by 2 in degree. Relaxing the rule everywhere finds those (the
+      * NUIST streets: 2 → 5 of 8 and 5 → 6 of 9 parts, the ornaments of seed 3: 8 → 11
+      * of 11) but lets wrong corners match on other shapes (mullion windows of seed 3:
+      * 9 → 3 of 10); the run that explains more of the surface by repeated parts is the
       * better one on both (11 of the 14 runs whose result changes, the three others
       * within 0.03 in F1). */
     bool relaxed_degree = true;
