@@ -19,10 +19,13 @@
 
 #include <pcl/common/common.h>
 #include <pcl/common/io.h>
+#include <pcl/common/transforms.h>
 #include <pcl/console/time.h>
 #include <pcl/kdtree/kdtree_flann.h>
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -43,6 +46,33 @@ namespace
 
 using detail::instanceOutline;
 using detail::seconds;
+
+/** The map into a cloud's principal frame: its centroid to the origin, its axes of
+  * largest to smallest spread onto x, y, z (a right-handed rotation). */
+Eigen::Affine3d
+principalFrame (const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  Eigen::Affine3d frame = Eigen::Affine3d::Identity ();
+  if (cloud.size () < 3)
+    return frame;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+  for (const auto& p : cloud)
+    mean += p.getVector3fMap ().cast<double> ();
+  mean /= static_cast<double> (cloud.size ());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+  for (const auto& p : cloud) {
+    const Eigen::Vector3d d = p.getVector3fMap ().cast<double> () - mean;
+    cov += d * d.transpose ();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (cov);
+  if (es.info () != Eigen::Success)
+    return frame;
+  Eigen::Matrix3d axes = es.eigenvectors ().rowwise ().reverse (); // largest first
+  axes.col (2) = axes.col (0).cross (axes.col (1));
+  frame.linear () = axes.transpose ();
+  frame.translation () = -(axes.transpose () * mean);
+  return frame;
+}
 
 /** The positions of a cloud as a 3×n shape. */
 Eigen::Matrix3Xd
@@ -266,11 +296,18 @@ regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source,
 bool
 warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& features,
                    const Parameters::Dense& dense, const DenseGroup& g,
-                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, DenseInstance& inst,
-                   Eigen::Matrix3Xd& warped_shape, bool* reposed = nullptr)
+                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source_world, const Eigen::Affine3d& to_local,
+                   DenseInstance& inst, Eigen::Matrix3Xd& warped_shape, bool* reposed = nullptr)
 {
   if (reposed)
     *reposed = false;
+  // The warp runs in the reference region's principal frame (to_local): the warper's grid
+  // is axis-aligned, and a region lying at a slant to the file's axes would fill a box of
+  // cells its surface never reaches (a rotated facade: 3 times the solve time).
+  const Eigen::Affine3d to_world = to_local.inverse ();
+  const Eigen::Affine3f to_local_f = to_local.cast<float> ();
+  pcl::PointCloud<pcl::PointNormal>::Ptr source (new pcl::PointCloud<pcl::PointNormal>);
+  pcl::transformPointCloudWithNormals (*source_world, *source, to_local_f);
   const DenseInstance& ref = g.instances[g.reference_instance];
   std::vector<Eigen::Index> cols;
   for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
@@ -282,10 +319,11 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   const Eigen::Matrix3Xd ref_samples = boundary (ref), inst_samples = boundary (inst);
   Eigen::Matrix3Xd from (3, static_cast<Eigen::Index> (cols.size ())), to (3, from.cols ());
   for (std::size_t j = 0; j < cols.size (); ++j) {
-    from.col (static_cast<Eigen::Index> (j)) = ref_samples.col (cols[j]);
-    to.col (static_cast<Eigen::Index> (j)) = inst_samples.col (cols[j]);
+    from.col (static_cast<Eigen::Index> (j)) = to_local * ref_samples.col (cols[j]);
+    to.col (static_cast<Eigen::Index> (j)) = to_local * inst_samples.col (cols[j]);
   }
-  const auto target = subset (cloud, inst.dense_indices);
+  pcl::PointCloud<pcl::PointNormal>::Ptr target (new pcl::PointCloud<pcl::PointNormal>);
+  pcl::transformPointCloudWithNormals (*subset (cloud, inst.dense_indices), *target, to_local_f);
   if (dense.align_regions && regionBoundary (*source, target, from, to) && reposed)
     *reposed = true;
   TpsWarper<pcl::PointNormal> warper (1);
@@ -305,7 +343,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
         continue;
       lines.emplace_back ();
       for (const auto& x : features.graph.edges[e].polyline)
-        lines.back ().push_back (x.cast<double> ());
+        lines.back ().push_back (to_local * x.cast<double> ());
     }
     const SlidingTargets sliding (lines, to, 0.01 * features.neighbour_radius);
     warper.setMaximumIterations (1);
@@ -330,7 +368,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   inst.warp_data_rms = wr.data_rms;
   inst.warp_inlier_fraction = wr.data_inlier_fraction;
   inst.warp_iterations = wr.iterations;
-  warped_shape = positions (warped);
+  warped_shape = to_world * positions (warped);
 
   pcl::PointCloud<pcl::PointNormal>::Ptr landed (new pcl::PointCloud<pcl::PointNormal> (std::move (warped)));
   pcl_subsym::KdTree<pcl::PointNormal> tree;
@@ -345,7 +383,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
   pcl::Indices nn (1);
   std::vector<float> d2 (1);
   for (std::size_t j = 0; j < inst.dense_indices.size (); ++j) {
-    const auto& q = cloud[inst.dense_indices[j]];
+    const auto& q = (*target)[j]; // the instance's point j, in the local frame
     if (tree.nearestKSearch (q, 1, nn, d2) != 1)
       continue;
     inst.dense_reference[j] = ref.dense_indices[nn[0]];
@@ -365,7 +403,7 @@ warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Feature
       if (!step.allFinite () || step.norm () > 3.0 * residual.norm ())
         step.setZero ();
     }
-    inst.dense_uvw[j] = (r0 + step).cast<float> ();
+    inst.dense_uvw[j] = (to_world * (r0 + step)).cast<float> ();
   }
   return true;
 }
@@ -750,6 +788,8 @@ Pipeline::computeCorrespondences (const LoadedCloud& input, const Features& feat
   clock.tic ();
   std::vector<std::vector<Eigen::Matrix3Xd>> warped_shapes (detection.groups.size ());
   std::vector<pcl::PointCloud<pcl::PointNormal>::ConstPtr> sources (detection.groups.size ());
+  std::vector<Eigen::Affine3d, Eigen::aligned_allocator<Eigen::Affine3d>> frames (detection.groups.size (),
+                                                                                  Eigen::Affine3d::Identity ());
   std::vector<std::pair<int, int>> tasks; // (group, instance)
   for (auto& g : detection.groups) {
     warped_shapes[g.id].assign (g.instances.size (), Eigen::Matrix3Xd ());
@@ -786,6 +826,7 @@ Pipeline::computeCorrespondences (const LoadedCloud& input, const Features& feat
     auto source = subset (*cloud, ref.dense_indices);
     warped_shapes[g.id][g.reference_instance] = positions (*source);
     sources[g.id] = source;
+    frames[g.id] = principalFrame (*source);
     for (const auto& inst : g.instances)
       if (inst.id != g.reference_instance && !inst.dense_indices.empty ())
         tasks.emplace_back (g.id, inst.id);
@@ -803,13 +844,14 @@ Pipeline::computeCorrespondences (const LoadedCloud& input, const Features& feat
     const int count = static_cast<int> (tasks.size ());
     auto& groups = detection.groups;
     const Parameters::Dense& dense = params_.dense;
-#pragma omp parallel for default(none) shared(tasks, ok, reposed, groups, sources, warped_shapes, cloud, features,     \
-                                              dense, count) schedule(dynamic, 1) num_threads(nthreads)
+#pragma omp parallel for default(none) shared(tasks, ok, reposed, groups, sources, frames, warped_shapes, cloud,       \
+                                              features, dense, count) schedule(dynamic, 1) num_threads(nthreads)
     for (int t = 0; t < count; ++t) {
       DenseGroup& g = groups[tasks[t].first];
       DenseInstance& inst = g.instances[tasks[t].second];
       bool moved = false;
-      ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], inst, warped_shapes[g.id][inst.id], &moved);
+      ok[t] = warpReferenceOnto (*cloud, features, dense, g, sources[g.id], frames[g.id], inst,
+                                 warped_shapes[g.id][inst.id], &moved);
       reposed[t] = moved;
     }
   }
