@@ -521,6 +521,7 @@ TEST (Detection, SameSeedSameDetection)
   // (The discrete result it reads cannot change: computeDense takes it const, and a
   // DiscreteInstance has no dense field to set.)
   const DenseDetection b = pipeline.computeDense (a.in, a.features, discrete_result);
+  ASSERT_EQ (discrete_result.groups.size (), discrete.size ());
   int dense_models = 0, dense_fits = 0;
   for (const auto& g : b.groups)
     for (const auto& inst : g.instances) {

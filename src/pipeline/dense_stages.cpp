@@ -284,30 +284,31 @@ regionBoundary (const pcl::PointCloud<pcl::PointNormal>& source,
   return reposed;
 }
 
-/** Warp a group's reference region (source) onto one instance's region: boundary
+/** Warp a group's reference region (source, given in its principal frame to_local, see
+  * principalFrame) onto one instance's region: boundary
   * constraints from the sample columns both have (modelBoundary unless
   * dense.model_boundary is off; slid along the instance's matched
   * crease edges, see SlidingTargets), then the annealed thin-plate warp; every point of
   * the instance then corresponds to the reference point whose warp lands nearest to it
   * (dense_reference) and, between the reference's points, to that point moved by one
   * Newton step of inverting the warp (dense_uvw).
-  * Fills the instance's dense_reference and warp figures and the warped reference shape.
+  * Fills the instance's dense_reference and warp figures and the warped reference shape
+  * (all in the cloud's frame).
   * \return false when the warp failed (the instance keeps no correspondences). */
 bool
 warpReferenceOnto (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& features,
                    const Parameters::Dense& dense, const DenseGroup& g,
-                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source_world, const Eigen::Affine3d& to_local,
+                   const pcl::PointCloud<pcl::PointNormal>::ConstPtr& source, const Eigen::Affine3d& to_local,
                    DenseInstance& inst, Eigen::Matrix3Xd& warped_shape, bool* reposed = nullptr)
 {
   if (reposed)
     *reposed = false;
-  // The warp runs in the reference region's principal frame (to_local): the warper's grid
-  // is axis-aligned, and a region lying at a slant to the file's axes would fill a box of
-  // cells its surface never reaches (a rotated facade: 3 times the solve time).
+  // The warp runs in the reference region's principal frame (to_local; source is already
+  // in it): the warper's grid is axis-aligned, and a region lying at a slant to the file's
+  // axes would fill a box of cells its surface never reaches (a rotated facade: 3 times
+  // the solve time).
   const Eigen::Affine3d to_world = to_local.inverse ();
   const Eigen::Affine3f to_local_f = to_local.cast<float> ();
-  pcl::PointCloud<pcl::PointNormal>::Ptr source (new pcl::PointCloud<pcl::PointNormal>);
-  pcl::transformPointCloudWithNormals (*source_world, *source, to_local_f);
   const DenseInstance& ref = g.instances[g.reference_instance];
   std::vector<Eigen::Index> cols;
   for (Eigen::Index c = 0; c < ref.samples.cols () && c < inst.samples.cols (); ++c)
@@ -825,8 +826,11 @@ Pipeline::computeCorrespondences (const LoadedCloud& input, const Features& feat
       continue;
     auto source = subset (*cloud, ref.dense_indices);
     warped_shapes[g.id][g.reference_instance] = positions (*source);
-    sources[g.id] = source;
+    // In its principal frame, once for all the warps from it.
     frames[g.id] = principalFrame (*source);
+    pcl::PointCloud<pcl::PointNormal>::Ptr local (new pcl::PointCloud<pcl::PointNormal>);
+    pcl::transformPointCloudWithNormals (*source, *local, frames[g.id].cast<float> ());
+    sources[g.id] = local;
     for (const auto& inst : g.instances)
       if (inst.id != g.reference_instance && !inst.dense_indices.empty ())
         tasks.emplace_back (g.id, inst.id);
