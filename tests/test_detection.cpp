@@ -935,18 +935,20 @@ TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
 {
   // Real laser scans of facades with their authors' window and door labels
   // (../shared/real, see SOURCES.md there; skipped where absent). The floors sit just
-  // under this revision's F1 at IoU >= 0.25 (bench/real.json: area 6: 0.335, 32 of 96;
-  // street 3: 0.118, 2 of 9, 25 predicted; before groups that are slices of an extrusion
-  // were turned down: 0.356, 34 and 0.15, 3 of 9 with 31 predicted; at IoU >= 0.5
-  // street 3 went from 0 to 1 found), far below what a user needs (0.5): they catch a
-  // regression, not a success.
+  // under this revision's F1 at IoU >= 0.25 (bench/real.json: area 6: 0.378, 41 of 96,
+  // 121 predicted; street 1: 0.455, 5 of 8; street 3: 0.75, 6 of 9, 7 predicted). They
+  // were 0.26 / 25 and 0.10 / 2 when the detection found 0.335 and 0.118 there, and rose
+  // with it (the relaxed degree rule put street 1 and 3 at these figures). The border
+  // graph, tried on all three, is not kept on any.
   const char* env = std::getenv ("PCL_SUBSYM_REAL_DIR");
   const std::filesystem::path real (env && *env ? env : PCL_SUBSYM_REAL_DIR);
   if (!std::filesystem::exists (real / "nuist_street_3.pcd"))
     GTEST_SKIP () << "no " << real;
   ScratchDir dir ("nuist_floors");
   for (const auto& [name, floor, found] :
-       {std::tuple<std::string, double, int> ("nuist_street_3", 0.10, 2), {"nuist_facade_area6", 0.26, 25}}) {
+       {std::tuple<std::string, double, int> ("nuist_street_3", 0.7, 6),
+        {"nuist_street_1", 0.42, 5},
+        {"nuist_facade_area6", 0.36, 40}}) {
     SCOPED_TRACE (name);
     const RunResult r =
         runTool ("pcl_subsym_detect", quote ((real / (name + ".pcd")).string ()) + " -o " + quote (dir.file (name)));
@@ -1089,6 +1091,40 @@ TEST (Detection, ScanLineFacadeWithOccludingEdgesFindsMostWindows)
     EXPECT_GE (s.true_positives, 11);
     EXPECT_GE (s.f1, 0.7);
   }
+}
+
+TEST (Detection, ScanLineFacadeKeepsTheBorderGraphByDefault)
+{
+  // The same scenes with default parameters: Pipeline::run also tries the graph with the
+  // border lines (creases.try_borders) and keeps it, since its regions cover 4-5 times
+  // what the crease graph's 3 windows cover (measured with pcl_subsym_detect: coverage
+  // 0.038 -> 0.188 and 0.043 -> 0.196; 14 and 15 of 15 found, 17 and 15 predicted).
+  for (const std::uint64_t seed : {1u, 2u}) {
+    SCOPED_TRACE (seed);
+    SceneRun r;
+    r.scene = makeScene ("facade", 100000, 0.0, seed, "scanline");
+    r.in = fromScene (r.scene);
+    Pipeline pipeline;
+    PipelineRun run = pipeline.run (r.in);
+    EXPECT_GT (run.border_lines, 0u);
+    EXPECT_TRUE (run.borders_kept);
+    EXPECT_GE (run.border_coverage, 1.5 * std::max (run.coverage, run.relaxed_coverage));
+    r.detection = std::move (run.detection);
+    r.labels = std::move (run.labels);
+    const auto s = scoreRun (r);
+    EXPECT_GE (s.true_positives, 13);
+    EXPECT_GE (s.f1, 0.8);
+  }
+  // A random sampling has no shadows: no occluding edge, the open outline is dropped,
+  // and nothing is tried.
+  SceneRun r;
+  r.scene = makeScene ("facade", 100000, 0.0, 1, "random");
+  r.in = fromScene (r.scene);
+  Pipeline pipeline;
+  const PipelineRun run = pipeline.run (r.in);
+  EXPECT_EQ (run.border_lines, 0u);
+  EXPECT_LT (run.border_coverage, 0.0);
+  EXPECT_FALSE (run.borders_kept);
 }
 
 TEST (Detection, KeyboardBelowTheFitResolutionIsFoundAtAFinerFit)

@@ -13,6 +13,7 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -247,6 +248,15 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     relaxed["chosen_max_degree_difference"] = result.max_degree_difference;
     report["relaxed_degree"] = relaxed;
   }
+  if (result.border_coverage >= 0.0 || result.border_lines > 0) {
+    nlohmann::ordered_json borders = nlohmann::ordered_json::object ();
+    borders["lines"] = result.border_lines;
+    borders["crease_coverage"] = std::max (result.coverage, result.relaxed_coverage);
+    borders["border_coverage"] = result.border_coverage;
+    borders["gain"] = params.creases.borders_gain;
+    borders["kept"] = result.borders_kept;
+    report["border_lines"] = borders;
+  }
   if (!result.finer_runs.empty ()) {
     nlohmann::ordered_json finer = nlohmann::ordered_json::object ();
     finer["radius_spacing"] = params.curvature.radius_spacing;
@@ -261,8 +271,10 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
   Parameters in_force = params;
   if (result.radius_spacing > 0.0)
     in_force.curvature.radius_spacing = result.radius_spacing;
-  if (result.relaxed_coverage >= 0.0)
+  if (result.relaxed_coverage >= 0.0 || result.borders_kept)
     in_force.matching.max_degree_difference = result.max_degree_difference;
+  if (result.borders_kept)
+    in_force.creases.borders = true;
   report["parameters"] = in_force.toJson ();
   report["groups"] = groupsJson (run.detection, run.rows_per_label, in.offset);
   run.analysis = std::move (in);

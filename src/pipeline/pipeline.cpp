@@ -119,58 +119,74 @@ Pipeline::computeFeatures (const LoadedCloud& input)
 
   // Border lines: where the scanned surface ends (on a resampled cloud, where the
   // trimmed Poisson mesh ends, which is where the scan does).
-  if (params_.creases.borders) {
-    clock.tic ();
-    BoundaryLines<pcl::PointNormal, pcl::PointNormal> borders;
-    borders.setInputCloud (cloud);
-    borders.setInputNormals (cloud);
-    borders.setSearchMethod (tree);
-    borders.setNumberOfThreads (threads);
-    borders.setRadiusSearch (static_cast<float> (r.curvature_radius));
-    borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * M_PI / 180.0));
-    borders.setClassifySides (params_.creases.border_sides);
-    borders.setKeepOpenBorders (params_.creases.open_borders);
-    CreaseSkeleton lines;
-    borders.extract (lines);
-    // An occluding edge is the ridge it hides: it takes the ridges' median kmax, so that
-    // the matching compares it with the visible ridges of the other copies.
-    {
-      std::vector<float> ridge;
-      if (r.skeleton)
-        for (std::size_t i = 0; i < r.skeleton->size (); ++i)
-          if (r.skeleton->kinds[i] > 0 && std::isfinite (r.skeleton->kmax[i]))
-            ridge.push_back (r.skeleton->kmax[i]);
-      float kmax = static_cast<float> (r.crease_threshold);
-      if (!ridge.empty ()) {
-        kmax = upperMedian (ridge);
-      }
-      for (std::size_t i = 0; i < lines.size (); ++i)
-        if (lines.kinds[i] > 0)
-          lines.kmax[i] = kmax;
-    }
-    // The border lines' components are numbered 0, 1, ... in order: one line each.
-    const std::size_t first_line = r.lines.size ();
-    for (std::size_t i = 0; i < lines.size (); ++i) {
-      const std::size_t line = first_line + static_cast<std::size_t> (lines.components[i]);
-      if (line == r.lines.size ()) {
-        r.lines.emplace_back ();
-        r.line_kinds.push_back (lines.kinds[i]);
-      }
-      r.lines[line].indices.push_back (lines.indices[i]);
-    }
-    const std::size_t count = r.lines.size () - first_line;
-    if (!lines.empty ()) {
-      CreaseSkeleton merged = r.skeleton ? mergeSkeletons (*r.skeleton, lines) : lines;
-      // The graph's lengths derive from the crease graph's radius, for both kinds of line.
-      merged.radius = static_cast<float> (r.neighbour_radius);
-      r.skeleton = std::make_shared<const CreaseSkeleton> (std::move (merged));
-    }
-    timings_.emplace_back ("borders", clock.toc () / 1000.0);
-    std::ostringstream msg;
-    msg << count << " lines, " << lines.size () << " points, " << timings_.back ().second << " s";
-    report ("borders", msg.str ());
-  }
+  if (params_.creases.borders)
+    addBorderLines (input, tree, r);
+  buildGraph (r);
+  return r;
+}
 
+std::size_t
+Pipeline::addBorderLines (const LoadedCloud& input, const std::shared_ptr<pcl::search::Search<pcl::PointNormal>>& tree,
+                          Features& r)
+{
+  const auto& cloud = input.cloud;
+  pcl::console::TicToc clock;
+  clock.tic ();
+  BoundaryLines<pcl::PointNormal, pcl::PointNormal> borders;
+  borders.setInputCloud (cloud);
+  borders.setInputNormals (cloud);
+  borders.setSearchMethod (tree);
+  borders.setNumberOfThreads (static_cast<unsigned> (params_.general.threads));
+  borders.setRadiusSearch (static_cast<float> (r.curvature_radius));
+  borders.setAngleThreshold (static_cast<float> (params_.creases.border_angle_deg * M_PI / 180.0));
+  borders.setClassifySides (params_.creases.border_sides);
+  borders.setKeepOpenBorders (params_.creases.open_borders);
+  CreaseSkeleton lines;
+  borders.extract (lines);
+  // An occluding edge is the ridge it hides: it takes the ridges' median kmax, so that
+  // the matching compares it with the visible ridges of the other copies.
+  {
+    std::vector<float> ridge;
+    if (r.skeleton)
+      for (std::size_t i = 0; i < r.skeleton->size (); ++i)
+        if (r.skeleton->kinds[i] > 0 && std::isfinite (r.skeleton->kmax[i]))
+          ridge.push_back (r.skeleton->kmax[i]);
+    float kmax = static_cast<float> (r.crease_threshold);
+    if (!ridge.empty ()) {
+      kmax = upperMedian (ridge);
+    }
+    for (std::size_t i = 0; i < lines.size (); ++i)
+      if (lines.kinds[i] > 0)
+        lines.kmax[i] = kmax;
+  }
+  // The border lines' components are numbered 0, 1, ... in order: one line each.
+  const std::size_t first_line = r.lines.size ();
+  for (std::size_t i = 0; i < lines.size (); ++i) {
+    const std::size_t line = first_line + static_cast<std::size_t> (lines.components[i]);
+    if (line == r.lines.size ()) {
+      r.lines.emplace_back ();
+      r.line_kinds.push_back (lines.kinds[i]);
+    }
+    r.lines[line].indices.push_back (lines.indices[i]);
+  }
+  const std::size_t count = r.lines.size () - first_line;
+  if (!lines.empty ()) {
+    CreaseSkeleton merged = r.skeleton ? mergeSkeletons (*r.skeleton, lines) : lines;
+    // The graph's lengths derive from the crease graph's radius, for both kinds of line.
+    merged.radius = static_cast<float> (r.neighbour_radius);
+    r.skeleton = std::make_shared<const CreaseSkeleton> (std::move (merged));
+  }
+  timings_.emplace_back ("borders", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  msg << count << " lines, " << lines.size () << " points, " << timings_.back ().second << " s";
+  report ("borders", msg.str ());
+  return (count);
+}
+
+void
+Pipeline::buildGraph (Features& r)
+{
+  pcl::console::TicToc clock;
   clock.tic ();
   if (r.skeleton && !r.skeleton->empty ()) {
     FeatureGraphExtraction extraction;
@@ -193,7 +209,6 @@ Pipeline::computeFeatures (const LoadedCloud& input)
         << " s";
     report ("graph", msg.str ());
   }
-  return r;
 }
 
 namespace

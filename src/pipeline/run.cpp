@@ -7,6 +7,7 @@
 #include <pcl_subsym/io/input_error.h>
 #include <pcl_subsym/io/seeds_io.h>
 #include <pcl_subsym/pipeline/pipeline.h>
+#include <pcl_subsym/search/kdtree.h>
 #include <pcl_subsym/surface/poisson_resampling.h>
 
 #include "pipeline_detail.h"
@@ -168,6 +169,8 @@ Pipeline::run (const LoadedCloud& input, const SeedExamples* seeds, bool poisson
   run.coverage = coveredFraction (run.detection, in.cloud->size ());
   if (!run.seeded && !run.volume && params_.matching.relaxed_degree)
     tryRelaxedDegree (in, strict_matches, run);
+  if (!run.seeded && !run.volume && !params_.creases.borders && params_.creases.try_borders)
+    tryBorders (in, run);
   run.detection = computeCorrespondences (in, run.features, run.detection);
   run.labels = labelPoints (in, run.detection);
   run.radius_spacing = params_.curvature.radius_spacing;
@@ -213,6 +216,57 @@ Pipeline::tryRelaxedDegree (const LoadedCloud& in, const GraphMatchingResult& st
       << (same ? " (the same groups)" : "") << ": kept " << run.max_degree_difference << ", " << timings_.back ().second
       << " s";
   report ("relaxed_degree", msg.str ());
+}
+
+void
+Pipeline::tryBorders (const LoadedCloud& in, PipelineRun& run)
+{
+  pcl::console::TicToc clock;
+  clock.tic ();
+  Parameters with_borders = params_;
+  with_borders.creases.borders = true;
+  Pipeline stages (with_borders);
+  if (progress_)
+    stages.setProgress ([this] (const std::string& name, const std::string& msg) {
+      progress_ (name, "(with border lines) " + msg);
+    });
+  // The crease stage does not read the border options: the border graph is the crease
+  // lines of the run with the border lines added, which only its graph has to see again.
+  PipelineRun alt;
+  alt.features = run.features;
+  // Unsorted: the border test reads its neighbours as a set.
+  pcl_subsym::SearchKdTree<pcl::PointNormal>::Ptr tree (new pcl_subsym::SearchKdTree<pcl::PointNormal> (false));
+  tree->setInputCloud (in.cloud);
+  run.border_lines = stages.addBorderLines (in, tree, alt.features);
+  const double crease_coverage = std::max (run.coverage, std::max (run.relaxed_coverage, 0.0));
+  if (run.border_lines > 0) {
+    stages.buildGraph (alt.features);
+    const GraphMatchingResult matches = stages.matchGraph (alt.features);
+    alt.discrete = stages.detectSymmetries (in, alt.features, matches);
+    alt.detection = stages.computeRegions (in, alt.features, alt.discrete);
+    alt.coverage = coveredFraction (alt.detection, in.cloud->size ());
+    alt.max_degree_difference = params_.matching.max_degree_difference;
+    if (params_.matching.relaxed_degree)
+      stages.tryRelaxedDegree (in, matches, alt);
+    run.border_coverage = std::max (alt.coverage, alt.relaxed_coverage);
+    run.borders_kept = run.border_coverage > 0.0 && run.border_coverage >= params_.creases.borders_gain * crease_coverage;
+    if (run.borders_kept) {
+      run.features = std::move (alt.features);
+      run.discrete = std::move (alt.discrete);
+      run.detection = std::move (alt.detection);
+      run.max_degree_difference = alt.max_degree_difference;
+    }
+  }
+  timings_.emplace_back ("borders", clock.toc () / 1000.0);
+  std::ostringstream msg;
+  if (run.border_lines == 0)
+    msg << "no border lines";
+  else
+    msg << run.border_lines << " border lines; coverage " << crease_coverage << " of the crease graph, "
+        << run.border_coverage << " with the border lines (degrees within " << alt.max_degree_difference
+        << "): kept " << (run.borders_kept ? "the border graph" : "the crease graph");
+  msg << ", " << timings_.back ().second << " s";
+  report ("borders", msg.str ());
 }
 
 void

@@ -157,6 +157,17 @@ struct Parameters
     /** \brief With border_sides: keep the open borders (nothing across the gap: the end
       * of the scan, a hole) as lines of kind 0; off, only occluding edges enter. */
     bool open_borders = false;
+    /** \brief Automatic mode with borders off: also build the graph with the border lines
+      * (border_sides as set) and take it through the matching (both degree rules) and the
+      * regions; its detection replaces the crease graph's where its regions cover at least
+      * borders_gain times as many points. A border is a hypothesis (a hidden crease, or only
+      * a shadow or the end of the scan), so it has to explain clearly more: on a scan-line
+      * facade whose reveals the station did not see, the border graph covered 4-5 times as
+      * much (and found 14 and 15 of 15 windows, against 3); where the borders did not help
+      * or cost (NUIST facades, Kinect frames, the mullion scan-line), it covered 0.8-1.21
+      * times as much. 1.5 lies in that gap. */
+    bool try_borders = true;
+    double borders_gain = 1.5;
 
     template <typename Self, typename Visitor>
     static void
@@ -180,6 +191,11 @@ struct Parameters
          "edge (it lies in front) is dropped");
       v ("open_borders", s.open_borders, 0, 1,
          "with border_sides: keep the open borders (nothing across the gap) as lines of kind 0, else drop them");
+      v ("try_borders", s.try_borders, 0, 1,
+         "automatic mode with borders off: also detect on the graph with the border lines, keep it where its "
+         "regions cover borders_gain times as many points");
+      v ("borders_gain", s.borders_gain, 1, kInf,
+         "with try_borders: how many times the crease graph's coverage the border graph's must reach to be kept");
     }
   } creases;
 

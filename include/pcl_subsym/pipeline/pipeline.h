@@ -28,10 +28,20 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
+
+namespace pcl
+{
+namespace search
+{
+template <typename PointT>
+class Search;
+} // namespace search
+} // namespace pcl
 
 namespace pcl_subsym
 {
@@ -104,6 +114,13 @@ struct PipelineRun
   /** \brief The fallback's runs: radius (spacings) and the fraction of analysis points
     * their instances cover; empty when it did not run. */
   std::vector<std::pair<double, double>> finer_runs;
+  /** \brief The border-line alternative (creases.try_borders): the border lines it added
+    * to the crease graph (0 when there were none, and so no run), the coverage of its
+    * better degree rule (negative when it did not run), and whether its detection was
+    * kept (features, discrete and dense detection, max_degree_difference then are its). */
+  std::size_t border_lines = 0;
+  double border_coverage = -1.0;
+  bool borders_kept = false;
 };
 
 /** \brief Runs the pipeline's stages on a loaded cloud.
@@ -159,6 +176,11 @@ public:
     *    computeRegions again with matching.max_degree_difference + 1; the run whose
     *    instances' regions cover more of the analysis points is kept (the first on a tie),
     *    and only it goes on to computeCorrespondences;
+    *  - "borders" (automatic mode, creases.try_borders with creases.borders off): the
+    *    border lines (BoundaryLines) added to the crease lines, and where there are any,
+    *    the matching (both degree rules) and the regions on their graph; kept when its
+    *    regions cover at least creases.borders_gain times as many points as the kept run
+    *    of the crease graph (PipelineRun::border_lines, border_coverage, borders_kept);
     *  - "finer_fallback" (automatic mode, curvature.finer_fallback): when no group was
     *    found and the matching spent its whole budget, the stages run again at 0.8 and
     *    0.65 times the fit radius, and the run whose instances cover the most points is
@@ -316,6 +338,22 @@ private:
     * after the matching when that finds the strict run's groups again. */
   void
   tryRelaxedDegree (const LoadedCloud& in, const GraphMatchingResult& strict_matches, PipelineRun& run);
+
+  /** The border-line alternative of run (creases.try_borders): the crease features with
+    * the border lines added, matched (both degree rules) and cut into regions; kept when
+    * they cover creases.borders_gain times what the crease graph's best run covers. */
+  void
+  tryBorders (const LoadedCloud& in, PipelineRun& run);
+
+  /** Stage 3b, border lines (BoundaryLines) added to the crease lines of r, its skeleton
+    * merged with theirs; returns the number of lines added. */
+  std::size_t
+  addBorderLines (const LoadedCloud& input, const std::shared_ptr<pcl::search::Search<pcl::PointNormal>>& tree,
+                  Features& r);
+
+  /** Stage 4, the feature graph of r's skeleton. */
+  void
+  buildGraph (Features& r);
 
   /** The finer-scale fallback of run (curvature.finer_fallback): runs the stages at
     * finer fit radii and keeps the one whose instances cover the most points. */
