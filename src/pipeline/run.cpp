@@ -292,19 +292,37 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
         prefixed << "(fit radius " << finer.curvature.radius_spacing << " spacings) " << msg;
         progress_ (name, prefixed.str ());
       });
+    // The paper's degree rule only: the relaxed rule at the finer fits was kept by its
+    // coverage on the 100k keyboard of seed 2 and scored F1 0.70 from the file, 0.55 on
+    // the same scene in memory, where the strict rule scores 0.67: no gain to pay for.
     Features features = stages.computeFeatures (in);
     DiscreteDetection discrete = stages.detectSymmetries (in, features);
-    DenseDetection detection = stages.computeDense (in, features, discrete);
+    DenseDetection detection = stages.computeRegions (in, features, discrete);
     const double coverage = coveredFraction (detection, in.cloud->size ());
     run.finer_runs.emplace_back (finer.curvature.radius_spacing, coverage);
     if (coverage > best_coverage) {
       best_coverage = coverage;
-      run.labels = stages.labelPoints (in, detection);
       run.features = std::move (features);
       run.discrete = std::move (discrete);
       run.detection = std::move (detection);
       run.radius_spacing = finer.curvature.radius_spacing;
+      run.max_degree_difference = params_.matching.max_degree_difference;
     }
+  }
+  // Only the run kept is warped.
+  if (run.radius_spacing != params_.curvature.radius_spacing) {
+    Parameters kept = params_;
+    kept.curvature.radius_spacing = run.radius_spacing;
+    kept.matching.max_degree_difference = run.max_degree_difference;
+    Pipeline stages (kept);
+    if (progress_)
+      stages.setProgress ([this, &kept] (const std::string& name, const std::string& msg) {
+        std::ostringstream prefixed;
+        prefixed << "(fit radius " << kept.curvature.radius_spacing << " spacings) " << msg;
+        progress_ (name, prefixed.str ());
+      });
+    run.detection = stages.computeCorrespondences (in, run.features, run.detection);
+    run.labels = stages.labelPoints (in, run.detection);
   }
   timings_.emplace_back ("finer_fallback", clock.toc () / 1000.0);
   std::ostringstream msg;
