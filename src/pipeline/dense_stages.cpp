@@ -431,6 +431,7 @@ struct SnapOutcome
   int pieces = 0;
   int snapped = 0;
   int duplicates = 0;
+  int unsnapped = 0;
   int groups_dropped = 0;
 };
 
@@ -536,7 +537,7 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& fe
     largest = std::max (largest, c.indices.size ());
   std::vector<int> piece_owner (out.pieces, -1);
   std::vector<char> point_taken (cloud.size (), 0);
-  std::vector<char> keep (cut.size (), 1);
+  std::vector<char> keep (cut.size (), 1), took (cut.size (), 0);
   for (std::size_t k = 0; k < cut.size (); ++k) {
     const std::vector<int> region (cut[k].indices.begin (), cut[k].indices.end ());
     const double limit = params.dense.object_growth * static_cast<double> (largest);
@@ -561,6 +562,7 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& fe
       any_taken = takeObject (o) || any_taken;
     if (!any_taken)
       continue; // keeps its prism, less what earlier regions own
+    took[k] = 1;
     std::vector<char> mine (out.pieces, 0);
     bool any = false;
     for (int p = 0; p < out.pieces; ++p)
@@ -589,6 +591,27 @@ snapToPieces (const pcl::PointCloud<pcl::PointNormal>& cloud, const Features& fe
     }
     std::sort (snapped.begin (), snapped.end ());
     ++out.snapped;
+  }
+  // In a group more than three quarters of whose instances took an object, one that took
+  // none lies on the host alone: not a copy of the others. (At a simple majority the NUIST
+  // area 6 scan lost 9 of its 41 window parts found: its groups of fragments have many
+  // prisms over windows whose glass returned nothing; at three quarters it keeps 40 and
+  // predicts 110 instead of 121.)
+  if (params.dense.drop_unsnapped) {
+    std::size_t first = 0;
+    for (const auto& g : detection.groups) {
+      const std::size_t n = g.instances.size ();
+      std::size_t snapped = 0;
+      for (std::size_t j = first; j < first + n; ++j)
+        snapped += took[j];
+      if (4 * snapped > 3 * n)
+        for (std::size_t j = first; j < first + n; ++j)
+          if (!took[j] && keep[j]) {
+            keep[j] = 0;
+            ++out.unsnapped;
+          }
+      first += n;
+    }
   }
   // Snapped regions own their pieces; a prism kept as it was loses the points of pieces
   // that other regions took.
@@ -770,7 +793,7 @@ Pipeline::computeRegions (const LoadedCloud& input, const Features& features, co
         << ")" << (nested ? ", " + std::to_string (nested) + " nested groups dropped" : "");
     if (params_.dense.snap_pieces)
       msg << ", " << snap.snapped << " snapped to " << snap.pieces << " smooth pieces (" << snap.duplicates
-          << " duplicates, " << snap.groups_dropped << " groups dropped)";
+          << " duplicates, " << snap.unsnapped << " on the host alone, " << snap.groups_dropped << " groups dropped)";
     msg << ", " << seconds (timings_.back ().second);
     report ("regions", msg.str ());
   }

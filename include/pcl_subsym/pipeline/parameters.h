@@ -408,6 +408,10 @@ struct Parameters
       * crease points border (within link_radii fit radii): a pattern matched on one bar
       * of a window still lies on the window. */
     double border_fraction = 0.25;
+    /** \brief In a group more than three quarters of whose instances took an object, an
+      * instance that took none (a prism over the host alone: a strip of wall or a band the
+      * pattern matched on) is not a copy of the others, and is dropped. */
+    bool drop_unsnapped = true;
     int iterations = 6;
     double truncation_radii = 0.0;
 
@@ -460,6 +464,8 @@ struct Parameters
          "points of the largest region (of any group)");
       v ("border_fraction", s.border_fraction, 0, 1,
          "a region takes the objects that at least this fraction of its matched crease points border");
+      v ("drop_unsnapped", s.drop_unsnapped, 0, 1,
+         "in a group more than three quarters of whose instances took an object, drop the instances that took none");
       v ("iterations", s.iterations, 1, 1000, "outer iterations of the warp, the first with lambda_d = 0");
       v ("truncation_radii", s.truncation_radii, 0, 1000,
          "closest points farther than this many crease-graph radii are ignored by the warp's data term, "
