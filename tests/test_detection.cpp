@@ -964,6 +964,38 @@ TEST (DetectTool, NuistFacadesScoreAboveTheirFloors)
   }
 }
 
+TEST (DetectTool, InstancesOnTheHostAloneLeaveAGroupOfObjects)
+{
+  // On the scan-line facade of seed 1 the border graph's group of 14 windows also
+  // matched a strip of wall: its region takes no object (a prism of 118 points over the
+  // wall alone) where every window's takes its glass and reveals. dense.drop_unsnapped
+  // drops it (measured: 17 -> 15 predicted, 14 found either way; the second, small group
+  // also lost a sliver of wall). Through the tools, as measured: the same scene in memory
+  // with its exact normals takes other matches and has no such instance.
+  ScratchDir dir ("drop_unsnapped");
+  const RunResult synth = runTool ("pcl_subsym_synth", "--scene facade --points 100000 --seed 1 --sampling scanline -o " +
+                                                           quote (dir.file ("scene.pcd")) + " --truth " +
+                                                           quote (dir.file ("truth")));
+  ASSERT_EQ (synth.exit_code, 0) << synth.err;
+  std::ofstream (dir.file ("keep.json")) << R"({"dense": {"drop_unsnapped": false}})";
+  const std::string in = quote (dir.file ("scene.pcd"));
+  ASSERT_EQ (runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("dropped"))).exit_code, 0);
+  ASSERT_EQ (
+      runTool ("pcl_subsym_detect", in + " -o " + quote (dir.file ("kept")) + " --config " + quote (dir.file ("keep.json")))
+          .exit_code,
+      0);
+  const auto kept = scoring::scoreFiles (dir.file ("kept/labels.pcd"), dir.file ("truth"), scoring::ScoreOptions ());
+  const auto dropped =
+      scoring::scoreFiles (dir.file ("dropped/labels.pcd"), dir.file ("truth"), scoring::ScoreOptions ());
+  std::cout << "[ detection ] kept " << kept.true_positives << " of 15, " << kept.predicted_instances
+            << " predicted; dropped " << dropped.true_positives << ", " << dropped.predicted_instances << " predicted"
+            << std::endl;
+  EXPECT_LT (dropped.predicted_instances, kept.predicted_instances);
+  EXPECT_EQ (dropped.true_positives, kept.true_positives);
+  EXPECT_GE (dropped.true_positives, 13);
+  EXPECT_GT (dropped.f1, kept.f1);
+}
+
 TEST (DetectTool, NoGroupIsASuccess)
 {
   ScratchDir dir ("detect_none");

@@ -164,7 +164,7 @@ struct Parameters
       * a shadow or the end of the scan), so it has to explain clearly more: on a scan-line
       * facade whose reveals the station did not see, the border graph covered 4-5 times as
       * much (and found 14 and 15 of 15 windows, against 3); where the borders did not help
-      * or cost (NUIST facades, Kinect frames, the mullion scan-line), it covered 0.8-1.21
+      * or cost (NUIST facades, Kinect frames, the mullion scan-line), it covered 0-1.28
       * times as much. 1.5 lies in that gap. */
     bool try_borders = true;
     double borders_gain = 1.5;
