@@ -281,17 +281,21 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
   // still finer fit breaks the creases into noise: 1.7 spacings covered half as much).
   pcl::console::TicToc clock;
   clock.tic ();
+  // The finer runs' progress, prefixed with their fit radius.
+  const auto reportAtRadius = [this] (Pipeline& stages, double radius_spacing) {
+    if (progress_)
+      stages.setProgress ([this, radius_spacing] (const std::string& name, const std::string& msg) {
+        std::ostringstream prefixed;
+        prefixed << "(fit radius " << radius_spacing << " spacings) " << msg;
+        progress_ (name, prefixed.str ());
+      });
+  };
   double best_coverage = 0.0;
   for (const double factor : {0.8, 0.65}) {
     Parameters finer = params_;
     finer.curvature.radius_spacing = std::max (1.5, factor * params_.curvature.radius_spacing);
     Pipeline stages (finer);
-    if (progress_)
-      stages.setProgress ([this, &finer] (const std::string& name, const std::string& msg) {
-        std::ostringstream prefixed;
-        prefixed << "(fit radius " << finer.curvature.radius_spacing << " spacings) " << msg;
-        progress_ (name, prefixed.str ());
-      });
+    reportAtRadius (stages, finer.curvature.radius_spacing);
     // The paper's degree rule only: the relaxed rule at the finer fits was kept by its
     // coverage on the 100k keyboard of seed 2 and scored F1 0.70 from the file, 0.55 on
     // the same scene in memory, where the strict rule scores 0.67: no gain to pay for.
@@ -315,12 +319,7 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
     kept.curvature.radius_spacing = run.radius_spacing;
     kept.matching.max_degree_difference = run.max_degree_difference;
     Pipeline stages (kept);
-    if (progress_)
-      stages.setProgress ([this, &kept] (const std::string& name, const std::string& msg) {
-        std::ostringstream prefixed;
-        prefixed << "(fit radius " << kept.curvature.radius_spacing << " spacings) " << msg;
-        progress_ (name, prefixed.str ());
-      });
+    reportAtRadius (stages, kept.curvature.radius_spacing);
     run.detection = stages.computeCorrespondences (in, run.features, run.detection);
     run.labels = stages.labelPoints (in, run.detection);
   }
