@@ -8,6 +8,7 @@
 #include <analytic_shapes.h>
 #include <pcl_subsym/features/boundary_lines.h>
 #include <pcl_subsym/features/feature_graph.h>
+#include <pcl_subsym/features/impl/boundary_lines.hpp>
 
 #include <pcl/console/print.h>
 
@@ -16,6 +17,7 @@
 #include <vector>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <set>
 
 namespace
@@ -329,3 +331,55 @@ TEST (BoundaryLines, MergeSkeletonsOffsetsTheSecondOnesIds)
 }
 
 } // namespace
+
+TEST (BoundaryLines, SectorShortcutNeverHidesABoundaryPoint)
+{
+  // The early exit of the boundary test (every one of m equal sectors holds a neighbour)
+  // must agree with PCL's test wherever it answers: on random neighbourhoods, many with a
+  // gap just around the threshold, it may only say "not a boundary" where
+  // pcl::BoundaryEstimation::isBoundaryPoint says so too, at every threshold the
+  // parameters allow.
+  pcl_subsym::test::Rng rng (7);
+  pcl::BoundaryEstimation<pcl::PointNormal, pcl::PointNormal, pcl::Boundary> pcl_test;
+  for (const double threshold_deg : {60.0, 90.0, 120.5, 126.0, 150.0, 179.0}) {
+    SCOPED_TRACE (threshold_deg);
+    const float angle = static_cast<float> (threshold_deg * M_PI / 180.0);
+    const int sectors = static_cast<int> (std::ceil (4.0 * M_PI / (angle - M_PI / 180.0)));
+    const std::vector<float> starts = pcl_subsym::detail::diamondSectors (sectors);
+    int shortcuts = 0, interior = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+      pcl::PointCloud<pcl::PointNormal> cloud;
+      pcl::PointNormal q;
+      q.getVector3fMap () = Eigen::Vector3f (0.3f, -0.2f, 0.1f);
+      const Eigen::Vector3f normal = (pcl_subsym::test::randomRotation (rng) * Eigen::Vector3d::UnitZ ()).cast<float> ();
+      q.getNormalVector3fMap () = normal;
+      cloud.push_back (q);
+      const Eigen::Vector3f e1 = normal.unitOrthogonal (), e2 = normal.cross (e1);
+      // A gap of random width near the threshold, at a random place; the rest uniform.
+      const double gap = (threshold_deg + rng.uniform (-15.0, 15.0)) * M_PI / 180.0;
+      const double gap_start = rng.uniform (0.0, 2.0 * M_PI);
+      const int n = 3 + static_cast<int> (rng.uniform (0.0, 40.0));
+      for (int k = 0; k < n; ++k) {
+        const double a = trial % 3 == 0 ? rng.uniform (0.0, 2.0 * M_PI) : gap_start + rng.uniform (gap, 2.0 * M_PI);
+        const double r = rng.uniform (0.01, 1.0);
+        pcl::PointNormal p = q;
+        p.getVector3fMap () = q.getVector3fMap () + static_cast<float> (r * std::cos (a)) * e1 +
+                              static_cast<float> (r * std::sin (a)) * e2 +
+                              static_cast<float> (rng.uniform (-0.05, 0.05)) * normal;
+        cloud.push_back (p);
+      }
+      pcl::Indices neighbours (cloud.size ());
+      std::iota (neighbours.begin (), neighbours.end (), 0);
+      Eigen::Vector4f u, v;
+      pcl_test.getCoordinateSystemOnPlane (cloud[0], u, v);
+      const bool boundary = pcl_test.isBoundaryPoint (cloud, 0, neighbours, u, v, angle);
+      interior += !boundary;
+      if (pcl_subsym::detail::allSectorsFilled (cloud, cloud[0], neighbours, u, v, starts)) {
+        ++shortcuts;
+        ASSERT_FALSE (boundary) << "trial " << trial;
+      }
+    }
+    // The shortcut answers for a good share of the interior points.
+    EXPECT_GT (shortcuts, interior / 4) << shortcuts << " of " << interior;
+  }
+}

@@ -11,7 +11,10 @@
 #include <pcl/features/boundary.h>
 #include <pcl/search/kdtree.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -19,6 +22,67 @@
 
 namespace pcl_subsym
 {
+
+namespace detail
+{
+
+/** A monotone stand-in for the angle atan2 (y, x), in [0, 4) for [0, 2π): the position on
+  * the unit diamond |x| + |y| = 1 (no trigonometric call). NaN for x = y = 0. */
+inline float
+diamondAngle (float y, float x)
+{
+  if (y >= 0.0f)
+    return (x >= 0.0f ? y / (x + y) : 1.0f - x / (-x + y));
+  return (x < 0.0f ? 2.0f - y / (-x - y) : 3.0f + x / (x - y));
+}
+
+/** The start of each of m equal sectors of the circle, as diamond angles. */
+inline std::vector<float>
+diamondSectors (int m)
+{
+  std::vector<float> starts (static_cast<std::size_t> (m));
+  for (int k = 0; k < m; ++k) {
+    const double a = 2.0 * M_PI * k / m;
+    starts[static_cast<std::size_t> (k)] =
+        k == 0 ? 0.0f : diamondAngle (static_cast<float> (std::sin (a)), static_cast<float> (std::cos (a)));
+  }
+  return (starts);
+}
+
+/** True when the neighbours' directions in the plane (u, v), as PCL's boundary test forms
+  * them, fill every one of the sectors: then no two consecutive directions are more than
+  * two sectors apart, and no angular gap reaches the test's threshold when the sectors
+  * are narrow enough (see BoundaryLines::extract). False when in doubt (a neighbour
+  * straight along the normal, whose atan2 (0, 0) PCL takes as 0). */
+template <typename PointT>
+bool
+allSectorsFilled (const pcl::PointCloud<PointT>& cloud, const PointT& q, const pcl::Indices& neighbours,
+                  const Eigen::Vector4f& u, const Eigen::Vector4f& v, const std::vector<float>& starts)
+{
+  const std::size_t m = starts.size ();
+  std::uint32_t filled = 0;
+  const std::uint32_t all = (m >= 32) ? ~0u : ((1u << m) - 1u);
+  for (const auto j : neighbours) {
+    if (!std::isfinite (cloud[j].x) || !std::isfinite (cloud[j].y) || !std::isfinite (cloud[j].z))
+      continue;
+    const Eigen::Vector4f delta = cloud[j].getVector4fMap () - q.getVector4fMap ();
+    if (delta == Eigen::Vector4f::Zero ())
+      continue;
+    const float y = v.dot (delta), x = u.dot (delta);
+    if (x == 0.0f && y == 0.0f)
+      return (false);
+    const float d = diamondAngle (y, x);
+    std::size_t k = m - 1;
+    while (k > 0 && d < starts[k])
+      --k;
+    filled |= 1u << k;
+    if (filled == all)
+      return (true);
+  }
+  return (false);
+}
+
+} // namespace detail
 
 template <typename PointT, typename NormalT>
 BoundaryLines<PointT, NormalT>::BoundaryLines ()
@@ -74,11 +138,21 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
     normals[i] = Eigen::Vector3f ((*normals_)[i].normal_x, (*normals_)[i].normal_y, (*normals_)[i].normal_z);
   }
   const float radius = radius_, angle = angle_, off_plane_distance = 0.25f * radius_;
+  // A shortcut that changes no result: with every one of m equal sectors around the normal
+  // holding a neighbour, no gap between consecutive neighbours reaches two sectors, so a
+  // point is no boundary point when two sectors are narrower than the threshold (less a
+  // degree for the rounding of either angle). At 126° that is 6 sectors, and most interior
+  // points are told from their first few neighbours without PCL's atan2 per neighbour and
+  // sort. (Ours: pcl::BoundaryEstimation has no such early exit.)
+  const int sectors = static_cast<int> (std::ceil (4.0 * M_PI / std::max (1e-3, angle_ - M_PI / 180.0)));
+  const std::vector<float> starts = detail::diamondSectors (std::min (sectors, 32));
+  const bool shortcut = sectors <= 32;
   const auto& cloud = *input_;
   const auto& cloud_normals = *normals_;
   const long long count = static_cast<long long> (n);
 #pragma omp parallel num_threads(threads_) default(none)                                                               \
-    shared(positions, normals, inward, tree, cloud, cloud_normals, count, radius, angle, off_plane_distance)
+    shared(positions, normals, inward, tree, cloud, cloud_normals, count, radius, angle, off_plane_distance, starts,   \
+               shortcut)
   {
     pcl::BoundaryEstimation<PointT, NormalT, pcl::Boundary> test;
     pcl::Indices neighbours;
@@ -92,6 +166,8 @@ BoundaryLines<PointT, NormalT>::extract (CreaseSkeleton& skeleton)
         continue;
       Eigen::Vector4f u, v;
       test.getCoordinateSystemOnPlane (cloud_normals[i], u, v);
+      if (shortcut && detail::allSectorsFilled (cloud, cloud[i], neighbours, u, v, starts))
+        continue;
       if (!test.isBoundaryPoint (cloud, static_cast<int> (i), neighbours, u, v, angle))
         continue;
       // A sharp crease passes the test too (the other face projects onto the crease
