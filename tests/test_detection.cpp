@@ -1130,7 +1130,7 @@ TEST (Detection, ScanLineFacadeKeepsTheBorderGraphByDefault)
   // The same scenes with default parameters: Pipeline::run also tries the graph with the
   // border lines (creases.try_borders) and keeps it, since its regions cover 4-5 times
   // what the crease graph's 3 windows cover (measured with pcl_subsym_detect: coverage
-  // 0.038 -> 0.188 and 0.043 -> 0.196; 14 and 15 of 15 found, 17 and 15 predicted).
+  // 0.038 -> 0.188 and 0.043 -> 0.196; 14 and 15 of 15 found, 15 and 15 predicted).
   for (const std::uint64_t seed : {1u, 2u}) {
     SCOPED_TRACE (seed);
     SceneRun r;
