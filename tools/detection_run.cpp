@@ -248,7 +248,7 @@ runDetection (const std::string& input_path, const LoadedCloud& input, const Par
     relaxed["chosen_max_degree_difference"] = result.max_degree_difference;
     report["relaxed_degree"] = relaxed;
   }
-  if (result.border_coverage >= 0.0 || result.border_lines > 0) {
+  if (result.border_lines > 0) {
     nlohmann::ordered_json borders = nlohmann::ordered_json::object ();
     borders["lines"] = result.border_lines;
     borders["crease_coverage"] = std::max (result.coverage, result.relaxed_coverage);

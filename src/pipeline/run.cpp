@@ -317,7 +317,6 @@ Pipeline::tryFinerScales (const LoadedCloud& in, PipelineRun& run)
   if (run.radius_spacing != params_.curvature.radius_spacing) {
     Parameters kept = params_;
     kept.curvature.radius_spacing = run.radius_spacing;
-    kept.matching.max_degree_difference = run.max_degree_difference;
     Pipeline stages (kept);
     reportAtRadius (stages, kept.curvature.radius_spacing);
     run.detection = stages.computeCorrespondences (in, run.features, run.detection);
