@@ -1034,7 +1034,9 @@ TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
   // the mullion windows' matches still are. Since a later group's fragment takes the
   // window it lies on (the object limit from the largest region of any group) and is
   // dropped as its duplicate: mullions 0.90 / 1.00 / 0.89, ornaments 0.84 / 1.00 / 0.90
-  // here (pcl_subsym_detect: mullions 0.84 / 1.00 / 0.95).
+  // here (pcl_subsym_detect: mullions 0.84 / 1.00 / 0.95). With the discrete model's σ
+  // at least 0.3 spacings per sample (subspace.sigma_spacing), the tiles that groups of
+  // three examples rejected are kept: ornaments 0.90 / 1.00 / 1.00 here.
   struct Case
   {
     const char* scene;
@@ -1042,7 +1044,7 @@ TEST (Detection, RandomlySampledMullionsAndOrnamentsGiveWholeInstances)
     double min_f1;
   };
   for (const Case& c : {Case{"mullions", 1, 0.85}, Case{"mullions", 2, 0.9}, Case{"mullions", 3, 0.85},
-                        Case{"ornaments", 1, 0.75}, Case{"ornaments", 2, 0.8}, Case{"ornaments", 3, 0.8}}) {
+                        Case{"ornaments", 1, 0.85}, Case{"ornaments", 2, 0.8}, Case{"ornaments", 3, 0.95}}) {
     SCOPED_TRACE (std::string (c.scene) + " seed " + std::to_string (c.seed));
     const auto r = runScene (c.scene, 100000, 0.0, c.seed, "random");
     const auto s = scoreRun (*r);
@@ -1205,6 +1207,8 @@ TEST (Detection, RelaxedDegreeRunIsKeptWhereItCoversMore)
   // copy, and the relaxed run finds the tiles the strict one misses (measured with
   // pcl_subsym_detect: 8 -> 11 of 11); on the mullion windows of seed 3 it matches wrong
   // corners and covers less (coverage 0.32 against 0.11), and the strict run stays.
+  // The discrete model's spacing floor of σ lets the strict run keep those tiles too, so
+  // the ornaments are run with the relative floor alone, where the strict run misses them.
   struct Case
   {
     const char* scene;
@@ -1215,7 +1219,10 @@ TEST (Detection, RelaxedDegreeRunIsKeptWhereItCoversMore)
     SceneRun r;
     r.scene = makeScene (c.scene, 100000, 0.0, 3, "random");
     r.in = fromScene (r.scene);
-    Parameters strict;
+    Parameters params;
+    if (c.kept_degree == 2)
+      params.subspace.sigma_spacing = 0.0;
+    Parameters strict = params;
     strict.matching.relaxed_degree = false;
     SceneRun s = r;
     {
@@ -1226,7 +1233,7 @@ TEST (Detection, RelaxedDegreeRunIsKeptWhereItCoversMore)
       s.detection = std::move (run.detection);
       s.labels = std::move (run.labels);
     }
-    Pipeline pipeline;
+    Pipeline pipeline (params);
     PipelineRun run = pipeline.run (r.in);
     ASSERT_GE (run.relaxed_coverage, 0.0);
     EXPECT_EQ (run.max_degree_difference, c.kept_degree);

@@ -189,6 +189,12 @@ TEST (SubspaceModel, AutomaticSigmaIsTheResidualOutsideTheKeptModes)
     // A larger floor wins; a σ set by hand wins over both.
     model.setRelativeSigmaFloor (1.0);
     EXPECT_NEAR (model.getEffectiveSigma (), model.getMean ().norm (), 1e-12);
+    // The absolute floor: the largest of the three is σ.
+    model.setRelativeSigmaFloor (0.01);
+    model.setSigmaFloor (0.5 * std::max (floor, rms));
+    EXPECT_NEAR (model.getEffectiveSigma (), std::max (floor, rms), 1e-12);
+    model.setSigmaFloor (2.0 * std::max (floor, rms));
+    EXPECT_EQ (model.getEffectiveSigma (), 2.0 * std::max (floor, rms));
     model.setSigma (0.25);
     EXPECT_EQ (model.getEffectiveSigma (), 0.25);
   }

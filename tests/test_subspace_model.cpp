@@ -601,6 +601,14 @@ TEST (SubspaceModel, RejectsBadInput)
   model.setRelativeEigenvalueThreshold (1.5);
   EXPECT_FALSE (model.build (SubspaceModel::ShapeList (2, Shape::Random (3, 5))));
   model.setRelativeEigenvalueThreshold (0.1);
+  for (const double bad : {-1.0, std::numeric_limits<double>::quiet_NaN ()}) {
+    model.setRelativeSigmaFloor (bad);
+    EXPECT_FALSE (model.build (SubspaceModel::ShapeList (2, Shape::Random (3, 5))));
+    model.setRelativeSigmaFloor (0.01);
+    model.setSigmaFloor (bad);
+    EXPECT_FALSE (model.build (SubspaceModel::ShapeList (2, Shape::Random (3, 5))));
+    model.setSigmaFloor (0.0);
+  }
 
   // Queries on an empty model or with the wrong size.
   EXPECT_TRUE (std::isinf (model.mahalanobisDistance (Shape::Random (3, 5))));

@@ -300,10 +300,11 @@ struct PendingGroup
 /** Stage 6 on one graph-matching group: the arc-length samples, each composed with the
   * reference symmetry that fits it best, and the subspace model of the complete ones
   * with their T, β and Mahalanobis distances. False when the group has fewer than two
-  * complete instances with finite samples, or its reference is not among them. */
+  * complete instances with finite samples, or its reference is not among them. spacing is
+  * the cloud's mean spacing, which sets the floor of the model's σ. */
 bool
 buildDiscreteGroup (const FeatureGraph& graph, const GraphMatchGroup& match, const ArcLengthParameters& arc,
-                    const Parameters& params, PendingGroup& p)
+                    const Parameters& params, double spacing, PendingGroup& p)
 {
   if (!computeArcLengthSamples (graph, match, arc, p.samples))
     throw StageError ("arc-length sampling failed on a graph-matching group");
@@ -324,7 +325,9 @@ buildDiscreteGroup (const FeatureGraph& graph, const GraphMatchGroup& match, con
   if (complete.size () < 2 || complete_shapes.front () != 0)
     return false;
   detail::ModelSigma sigma;
-  const auto model = detail::buildGroupModel (complete, params.subspace, "subspace model", sigma);
+  const double sigma_floor = params.subspace.sigma_spacing * spacing *
+                             std::sqrt (static_cast<double> (complete.front ().cols ()));
+  const auto model = detail::buildGroupModel (complete, params.subspace, "subspace model", sigma, sigma_floor);
   p.group.sigma_floor = sigma.floor;
   p.group.sigma_estimate = sigma.estimate;
   p.group.sigma = sigma.value;
@@ -918,7 +921,7 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, 
   std::vector<PendingGroup> pending;
   for (const auto& match : matches.groups) {
     PendingGroup p;
-    if (buildDiscreteGroup (graph, match, arc, params_, p))
+    if (buildDiscreteGroup (graph, match, arc, params_, input.scale.spacing, p))
       pending.push_back (std::move (p));
     else
       ++result.groups_dropped;

@@ -59,19 +59,20 @@ struct ModelSigma
 };
 
 /** Build a group's subspace model (Eq. 1) from k ≥ 2 example shapes with the subspace
-  * parameters; its σ is automatic (SubspaceModel::getEffectiveSigma).
-  * \throws StageError when the build fails (what names the model). */
+  * parameters; its σ is automatic (SubspaceModel::getEffectiveSigma), at least
+  * sigma_floor. \throws StageError when the build fails (what names the model). */
 inline SubspaceModel::Ptr
 buildGroupModel (const SubspaceModel::ShapeList& shapes, const Parameters::Subspace& params, const std::string& what,
-                 ModelSigma& sigma)
+                 ModelSigma& sigma, double sigma_floor = 0.0)
 {
   auto model = std::make_shared<SubspaceModel> ();
   model->setRelativeEigenvalueThreshold (params.eigenvalue_threshold);
   model->setMaxDimension (params.max_dimension);
   model->setRelativeSigmaFloor (params.sigma);
+  model->setSigmaFloor (sigma_floor);
   if (!model->build (shapes))
     throw StageError ("building the " + what + " of a group failed");
-  sigma.floor = params.sigma * model->getMean ().norm ();
+  sigma.floor = std::max (params.sigma * model->getMean ().norm (), sigma_floor);
   sigma.estimate = model->getResidualSigma ();
   sigma.value = model->getEffectiveSigma ();
   return model;

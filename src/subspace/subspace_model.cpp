@@ -85,7 +85,7 @@ SubspaceModel::getEffectiveSigma () const
     const Eigen::Vector3d c = mean_.rowwise ().mean ();
     size = (mean_.colwise () - c).norm ();
   }
-  return (std::max (relative_sigma_floor_ * size, getResidualSigma ()));
+  return (std::max ({relative_sigma_floor_ * size, sigma_floor_, getResidualSigma ()}));
 }
 
 //////////////////////////////////////////////////////////////////////////////////////////////
@@ -131,6 +131,10 @@ SubspaceModel::validateParameters () const
   if (!std::isfinite (relative_sigma_floor_) || relative_sigma_floor_ < 0.0) {
     PCL_ERROR ("[pcl_subsym::SubspaceModel::build] The relative sigma floor must be finite and >= 0 (is %g).\n",
                relative_sigma_floor_);
+    return (false);
+  }
+  if (!std::isfinite (sigma_floor_) || sigma_floor_ < 0.0) {
+    PCL_ERROR ("[pcl_subsym::SubspaceModel::build] The sigma floor must be finite and >= 0 (is %g).\n", sigma_floor_);
     return (false);
   }
   if (max_procrustes_iterations_ < 1) {

@@ -286,6 +286,14 @@ struct Parameters
       * larger of the floor and the noise level of the complete instances (their RMS
       * residual outside the kept modes). */
     double sigma = 0.01;
+    /** \brief A second floor of the discrete model's σ, as a per-sample RMS deviation in
+      * mean spacings (the absolute floor is this × spacing × sqrt(samples)). Crease lines
+      * are placed to within a fraction of the sampling: on random samplings the complete
+      * instances of groups with many examples leave 0.4–0.8 spacings of residual per
+      * sample, but a group of three examples in two latent dimensions leaves none to
+      * measure, and the relative floor alone (about a tenth of a spacing there) rejected
+      * every true tile of the ornament scenes. */
+    double sigma_spacing = 0.3;
     int samples_per_edge = 16;
     /** \brief Place the samples along matched chains by their turning
       * (alignChainsByTurning: a window's spring points correspond wherever they fall along
@@ -315,6 +323,9 @@ struct Parameters
       v ("sigma", s.sigma, 1e-6, 10,
          "floor of sigma (sigma^2 I added in the Mahalanobis distance), per sample, relative to the model's RMS "
          "radius; sigma = max(floor, the complete instances' residual)");
+      v ("sigma_spacing", s.sigma_spacing, 0, 1000,
+         "second floor of the discrete model's sigma, per sample, in mean spacings (crease lines are placed to "
+         "within a fraction of the sampling)");
       v ("samples_per_edge", s.samples_per_edge, 1, 10000, "arc-length samples per reference edge");
       v ("align_turning", s.align_turning, 0, 1,
          "samples along matched chains by their turning (curvature features correspond), false = plain arc length");

@@ -224,15 +224,33 @@ public:
     return (relative_sigma_floor_);
   }
 
+  /** \brief An absolute floor of the automatic σ, in the shape's units (default 0: none).
+    * A model from a few examples has no residual left to measure its noise by (k examples
+    * span k − 1 directions), yet a new shape still deviates by the error of the samples'
+    * positions; a caller that knows that error (the sampling of the data the shapes come
+    * from) sets it here. */
+  void
+  setSigmaFloor (double sigma)
+  {
+    sigma_floor_ = sigma;
+  }
+
+  /** \brief \return the absolute floor of the automatic σ. */
+  double
+  getSigmaFloor () const
+  {
+    return (sigma_floor_);
+  }
+
   /** \brief \return the examples' RMS residual outside the kept modes, the noise the
     * discarded eigenvalues measure: sqrt (Σ_discarded λ (k − 1) / k) for k examples
     * (Σ_discarded λ = Σ_i |r_i|² / (k − 1)); 0 for a model without examples. */
   double
   getResidualSigma () const;
 
-  /** \brief \return the σ in use: getSigma () if positive, else the larger of
-    * getRelativeSigmaFloor () × |b0 − centroid(b0)| and getResidualSigma () (0 for an
-    * empty model). A few examples leave little residual to measure, hence the floor; many
+  /** \brief \return the σ in use: getSigma () if positive, else the largest of
+    * getRelativeSigmaFloor () × |b0 − centroid(b0)|, getSigmaFloor () and
+    * getResidualSigma () (0 for an empty model). A few examples leave little residual to measure, hence the floor; many
     * noisy ones measure their noise, which is what σ stands for.
     */
   double
@@ -523,6 +541,7 @@ private:
   int max_dimension_;
   double sigma_;
   double relative_sigma_floor_;
+  double sigma_floor_ = 0.0;
   PcaMethod pca_method_;
   int max_procrustes_iterations_;
   double procrustes_tolerance_;
