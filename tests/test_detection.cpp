@@ -404,6 +404,68 @@ TEST (Detection, HoledWindowIsFoundByPlacingTheModel)
   }
 }
 
+TEST (Detection, HoledKeyJoinsTheKeysGroupByMerging)
+{
+  // A hole of 40 % of a wide key breaks its outline: the keys' group (12 edges) misses it,
+  // and a later group of three complete instances matched on a 4-edge corner takes it
+  // with the space bar and another wide key, then places its model at two patches of the
+  // keyboard's frame. Merging places the keys' model at that group's instances alone,
+  // covers all three, and empties it (measured with pcl_subsym_detect: 62 of 62 found
+  // with 64 predicted, F1 0.98 -> 62 predicted, 1.00; the whole pipeline in process
+  // likewise). The discrete stages decide it; they run here on shared features.
+  synth::SceneOptions o;
+  o.scene = "keyboard";
+  o.num_points = 400000;
+  o.hole = 0.4;
+  o.seed = 1;
+  const synth::Scene scene = synth::generateScene (o);
+  const LoadedCloud in = fromScene (scene);
+  const Features features = Pipeline ().computeFeatures (in);
+  // The truth instance most of a discrete instance's crease points lie on (0: background).
+  const auto dominant = [&] (const DiscreteInstance& inst) {
+    std::map<int, std::size_t> counts;
+    for (const int i : inst.crease_indices)
+      ++counts[scene.truth[static_cast<std::size_t> (i)].instance];
+    int best = 0;
+    std::size_t most = 0;
+    for (const auto& [t, c] : counts)
+      if (c > most) {
+        most = c;
+        best = t;
+      }
+    return best;
+  };
+  std::map<bool, int> holed_group, groups;
+  std::map<bool, std::set<int>> parts; // off: the parts of the holed key's group; on: group 0's placements
+  std::map<bool, DiscreteDetection> runs;
+  for (const bool merge : {false, true}) {
+    Parameters params;
+    params.subspace.merge_groups = merge;
+    runs[merge] = Pipeline (params).detectSymmetries (in, features);
+    ASSERT_FALSE (runs[merge].groups.empty ());
+    groups[merge] = static_cast<int> (runs[merge].groups.size ());
+    holed_group[merge] = -1;
+    for (const auto& g : runs[merge].groups)
+      for (const auto& inst : g.instances)
+        if (dominant (inst) == scene.hole_instance)
+          holed_group[merge] = g.id;
+  }
+  ASSERT_GT (holed_group[false], 0) << "without merging, a later group holds the holed key";
+  EXPECT_EQ (holed_group[true], 0) << "merged: the holed key is one of the keys";
+  EXPECT_EQ (groups[true], groups[false] - 1) << "the later group is emptied";
+  const auto& h = runs[false].groups[static_cast<std::size_t> (holed_group[false])];
+  for (const auto& inst : h.instances)
+    if (inst.graph_instance != DiscreteInstance::kModelPlacement)
+      parts[false].insert (dominant (inst));
+  for (const auto& inst : runs[true].groups[0].instances)
+    if (inst.graph_instance == DiscreteInstance::kModelPlacement)
+      parts[true].insert (dominant (inst));
+  EXPECT_EQ (parts[false].count (scene.hole_instance), 1u);
+  EXPECT_GE (parts[false].size (), 2u) << "the holed key and at least one other part";
+  for (const int t : parts[false])
+    EXPECT_EQ (parts[true].count (t), 1u) << "truth instance " << t << " went to the keys' group";
+}
+
 TEST (Detection, RandomFacadeInMillimetresAndRotatedGivesTheSameDetection)
 {
   // Scale and rotation invariance: the seed-1 random facade with its positions ×1000 (a

@@ -857,6 +857,69 @@ placeModel (const FeatureGraph& graph, const DiscreteGroup& group, const pcl::Po
   return found;
 }
 
+/** Group merging (not in the paper): the matching finds one group per pattern, and the
+  * same repeated parts matched on two patterns (a tile's whole outline on three copies,
+  * its inner corner on four others; a key's outline, and a corner of the wider keys whose
+  * hole broke their outline) make two groups with models from a few examples each. Group
+  * gi's model is placed at the corners of each later group's instances alone (every other
+  * edge taken, the crease points of every other group taken); where its placements cover
+  * every one of that group's instances, with the same tests a placement passes anywhere,
+  * the later group is the same parts: its instances give way to the placements, and it is
+  * emptied. A later group only partly explained stays as it was. */
+void
+mergeLaterGroups (const FeatureGraph& graph, std::vector<DiscreteGroup>& groups, std::size_t gi,
+                  const pcl::PointCloud<pcl::PointNormal>& creases,
+                  const pcl_subsym::KdTree<pcl::PointNormal>& crease_tree, const std::vector<int>& crease_index,
+                  const std::vector<int>& crease_kind, std::vector<std::vector<char>>& group_creases, double trunc,
+                  double max_angle_difference, double min_coverage, const Parameters::Subspace& params, int& merged,
+                  const std::function<void (const std::string&)>& report)
+{
+  DiscreteGroup& g = groups[gi];
+  for (std::size_t hi = gi + 1; hi < groups.size (); ++hi) {
+    DiscreteGroup& h = groups[hi];
+    if (h.instances.empty ())
+      continue;
+    std::vector<char> edges (graph.edges.size (), 1), taken (creases.size (), 0);
+    for (const auto& inst : h.instances)
+      for (const int e : inst.graph_edges)
+        edges[e] = 0;
+    for (std::size_t k = 0; k < groups.size (); ++k)
+      if (k != hi)
+        for (std::size_t c = 0; c < taken.size (); ++c)
+          taken[c] = taken[c] || group_creases[k][c];
+    int tried = 0, fitted = 0;
+    std::vector<DiscreteInstance> found = placeModel (graph, g, creases, crease_tree, crease_index, crease_kind, edges,
+                                                      taken, trunc, max_angle_difference, min_coverage, params,
+                                                      tried, fitted);
+    std::size_t covered = 0;
+    for (const auto& inst : h.instances) {
+      bool hit = false;
+      for (const auto& p : found)
+        for (const int e : p.graph_edges)
+          hit = hit || std::binary_search (inst.graph_edges.begin (), inst.graph_edges.end (), e);
+      covered += hit;
+    }
+    if (!found.empty ()) {
+      std::ostringstream msg;
+      msg << "group " << gi << " placed at group " << hi << "'s " << h.instances.size () << " instances: " << tried
+          << " corners tried, " << fitted << " fitted, " << found.size () << " kept, covering " << covered << " -> "
+          << (covered == h.instances.size () ? "merged" : "kept apart");
+      report (msg.str ());
+    }
+    if (found.empty () || covered != h.instances.size ())
+      continue;
+    for (auto& inst : found) {
+      inst.id = static_cast<int> (g.instances.size ());
+      claimCreasesNear (detail::instanceOutline (g, inst), crease_tree, trunc, group_creases[gi]);
+      g.instances.push_back (std::move (inst));
+      ++g.placed;
+    }
+    h.instances.clear ();
+    std::fill (group_creases[hi].begin (), group_creases[hi].end (), 0);
+    ++merged;
+  }
+}
+
 using detail::seconds;
 
 } // namespace
@@ -989,15 +1052,20 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, 
     result.groups.push_back (std::move (group));
   }
   // Instances no graph match found: the groups' models placed at unexplained corners.
-  int placements_tried = 0, placements_fitted = 0, placed = 0;
+  int placements_tried = 0, placements_fitted = 0, placed = 0, merged = 0;
   if (params_.subspace.place_model && !creases->empty () && !result.groups.empty ()) {
     std::vector<char> claimed_edge (graph.edges.size (), 0), claimed_crease (creases->size (), 0);
-    for (const auto& g : result.groups)
-      for (const auto& inst : g.instances) {
+    // The crease points each group's instances claim, kept apart for the merging below.
+    std::vector<std::vector<char>> group_creases (result.groups.size (), std::vector<char> (creases->size (), 0));
+    for (std::size_t gi = 0; gi < result.groups.size (); ++gi)
+      for (const auto& inst : result.groups[gi].instances) {
         for (const int e : inst.graph_edges)
           claimed_edge[e] = 1;
-        claimCreasesNear (detail::instanceOutline (g, inst), crease_tree, trunc, claimed_crease);
+        claimCreasesNear (detail::instanceOutline (result.groups[gi], inst), crease_tree, trunc, group_creases[gi]);
       }
+    for (const auto& c : group_creases)
+      for (std::size_t k = 0; k < c.size (); ++k)
+        claimed_crease[k] = claimed_crease[k] || c[k];
     std::vector<int> crease_index (creases->size (), -1), crease_kind (creases->size (), 0);
     if (features.skeleton && features.skeleton->size () == creases->size ()) {
       crease_index = features.skeleton->indices;
@@ -1005,7 +1073,8 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, 
         crease_kind = features.skeleton->kinds;
     }
     const double max_angle = params_.matching.max_angle_difference_deg * M_PI / 180.0;
-    for (auto& g : result.groups) {
+    for (std::size_t gi = 0; gi < result.groups.size (); ++gi) {
+      DiscreteGroup& g = result.groups[gi];
       int tried_g = 0, fitted_g = 0;
       auto found = placeModel (graph, g, *creases, crease_tree, crease_index, crease_kind, claimed_edge, claimed_crease,
                                trunc, max_angle, std::max (params_.subspace.min_fitness, params_.matching.min_overlap),
@@ -1026,7 +1095,17 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, 
         ++g.placed;
         ++placed;
       }
+      if (params_.subspace.merge_groups)
+        mergeLaterGroups (graph, result.groups, gi, *creases, crease_tree, crease_index, crease_kind, group_creases,
+                          trunc, max_angle, std::max (params_.subspace.min_fitness, params_.matching.min_overlap),
+                          params_.subspace, merged, [this] (const std::string& msg) { report ("refinement", msg); });
     }
+    // Merged groups are empty: drop them and number the rest in order.
+    result.groups.erase (std::remove_if (result.groups.begin (), result.groups.end (),
+                                         [] (const DiscreteGroup& g) { return g.instances.empty (); }),
+                         result.groups.end ());
+    for (std::size_t gi = 0; gi < result.groups.size (); ++gi)
+      result.groups[gi].id = static_cast<int> (gi);
   }
   int label = 0;
   for (auto& g : result.groups)
@@ -1038,7 +1117,8 @@ Pipeline::detectSymmetries (const LoadedCloud& input, const Features& features, 
     msg << tested << " partial matches fitted to " << creases->size () << " crease points (truncation " << trunc
         << "), " << accepted << " kept (Mahalanobis <= " << params_.subspace.max_mahalanobis
         << "); model placements: " << placements_tried << " corners tried, " << placements_fitted << " fitted, "
-        << placed << " kept, " << seconds (timings_.back ().second);
+        << placed << " kept" << (merged ? ", " + std::to_string (merged) + " groups merged into earlier ones" : "")
+        << ", " << seconds (timings_.back ().second);
     report ("refinement", msg.str ());
   }
   return result;

@@ -312,6 +312,10 @@ struct Parameters
     /** \brief At most this many placements fitted per group (best supported first; 0 = no
       * cap): bounds the time on a cluttered scan. */
     int max_placements = 50;
+    /** \brief Merge a later group into an earlier one whose model, placed at the later
+      * group's instances, covers every one of them (the same parts matched on two
+      * patterns; not in the paper). */
+    bool merge_groups = true;
 
     template <typename Self, typename Visitor>
     static void
@@ -341,6 +345,9 @@ struct Parameters
          "same tests on new crease points (instances whose graph a hole or an occlusion cut)");
       v ("max_placements", s.max_placements, 0, 1000000,
          "most model placements fitted per group, best supported first, 0 = no cap");
+      v ("merge_groups", s.merge_groups, 0, 1,
+         "merge a later group into an earlier one whose model, placed at the later group's instances, covers every "
+         "one of them (the same parts matched on two patterns)");
     }
   } subspace;
 
